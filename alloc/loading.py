@@ -1,0 +1,74 @@
+"""``load_vehicle``: one entry point for TOML files, PX4 parameter files and bundled vehicles."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .errors import OptionError, VehicleFileError
+from .px4 import looks_like_px4, read_px4_file
+from .vehicle import Vehicle
+from .vehicle_file import read_vehicle_file
+
+OVERRIDES = ("name", "mass", "gravity", "inertia", "body_drag")
+
+
+def bundled_vehicles() -> list[str]:
+    """Names of the vehicles shipped with hoverkit (``alloc/vehicles/*.toml``)."""
+    folder = resources.files("hoverkit.alloc") / "vehicles"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def bundled_vehicle_path(name: str) -> Path:
+    """Path of the bundled vehicle ``name``."""
+    return Path(str(resources.files("hoverkit.alloc") / "vehicles" / f"{name}.toml"))
+
+
+def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
+    """Load a vehicle from a TOML file, a PX4 airframe/``.params`` file or a bundled name.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A file path, or the name of a bundled vehicle (see :func:`bundled_vehicles`).
+    **overrides
+        Top-level vehicle fields replacing the file's: ``name``, ``mass`` [kg], ``gravity``
+        [m/s^2], ``inertia`` [kg m^2], ``body_drag``.  A PX4 file needs ``mass``.
+
+    Raises
+    ------
+    VehicleFileError
+        The file is missing or malformed; the message names the file, the field and the fix.
+    OptionError
+        An unknown override.
+    """
+    for key in overrides:
+        if key not in OVERRIDES:
+            raise OptionError(f"unknown override {key!r}; allowed: {', '.join(OVERRIDES)}")
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    path = Path(path_or_name)
+    if not path.is_file():
+        if str(path_or_name) in bundled_vehicles():
+            path = bundled_vehicle_path(str(path_or_name))
+        else:
+            raise VehicleFileError(
+                "no such file or bundled vehicle; give a path to a .toml or PX4 file, or one of: "
+                + ", ".join(bundled_vehicles()), source=str(path_or_name))
+    if path.suffix.lower() != ".toml":
+        try:
+            head = path.read_text(encoding="utf-8", errors="replace")
+        except OSError as exc:
+            raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+        if path.suffix.lower() == ".params" or looks_like_px4(head):
+            vehicle = read_px4_file(path, mass=overrides.pop("mass", None),
+                                    inertia=overrides.pop("inertia", None))
+            if overrides:
+                from dataclasses import replace
+
+                try:
+                    vehicle = replace(vehicle, **overrides)
+                except VehicleFileError as exc:
+                    raise VehicleFileError(exc.reason, source=str(path), field=exc.field) from None
+            return vehicle
+    return read_vehicle_file(path, overrides)

@@ -1,0 +1,193 @@
+"""PX4 control-allocation parameters (``CA_ROTOR*``) to and from :class:`Vehicle`.
+
+PX4 describes rotor ``n`` (0-based) in its FRD body frame by position ``CA_ROTORn_P{X,Y,Z}`` [m],
+thrust axis ``CA_ROTORn_A{X,Y,Z}`` (normalised by PX4), thrust coefficient ``CA_ROTORn_CT`` [N at
+full command] and moment ratio ``CA_ROTORn_KM`` [m]; bit ``n`` of ``CA_R_REV`` marks a reversible
+rotor.  PX4's effectiveness column (``ActuatorEffectivenessRotors``) is::
+
+    force  = CT * a
+    moment = CT * (p x a) - CT * KM * a
+
+hoverkit's is ``u (p x z + s c z)`` with ``u`` in N, so ``U = [0, CT]`` (``[-CT, CT]`` when
+reversible), ``c = |KM|`` and ``s = -sign(KM)`` (PX4: ``KM > 0`` is a counter-clockwise rotor).
+FRD -> FLU is ``diag(1, -1, -1)``, a proper rotation, so cross products carry over unchanged.
+Rotor ``n`` gets id ``n + 1``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .errors import VehicleFileError
+from .vehicle import Rotor, Vehicle
+
+FRD_TO_FLU = np.diag([1.0, -1.0, -1.0])
+PX4_DEFAULTS = {"PX": 0.0, "PY": 0.0, "PZ": 0.0, "AX": 0.0, "AY": 0.0, "AZ": -1.0, "CT": 6.5,
+                "KM": 0.05}
+_SET_LINE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s+(\S+)")
+_ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
+
+
+def looks_like_px4(text: str) -> bool:
+    """Whether ``text`` is a PX4 airframe script or a QGroundControl ``.params`` file."""
+    return "CA_ROTOR" in text and ("param set" in text or "\t" in text)
+
+
+def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
+    """Parameter name -> value from an airframe script (``param set[-default] N V``) or a
+    QGroundControl ``.params`` file (tab-separated ``vehicle component name value type``)."""
+    params: dict[str, float] = {}
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].rstrip()
+        if not line.strip():
+            continue
+        match = _SET_LINE.match(line)
+        if match:
+            name, value = match.groups()
+        elif "\t" in line:
+            cols = line.split("\t")
+            if len(cols) < 4:
+                continue
+            name, value = cols[2].strip(), cols[3].strip()
+        else:
+            continue
+        try:
+            params[name] = float(value)
+        except ValueError:
+            if name.startswith("CA_"):
+                raise VehicleFileError(f"line {lineno}: value {value!r} is not a number",
+                                       source=source, field=name) from None
+    return params
+
+
+def vehicle_from_px4(params: dict[str, float], *, mass: float | None, inertia=None,
+                     name: str = "px4-vehicle", source: str = "<px4>") -> Vehicle:
+    """Build a vehicle from PX4 ``CA_*`` parameters (see the module docstring)."""
+    if mass is None:
+        raise VehicleFileError("a PX4 parameter file has no vehicle mass; pass --mass KG "
+                               "(mass=... in Python)", source=source, field="mass")
+    if "CA_ROTOR_COUNT" not in params:
+        raise VehicleFileError("no CA_ROTOR_COUNT; the file must set the number of rotors",
+                               source=source, field="CA_ROTOR_COUNT")
+    count = params["CA_ROTOR_COUNT"]
+    if not math.isfinite(count) or count != int(count) or count < 1:
+        raise VehicleFileError(f"CA_ROTOR_COUNT {count!r} must be a positive integer",
+                               source=source, field="CA_ROTOR_COUNT")
+    count = int(count)
+    rev = params.get("CA_R_REV", 0.0)
+    if not math.isfinite(rev) or rev != int(rev) or rev < 0:
+        raise VehicleFileError(f"CA_R_REV {rev!r} must be a non-negative integer bitmask",
+                               source=source, field="CA_R_REV")
+    rev = int(rev)
+    for key in params:
+        m = _ROTOR_KEY.match(key)
+        if m and int(m.group(1)) >= count:
+            raise VehicleFileError(f"{key} names rotor {m.group(1)} but CA_ROTOR_COUNT is {count};"
+                                   " raise the count or remove the parameter", source=source,
+                                   field=key)
+    rotors = []
+    for n in range(count):
+        value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
+        for k, v in value.items():
+            if not math.isfinite(v):
+                raise VehicleFileError(f"{v!r} is not finite", source=source,
+                                       field=f"CA_ROTOR{n}_{k}")
+        axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
+        if np.linalg.norm(axis_frd) < 1e-9:
+            raise VehicleFileError("the thrust axis has zero length; give a direction",
+                                   source=source, field=f"CA_ROTOR{n}_AX/AY/AZ")
+        axis_frd = axis_frd / np.linalg.norm(axis_frd)
+        ct, km = value["CT"], value["KM"]
+        if ct <= 0:
+            raise VehicleFileError(f"CT {ct!r} must be > 0 (thrust at full command, N)",
+                                   source=source, field=f"CA_ROTOR{n}_CT")
+        reversible = bool(rev >> n & 1)
+        bounds = (-ct, ct) if reversible else (0.0, ct)
+        position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
+        rotors.append(Rotor(
+            id=n + 1, position=tuple(position), axis=tuple(FRD_TO_FLU @ axis_frd),
+            spin=-1 if km > 0 else 1, drag_to_thrust=abs(km), thrust=bounds, hover=bounds,
+            reversible=reversible,
+        ))
+    description = "imported from PX4 CA_ROTOR parameters"
+    if inertia is None:
+        inertia = point_mass_inertia(mass, [r.position for r in rotors])
+        description += "; inertia estimated as the mass spread over the rotor positions"
+    try:
+        return Vehicle(name=name, mass=mass, inertia=inertia, rotors=tuple(rotors),
+                       description=description, source=source)
+    except VehicleFileError as exc:
+        raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
+
+
+def point_mass_inertia(mass: float, positions) -> np.ndarray:
+    """Inertia [kg m^2] of ``mass`` split evenly over point masses at ``positions`` [m],
+    ``J = sum m_i (|p_i|^2 I - p_i p_i^T)``, floored at 1e-6 per axis to stay positive."""
+    p = np.asarray(positions, dtype=float)
+    m = mass / len(p)
+    inertia = m * (np.sum(p * p) * np.eye(3) - p.T @ p)
+    return inertia + 1e-6 * np.eye(3)
+
+
+def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehicle:
+    """Read a PX4 airframe or ``.params`` file into a vehicle (``mass`` is required)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    params = read_px4_parameters(text, str(path))
+    name = path.stem.split("_", 1)[-1] if path.stem[:1].isdigit() else path.stem
+    return vehicle_from_px4(params, mass=mass, inertia=inertia, name=name, source=str(path))
+
+
+def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
+    """The vehicle as PX4 ``CA_*`` parameters (inverse of :func:`vehicle_from_px4`).
+
+    Raises :class:`VehicleFileError` for what PX4 cannot express: a lower thrust bound other
+    than 0 (or ``-CT`` when reversible) and tiltable units.
+    """
+    params: dict[str, float] = {"CA_ROTOR_COUNT": vehicle.n}
+    rev = 0
+    for n, rotor in enumerate(vehicle.rotors):
+        lo, hi = rotor.thrust
+        expected = -hi if rotor.reversible else 0.0
+        if lo != expected:
+            raise VehicleFileError(
+                f"thrust bounds {list(rotor.thrust)} N cannot be written to PX4, which assumes "
+                f"[{expected}, CT]; set the lower bound to {expected}",
+                source=vehicle.source, field=f"rotor {rotor.id}.thrust")
+        if rotor.tiltable:
+            raise VehicleFileError("tiltable units have no CA_ROTOR equivalent",
+                                   source=vehicle.source, field=f"rotor {rotor.id}.tilt_axes")
+        p = FRD_TO_FLU @ np.array(rotor.position)
+        a = FRD_TO_FLU @ np.array(rotor.axis)
+        for key, v in zip(("PX", "PY", "PZ", "AX", "AY", "AZ"), (*p, *a), strict=True):
+            params[f"CA_ROTOR{n}_{key}"] = float(v) + 0.0  # no "-0.0"
+        params[f"CA_ROTOR{n}_CT"] = hi
+        params[f"CA_ROTOR{n}_KM"] = -rotor.spin * rotor.drag_to_thrust + 0.0
+        rev |= int(rotor.reversible) << n
+    if rev:
+        params["CA_R_REV"] = rev
+    return params
+
+
+def format_px4_airframe(vehicle: Vehicle) -> str:
+    """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header."""
+    params = px4_parameters(vehicle)
+    lines = [
+        f"# {vehicle.name}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
+        f"# mass {vehicle.mass!r} kg is not a PX4 parameter: pass --mass {vehicle.mass!r} on import",
+    ]
+    if vehicle.ids != tuple(range(1, vehicle.n + 1)):
+        mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
+        lines.append(f"# rotor ids: {mapping}")
+    lines.append("param set-default CA_AIRFRAME 0")
+    for key, value in params.items():
+        text = str(int(value)) if key in ("CA_ROTOR_COUNT", "CA_R_REV") else repr(float(value))
+        lines.append(f"param set-default {key} {text}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,1 @@
+"""hoverkit.cli — the command line, reports and plots."""

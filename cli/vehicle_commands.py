@@ -1,0 +1,115 @@
+"""``hoverkit list``, ``show``, ``matrix`` and ``export``: the vehicle itself."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from hoverkit.alloc import bundled_vehicles, format_px4_airframe, load_vehicle
+
+from .options import add_vehicle_arguments, vehicle_from_args
+from .render import print_json, table, write_atomically
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the vehicle commands to the ``hoverkit`` parser."""
+    p = sub.add_parser("list", help="the bundled vehicles")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(run=run_list)
+
+    p = sub.add_parser("show", help="one vehicle's rotors")
+    add_vehicle_arguments(p)
+    p.set_defaults(run=run_show)
+
+    p = sub.add_parser("matrix", help="the effectiveness matrices F1 (force) and F2 (moment)")
+    add_vehicle_arguments(p)
+    p.set_defaults(run=run_matrix)
+
+    p = sub.add_parser("export", help="the vehicle as PX4 CA_ROTOR parameters")
+    add_vehicle_arguments(p, failed=False)
+    p.add_argument("--px4", action="store_true", required=True,
+                   help="write PX4 airframe parameters (the only format for now)")
+    p.add_argument("--out", metavar="FILE", help="write to FILE instead of stdout")
+    p.set_defaults(run=run_export)
+
+
+def run_list(args: argparse.Namespace) -> int:
+    names = bundled_vehicles()
+    vehicles = [load_vehicle(name) for name in names]
+    if args.json:
+        print_json({"vehicles": [
+            {"name": v.name, "rotors": v.n, "mass_kg": v.mass, "tiltable": v.tiltable,
+             "description": v.description} for v in vehicles]})
+        return 0
+    rows = [(v.name, v.n, v.mass, "yes" if v.tiltable else "no", v.description)
+            for v in vehicles]
+    print(table(["vehicle", "rotors", "mass kg", "tilt", "source"], rows))
+    return 0
+
+
+def rotor_record(rotor) -> dict:
+    """A rotor as a JSON-ready dict (SI units, angles in degrees where named ``_deg``)."""
+    return {
+        "id": rotor.id, "position_m": list(rotor.position), "axis": list(rotor.axis),
+        "alpha_deg": math.degrees(rotor.alpha), "beta_deg": math.degrees(rotor.beta),
+        "spin": rotor.spin, "drag_to_thrust_m": rotor.drag_to_thrust,
+        "thrust_n": list(rotor.thrust), "hover_n": list(rotor.hover),
+        "speed_rad_s": list(rotor.speed_bounds) if rotor.speed_bounds else None,
+        "k_f": rotor.k_f, "rotor_inertia": rotor.rotor_inertia, "reversible": rotor.reversible,
+        "tilt_axes": list(rotor.tilt_axes),
+        "tilt_range_deg": [[math.degrees(a), math.degrees(b)] for a, b in rotor.tilt_range],
+        "tilt_rate_deg_s": [None if r is None else math.degrees(r) for r in rotor.tilt_rate],
+    }
+
+
+def run_show(args: argparse.Namespace) -> int:
+    v = vehicle_from_args(args)
+    if args.json:
+        print_json({"vehicle": v.name, "source": v.source, "description": v.description,
+                    "mass_kg": v.mass, "gravity": v.gravity, "inertia": v.inertia,
+                    "body_drag": v.body_drag, "failed": sorted(v.failed), "ids": list(v.ids),
+                    "rotors": [rotor_record(r) for r in v.rotors]})
+        return 0
+    lines = [f"{v.name}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
+             f"  from {v.source}" + (f" -- {v.description}" if v.description else "")]
+    if v.failed:
+        lines.append(f"  failed rotors: {','.join(map(str, sorted(v.failed)))}")
+    lines.append(f"  inertia diag {[round(v.inertia[k][k], 6) for k in range(3)]} kg m^2")
+    print("\n".join(lines) + "\n")
+    rows = []
+    for r in v.rotors:
+        rows.append((r.id, ", ".join(f"{c:.3f}" for c in r.position),
+                     ", ".join(f"{c:.3f}" for c in r.axis), math.degrees(r.alpha),
+                     math.degrees(r.beta), "cw" if r.spin > 0 else "ccw",
+                     f"{r.thrust[0]:g}..{r.thrust[1]:g}", f"{r.hover[0]:.3g}..{r.hover[1]:.3g}",
+                     "/".join(r.tilt_axes) or "-"))
+    print(table(["id", "position m", "axis", "alpha deg", "beta deg", "spin", "U N", "H N",
+                 "tilt"], rows))
+    return 0
+
+
+def run_matrix(args: argparse.Namespace) -> int:
+    v = vehicle_from_args(args)
+    if args.json:
+        print_json({"vehicle": v.name, "failed": sorted(v.failed), "ids": list(v.ids),
+                    "force": v.force_matrix, "moment": v.moment_matrix})
+        return 0
+    header = ["row"] + [f"id {i}" for i in v.ids]
+    names = ["fx", "fy", "fz", "mx", "my", "mz"]
+    rows = [[names[k]] + [f"{x:+.5f}" for x in v.wrench_matrix[k]] for k in range(6)]
+    failed = f", rotors {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
+    print(f"{v.name}{failed}: F1 (force, N per N of thrust) and F2 (moment, N m per N)\n")
+    print(table(header, rows))
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    v = vehicle_from_args(args, apply_failed=False)
+    text = format_px4_airframe(v)
+    if args.out:
+        write_atomically(args.out, text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0

@@ -1,0 +1,1 @@
+"""hoverkit.feasibility — hover sets, LPs/QPs, audits."""
