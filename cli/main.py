@@ -14,11 +14,14 @@ from importlib import metadata
 
 from hoverkit.alloc import HoverkitError
 
-from . import vehicle_commands
+from . import bench_commands, vehicle_commands
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
 # returns the exit code.
-COMMAND_MODULES = [vehicle_commands]
+COMMAND_MODULES = [
+    vehicle_commands,
+    bench_commands,
+]
 
 EXIT_OK, EXIT_REQUIREMENT, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
