@@ -54,15 +54,18 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
         else:
             raise VehicleFileError(
                 "no such file or bundled vehicle; give a path to a .toml or PX4 file, or one of: "
-                + ", ".join(bundled_vehicles()), source=str(path_or_name))
+                + ", ".join(bundled_vehicles()),
+                source=str(path_or_name),
+            )
     if path.suffix.lower() != ".toml":
         try:
             head = path.read_text(encoding="utf-8", errors="replace")
         except OSError as exc:
             raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
         if path.suffix.lower() == ".params" or looks_like_px4(head):
-            vehicle = read_px4_file(path, mass=overrides.pop("mass", None),
-                                    inertia=overrides.pop("inertia", None))
+            vehicle = read_px4_file(
+                path, mass=overrides.pop("mass", None), inertia=overrides.pop("inertia", None)
+            )
             if overrides:
                 from dataclasses import replace
 

@@ -26,8 +26,16 @@ from .errors import VehicleFileError
 from .vehicle import Rotor, Vehicle
 
 FRD_TO_FLU = np.diag([1.0, -1.0, -1.0])
-PX4_DEFAULTS = {"PX": 0.0, "PY": 0.0, "PZ": 0.0, "AX": 0.0, "AY": 0.0, "AZ": -1.0, "CT": 6.5,
-                "KM": 0.05}
+PX4_DEFAULTS = {
+    "PX": 0.0,
+    "PY": 0.0,
+    "PZ": 0.0,
+    "AX": 0.0,
+    "AY": 0.0,
+    "AZ": -1.0,
+    "CT": 6.5,
+    "KM": 0.05,
+}
 _SET_LINE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s+(\S+)")
 _ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
 
@@ -59,67 +67,109 @@ def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
             params[name] = float(value)
         except ValueError:
             if name.startswith("CA_"):
-                raise VehicleFileError(f"line {lineno}: value {value!r} is not a number",
-                                       source=source, field=name) from None
+                raise VehicleFileError(
+                    f"line {lineno}: value {value!r} is not a number", source=source, field=name
+                ) from None
     return params
 
 
-def vehicle_from_px4(params: dict[str, float], *, mass: float | None, inertia=None,
-                     name: str = "px4-vehicle", source: str = "<px4>") -> Vehicle:
+def vehicle_from_px4(
+    params: dict[str, float],
+    *,
+    mass: float | None,
+    inertia=None,
+    name: str = "px4-vehicle",
+    source: str = "<px4>",
+) -> Vehicle:
     """Build a vehicle from PX4 ``CA_*`` parameters (see the module docstring)."""
     if mass is None:
-        raise VehicleFileError("a PX4 parameter file has no vehicle mass; pass --mass KG "
-                               "(mass=... in Python)", source=source, field="mass")
+        raise VehicleFileError(
+            "a PX4 parameter file has no vehicle mass; pass --mass KG (mass=... in Python)",
+            source=source,
+            field="mass",
+        )
     if "CA_ROTOR_COUNT" not in params:
-        raise VehicleFileError("no CA_ROTOR_COUNT; the file must set the number of rotors",
-                               source=source, field="CA_ROTOR_COUNT")
+        raise VehicleFileError(
+            "no CA_ROTOR_COUNT; the file must set the number of rotors",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
     count = params["CA_ROTOR_COUNT"]
     if not math.isfinite(count) or count != int(count) or count < 1:
-        raise VehicleFileError(f"CA_ROTOR_COUNT {count!r} must be a positive integer",
-                               source=source, field="CA_ROTOR_COUNT")
+        raise VehicleFileError(
+            f"CA_ROTOR_COUNT {count!r} must be a positive integer",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
     count = int(count)
     rev = params.get("CA_R_REV", 0.0)
     if not math.isfinite(rev) or rev != int(rev) or rev < 0:
-        raise VehicleFileError(f"CA_R_REV {rev!r} must be a non-negative integer bitmask",
-                               source=source, field="CA_R_REV")
+        raise VehicleFileError(
+            f"CA_R_REV {rev!r} must be a non-negative integer bitmask",
+            source=source,
+            field="CA_R_REV",
+        )
     rev = int(rev)
     for key in params:
         m = _ROTOR_KEY.match(key)
         if m and int(m.group(1)) >= count:
-            raise VehicleFileError(f"{key} names rotor {m.group(1)} but CA_ROTOR_COUNT is {count};"
-                                   " raise the count or remove the parameter", source=source,
-                                   field=key)
+            raise VehicleFileError(
+                f"{key} names rotor {m.group(1)} but CA_ROTOR_COUNT is {count};"
+                " raise the count or remove the parameter",
+                source=source,
+                field=key,
+            )
     rotors = []
     for n in range(count):
         value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
         for k, v in value.items():
             if not math.isfinite(v):
-                raise VehicleFileError(f"{v!r} is not finite", source=source,
-                                       field=f"CA_ROTOR{n}_{k}")
+                raise VehicleFileError(
+                    f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}"
+                )
         axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
         if np.linalg.norm(axis_frd) < 1e-9:
-            raise VehicleFileError("the thrust axis has zero length; give a direction",
-                                   source=source, field=f"CA_ROTOR{n}_AX/AY/AZ")
+            raise VehicleFileError(
+                "the thrust axis has zero length; give a direction",
+                source=source,
+                field=f"CA_ROTOR{n}_AX/AY/AZ",
+            )
         axis_frd = axis_frd / np.linalg.norm(axis_frd)
         ct, km = value["CT"], value["KM"]
         if ct <= 0:
-            raise VehicleFileError(f"CT {ct!r} must be > 0 (thrust at full command, N)",
-                                   source=source, field=f"CA_ROTOR{n}_CT")
+            raise VehicleFileError(
+                f"CT {ct!r} must be > 0 (thrust at full command, N)",
+                source=source,
+                field=f"CA_ROTOR{n}_CT",
+            )
         reversible = bool(rev >> n & 1)
         bounds = (-ct, ct) if reversible else (0.0, ct)
         position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
-        rotors.append(Rotor(
-            id=n + 1, position=tuple(position), axis=tuple(FRD_TO_FLU @ axis_frd),
-            spin=-1 if km > 0 else 1, drag_to_thrust=abs(km), thrust=bounds, hover=bounds,
-            reversible=reversible,
-        ))
+        rotors.append(
+            Rotor(
+                id=n + 1,
+                position=tuple(position),
+                axis=tuple(FRD_TO_FLU @ axis_frd),
+                spin=-1 if km > 0 else 1,
+                drag_to_thrust=abs(km),
+                thrust=bounds,
+                hover=bounds,
+                reversible=reversible,
+            )
+        )
     description = "imported from PX4 CA_ROTOR parameters"
     if inertia is None:
         inertia = point_mass_inertia(mass, [r.position for r in rotors])
         description += "; inertia estimated as the mass spread over the rotor positions"
     try:
-        return Vehicle(name=name, mass=mass, inertia=inertia, rotors=tuple(rotors),
-                       description=description, source=source)
+        return Vehicle(
+            name=name,
+            mass=mass,
+            inertia=inertia,
+            rotors=tuple(rotors),
+            description=description,
+            source=source,
+        )
     except VehicleFileError as exc:
         raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
 
@@ -160,10 +210,15 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
             raise VehicleFileError(
                 f"thrust bounds {list(rotor.thrust)} N cannot be written to PX4, which assumes "
                 f"[{expected}, CT]; set the lower bound to {expected}",
-                source=vehicle.source, field=f"rotor {rotor.id}.thrust")
+                source=vehicle.source,
+                field=f"rotor {rotor.id}.thrust",
+            )
         if rotor.tiltable:
-            raise VehicleFileError("tiltable units have no CA_ROTOR equivalent",
-                                   source=vehicle.source, field=f"rotor {rotor.id}.tilt_axes")
+            raise VehicleFileError(
+                "tiltable units have no CA_ROTOR equivalent",
+                source=vehicle.source,
+                field=f"rotor {rotor.id}.tilt_axes",
+            )
         p = FRD_TO_FLU @ np.array(rotor.position)
         a = FRD_TO_FLU @ np.array(rotor.axis)
         for key, v in zip(("PX", "PY", "PZ", "AX", "AY", "AZ"), (*p, *a), strict=True):
@@ -181,7 +236,8 @@ def format_px4_airframe(vehicle: Vehicle) -> str:
     params = px4_parameters(vehicle)
     lines = [
         f"# {vehicle.name}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
-        f"# mass {vehicle.mass!r} kg is not a PX4 parameter: pass --mass {vehicle.mass!r} on import",
+        f"# mass {vehicle.mass!r} kg is not a PX4 parameter: "
+        f"pass --mass {vehicle.mass!r} on import",
     ]
     if vehicle.ids != tuple(range(1, vehicle.n + 1)):
         mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))

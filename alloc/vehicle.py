@@ -156,8 +156,8 @@ class Rotor:
         if not (lo - 1e-12 <= self.hover[0] and self.hover[1] <= hi + 1e-12):
             raise bad(
                 "hover",
-                f"hover bounds {list(self.hover)} N lie outside thrust bounds {list(self.thrust)} N;"
-                " shrink them (or use hover_margin)",
+                f"hover bounds {list(self.hover)} N lie outside thrust bounds "
+                f"{list(self.thrust)} N; shrink them (or use hover_margin)",
             )
         for name in ("k_f", "rotor_inertia", "thrust_rate"):
             value = getattr(self, name)
@@ -184,7 +184,9 @@ class Rotor:
             raise bad("tilt_range", "give one tilt range and one tilt rate per tilt axis")
         for lo, hi in ranges:
             if not _finite((lo, hi)) or lo > hi or hi - lo > 2 * math.pi + 1e-12:
-                raise bad("tilt_range", f"tilt range [{lo}, {hi}] rad is not a range within 360 deg")
+                raise bad(
+                    "tilt_range", f"tilt range [{lo}, {hi}] rad is not a range within 360 deg"
+                )
         for rate in rates:
             if rate is not None and (not math.isfinite(rate) or rate <= 0):
                 raise bad("tilt_rate", f"tilt rate {rate!r} must be finite and > 0")
@@ -240,7 +242,8 @@ def _matrix3(value, name: str, *, symmetric_positive: bool) -> tuple[tuple[float
     if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
         raise VehicleFileError(
             f"{name} {np.asarray(value).tolist()!r} is not 3 finite numbers (diagonal) or a 3x3 "
-            "list", field=name,
+            "list",
+            field=name,
         )
     if symmetric_positive:
         if not np.allclose(arr, arr.T, atol=1e-12):
@@ -251,8 +254,9 @@ def _matrix3(value, name: str, *, symmetric_positive: bool) -> tuple[tuple[float
                 field=name,
             )
     elif np.any(np.diag(arr) < 0):
-        raise VehicleFileError(f"{name} has a negative diagonal entry; give values >= 0",
-                               field=name)
+        raise VehicleFileError(
+            f"{name} has a negative diagonal entry; give values >= 0", field=name
+        )
     return tuple(tuple(float(v) for v in row) for row in arr)
 
 
@@ -294,32 +298,43 @@ class Vehicle:
 
     def __post_init__(self) -> None:
         mass = self.mass
-        if isinstance(mass, bool) or not isinstance(mass, int | float) or not math.isfinite(mass) \
-                or mass <= 0:
-            raise VehicleFileError(f"mass {mass!r} must be a finite number of kg > 0; e.g. "
-                                   "mass = 2.0", field="mass")
+        if (
+            isinstance(mass, bool)
+            or not isinstance(mass, int | float)
+            or not math.isfinite(mass)
+            or mass <= 0
+        ):
+            raise VehicleFileError(
+                f"mass {mass!r} must be a finite number of kg > 0; e.g. mass = 2.0", field="mass"
+            )
         object.__setattr__(self, "mass", float(mass))
         g = self.gravity
         if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or g <= 0:
-            raise VehicleFileError(f"gravity {g!r} must be a finite number of m/s^2 > 0",
-                                   field="gravity")
+            raise VehicleFileError(
+                f"gravity {g!r} must be a finite number of m/s^2 > 0", field="gravity"
+            )
         object.__setattr__(self, "gravity", float(g))
-        object.__setattr__(self, "inertia", _matrix3(self.inertia, "inertia",
-                                                     symmetric_positive=True))
+        object.__setattr__(
+            self, "inertia", _matrix3(self.inertia, "inertia", symmetric_positive=True)
+        )
         if self.body_drag is not None:
-            object.__setattr__(self, "body_drag", _matrix3(self.body_drag, "body_drag",
-                                                           symmetric_positive=False))
+            object.__setattr__(
+                self, "body_drag", _matrix3(self.body_drag, "body_drag", symmetric_positive=False)
+            )
         rotors = tuple(self.rotors)
         if not rotors and not self.failed:
-            raise VehicleFileError("the vehicle has no rotors; add a [ring] or [[rotor]] entries",
-                                   field="rotor")
+            raise VehicleFileError(
+                "the vehicle has no rotors; add a [ring] or [[rotor]] entries", field="rotor"
+            )
         seen: set[int] = set()
         for rotor in rotors:
             if not isinstance(rotor, Rotor):
                 raise VehicleFileError(f"{rotor!r} is not a Rotor", field="rotors")
             if rotor.id in seen:
-                raise VehicleFileError(f"rotor id {rotor.id} appears twice; give each rotor its own "
-                                       "id", field=f"rotor {rotor.id}.id")
+                raise VehicleFileError(
+                    f"rotor id {rotor.id} appears twice; give each rotor its own id",
+                    field=f"rotor {rotor.id}.id",
+                )
             seen.add(rotor.id)
         object.__setattr__(self, "rotors", rotors)
         object.__setattr__(self, "failed", frozenset(int(i) for i in self.failed))
@@ -361,8 +376,9 @@ class Vehicle:
                 raise RotorIdError(f"rotor {rotor_id} of {self.name} has already failed")
             self.index(rotor_id)
         if len(ids) >= self.n:
-            raise RotorIdError(f"failing rotors {sorted(ids)} leaves {self.name} with no rotor; "
-                               "fail fewer rotors")
+            raise RotorIdError(
+                f"failing rotors {sorted(ids)} leaves {self.name} with no rotor; fail fewer rotors"
+            )
         rotors = tuple(r for r in self.rotors if r.id not in ids)
         return replace(self, rotors=rotors, failed=self.failed | ids)
 

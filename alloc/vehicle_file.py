@@ -19,11 +19,32 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-TOP_KEYS = {"name", "mass", "gravity", "inertia", "body_drag", "description", "rotor_defaults",
-            "ring", "rotor"}
-DEFAULT_KEYS = {"thrust", "speed", "hover", "hover_margin", "drag_to_thrust", "k_f",
-                "rotor_inertia", "reversible", "thrust_rate", "tilt_axes", "tilt_range",
-                "tilt_rate", "spin"}
+TOP_KEYS = {
+    "name",
+    "mass",
+    "gravity",
+    "inertia",
+    "body_drag",
+    "description",
+    "rotor_defaults",
+    "ring",
+    "rotor",
+}
+DEFAULT_KEYS = {
+    "thrust",
+    "speed",
+    "hover",
+    "hover_margin",
+    "drag_to_thrust",
+    "k_f",
+    "rotor_inertia",
+    "reversible",
+    "thrust_rate",
+    "tilt_axes",
+    "tilt_range",
+    "tilt_rate",
+    "spin",
+}
 RING_KEYS = {"count", "radius", "phase", "height", "alpha", "alpha_alternates", "beta", "spin"}
 ROTOR_KEYS = DEFAULT_KEYS | {"id", "position", "axis", "alpha", "beta"}
 SPIN_WORDS = {"cw": 1, "ccw": -1, 1: 1, -1: -1}
@@ -42,11 +63,14 @@ class _Reader:
         for key in table:
             if key not in allowed:
                 hint = _closest(key, allowed)
-                fix = f"did you mean {hint!r}?" if hint else f"allowed: {', '.join(sorted(allowed))}"
+                fix = (
+                    f"did you mean {hint!r}?" if hint else f"allowed: {', '.join(sorted(allowed))}"
+                )
                 raise self.error(f"{where}{key}", f"unknown key {key!r}; {fix}")
 
-    def number(self, value: Any, fieldname: str, *, positive: bool = False,
-               nonnegative: bool = False) -> float:
+    def number(
+        self, value: Any, fieldname: str, *, positive: bool = False, nonnegative: bool = False
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(fieldname, f"{value!r} is not a number")
         value = float(value)
@@ -114,12 +138,15 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
     if "hover_margin" in table:
         margin = rd.number(table["hover_margin"], f"{where}hover_margin", nonnegative=True)
         if margin >= 0.5:
-            raise rd.error(f"{where}hover_margin", f"{margin} leaves no hover range; give a "
-                           "fraction in [0, 0.5), e.g. 0.05")
+            raise rd.error(
+                f"{where}hover_margin",
+                f"{margin} leaves no hover range; give a fraction in [0, 0.5), e.g. 0.05",
+            )
         out["hover_margin"] = margin
     if "drag_to_thrust" in table:
-        out["drag_to_thrust"] = rd.number(table["drag_to_thrust"], f"{where}drag_to_thrust",
-                                          nonnegative=True)
+        out["drag_to_thrust"] = rd.number(
+            table["drag_to_thrust"], f"{where}drag_to_thrust", nonnegative=True
+        )
     for key in ("k_f", "rotor_inertia", "thrust_rate"):
         if key in table:
             out[key] = rd.number(table[key], f"{where}{key}", positive=True)
@@ -135,8 +162,9 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
             raise rd.error(f"{where}tilt_axes", f"{axes!r} is not a list of 'radial'/'tangential'")
         for a in axes:
             if a not in ("radial", "tangential"):
-                raise rd.error(f"{where}tilt_axes", f"tilt axis {a!r} is unknown; use 'radial' or"
-                               " 'tangential'")
+                raise rd.error(
+                    f"{where}tilt_axes", f"tilt axis {a!r} is unknown; use 'radial' or 'tangential'"
+                )
         out["tilt_axes"] = tuple(axes)
     if "tilt_range" in table:
         value = table["tilt_range"]
@@ -148,13 +176,15 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
     if "tilt_rate" in table:
         value = table["tilt_rate"]
         rates = value if isinstance(value, list) else [value]
-        out["tilt_rate"] = [math.radians(rd.number(v, f"{where}tilt_rate", positive=True))
-                            for v in rates]
+        out["tilt_rate"] = [
+            math.radians(rd.number(v, f"{where}tilt_rate", positive=True)) for v in rates
+        ]
     return out
 
 
-def _make_rotor(rd: _Reader, rotor_id: int, position, axis, props: dict[str, Any],
-                where: str) -> Rotor:
+def _make_rotor(
+    rd: _Reader, rotor_id: int, position, axis, props: dict[str, Any], where: str
+) -> Rotor:
     """Resolve thrust/speed, hover margin and tilt defaults into a :class:`Rotor`."""
     k_f = props.get("k_f")
     if "thrust" in props:
@@ -164,8 +194,10 @@ def _make_rotor(rd: _Reader, rotor_id: int, position, axis, props: dict[str, Any
             raise rd.error(f"{where}k_f", "speed bounds need k_f (N s^2/rad^2) to give thrust")
         thrust = tuple(k_f * w * abs(w) for w in props["speed"])
     else:
-        raise rd.error(f"{where}thrust", "no thrust bounds; give thrust = [min, max] in N "
-                       "(here or in [rotor_defaults])")
+        raise rd.error(
+            f"{where}thrust",
+            "no thrust bounds; give thrust = [min, max] in N (here or in [rotor_defaults])",
+        )
     if "hover" in props:
         hover = props["hover"]
     else:
@@ -173,8 +205,11 @@ def _make_rotor(rd: _Reader, rotor_id: int, position, axis, props: dict[str, Any
         width = thrust[1] - thrust[0]
         hover = (thrust[0] + margin * width, thrust[1] - margin * width)
     if "drag_to_thrust" not in props:
-        raise rd.error(f"{where}drag_to_thrust", "no drag_to_thrust (m); give it here or in "
-                       "[rotor_defaults], e.g. drag_to_thrust = 0.016")
+        raise rd.error(
+            f"{where}drag_to_thrust",
+            "no drag_to_thrust (m); give it here or in "
+            "[rotor_defaults], e.g. drag_to_thrust = 0.016",
+        )
     if "spin" not in props:
         raise rd.error(f"{where}spin", "no spin; give spin = 'cw' or 'ccw' (or 1 / -1)")
     axes = props.get("tilt_axes", ())
@@ -186,20 +221,36 @@ def _make_rotor(rd: _Reader, rotor_id: int, position, axis, props: dict[str, Any
         if len(rates) == 1:
             rates = rates * len(axes)
         if ranges and len(ranges) != len(axes):
-            raise rd.error(f"{where}tilt_range", f"{len(ranges)} ranges for {len(axes)} tilt axes;"
-                           " give one range, or one per axis")
+            raise rd.error(
+                f"{where}tilt_range",
+                f"{len(ranges)} ranges for {len(axes)} tilt axes; give one range, or one per axis",
+            )
         if rates and len(rates) != len(axes):
-            raise rd.error(f"{where}tilt_rate", f"{len(rates)} rates for {len(axes)} tilt axes; "
-                           "give one rate, or one per axis")
+            raise rd.error(
+                f"{where}tilt_rate",
+                f"{len(rates)} rates for {len(axes)} tilt axes; give one rate, or one per axis",
+            )
     elif ranges or rates:
-        raise rd.error(f"{where}tilt_range", "tilt_range/tilt_rate given without tilt_axes; add "
-                       "tilt_axes = ['radial'] (or 'tangential')")
+        raise rd.error(
+            f"{where}tilt_range",
+            "tilt_range/tilt_rate given without tilt_axes; add "
+            "tilt_axes = ['radial'] (or 'tangential')",
+        )
     try:
         return Rotor(
-            id=rotor_id, position=position, axis=axis, spin=props["spin"],
-            drag_to_thrust=props["drag_to_thrust"], thrust=thrust, hover=hover, k_f=k_f,
-            rotor_inertia=props.get("rotor_inertia"), reversible=props.get("reversible", False),
-            tilt_axes=tuple(axes), tilt_range=tuple(ranges), tilt_rate=tuple(rates),
+            id=rotor_id,
+            position=position,
+            axis=axis,
+            spin=props["spin"],
+            drag_to_thrust=props["drag_to_thrust"],
+            thrust=thrust,
+            hover=hover,
+            k_f=k_f,
+            rotor_inertia=props.get("rotor_inertia"),
+            reversible=props.get("reversible", False),
+            tilt_axes=tuple(axes),
+            tilt_range=tuple(ranges),
+            tilt_rate=tuple(rates),
             thrust_rate=props.get("thrust_rate"),
         )
     except VehicleFileError as exc:
@@ -242,8 +293,9 @@ def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Roto
     return rotors
 
 
-def _explicit_rotor(rd: _Reader, table: Any, k: int, defaults: dict[str, Any],
-                    ring: dict[int, Rotor]) -> Rotor:
+def _explicit_rotor(
+    rd: _Reader, table: Any, k: int, defaults: dict[str, Any], ring: dict[int, Rotor]
+) -> Rotor:
     where = f"rotor[{k}]."
     if not isinstance(table, dict):
         raise rd.error(f"rotor[{k}]", "each [[rotor]] must be a table")
@@ -287,8 +339,9 @@ def _explicit_rotor(rd: _Reader, table: Any, k: int, defaults: dict[str, Any],
     return _make_rotor(rd, rotor_id, position, axis, props, where)
 
 
-def parse_vehicle(data: dict[str, Any], source: str = "<vehicle>",
-                  overrides: dict[str, Any] | None = None) -> Vehicle:
+def parse_vehicle(
+    data: dict[str, Any], source: str = "<vehicle>", overrides: dict[str, Any] | None = None
+) -> Vehicle:
     """Build a vehicle from a parsed TOML document ``data`` (see DESIGN.md for the keys)."""
     rd = _Reader(source)
     rd.check_keys(data, TOP_KEYS, "")
@@ -298,8 +351,9 @@ def parse_vehicle(data: dict[str, Any], source: str = "<vehicle>",
     mass = rd.number(data["mass"], "mass", positive=True)
     gravity = rd.number(data.get("gravity", 9.81), "gravity", positive=True)
     if "inertia" not in data:
-        raise rd.error("inertia", "no inertia; give inertia = [Jxx, Jyy, Jzz] in kg m^2 or a 3x3 "
-                       "list")
+        raise rd.error(
+            "inertia", "no inertia; give inertia = [Jxx, Jyy, Jzz] in kg m^2 or a 3x3 list"
+        )
     inertia = rd.matrix3(data["inertia"], "inertia")
     body_drag = rd.matrix3(data["body_drag"], "body_drag") if "body_drag" in data else None
     name = data.get("name", Path(source).stem)
@@ -327,8 +381,10 @@ def parse_vehicle(data: dict[str, Any], source: str = "<vehicle>",
     for k, table in enumerate(explicit):
         rotor = _explicit_rotor(rd, table, k, defaults, ring_by_id)
         if rotor.id in seen:
-            raise rd.error(f"rotor {rotor.id}.id", f"rotor id {rotor.id} appears twice; give each "
-                           "[[rotor]] its own id")
+            raise rd.error(
+                f"rotor {rotor.id}.id",
+                f"rotor id {rotor.id} appears twice; give each [[rotor]] its own id",
+            )
         seen.add(rotor.id)
         if rotor.id in ring_by_id:
             rotors[[r.id for r in rotors].index(rotor.id)] = rotor
@@ -337,9 +393,16 @@ def parse_vehicle(data: dict[str, Any], source: str = "<vehicle>",
     if not rotors:
         raise rd.error("ring", "the vehicle has no rotors; add a [ring] or [[rotor]] tables")
     try:
-        return Vehicle(name=name, mass=mass, inertia=inertia, rotors=tuple(rotors),
-                       gravity=gravity, body_drag=body_drag, description=description,
-                       source=source)
+        return Vehicle(
+            name=name,
+            mass=mass,
+            inertia=inertia,
+            rotors=tuple(rotors),
+            gravity=gravity,
+            body_drag=body_drag,
+            description=description,
+            source=source,
+        )
     except VehicleFileError as exc:
         raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
 
@@ -350,11 +413,13 @@ def read_vehicle_file(path: str | Path, overrides: dict[str, Any] | None = None)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise VehicleFileError(f"cannot read the file ({exc.__class__.__name__}: {exc})",
-                               source=str(path)) from None
+        raise VehicleFileError(
+            f"cannot read the file ({exc.__class__.__name__}: {exc})", source=str(path)
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise VehicleFileError(f"TOML syntax error: {exc}; fix the file's syntax",
-                               source=str(path)) from None
+        raise VehicleFileError(
+            f"TOML syntax error: {exc}; fix the file's syntax", source=str(path)
+        ) from None
     return parse_vehicle(data, str(path), overrides)

@@ -9,15 +9,26 @@ from hoverkit.alloc import OptionError, RotorIdError, Vehicle, load_vehicle
 
 def add_vehicle_arguments(parser: argparse.ArgumentParser, *, failed: bool = True) -> None:
     """``VEHICLE`` (file or bundled name), ``--mass``/``--inertia`` for PX4 files, ``--failed``."""
-    parser.add_argument("vehicle", metavar="VEHICLE",
-                        help="a vehicle TOML file, a PX4 airframe/.params file or a bundled name")
-    parser.add_argument("--mass", type=float, metavar="KG",
-                        help="vehicle mass in kg (required for PX4 files; overrides a TOML file)")
-    parser.add_argument("--inertia", metavar="JXX,JYY,JZZ",
-                        help="diagonal inertia in kg m^2 (optional for PX4 files)")
+    parser.add_argument(
+        "vehicle",
+        metavar="VEHICLE",
+        help="a vehicle TOML file, a PX4 airframe/.params file or a bundled name",
+    )
+    parser.add_argument(
+        "--mass",
+        type=float,
+        metavar="KG",
+        help="vehicle mass in kg (required for PX4 files; overrides a TOML file)",
+    )
+    parser.add_argument(
+        "--inertia",
+        metavar="JXX,JYY,JZZ",
+        help="diagonal inertia in kg m^2 (optional for PX4 files)",
+    )
     if failed:
-        parser.add_argument("--failed", metavar="IDS", default="",
-                            help="failed rotor ids, e.g. 3 or 3,6")
+        parser.add_argument(
+            "--failed", metavar="IDS", default="", help="failed rotor ids, e.g. 3 or 3,6"
+        )
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
@@ -28,8 +39,10 @@ def parse_ids(text: str, option: str = "--failed") -> list[int]:
         try:
             ids.append(int(item))
         except ValueError:
-            raise RotorIdError(f"{option} {text!r}: {item!r} is not a rotor id; give integer ids "
-                               "separated by commas, e.g. 3,6") from None
+            raise RotorIdError(
+                f"{option} {text!r}: {item!r} is not a rotor id; give integer ids "
+                "separated by commas, e.g. 3,6"
+            ) from None
     if len(set(ids)) != len(ids):
         raise RotorIdError(f"{option} {text!r} names a rotor twice; list each id once")
     return ids

@@ -63,8 +63,10 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, digits: int =
     widths = [max([len(h)] + [len(r[k]) for r in cells]) for k, h in enumerate(header)]
 
     def line(row: Sequence[str]) -> str:
-        return "  ".join(c.rjust(w) if num else c.ljust(w)
-                         for c, w, num in zip(row, widths, numeric, strict=True)).rstrip()
+        return "  ".join(
+            c.rjust(w) if num else c.ljust(w)
+            for c, w, num in zip(row, widths, numeric, strict=True)
+        ).rstrip()
 
     out = [line(list(header)), line(["-" * w for w in widths])]
     out += [line(r) for r in cells]

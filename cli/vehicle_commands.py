@@ -28,8 +28,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("export", help="the vehicle as PX4 CA_ROTOR parameters")
     add_vehicle_arguments(p, failed=False)
-    p.add_argument("--px4", action="store_true", required=True,
-                   help="write PX4 airframe parameters (the only format for now)")
+    p.add_argument(
+        "--px4",
+        action="store_true",
+        required=True,
+        help="write PX4 airframe parameters (the only format for now)",
+    )
     p.add_argument("--out", metavar="FILE", help="write to FILE instead of stdout")
     p.set_defaults(run=run_export)
 
@@ -38,12 +42,22 @@ def run_list(args: argparse.Namespace) -> int:
     names = bundled_vehicles()
     vehicles = [load_vehicle(name) for name in names]
     if args.json:
-        print_json({"vehicles": [
-            {"name": v.name, "rotors": v.n, "mass_kg": v.mass, "tiltable": v.tiltable,
-             "description": v.description} for v in vehicles]})
+        print_json(
+            {
+                "vehicles": [
+                    {
+                        "name": v.name,
+                        "rotors": v.n,
+                        "mass_kg": v.mass,
+                        "tiltable": v.tiltable,
+                        "description": v.description,
+                    }
+                    for v in vehicles
+                ]
+            }
+        )
         return 0
-    rows = [(v.name, v.n, v.mass, "yes" if v.tiltable else "no", v.description)
-            for v in vehicles]
+    rows = [(v.name, v.n, v.mass, "yes" if v.tiltable else "no", v.description) for v in vehicles]
     print(table(["vehicle", "rotors", "mass kg", "tilt", "source"], rows))
     return 0
 
@@ -51,12 +65,19 @@ def run_list(args: argparse.Namespace) -> int:
 def rotor_record(rotor) -> dict:
     """A rotor as a JSON-ready dict (SI units, angles in degrees where named ``_deg``)."""
     return {
-        "id": rotor.id, "position_m": list(rotor.position), "axis": list(rotor.axis),
-        "alpha_deg": math.degrees(rotor.alpha), "beta_deg": math.degrees(rotor.beta),
-        "spin": rotor.spin, "drag_to_thrust_m": rotor.drag_to_thrust,
-        "thrust_n": list(rotor.thrust), "hover_n": list(rotor.hover),
+        "id": rotor.id,
+        "position_m": list(rotor.position),
+        "axis": list(rotor.axis),
+        "alpha_deg": math.degrees(rotor.alpha),
+        "beta_deg": math.degrees(rotor.beta),
+        "spin": rotor.spin,
+        "drag_to_thrust_m": rotor.drag_to_thrust,
+        "thrust_n": list(rotor.thrust),
+        "hover_n": list(rotor.hover),
         "speed_rad_s": list(rotor.speed_bounds) if rotor.speed_bounds else None,
-        "k_f": rotor.k_f, "rotor_inertia": rotor.rotor_inertia, "reversible": rotor.reversible,
+        "k_f": rotor.k_f,
+        "rotor_inertia": rotor.rotor_inertia,
+        "reversible": rotor.reversible,
         "tilt_axes": list(rotor.tilt_axes),
         "tilt_range_deg": [[math.degrees(a), math.degrees(b)] for a, b in rotor.tilt_range],
         "tilt_rate_deg_s": [None if r is None else math.degrees(r) for r in rotor.tilt_rate],
@@ -66,34 +87,65 @@ def rotor_record(rotor) -> dict:
 def run_show(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     if args.json:
-        print_json({"vehicle": v.name, "source": v.source, "description": v.description,
-                    "mass_kg": v.mass, "gravity": v.gravity, "inertia": v.inertia,
-                    "body_drag": v.body_drag, "failed": sorted(v.failed), "ids": list(v.ids),
-                    "rotors": [rotor_record(r) for r in v.rotors]})
+        print_json(
+            {
+                "vehicle": v.name,
+                "source": v.source,
+                "description": v.description,
+                "mass_kg": v.mass,
+                "gravity": v.gravity,
+                "inertia": v.inertia,
+                "body_drag": v.body_drag,
+                "failed": sorted(v.failed),
+                "ids": list(v.ids),
+                "rotors": [rotor_record(r) for r in v.rotors],
+            }
+        )
         return 0
-    lines = [f"{v.name}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
-             f"  from {v.source}" + (f" -- {v.description}" if v.description else "")]
+    lines = [
+        f"{v.name}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
+        f"  from {v.source}" + (f" -- {v.description}" if v.description else ""),
+    ]
     if v.failed:
         lines.append(f"  failed rotors: {','.join(map(str, sorted(v.failed)))}")
     lines.append(f"  inertia diag {[round(v.inertia[k][k], 6) for k in range(3)]} kg m^2")
     print("\n".join(lines) + "\n")
     rows = []
     for r in v.rotors:
-        rows.append((r.id, ", ".join(f"{c:.3f}" for c in r.position),
-                     ", ".join(f"{c:.3f}" for c in r.axis), math.degrees(r.alpha),
-                     math.degrees(r.beta), "cw" if r.spin > 0 else "ccw",
-                     f"{r.thrust[0]:g}..{r.thrust[1]:g}", f"{r.hover[0]:.3g}..{r.hover[1]:.3g}",
-                     "/".join(r.tilt_axes) or "-"))
-    print(table(["id", "position m", "axis", "alpha deg", "beta deg", "spin", "U N", "H N",
-                 "tilt"], rows))
+        rows.append(
+            (
+                r.id,
+                ", ".join(f"{c:.3f}" for c in r.position),
+                ", ".join(f"{c:.3f}" for c in r.axis),
+                math.degrees(r.alpha),
+                math.degrees(r.beta),
+                "cw" if r.spin > 0 else "ccw",
+                f"{r.thrust[0]:g}..{r.thrust[1]:g}",
+                f"{r.hover[0]:.3g}..{r.hover[1]:.3g}",
+                "/".join(r.tilt_axes) or "-",
+            )
+        )
+    print(
+        table(
+            ["id", "position m", "axis", "alpha deg", "beta deg", "spin", "U N", "H N", "tilt"],
+            rows,
+        )
+    )
     return 0
 
 
 def run_matrix(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     if args.json:
-        print_json({"vehicle": v.name, "failed": sorted(v.failed), "ids": list(v.ids),
-                    "force": v.force_matrix, "moment": v.moment_matrix})
+        print_json(
+            {
+                "vehicle": v.name,
+                "failed": sorted(v.failed),
+                "ids": list(v.ids),
+                "force": v.force_matrix,
+                "moment": v.moment_matrix,
+            }
+        )
         return 0
     header = ["row"] + [f"id {i}" for i in v.ids]
     names = ["fx", "fy", "fz", "mx", "my", "mz"]
