@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import VehicleFileError
-from .vehicle import Rotor, Vehicle
+from .vehicle import MAX_ROTORS, Rotor, Vehicle
 
 FRD_TO_FLU = np.diag([1.0, -1.0, -1.0])
 PX4_DEFAULTS = {
@@ -95,9 +95,9 @@ def vehicle_from_px4(
             field="CA_ROTOR_COUNT",
         )
     count = params["CA_ROTOR_COUNT"]
-    if not math.isfinite(count) or count != int(count) or count < 1:
+    if not math.isfinite(count) or count != int(count) or not 1 <= count <= MAX_ROTORS:
         raise VehicleFileError(
-            f"CA_ROTOR_COUNT {count!r} must be a positive integer",
+            f"CA_ROTOR_COUNT {count!r} must be an integer from 1 to {MAX_ROTORS}",
             source=source,
             field="CA_ROTOR_COUNT",
         )

@@ -21,6 +21,7 @@ from .errors import RotorIdError, VehicleFileError
 
 TILT_AXES = ("radial", "tangential")
 UNLIMITED_TILT = (-math.pi, math.pi)
+MAX_ROTORS = 1000  # a file asking for more is a typo (count = 1e9), not a vehicle
 
 
 def rot_x(angle: float) -> np.ndarray:
@@ -126,7 +127,7 @@ class Rotor:
             if len(vec) != 3 or not _finite(vec):
                 raise bad(name, f"{name} {vec!r} is not 3 finite numbers; give [x, y, z]")
             object.__setattr__(self, name, vec)
-        norm = math.sqrt(sum(v * v for v in self.axis))
+        norm = math.hypot(*self.axis)  # no overflow for huge components
         if norm < 1e-9:
             raise bad("axis", f"axis {self.axis!r} has zero length; give a nonzero direction")
         object.__setattr__(self, "axis", tuple(v / norm for v in self.axis))
@@ -137,6 +138,14 @@ class Rotor:
         if not math.isfinite(c) or c < 0:
             raise bad("drag_to_thrust", f"drag_to_thrust {c!r} m must be finite and >= 0")
         object.__setattr__(self, "drag_to_thrust", c)
+        with np.errstate(over="ignore", invalid="ignore"):
+            column_finite = bool(np.all(np.isfinite(self.moment_column)))
+        if not column_finite:
+            raise bad(
+                "position",
+                f"position {list(self.position)} m and drag_to_thrust {c} m overflow the "
+                "moment column p x z + s c z; give realistic sizes",
+            )
         for name in ("thrust", "hover"):
             lo_hi = tuple(float(v) for v in getattr(self, name))
             if len(lo_hi) != 2 or not _finite(lo_hi):

@@ -7,12 +7,13 @@ errors.  Angles in files are degrees, everything else SI; the returned vehicle i
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
 from .errors import VehicleFileError
-from .vehicle import Rotor, Vehicle, tilted_axis
+from .vehicle import MAX_ROTORS, Rotor, Vehicle, tilted_axis
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -105,7 +106,7 @@ class _Reader:
 
     def spin(self, value: Any, fieldname: str) -> int:
         key = value.lower() if isinstance(value, str) else value
-        if isinstance(key, bool) or key not in SPIN_WORDS:
+        if isinstance(key, bool) or not isinstance(key, str | int | float) or key not in SPIN_WORDS:
             raise self.error(fieldname, f"spin {value!r} is unknown; use 'cw', 'ccw', 1 or -1")
         return SPIN_WORDS[key]
 
@@ -265,6 +266,10 @@ def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Roto
     count = rd.integer(ring["count"], "ring.count")
     if count < 1:
         raise rd.error("ring.count", f"count {count} leaves the ring empty; give count >= 1")
+    if count > MAX_ROTORS:
+        raise rd.error(
+            "ring.count", f"count {count} is more than {MAX_ROTORS} rotors; give a real count"
+        )
     if "radius" not in ring:
         raise rd.error("ring.radius", "a ring needs radius = arm length in m")
     radius = rd.number(ring["radius"], "ring.radius", positive=True)
@@ -273,7 +278,12 @@ def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Roto
     alpha = math.radians(rd.number(ring.get("alpha", 0.0), "ring.alpha"))
     beta = math.radians(rd.number(ring.get("beta", 0.0), "ring.beta"))
     alternates = rd.boolean(ring.get("alpha_alternates", True), "ring.alpha_alternates")
-    spin = ring.get("spin", "alternate")
+    if "spin" in ring:
+        spin = ring["spin"]
+    elif "spin" in defaults:  # [rotor_defaults] spin applies to the ring unless it says otherwise
+        spin = defaults["spin"]
+    else:
+        spin = "alternate"
     if spin == "alternate":
         spins = [1 if k % 2 == 0 else -1 for k in range(count)]
     elif isinstance(spin, list):
@@ -296,6 +306,11 @@ def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Roto
 def _explicit_rotor(
     rd: _Reader, table: Any, k: int, defaults: dict[str, Any], ring: dict[int, Rotor]
 ) -> Rotor:
+    """The ``k``-th ``[[rotor]]`` table; one whose ``id`` names a ring rotor starts from it.
+
+    Without ``id`` a rotor is numbered by its position among all rotors (ring rotors first), so
+    it never silently replaces a ring rotor.
+    """
     where = f"rotor[{k}]."
     if not isinstance(table, dict):
         raise rd.error(f"rotor[{k}]", "each [[rotor]] must be a table")
@@ -303,7 +318,7 @@ def _explicit_rotor(
     rotor_id = rd.integer(table["id"], f"{where}id") if "id" in table else None
     base = ring.get(rotor_id) if rotor_id is not None else None
     if rotor_id is None:
-        rotor_id = k + 1
+        rotor_id = len(ring) + k + 1
     where = f"rotor {rotor_id}."
     if "position" in table:
         position = rd.vector(table["position"], f"{where}position", 3)
@@ -315,7 +330,7 @@ def _explicit_rotor(
         raise rd.error(f"{where}axis", "give either axis or alpha/beta, not both")
     if "axis" in table:
         axis = rd.vector(table["axis"], f"{where}axis", 3)
-        if math.sqrt(sum(v * v for v in axis)) < 1e-9:
+        if math.hypot(*axis) < 1e-9:
             raise rd.error(f"{where}axis", f"axis {list(axis)} has zero length; give a direction")
     elif "alpha" in table or "beta" in table:
         gamma = math.atan2(position[1], position[0]) if math.hypot(*position[:2]) > 1e-12 else 0.0
@@ -419,7 +434,10 @@ def read_vehicle_file(path: str | Path, overrides: dict[str, Any] | None = None)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        at = re.search(r"at line (\d+)", str(exc))
         raise VehicleFileError(
-            f"TOML syntax error: {exc}; fix the file's syntax", source=str(path)
+            f"TOML syntax error: {exc}; fix the file's syntax",
+            source=str(path),
+            field=f"line {at.group(1)}" if at else None,
         ) from None
     return parse_vehicle(data, str(path), overrides)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hoverkit.alloc import OptionError
 
 
 def jsonable(value: Any) -> Any:
@@ -89,15 +90,30 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, digi
 
 
 def write_atomically(path: str | Path, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file, so nothing is left half-written."""
+    """Write ``data`` to ``path`` through a temporary file, so nothing is left half-written.
+
+    An unwritable ``path`` (missing folder, no permission, a directory) raises
+    :class:`~hoverkit.alloc.OptionError`, which the command line reports as bad input (exit 2).
+    """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OptionError(
+            f"cannot write {path}: {exc.strerror or exc}; give a path in an "
+            "existing, writable folder"
+        ) from None
     try:
         with os.fdopen(fd, mode) as handle:
             handle.write(data)
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OptionError(
+            f"cannot write {path}: {exc.strerror or exc}; give a writable file path"
+        ) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
