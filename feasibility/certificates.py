@@ -1,0 +1,92 @@
+"""Evidence for a verdict, checked after solving.
+
+A hover witness is re-checked against the bounds, ``F2 u = 0`` and ``|F1 u| = m g``; an empty
+zero-moment input polytope carries a Farkas certificate ``y`` that is checked here:
+
+    no u with F2 u = 0, lo <= u <= hi   <=>   exists y:  sum_i min(c_i lo_i, c_i hi_i) > 0,
+                                                         c = F2^T y
+
+(``y^T F2 u`` would be positive for every ``u`` in the box, so it cannot be 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lp import LinearProgram, solve_lp
+
+#: Absolute tolerances of the witness check: thrust [N], moment [N m], force norm [N].
+BOUND_TOL = 1e-7
+MOMENT_TOL = 1e-7
+FORCE_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class WitnessCheck:
+    """Residuals of a hover witness; ``passed`` when all are within the stated tolerances."""
+
+    bound_violation_n: float
+    moment_residual_nm: float
+    force_error_n: float
+    passed: bool
+
+    def to_dict(self) -> dict:
+        return {
+            "bound_violation_n": self.bound_violation_n,
+            "moment_residual_nm": self.moment_residual_nm,
+            "force_error_n": self.force_error_n,
+            "passed": self.passed,
+            "tolerance": {"bound_n": BOUND_TOL, "moment_nm": MOMENT_TOL, "force_n": FORCE_TOL},
+        }
+
+
+def check_witness(
+    u: np.ndarray,
+    force: np.ndarray,
+    moment: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    weight: float,
+) -> WitnessCheck:
+    """Check ``lower <= u <= upper``, ``|F2 u| ~ 0`` and ``|F1 u| ~ weight``."""
+    violation = float(max(np.max(lower - u, initial=0.0), np.max(u - upper, initial=0.0), 0.0))
+    residual = float(np.linalg.norm(moment @ u))
+    error = float(abs(np.linalg.norm(force @ u) - weight))
+    passed = violation <= BOUND_TOL and residual <= MOMENT_TOL and error <= FORCE_TOL
+    return WitnessCheck(violation, residual, error, passed)
+
+
+def build_farkas_lp(moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> LinearProgram:
+    """LP ``max sum z  s.t.  z_i <= c_i lo_i, z_i <= c_i hi_i, c = F2^T y, -1 <= y <= 1``.
+
+    Variables ``x = (y (3), z (n))``; a positive optimum is a Farkas certificate that no
+    zero-moment input lies in the box.
+    """
+    m, n = moment.shape
+    c = np.concatenate([np.zeros(m), -np.ones(n)])
+    a_lo = np.hstack([-(moment.T * lower[:, None]), np.eye(n)])  # z - lo * (F2^T y) <= 0
+    a_hi = np.hstack([-(moment.T * upper[:, None]), np.eye(n)])
+    lb = np.concatenate([-np.ones(m), np.full(n, -np.inf)])
+    ub = np.concatenate([np.ones(m), np.full(n, np.inf)])
+    return LinearProgram(c=c, A_ub=np.vstack([a_lo, a_hi]), b_ub=np.zeros(2 * n), lb=lb, ub=ub)
+
+
+def farkas_value(y: np.ndarray, moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """``sum_i min(c_i lo_i, c_i hi_i)`` with ``c = F2^T y``: > 0 proves infeasibility."""
+    c = moment.T @ y
+    return float(np.sum(np.minimum(c * lower, c * upper)))
+
+
+def farkas_certificate(
+    moment: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, solver: str = "highs"
+) -> np.ndarray | None:
+    """A checked Farkas certificate ``y`` for ``{F2 u = 0, lower <= u <= upper} = {}``, or
+    ``None`` when the LP finds none (the set is not empty, or the solver could not tell)."""
+    sol = solve_lp(build_farkas_lp(moment, lower, upper), solver=solver)
+    if sol.status != "optimal":
+        return None
+    y = sol.x[: moment.shape[0]]
+    scale = max(1.0, float(np.max(np.abs(lower))), float(np.max(np.abs(upper))))
+    return y if farkas_value(y, moment, lower, upper) > 1e-9 * scale else None

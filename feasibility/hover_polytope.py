@@ -1,0 +1,365 @@
+"""The zero-moment input polytope and the exact max-margin static hover.
+
+For a constant set ``C`` (Michieletto et al. Sec. III) and a margin ``t`` [N], the inputs that
+produce zero moment are the polytope
+
+    P(t) = { u : F2 u = 0,  lo_i + s_i t <= u_i <= hi_i - s_i t }
+
+with ``[lo_i, hi_i] = H_i, s_i = 1`` for a controlled rotor and ``[lo_i, hi_i] = U_i, s_i = 0`` for
+a rotor of ``C``.  The attitude is free, so a hover with margin ``t`` exists iff some ``u`` in
+``P(t)`` has ``|F1 u| = m g``.  ``P(t)`` is convex (so connected), hence iff
+
+    max_{u in P(t)} |F1 u| >= m g   and   min_{u in P(t)} |F1 u| <= m g.
+
+The maximum of the convex ``|F1 u|`` is attained at a vertex.  A vertex is a basic solution:
+``r = rank F2`` basic rotors ``B`` with ``F2_B`` invertible, the others at a bound, so it is
+affine in ``t``, ``u(t) = u0 + t u1``, valid on an interval of ``t``.  Enumerating every basis and
+bound pattern therefore gives the largest ``t`` with ``max |F1 u| >= m g`` exactly: per vertex a
+scalar quadratic in ``t``.  The ``min`` side (all feasible thrust too large, e.g. high lower bounds)
+is checked at that ``t`` and, if it binds, solved as an SOCP.  The cost grows as
+``C(n, 3) 2^(n-3)`` vertices (112 640 for 12 rotors), which is why it is vectorised.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from hoverkit.alloc import Vehicle
+
+RANK_TOL = 1e-9
+FEAS_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class HoverProblem:
+    """Built data of one static-hover problem (a vehicle and a constant set ``C``).
+
+    ``lower + slope t <= u <= upper - slope t``; ``slope`` is 1 for controlled rotors, 0 for the
+    constant ones.  ``t`` ranges over ``[t_min, t_max]``: ``t_min < 0`` lets a report say how far
+    outside ``H`` a hover would need to go while staying in ``U``.
+    """
+
+    ids: tuple[int, ...]
+    constant: tuple[int, ...]
+    force: np.ndarray
+    moment: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    slope: np.ndarray
+    weight: float
+    t_min: float
+    t_max: float
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    @property
+    def controlled(self) -> np.ndarray:
+        """Boolean mask of the controlled rotors."""
+        return self.slope > 0
+
+    def bounds_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Input bounds [N] at margin ``t``."""
+        return self.lower + self.slope * t, self.upper - self.slope * t
+
+
+def build_hover_problem(
+    vehicle: Vehicle,
+    constant: tuple[int, ...] = (),
+    *,
+    bounds: str = "hover",
+    constant_values: dict[int, float] | None = None,
+) -> HoverProblem:
+    """The static-hover problem of ``vehicle`` with rotors ``constant`` held constant in ``U``.
+
+    ``bounds="hover"`` uses ``H`` for the controlled rotors (the static-hover conditions);
+    ``bounds="thrust"`` uses ``U`` for every rotor (what the rotors can do at all).
+    ``constant_values`` pins rotors of ``constant`` at given thrusts [N] instead of letting the
+    optimum choose ``u_j*`` in ``U_j`` (Michieletto et al. Fig. 3).
+    """
+    ids = vehicle.ids
+    is_constant = np.array([i in constant for i in ids])
+    if bounds == "hover":
+        lower = np.where(is_constant, vehicle.lower, vehicle.hover_lower)
+        upper = np.where(is_constant, vehicle.upper, vehicle.hover_upper)
+    else:
+        lower, upper = np.array(vehicle.lower), np.array(vehicle.upper)
+    for rotor_id, value in (constant_values or {}).items():
+        k = vehicle.index(rotor_id)
+        if not is_constant[k]:
+            raise ValueError(f"rotor {rotor_id} is pinned but not in the constant set")
+        lower[k] = upper[k] = value
+    slope = np.where(is_constant, 0.0, 1.0)
+    ctrl = ~is_constant
+    if bounds == "hover" and ctrl.any():
+        room = np.minimum(vehicle.hover_lower - vehicle.lower, vehicle.upper - vehicle.hover_upper)
+        t_min = -float(np.min(room[ctrl]))
+        t_max = float(np.min((upper - lower)[ctrl])) / 2
+    else:
+        t_min = 0.0
+        t_max = float(np.min((upper - lower)[ctrl])) / 2 if ctrl.any() else 0.0
+    return HoverProblem(
+        ids=ids,
+        constant=tuple(sorted(constant)),
+        force=vehicle.force_matrix,
+        moment=vehicle.moment_matrix,
+        lower=lower,
+        upper=upper,
+        slope=slope,
+        weight=vehicle.weight,
+        t_min=min(t_min, 0.0),
+        t_max=t_max,
+    )
+
+
+@lru_cache(maxsize=64)
+def _combinations(n: int, r: int) -> tuple[np.ndarray, np.ndarray]:
+    basic = np.array(list(itertools.combinations(range(n), r)), dtype=np.intp).reshape(-1, r)
+    full = np.arange(n)
+    rest = np.array([np.setdiff1d(full, b) for b in basic], dtype=np.intp).reshape(
+        len(basic), n - r
+    )
+    return basic, rest
+
+
+@lru_cache(maxsize=64)
+def _patterns(k: int) -> np.ndarray:
+    return ((np.arange(2**k)[:, None] >> np.arange(k)) & 1).astype(bool)
+
+
+def row_space(matrix: np.ndarray, tol: float = RANK_TOL) -> np.ndarray:
+    """Orthonormal rows spanning the row space of ``matrix`` (its rank = number of rows)."""
+    if matrix.size == 0:
+        return np.zeros((0, matrix.shape[1]))
+    _, s, vt = np.linalg.svd(matrix)
+    rank = int(np.sum(s > tol * max(1.0, s[0] if len(s) else 0.0)))
+    return vt[:rank]
+
+
+@dataclass(frozen=True)
+class VertexFamily:
+    """Every vertex of ``P(t)`` as ``u(t) = u0 + t u1`` for ``t`` in ``[t_from, t_to]``.
+
+    Rows are vertices (with repeats at degenerate vertices); ``f0 = F1 u0`` and ``f1 = F1 u1``.
+    """
+
+    u0: np.ndarray
+    u1: np.ndarray
+    f0: np.ndarray
+    f1: np.ndarray
+    t_from: np.ndarray
+    t_to: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t_from)
+
+    def valid_at(self, t: float) -> np.ndarray:
+        return (self.t_from <= t + 1e-12) & (t <= self.t_to + 1e-12)
+
+
+def enumerate_vertices(problem: HoverProblem) -> VertexFamily:
+    """All basic solutions of ``P(t)`` with their ``t``-intervals (vectorised over bases and
+    bound patterns)."""
+    n = problem.n
+    reduced = row_space(problem.moment)
+    r = len(reduced)
+    t_lo_dom, t_hi_dom = problem.t_min, problem.t_max
+    if r == 0:  # no moment constraint: the box vertices
+        basic = np.zeros((1, 0), dtype=np.intp)
+        rest = np.arange(n)[None, :]
+        mats = np.zeros((1, 0, n))
+    else:
+        basic, rest = _combinations(n, r)
+        sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
+        keep = np.abs(np.linalg.det(sub)) > RANK_TOL
+        basic, rest, sub = basic[keep], rest[keep], sub[keep]
+        rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
+        mats = np.linalg.solve(sub, rhs)  # u_B = -M u_N
+    k = n - r
+    pats = _patterns(k)  # (P, k)
+    lo_n, hi_n, s_n = problem.lower[rest], problem.upper[rest], problem.slope[rest]
+    base_n = np.where(pats[:, None, :], hi_n[None], lo_n[None])  # (P, nb, k)
+    slope_n = np.where(pats[:, None, :], -s_n[None], s_n[None])
+    ub0 = -np.einsum("bik,pbk->pbi", mats, base_n)
+    ub1 = -np.einsum("bik,pbk->pbi", mats, slope_n)
+    lo_b, hi_b, s_b = problem.lower[basic], problem.upper[basic], problem.slope[basic]
+    # alpha + beta t >= 0 for each basic variable's two bounds
+    alpha = np.concatenate([ub0 - lo_b[None], hi_b[None] - ub0], axis=2)
+    beta = np.concatenate([ub1 - s_b[None], -s_b[None] - ub1], axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = -alpha / beta
+    pos, neg = beta > 1e-12, beta < -1e-12
+    flat_ok = np.all(np.where(pos | neg, True, alpha >= -FEAS_TOL), axis=2)
+    t_from = np.maximum(t_lo_dom, np.max(np.where(pos, ratio, -np.inf), axis=2, initial=-np.inf))
+    t_to = np.minimum(t_hi_dom, np.min(np.where(neg, ratio, np.inf), axis=2, initial=np.inf))
+    ok = flat_ok & (t_from <= t_to + 1e-12)
+    p_idx, b_idx = np.nonzero(ok)
+    m = len(p_idx)
+    u0 = np.empty((m, n))
+    u1 = np.empty((m, n))
+    rows = np.arange(m)[:, None]
+    u0[rows, basic[b_idx]] = ub0[p_idx, b_idx]
+    u1[rows, basic[b_idx]] = ub1[p_idx, b_idx]
+    u0[rows, rest[b_idx]] = base_n[p_idx, b_idx]
+    u1[rows, rest[b_idx]] = slope_n[p_idx, b_idx]
+    return VertexFamily(
+        u0=u0,
+        u1=u1,
+        f0=u0 @ problem.force.T,
+        f1=u1 @ problem.force.T,
+        t_from=t_from[ok],
+        t_to=t_to[ok],
+    )
+
+
+def largest_margin_with_thrust(family: VertexFamily, weight: float) -> tuple[float, int]:
+    """``max t`` such that a vertex of ``P(t)`` has ``|F1 u| >= weight``; ``(-inf, -1)`` if none.
+
+    Per vertex, ``q(t) = |f0 + t f1|^2 - W^2`` is a convex quadratic: the answer is ``t_to`` when
+    ``q(t_to) >= 0``, else its smaller root when that lies in ``[t_from, t_to]``.
+    """
+    if len(family) == 0:
+        return -np.inf, -1
+    a = np.einsum("ij,ij->i", family.f1, family.f1)
+    b = 2 * np.einsum("ij,ij->i", family.f0, family.f1)
+    c = np.einsum("ij,ij->i", family.f0, family.f0) - weight**2
+    t_to, t_from = family.t_to, family.t_from
+    q_end = (a * t_to + b) * t_to + c
+    disc = np.maximum(b * b - 4 * a * c, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.where(a > 0, (-b - np.sqrt(disc)) / (2 * a), -np.inf)
+    best = np.where(q_end >= 0, t_to, np.where(root >= t_from - 1e-12, root, -np.inf))
+    k = int(np.argmax(best))
+    return float(best[k]), k if np.isfinite(best[k]) else -1
+
+
+def norm_range_at(family: VertexFamily, t: float) -> tuple[float, float, int, int]:
+    """``(min, max)`` of ``|F1 u|`` over the vertices of ``P(t)`` and their row indices."""
+    valid = np.nonzero(family.valid_at(t))[0]
+    if len(valid) == 0:
+        return np.inf, -np.inf, -1, -1
+    norms = np.linalg.norm(family.f0[valid] + t * family.f1[valid], axis=1)
+    return (
+        float(norms.min()),
+        float(norms.max()),
+        int(valid[np.argmin(norms)]),
+        int(valid[np.argmax(norms)]),
+    )
+
+
+def vertex_input(family: VertexFamily, row: int, t: float) -> np.ndarray:
+    """The vertex ``u0 + t u1`` of row ``row`` [N]."""
+    return family.u0[row] + t * family.u1[row]
+
+
+def point_on_segment_with_norm(
+    force: np.ndarray, u_low: np.ndarray, u_high: np.ndarray, weight: float
+) -> np.ndarray:
+    """``u`` on the segment with ``|F1 u| = weight``, given ``|F1 u_low| <= W <= |F1 u_high|``."""
+    f_low, f_high = force @ u_low, force @ u_high
+    d = f_high - f_low
+    a, b, c = d @ d, 2 * f_low @ d, f_low @ f_low - weight**2
+    if a <= 0:
+        return u_high
+    s = (-b + np.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
+    s = min(max(s, 0.0), 1.0)
+    return u_low + s * (u_high - u_low)
+
+
+def low_thrust_socp(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, list, np.ndarray]:
+    """Build ``max t  s.t.  F2 u = 0,  box(t),  |F1 u| <= W,  t_min <= t <= t_max`` in
+    Clarabel's conic form ``min q^T x, A x + s = b, s in K`` with ``x = (u, t)``."""
+    import clarabel
+
+    n = problem.n
+    q = np.zeros(n + 1)
+    q[-1] = -1.0
+    eq = np.hstack([problem.moment, np.zeros((3, 1))])
+    eye = np.eye(n)
+    upper = np.hstack([eye, problem.slope[:, None]])  # u + s t <= upper
+    lower = np.hstack([-eye, problem.slope[:, None]])  # -u + s t <= -lower
+    t_row = np.zeros((2, n + 1))
+    t_row[0, -1], t_row[1, -1] = 1.0, -1.0
+    soc = np.vstack([np.zeros((1, n + 1)), -np.hstack([problem.force, np.zeros((3, 1))])])
+    A = np.vstack([eq, upper, lower, t_row, soc])
+    b = np.concatenate(
+        [
+            np.zeros(3),
+            problem.upper,
+            -problem.lower,
+            [problem.t_max, -problem.t_min],
+            [problem.weight, 0, 0, 0],
+        ]
+    )
+    cones = [
+        clarabel.ZeroConeT(3),
+        clarabel.NonnegativeConeT(2 * n + 2),
+        clarabel.SecondOrderConeT(4),
+    ]
+    return q, A, cones, b
+
+
+def largest_margin_with_low_thrust(problem: HoverProblem) -> tuple[float, np.ndarray | None]:
+    """``max t`` with some ``u`` in ``P(t)`` having ``|F1 u| <= W`` (the SOCP of
+    :func:`low_thrust_socp`, solved with Clarabel); ``(-inf, None)`` when infeasible."""
+    import clarabel
+    from scipy import sparse
+
+    q, A, cones, b = low_thrust_socp(problem)
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
+    n1 = len(q)
+    sol = clarabel.DefaultSolver(
+        sparse.csc_matrix((n1, n1)), q, sparse.csc_matrix(A), b, cones, settings
+    ).solve()
+    status = str(sol.status)
+    if status not in ("Solved", "AlmostSolved"):
+        return -np.inf, None
+    x = np.array(sol.x)
+    return float(x[-1]), x[:-1]
+
+
+@dataclass(frozen=True)
+class MarginSolution:
+    """The max-margin hover of one :class:`HoverProblem`.
+
+    ``margin`` [N] is ``-inf`` when no hover exists even at ``t_min``; ``u`` is a hover input at
+    that margin (``None`` when there is none); ``max_force`` [N] is ``max |F1 u|`` over ``P(0)``.
+    """
+
+    margin: float
+    u: np.ndarray | None
+    max_force_at_zero: float
+    min_force_at_zero: float
+
+
+def max_margin_hover(problem: HoverProblem) -> MarginSolution:
+    """Exact max-margin static hover of ``problem``: ``t* = min(t_high, t_low)`` with
+    ``t_high`` from the vertices and ``t_low`` from the SOCP (see the module docstring); the
+    witness lies on the segment between a vertex with ``|F1 u| >= W`` and a point with
+    ``|F1 u| <= W``, both in ``P(t*)``."""
+    family = enumerate_vertices(problem)
+    lo0, hi0, _, _ = norm_range_at(family, 0.0)
+    t_high, row = largest_margin_with_thrust(family, problem.weight)
+    if row < 0:
+        return MarginSolution(-np.inf, None, hi0, lo0)
+    t_low, u_low = largest_margin_with_low_thrust(problem)
+    if u_low is None:
+        return MarginSolution(-np.inf, None, hi0, lo0)
+    if t_low < t_high:
+        t_star = t_low
+        _, _, _, high_row = norm_range_at(family, t_star)
+        u_high = vertex_input(family, high_row, t_star)
+    else:
+        t_star = t_high
+        u_high = vertex_input(family, row, t_star)
+    lo, hi = problem.bounds_at(t_star)
+    u_low = np.clip(u_low, lo, hi)
+    u = point_on_segment_with_norm(problem.force, u_low, u_high, problem.weight)
+    return MarginSolution(t_star, np.clip(u, lo, hi), hi0, lo0)
