@@ -1,6 +1,6 @@
 """Linear programs: one data type, one thin layer over the backends.
 
-``LinearProgram`` holds ``min c^T x  s.t.  A_ub x <= b_ub,  A_eq x = b_eq,  lb <= x <= ub``; build it
+``LinearProgram`` holds ``min c^T x  s.t.  A_ub x <= b_ub, A_eq x = b_eq, lb <= x <= ub``; build it
 with the functions of the calling module, solve it here with ``solve_lp(lp, solver=...)``.  Every
 backend has the same signature and returns an :class:`LPSolution`; a backend that fails raises
 :class:`~hoverkit.alloc.errors.SolverError` with the backend's error chained.
