@@ -24,7 +24,7 @@ from hoverkit.alloc import OptionError, Vehicle
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
 from .hover_polytope import RANK_TOL, MarginSolution, build_hover_problem, max_margin_hover
-from .lp import LP_SOLVERS
+from .lp import LP_SOLVERS, LinearProgram, solve_lp
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
 MARGIN_TOL = 1e-9  # N: a margin above -MARGIN_TOL counts as hoverable (touching H is allowed)
@@ -130,6 +130,13 @@ class StaticHoverResult:
             "attempts": list(self.attempts),
             "nominal_tilt": self.nominal_tilt,
         }
+
+
+def _snap_to_bounds(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Round inputs within 1e-12 N of a thrust bound onto it (``1e-15`` -> ``0`` for a rotor
+    switched off)."""
+    u = np.where(np.abs(u - lower) < 1e-12, lower, u)
+    return np.where(np.abs(u - upper) < 1e-12, upper, u)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -307,13 +314,43 @@ def _bounds_evidence(vehicle: Vehicle, empty: MarginSolution, solver: str) -> di
             evidence["thrust_needed_factor"] = vehicle.weight / empty.max_force_at_zero
     if np.isfinite(empty.margin):
         evidence["outside_hover_bounds_n"] = -empty.margin
+    forced = forced_rotors(vehicle, solver=solver)
+    if forced:
+        evidence["forced_rotors"] = forced
     return evidence
+
+
+def build_rotor_range_lp(vehicle: Vehicle, rotor_id: int, sense: float) -> LinearProgram:
+    """LP ``min sense * u_k  s.t.  F2 u = 0, u_k in U_k, u_j in H_j (j != k)``."""
+    k = vehicle.index(rotor_id)
+    c = np.zeros(vehicle.n)
+    c[k] = sense
+    lb, ub = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
+    lb[k], ub[k] = vehicle.lower[k], vehicle.upper[k]
+    return LinearProgram(c=c, A_eq=np.array(vehicle.moment_matrix), b_eq=np.zeros(3), lb=lb, ub=ub)
+
+
+def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[float]]:
+    """Rotors that zero moment forces outside their hover bounds while every other rotor stays
+    within its own: ``{id: [min, max]}`` [N] of what that rotor can then take (Michieletto et
+    al. Prop. 2: the collinear hexarotor's rotor opposite the failed one is forced to 0)."""
+    out = {}
+    for rotor in vehicle.rotors:
+        lo = solve_lp(build_rotor_range_lp(vehicle, rotor.id, 1.0), solver=solver)
+        hi = solve_lp(build_rotor_range_lp(vehicle, rotor.id, -1.0), solver=solver)
+        if lo.status != "optimal" or hi.status != "optimal":
+            continue
+        span = [float(lo.objective), float(-hi.objective)]
+        span = [0.0 if abs(x) < 1e-9 else x for x in span]
+        if span[1] < rotor.hover[0] - 1e-9 or span[0] > rotor.hover[1] + 1e-9:
+            out[rotor.id] = span
+    return out
 
 
 def _feasible_result(vehicle: Vehicle, best, base: dict, attempts) -> StaticHoverResult:
     margin, constant, sol = best
     problem = build_hover_problem(vehicle, constant)
-    u = sol.u
+    u = _snap_to_bounds(sol.u, np.array(vehicle.lower), np.array(vehicle.upper))
     check = check_witness(
         u, vehicle.force_matrix, vehicle.moment_matrix, problem.lower, problem.upper, vehicle.weight
     )
