@@ -1,0 +1,420 @@
+"""Reduced attitude control about a relaxed hover (Mueller & D'Andrea, Sec. 4 and 5.3).
+
+Only the two attitude degrees of freedom that steer the average thrust are controlled: the unit
+vector ``n`` (parallel to the hover angular velocity, positive along the thrust axis ``z_B``).
+In the control frame ``C`` (fixed to the body, ``n^C = e3``, eq. 21; here the smallest rotation
+that takes ``n^B`` to ``e3``) the state is eq. (24),
+
+    xi = (eta_1, eta_2, alpha_1, alpha_2, alpha_3 - n . omega_bar),
+
+with ``n_des^C = (eta_1, eta_2, eta_3)`` and ``omega^C = (alpha_1, alpha_2, alpha_3)``.  The
+linearisation is eq. (27): the first two rows follow from ``d/dt n_des^C = -omega^C x n_des^C``
+(eq. 23 with a constant desired acceleration), the last three from the angular dynamics (3).
+
+Inputs are eq. (25)-(26): thrust perturbations ``u_i`` of every rotor but the last, the last
+rotor takes ``-sum u_i`` so that the total thrust stays constant (one rotor left: its own thrust
+is the single input, Sec. 5.3).  Conventions this module needs (derived from eq. 3-5, since the
+paper leaves them implicit):
+
+* A propeller's axial angular momentum is ``I_P (omega_PE . z) = -s_i I_P w_i`` with ``w_i`` the
+  speed relative to the air in the propeller's intended sense, so at a commanded *thrust* it does
+  not depend on the body rate; the reaction of a propeller's own acceleration ``I_P dw/dt`` is
+  neglected (Sec. 4, "if I_P is sufficiently small, this term may be neglected").  This gives
+  exactly eq. (62)-(66) for the quadrocopter with two opposing propellers failed.
+* Body drag torque ``-|omega| K_d omega`` (eq. 8).
+
+The linearised body-rate dynamics are
+
+    J d(omega) = [-K_d (|w| I + w w^T/|w|) - [w]x J + [J w + H]x] d(omega)
+                 + sum_i (m_i - w x dH/df_i) d(f_i),
+
+with ``w = omega_bar``, ``H = sum_i -s_i I_P,i w_i z_i`` and ``m_i`` the moment column
+``p_i x z_i + s_i c_i z_i`` (DESIGN.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from hoverkit.alloc import OptionError, SolverError, Vehicle
+
+STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")
+STATE_MEANINGS = {
+    "eta1": "desired thrust direction n_des, x component in C",
+    "eta2": "desired thrust direction n_des, y component in C",
+    "alpha1": "body rate about x_C (perpendicular to n)",
+    "alpha2": "body rate about y_C (perpendicular to n)",
+    "alpha3": "body rate about n (the spin axis)",
+}
+#: Sec. 5.3: cost 20 on the normal deviation, 0 on the rates, identity on the inputs [N^-2].
+DEFAULT_Q_NORMAL = 20.0
+DEFAULT_Q_RATE = 0.0
+DEFAULT_R_INPUT = 1.0
+
+
+@dataclass(frozen=True)
+class AttitudeModel:
+    """The linear time-invariant system (27), ``d xi/dt = A xi + B u``.
+
+    Attributes
+    ----------
+    a : (5, 5) ndarray
+        ``A`` [1/s] in the state order :data:`STATE_NAMES`.
+    b : (5, m) ndarray
+        ``B`` [rad/s^2 per N] for the inputs of eq. (25)-(26).
+    omega_n : float
+        ``n . omega_bar`` [rad/s], the spin rate about ``n`` at the hover.
+    n : (3,) tuple of float
+        The unit vector ``n`` in the body frame.
+    control_frame : (3, 3) tuple
+        ``C^CB`` (rows: the axes of C in body coordinates).
+    input_ids : tuple of int
+        Rotor ids whose thrust perturbation is an input ``u_i`` (eq. 25).
+    balancing_id : int or None
+        The rotor whose thrust is ``f_bar - sum u_i`` (eq. 26); ``None`` with one rotor.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    omega_n: float
+    n: tuple[float, float, float]
+    control_frame: tuple[tuple[float, ...], ...]
+    input_ids: tuple[int, ...]
+    balancing_id: int | None
+
+
+@dataclass(frozen=True)
+class UncontrollableMode:
+    """One mode of (27) that no input reaches.
+
+    ``vector`` is its left (modal) vector over the state: the combination
+    ``vector . xi`` evolves as ``exp(eigenvalue t)`` whatever the input.  ``states`` names the
+    states that dominate it (weight above 10 % of the largest).
+    """
+
+    eigenvalue: complex
+    states: tuple[str, ...]
+    vector: tuple[float, ...]
+    stable: bool
+
+    def describe(self) -> str:
+        """E.g. ``"alpha3 (body rate about n (the spin axis)), eigenvalue -1.32: stable"``."""
+        names = " + ".join(f"{s} ({STATE_MEANINGS[s]})" for s in self.states)
+        lam = _fmt_complex(self.eigenvalue)
+        return f"{names}, eigenvalue {lam}: {'stable' if self.stable else 'NOT stable'}"
+
+
+@dataclass(frozen=True)
+class AttitudeAnalysis:
+    """Controllability of (27) and an LQR design.
+
+    Attributes
+    ----------
+    status : str
+        ``"controllable"``, ``"stabilizable"`` (some modes unreachable but stable),
+        ``"not_stabilizable"``, or ``"lqr_failed"`` (stabilisable but the Riccati equation had
+        no stabilising solution for these weights, e.g. an undamped unobserved mode).
+    model : AttitudeModel
+    open_loop_eigenvalues : tuple of complex
+        Eigenvalues of ``A`` [1/s].
+    controllable, stabilizable : bool
+    controllable_rank : int
+        Dimension of the reachable subspace (5 when controllable).
+    uncontrollable_modes : tuple of UncontrollableMode
+    lqr_gain : (m, 5) ndarray or None
+        ``K`` of ``u = -K xi`` [N per state unit].
+    closed_loop_eigenvalues : tuple of complex or None
+        Eigenvalues of ``A - B K``.
+    q, r : ndarray
+        The LQR weights used.
+    reason : str
+        Why there is no gain, or ``""``.
+    """
+
+    status: str
+    model: AttitudeModel
+    open_loop_eigenvalues: tuple[complex, ...]
+    controllable: bool
+    stabilizable: bool
+    controllable_rank: int
+    uncontrollable_modes: tuple[UncontrollableMode, ...]
+    lqr_gain: np.ndarray | None
+    closed_loop_eigenvalues: tuple[complex, ...] | None
+    q: np.ndarray
+    r: np.ndarray
+    reason: str = ""
+
+
+def control_frame(n: Iterable[float]) -> np.ndarray:
+    """``C^CB``: the smallest rotation taking the unit vector ``n^B`` to ``e3`` (eq. 21)."""
+    n = np.asarray(n, dtype=float)
+    n = n / np.linalg.norm(n)
+    e3 = np.array([0.0, 0.0, 1.0])
+    v = np.cross(n, e3)
+    s, c = np.linalg.norm(v), float(n @ e3)
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    k = _skew(v / s)
+    angle = math.atan2(s, c)
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
+
+
+def build_attitude_model(
+    vehicle: Vehicle,
+    omega_body: Iterable[float],
+    thrusts: Mapping[int, float] | Iterable[float],
+    *,
+    axis: Iterable[float] | None = None,
+    balancing_id: int | None = None,
+) -> AttitudeModel:
+    """The reduced attitude linearisation (27) about a hover ``(omega_body, thrusts)``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Rotors need ``k_f`` (thrust to speed); a missing ``rotor_inertia`` counts as 0.
+    omega_body : (3,) floats
+        ``omega_bar^B`` [rad/s].
+    thrusts : {id: N} or floats in column order
+        ``f_bar_i`` [N].
+    axis : (3,) floats, optional
+        The common thrust axis ``z_B`` (default: rotor 1's axis).
+    balancing_id : int, optional
+        The rotor of eq. (26) (default: the last rotor).
+
+    Returns
+    -------
+    AttitudeModel
+    """
+    f = _thrust_vector(vehicle, thrusts)
+    omega = np.asarray(omega_body, dtype=float).reshape(3)
+    z = np.asarray(axis if axis is not None else vehicle.rotors[0].axis, dtype=float)
+    z = z / np.linalg.norm(z)
+    rate = float(np.linalg.norm(omega))
+    n = omega / rate if rate > 1e-9 else z
+    if n @ z < 0:
+        n = -n
+    omega_n = float(n @ omega)
+    c_cb = control_frame(n)
+
+    inertia = vehicle.inertia_matrix
+    drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
+    axes = vehicle.force_matrix
+    spins = np.array([r.spin for r in vehicle.rotors], dtype=float)
+    i_p = np.array([r.rotor_inertia or 0.0 for r in vehicle.rotors])
+    k_f = np.array([_k_f(r) for r in vehicle.rotors])
+    w = np.sign(f) * np.sqrt(np.abs(f) / k_f)  # f = k_f w |w|
+    h = axes @ (-spins * i_p * w)  # sum of propeller angular momenta [kg m^2/s]
+
+    # d(drag)/d(omega) of -|w| K w, and the gyroscopic/Euler term of -(w x (J w + H)).
+    ddrag = drag * rate + (drag @ np.outer(omega, omega) / rate if rate > 1e-12 else 0.0)
+    jac_omega = -ddrag - _skew(omega) @ inertia + _skew(inertia @ omega + h)
+    # dH/df_i = -s_i I_P w'(f_i) z_i with w' = 1 / (2 k_f |w|); a stopped rotor contributes 0.
+    dw_df = np.divide(1.0, 2 * k_f * np.abs(w), out=np.zeros_like(w), where=np.abs(w) > 1e-9)
+    dh_df = axes * (-spins * i_p * dw_df)
+    jac_f = vehicle.moment_matrix - _skew(omega) @ dh_df
+
+    j_inv = np.linalg.inv(inertia)
+    ids = vehicle.ids
+    if vehicle.n == 1:
+        mix, input_ids, last = np.ones((1, 1)), ids, None
+    else:
+        last = ids[-1] if balancing_id is None else balancing_id
+        k_last = vehicle.index(last)
+        input_ids = tuple(i for i in ids if i != last)
+        mix = np.zeros((vehicle.n, vehicle.n - 1))
+        for col, rid in enumerate(input_ids):
+            mix[vehicle.index(rid), col] = 1.0
+        mix[k_last, :] = -1.0
+    a = np.zeros((5, 5))
+    a[0, 1], a[0, 3] = omega_n, -1.0
+    a[1, 0], a[1, 2] = -omega_n, 1.0
+    a[2:, 2:] = c_cb @ j_inv @ jac_omega @ c_cb.T
+    b = np.zeros((5, mix.shape[1]))
+    b[2:, :] = c_cb @ j_inv @ jac_f @ mix
+    return AttitudeModel(
+        a=_readonly(a),
+        b=_readonly(b),
+        omega_n=omega_n,
+        n=tuple(float(v) for v in n),
+        control_frame=tuple(tuple(float(v) for v in row) for row in c_cb),
+        input_ids=tuple(input_ids),
+        balancing_id=last,
+    )
+
+
+def controllability(
+    a: np.ndarray, b: np.ndarray, *, tol: float = 1e-9
+) -> tuple[int, tuple[UncontrollableMode, ...]]:
+    """Reachable-subspace dimension and the uncontrollable modes of ``(A, B)``.
+
+    The reachable subspace ``span[B, AB, ...]`` is built one orthonormal block at a time
+    (relative rank threshold ``tol``); with ``U2`` an orthonormal basis of its complement the
+    uncontrollable dynamics are ``U2^T A U2`` (Kalman decomposition), whose eigenvalues are the
+    uncontrollable modes and whose left eigenvectors, mapped back by ``U2``, name the states.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
+    size = a.shape[0]
+    scale = max(1.0, float(np.linalg.norm(a, 2)))
+    basis = _orth(b, tol * max(1.0, float(np.linalg.norm(b, 2))))
+    block = basis
+    while block.shape[1] and basis.shape[1] < size:
+        new = a @ block
+        new = new - basis @ (basis.T @ new)
+        block = _orth(new, tol * scale)
+        basis = np.hstack([basis, block])
+    rank = basis.shape[1]
+    if rank == size:
+        return rank, ()
+    _, _, vt = np.linalg.svd(basis.T) if rank else (None, None, np.eye(size))
+    u2 = vt[rank:].T  # orthonormal complement of the reachable subspace
+    a_u = u2.T @ a @ u2
+    eigvals, left = scipy.linalg.eig(a_u, left=True, right=False)
+    modes = []
+    stab_tol = 1e-9 * scale
+    for lam, y in zip(eigvals, left.T, strict=True):
+        v = u2 @ np.conj(y)  # left vector over the full state: v^H A = lam v^H on the quotient
+        v = v / v[np.argmax(np.abs(v))]
+        weights = np.abs(v)
+        states = tuple(s for s, wt in zip(STATE_NAMES, weights, strict=True) if wt > 0.1)
+        vec = tuple(float(x) for x in np.real(v))
+        modes.append(UncontrollableMode(complex(lam), states, vec, bool(lam.real < -stab_tol)))
+    modes.sort(key=lambda m: (m.eigenvalue.real, m.eigenvalue.imag))
+    return rank, tuple(modes)
+
+
+def solve_lqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """LQR gain ``K = R^-1 B^T P`` with ``P`` from ``A^T P + P A - P B R^-1 B^T P + Q = 0``.
+
+    scipy.linalg.solve_continuous_are; its failures are re-raised as :class:`SolverError`.
+    """
+    try:
+        p = scipy.linalg.solve_continuous_are(a, b, q, r)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"Riccati equation has no stabilising solution: {exc}") from exc
+    if not np.all(np.isfinite(p)):
+        raise SolverError("Riccati equation returned a non-finite solution")
+    return np.linalg.solve(r, b.T @ p)
+
+
+def lqr_weights(
+    inputs: int,
+    *,
+    q_normal: float = DEFAULT_Q_NORMAL,
+    q_rate: float = DEFAULT_Q_RATE,
+    r_input: float = DEFAULT_R_INPUT,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Q = diag(q_normal, q_normal, q_rate, q_rate, q_rate)``, ``R = r_input I`` (Sec. 5.3)."""
+    for name, value, low in (("q_normal", q_normal, 0.0), ("q_rate", q_rate, 0.0)):
+        if not math.isfinite(value) or value < low:
+            raise OptionError(f"{name}={value!r} must be a finite weight >= 0")
+    if not math.isfinite(r_input) or r_input <= 0:
+        raise OptionError(f"r_input={r_input!r} must be a finite weight > 0 [N^-2]")
+    q = np.diag([q_normal, q_normal, q_rate, q_rate, q_rate])
+    return q, r_input * np.eye(inputs)
+
+
+def analyze_attitude(
+    vehicle: Vehicle,
+    omega_body: Iterable[float],
+    thrusts: Mapping[int, float] | Iterable[float],
+    *,
+    axis: Iterable[float] | None = None,
+    q_normal: float = DEFAULT_Q_NORMAL,
+    q_rate: float = DEFAULT_Q_RATE,
+    r_input: float = DEFAULT_R_INPUT,
+    balancing_id: int | None = None,
+    tol: float = 1e-9,
+) -> AttitudeAnalysis:
+    """Linearise (27), test stabilisability/controllability, design the LQR of Sec. 5.3.
+
+    Parameters are those of :func:`build_attitude_model` and :func:`lqr_weights`; ``tol`` is the
+    relative rank threshold of :func:`controllability`.
+    """
+    model = build_attitude_model(vehicle, omega_body, thrusts, axis=axis, balancing_id=balancing_id)
+    q, r = lqr_weights(model.b.shape[1], q_normal=q_normal, q_rate=q_rate, r_input=r_input)
+    open_loop = tuple(complex(x) for x in _sorted(np.linalg.eigvals(model.a)))
+    rank, modes = controllability(model.a, model.b, tol=tol)
+    controllable = rank == 5
+    stabilizable = all(m.stable for m in modes)
+    gain, closed, reason = None, None, ""
+    if not stabilizable:
+        status = "not_stabilizable"
+        bad = [m.describe() for m in modes if not m.stable]
+        reason = "uncontrollable and not stable: " + "; ".join(bad)
+    else:
+        status = "controllable" if controllable else "stabilizable"
+        try:
+            gain = _readonly(solve_lqr(model.a, model.b, q, r))
+            closed = tuple(complex(x) for x in _sorted(np.linalg.eigvals(model.a - model.b @ gain)))
+        except SolverError as exc:
+            status, reason = "lqr_failed", str(exc)
+    return AttitudeAnalysis(
+        status=status,
+        model=model,
+        open_loop_eigenvalues=open_loop,
+        controllable=controllable,
+        stabilizable=stabilizable,
+        controllable_rank=rank,
+        uncontrollable_modes=modes,
+        lqr_gain=gain,
+        closed_loop_eigenvalues=closed,
+        q=_readonly(q),
+        r=_readonly(r),
+        reason=reason,
+    )
+
+
+# --- helpers --------------------------------------------------------------------------------
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _orth(m: np.ndarray, tol: float) -> np.ndarray:
+    if m.size == 0:
+        return np.zeros((m.shape[0], 0))
+    u, s, _ = np.linalg.svd(m, full_matrices=False)
+    return u[:, s > tol]
+
+
+def _sorted(values: np.ndarray) -> np.ndarray:
+    return np.array(sorted(values, key=lambda z: (-z.real, z.imag)))
+
+
+def _thrust_vector(vehicle: Vehicle, thrusts) -> np.ndarray:
+    if isinstance(thrusts, Mapping):
+        missing = [i for i in vehicle.ids if i not in thrusts]
+        if missing:
+            raise OptionError(f"thrusts gives no value for rotor ids {missing}")
+        return np.array([float(thrusts[i]) for i in vehicle.ids])
+    f = np.asarray(list(thrusts), dtype=float)
+    if f.shape != (vehicle.n,):
+        raise OptionError(f"thrusts has {f.size} values; give one per rotor ({vehicle.n})")
+    return f
+
+
+def _k_f(rotor) -> float:
+    if rotor.k_f is None:
+        raise OptionError(
+            f"rotor {rotor.id} has no k_f; the attitude model needs it (u = k_f w|w|): add "
+            "k_f to the vehicle file"
+        )
+    return rotor.k_f
+
+
+def _fmt_complex(z: complex) -> str:
+    if abs(z.imag) < 1e-9 * max(1.0, abs(z)):
+        return f"{z.real:.4g}"
+    return f"{z.real:.4g}{z.imag:+.4g}j"
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
