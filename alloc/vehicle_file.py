@@ -255,7 +255,9 @@ def _make_rotor(
             thrust_rate=props.get("thrust_rate"),
         )
     except VehicleFileError as exc:
-        raise VehicleFileError(exc.reason, source=rd.source, field=exc.field) from None
+        # Rotor names its fields "rotor <id>.<key>"; say where in the file the rotor comes from
+        key = (exc.field or "").rpartition(".")[2]
+        raise VehicleFileError(exc.reason, source=rd.source, field=f"{where}{key}") from None
 
 
 def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Rotor]:
