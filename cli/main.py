@@ -14,13 +14,14 @@ from importlib import metadata
 
 from hoverkit.alloc import HoverkitError
 
-from . import bench_commands, hover_commands, vehicle_commands
+from . import bench_commands, hover_commands, relaxed_commands, vehicle_commands
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
 # returns the exit code.
 COMMAND_MODULES = [
     vehicle_commands,
     hover_commands,
+    relaxed_commands,
     bench_commands,
 ]
 

@@ -130,6 +130,10 @@ class AttitudeAnalysis:
         ``K`` of ``u = -K xi`` [N per state unit].
     closed_loop_eigenvalues : tuple of complex or None
         Eigenvalues of ``A - B K``.
+    closed_loop_stable : bool or None
+        Whether every closed-loop eigenvalue has a negative real part.  Sec. 5.3's weights put
+        no cost on the rates, so a mode that the cost does not see and that is not damped (the
+        yaw rate of a static hover) keeps its eigenvalue 0: the reason then says so.
     q, r : ndarray
         The LQR weights used.
     reason : str
@@ -145,6 +149,7 @@ class AttitudeAnalysis:
     uncontrollable_modes: tuple[UncontrollableMode, ...]
     lqr_gain: np.ndarray | None
     closed_loop_eigenvalues: tuple[complex, ...] | None
+    closed_loop_stable: bool | None
     q: np.ndarray
     r: np.ndarray
     reason: str = ""
@@ -355,6 +360,16 @@ def analyze_attitude(
             closed = tuple(complex(x) for x in _sorted(np.linalg.eigvals(model.a - model.b @ gain)))
         except SolverError as exc:
             status, reason = "lqr_failed", str(exc)
+    stable = None
+    if closed is not None:
+        stab_tol = 1e-9 * max(1.0, float(np.linalg.norm(model.a, 2)))
+        stable = all(z.real < -stab_tol for z in closed)
+        if not stable:
+            marginal = [_fmt_complex(z) for z in closed if z.real >= -stab_tol]
+            reason = (
+                f"closed loop not asymptotically stable (eigenvalues {', '.join(marginal)}): "
+                "the weights leave an undamped mode unpenalised; give q_rate > 0"
+            )
     return AttitudeAnalysis(
         status=status,
         model=model,
@@ -365,6 +380,7 @@ def analyze_attitude(
         uncontrollable_modes=modes,
         lqr_gain=gain,
         closed_loop_eigenvalues=closed,
+        closed_loop_stable=stable,
         q=_readonly(q),
         r=_readonly(r),
         reason=reason,

@@ -55,7 +55,13 @@ from scipy.optimize import minimize, root
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
 
-from .attitude_control import AttitudeAnalysis, analyze_attitude
+from .attitude_control import (
+    DEFAULT_Q_NORMAL,
+    DEFAULT_Q_RATE,
+    DEFAULT_R_INPUT,
+    AttitudeAnalysis,
+    analyze_attitude,
+)
 
 STATUSES = ("feasible", "infeasible", "not_applicable")
 BOUNDS_ON = ("thrust", "speed")
@@ -798,7 +804,7 @@ def _order(sols: list[RelaxedSolution]) -> list[RelaxedSolution]:
 
 
 def solve_relaxed(
-    pb: RelaxedProblem, *, bounded: bool = True, starts: int = 12, seed: int = 0
+    pb: RelaxedProblem, *, bounded: bool = True, starts: int = 8, seed: int = 0
 ) -> list[RelaxedSolution]:
     """All distinct local minima of power (7) subject to (15), (17) found from ``starts``.
 
@@ -823,7 +829,7 @@ def least_violation(pb: RelaxedProblem, starts: list[RelaxedSolution]) -> Relaxe
         if x is None:
             continue
         cand = _solution(pb, x[: pb.n + 3])
-        if best is None or cand.bound_violation < best.bound_violation:
+        if best is None or cand.bound_violation < best.bound_violation - 1e-9:
             best = cand
     return best
 
@@ -845,9 +851,12 @@ def relaxed_hover(
     *,
     thrust_bounds: bool | None | tuple[float, float] | Mapping[int, tuple[float, float]] = None,
     bounds_on: str = "thrust",
-    starts: int = 12,
+    starts: int = 8,
     seed: int = 0,
     attitude: bool = True,
+    q_normal: float = DEFAULT_Q_NORMAL,
+    q_rate: float = DEFAULT_Q_RATE,
+    r_input: float = DEFAULT_R_INPUT,
 ) -> RelaxedHoverResult:
     """The minimum-power relaxed hover of ``vehicle`` within its bounds (eq. 7, 15-17).
 
@@ -860,11 +869,15 @@ def relaxed_hover(
     bounds_on : {"thrust", "speed"}
         What the bounds limit (see the module docstring).
     starts : int
-        Multistart size (>= 1): three deterministic starts, then random ones from ``seed``.
+        Multistart size (>= 1): the static start and up to 7 grid starts (:func:`grid_starts`),
+        then random ones from ``seed``.
     seed : int
         Seed of ``numpy.random.default_rng`` for the random starts.
     attitude : bool
         Also analyse controllability and design the LQR (Sec. 4, 5.3) about the solution.
+    q_normal, q_rate, r_input : float
+        LQR weights (:func:`~hoverkit.feasibility.attitude_control.lqr_weights`); the defaults
+        are Sec. 5.3's (20 on the normal, 0 on the rates, identity on the inputs [N^-2]).
 
     Returns
     -------
@@ -923,7 +936,15 @@ def relaxed_hover(
     best = sols[0]
     analysis = None
     if attitude:
-        analysis = analyze_attitude(vehicle, best.omega_body, best.thrust_n, axis=pb.axis)
+        analysis = analyze_attitude(
+            vehicle,
+            best.omega_body,
+            best.thrust_n,
+            axis=pb.axis,
+            q_normal=q_normal,
+            q_rate=q_rate,
+            r_input=r_input,
+        )
     return RelaxedHoverResult(
         status="feasible", solution=best, local_minima=tuple(sols[1:]), attitude=analysis, **common
     )
