@@ -1,0 +1,183 @@
+"""A second, independent way to the max-margin static hover: search over hover directions.
+
+For a body-frame hover direction ``d`` (unit), the best margin is the LP
+
+    phi(d) = max t   s.t.   F2 u = 0,   F1 u = m g d,   lo + s t <= u <= hi - s t
+
+(same ``lo, hi, s`` as :class:`~.hover_polytope.HoverProblem`), and the margin of the vehicle is
+``max_d phi(d)``.  ``phi`` is the optimal value of an LP as a function of its right-hand side, so
+it is concave in ``m g d`` and well behaved locally, but its maximum over the sphere is not a
+convex problem: sample the sphere densely (Fibonacci lattice), then refine the best samples with
+Nelder-Mead.  The result is a lower bound that converges to the exact value of
+:func:`~.hover_polytope.max_margin_hover`; it is used to cross-check that method and for vehicles
+with too many rotors to enumerate vertices.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .hover_polytope import HoverProblem
+
+
+def fibonacci_sphere(count: int) -> np.ndarray:
+    """``count`` nearly uniform unit vectors (rows)."""
+    k = np.arange(count) + 0.5
+    z = 1 - 2 * k / count
+    r = np.sqrt(np.maximum(0.0, 1 - z * z))
+    phi = math.pi * (1 + math.sqrt(5)) * k
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+class DirectionalMarginLP:
+    """The LP ``phi(d)`` built once with HiGHS; :meth:`margin` changes the force rows only."""
+
+    def __init__(self, problem: HoverProblem):
+        import highspy
+
+        self.problem = problem
+        n = problem.n
+        self._highs = h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        inf = highspy.kHighsInf
+        lower = np.concatenate([np.full(n, -inf), [problem.t_min]])
+        upper = np.concatenate([np.full(n, inf), [problem.t_max]])
+        h.addVars(n + 1, lower, upper)
+        h.changeColsCost(
+            n + 1, np.arange(n + 1, dtype=np.int32), np.concatenate([np.zeros(n), [-1.0]])
+        )
+        rows = [(np.append(problem.moment[k], 0.0), 0.0, 0.0) for k in range(3)]
+        rows += [(np.append(problem.force[k], 0.0), 0.0, 0.0) for k in range(3)]
+        for i in range(n):
+            e = np.zeros(n + 1)
+            e[i], e[n] = 1.0, problem.slope[i]
+            rows.append((e, -inf, problem.upper[i]))  # u_i + s_i t <= hi_i
+            e = np.zeros(n + 1)
+            e[i], e[n] = -1.0, problem.slope[i]
+            rows.append((e, -inf, -problem.lower[i]))  # -u_i + s_i t <= -lo_i
+        for coeffs, lo, hi in rows:
+            idx = np.nonzero(coeffs)[0].astype(np.int32)
+            h.addRow(lo, hi, len(idx), idx, coeffs[idx])
+        self._optimal = highspy.HighsModelStatus.kOptimal
+
+    def margin(self, direction: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """``phi(d)`` [N] and its input ``u``; ``(-inf, None)`` when no hover along ``d``."""
+        d = np.asarray(direction, dtype=float)
+        d = d / np.linalg.norm(d)
+        h = self._highs
+        w = self.problem.weight
+        for k in range(3):
+            h.changeRowBounds(3 + k, w * d[k], w * d[k])
+        h.run()
+        if h.getModelStatus() != self._optimal:
+            return -math.inf, None
+        x = np.array(h.getSolution().col_value)
+        return float(x[-1]), x[:-1]
+
+
+@dataclass(frozen=True)
+class DirectionSearchResult:
+    """Best margin [N] found over hover directions, the direction and its input."""
+
+    margin: float
+    direction: np.ndarray | None
+    u: np.ndarray | None
+    evaluations: int
+
+
+def force_subspace(problem: HoverProblem) -> np.ndarray:
+    """Orthonormal basis (columns) of ``F1 ker F2``: every zero-moment force lies in it, so the
+    hover directions are searched there (a line for collinear rotors, a plane for some tilted
+    vehicles, all of R^3 for fully actuated ones)."""
+    _, s, vt = np.linalg.svd(problem.moment)
+    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
+    image = problem.force @ vt[rank:].T
+    if image.size == 0:
+        return np.zeros((3, 0))
+    q, sv, _ = np.linalg.svd(image)
+    return q[:, : int(np.sum(sv > 1e-9 * max(1.0, sv[0])))]
+
+
+def search_directions(
+    problem: HoverProblem, *, samples: int = 400, refine: int = 3, seed: int = 0
+) -> DirectionSearchResult:
+    """``max_d phi(d)`` over unit ``d`` in :func:`force_subspace`: dense sampling, then local
+    refinement of the best ``refine`` samples (Brent on the circle of a 2-D subspace,
+    Nelder-Mead on the sphere of a 3-D one).  Deterministic for a given ``seed``."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    lp = DirectionalMarginLP(problem)
+    basis = force_subspace(problem)
+    dim = basis.shape[1]
+    rng = np.random.default_rng(seed)
+    if dim == 0:
+        return DirectionSearchResult(-math.inf, None, None, 0)
+    if dim == 1:
+        local = np.array([[1.0], [-1.0]])
+    elif dim == 2:
+        angles = (np.arange(samples) + rng.uniform()) * 2 * math.pi / samples
+        local = np.column_stack([np.cos(angles), np.sin(angles)])
+    else:
+        local = fibonacci_sphere(samples)
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        local = local @ q.T
+    dirs = local @ basis.T
+    values = np.array([lp.margin(d)[0] for d in dirs])
+    count = len(dirs)
+    best_value, best_dir = -math.inf, None
+    for k in np.argsort(-values)[: refine if dim > 1 else 2]:
+        if not np.isfinite(values[k]):
+            break
+        value, d_best = values[k], dirs[k]
+        if dim == 2:
+            a0 = math.atan2(local[k, 1], local[k, 0])
+            step = 2 * math.pi / samples
+
+            def along(a):
+                v = lp.margin(basis @ np.array([math.cos(a), math.sin(a)]))[0]
+                return -v if np.isfinite(v) else 1e6
+
+            res = minimize_scalar(
+                along,
+                bounds=(a0 - step, a0 + step),
+                method="bounded",
+                options={"xatol": 1e-12, "maxiter": 200},
+            )
+            candidate = basis @ np.array([math.cos(res.x), math.sin(res.x)])
+        elif dim == 3:
+            e1 = np.cross(dirs[k], [1.0, 0, 0] if abs(dirs[k][0]) < 0.9 else [0, 1.0, 0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(dirs[k], e1)
+
+            def tangent(x, d0=dirs[k], e1=e1, e2=e2):
+                v = lp.margin(d0 + x[0] * e1 + x[1] * e2)[0]
+                return -v if np.isfinite(v) else 1e6
+
+            res = minimize(
+                tangent,
+                np.zeros(2),
+                method="Nelder-Mead",
+                options={
+                    "xatol": 1e-10,
+                    "fatol": 1e-12,
+                    "maxiter": 400,
+                    "initial_simplex": [[0, 0], [0.02, 0], [0, 0.02]],
+                },
+            )
+            candidate = dirs[k] + res.x[0] * e1 + res.x[1] * e2
+        else:
+            res, candidate = None, dirs[k]
+        if res is not None:
+            count += res.nfev
+            v = lp.margin(candidate)[0]
+            if v > value:
+                value, d_best = v, candidate / np.linalg.norm(candidate)
+        if value > best_value:
+            best_value, best_dir = value, d_best
+    if best_dir is None:
+        return DirectionSearchResult(-math.inf, None, None, count)
+    value, u = lp.margin(best_dir)
+    return DirectionSearchResult(value, best_dir, u, count + 1)

@@ -1,0 +1,125 @@
+"""The zero-moment input polytope: built data (no solver), vertices, and the exact margin."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from hoverkit.alloc import load_vehicle
+from hoverkit.feasibility.hover_polytope import (
+    build_hover_problem,
+    enumerate_vertices,
+    largest_margin_with_low_thrust,
+    largest_margin_with_thrust,
+    low_thrust_socp,
+    max_margin_hover,
+    norm_range_at,
+    point_on_segment_with_norm,
+)
+
+
+def test_built_problem_bounds_and_slopes():
+    v = load_vehicle("tilted-hexarotor").without({3})
+    p = build_hover_problem(v, (6,))
+    assert p.ids == (1, 2, 4, 5, 6) and p.constant == (6,)
+    assert np.allclose(p.lower, [0.6, 0.6, 0.6, 0.6, 0.0])
+    assert np.allclose(p.upper, [11.4, 11.4, 11.4, 11.4, 12.0])
+    assert np.allclose(p.slope, [1, 1, 1, 1, 0])
+    assert p.t_min == pytest.approx(-0.6) and p.t_max == pytest.approx(5.4)
+    lo, hi = p.bounds_at(1.0)
+    assert np.allclose(lo, [1.6] * 4 + [0.0]) and np.allclose(hi, [10.4] * 4 + [12.0])
+    assert p.weight == pytest.approx(2.0 * 9.81)
+
+
+def test_built_problem_with_thrust_bounds_and_pinned_rotor():
+    v = load_vehicle("tilted-hexarotor")
+    p = build_hover_problem(v, bounds="thrust")
+    assert np.allclose(p.lower, 0.0) and np.allclose(p.upper, 12.0) and p.t_min == 0.0
+    pinned = build_hover_problem(v, (2,), constant_values={2: 3.0})
+    assert pinned.lower[1] == pinned.upper[1] == 3.0
+
+
+def test_socp_data_is_built_without_a_solver():
+    p = build_hover_problem(load_vehicle("quadrotor-x"))
+    q, A, cones, b = low_thrust_socp(p)
+    n = p.n
+    assert q.tolist() == [0.0] * n + [-1.0]
+    assert A.shape == (3 + 2 * n + 2 + 4, n + 1) and len(b) == A.shape[0]
+    assert np.allclose(A[:3, :n], p.moment)
+    assert b[3 + 2 * n + 2] == pytest.approx(p.weight)  # the SOC's scalar part is W
+
+
+def brute_force_vertices(p, t):
+    """Vertices of P(t) straight from the definition (independent of the vectorised code)."""
+    lo, hi = p.bounds_at(t)
+    n = p.n
+    out = []
+    for basic in itertools.combinations(range(n), 3):
+        rest = [i for i in range(n) if i not in basic]
+        b_mat = p.moment[:, basic]
+        if abs(np.linalg.det(b_mat)) < 1e-9:
+            continue
+        for pattern in itertools.product((0, 1), repeat=len(rest)):
+            u = np.zeros(n)
+            u[rest] = [hi[i] if s else lo[i] for i, s in zip(rest, pattern, strict=True)]
+            u[list(basic)] = np.linalg.solve(b_mat, -p.moment[:, rest] @ u[rest])
+            if np.all(u >= lo - 1e-9) and np.all(u <= hi + 1e-9):
+                out.append(u)
+    return np.array(out)
+
+
+@pytest.mark.parametrize(
+    ("name", "failed", "t"),
+    [
+        ("tilted-hexarotor", (), 0.0),
+        ("tilted-hexarotor", (), 2.0),
+        ("tilted-hexarotor", (3,), -0.3),
+        ("omnicopter", (), 1.0),
+        ("octorotor-x", (2,), 0.5),
+    ],
+)
+def test_vertex_family_matches_brute_force_at_fixed_margin(name, failed, t):
+    p = build_hover_problem(load_vehicle(name).without(failed))
+    family = enumerate_vertices(p)
+    ours = family.u0[family.valid_at(t)] + t * family.u1[family.valid_at(t)]
+    ref = brute_force_vertices(p, t)
+    key = lambda a: {tuple(np.round(r, 7)) for r in a}  # noqa: E731
+    assert key(ours) == key(ref)
+    assert np.allclose(ours @ p.moment.T, 0.0, atol=1e-9)
+
+
+def test_quadrotor_margin_from_both_sides():
+    """Equal thrusts W/4: the high-thrust side allows every t up to half the H width (at which
+    the box is a point of 2 N per rotor, still more than W/4 = 1.23 N), the low side limits at
+    W/4 - H_min; the margin is the smaller."""
+    v = load_vehicle("hummingbird")
+    p = build_hover_problem(v)
+    each = v.weight / 4
+    t_high, _ = largest_margin_with_thrust(enumerate_vertices(p), p.weight)
+    t_low, u_low = largest_margin_with_low_thrust(p)
+    assert t_high == pytest.approx((3.8 - 0.2) / 2, abs=1e-9)
+    assert t_low == pytest.approx(each - 0.2, abs=1e-7)
+    assert np.linalg.norm(p.force @ u_low) <= p.weight * (1 + 1e-8)
+    assert max_margin_hover(p).margin == pytest.approx(min(t_high, t_low), abs=1e-7)
+
+
+def test_norm_range_and_thrust_to_weight():
+    v = load_vehicle("collinear-hexarotor")
+    fam = enumerate_vertices(build_hover_problem(v))
+    lo, hi, _, _ = norm_range_at(fam, 0.0)
+    assert hi == pytest.approx(6 * 11.4) and lo == pytest.approx(6 * 0.6)
+
+
+def test_point_on_segment_has_the_weight():
+    force = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    u = point_on_segment_with_norm(force, np.array([1.0, 1.0]), np.array([5.0, 5.0]), 4.0)
+    assert np.allclose(u, [2.0, 2.0])
+
+
+def test_no_hover_within_thrust_bounds_gives_minus_infinity():
+    p = build_hover_problem(load_vehicle("quadrotor-x", mass=10.0))
+    sol = max_margin_hover(p)
+    assert sol.margin == -np.inf and sol.u is None
+    assert sol.max_force_at_zero == pytest.approx(4 * 7.6)
