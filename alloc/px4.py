@@ -145,8 +145,8 @@ def vehicle_from_px4(
         reversible = bool(rev >> n & 1)
         bounds = (-ct, ct) if reversible else (0.0, ct)
         position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
-        rotors.append(
-            Rotor(
+        try:
+            rotor = Rotor(
                 id=n + 1,
                 position=tuple(position),
                 axis=tuple(FRD_TO_FLU @ axis_frd),
@@ -156,10 +156,26 @@ def vehicle_from_px4(
                 hover=bounds,
                 reversible=reversible,
             )
-        )
+        except VehicleFileError as exc:  # name the PX4 parameters, not hoverkit's fields
+            key = (exc.field or "").rpartition(".")[2]
+            names = {"position": "PX/PY/PZ", "axis": "AX/AY/AZ", "drag_to_thrust": "KM"}
+            raise VehicleFileError(
+                exc.reason, source=source, field=f"CA_ROTOR{n}_{names.get(key, 'CT')}"
+            ) from None
+        rotors.append(rotor)
     description = "imported from PX4 CA_ROTOR parameters"
     if inertia is None:
-        inertia = point_mass_inertia(mass, [r.position for r in rotors])
+        positions = np.array([r.position for r in rotors])
+        inertia = point_mass_inertia(mass, positions)
+        with np.errstate(over="ignore"):
+            too_large = not np.isfinite(np.sum(positions * positions))
+        if too_large:  # (a bad mass is reported by Vehicle below)
+            raise VehicleFileError(
+                "the rotor positions are too large to estimate an inertia from; give the "
+                "inertia (--inertia JXX,JYY,JZZ) or realistic CA_ROTORn_P* values",
+                source=source,
+                field="inertia",
+            )
         description += "; inertia estimated as the mass spread over the rotor positions"
     try:
         return Vehicle(
@@ -179,7 +195,8 @@ def point_mass_inertia(mass: float, positions) -> np.ndarray:
     ``J = sum m_i (|p_i|^2 I - p_i p_i^T)``, floored at 1e-6 per axis to stay positive."""
     p = np.asarray(positions, dtype=float)
     m = mass / len(p)
-    inertia = m * (np.sum(p * p) * np.eye(3) - p.T @ p)
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd positions: caught by the caller
+        inertia = m * (np.sum(p * p) * np.eye(3) - p.T @ p)
     return inertia + 1e-6 * np.eye(3)
 
 
