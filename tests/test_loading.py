@@ -1,4 +1,4 @@
-"""``load_vehicle``: bundled vehicles TOML and PX4 files, overrides, the wheel."""
+"""``load_vehicle``: bundled vehicles, TOML and PX4 files, overrides; the wheel."""
 
 from __future__ import annotations
 
