@@ -1,0 +1,376 @@
+"""Hover classes UDT / MDT / FA / OD (Hamandi et al. Def. 2-6), CSH (Sec. 4), and a summary.
+
+With ``rank A'_m = 3`` (Assumption 1) the zero-moment forces span ``k = rank(A'_f B'_m)``
+dimensions (``B'_m`` a basis of ``ker A'_m``; Prop. 1) and ``rank A' = 3 + k``.  The classes:
+
+* **UDT** ``rank A' = 4`` (Def. 2: one hover direction),
+* **MDT** ``rank A' = 5`` (Def. 3: hover directions in a plane),
+* **FA** ``rank A' = 6`` and ``rank A'_f = 3`` (Def. 4),
+* **OD** FA and ``ODL > m g`` (Def. 6).
+
+Def. 2 also asks ``rank A'_f = 1``; a vehicle whose zero-moment forces span one line while its
+units point several ways (e.g. a radial-tilt trirotor with a failed unit) is still UDT here and
+the report says that Def. 2's rank condition does not hold.  Every class presumes static hover
+(eq. 15-16): ``rank A'_m = 3`` and the zero-moment force set reaches the weight; otherwise the
+class is ``"none"`` with the failing condition.
+
+**CSH** (Sec. 4, Lemma 1, Prop. 3): a tiltable vehicle that hovers by tilting but not with its
+servos stuck at the hover angles.  Hover with stuck servos is judged by Property 1: the moment
+set at hover (:func:`hoverkit.feasibility.moment_set.moment_margin`) has the origin inside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoverkit.alloc import Vehicle
+from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
+
+from .force_set import bounded_vehicle, force_set
+from .lhi import local_hoverability
+from .moment_set import default_hover_direction, moment_margin
+from .tiltable import (
+    TiltableHoverResult,
+    force_span_rank,
+    numeric_rank,
+    tiltable_force_set,
+    tiltable_static_hover,
+)
+
+CLASSES = ("none", "UDT", "MDT", "FA", "OD")
+
+
+@dataclass(frozen=True)
+class HoverClass:
+    """A vehicle's hover class with the ranks behind it.
+
+    ``hover_class`` is one of ``CLASSES``; ``reason`` says which condition decided it.
+    """
+
+    hover_class: str
+    rank_force: int
+    rank_moment: int
+    rank_full: int
+    force_span: int
+    odl_n: float
+    weight_n: float
+    reaches_weight: bool
+    reason: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "class": self.hover_class,
+            "rank_force": self.rank_force,
+            "rank_moment": self.rank_moment,
+            "rank_full": self.rank_full,
+            "force_span": self.force_span,
+            "odl_n": self.odl_n,
+            "weight_n": self.weight_n,
+            "reaches_weight": self.reaches_weight,
+            "reason": self.reason,
+        }
+
+
+def classify(
+    vehicle: Vehicle, *, odl_n: float, max_force_n: float, moment_margin_nm: float | None = None
+) -> HoverClass:
+    """The hover class from the ranks of ``A'`` and the ODL [N] (Def. 2-6).
+
+    ``max_force_n`` is how far the zero-moment force set reaches [N] (eq. 16 needs ``>= m g``);
+    ``moment_margin_nm``, when given, is the moment margin at the hover (Property 1 needs it
+    ``> 0``).
+    """
+    alloc = vector_allocation(vehicle)
+    rf, rm = numeric_rank(alloc.force_rows), numeric_rank(alloc.moment_rows)
+    r, k = numeric_rank(alloc.matrix), force_span_rank(alloc)
+    mg = vehicle.weight
+    reaches = max_force_n >= mg * (1 - 1e-9)
+
+    def result(name: str, reason: str) -> HoverClass:
+        return HoverClass(name, rf, rm, r, k, odl_n, mg, reaches, reason)
+
+    if rm < 3:
+        return result("none", f"rank(A'_m) = {rm} < 3 (eq. 15): no moment about every axis")
+    if not reaches:
+        return result(
+            "none",
+            f"the zero-moment force set reaches {max_force_n:.4g} N < m g = {mg:.4g} N (eq. 16)",
+        )
+    if moment_margin_nm is not None and moment_margin_nm <= 1e-9:
+        return result(
+            "none",
+            "at hover the moment set has the origin on its boundary (moment "
+            "margin 0, Property 1): no moment in some direction",
+        )
+    if r == 6 and rf == 3:
+        if odl_n > mg:
+            return result(
+                "OD",
+                f"rank(A'_f) = 3, rank(A') = 6 and ODL {odl_n:.4g} N > m g {mg:.4g} N (Def. 6)",
+            )
+        return result(
+            "FA",
+            f"rank(A'_f) = 3, rank(A') = 6 (Def. 4); ODL {odl_n:.4g} N <= m g "
+            f"{mg:.4g} N, so not OD",
+        )
+    if r == 5:
+        return result(
+            "MDT", f"rank(A') = 5, rank(A'_f) = {rf} (Def. 3): hover directions in a plane"
+        )
+    note = "" if rf == 1 else f"; Def. 2's rank(A'_f) = 1 does not hold (rank {rf})"
+    return result("UDT", f"rank(A') = {r} (Def. 2): one hover direction{note}")
+
+
+def hover_class(vehicle: Vehicle, *, bounds: str = "thrust") -> HoverClass:
+    """Compute the force set and classify (:func:`classify`)."""
+    veh = bounded_vehicle(vehicle, bounds)
+    if vehicle.tiltable:
+        fs = tiltable_force_set(veh)
+        return classify(veh, odl_n=fs.odl_n, max_force_n=fs.radius_n)
+    fs = force_set(veh)
+    return classify(veh, odl_n=fs.odl_n, max_force_n=fs.max_force_n)
+
+
+# --- CSH and stuck servos ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StuckServoResult:
+    """Hover with the servos of ``ids`` stuck at ``angles`` [rad] (Hamandi Sec. 3.2).
+
+    ``hoverable`` says whether the vehicle still hovers (Property 1: positive moment margin);
+    ``moment_margin_nm`` is that margin [N m] at ``direction``.
+    """
+
+    hoverable: bool
+    moment_margin_nm: float
+    direction: np.ndarray
+    ids: tuple[int, ...]
+    angles: dict[int, tuple[float, float]]
+    reason: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "hoverable": self.hoverable,
+            "moment_margin_nm": self.moment_margin_nm,
+            "direction": self.direction.tolist(),
+            "ids": list(self.ids),
+            "alpha_deg": {str(k): math.degrees(a) for k, (a, _) in self.angles.items()},
+            "beta_deg": {str(k): math.degrees(b) for k, (_, b) in self.angles.items()},
+            "reason": self.reason,
+        }
+
+
+def servo_stuck(
+    vehicle: Vehicle,
+    angles: dict[int, tuple[float, float]] | None = None,
+    *,
+    ids=None,
+    direction=None,
+) -> StuckServoResult:
+    """Can the vehicle hover with the servos of ``ids`` (default all) stuck at ``angles``?
+
+    ``angles`` default: the units' hover angles at ``direction`` (default: the witness of
+    :func:`tiltable_static_hover`).  Units still tilting keep their servos.
+    """
+    hover = None
+    if angles is None or direction is None:
+        hover = tiltable_static_hover(vehicle, direction=direction)
+    d = np.asarray(
+        direction
+        if direction is not None
+        else (
+            hover.direction
+            if hover is not None and hover.direction is not None
+            else default_hover_direction(vehicle)
+        ),
+        dtype=float,
+    )
+    d = d / np.linalg.norm(d)
+    if angles is None:
+        if hover is None or not hover.feasible:
+            return StuckServoResult(
+                False,
+                0.0,
+                d,
+                tuple(vehicle.ids if ids is None else ids),
+                {},
+                "the vehicle cannot hover even with its servos",
+            )
+        angles = hover.angles
+    stuck_ids = tuple(sorted(vehicle.ids if ids is None else ids))
+    frozen = freeze_tilt(vehicle, angles, ids=stuck_ids)
+    if frozen.tiltable:
+        again = tiltable_static_hover(frozen, direction=d)
+        margin = moment_margin(frozen, again.direction if again.feasible else d)
+    else:
+        margin = moment_margin(frozen, d)
+    ok = margin.status == "ok" and margin.moment_margin_nm > 1e-9
+    used = {k: v for k, v in angles.items() if k in stuck_ids}
+    reason = (
+        f"moment margin {margin.moment_margin_nm:.4g} N m with the servos stuck"
+        if ok
+        else "with the servos stuck the moment set at hover has the origin on its "
+        f"boundary or outside (margin {margin.moment_margin_nm:.3g} N m, Property 1)"
+    )
+    return StuckServoResult(ok, margin.moment_margin_nm, d, stuck_ids, used, reason)
+
+
+@dataclass(frozen=True)
+class CSHResult:
+    """Critically statically hoverable (Hamandi Sec. 4): hovers by tilting, not with stuck
+    servos.  ``csh`` is None for a vehicle without tiltable units."""
+
+    csh: bool | None
+    hoverable_tilting: bool
+    hoverable_stuck: bool
+    stuck: StuckServoResult | None
+    reason: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "csh": self.csh,
+            "hoverable_tilting": self.hoverable_tilting,
+            "hoverable_stuck": self.hoverable_stuck,
+            "reason": self.reason,
+            "stuck": None if self.stuck is None else self.stuck.to_dict(),
+        }
+
+
+def critically_statically_hoverable(
+    vehicle: Vehicle, *, hover: TiltableHoverResult | None = None
+) -> CSHResult:
+    """CSH test (Lemma 1, Prop. 3) at the hover ``hover`` (default: tiltable_static_hover)."""
+    if not vehicle.tiltable:
+        return CSHResult(None, False, False, None, "no tiltable unit")
+    hover = hover or tiltable_static_hover(vehicle)
+    if not hover.feasible:
+        return CSHResult(False, False, False, None, "cannot hover even by tilting: " + hover.reason)
+    stuck = servo_stuck(vehicle, hover.angles, direction=hover.direction)
+    if stuck.hoverable:
+        return CSHResult(
+            False, True, True, stuck, "hovers with the servos stuck too: " + stuck.reason
+        )
+    return CSHResult(True, True, False, stuck, "hovers by tilting only: " + stuck.reason)
+
+
+# --- the summary the check/audit commands fold in ---------------------------------------------
+
+
+@dataclass(frozen=True)
+class ForceSetSummary:
+    """ODL, class, moment authority, CSH and LHI of one vehicle (one failure set).
+
+    ``lhi_nm_s`` is None when the vehicle gives no rate limits (fixed rotors without
+    ``thrust_rate``) or cannot hover; ``csh`` is None for fixed rotors.
+    """
+
+    vehicle: str
+    failed: tuple[int, ...]
+    odl_n: float
+    odl_gap_n: float
+    weight_n: float
+    hover_class: HoverClass
+    moment_margin_nm: float
+    moment_zero_axes: tuple[str, ...]
+    hover_direction: np.ndarray
+    csh: bool | None
+    lhi_nm_s: float | None
+    exact: bool
+    tiltable_hover: TiltableHoverResult | None
+
+    @property
+    def odl_over_weight(self) -> float:
+        """``ODL / (m g)``."""
+        return self.odl_n / self.weight_n
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary: the keys ``check``/``audit`` gain."""
+        out = {
+            "odl_n": self.odl_n,
+            "odl_over_weight": self.odl_over_weight,
+            "odl_gap_n": self.odl_gap_n,
+            "class": self.hover_class.hover_class,
+            "class_reason": self.hover_class.reason,
+            "moment_margin_nm": self.moment_margin_nm,
+            "moment_zero_axes": list(self.moment_zero_axes),
+            "hover_direction": self.hover_direction.tolist(),
+            "csh": self.csh,
+            "lhi": self.lhi_nm_s,
+            "exact": self.exact,
+        }
+        if self.tiltable_hover is not None:
+            out["tiltable_hover"] = self.tiltable_hover.to_dict()
+        return out
+
+
+def force_set_summary(
+    vehicle: Vehicle,
+    *,
+    hover_u=None,
+    hover_direction=None,
+    bounds: str = "thrust",
+    lhi: bool = True,
+) -> ForceSetSummary:
+    """Everything this module family says about one vehicle, for ``check``/``audit``.
+
+    Parameters
+    ----------
+    hover_u : (n,) or {id: N}, optional
+        A hover input of a fixed-rotor vehicle (e.g. the max-margin static hover); its force
+        direction is the hover direction for the moment margin.
+    hover_direction : (3,), optional
+        Body direction held up instead (default: :func:`default_hover_direction`, or the
+        witness of :func:`tiltable_static_hover` for tiltable units).
+    lhi : bool
+        Compute the LHI at the hover (needs rate limits).
+    """
+    veh = bounded_vehicle(vehicle, bounds)
+    th = None
+    if vehicle.tiltable:
+        fs = tiltable_force_set(veh)
+        odl, gap, reach, exact = fs.odl_n, fs.gap_n, fs.radius_n, fs.exact
+        th = tiltable_static_hover(veh, direction=hover_direction)
+        d = th.direction if th.direction is not None else np.array([0.0, 0.0, 1.0])
+        mm = moment_margin(veh, d)
+        csh = critically_statically_hoverable(veh, hover=th).csh
+    else:
+        fs = force_set(veh)
+        odl, gap, reach, exact = fs.odl_n, 0.0, fs.max_force_n, True
+        mm = moment_margin(veh, hover_direction, hover_u=hover_u)
+        d = mm.direction
+        csh = None
+    cls = classify(veh, odl_n=odl, max_force_n=reach, moment_margin_nm=mm.moment_margin_nm)
+    lhi_value = None
+    if lhi:
+        has_rates = all(
+            r.thrust_rate is not None and all(t is not None for t in r.tilt_rate)
+            for r in veh.rotors
+        )
+        if has_rates:
+            if th is not None and th.feasible:
+                res = local_hoverability(veh, th.thrust, th.angles)
+            else:
+                res = local_hoverability(veh, direction=d)
+            lhi_value = res.lhi_nm_s if res.status == "ok" else None
+    return ForceSetSummary(
+        vehicle.name,
+        tuple(sorted(vehicle.failed)),
+        odl,
+        gap,
+        vehicle.weight,
+        cls,
+        mm.moment_margin_nm,
+        mm.zero_axes,
+        d,
+        csh,
+        lhi_value,
+        exact,
+        th,
+    )

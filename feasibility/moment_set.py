@@ -1,0 +1,256 @@
+"""Moment authority at hover: the moment set while the weight is held (Hamandi et al. eq. 13).
+
+At a hover whose thrust points along the body direction ``d`` the vehicle must keep producing
+its weight along ``d``, ``d . F1 u = m g``; the moments it can add meanwhile form
+
+    M(d) = {F2 u : d . F1 u = m g, u in U}
+
+(for tiltable units ``{A'_m x : d . A'_f x = m g, x_i in C_i}``).  Hamandi's eq. 13 asks
+``||A'_f V'|| >= m g``, which is not convex; holding the weight along the hover direction (the
+sideways force is left free, the attitude loop absorbs it) is its convex inner version, and the
+set a hover controller actually has.  Holding the whole force vector instead would leave a
+five-rotor vehicle a flat moment set.  The moment margin is the radius of
+the largest origin-centred ball in ``M(d)`` [N m] (Property 1: static hover needs ``0`` interior);
+per body axis the authority is the support ``h_M(+e_k)``, ``h_M(-e_k)``, and an axis whose smaller
+value is 0 is flagged.  For fixed rotors ``M(d)`` is a polytope enumerated exactly
+(:func:`hoverkit.feasibility.force_set.projected_polytope`); for tiltable units the margin is
+bounded from its support SOCPs.
+
+The hover direction is the caller's (the static-hover module passes its max-margin hover input
+``u`` or its direction); without one, :func:`default_hover_direction` is used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.tilting import vector_allocation
+
+from .force_set import bounded_vehicle, inscribed_radius, projected_polytope, radius_from_support
+
+AXES = ("x", "y", "z")
+
+
+def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndarray:
+    """A hover direction for a fixed-rotor vehicle when the caller gives none.
+
+    Start from ``F1 u`` for the mid-range input projected onto ``ker F2``; then, ``iterations``
+    times, solve the LP ``max s`` s.t. ``F2 u = 0``, ``lo + s w <= u <= hi - s w`` (``w`` the
+    range width), ``d . F1 u >= m g`` and take ``d`` along its ``F1 u`` (the most centred hover
+    input, Michieletto et al. Sec. III).  Body z for tiltable units or when nothing works.
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    if vehicle.tiltable:
+        return up
+    from scipy.linalg import null_space
+    from scipy.optimize import linprog
+
+    F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
+    basis = null_space(F2)
+    d = up
+    if basis.size:
+        mid = 0.5 * (vehicle.lower + vehicle.upper)
+        f = F1 @ (basis @ (basis.T @ mid))
+        if np.linalg.norm(f) > 1e-9 * max(1.0, float(np.abs(vehicle.upper).max())):
+            d = f / np.linalg.norm(f)
+    n = vehicle.n
+    w = vehicle.upper - vehicle.lower
+    for _ in range(iterations):
+        c = np.zeros(n + 1)
+        c[-1] = -1.0
+        A_ub = np.vstack(
+            [
+                np.hstack([-np.eye(n), w[:, None]]),
+                np.hstack([np.eye(n), w[:, None]]),
+                np.append(-(F1.T @ d), 0.0)[None, :],
+            ]
+        )
+        b_ub = np.concatenate([-vehicle.lower, vehicle.upper, [-vehicle.weight]])
+        A_eq = np.hstack([F2, np.zeros((3, 1))])
+        res = linprog(
+            c,
+            A_ub=A_ub,
+            b_ub=b_ub,
+            A_eq=A_eq,
+            b_eq=np.zeros(3),
+            bounds=[(None, None)] * (n + 1),
+            method="highs",
+        )
+        if res.status != 0:
+            break
+        f = F1 @ res.x[:n]
+        if np.linalg.norm(f) < 1e-12:
+            break
+        d = f / np.linalg.norm(f)
+    return d
+
+
+@dataclass(frozen=True)
+class MomentMargin:
+    """Moment authority at hover (Hamandi eq. 13 with the force held at the weight).
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"``, or ``"infeasible"`` when the weight cannot be produced along ``direction``
+        with these bounds.
+    moment_margin_nm : float
+        Radius of the largest origin-centred ball of moments in ``M(d)`` [N m].
+    direction : (3,) array
+        The body-frame hover direction ``d``.
+    limiting_direction : (3,) array or None
+        The moment direction that limits the margin (unit).
+    axis_authority_nm : dict
+        ``{"x": (h(-e_x), h(+e_x)), ...}``: the largest moment about each body axis, both signs
+        [N m] (negative: that sign cannot be reached at all).
+    zero_axes : tuple of str
+        Axes whose authority in one sign is zero (the vehicle hovers with no moment margin
+        there).
+    dimension : int
+        Affine dimension of ``M(d)`` (fixed rotors; 3 for a solid set, -1 when empty).
+    exact : bool
+        False when a tiltable unit's set is a convex hull.
+    gap_nm : float
+        Certified gap of the margin (0 for the exact polytope).
+    """
+
+    status: str
+    moment_margin_nm: float
+    direction: np.ndarray
+    limiting_direction: np.ndarray | None
+    axis_authority_nm: dict[str, tuple[float, float]]
+    zero_axes: tuple[str, ...]
+    dimension: int
+    exact: bool
+    gap_nm: float
+    weight_n: float
+
+    @property
+    def flagged(self) -> bool:
+        """Whether some axis has zero moment authority at hover."""
+        return bool(self.zero_axes) or self.moment_margin_nm <= 0
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "status": self.status,
+            "moment_margin_nm": self.moment_margin_nm,
+            "direction": self.direction.tolist(),
+            "zero_axes": list(self.zero_axes),
+            "limiting_direction": None
+            if self.limiting_direction is None
+            else self.limiting_direction.tolist(),
+            "axis_authority_nm": {k: list(v) for k, v in self.axis_authority_nm.items()},
+            "dimension": self.dimension,
+            "exact": self.exact,
+            "gap_nm": self.gap_nm,
+        }
+
+
+def _direction_from(vehicle: Vehicle, direction, hover_u) -> np.ndarray:
+    if direction is not None and hover_u is not None:
+        raise OptionError("give either direction or hover_u, not both")
+    if hover_u is not None:
+        if vehicle.tiltable:
+            raise OptionError(
+                "hover_u is a thrust per rotor of a fixed-rotor vehicle; for "
+                "tiltable units give direction"
+            )
+        if isinstance(hover_u, dict):
+            hover_u = [hover_u[i] for i in vehicle.ids]
+        u = np.asarray(hover_u, dtype=float)
+        if u.shape != (vehicle.n,):
+            raise OptionError(
+                f"hover_u has {u.size} values; give one thrust per rotor ({vehicle.n})"
+            )
+        f = vehicle.force_matrix @ u
+        if np.linalg.norm(f) < 1e-12:
+            raise OptionError("hover_u produces no force; give a hover input")
+        return f / np.linalg.norm(f)
+    if direction is None:
+        return default_hover_direction(vehicle)
+    d = np.asarray(direction, dtype=float).reshape(-1)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
+        raise OptionError(f"direction {direction!r} must be a finite nonzero 3-vector")
+    return d / np.linalg.norm(d)
+
+
+def moment_margin(
+    vehicle: Vehicle, direction=None, *, hover_u=None, bounds: str = "thrust", tol: float = 1e-9
+) -> MomentMargin:
+    """Moment authority at hover along body ``direction`` (or that of ``hover_u`` [N]).
+
+    Parameters
+    ----------
+    direction : (3,), optional
+        Body-frame direction of the hover thrust (world up at hover).
+    hover_u : (n,) or {id: N}, optional
+        A hover input (e.g. the max-margin hover); its force direction is used.
+    bounds : {"thrust", "hover"}
+        ``U_i`` or the conservative ``H_i``.
+    tol : float
+        Authority below ``tol`` [N m] counts as zero.
+    """
+    d = _direction_from(vehicle, direction, hover_u)
+    veh = bounded_vehicle(vehicle, bounds)
+    weight = vehicle.weight
+    if veh.tiltable:
+        return _tiltable_margin(veh, d, weight, tol)
+    poly, _ = projected_polytope(
+        veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([weight]), veh.lower, veh.upper
+    )
+    if poly.dimension < 0:
+        return MomentMargin("infeasible", 0.0, d, None, {}, AXES, -1, True, 0.0, weight)
+    radius, j = inscribed_radius(poly)
+    axis = {
+        name: (poly.support(-e), poly.support(e)) for name, e in zip(AXES, np.eye(3), strict=True)
+    }
+    zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= tol)
+    limiting = None if j is None else poly.normals[j].copy()
+    return MomentMargin("ok", radius, d, limiting, axis, zero, poly.dimension, True, 0.0, weight)
+
+
+def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> MomentMargin:
+    from .tiltable import SupportOracle
+
+    alloc = vector_allocation(veh)
+    oracle = SupportOracle(
+        alloc, alloc.moment_rows, (d @ alloc.force_rows)[None, :], np.array([weight])
+    )
+    try:
+        axis = {
+            name: (oracle(-e)[0], oracle(e)[0]) for name, e in zip(AXES, np.eye(3), strict=True)
+        }
+    except SolverError:
+        if oracle.feasible:
+            raise
+        return MomentMargin("infeasible", 0.0, d, None, {}, AXES, -1, alloc.exact, 0.0, weight)
+    arm = max(float(np.linalg.norm(u.moment_arm, 2)) for u in alloc.units)
+    radius_bound = arm * sum(max(abs(u.thrust[0]), abs(u.thrust[1])) for u in alloc.units)
+    bound = radius_from_support(
+        oracle, radius_bound=radius_bound, tol=max(tol, 1e-5 * radius_bound), max_evaluations=1500
+    )
+    from scipy.linalg import null_space
+
+    from .tiltable import numeric_rank
+
+    basis = null_space((d @ alloc.force_rows)[None, :])
+    dim = numeric_rank(alloc.moment_rows @ basis) if basis.size else 0
+    zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= max(tol, bound.gap))
+    margin = bound.value if dim == 3 and not math.isclose(bound.value, 0.0, abs_tol=tol) else 0.0
+    return MomentMargin(
+        "ok",
+        margin,
+        d,
+        bound.direction,
+        axis,
+        zero,
+        dim,
+        alloc.exact,
+        bound.gap if dim == 3 else 0.0,
+        weight,
+    )
