@@ -57,7 +57,7 @@ DEFAULT_Q_RATE = 0.0
 DEFAULT_R_INPUT = 1.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class AttitudeModel:
     """The linear time-invariant system (27), ``d xi/dt = A xi + B u``.
 
@@ -92,24 +92,27 @@ class AttitudeModel:
 class UncontrollableMode:
     """One mode of (27) that no input reaches.
 
-    ``vector`` is its left (modal) vector over the state: the combination
-    ``vector . xi`` evolves as ``exp(eigenvalue t)`` whatever the input.  ``states`` names the
+    ``vector`` is its left (modal) vector over the state, scaled so that its largest entry is 1:
+    the combination ``vector . xi`` evolves as ``exp(eigenvalue t)`` whatever the input (for a
+    complex pair, its real and imaginary parts span the two real modes).  ``states`` names the
     states that dominate it (weight above 10 % of the largest).
     """
 
     eigenvalue: complex
     states: tuple[str, ...]
-    vector: tuple[float, ...]
+    vector: tuple[complex, ...]
     stable: bool
 
     def describe(self) -> str:
         """E.g. ``"alpha3 (body rate about n (the spin axis)), eigenvalue -1.32: stable"``."""
-        names = " + ".join(f"{s} ({STATE_MEANINGS[s]})" for s in self.states)
+        names = " + ".join(
+            f"{s} ({STATE_MEANINGS[s]})" if s in STATE_MEANINGS else s for s in self.states
+        )
         lam = _fmt_complex(self.eigenvalue)
         return f"{names}, eigenvalue {lam}: {'stable' if self.stable else 'NOT stable'}"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class AttitudeAnalysis:
     """Controllability of (27) and an LQR design.
 
@@ -261,7 +264,8 @@ def controllability(
     The reachable subspace ``span[B, AB, ...]`` is built one orthonormal block at a time
     (relative rank threshold ``tol``); with ``U2`` an orthonormal basis of its complement the
     uncontrollable dynamics are ``U2^T A U2`` (Kalman decomposition), whose eigenvalues are the
-    uncontrollable modes and whose left eigenvectors, mapped back by ``U2``, name the states.
+    uncontrollable modes and whose left eigenvectors, mapped back by ``U2``, name the states
+    (:data:`STATE_NAMES` for the 5 states of (27), ``x1, x2, ...`` otherwise).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
@@ -283,12 +287,13 @@ def controllability(
     eigvals, left = scipy.linalg.eig(a_u, left=True, right=False)
     modes = []
     stab_tol = 1e-9 * scale
+    names = STATE_NAMES if size == len(STATE_NAMES) else tuple(f"x{k + 1}" for k in range(size))
     for lam, y in zip(eigvals, left.T, strict=True):
         v = u2 @ np.conj(y)  # left vector over the full state: v^H A = lam v^H on the quotient
         v = v / v[np.argmax(np.abs(v))]
         weights = np.abs(v)
-        states = tuple(s for s, wt in zip(STATE_NAMES, weights, strict=True) if wt > 0.1)
-        vec = tuple(float(x) for x in np.real(v))
+        states = tuple(s for s, wt in zip(names, weights, strict=True) if wt > 0.1)
+        vec = tuple(complex(x) for x in v)
         modes.append(UncontrollableMode(complex(lam), states, vec, bool(lam.real < -stab_tol)))
     modes.sort(key=lambda m: (m.eigenvalue.real, m.eigenvalue.imag))
     return rank, tuple(modes)

@@ -71,7 +71,7 @@ BOUND_TOL = 1e-7  # accepted bound violation, relative to the bound scale
 STATIC_RATE = 1e-6  # rad/s: a body rate below this is a static hover
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RelaxedProblem:
     """The data of the relaxed-hover problem, built by :func:`build_relaxed_problem`.
 
@@ -164,7 +164,7 @@ class RelaxedSolution:
         return self.rotation_rate_rad_s < STATIC_RATE
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RelaxedHoverResult:
     """Minimum-power relaxed hover of one vehicle (one failure set).
 
