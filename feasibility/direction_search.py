@@ -33,29 +33,39 @@ def fibonacci_sphere(count: int) -> np.ndarray:
 
 
 class DirectionalMarginLP:
-    """The LP ``phi(d)`` built once with HiGHS; :meth:`margin` changes the force rows only."""
+    """The LP ``phi(d)`` built once with HiGHS; :meth:`margin` changes the force rows only.
 
-    def __init__(self, problem: HoverProblem):
+    The force rows carry slacks ``F1 u + s+ - s- = m g d`` priced at ``penalty`` per newton, so
+    that :meth:`penalized` is finite and concave in ``m g d`` everywhere (an exact penalty: it
+    equals ``phi`` wherever ``phi`` is finite, for a large enough price), which keeps the local
+    refinement well behaved at the edge of the directions that can hover.
+    """
+
+    def __init__(self, problem: HoverProblem, *, penalty: float = 1e3):
         import highspy
 
         self.problem = problem
         n = problem.n
+        self._n = n
         self._highs = h = highspy.Highs()
         h.setOptionValue("output_flag", False)
         inf = highspy.kHighsInf
-        lower = np.concatenate([np.full(n, -inf), [problem.t_min]])
-        upper = np.concatenate([np.full(n, inf), [problem.t_max]])
-        h.addVars(n + 1, lower, upper)
-        h.changeColsCost(
-            n + 1, np.arange(n + 1, dtype=np.int32), np.concatenate([np.zeros(n), [-1.0]])
-        )
-        rows = [(np.append(problem.moment[k], 0.0), 0.0, 0.0) for k in range(3)]
-        rows += [(np.append(problem.force[k], 0.0), 0.0, 0.0) for k in range(3)]
+        m = n + 1 + 6  # u, t, s+ (3), s- (3)
+        lower = np.concatenate([np.full(n, -inf), [problem.t_min], np.zeros(6)])
+        upper = np.concatenate([np.full(n, inf), [problem.t_max], np.full(6, inf)])
+        h.addVars(m, lower, upper)
+        cost = np.concatenate([np.zeros(n), [-1.0], np.full(6, penalty)])
+        h.changeColsCost(m, np.arange(m, dtype=np.int32), cost)
+        rows = [(np.concatenate([problem.moment[k], np.zeros(7)]), 0.0, 0.0) for k in range(3)]
+        for k in range(3):
+            slack = np.zeros(6)
+            slack[k], slack[3 + k] = 1.0, -1.0
+            rows.append((np.concatenate([problem.force[k], [0.0], slack]), 0.0, 0.0))
         for i in range(n):
-            e = np.zeros(n + 1)
+            e = np.zeros(m)
             e[i], e[n] = 1.0, problem.slope[i]
             rows.append((e, -inf, problem.upper[i]))  # u_i + s_i t <= hi_i
-            e = np.zeros(n + 1)
+            e = np.zeros(m)
             e[i], e[n] = -1.0, problem.slope[i]
             rows.append((e, -inf, -problem.lower[i]))  # -u_i + s_i t <= -lo_i
         for coeffs, lo, hi in rows:
@@ -63,8 +73,7 @@ class DirectionalMarginLP:
             h.addRow(lo, hi, len(idx), idx, coeffs[idx])
         self._optimal = highspy.HighsModelStatus.kOptimal
 
-    def margin(self, direction: np.ndarray) -> tuple[float, np.ndarray | None]:
-        """``phi(d)`` [N] and its input ``u``; ``(-inf, None)`` when no hover along ``d``."""
+    def _solve(self, direction: np.ndarray) -> np.ndarray | None:
         d = np.asarray(direction, dtype=float)
         d = d / np.linalg.norm(d)
         h = self._highs
@@ -73,9 +82,110 @@ class DirectionalMarginLP:
             h.changeRowBounds(3 + k, w * d[k], w * d[k])
         h.run()
         if h.getModelStatus() != self._optimal:
+            return None
+        return np.array(h.getSolution().col_value)
+
+    def penalized(self, direction: np.ndarray) -> float:
+        """``max t - penalty |s|_1``: finite wherever some input within ``U`` has zero
+        moment."""
+        x = self._solve(direction)
+        if x is None:
+            return -math.inf
+        n = self._n
+        return float(x[n] - self._highs.getLp().col_cost_[n + 1] * np.sum(x[n + 1 :]))
+
+    def margin(self, direction: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """``phi(d)`` [N] and its input ``u``; ``(-inf, None)`` when no hover along ``d``."""
+        x = self._solve(direction)
+        n = self._n
+        if x is None or np.sum(x[n + 1 :]) > 1e-9 * max(1.0, self.problem.weight):
             return -math.inf, None
-        x = np.array(h.getSolution().col_value)
-        return float(x[-1]), x[:-1]
+        return float(x[n]), x[:n]
+
+
+class SupportLP:
+    """``f(d) = F1 u*`` with ``u* = argmax d^T F1 u`` over ``P(t_min)``: support points of the
+    zero-moment force set, built once with HiGHS."""
+
+    def __init__(self, problem: HoverProblem):
+        import highspy
+
+        n = problem.n
+        self._force = problem.force
+        self._highs = h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        lo, hi = problem.bounds_at(problem.t_min)
+        h.addVars(n, lo, hi)
+        for k in range(3):
+            idx = np.nonzero(problem.moment[k])[0].astype(np.int32)
+            h.addRow(0.0, 0.0, len(idx), idx, problem.moment[k][idx])
+        self._optimal = highspy.HighsModelStatus.kOptimal
+        self._n = n
+
+    def point(self, direction: np.ndarray) -> np.ndarray | None:
+        h = self._highs
+        h.changeColsCost(self._n, np.arange(self._n, dtype=np.int32), -(direction @ self._force))
+        h.run()
+        if h.getModelStatus() != self._optimal:
+            return None
+        return self._force @ np.array(h.getSolution().col_value)
+
+
+def hover_direction_seeds(
+    problem: HoverProblem, directions: np.ndarray, iterations: int = 200
+) -> list[np.ndarray]:
+    """Directions ``d`` with ``m g d`` in the force set at ``t_min`` (so ``phi(d)`` is finite),
+    found without the vertex method: support points ``f_k`` of the force set, a low-norm point
+    ``g`` of the set by Frank-Wolfe on ``|f|^2``, and where the segment ``g -> f_k`` crosses the
+    sphere of radius ``m g``.  Needed when only a small cap of directions can hover."""
+    support = SupportLP(problem)
+    points = [f for f in (support.point(d) for d in directions) if f is not None]
+    if not points:
+        return []
+    w = problem.weight
+    g = np.mean(points, axis=0)
+    for k in range(iterations):  # Frank-Wolfe towards the min-norm point, stop once inside W
+        if np.linalg.norm(g) <= w:
+            break
+        s = support.point(-g)
+        if s is None:
+            break
+        g = g + 2.0 / (k + 3) * (s - g)
+    if np.linalg.norm(g) > w:
+        return []
+    seeds = []
+    for f in points:
+        if np.linalg.norm(f) < w:
+            continue
+        d = f - g
+        a, b, c = d @ d, 2 * g @ d, g @ g - w * w
+        s = (-b + math.sqrt(max(b * b - 4 * a * c, 0.0))) / (2 * a)
+        h = g + s * d
+        seeds.append(h / np.linalg.norm(h))
+    return seeds
+
+
+def _zoom(hovering: np.ndarray, basis: np.ndarray, samples: int) -> np.ndarray:
+    """``samples`` directions spread over the smallest cap (of the subspace's sphere) around the
+    directions that hover, 20 % wider."""
+    centre = hovering.mean(axis=0)
+    centre /= np.linalg.norm(centre)
+    radius = 1.2 * float(np.max(np.arccos(np.clip(hovering @ centre, -1, 1)))) + 1e-3
+    if basis.shape[1] == 2:
+        c = basis.T @ centre
+        a0 = math.atan2(c[1], c[0])
+        angles = a0 + np.linspace(-radius, radius, samples)
+        return np.column_stack([np.cos(angles), np.sin(angles)]) @ basis.T
+    e1 = np.cross(centre, [1.0, 0, 0] if abs(centre[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(centre, e1)
+    k = np.arange(samples) + 0.5
+    r = radius * np.sqrt(k / samples)
+    phi = math.pi * (1 + math.sqrt(5)) * k
+    out = np.cos(r)[:, None] * centre + np.sin(r)[:, None] * (
+        np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2
+    )
+    return out
 
 
 @dataclass(frozen=True)
@@ -125,8 +235,20 @@ def search_directions(
         q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
         local = local @ q.T
     dirs = local @ basis.T
+    if dim > 1:
+        seeds = hover_direction_seeds(problem, dirs[:: max(1, len(dirs) // 60)])
+        if seeds:
+            dirs = np.vstack([dirs, seeds])
+            local = np.vstack([local, np.array(seeds) @ basis])
     values = np.array([lp.margin(d)[0] for d in dirs])
     count = len(dirs)
+    finite = np.isfinite(values)
+    if dim > 1 and 0 < finite.sum() < samples // 4:  # few directions hover: zoom in on them
+        zoom = _zoom(dirs[finite], basis, samples)
+        zoom_values = np.array([lp.margin(d)[0] for d in zoom])
+        count += len(zoom)
+        dirs, values = np.vstack([dirs, zoom]), np.concatenate([values, zoom_values])
+        local = np.vstack([local, zoom @ basis])
     best_value, best_dir = -math.inf, None
     for k in np.argsort(-values)[: refine if dim > 1 else 2]:
         if not np.isfinite(values[k]):
@@ -137,8 +259,8 @@ def search_directions(
             step = 2 * math.pi / samples
 
             def along(a):
-                v = lp.margin(basis @ np.array([math.cos(a), math.sin(a)]))[0]
-                return -v if np.isfinite(v) else 1e6
+                v = lp.penalized(basis @ np.array([math.cos(a), math.sin(a)]))
+                return -v if np.isfinite(v) else 1e9
 
             res = minimize_scalar(
                 along,
@@ -153,8 +275,8 @@ def search_directions(
             e2 = np.cross(dirs[k], e1)
 
             def tangent(x, d0=dirs[k], e1=e1, e2=e2):
-                v = lp.margin(d0 + x[0] * e1 + x[1] * e2)[0]
-                return -v if np.isfinite(v) else 1e6
+                v = lp.penalized(d0 + x[0] * e1 + x[1] * e2)
+                return -v if np.isfinite(v) else 1e9
 
             res = minimize(
                 tangent,
