@@ -254,3 +254,44 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
         bound.gap if dim == 3 else 0.0,
         weight,
     )
+
+
+def opposite_rotor(vehicle: Vehicle, rotor_id: int) -> int:
+    """The id of the rotor whose arm points most nearly opposite to ``rotor_id``'s."""
+    p = np.array(vehicle.rotor(rotor_id).position)
+    best, best_cos = None, math.inf
+    for r in vehicle.rotors:
+        if r.id == rotor_id:
+            continue
+        q = np.array(r.position)
+        c = float(p @ q) / max(1e-12, float(np.linalg.norm(p) * np.linalg.norm(q)))
+        if c < best_cos:
+            best, best_cos = r.id, c
+    if best is None:
+        raise OptionError(f"{vehicle.name} has no rotor besides {rotor_id}")
+    return best
+
+
+def moment_condition_sweep(vehicle: Vehicle, failed_id: int, alphas, betas) -> np.ndarray:
+    """Condition number of ``F2`` with rotor ``failed_id`` failed and its opposite off, for
+    alternating tilts ``alpha_i = (-1)^(i-1) alpha`` (column order) and ``beta_i = beta``
+    (Michieletto et al. Sec. V-B, Fig. 4: the matrix ``^k A_2^l``).
+
+    Returns an array (len(alphas), len(betas)); ``inf`` where the rank drops below 3.
+    """
+    from hoverkit.alloc.vehicle import tilted_axis
+
+    off = {failed_id, opposite_rotor(vehicle, failed_id)}
+    keep = [r for r in vehicle.rotors if r.id not in off]
+    order = {r.id: k for k, r in enumerate(vehicle.rotors)}
+    out = np.full((len(alphas), len(betas)), math.inf)
+    for i, a in enumerate(alphas):
+        for j, b in enumerate(betas):
+            cols = []
+            for r in keep:
+                z = tilted_axis(r.azimuth, a * (-1) ** order[r.id], b)
+                cols.append(np.cross(np.array(r.position), z) + r.spin * r.drag_to_thrust * z)
+            s = np.linalg.svd(np.array(cols).T, compute_uv=False)
+            if len(s) == 3 and s[-1] > 1e-12 * s[0]:
+                out[i, j] = s[0] / s[-1]
+    return out

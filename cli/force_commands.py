@@ -1,0 +1,94 @@
+"""``hoverkit odl VEHICLE``: the zero-moment force set, hover class, moment margin, CSH, LHI."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from hoverkit.feasibility.force_set import BOUNDS
+from hoverkit.feasibility.hover_class import force_set_summary
+
+from .options import add_vehicle_arguments, vehicle_from_args
+from .render import fmt, print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``hoverkit odl``."""
+    p = sub.add_parser(
+        "odl",
+        help="omnidirectional lift, hover class (UDT/MDT/FA/OD), moment margin, CSH and LHI",
+        description="The zero-moment force set of the vehicle and its inscribed sphere (the "
+        "omnidirectional lift, ODL), the hover class of Hamandi et al. (UDT, MDT, FA, OD), the "
+        "moment margin at hover and, for tiltable units, CSH and the local hoverability index.",
+    )
+    add_vehicle_arguments(p)
+    p.add_argument(
+        "--bounds",
+        choices=BOUNDS,
+        default="thrust",
+        help="rotor bounds: thrust (U, default) or the conservative hover bounds (H)",
+    )
+    p.add_argument("--no-lhi", action="store_true", help="skip the local hoverability index")
+    p.set_defaults(run=run_odl)
+
+
+def _vec(v) -> str:
+    return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"
+
+
+def run_odl(args: argparse.Namespace) -> int:
+    v = vehicle_from_args(args)
+    s = force_set_summary(v, bounds=args.bounds, lhi=not args.no_lhi)
+    if args.json:
+        print_json(
+            {
+                "vehicle": v.name,
+                "failed": sorted(v.failed),
+                "bounds": args.bounds,
+                "weight_n": v.weight,
+                **s.to_dict(),
+            }
+        )
+        return 0
+    failed = f" with rotor(s) {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
+    cls = s.hover_class
+    lines = [f"{v.name}{failed}: class {cls.hover_class} -- {cls.reason}"]
+    gap = f"; certified to {fmt(s.odl_gap_n, 2)} N" if s.odl_gap_n > 0 else ""
+    lines.append(
+        f"  omnidirectional lift (ODL)  {fmt(s.odl_n)} N = {fmt(s.odl_over_weight)} x "
+        f"the weight {fmt(v.weight)} N{gap}"
+    )
+    lines.append("    (the largest force the vehicle can push in every direction at zero moment)")
+    lines.append(
+        f"  moment margin at hover      {fmt(s.moment_margin_nm)} N m, hover thrust along "
+        f"body {_vec(s.hover_direction)}"
+    )
+    if s.moment_zero_axes:
+        lines.append(f"    no moment authority about body axis {', '.join(s.moment_zero_axes)}")
+    if s.tiltable_hover is not None:
+        th = s.tiltable_hover
+        if th.feasible:
+            roll, pitch = th.orientation
+            lines.append(
+                f"  static hover through A'     yes, at roll {math.degrees(roll):.1f} deg,"
+                f" pitch {math.degrees(pitch):.1f} deg; largest unit thrust "
+                f"{fmt(th.max_thrust_n)} N"
+            )
+        else:
+            lines.append(f"  static hover through A'     no: {th.reason}")
+    if s.csh is not None:
+        text = (
+            "yes: it hovers only by tilting (servos stuck at the hover angles: no hover)"
+            if s.csh
+            else "no"
+        )
+        lines.append(f"  critically statically hoverable (CSH)  {text}")
+    if s.lhi_nm_s is not None:
+        lines.append(
+            f"  local hoverability index    {fmt(s.lhi_nm_s)} N m/s at the hover "
+            "(moment rate reachable in every direction)"
+        )
+    if not s.exact:
+        lines.append("  note: some unit's set is not convex; the numbers are for its convex hull")
+    print("\n".join(lines))
+    return 0
