@@ -10,3 +10,7 @@ __all__ = [
     "Rotor", "Vehicle", "tilted_axis", "load_vehicle", "bundled_vehicles",
     "px4_parameters", "format_px4_airframe", "vehicle_from_px4",
 ]
+from .allocation import AllocationResult, allocate  # noqa: E402
+from .realtime import RealtimeAllocator  # noqa: E402
+
+__all__ += ["AllocationResult", "allocate", "RealtimeAllocator"]

@@ -1,0 +1,263 @@
+"""The compiled kernel of :class:`hoverkit.alloc.realtime.RealtimeAllocator` (numba, cached).
+
+Imported only when the first allocator is built, so ``import hoverkit.alloc`` does not load
+numba.  All state lives in one flat float64 buffer ``d`` laid out by :mod:`.realtime`; its header
+holds the offsets and the working set as bit masks (floats holding small integers).  The kernel
+allocates nothing: every vector is a slice of ``d`` addressed by index arithmetic.
+
+The algorithm is the primal active-set method for ``min 1/2 u^T H u + f^T u``,
+``lo <= u <= hi`` with ``H`` positive definite (Nocedal & Wright, Algorithm 16.3, specialised to
+bounds): on the working set (inputs held at a bound) the free inputs solve
+``H_FF u_F = -(f_F + H_FB u_B)`` through the precomputed inverse of ``H_FF``; a step that leaves
+the box stops at the first bound and holds it; at a stationary point, the held bound with the
+most negative multiplier is released; none negative means optimal.  Each iterate is feasible and
+no worse than the last, so on the iteration cap the current iterate is the best one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import float64, int64, njit
+
+# header slots
+N, G, C0, HM, LO, HI, AM, INV = range(8)  # sizes and offsets of the data blocks
+WS, U, X, R, F, ACH, UN = range(8, 15)
+MAXIT, ITER, STATUS, DTOL, HSCALE, FREEM, LOWM, UPM = range(15, 23)  # settings, state, results
+HEADER = 24
+
+OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
+BAD_SHAPE = -1
+
+
+@njit(cache=True)
+def _finish(d, n, w, status, iterations, valid, free, low, up):
+    """Write ``A u``, ``w - A u``, the working set, the iteration count and the status."""
+    ou = int(d[U])
+    oa = int(d[AM])  # A stored rotor-major: A[r, i] at oa + 6 i + r
+    ows = int(d[WS])
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    a4 = 0.0
+    a5 = 0.0
+    for i in range(n):
+        ui = d[ou + i]
+        b = oa + 6 * i
+        a0 += d[b] * ui
+        a1 += d[b + 1] * ui
+        a2 += d[b + 2] * ui
+        a3 += d[b + 3] * ui
+        a4 += d[b + 4] * ui
+        a5 += d[b + 5] * ui
+        bit = 1 << i
+        if free & bit:
+            d[ows + i] = 0.0
+        elif low & bit:
+            d[ows + i] = -1.0
+        elif up & bit:
+            d[ows + i] = 1.0
+        else:
+            d[ows + i] = 2.0
+    och = int(d[ACH])
+    oun = int(d[UN])
+    d[och] = a0
+    d[och + 1] = a1
+    d[och + 2] = a2
+    d[och + 3] = a3
+    d[och + 4] = a4
+    d[och + 5] = a5
+    if valid:
+        d[oun] = w[0] - a0
+        d[oun + 1] = w[1] - a1
+        d[oun + 2] = w[2] - a2
+        d[oun + 3] = w[3] - a3
+        d[oun + 4] = w[4] - a4
+        d[oun + 5] = w[5] - a5
+    else:
+        for r in range(6):
+            d[oun + r] = 0.0
+    d[FREEM] = free
+    d[LOWM] = low
+    d[UPM] = up
+    d[ITER] = iterations
+    d[STATUS] = status
+    return status
+
+
+@njit(cache=True)
+def _core(w, d):
+    if w.shape[0] != 6 or w.strides[0] != 8:
+        return BAD_SHAPE
+    n = int(d[N])
+    free = int(d[FREEM])
+    low = int(d[LOWM])
+    up = int(d[UPM])
+    w0 = w[0]
+    w1 = w[1]
+    w2 = w[2]
+    w3 = w[3]
+    w4 = w[4]
+    w5 = w[5]
+    if not np.isfinite(w0 + w1 + w2 + w3 + w4 + w5):
+        return _finish(d, n, w, INVALID_INPUT, 0, False, free, low, up)
+    og = int(d[G])
+    oc = int(d[C0])
+    of = int(d[F])
+    # f = c0 - G w
+    fmax = 0.0
+    for i in range(n):
+        b = og + 6 * i
+        s = d[oc + i] - (
+            d[b] * w0
+            + d[b + 1] * w1
+            + d[b + 2] * w2
+            + d[b + 3] * w3
+            + d[b + 4] * w4
+            + d[b + 5] * w5
+        )
+        d[of + i] = s
+        a = abs(s)
+        if a > fmax:
+            fmax = a
+    if not np.isfinite(fmax):
+        return _finish(d, n, w, INVALID_INPUT, 0, False, free, low, up)
+    oh = int(d[HM])
+    olo = int(d[LO])
+    ohi = int(d[HI])
+    oinv = int(d[INV])
+    ou = int(d[U])
+    ox = int(d[X])
+    orr = int(d[R])
+    maxit = int(d[MAXIT])
+    tol = d[DTOL] * (fmax + d[HSCALE])
+    held = low | up
+    freed = -1
+    it = 0
+    status = OK
+    while True:
+        if it >= maxit:
+            status = ITERATION_LIMIT
+            break
+        it += 1
+        # right-hand side r_F = -(f_F + H_FB u_B) on the free set
+        k = 0
+        fixed = ~free
+        for i in range(n):
+            if free >> i & 1:
+                s = -d[of + i]
+                row = oh + i * n
+                for j in range(n):
+                    if fixed >> j & 1:
+                        s -= d[row + j] * d[ou + j]
+                d[orr + k] = s
+                k += 1
+        base = int(d[oinv + free])
+        for a in range(k):
+            s = 0.0
+            row = base + a * k
+            for b in range(k):
+                s += d[row + b] * d[orr + b]
+            d[ox + a] = s
+        # ratio test from u towards x
+        tbest = 1.0
+        block = -1
+        to_low = False
+        a = 0
+        for i in range(n):
+            if free >> i & 1:
+                xi = d[ox + a]
+                a += 1
+                if xi < d[olo + i]:
+                    t = (d[olo + i] - d[ou + i]) / (xi - d[ou + i])
+                    if t < tbest:
+                        tbest = t
+                        block = i
+                        to_low = True
+                elif xi > d[ohi + i]:
+                    t = (d[ohi + i] - d[ou + i]) / (xi - d[ou + i])
+                    if t < tbest:
+                        tbest = t
+                        block = i
+                        to_low = False
+        if block < 0:
+            a = 0
+            for i in range(n):
+                if free >> i & 1:
+                    d[ou + i] = d[ox + a]
+                    a += 1
+            # multipliers of the held bounds
+            worst = -tol
+            release = -1
+            if held:
+                for i in range(n):
+                    if held >> i & 1:
+                        g = d[of + i]
+                        row = oh + i * n
+                        for j in range(n):
+                            g += d[row + j] * d[ou + j]
+                        lam = g if low >> i & 1 else -g
+                        if lam < worst:
+                            worst = lam
+                            release = i
+            if release < 0:
+                break
+            bit = 1 << release
+            free |= bit
+            low &= ~bit
+            up &= ~bit
+            held &= ~bit
+            freed = release
+            continue
+        bit = 1 << block
+        if block == freed and tbest <= 0.0:
+            # a bound released on a round-off multiplier comes straight back: optimal
+            free &= ~bit
+            held |= bit
+            if to_low:
+                low |= bit
+            else:
+                up |= bit
+            break
+        a = 0
+        for i in range(n):
+            if free >> i & 1:
+                v = d[ou + i] + tbest * (d[ox + a] - d[ou + i])
+                a += 1
+                if v < d[olo + i]:
+                    v = d[olo + i]
+                elif v > d[ohi + i]:
+                    v = d[ohi + i]
+                d[ou + i] = v
+        free &= ~bit
+        held |= bit
+        if to_low:
+            d[ou + block] = d[olo + block]
+            low |= bit
+        else:
+            d[ou + block] = d[ohi + block]
+            up |= bit
+        freed = -1
+    if status == OK and held:
+        status = SATURATED
+    return _finish(d, n, w, status, it, True, free, low, up)
+
+
+@njit(int64(float64[::1], float64[::1]), cache=True)
+def solve(w, d):
+    """Allocate wrench ``w`` (6) with state ``d``; ``u`` is left in ``d``. Returns the status."""
+    return _core(w, d)
+
+
+@njit(int64(float64[::1], float64[::1], float64[::1]), cache=True)
+def solve_out(w, d, out):
+    """As :func:`solve`, then copy ``u`` into ``out`` (length n; else BAD_SHAPE)."""
+    n = int(d[N])
+    if out.shape[0] != n:
+        return BAD_SHAPE
+    status = _core(w, d)
+    if status >= 0:
+        ou = int(d[U])
+        for i in range(n):
+            out[i] = d[ou + i]
+    return status

@@ -1,0 +1,412 @@
+"""A real-time wrench allocator: the ``wls`` QP solved exactly in about a microsecond.
+
+:class:`RealtimeAllocator` solves, at every call,
+``min ||W (A u - w)||^2 + eps ||u - u_pref||^2`` subject to ``lower <= u <= upper`` -- the QP of
+``allocate(vehicle, w, method="wls")`` -- by a primal active-set method over the box, warm-started
+from the previous call's active set (:mod:`hoverkit.alloc._rt_kernel`, compiled by numba and
+cached on disk).  With the QP's Hessian ``H = A^T W^2 A + eps I`` positive definite, the method
+ends after finitely many steps at the exact optimum; each step solves ``H_FF u_F = r_F`` for the
+current free set ``F`` with a precomputed inverse.
+
+Failure sets cost nothing extra: the QP of ``vehicle.without(ids)`` is the QP of ``vehicle`` with
+those inputs held at 0, and its Hessian is a principal submatrix of ``H``.  So the inverses of
+``H_FF`` for every subset ``F`` of the rotors (``2^n`` of them, at most 12 rotors) are computed once
+at construction and serve every failure set; :meth:`RealtimeAllocator.set_failed` only marks the
+failed inputs as held at 0.
+
+Per call nothing is allocated: the state is one preallocated float64 buffer, results are views
+into it, and the Python wrapper makes one compiled call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from itertools import combinations
+
+import numpy as np
+
+from .allocation import (
+    DEFAULT_REGULARIZATION,
+    check_regularization,
+    preferred_input,
+    wrench_vector,
+    wrench_weights,
+)
+from .errors import OptionError, RotorIdError
+from .vehicle import Vehicle
+
+MAX_ROTORS = 12
+OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
+STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input")
+DUAL_TOLERANCE = 1e-13  # relative; a held bound is released when its multiplier is below -this
+
+_KERNEL = None
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _kernel():
+    """The compiled entry points ``(solve, solve_out)``, loaded on first use."""
+    global _KERNEL
+    if _KERNEL is None:
+        from . import _rt_kernel
+
+        _KERNEL = _rt_kernel
+    return _KERNEL
+
+
+def free_set_inverses(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(offsets, table)``: ``inv(H[F, F])`` for every subset ``F`` of ``range(n)``, row-major.
+
+    Subset ``F`` is the bit mask ``sum(1 << i for i in F)``; its inverse occupies
+    ``table[offsets[mask] : offsets[mask] + |F|^2]`` with rows and columns in increasing index
+    order.  Each inverse is refined by one Newton step ``X <- X (2 I - H_FF X)``.
+    """
+    n = H.shape[0]
+    count = 1 << n
+    sizes = np.array([bin(m).count("1") for m in range(count)])
+    offsets = np.zeros(count, dtype=np.int64)
+    offsets[1:] = np.cumsum(sizes[:-1] ** 2)
+    table = np.zeros(int(np.sum(sizes**2)))
+    for k in range(1, n + 1):
+        masks = [sum(1 << i for i in c) for c in combinations(range(n), k)]
+        idx = np.array([[i for i in range(n) if m >> i & 1] for m in masks])
+        sub = H[idx[:, :, None], idx[:, None, :]]
+        inv = np.linalg.inv(sub)
+        inv = inv @ (2 * np.eye(k) - sub @ inv)
+        for m, x in zip(masks, inv, strict=True):
+            table[offsets[m] : offsets[m] + k * k] = x.ravel()
+    return offsets, table
+
+
+class RealtimeAllocator:
+    """Exact ``wls`` allocation at kHz rates, with O(1) switching between failure sets.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A fixed-rotor vehicle with at most :data:`MAX_ROTORS` rotors.
+    weights : 6 numbers, optional
+        Wrench weights ``W`` (default 1).
+    regularization : float
+        ``eps`` (default 1e-6), as in :func:`hoverkit.alloc.allocation.allocate`.
+    preferred : array or {id: N}, optional
+        ``u_pref`` [N] (default mid-range).
+    max_iterations : int
+        Active-set iterations per call before giving up with status ``iteration_limit``.
+    hover_wrench : 6 numbers, optional
+        The wrench whose allocation is the initial command (default ``(0, 0, m g, 0, 0, 0)``);
+        it is what an invalid first wrench falls back to.
+
+    Notes
+    -----
+    ``allocate(w)`` returns the command ``u`` [N] (one entry per rotor of ``vehicle``, column
+    order ``ids``; failed rotors get 0).  The returned array is the allocator's own buffer,
+    overwritten by the next call -- copy it, or pass ``out=``.  After each call ``status`` is one
+    of :data:`OK` (no bound active), :data:`SATURATED` (some rotor at a bound; ``unallocated``
+    tells how much of the wrench was lost), :data:`ITERATION_LIMIT` (the best feasible iterate)
+    or :data:`INVALID_INPUT` (NaN/inf in the wrench: the previous command is kept, and
+    ``unallocated`` is zero).  The output is always within the bounds and finite.
+    """
+
+    __slots__ = (
+        "vehicle",
+        "ids",
+        "n",
+        "status",
+        "_data",
+        "_solve",
+        "_solve_out",
+        "_u",
+        "_achieved",
+        "_unallocated",
+        "_ws",
+        "_layout",
+        "_lower",
+        "_upper",
+        "_failed",
+        "_eps",
+        "_preferred",
+        "_hover_wrench",
+        "_entry",
+        "__weakref__",
+    )
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        *,
+        weights: Sequence[float] | None = None,
+        regularization: float = DEFAULT_REGULARIZATION,
+        preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None = None,
+        max_iterations: int = 100,
+        hover_wrench: Sequence[float] | None = None,
+    ) -> None:
+        if not isinstance(vehicle, Vehicle):
+            raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
+        if vehicle.tiltable:
+            raise OptionError(
+                f"{vehicle.name} has tiltable units; the real-time allocator is for fixed rotors "
+                "only -- use allocate(vehicle, wrench) (the vector allocation A') instead"
+            )
+        if vehicle.n > MAX_ROTORS:
+            raise OptionError(
+                f"{vehicle.name} has {vehicle.n} rotors; the real-time allocator takes at most "
+                f"{MAX_ROTORS} (it tabulates all 2^n free sets) -- use allocate() instead"
+            )
+        if (
+            isinstance(max_iterations, bool)
+            or not isinstance(max_iterations, int)
+            or max_iterations < 1
+        ):
+            raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+        W = wrench_weights(weights)
+        eps = check_regularization(regularization)
+        u_pref = preferred_input(vehicle, preferred)
+        hover = (
+            np.array([0.0, 0.0, vehicle.weight, 0.0, 0.0, 0.0])
+            if hover_wrench is None
+            else wrench_vector(hover_wrench, "hover_wrench")
+        )
+        n = vehicle.n
+        A = np.asarray(vehicle.wrench_matrix, dtype=float)
+        w2 = W**2
+        H = A.T @ (w2[:, None] * A) + eps * np.eye(n)
+        Gm = A.T * w2[None, :]  # n x 6
+        offsets, table = free_set_inverses(H)
+        k = _kernel()
+        sizes = {
+            "G": 6 * n,
+            "C0": n,
+            "HM": n * n,
+            "LO": n,
+            "HI": n,
+            "AM": 6 * n,
+            "INV": len(offsets),
+            "WS": n,
+            "U": n,
+            "X": n,
+            "R": n,
+            "F": n,
+            "ACH": 6,
+            "UN": 6,
+        }
+        layout = {}
+        pos = k.HEADER
+        for name, size in sizes.items():
+            layout[name] = pos
+            pos += size
+        table_start = pos
+        data = np.zeros(pos + len(table))
+        data[k.N] = n
+        for name, start in layout.items():
+            data[getattr(k, name)] = start
+        data[k.MAXIT] = max_iterations
+        data[k.DTOL] = DUAL_TOLERANCE
+        lo = np.asarray(vehicle.lower, dtype=float)
+        hi = np.asarray(vehicle.upper, dtype=float)
+        data[k.HSCALE] = float(
+            np.max(np.abs(H).sum(axis=1)) * max(np.abs(lo).max(), np.abs(hi).max())
+        )
+        self._layout = layout
+        self._data = data
+        self._put("G", Gm.ravel())
+        self._put("C0", -eps * u_pref)
+        self._put("HM", H.ravel())
+        self._put("LO", lo)
+        self._put("HI", hi)
+        self._put("AM", A.T.ravel())  # rotor-major: A[r, i] at 6 i + r
+        self._put("INV", offsets + table_start)
+        data[table_start:] = table
+        self.vehicle = vehicle
+        self.ids = vehicle.ids
+        self.n = n
+        self._lower, self._upper = lo, hi
+        self._eps = eps
+        self._preferred = u_pref
+        self._failed: frozenset[int] = frozenset()
+        self._u = self._view("U", n)
+        self._achieved = self._view("ACH", 6)
+        self._unallocated = self._view("UN", 6)
+        self._ws = self._view("WS", n)
+        self._solve, self._solve_out = k.solve, k.solve_out
+        # the compiled function without numba's type dispatch (about 0.15 us less per call);
+        # allocate() calls it only with a contiguous float64 vector
+        overload = getattr(k.solve, "overloads", {}).get(k.solve.signatures[0])
+        self._entry = getattr(overload, "entry_point", None) or k.solve
+        self.status = OK
+        self._hover_wrench = hover
+        self._start_from(np.clip(u_pref, lo, hi))
+        self.allocate(hover)
+
+    # --- buffer helpers ---------------------------------------------------------------------
+    def _put(self, name: str, values: np.ndarray) -> None:
+        start = self._layout[name]
+        self._data[start : start + len(values)] = values
+
+    def _view(self, name: str, size: int) -> np.ndarray:
+        start = self._layout[name]
+        return self._data[start : start + size]
+
+    def _start_from(self, u: np.ndarray) -> None:
+        """Set the current iterate to ``u`` (inside the bounds) and its working set."""
+        lo, hi = self._view("LO", self.n), self._view("HI", self.n)
+        u = np.clip(u, lo, hi)
+        ws = np.where(lo == hi, 2.0, np.where(u <= lo, -1.0, np.where(u >= hi, 1.0, 0.0)))
+        self._u[:] = u
+        self._ws[:] = ws
+        k = _kernel()
+        for slot, code in ((k.FREEM, 0.0), (k.LOWM, -1.0), (k.UPM, 1.0)):
+            self._data[slot] = float(sum(1 << i for i in range(self.n) if ws[i] == code))
+
+    # --- the hot path -----------------------------------------------------------------------
+    def allocate(self, wrench: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The command ``u`` [N] for ``wrench`` = ``(fx, fy, fz, mx, my, mz)`` [N, N m].
+
+        ``wrench`` is best a contiguous float64 array of 6 (anything else is converted, slowly).
+        Returns the internal buffer (overwritten by the next call) or ``out`` when given
+        (float64, length ``n``).  Sets :attr:`status`.
+        """
+        if out is None:
+            # numba's bare entry point checks only the item size, so check the rank and dtype
+            # here (the kernel checks length and stride); anything else takes the slow path
+            try:
+                fast = wrench.ndim == 1 and wrench.dtype is _FLOAT64
+            except AttributeError:
+                fast = False
+            status = self._entry(wrench, self._data) if fast else -1
+            if status < 0:
+                status = self._solve(self._coerce(wrench), self._data)
+                if status < 0:
+                    self._bad_shape(wrench, out)
+            self.status = status
+            return self._u
+        try:
+            status = self._solve_out(wrench, self._data, out)
+        except TypeError:
+            if not (
+                isinstance(out, np.ndarray)
+                and out.dtype == np.float64
+                and out.ndim == 1
+                and out.flags.c_contiguous
+                and out.flags.writeable
+            ):
+                raise OptionError(
+                    f"out must be a writable contiguous float64 array of length {self.n}"
+                ) from None
+            status = self._solve_out(self._coerce(wrench), self._data, out)
+        if status < 0:
+            self._bad_shape(wrench, out)
+        self.status = status
+        return out
+
+    def _coerce(self, wrench) -> np.ndarray:
+        try:
+            w = np.ascontiguousarray(np.asarray(wrench, dtype=np.float64).reshape(-1))
+        except (TypeError, ValueError):
+            raise OptionError(f"wrench {wrench!r} is not 6 numbers") from None
+        return w
+
+    def _bad_shape(self, wrench, out) -> None:
+        if out is not None and len(out) != self.n:
+            raise OptionError(f"out has length {len(out)}; give a float64 array of {self.n}")
+        raise OptionError(
+            f"wrench has {np.size(wrench)} entries; give 6 (fx, fy, fz [N], mx, my, mz [N m])"
+        )
+
+    # --- results of the last call -----------------------------------------------------------
+    @property
+    def u(self) -> np.ndarray:
+        """The last command [N] (a read-through view; one entry per rotor id in ``ids``)."""
+        return self._u
+
+    @property
+    def achieved(self) -> np.ndarray:
+        """``A u`` of the last command (view)."""
+        return self._achieved
+
+    @property
+    def unallocated(self) -> np.ndarray:
+        """``w - A u`` of the last call (view; zeros after an invalid input) -- for anti-windup."""
+        return self._unallocated
+
+    @property
+    def saturation(self) -> np.ndarray:
+        """Per rotor (view): -1 at its lower bound, +1 at its upper, 0 inside, 2 failed/fixed."""
+        return self._ws
+
+    @property
+    def saturated(self) -> tuple[int, ...]:
+        """Ids of the rotors at a bound after the last call (not failed ones)."""
+        return tuple(rid for rid, s in zip(self.ids, self._ws, strict=True) if s in (-1.0, 1.0))
+
+    @property
+    def status_name(self) -> str:
+        """``"ok"``, ``"saturated"``, ``"iteration_limit"`` or ``"invalid_input"``."""
+        return STATUS_NAMES[self.status]
+
+    @property
+    def iterations(self) -> int:
+        """Active-set iterations of the last call."""
+        return int(self._data[_kernel().ITER])
+
+    @property
+    def failed(self) -> frozenset[int]:
+        """The ids currently failed (held at 0)."""
+        return self._failed
+
+    @property
+    def preferred(self) -> np.ndarray:
+        """``u_pref`` [N] in column order (failed rotors included)."""
+        return self._preferred.copy()
+
+    # --- failure sets -----------------------------------------------------------------------
+    def set_failed(
+        self,
+        ids: Iterable[int],
+        *,
+        preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None = None,
+    ) -> None:
+        """Switch to the failure set ``ids`` (rotor ids of ``vehicle``; ``()`` for none).
+
+        O(1) in the factorisations (they are all precomputed): the failed inputs are held at 0,
+        the others keep their last command and active set.  ``preferred`` optionally replaces
+        ``u_pref`` for the healthy rotors (array over them, or ``{id: N}``); by default the
+        healthy rotors keep theirs, which equals a fresh allocator on ``vehicle.without(ids)``.
+        """
+        ids = frozenset(int(i) for i in ids)
+        for rid in sorted(ids):
+            if rid not in self.ids:
+                raise RotorIdError(
+                    f"rotor id {rid!r} is not a rotor of this allocator's {self.vehicle.name} "
+                    f"(ids: {','.join(map(str, self.ids))})"
+                )
+        if len(ids) >= self.n:
+            raise RotorIdError(f"failing rotors {sorted(ids)} leaves no rotor; fail fewer rotors")
+        healthy = self.vehicle.without(ids) if ids else self.vehicle
+        if preferred is not None:
+            u_h = preferred_input(healthy, preferred)
+            for rid, value in zip(healthy.ids, u_h, strict=True):
+                self._preferred[self.vehicle.index(rid)] = value
+            self._put("C0", -self._eps * self._preferred)
+        failed_mask = np.array([rid in ids for rid in self.ids])
+        lo = np.where(failed_mask, 0.0, self._lower)
+        hi = np.where(failed_mask, 0.0, self._upper)
+        self._put("LO", lo)
+        self._put("HI", hi)
+        u = np.where(failed_mask, 0.0, self._u)
+        self._start_from(u)
+        self._failed = ids
+        if not math.isfinite(float(np.sum(self._u))):  # pragma: no cover - defensive
+            self._start_from(np.clip(self._preferred, lo, hi))
+
+    def hover_command(self) -> np.ndarray:
+        """Allocate the hover wrench now (for the current failure set) and return a copy of ``u``.
+
+        Also makes it the command an invalid wrench falls back to.
+        """
+        return self.allocate(self._hover_wrench).copy()
+
+    def __repr__(self) -> str:
+        failed = f", failed={sorted(self._failed)}" if self._failed else ""
+        return f"RealtimeAllocator({self.vehicle.name}, n={self.n}{failed})"

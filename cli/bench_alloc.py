@@ -1,0 +1,427 @@
+"""``hoverkit bench alloc [VEHICLE]``: the real-time allocator against other QP solvers.
+
+One run, one vehicle (default: the tilted hexarotor), two cases (intact, and ``--failed`` rotors
+lost): ``--count`` seeded random wrenches around hover, scaled so that about
+``--saturation`` of them drive a rotor to a bound.  Every peer solves the same ``wls`` QP
+``min ||A u - w||^2 + eps ||u - u_pref||^2``, ``lower <= u <= upper`` per wrench; the table shows
+per-call latency (median, p99, max; ``time.perf_counter_ns`` around each call, after a warm-up
+pass, garbage collector off) and the largest input error [N] against the reference (Clarabel at
+tolerance 1e-12, then refined exactly on its face of the box and checked by its KKT residual).
+
+Peers: hoverkit's :class:`~hoverkit.alloc.realtime.RealtimeAllocator`; ``daqp.Model`` (set up
+once; per call ``f = f0 - G w``, ``update(f=f)``, ``solve()``); ``quadprog.solve_qp``; OSQP's
+native API (set up once, warm-started, ``eps = 1e-10``, polished); every ``qpsolvers`` backend
+installed (``qpsolvers.solve_qp``, set up per call); and ``pinv`` + clipping.  Missing peers are
+skipped and named.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import gc
+import importlib.util
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from hoverkit.alloc import OptionError, load_vehicle
+from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, preferred_input, wls_problem
+from hoverkit.alloc.qp_backends import solve_qp
+from hoverkit.alloc.qp_exact import kkt_residual, polish
+
+from .options import parse_ids
+from .render import print_json, table
+
+DEFAULT_VEHICLE = "tilted-hexarotor"
+PEERS = ("hoverkit", "daqp", "quadprog", "osqp", "qpsolvers", "pinv")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``hoverkit bench alloc``."""
+    parser.add_argument(
+        "vehicle",
+        metavar="VEHICLE",
+        nargs="?",
+        default=DEFAULT_VEHICLE,
+        help=f"a fixed-rotor vehicle (default {DEFAULT_VEHICLE})",
+    )
+    parser.add_argument(
+        "--failed",
+        metavar="IDS",
+        default="3",
+        help="rotors lost in the second case (default 3; '' for intact only)",
+    )
+    parser.add_argument("--count", type=int, default=2000, help="wrenches per case (2000)")
+    parser.add_argument("--seed", type=int, default=1, help="random seed (1)")
+    parser.add_argument(
+        "--saturation",
+        type=float,
+        default=0.3,
+        help="fraction of wrenches that should saturate a rotor (0.3)",
+    )
+    parser.add_argument(
+        "--peers",
+        default=",".join(PEERS),
+        help=f"comma-separated peers to run (default all: {','.join(PEERS)})",
+    )
+    parser.add_argument(
+        "--slow-count",
+        type=int,
+        default=None,
+        metavar="N",
+        help="time the set-up-per-call peers (quadprog, qpsolvers) on the first "
+        "N wrenches only (default: all)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+# --- the wrench set -----------------------------------------------------------------------------
+def hover_center(vehicle) -> np.ndarray:
+    """A hover wrench ``(m g d, 0)``: ``d`` is the force direction of the input nearest mid-range
+    with zero moment, ``u0 = u_mid - F2^+ F2 u_mid``."""
+    mid = 0.5 * (vehicle.lower + vehicle.upper)
+    F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
+    u0 = mid - np.linalg.pinv(F2) @ (F2 @ mid)
+    force = F1 @ u0
+    norm = float(np.linalg.norm(force))
+    d = force / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
+    return np.concatenate([vehicle.weight * d, np.zeros(3)])
+
+
+def wrench_set(allocator, vehicle, count: int, seed: int, target: float):
+    """``(wrenches (count x 6), scale, saturated fraction)``: hover plus scaled Gaussian noise.
+
+    The noise per axis is the wrench spread of unit thrust noise, ``sqrt(diag(A A^T))``; its
+    scale is bisected until the share of saturating wrenches (exact, from ``allocator``) is
+    nearest ``target``.
+    """
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((count, 6))
+    A = vehicle.wrench_matrix
+    spread = np.sqrt(np.sum(A * A, axis=1))
+    center = hover_center(vehicle)
+
+    def fraction(scale: float) -> float:
+        hits = 0
+        for row in z:
+            allocator.allocate(np.ascontiguousarray(center + scale * spread * row))
+            hits += allocator.status == 1
+        return hits / count
+
+    lo, hi = 0.0, 1.0
+    while fraction(hi) < target and hi < 1e3:
+        lo, hi = hi, 2 * hi
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if fraction(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    scale = hi
+    return center + scale * spread * z, scale, fraction(scale)
+
+
+def reference(vehicle, wrenches: np.ndarray, eps: float):
+    """Clarabel (tolerance 1e-12) refined on its face; ``(u (count x n), max KKT residual,
+    number refined)``."""
+    u_pref = preferred_input(vehicle, None)
+    lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
+    A = np.asarray(vehicle.wrench_matrix)
+    out = np.zeros((len(wrenches), vehicle.n))
+    worst, refined = 0.0, 0
+    W = np.ones(6)
+    for k, w in enumerate(wrenches):
+        prob = wls_problem(A, lo, hi, w, weights=W, regularization=eps, preferred=u_pref)
+        sol = solve_qp(prob, solver="clarabel", tolerance=1e-12)
+        x = np.clip(sol.x, lo, hi)
+        better = polish(prob, x)
+        if better is not None:
+            x, res = better
+            refined += 1
+        else:
+            res = kkt_residual(prob, x)
+        out[k] = x
+        worst = max(worst, res)
+    return out, worst, refined
+
+
+# --- peers --------------------------------------------------------------------------------------
+def _qp_data(vehicle, eps):
+    A = np.asarray(vehicle.wrench_matrix)
+    n = vehicle.n
+    H = A.T @ A + eps * np.eye(n)
+    G = A.T.copy()
+    f0 = -eps * preferred_input(vehicle, None)
+    return H, G, f0, np.asarray(vehicle.lower).copy(), np.asarray(vehicle.upper).copy()
+
+
+def make_peers(names, full_vehicle, vehicle, failed, eps):
+    """``[(name, call(w) -> u, slow, note)]`` for the case ``vehicle`` (= full minus failed)."""
+    H, G, f0, lo, hi = _qp_data(vehicle, eps)
+    n = vehicle.n
+    peers, skipped = [], []
+    keep = [full_vehicle.index(rid) for rid in vehicle.ids]
+    if "hoverkit" in names:
+        from hoverkit.alloc.realtime import RealtimeAllocator
+
+        ra = RealtimeAllocator(full_vehicle, regularization=eps)
+        ra.set_failed(failed)
+        peers.append(("hoverkit RealtimeAllocator", ra.allocate, False, keep))
+    if "daqp" in names:
+        if importlib.util.find_spec("daqp") is None:
+            skipped.append("daqp")
+        else:
+            import daqp
+
+            model = daqp.Model()
+            model.setup(H, f0.copy(), np.zeros((0, n)), hi, lo, np.zeros(n, dtype=np.int32))
+            update, solve = model.update, model.solve
+
+            def daqp_call(w, f0=f0, G=G, update=update, solve=solve):
+                update(f=f0 - G @ w)
+                return solve()[0]
+
+            peers.append(("daqp.Model (update+solve)", daqp_call, False, None))
+    if "quadprog" in names:
+        if importlib.util.find_spec("quadprog") is None:
+            skipped.append("quadprog")
+        else:
+            import quadprog
+
+            C = np.hstack([np.eye(n), -np.eye(n)])
+            b = np.concatenate([lo, -hi])
+            qp = quadprog.solve_qp
+
+            def quadprog_call(w, f0=f0, G=G, H=H, C=C, b=b, qp=qp):
+                return qp(H, G @ w - f0, C, b, 0)[0]
+
+            peers.append(("quadprog.solve_qp", quadprog_call, True, None))
+    if "osqp" in names:
+        import osqp
+        from scipy import sparse
+
+        solver = osqp.OSQP()
+        solver.setup(
+            sparse.csc_matrix(np.triu(H)),
+            f0.copy(),
+            sparse.csc_matrix(np.eye(n)),
+            lo,
+            hi,
+            eps_abs=1e-10,
+            eps_rel=1e-10,
+            polish=True,
+            warm_starting=True,
+            verbose=False,
+            max_iter=20000,
+        )
+
+        def osqp_call(w, f0=f0, G=G, solver=solver):
+            solver.update(q=f0 - G @ w)
+            return solver.solve().x
+
+        peers.append(("osqp (native, warm)", osqp_call, False, None))
+    if "qpsolvers" in names:
+        if importlib.util.find_spec("qpsolvers") is None:
+            skipped.append("qpsolvers")
+        else:
+            import qpsolvers
+
+            for backend in qpsolvers.available_solvers:
+
+                def qps_call(w, backend=backend, f0=f0, G=G, H=H, lo=lo, hi=hi):
+                    x = qpsolvers.solve_qp(H, f0 - G @ w, lb=lo, ub=hi, solver=backend)
+                    return np.full(len(lo), np.nan) if x is None else x
+
+                peers.append((f"qpsolvers:{backend}", qps_call, True, None))
+    if "pinv" in names:
+        P = np.linalg.pinv(np.asarray(vehicle.wrench_matrix))
+
+        def pinv_call(w, P=P, lo=lo, hi=hi):
+            return np.clip(P @ w, lo, hi)
+
+        peers.append(("pinv + clip", pinv_call, False, None))
+    return peers, skipped
+
+
+def time_peer(call, wrenches, keep, n):
+    """``(times ns, outputs)``: one warm-up pass (untimed), then one timed call per wrench."""
+    outputs = np.zeros((len(wrenches), n))
+    rows = [np.ascontiguousarray(w) for w in wrenches]
+    for w in rows:  # warm-up
+        call(w)
+    times = np.zeros(len(rows), dtype=np.int64)
+    clock = time.perf_counter_ns
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for k, w in enumerate(rows):
+            t0 = clock()
+            u = call(w)
+            t1 = clock()
+            times[k] = t1 - t0
+            outputs[k] = u if keep is None else u[keep]
+    finally:
+        if enabled:
+            gc.enable()
+    return times, outputs
+
+
+def timer_floor(count: int) -> float:
+    """Median cost [ns] of ``perf_counter_ns`` around an empty call."""
+
+    def nothing(w):
+        return None
+
+    clock = time.perf_counter_ns
+    samples = []
+    for _ in range(count):
+        t0 = clock()
+        nothing(None)
+        samples.append(clock() - t0)
+    return float(np.median(samples))
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Send file descriptor 1 to /dev/null (OSQP prints "Polishing not needed" from C)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def run_case(full, failed, names, count, seed, target, slow_count, eps):
+    from hoverkit.alloc.realtime import RealtimeAllocator
+
+    vehicle = full.without(failed) if failed else full
+    tuner = RealtimeAllocator(vehicle, regularization=eps)
+    wrenches, scale, frac = wrench_set(tuner, vehicle, count, seed, target)
+    ref, ref_residual, refined = reference(vehicle, wrenches, eps)
+    peers, skipped = make_peers(names, full, vehicle, failed, eps)
+    rows = []
+    for name, call, slow, keep in peers:
+        m = len(wrenches) if not slow or slow_count is None else min(slow_count, len(wrenches))
+        with quiet_stdout():
+            times, outputs = time_peer(call, wrenches[:m], keep, vehicle.n)
+        err = np.abs(outputs - ref[:m])
+        err = np.where(np.isnan(err), np.inf, err)
+        rows.append(
+            {
+                "peer": name,
+                "calls": int(m),
+                "median_us": float(np.median(times)) / 1e3,
+                "p99_us": float(np.percentile(times, 99)) / 1e3,
+                "max_us": float(np.max(times)) / 1e3,
+                "max_error_n": float(np.max(err)),
+            }
+        )
+    by_name = {r["peer"]: r for r in rows}
+    hk = by_name.get("hoverkit RealtimeAllocator")
+    dq = by_name.get("daqp.Model (update+solve)")
+    for r in rows:
+        r["speedup_of_hoverkit"] = (r["median_us"] / hk["median_us"]) if hk else None
+    return {
+        "failed": sorted(failed),
+        "rotors": vehicle.n,
+        "wrenches": int(len(wrenches)),
+        "noise_scale": scale,
+        "saturated_fraction": frac,
+        "reference_max_kkt_residual_n": ref_residual,
+        "reference_refined": refined,
+        "rows": rows,
+        "skipped": skipped,
+        "hoverkit_vs_daqp_median": (dq["median_us"] / hk["median_us"]) if hk and dq else None,
+        "hoverkit_vs_daqp_p99": (dq["p99_us"] / hk["p99_us"]) if hk and dq else None,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print the table (or JSON)."""
+    if args.count < 10:
+        raise OptionError(f"--count {args.count} is too small; give at least 10 wrenches")
+    if not 0 < args.saturation < 1:
+        raise OptionError(f"--saturation {args.saturation} must be between 0 and 1")
+    names = {s.strip() for s in args.peers.split(",") if s.strip()}
+    unknown = sorted(names - set(PEERS))
+    if unknown:
+        raise OptionError(f"--peers: unknown peer(s) {unknown}; choose from {', '.join(PEERS)}")
+    full = load_vehicle(args.vehicle)
+    if full.tiltable:
+        raise OptionError(
+            f"{full.name} has tiltable units; the real-time allocator (and this "
+            "benchmark) is for fixed-rotor vehicles"
+        )
+    failed = parse_ids(args.failed) if args.failed else []
+    for rid in failed:
+        full.index(rid)
+    eps = DEFAULT_REGULARIZATION
+    cases = [()] + ([tuple(failed)] if failed else [])
+    floor = timer_floor(20000)
+    results = [
+        run_case(full, set(c), names, args.count, args.seed, args.saturation, args.slow_count, eps)
+        for c in cases
+    ]
+    report = {
+        "vehicle": full.name,
+        "regularization": eps,
+        "seed": args.seed,
+        "timer_floor_ns": floor,
+        "cases": results,
+    }
+    if args.json:
+        print_json(report)
+        return 0
+    print(
+        f"hoverkit bench alloc: {full.name}, wls QP (eps = {eps:g}), seed {args.seed}; "
+        f"per-call latency in us (timer floor {floor:.0f} ns included)"
+    )
+    for case in results:
+        label = (
+            f"rotor(s) {','.join(map(str, case['failed']))} failed" if case["failed"] else "intact"
+        )
+        print(
+            f"\n{label}: {case['rotors']} rotors, {case['wrenches']} wrenches, "
+            f"{100 * case['saturated_fraction']:.1f} % saturate a bound; reference max KKT "
+            f"residual {case['reference_max_kkt_residual_n']:.1e} N "
+            f"({case['reference_refined']} refined)"
+        )
+        body = [
+            (
+                r["peer"],
+                r["calls"],
+                f"{r['median_us']:.2f}",
+                f"{r['p99_us']:.2f}",
+                f"{r['max_us']:.1f}",
+                _err(r["max_error_n"]),
+                f"{r['speedup_of_hoverkit']:.1f}x" if r["speedup_of_hoverkit"] else "-",
+            )
+            for r in case["rows"]
+        ]
+        print(
+            table(
+                ["peer", "calls", "median", "p99", "max", "max error N", "hoverkit faster by"], body
+            )
+        )
+        if case["hoverkit_vs_daqp_median"]:
+            print(
+                f"hoverkit vs daqp.Model: {case['hoverkit_vs_daqp_median']:.2f}x (median), "
+                f"{case['hoverkit_vs_daqp_p99']:.2f}x (p99)"
+            )
+        if case["skipped"]:
+            print(f"skipped (not installed): {', '.join(case['skipped'])}")
+    return 0
+
+
+def _err(x: float) -> str:
+    return "inf" if not math.isfinite(x) else f"{x:.1e}"
