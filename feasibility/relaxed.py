@@ -398,6 +398,13 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` for two 3-vectors (``np.cross`` costs ~50 us per call in its axis handling)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _omega(pb: RelaxedProblem, a: float, b: float, rate: float):
     """``omega = rate (a e1 + b e2 + z) / rho`` and its Jacobian w.r.t. ``(a, b, rate)``."""
     rho = math.sqrt(1.0 + a * a + b * b)
@@ -424,7 +431,7 @@ def hover_residual(pb: RelaxedProblem, speeds: np.ndarray, omega: np.ndarray) ->
     ratio = rate / abs(sigma) if rate > 0 else 1.0
     r15 = f.sum() - pb.weight * ratio
     h = float(np.sum(-pb.spin * pb.i_p * w))
-    lhs = np.cross(omega, pb.inertia @ omega + h * pb.axis)
+    lhs = _cross(omega, pb.inertia @ omega + h * pb.axis)
     r17 = lhs - pb.moment @ f + rate * (pb.drag @ omega)
     return np.concatenate([[r15], r17])
 
@@ -443,7 +450,7 @@ def _equalities(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
     h = float(np.sum(-pb.spin * pb.i_p * w))
     r15 = (f.sum() - pb.weight * rho) / pb.weight
     norm = float(np.linalg.norm(omega))
-    r17 = np.cross(omega, pb.inertia @ omega + h * pb.axis) - pb.moment @ f
+    r17 = _cross(omega, pb.inertia @ omega + h * pb.axis) - pb.moment @ f
     r17 = r17 + norm * (pb.drag @ omega)
     return np.concatenate([[r15], r17 / pb.moment_ref])
 
@@ -461,7 +468,7 @@ def _equalities_jac(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(omega))
     ddrag = pb.drag * norm + (pb.drag @ np.outer(omega, omega) / norm if norm > 1e-12 else 0.0)
     d_omega = _skew(omega) @ pb.inertia - _skew(pb.inertia @ omega + h * pb.axis) + ddrag
-    d_w = np.outer(np.cross(omega, pb.axis), -pb.spin * pb.i_p) - pb.moment * df
+    d_w = np.outer(_cross(omega, pb.axis), -pb.spin * pb.i_p) - pb.moment * df
     jac[1:, :n] = d_w * pb.w_ref / pb.moment_ref
     jac[1:, n:] = (d_omega @ dom) * np.array([1.0, 1.0, pb.rate_ref]) / pb.moment_ref
     return jac
@@ -514,13 +521,29 @@ def _scaled_bounds(pb: RelaxedProblem) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --- the solver backend ---------------------------------------------------------------------
-def _slsqp(fun, jac, x0, bounds, constraints, maxiter: int = 60):
-    """One SLSQP run (scipy); backend exceptions re-raised as :class:`SolverError`."""
+class _Budget(Exception):
+    """Raised inside the objective when a run has used up its evaluations."""
+
+
+def _slsqp(fun, jac, x0, bounds, constraints, maxiter: int = 60, max_evals: int = 150):
+    """One SLSQP run (scipy); backend exceptions re-raised as :class:`SolverError`.
+
+    A run that has not converged after ``max_evals`` objective evaluations (converging runs
+    here take 20-60; non-converging ones 300+) is stopped and returns ``None``.
+    """
+    calls = [0]
+
+    def counted(x):
+        calls[0] += 1
+        if calls[0] > max_evals:
+            raise _Budget
+        return fun(x)
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             return minimize(
-                fun,
+                counted,
                 x0,
                 jac=jac,
                 method="SLSQP",
@@ -528,6 +551,8 @@ def _slsqp(fun, jac, x0, bounds, constraints, maxiter: int = 60):
                 constraints=constraints,
                 options={"maxiter": maxiter, "ftol": 1e-12},
             )
+    except _Budget:
+        return None
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         raise SolverError(f"SLSQP failed: {exc}") from exc
 
@@ -713,6 +738,8 @@ def _run(pb: RelaxedProblem, x0: np.ndarray, *, bounded: bool, minmax: bool = Fa
             return _power_grad(pb, x)
 
     res = _slsqp(fun, jac, x0, var_bounds, cons)
+    if res is None:
+        return None
     x = np.asarray(res.x, dtype=float)
     xs = x[: pb.n + 3]
     if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, xs))) > RESIDUAL_TOL:

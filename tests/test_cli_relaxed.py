@@ -87,11 +87,11 @@ def test_not_applicable_vehicle(capsys):
 
 
 def test_text_report(capsys):
-    assert main(["relaxed", "hummingbird", "--failed", "4"]) == 0
+    assert main(["relaxed", "hummingbird", "--failed", "4", "--no-bounds"]) == 0
     out = capsys.readouterr().out
     assert "relaxed hover: feasible, spinning at 19.86 rad/s" in out
     assert "power 46.77 W" in out and "controllable" in out
-    assert "other local minima" in out
+    assert "other local minima" in out and "54.13" in out
 
 
 def test_text_report_infeasible_and_static(capsys):
