@@ -40,7 +40,9 @@ is hoverkit spin ``+1`` for odd ids.  The spinners (Sec. 7, ``Omega_bar = -Omega
 ``+1`` on every rotor.
 
 Rotors whose axes are not all parallel are outside the paper's scope: the result's status is
-``"not_applicable"`` and its reason says why.  Tiltable units are taken at their nominal axes.
+``"not_applicable"`` and its reason says why; so is a vehicle without ``k_f`` or without body
+drag about the thrust axis (then the power of a spinning hover does not depend on its rate, which
+is left undetermined).  Tiltable units are taken at their nominal axes.
 """
 
 from __future__ import annotations
@@ -318,6 +320,17 @@ def build_relaxed_problem(
             reason=f"rotor axes are not parallel (up to {angle:.3g} deg apart); the relaxed hover "
             "of Mueller & D'Andrea applies only to parallel rotor axes",
         )
+    drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
+    if float(z @ drag @ z) <= 0.0:
+        return RelaxedProblem(
+            **base,
+            applicable=False,
+            reason="no body drag about the thrust axis (body_drag missing or K_d,zz = 0): "
+            "without the drag torque (8) the reaction torques must cancel, so a spinning hover's "
+            "rate is undetermined and its power (7) does not depend on it; add body_drag "
+            "[N m s^2/rad^2] to the vehicle file (Mueller & D'Andrea eq. 30 for a 0.5 kg "
+            "quadrotor: [0.7e-4, 0.7e-4, 1.4e-4])",
+        )
     lower, upper = _bounds(vehicle, thrust_bounds)
     k_f = np.array([r.k_f for r in vehicle.rotors])
     if bounds_on == "speed":
@@ -333,7 +346,6 @@ def build_relaxed_problem(
     weight = vehicle.weight
     w_ref = math.sqrt(weight / (vehicle.n * float(np.mean(k_f))))
     arm = max([np.linalg.norm(r.position) for r in vehicle.rotors] + [float(np.max(c)), 1e-3])
-    drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
     return RelaxedProblem(
         **base,
         applicable=True,
@@ -743,6 +755,8 @@ def _run(pb: RelaxedProblem, x0: np.ndarray, *, bounded: bool, minmax: bool = Fa
     x = np.asarray(res.x, dtype=float)
     xs = x[: pb.n + 3]
     if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, xs))) > RESIDUAL_TOL:
+        return None
+    if abs(xs[-1]) > 99.0 or max(abs(xs[-3]), abs(xs[-2])) > 19.9:  # stuck on the search box
         return None
     return x
 

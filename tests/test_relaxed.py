@@ -349,6 +349,14 @@ def test_missing_k_f_does_not_apply(hummingbird):
     assert res.status == "not_applicable" and "k_f" in res.reason
 
 
+@pytest.mark.parametrize("drag", [None, [1e-4, 1e-4, 0.0]])
+def test_no_yaw_drag_does_not_apply(hummingbird, drag):
+    """Without K_d,zz the yaw balance of (17) forces sum s c f = 0, so the power (7)
+    sum c f (w + s omega.z) = sum c f w no longer depends on the spin rate: undetermined."""
+    res = relaxed_hover(replace(hummingbird, body_drag=drag).without({4}))
+    assert res.status == "not_applicable" and "body_drag" in res.reason
+
+
 def test_missing_rotor_inertia_counts_as_zero(hummingbird):
     """No gyroscopic term: two opposing failed still spins at (60) and keeps its speeds."""
     rotors = tuple(replace(r, rotor_inertia=None) for r in hummingbird.rotors)
