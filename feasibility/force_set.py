@@ -212,23 +212,36 @@ def slice_vertices(
         2 ** (n - r), n - r
     )
     width = np.maximum(upper - lower, 1.0)
+    combos = np.array(list(itertools.combinations(range(n), r)), dtype=int).reshape(-1, r)
+    others = np.array([[k for k in range(n) if k not in c] for c in combos], dtype=int).reshape(
+        len(combos), n - r
+    )
+    if r:
+        EB = np.transpose(Er[:, combos], (1, 0, 2))  # (C, r, r)
+        scale = np.maximum(1.0, np.abs(EB).max(axis=(1, 2))) ** r
+        good = np.abs(np.linalg.det(EB)) >= 1e-12 * scale
+        combos, others, EB = combos[good], others[good], EB[good]
     out = []
-    for basis in itertools.combinations(range(n), r):
-        B = list(basis)
-        N = [k for k in range(n) if k not in basis]
-        EB = Er[:, B]
-        if r and abs(np.linalg.det(EB)) < 1e-12 * max(1.0, np.abs(EB).max()) ** r:
+    chunk = max(1, 200_000 // len(patterns))
+    for c0 in range(0, len(combos), chunk):
+        B, N = combos[c0 : c0 + chunk], others[c0 : c0 + chunk]
+        uN = np.where(patterns[None, :, :], upper[N][:, None, :], lower[N][:, None, :])
+        if r:
+            EN = np.transpose(Er[:, N], (1, 0, 2))  # (c, r, n - r)
+            rhs = br[None, None, :] - np.einsum("cpk,crk->cpr", uN, EN)
+            uB = np.einsum("crs,cps->cpr", np.linalg.inv(EB[c0 : c0 + chunk]), rhs)
+        else:
+            uB = np.zeros(uN.shape[:2] + (0,))
+        lo_B, hi_B, w_B = lower[B][:, None, :], upper[B][:, None, :], width[B][:, None, :]
+        ok = np.all((uB >= lo_B - tol * w_B) & (uB <= hi_B + tol * w_B), axis=2)
+        if not ok.any():
             continue
-        uN = np.where(patterns, upper[N], lower[N])
-        rhs = br[None, :] - uN @ Er[:, N].T
-        uB = np.linalg.solve(EB, rhs.T).T if r else np.zeros((len(uN), 0))
-        ok = np.all((uB >= lower[B] - tol * width[B]) & (uB <= upper[B] + tol * width[B]), axis=1)
-        if not np.any(ok):
-            continue
-        u = np.empty((int(ok.sum()), n))
-        u[:, B] = np.clip(uB[ok], lower[B], upper[B])
-        u[:, N] = uN[ok]
-        out.append(u)
+        u = np.empty(uN.shape[:2] + (n,))
+        np.put_along_axis(
+            u, np.broadcast_to(B[:, None, :], uB.shape), np.clip(uB, lo_B, hi_B), axis=2
+        )
+        np.put_along_axis(u, np.broadcast_to(N[:, None, :], uN.shape), uN, axis=2)
+        out.append(u[ok])
     if not out:
         return np.zeros((0, n))
     return np.vstack(out)
@@ -544,7 +557,7 @@ def radius_from_support(
     tol: float,
     initial: int = 98,
     max_evaluations: int = 2000,
-    batch: int = 16,
+    batch: int = 32,
 ) -> RadiusBound:
     """Bound the inscribed radius of a compact convex ``K`` from ``oracle(d) = (h(d), y)``.
 
