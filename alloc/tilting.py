@@ -35,7 +35,7 @@ from .vehicle import Rotor, Vehicle, rot_y, rot_z, tilt_angles, tilted_axis
 
 TWO_PI = 2.0 * math.pi
 _FULL = TWO_PI - 1e-9
-SAMPLES_PER_AXIS = 49  # angle samples per tilt axis for a ``points`` unit
+SAMPLES_PER_AXIS = 17  # angle samples per tilt axis of a ``points`` unit (inner hull)
 
 
 def _skew(p: np.ndarray) -> np.ndarray:

@@ -33,16 +33,31 @@ def random_vehicle(seed: int, n: int, *, reversible: bool = True) -> Vehicle:
         pos *= rng.uniform(0.15, 0.4) / np.linalg.norm(pos)
         hi = float(rng.uniform(4.0, 8.0))
         lo = -hi if reversible else 0.0
-        rotors.append(Rotor(id=k + 1, position=tuple(pos), axis=tuple(axis),
-                            spin=1 if k % 2 == 0 else -1, drag_to_thrust=0.02, thrust=(lo, hi),
-                            hover=(lo, hi), reversible=reversible))
+        rotors.append(
+            Rotor(
+                id=k + 1,
+                position=tuple(pos),
+                axis=tuple(axis),
+                spin=1 if k % 2 == 0 else -1,
+                drag_to_thrust=0.02,
+                thrust=(lo, hi),
+                hover=(lo, hi),
+                reversible=reversible,
+            )
+        )
     return Vehicle(f"random-{seed}", 1.0, (0.01, 0.01, 0.01), tuple(rotors))
 
 
-@pytest.mark.parametrize(("name", "dimension"), [
-    ("quadrotor-x", 1), ("collinear-hexarotor", 1), ("octorotor-x", 1), ("tilted-hexarotor", 3),
-    ("beta-hexarotor", 3),
-])
+@pytest.mark.parametrize(
+    ("name", "dimension"),
+    [
+        ("quadrotor-x", 1),
+        ("collinear-hexarotor", 1),
+        ("octorotor-x", 1),
+        ("tilted-hexarotor", 3),
+        ("beta-hexarotor", 3),
+    ],
+)
 def test_every_thrust_up_gives_odl_zero(name, dimension):
     """Collinear vehicles: F is a segment on body z; tilted ones: a solid with the origin as a
     vertex (u = 0).  Either way the origin is not interior: ODL 0."""
@@ -92,8 +107,9 @@ def test_random_vehicles_polytope_odl_equals_lp_support_minimum(seed, n):
     v = random_vehicle(seed, n)
     fs = force_set(v)
     assert fs.odl_n > 0
-    bound = radius_from_support(lp_oracle(v), radius_bound=float(np.abs(v.upper).sum()),
-                                tol=1e-9 * fs.odl_n)
+    bound = radius_from_support(
+        lp_oracle(v), radius_bound=float(np.abs(v.upper).sum()), tol=1e-9 * fs.odl_n
+    )
     assert bound.upper == pytest.approx(fs.odl_n, rel=1e-6)
     assert bound.lower <= fs.odl_n * (1 + 1e-9)
     dense = fibonacci_sphere(2000)
@@ -119,8 +135,12 @@ def test_hummingbird_segment_does_not_reach_the_origin():
 def test_empty_force_set():
     """Rotors 1,3 at >= 5 N and 2,4 at <= 4 N cannot balance the drag moments."""
     v = load_vehicle("quadrotor-x")
-    rotors = tuple(replace(r, thrust=(5.0, 8.0), hover=(5.0, 8.0)) if r.id % 2 else
-                   replace(r, thrust=(0.0, 4.0), hover=(0.0, 4.0)) for r in v.rotors)
+    rotors = tuple(
+        replace(r, thrust=(5.0, 8.0), hover=(5.0, 8.0))
+        if r.id % 2
+        else replace(r, thrust=(0.0, 4.0), hover=(0.0, 4.0))
+        for r in v.rotors
+    )
     fs = force_set(replace(v, rotors=rotors))
     assert fs.status == "empty"
     assert fs.odl_n == 0.0
@@ -165,12 +185,17 @@ def test_covering_chord_shrinks_with_more_directions():
     assert fine == pytest.approx(math.sqrt(4 / 800), rel=0.5)
 
 
-@pytest.mark.parametrize(("call", "match"), [
-    (lambda: force_set(load_vehicle("dual-tilt-trirotor")), "tiltable"),
-    (lambda: force_set(load_vehicle("omnicopter"), bounds="box"), "bounds 'box'"),
-    (lambda: support_function(load_vehicle("omnicopter"), [1, 0, 0], solver="glpk"),
-     "solver 'glpk'"),
-])
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: force_set(load_vehicle("dual-tilt-trirotor")), "tiltable"),
+        (lambda: force_set(load_vehicle("omnicopter"), bounds="box"), "bounds 'box'"),
+        (
+            lambda: support_function(load_vehicle("omnicopter"), [1, 0, 0], solver="glpk"),
+            "solver 'glpk'",
+        ),
+    ],
+)
 def test_errors(call, match):
     with pytest.raises(OptionError, match=match):
         call()

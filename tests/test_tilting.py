@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hoverkit.alloc import OptionError, RotorIdError, Rotor, Vehicle, load_vehicle
+from hoverkit.alloc import OptionError, Rotor, RotorIdError, Vehicle, load_vehicle
 from hoverkit.alloc.tilting import (
     freeze_tilt,
     thrust_vectors,
@@ -24,8 +24,15 @@ TILTABLE = ["dual-tilt-trirotor", "radial-tilt-trirotor"]
 
 def unit_vehicle(**rotor) -> Vehicle:
     """One tiltable unit on the +x arm (plus a fixed rotor so the vehicle is not trivial)."""
-    base = dict(id=1, position=(0.2, 0.0, 0.0), axis=(0.0, 0.0, 1.0), spin=1,
-                drag_to_thrust=0.01, thrust=(0.0, 5.0), hover=(0.0, 5.0))
+    base = dict(
+        id=1,
+        position=(0.2, 0.0, 0.0),
+        axis=(0.0, 0.0, 1.0),
+        spin=1,
+        drag_to_thrust=0.01,
+        thrust=(0.0, 5.0),
+        hover=(0.0, 5.0),
+    )
     base.update(rotor)
     return Vehicle("unit", 1.0, (0.01, 0.01, 0.01), (Rotor(**base),))
 
@@ -50,8 +57,10 @@ def test_fixed_rotors_give_the_wrench_matrix(name):
     assert alloc.exact and all(u.set_kind == "segment" for u in alloc.units)
 
 
-@pytest.mark.parametrize(("name", "columns", "kind"),
-                         [("dual-tilt-trirotor", 9, "ball"), ("radial-tilt-trirotor", 6, "disk")])
+@pytest.mark.parametrize(
+    ("name", "columns", "kind"),
+    [("dual-tilt-trirotor", 9, "ball"), ("radial-tilt-trirotor", 6, "disk")],
+)
 def test_tiltable_units_have_two_or_three_columns(name, columns, kind):
     alloc = vector_allocation(load_vehicle(name))
     assert alloc.m == columns
@@ -73,8 +82,9 @@ def test_a_prime_reproduces_the_nonlinear_wrench(name):
         np.testing.assert_allclose(alloc.matrix @ x, unit_wrench(v, thrust, angles), atol=1e-12)
         t2, a2 = alloc.unit_commands(x)
         assert t2 == pytest.approx(thrust)
-        np.testing.assert_allclose(thrust_vectors(v, t2, a2), thrust_vectors(v, thrust, angles),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            thrust_vectors(v, t2, a2), thrust_vectors(v, thrust, angles), atol=1e-12
+        )
         assert all(alloc.realizable(x).values())
 
 
@@ -101,30 +111,47 @@ def test_jacobian_matches_central_differences(name):
     assert len(jac.columns) == v.n + sum(len(r.tilt_axes) for r in v.rotors)
 
 
-@pytest.mark.parametrize(("rotor", "set_kind", "exact"), [
-    (dict(tilt_axes=("radial",)), "disk", True),
-    (dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),)), "wedge", True),
-    (dict(tilt_axes=("radial",), tilt_range=((-2.0, 2.0),)), "wedge", False),  # > 180 deg
-    (dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),), thrust=(1.0, 5.0),
-          hover=(1.0, 5.0)), "wedge", False),  # annular sector: its hull
-    (dict(tilt_axes=("tangential",)), "disk", True),
-    (dict(tilt_axes=("tangential",), axis=tuple(tilted_axis(0.0, 0.3, 0.0))), "points", False),
-    (dict(tilt_axes=("radial", "tangential")), "ball", True),
-    (dict(tilt_axes=("radial", "tangential"), tilt_range=((-0.5, 0.5), (-0.5, 0.5))),
-     "points", False),
-])
+@pytest.mark.parametrize(
+    ("rotor", "set_kind", "exact"),
+    [
+        (dict(tilt_axes=("radial",)), "disk", True),
+        (dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),)), "wedge", True),
+        (dict(tilt_axes=("radial",), tilt_range=((-2.0, 2.0),)), "wedge", False),  # > 180 deg
+        (
+            dict(
+                tilt_axes=("radial",),
+                tilt_range=((-1.0, 1.0),),
+                thrust=(1.0, 5.0),
+                hover=(1.0, 5.0),
+            ),
+            "wedge",
+            False,
+        ),  # annular sector: its hull
+        (dict(tilt_axes=("tangential",)), "disk", True),
+        (dict(tilt_axes=("tangential",), axis=tuple(tilted_axis(0.0, 0.3, 0.0))), "points", False),
+        (dict(tilt_axes=("radial", "tangential")), "ball", True),
+        (
+            dict(tilt_axes=("radial", "tangential"), tilt_range=((-0.5, 0.5), (-0.5, 0.5))),
+            "points",
+            False,
+        ),
+    ],
+)
 def test_unit_sets_and_exactness(rotor, set_kind, exact):
     unit = vector_allocation(unit_vehicle(**rotor)).units[0]
     assert unit.set_kind == set_kind
     assert unit.exact is exact
 
 
-@pytest.mark.parametrize("rotor", [
-    dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),)),
-    dict(tilt_axes=("radial",), tilt_range=((-2.0, 2.0),)),
-    dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),), thrust=(1.0, 5.0), hover=(1.0, 5.0)),
-    dict(tilt_axes=("radial",), tilt_range=((0.2, 2.5),), thrust=(2.0, 5.0), hover=(2.0, 5.0)),
-])
+@pytest.mark.parametrize(
+    "rotor",
+    [
+        dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),)),
+        dict(tilt_axes=("radial",), tilt_range=((-2.0, 2.0),)),
+        dict(tilt_axes=("radial",), tilt_range=((-1.0, 1.0),), thrust=(1.0, 5.0), hover=(1.0, 5.0)),
+        dict(tilt_axes=("radial",), tilt_range=((0.2, 2.5),), thrust=(2.0, 5.0), hover=(2.0, 5.0)),
+    ],
+)
 def test_wedge_support_and_membership_match_the_reachable_set(rotor):
     """The support of C_i equals the max over sampled reachable thrust vectors (hull = same
     support), and every reachable vector lies in C_i."""
@@ -140,12 +167,15 @@ def test_wedge_support_and_membership_match_the_reachable_set(rotor):
     assert not unit.contains(np.array([hi * 1.01, 0.0]))
 
 
-@pytest.mark.parametrize(("angle", "bounds", "expected"), [
-    (0.5, (-math.pi, math.pi), 0.5),
-    (3 * math.pi / 2, (-math.pi, math.pi), -math.pi / 2),
-    (-0.5, (0.0, 1.0), None),
-    (2 * math.pi + 0.25, (0.0, 1.0), 0.25),
-])
+@pytest.mark.parametrize(
+    ("angle", "bounds", "expected"),
+    [
+        (0.5, (-math.pi, math.pi), 0.5),
+        (3 * math.pi / 2, (-math.pi, math.pi), -math.pi / 2),
+        (-0.5, (0.0, 1.0), None),
+        (2 * math.pi + 0.25, (0.0, 1.0), 0.25),
+    ],
+)
 def test_wrap_to_range(angle, bounds, expected):
     got = wrap_to_range(angle, bounds)
     assert (got is None) if expected is None else got == pytest.approx(expected)
@@ -164,8 +194,9 @@ def test_commands_respect_limits_and_flag_unreachable_vectors():
 
 def test_dual_unit_picks_the_angle_pair_inside_its_ranges():
     """z(a, b) = z(pi - a, b + pi): a direction behind the unit needs the second pair."""
-    v = unit_vehicle(tilt_axes=("radial", "tangential"),
-                     tilt_range=((-math.pi, math.pi), (-0.3, 0.3)))
+    v = unit_vehicle(
+        tilt_axes=("radial", "tangential"), tilt_range=((-math.pi, math.pi), (-0.3, 0.3))
+    )
     alloc = vector_allocation(v)
     target = tilted_axis(0.0, 2.5, 0.1)
     thrust, angles = alloc.unit_commands(3.0 * target)
@@ -185,11 +216,14 @@ def test_freeze_tilt_makes_fixed_rotors_at_the_given_angles():
     assert [r.tiltable for r in partly.rotors] == [True, False, True]
 
 
-@pytest.mark.parametrize(("call", "error", "match"), [
-    (lambda v: thrust_vectors(v, {1: 1.0}), OptionError, "no value for rotor 2"),
-    (lambda v: thrust_vectors(v, {1: 1, 2: 1, 3: 1}, {9: (0, 0)}), RotorIdError, "9"),
-    (lambda v: freeze_tilt(v, ids=[7]), RotorIdError, "7"),
-])
+@pytest.mark.parametrize(
+    ("call", "error", "match"),
+    [
+        (lambda v: thrust_vectors(v, {1: 1.0}), OptionError, "no value for rotor 2"),
+        (lambda v: thrust_vectors(v, {1: 1, 2: 1, 3: 1}, {9: (0, 0)}), RotorIdError, "9"),
+        (lambda v: freeze_tilt(v, ids=[7]), RotorIdError, "7"),
+    ],
+)
 def test_errors(call, error, match):
     with pytest.raises(error, match=match):
         call(load_vehicle("dual-tilt-trirotor"))
