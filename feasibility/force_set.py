@@ -212,7 +212,9 @@ def slice_vertices(
         2 ** (n - r), n - r
     )
     width = np.maximum(upper - lower, 1.0)
-    combos = np.array(list(itertools.combinations(range(n), r)), dtype=int).reshape(-1, r)
+    combos = np.array(list(itertools.combinations(range(n), r)), dtype=int).reshape(
+        math.comb(n, r), r
+    )
     others = np.array([[k for k in range(n) if k not in c] for c in combos], dtype=int).reshape(
         len(combos), n - r
     )
