@@ -389,7 +389,13 @@ class Vehicle:
                 f"failing rotors {sorted(ids)} leaves {self.name} with no rotor; fail fewer rotors"
             )
         rotors = tuple(r for r in self.rotors if r.id not in ids)
-        return replace(self, rotors=rotors, failed=self.failed | ids)
+        smaller = replace(self, rotors=rotors, failed=self.failed | ids)
+        keep = np.array([r.id not in ids for r in self.rotors])
+        for name in _COLUMN_CACHES:  # the same numbers, sliced: no recomputation per failure
+            if name in self.__dict__:
+                arr = self.__dict__[name]
+                smaller.__dict__[name] = _readonly(arr[..., keep].copy())
+        return smaller
 
     # --- effectiveness ------------------------------------------------------------------------
     @cached_property
@@ -445,6 +451,10 @@ class Vehicle:
     def by_id(self, values: Iterable[float]) -> dict[int, float]:
         """Map column-ordered ``values`` to ``{id: value}``."""
         return {rid: float(v) for rid, v in zip(self.ids, values, strict=True)}
+
+
+_COLUMN_CACHES = ("force_matrix", "moment_matrix", "wrench_matrix", "lower", "upper",
+                  "hover_lower", "hover_upper")
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

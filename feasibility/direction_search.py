@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .hover_polytope import HoverProblem
+from .lp import new_highs
 
 
 def fibonacci_sphere(count: int) -> np.ndarray:
@@ -47,8 +48,7 @@ class DirectionalMarginLP:
         self.problem = problem
         n = problem.n
         self._n = n
-        self._highs = h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        self._highs = h = new_highs()
         inf = highspy.kHighsInf
         m = n + 1 + 6  # u, t, s+ (3), s- (3)
         lower = np.concatenate([np.full(n, -inf), [problem.t_min], np.zeros(6)])
@@ -112,8 +112,7 @@ class SupportLP:
 
         n = problem.n
         self._force = problem.force
-        self._highs = h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
+        self._highs = h = new_highs()
         lo, hi = problem.bounds_at(problem.t_min)
         h.addVars(n, lo, hi)
         for k in range(3):

@@ -162,24 +162,29 @@ class VertexFamily:
         return (self.t_from <= t + 1e-12) & (t <= self.t_to + 1e-12)
 
 
-def enumerate_vertices(problem: HoverProblem) -> VertexFamily:
-    """All basic solutions of ``P(t)`` with their ``t``-intervals (vectorised over bases and
-    bound patterns)."""
+def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bases of ``P(t)``: ``(M, B, N)`` with ``u_B = -M u_N`` for every ``r``-subset ``B``
+    (``r = rank F2``) whose reduced moment block is invertible, ``N`` the other rotors."""
     n = problem.n
     reduced = row_space(problem.moment)
     r = len(reduced)
-    t_lo_dom, t_hi_dom = problem.t_min, problem.t_max
     if r == 0:  # no moment constraint: the box vertices
-        basic = np.zeros((1, 0), dtype=np.intp)
-        rest = np.arange(n)[None, :]
-        mats = np.zeros((1, 0, n))
-    else:
-        basic, rest = _combinations(n, r)
-        sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
-        keep = np.abs(np.linalg.det(sub)) > RANK_TOL
-        basic, rest, sub = basic[keep], rest[keep], sub[keep]
-        rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
-        mats = np.linalg.solve(sub, rhs)  # u_B = -M u_N
+        return np.zeros((1, 0, n)), np.zeros((1, 0), dtype=np.intp), np.arange(n)[None, :]
+    basic, rest = _combinations(n, r)
+    sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
+    keep = np.abs(np.linalg.det(sub)) > RANK_TOL
+    basic, rest, sub = basic[keep], rest[keep], sub[keep]
+    rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
+    return np.linalg.solve(sub, rhs), basic, rest
+
+
+def enumerate_vertices(problem: HoverProblem) -> VertexFamily:
+    """All basic solutions of ``P(t)`` with their ``t``-intervals (vectorised over bases and
+    bound patterns; the compiled :mod:`.vertex_kernel` scans the same set without storing it)."""
+    n = problem.n
+    t_lo_dom, t_hi_dom = problem.t_min, problem.t_max
+    mats, basic, rest = vertex_bases(problem)
+    r = basic.shape[1]
     k = n - r
     pats = _patterns(k)  # (P, k)
     lo_n, hi_n, s_n = problem.lower[rest], problem.upper[rest], problem.slope[rest]
@@ -325,6 +330,20 @@ def largest_margin_with_low_thrust(problem: HoverProblem) -> tuple[float, np.nda
     return float(x[-1]), x[:-1]
 
 
+def compiled_bases(problem: HoverProblem) -> tuple[np.ndarray, ...]:
+    """:func:`vertex_bases` with the force gains ``F1_N - F1_B M`` per basis, laid out for the
+    compiled kernels: ``(M, gains, B, N)``."""
+    mats, basic, rest = vertex_bases(problem)
+    force = np.asarray(problem.force, dtype=float)
+    gains = force[:, rest].transpose(1, 0, 2) - np.einsum("cbr,brk->bck", force[:, basic], mats)
+    return (
+        np.ascontiguousarray(mats),
+        np.ascontiguousarray(gains),
+        np.ascontiguousarray(basic.astype(np.int64)),
+        np.ascontiguousarray(rest.astype(np.int64)),
+    )
+
+
 @dataclass(frozen=True)
 class MarginSolution:
     """The max-margin hover of one :class:`HoverProblem`.
@@ -339,26 +358,49 @@ class MarginSolution:
     min_force_at_zero: float
 
 
-def max_margin_hover(problem: HoverProblem) -> MarginSolution:
+def max_margin_hover(problem: HoverProblem, bases: tuple | None = None) -> MarginSolution:
     """Exact max-margin static hover of ``problem``: ``t* = min(t_high, t_low)`` with
-    ``t_high`` from the vertices and ``t_low`` from the SOCP (see the module docstring); the
-    witness lies on the segment between a vertex with ``|F1 u| >= W`` and a point with
-    ``|F1 u| <= W``, both in ``P(t*)``."""
-    family = enumerate_vertices(problem)
-    lo0, hi0, _, _ = norm_range_at(family, 0.0)
-    t_high, row = largest_margin_with_thrust(family, problem.weight)
-    if row < 0:
+    ``t_high`` from the vertices and ``t_low`` from the SOCP when no vertex of ``P(t_high)`` has
+    ``|F1 u| <= W`` (see the module docstring); the witness lies on the segment between a vertex
+    with ``|F1 u| >= W`` and a point with ``|F1 u| <= W``, both in ``P(t*)``.
+
+    ``bases`` (from :func:`compiled_bases`) depend only on ``F1, F2``: pass them to reuse them
+    across constant sets of one vehicle.
+    """
+    from .vertex_kernel import scan_at, scan_margin, vertex_input
+
+    mats, gains, basic, rest = bases if bases is not None else compiled_bases(problem)
+    vertex_args = (
+        mats,
+        basic,
+        rest,
+        np.asarray(problem.lower, float),
+        np.asarray(problem.upper, float),
+        np.asarray(problem.slope, float),
+    )
+    args = (mats, gains, *vertex_args[1:])
+    out = np.empty(6)
+    scan_margin(*args, problem.t_min, problem.t_max, problem.weight, out)
+    t_high, hi0, lo0 = float(out[0]), float(out[3]), float(out[4])
+    if out[1] < 0:
         return MarginSolution(-np.inf, None, hi0, lo0)
-    t_low, u_low = largest_margin_with_low_thrust(problem)
-    if u_low is None:
-        return MarginSolution(-np.inf, None, hi0, lo0)
-    if t_low < t_high:
-        t_star = t_low
-        _, _, _, high_row = norm_range_at(family, t_star)
-        u_high = vertex_input(family, high_row, t_star)
+    u_high = vertex_input(out[1], out[2], t_high, *vertex_args)
+    lo, hi = problem.bounds_at(t_high)
+    if out[5]:  # that vertex has |F1 u| = W exactly: it is the witness
+        return MarginSolution(t_high, np.clip(u_high, lo, hi), hi0, lo0)
+    at = np.empty(6)
+    scan_at(*args, problem.t_min, problem.t_max, t_high, at)
+    t_star = t_high
+    if at[3] <= problem.weight:
+        u_low = vertex_input(at[4], at[5], t_high, *vertex_args)
     else:
-        t_star = t_high
-        u_high = vertex_input(family, row, t_star)
+        t_low, u_low = largest_margin_with_low_thrust(problem)
+        if u_low is None:
+            return MarginSolution(-np.inf, None, hi0, lo0)
+        if t_low < t_high:
+            t_star = t_low
+            scan_at(*args, problem.t_min, problem.t_max, t_star, at)
+            u_high = vertex_input(at[1], at[2], t_star, *vertex_args)
     lo, hi = problem.bounds_at(t_star)
     u_low = np.clip(u_low, lo, hi)
     u = point_on_segment_with_norm(problem.force, u_low, u_high, problem.weight)

@@ -8,6 +8,8 @@ backend has the same signature and returns an :class:`LPSolution`; a backend tha
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,25 +63,71 @@ def solve_lp(lp: LinearProgram, *, solver: str = "highs") -> LPSolution:
         raise SolverError(f"{solver} failed: {exc.__class__.__name__}: {exc}") from exc
 
 
+_BANNER_SHOWN = False
+
+
+def new_highs():
+    """A silent ``highspy.Highs``.  HiGHS prints a banner on stdout when the first instance of
+    a process is made, which would break ``--json`` output: that first construction runs with
+    file descriptor 1 pointed at ``/dev/null``."""
+    global _BANNER_SHOWN
+    import highspy
+
+    if _BANNER_SHOWN:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _BANNER_SHOWN = True
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def _highs(lp: LinearProgram) -> LPSolution:
-    from scipy.optimize import linprog
+    """HiGHS through its own Python API (``highspy``): no per-call set-up beyond the model."""
+    import highspy
 
     n = lp.n
-    lb = np.full(n, -np.inf) if lp.lb is None else lp.lb
-    ub = np.full(n, np.inf) if lp.ub is None else lp.ub
-    res = linprog(
-        lp.c,
-        A_ub=lp.A_ub,
-        b_ub=lp.b_ub,
-        A_eq=lp.A_eq,
-        b_eq=lp.b_eq,
-        bounds=np.column_stack([lb, ub]),
-        method="highs",
-    )
-    status = {0: "optimal", 2: "infeasible", 3: "unbounded"}.get(res.status, "error")
-    if status == "optimal":
-        return LPSolution(status, np.asarray(res.x), float(res.fun), "highs", res.message)
-    return LPSolution(status, solver="highs", message=res.message)
+    inf = highspy.kHighsInf
+    h = new_highs()
+    lb = np.full(n, -inf) if lp.lb is None else np.where(np.isfinite(lp.lb), lp.lb, -inf)
+    ub = np.full(n, inf) if lp.ub is None else np.where(np.isfinite(lp.ub), lp.ub, inf)
+    h.addVars(n, np.asarray(lb, float), np.asarray(ub, float))
+    h.changeColsCost(n, np.arange(n, dtype=np.int32), np.asarray(lp.c, float))
+    blocks = []
+    if lp.A_eq is not None and len(lp.A_eq):
+        blocks.append(
+            (np.asarray(lp.A_eq, float), np.asarray(lp.b_eq, float), np.asarray(lp.b_eq, float))
+        )
+    if lp.A_ub is not None and len(lp.A_ub):
+        blocks.append(
+            (np.asarray(lp.A_ub, float), np.full(len(lp.b_ub), -inf), np.asarray(lp.b_ub, float))
+        )
+    for a, lo, hi in blocks:
+        for row, l_, u_ in zip(a, lo, hi, strict=True):
+            idx = np.nonzero(row)[0].astype(np.int32)
+            h.addRow(float(l_), float(u_), len(idx), idx, row[idx])
+    h.run()
+    status = h.getModelStatus()
+    if status == highspy.HighsModelStatus.kOptimal:
+        x = np.array(h.getSolution().col_value)
+        return LPSolution("optimal", x, float(np.dot(lp.c, x)), "highs")
+    name = h.modelStatusToString(status)
+    if status == highspy.HighsModelStatus.kInfeasible:
+        return LPSolution("infeasible", solver="highs", message=name)
+    if status in (
+        highspy.HighsModelStatus.kUnbounded,
+        highspy.HighsModelStatus.kUnboundedOrInfeasible,
+    ):
+        return LPSolution("unbounded", solver="highs", message=name)
+    return LPSolution("error", solver="highs", message=name)
 
 
 def _clarabel(lp: LinearProgram) -> LPSolution:

@@ -23,10 +23,17 @@ import numpy as np
 from hoverkit.alloc import OptionError, Vehicle
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
-from .hover_polytope import RANK_TOL, MarginSolution, build_hover_problem, max_margin_hover
+from .hover_polytope import (
+    RANK_TOL,
+    MarginSolution,
+    build_hover_problem,
+    compiled_bases,
+    max_margin_hover,
+)
 from .lp import LP_SOLVERS, LinearProgram, solve_lp
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
+DEFAULT_MAX_CONSTANT = 2  # rotors held constant, at most (see static_hover)
 MARGIN_TOL = 1e-9  # N: a margin above -MARGIN_TOL counts as hoverable (touching H is allowed)
 
 
@@ -169,7 +176,10 @@ def static_hover(
     solver : str
         LP backend for the certificates (``"highs"`` or ``"clarabel"``).
     max_constant : int, optional
-        Largest constant set tried (default ``n - 4``, Michieletto et al. Prop. 1).
+        Largest constant set tried.  Michieletto et al. (Prop. 1) allow ``|C| <= n - 4``; the
+        search over sets grows as ``C(n, |C|)``, so the default is ``min(n - 4, 2)`` and a
+        vehicle that would need more rotors held constant is reported as not hovering, with
+        ``evidence["constant_sets_tried_up_to"]`` saying so.
 
     Returns
     -------
@@ -181,9 +191,11 @@ def static_hover(
     if solver not in LP_SOLVERS:
         raise OptionError(f"unknown solver {solver!r}; choose one of {', '.join(LP_SOLVERS)}")
     n = vehicle.n
-    limit = n - 4 if max_constant is None else int(max_constant)
-    if limit < 0 and max_constant is not None:
-        raise OptionError(f"max_constant {max_constant!r} must be >= 0")
+    if max_constant is not None and (
+        isinstance(max_constant, bool) or not isinstance(max_constant, int) or max_constant < 0
+    ):
+        raise OptionError(f"max_constant {max_constant!r} must be an integer >= 0")
+    limit = min(n - 4, DEFAULT_MAX_CONSTANT if max_constant is None else max_constant)
     r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
     base = dict(
         vehicle=vehicle.name,
@@ -196,7 +208,9 @@ def static_hover(
         solver=solver,
     )
 
-    empty = max_margin_hover(build_hover_problem(vehicle))
+    empty_problem = build_hover_problem(vehicle)
+    bases = compiled_bases(empty_problem)  # F2 is the same for every constant set
+    empty = max_margin_hover(empty_problem, bases)
     twr = empty.max_force_at_zero / vehicle.weight if np.isfinite(empty.max_force_at_zero) else None
     base["thrust_to_weight"] = twr
 
@@ -247,11 +261,12 @@ def static_hover(
 
     attempts: list[dict] = []
     best: tuple[float, tuple[int, ...], MarginSolution] | None = None
+    possible = True
     if empty.margin >= -MARGIN_TOL:
         best = (empty.margin, (), empty)
     else:
         attempts.append(_attempt((), "thrust_bounds", empty.margin))
-        in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"))
+        in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"), bases)
         possible = in_u.u is not None
         for size in range(1, limit + 1) if possible else ():
             for constant in itertools.combinations(vehicle.ids, size):
@@ -259,7 +274,7 @@ def static_hover(
                 if failing:
                     attempts.append(_attempt(constant, failing, None))
                     continue
-                sol = max_margin_hover(build_hover_problem(vehicle, constant))
+                sol = max_margin_hover(build_hover_problem(vehicle, constant), bases)
                 if sol.margin >= -MARGIN_TOL:
                     if best is None or sol.margin > best[0] + 1e-9:
                         best = (sol.margin, constant, sol)
@@ -314,9 +329,10 @@ def _bounds_evidence(vehicle: Vehicle, empty: MarginSolution, solver: str) -> di
             evidence["thrust_needed_factor"] = vehicle.weight / empty.max_force_at_zero
     if np.isfinite(empty.margin):
         evidence["outside_hover_bounds_n"] = -empty.margin
-    forced = forced_rotors(vehicle, solver=solver)
-    if forced:
-        evidence["forced_rotors"] = forced
+    if y is not None:  # no zero-moment input within H: say which rotor zero moment forces out
+        forced = forced_rotors(vehicle, solver=solver)
+        if forced:
+            evidence["forced_rotors"] = forced
     return evidence
 
 

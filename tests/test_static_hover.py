@@ -264,8 +264,8 @@ def test_thrust_bounds_says_how_much_thrust_is_missing():
 def test_a_witness_that_fails_its_check_is_a_solver_error(monkeypatch):
     real = sh.max_margin_hover
 
-    def corrupted(problem):
-        sol = real(problem)
+    def corrupted(*args):
+        sol = real(*args)
         return sol.__class__(sol.margin, sol.u * 1.01, sol.max_force_at_zero, sol.min_force_at_zero)
 
     monkeypatch.setattr(sh, "max_margin_hover", corrupted)

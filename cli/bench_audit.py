@@ -1,0 +1,202 @@
+"""``hoverkit bench audit``: the failure audit of a 12-rotor tilted vehicle, hoverkit against a
+straightforward cvxpy formulation, in the same run.
+
+The vehicle: 12 rotors on a 0.5 m ring, alpha = +-30 deg alternating, beta = 10 deg, 8 N each,
+4 kg (thrust-to-weight 2.4).  Every failure set of up to 3 rotors: 1 + 12 + 66 + 220 = 299 cases.
+
+hoverkit: :func:`hoverkit.feasibility.audit.audit` (exact vertex method, constant-set search,
+certificates).  Baseline: for each case the margin with every rotor controlled (C empty) as a
+user would write it with cvxpy: the LP ``max t s.t. F2 u = 0, F1 u = m g d, H bounds shrunk by
+t`` over 64 hover directions ``d`` spread over the directions the zero-moment force can take,
+then Nelder-Mead on the best one (Clarabel, the problem built once with a cvxpy Parameter).  The
+baseline does less than hoverkit (no constant-set search, no certificates), so the ratio is
+conservative.  Both C-empty margins are compared case by case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from hoverkit.alloc.vehicle_file import parse_vehicle
+from hoverkit.feasibility.audit import audit, failure_sets
+from hoverkit.feasibility.direction_search import fibonacci_sphere, force_subspace
+from hoverkit.feasibility.hover_polytope import build_hover_problem
+
+from .render import print_json, table
+
+BENCH_VEHICLE = {
+    "name": "tilted-dodecarotor",
+    "mass": 4.0,
+    "inertia": [0.12, 0.12, 0.22],
+    "description": "benchmark vehicle: 12 rotors, alpha +-30 deg, beta 10 deg, 8 N each",
+    "rotor_defaults": {"thrust": [0.0, 8.0], "hover_margin": 0.05, "drag_to_thrust": 0.016},
+    "ring": {"count": 12, "radius": 0.5, "alpha": 30.0, "beta": 10.0},
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--max-failures", type=int, default=3, metavar="K")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="hoverkit's worker processes (default: all cores)",
+    )
+    parser.add_argument(
+        "--samples", type=int, default=64, help="hover directions the baseline samples per case"
+    )
+    parser.add_argument("--json", action="store_true")
+
+
+class CvxpyMarginLP:
+    """The baseline's directional margin LP, built once per case with a Parameter."""
+
+    def __init__(self, problem):
+        import cvxpy as cp
+
+        self.cp = cp
+        self.b = cp.Parameter(3)
+        self.u = cp.Variable(problem.n)
+        self.t = cp.Variable()
+        cons = [
+            problem.moment @ self.u == 0,
+            problem.force @ self.u == self.b,
+            self.u >= problem.lower + problem.slope * self.t,
+            self.u <= problem.upper - problem.slope * self.t,
+            self.t >= problem.t_min,
+            self.t <= problem.t_max,
+        ]
+        self.problem = cp.Problem(cp.Maximize(self.t), cons)
+        self.weight = problem.weight
+
+    def margin(self, d: np.ndarray) -> float:
+        self.b.value = self.weight * d / np.linalg.norm(d)
+        try:
+            self.problem.solve(solver=self.cp.CLARABEL)
+        except self.cp.SolverError:
+            return -math.inf
+        if self.problem.status not in ("optimal", "optimal_inaccurate"):
+            return -math.inf
+        return float(self.t.value)
+
+
+def baseline_margin(vehicle, samples: int) -> float:
+    """C-empty max margin by the cvxpy direction search (see the module docstring)."""
+    from scipy.optimize import minimize
+
+    problem = build_hover_problem(vehicle)
+    lp = CvxpyMarginLP(problem)
+    basis = force_subspace(problem)
+    dim = basis.shape[1]
+    if dim == 0:
+        return -math.inf
+    if dim == 1:
+        return max(lp.margin(basis[:, 0]), lp.margin(-basis[:, 0]))
+    if dim == 2:
+        a = np.arange(samples) * 2 * math.pi / samples
+        local = np.column_stack([np.cos(a), np.sin(a)])
+    else:
+        local = fibonacci_sphere(samples)
+    dirs = local @ basis.T
+    values = np.array([lp.margin(d) for d in dirs])
+    k = int(np.argmax(values))
+    if not np.isfinite(values[k]):
+        return -math.inf
+    e = np.linalg.svd(dirs[k][None, :])[2][1:]  # two directions orthogonal to d_k
+
+    def objective(x):
+        v = lp.margin(dirs[k] + x @ e[: max(dim - 1, 1)])
+        return -v if np.isfinite(v) else 1e6
+
+    x0 = np.zeros(max(dim - 1, 1))
+    res = minimize(
+        objective, x0, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 120}
+    )
+    return max(values[k], -res.fun)
+
+
+def run(args: argparse.Namespace) -> int:
+    vehicle = parse_vehicle(BENCH_VEHICLE)
+    sets = list(failure_sets(vehicle, args.max_failures))
+    audit(vehicle.without(sets[-1]), max_failures=0, jobs=1)  # warm-up (imports, caches)
+
+    t0 = time.perf_counter()
+    ours = audit(vehicle, max_failures=args.max_failures, jobs=args.jobs)
+    t_ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ours_serial = audit(vehicle, max_failures=args.max_failures, jobs=1)
+    t_serial = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    base = [baseline_margin(vehicle.without(f), args.samples) for f in sets]
+    t_base = time.perf_counter() - t0
+
+    def empty_margin(case) -> float:
+        s = case.static
+        if s.constant_set == {} and s.margin_n is not None:
+            return s.margin_n
+        for attempt in s.attempts:
+            if attempt["constant_set"] == []:
+                return -math.inf if attempt["margin_n"] is None else attempt["margin_n"]
+        return -math.inf if s.margin_n is None else s.margin_n
+
+    mine = np.array([empty_margin(c) for c in ours.cases])
+    base = np.array(base)
+    both = np.isfinite(mine) & np.isfinite(base)
+    same_inf = ~np.isfinite(mine) & ~np.isfinite(base)
+    diff = np.abs(mine[both] - base[both])
+    verdicts = int(np.sum((mine >= 0) == (base >= 0)))
+    agree = bool(
+        np.all(both | same_inf) and (diff.max(initial=0.0) <= 1e-4) and verdicts == len(sets)
+    )
+    serial_same = all(
+        a.static.margin_n == b.static.margin_n
+        for a, b in zip(ours.cases, ours_serial.cases, strict=True)
+    )
+    record = {
+        "vehicle": vehicle.name,
+        "cases": len(sets),
+        "max_failures": args.max_failures,
+        "hoverkit_s": t_ours,
+        "hoverkit_serial_s": t_serial,
+        "baseline_cvxpy_s": t_base,
+        "ratio": t_base / t_ours,
+        "ratio_serial": t_base / t_serial,
+        "verdicts_agree": verdicts,
+        "max_margin_difference_n": float(diff.max(initial=0.0)),
+        "agree": agree and serial_same,
+        "tolerates_failures": ours.tolerates_failures,
+        "hoverkit_hover_cases": int(sum(c.static.feasible for c in ours.cases)),
+    }
+    if args.json:
+        print_json(record)
+    else:
+        print(
+            f"audit of {vehicle.name} ({vehicle.n} rotors), every failure set of up to "
+            f"{args.max_failures}: {len(sets)} cases\n"
+        )
+        rows = [
+            ("hoverkit audit (all cores)", t_ours, 1.0),
+            ("hoverkit audit (1 process)", t_serial, t_serial / t_ours),
+            ("cvxpy direction search (C empty only)", t_base, t_base / t_ours),
+        ]
+        print(table(["method", "wall s", "x hoverkit"], rows))
+        print(
+            f"\nbaseline / hoverkit: {t_base / t_ours:.1f}x (all cores), "
+            f"{t_base / t_serial:.1f}x (1 process)"
+        )
+        print(
+            f"C-empty verdicts agree in {verdicts}/{len(sets)} cases; largest margin "
+            f"difference {diff.max(initial=0.0):.2e} N over {int(both.sum())} finite cases"
+            f" -> {'AGREE' if record['agree'] else 'DISAGREE'}"
+        )
+        print(
+            f"hoverkit: {record['hoverkit_hover_cases']} of {len(sets)} cases hover "
+            f"statically; tolerates {ours.tolerates_failures} failures"
+        )
+    return 0 if record["agree"] else 1
