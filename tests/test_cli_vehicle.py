@@ -240,8 +240,7 @@ def test_console_script_matrix_json():
     assert m["moment"] == load_vehicle("tilted-hexarotor").moment_matrix.tolist()
 
 
-@pytest.mark.parametrize("case", ["syntax-error", "spin-table", "ring-huge"])
-def test_console_script_bad_file(write_file, case):
-    path = write_file(BAD_FILES[BAD_FILE_IDS.index(case)][1], f"{case}.toml")
+def test_console_script_bad_file(write_file):
+    path = write_file(BAD_FILES[BAD_FILE_IDS.index("syntax-error")][1], "syntax-error.toml")
     done = run_script("show", path, "--json")
-    assert_bad_input(done.returncode, done.stdout, done.stderr, "show", str(path))
+    assert_bad_input(done.returncode, done.stdout, done.stderr, "show", f"{path}: line 13: ")

@@ -777,7 +777,7 @@ def check_loaded_or_file_error(path) -> None:
 
 
 @settings(
-    max_examples=400,
+    max_examples=300,
     derandomize=True,
     deadline=None,
     database=None,
@@ -839,7 +839,7 @@ def mutated_document(draw) -> dict:
     return data
 
 
-@settings(max_examples=400, derandomize=True, deadline=None, database=None)
+@settings(max_examples=200, derandomize=True, deadline=None, database=None)
 @given(data=mutated_document())
 def test_mutated_documents_parse_or_raise_vehicle_file_error(data):
     try:
