@@ -377,6 +377,10 @@ class Vehicle:
         Raises :class:`RotorIdError` for an id that is not a healthy rotor, or when every rotor
         would be removed.
         """
+        ids = list(ids)
+        for rotor_id in ids:
+            if isinstance(rotor_id, bool) or not isinstance(rotor_id, int | np.integer):
+                raise RotorIdError(f"rotor id {rotor_id!r} is not an integer; give integer ids")
         ids = frozenset(int(i) for i in ids)
         if not ids:
             return self
@@ -453,8 +457,15 @@ class Vehicle:
         return {rid: float(v) for rid, v in zip(self.ids, values, strict=True)}
 
 
-_COLUMN_CACHES = ("force_matrix", "moment_matrix", "wrench_matrix", "lower", "upper",
-                  "hover_lower", "hover_upper")
+_COLUMN_CACHES = (
+    "force_matrix",
+    "moment_matrix",
+    "wrench_matrix",
+    "lower",
+    "upper",
+    "hover_lower",
+    "hover_upper",
+)
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:

@@ -329,6 +329,9 @@ def test_without_keeps_ids_and_records_failures():
         ({9}, r"rotor id 9 is not a rotor of octorotor-x \(ids: 1,2,3,4,5,6,7,8\)"),
         ({0, 1}, "rotor id 0 is not a rotor"),
         (set(range(1, 9)), "leaves octorotor-x with no rotor"),
+        (["3"], "rotor id '3' is not an integer"),
+        ([2.5], "rotor id 2.5 is not an integer"),
+        ([True], "rotor id True is not an integer"),
     ],
 )
 def test_without_rejects(ids, match):
