@@ -212,11 +212,10 @@ def slice_vertices(
         2 ** (n - r), n - r
     )
     width = np.maximum(upper - lower, 1.0)
-    combos = np.array(list(itertools.combinations(range(n), r)), dtype=int).reshape(
-        math.comb(n, r), r
-    )
-    others = np.array([[k for k in range(n) if k not in c] for c in combos], dtype=int).reshape(
-        len(combos), n - r
+    basic = list(itertools.combinations(range(n), r))
+    combos = np.array(basic, dtype=int).reshape(len(basic), r)
+    others = np.array([[k for k in range(n) if k not in c] for c in basic], dtype=int).reshape(
+        len(basic), n - r
     )
     if r:
         EB = np.transpose(Er[:, combos], (1, 0, 2))  # (C, r, r)
