@@ -52,6 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
+    p.add_argument(
+        "--no-relaxed",
+        action="store_true",
+        help="do not look for a relaxed (spinning) hover where static hover fails",
+    )
     p.set_defaults(run=run_audit)
 
 
@@ -211,8 +216,20 @@ def case_row(case: AuditCase) -> list:
         s.thrust_to_weight,
         constant,
         s.tilt_deg,
+        _relaxed_cell(case),
         _reason_cell(s),
     ]
+
+
+def _relaxed_cell(case: AuditCase) -> str:
+    """``power W @ rate rad/s`` of the relaxed hover, ``no`` / ``n/a`` / ``-``."""
+    r = case.relaxed
+    if case.static.feasible or r is None:
+        return "-"
+    if r.feasible:
+        stab = "" if r.stabilizable else " (not stabilizable)"
+        return f"{r.power_w:.1f} W @ {r.rotation_rate_rad_s:.1f} rad/s{stab}"
+    return "n/a" if r.status == "not_applicable" else "no"
 
 
 def _reason_cell(s: StaticHoverResult) -> str:
@@ -233,7 +250,17 @@ def _reason_cell(s: StaticHoverResult) -> str:
     return s.reason
 
 
-HEADER = ["failed", "verdict", "margin N", "margin %", "T/W", "C", "tilt deg", "reason"]
+HEADER = [
+    "failed",
+    "verdict",
+    "margin N",
+    "margin %",
+    "T/W",
+    "C",
+    "tilt deg",
+    "relaxed hover",
+    "reason",
+]
 
 
 def audit_record(result: AuditResult) -> dict:
@@ -241,7 +268,14 @@ def audit_record(result: AuditResult) -> dict:
     return {
         "vehicle": result.vehicle,
         "max_failures": result.max_failures,
-        "cases": [check_record(c.static) | {"verdict": c.verdict} for c in result.cases],
+        "cases": [
+            check_record(c.static)
+            | {
+                "verdict": c.verdict,
+                "relaxed_hover": c.relaxed.summary() if c.relaxed is not None else None,
+            }
+            for c in result.cases
+        ],
         "robustness": result.robustness,
         "tolerates_failures": result.tolerates_failures,
         "worst_case": {
@@ -272,6 +306,7 @@ def run_audit(args: argparse.Namespace) -> int:
             max_failures=args.max_failures,
             jobs=args.jobs,
             solver=args.solver,
+            relaxed=not args.no_relaxed,
             progress=bar,
         )
     finally:
@@ -321,9 +356,22 @@ def audit_summary(result: AuditResult) -> str:
                 "  single failures that do not hover: "
                 + "; ".join(f"{REASON_TEXT.get(r, r)} ({r})" for r in sorted(reasons))
             )
+    counts = result.counts()
+    lines.append(
+        f"verdicts: {counts['static']} static hover, {counts['relaxed']} relaxed "
+        f"(spinning) hover only, {counts['none']} none"
+    )
+    relaxed = [c for c in result.cases if c.verdict == "relaxed"]
+    if relaxed:
+        powers = [c.relaxed.power_w for c in relaxed]
+        lines.append(
+            f"  the relaxed hovers need {fmt(min(powers), 3)} to {fmt(max(powers), 3)} W "
+            "of mechanical power"
+        )
     k = result.tolerates_failures
     lines.append(
-        f"tolerates failures: {k}" + (" (does not hover even without failures)" if k < 0 else "")
+        f"tolerates failures (static hover): {k}"
+        + (" (does not hover even without failures)" if k < 0 else "")
     )
     worst = result.worst_case
     lines.append(

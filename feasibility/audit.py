@@ -99,9 +99,17 @@ class AuditResult:
         return out
 
 
-def _check_one(args: tuple[Vehicle, tuple[int, ...], dict]) -> StaticHoverResult:
-    vehicle, failed, options = args
-    return static_hover(vehicle.without(failed), **options)
+def _check_one(args: tuple[Vehicle, tuple[int, ...], dict, bool]) -> AuditCase:
+    """Static hover of one failure set and, where it fails, the relaxed-hover fallback."""
+    vehicle, failed, options, relaxed = args
+    smaller = vehicle.without(failed)
+    static = static_hover(smaller, **options)
+    spin = None
+    if relaxed and not static.feasible:
+        from .relaxed import relaxed_hover
+
+        spin = relaxed_hover(smaller)
+    return AuditCase(failed, static, spin)
 
 
 def audit(
@@ -110,6 +118,7 @@ def audit(
     max_failures: int = 1,
     jobs: int | None = None,
     solver: str = "highs",
+    relaxed: bool = True,
     progress: Callable[[int, int], None] | None = None,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
@@ -124,6 +133,10 @@ def audit(
         Worker processes (default: the machine's cores; 1 runs in this process).
     solver : str
         LP backend for the certificates.
+    relaxed : bool
+        Where static hover fails, look for a relaxed (spinning) hover (Mueller & D'Andrea;
+        :func:`hoverkit.feasibility.relaxed.relaxed_hover`), so each case's verdict is
+        ``static``, ``relaxed`` or ``none``.
     progress : callable, optional
         ``progress(done, total)`` after each case (the CLI draws its bar with it).
     """
@@ -134,9 +147,9 @@ def audit(
     sets = list(failure_sets(vehicle, max_failures))
     options = {"solver": solver}
     jobs = jobs or os.cpu_count() or 1
-    tasks = [(vehicle, failed, options) for failed in sets]
-    results: list[StaticHoverResult] = []
-    if jobs == 1 or len(sets) < 32:
+    tasks = [(vehicle, failed, options, relaxed) for failed in sets]
+    results: list[AuditCase] = []
+    if jobs == 1 or len(sets) < (8 if relaxed else 32):  # a pool costs ~0.1 s to start
         for k, task in enumerate(tasks, start=1):
             results.append(_check_one(task))
             if progress:
@@ -151,5 +164,4 @@ def audit(
                 results.append(result)
                 if progress:
                     progress(k, len(tasks))
-    cases = tuple(AuditCase(failed, r) for failed, r in zip(sets, results, strict=True))
-    return AuditResult(vehicle=vehicle.name, max_failures=max_failures, cases=cases)
+    return AuditResult(vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results))
