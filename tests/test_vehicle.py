@@ -379,19 +379,27 @@ def test_vehicle_is_frozen():
         v.rotors[0].spin = -1  # type: ignore[misc]
 
 
-CACHED = ("force_matrix", "moment_matrix", "wrench_matrix", "lower", "upper", "hover_lower")
+CACHED = (
+    "force_matrix",
+    "moment_matrix",
+    "wrench_matrix",
+    "lower",
+    "upper",
+    "hover_lower",
+    "hover_upper",
+)
 
 
 @pytest.mark.parametrize("name", ["tilted-hexarotor", "omnicopter"])
 def test_without_gives_the_same_arrays_with_or_without_caches(name):
     warm = load_vehicle(name)
-    for attr in CACHED + ("hover_upper",):
+    for attr in CACHED:
         getattr(warm, attr)  # fill the caches that without() may slice
     cold = load_vehicle(name)
     for ids in ({1}, {2, 5}, {1, 3, 4}):
         a, b = warm.without(ids), cold.without(ids)
         assert a.ids == b.ids
-        for attr in CACHED + ("hover_upper",):
+        for attr in CACHED:
             np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr))
             assert not getattr(a, attr).flags.writeable
         np.testing.assert_array_equal(a.without({6}).moment_matrix, b.without({6}).moment_matrix)
