@@ -91,10 +91,10 @@ def cross_check(count: int, seed: int) -> list[str]:
             exact = max_margin_hover(p).margin
             search = search_directions(p, samples=300, seed=k).margin
             scale = max(1.0, abs(exact)) if np.isfinite(exact) else 1.0
-            same = (exact == search == -math.inf) or abs(exact - search) <= 1e-6 * scale
+            same = (exact == search == -math.inf) or abs(exact - search) <= 1e-5 * scale
             if np.isfinite(exact):
                 verdicts[exact >= 0] += 1
-            if not same or search > exact + 1e-6 * scale:
+            if not same or search > exact + 1e-6 * scale or (exact >= 0) != (search >= 0):
                 disagreements.append(f"vehicle {k} C={constant}: exact {exact}, search {search}")
     assert verdicts[True] > 0 and verdicts[False] > 0  # the sample has both verdicts
     return disagreements
@@ -106,7 +106,10 @@ def test_cross_check_on_random_vehicles_quick():
 
 @pytest.mark.slow
 def test_cross_check_on_500_random_vehicles():
-    """Every verdict and margin of the exact method agrees with the direction search (to 1e-6
-    relative) on 500 seeded random vehicles (every fifth also with rotor 1 held constant).
+    """Every verdict and margin of the exact method agrees with the direction search on 500
+    seeded random vehicles: the same verdict, margins within 1e-5 N (relative above 1 N; the
+    search's local refinement converges to about 1e-6), and the search never above the exact
+    value by more than 1e-6 N (that would mean a missed vertex).  Every fifth vehicle is also
+    checked with rotor 1 held constant.
     About 3 minutes on two cores."""
     assert cross_check(500, seed=2026) == []
