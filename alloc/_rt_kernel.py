@@ -17,13 +17,15 @@ no worse than the last, so on the iteration cap the current iterate is the best 
 from __future__ import annotations
 
 import numpy as np
-from numba import float64, int64, njit
+from numba import carray, float64, int64, njit, types
+from numba.core.extending import intrinsic
 
 # header slots
 N, G, C0, HM, LO, HI, AM, INV = range(8)  # sizes and offsets of the data blocks
 WS, U, X, R, F, ACH, UN = range(8, 15)
 MAXIT, ITER, STATUS, DTOL, HSCALE, FREEM, LOWM, UPM = range(15, 23)  # settings, state, results
-HEADER = 24
+REFINE, IDX, SIZE = 23, 24, 25  # refine flag (ill-conditioned H), index scratch, len(d)
+HEADER = 32
 
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
 BAD_SHAPE = -1
@@ -130,6 +132,8 @@ def _core(w, d):
     ox = int(d[X])
     orr = int(d[R])
     maxit = int(d[MAXIT])
+    refine = d[REFINE] != 0.0
+    oidx = int(d[IDX])
     tol = d[DTOL] * (fmax + d[HSCALE])
     held = low | up
     freed = -1
@@ -151,6 +155,7 @@ def _core(w, d):
                     if fixed >> j & 1:
                         s -= d[row + j] * d[ou + j]
                 d[orr + k] = s
+                d[oidx + k] = i
                 k += 1
         base = int(d[oinv + free])
         for a in range(k):
@@ -159,6 +164,21 @@ def _core(w, d):
             for b in range(k):
                 s += d[row + b] * d[orr + b]
             d[ox + a] = s
+        if refine:
+            # one step of iterative refinement, x += inv(H_FF) (r - H_FF x): the explicit
+            # inverse alone loses cond(H) digits in the residual
+            for a in range(k):
+                row = oh + int(d[oidx + a]) * n
+                s = d[orr + a]
+                for b in range(k):
+                    s -= d[row + int(d[oidx + b])] * d[ox + b]
+                d[orr + a] = s
+            for a in range(k):
+                s = d[ox + a]
+                row = base + a * k
+                for b in range(k):
+                    s += d[row + b] * d[orr + b]
+                d[ox + a] = s
         # ratio test from u towards x
         tbest = 1.0
         block = -1
@@ -249,14 +269,35 @@ def solve(w, d):
     return _core(w, d)
 
 
-@njit(int64(float64[::1], float64[::1], float64[::1]), cache=True)
-def solve_out(w, d, out):
-    """As :func:`solve`, then copy ``u`` into ``out`` (length n; else BAD_SHAPE)."""
-    n = int(d[N])
-    if out.shape[0] != n:
-        return BAD_SHAPE
+@intrinsic
+def _as_pointer(typingctx, address):
+    """An integer address as a ``float64*`` (for :func:`carray`)."""
+    sig = types.CPointer(types.float64)(address)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@njit(int64(float64[::1], int64), cache=True)
+def solve_at(w, address):
+    """As :func:`solve` with the state given by its address: unboxing an integer allocates
+    nothing, unboxing an array allocates (and frees) a small record per call."""
+    head = carray(_as_pointer(address), (HEADER,))
+    d = carray(_as_pointer(address), (int(head[SIZE]),))
+    return _core(w, d)
+
+
+@njit(int64(float64[::1], int64, int64), cache=True)
+def solve_into(w, address, out_address):
+    """As :func:`solve_at`, then copy ``u`` to the float64 array at ``out_address`` (length n)."""
+    head = carray(_as_pointer(address), (HEADER,))
+    d = carray(_as_pointer(address), (int(head[SIZE]),))
     status = _core(w, d)
     if status >= 0:
+        n = int(d[N])
+        out = carray(_as_pointer(out_address), (n,))
         ou = int(d[U])
         for i in range(n):
             out[i] = d[ou + i]

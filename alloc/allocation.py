@@ -346,12 +346,25 @@ def left_null_space(A: np.ndarray, rank_tolerance: float) -> tuple[int, np.ndarr
     cut = rank_tolerance * (float(s[0]) if s.size else 0.0)
     rank = int(np.sum(s > cut))
     basis = U[:, rank:].T
-    # tidy: rows that are (nearly) coordinate axes become exact axes
-    tidy = []
-    for row in basis:
-        k = int(np.argmax(np.abs(row)))
-        tidy.append(np.sign(row[k]) * np.eye(6)[k] if abs(abs(row[k]) - 1) < 1e-12 else row)
-    return rank, np.array(tidy).reshape(-1, 6)
+    if not len(basis):
+        return rank, basis.reshape(0, 6)
+    # prefer coordinate axes (fx, fy of a flat vehicle) where the null space contains them
+    axes = [np.eye(6)[k] for k in range(6) if np.linalg.norm(basis @ np.eye(6)[k]) > 1 - 1e-9]
+    rest = basis
+    if axes:
+        C = np.array(axes)
+        rest = basis - (basis @ C.T) @ C
+        _, s2, vt = np.linalg.svd(rest, full_matrices=False)
+        rest = vt[s2 > 1e-9]
+    return rank, np.vstack(axes + [rest]).reshape(-1, 6) if axes else basis
+
+
+def wrench_reachable(
+    A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.ndarray, *, solver="highs"
+) -> bool:
+    """Whether ``A u = wrench`` has a solution with ``lower <= u <= upper`` (an LP)."""
+    lp = LPProblem(np.zeros(A.shape[1]), lower, upper, A, np.asarray(wrench, dtype=float))
+    return solve_lp(lp, solver=solver).status == "optimal"
 
 
 # --- solving -----------------------------------------------------------------------------------
@@ -557,6 +570,10 @@ def _result(
         status = status_override
     elif outside > tol:
         status = "unreachable"
+    elif method == "wls" and float(np.max(np.abs(unallocated))) > 1e-9 * (1 + np.abs(w).max()):
+        # the wls residual mixes the bounds' effect with the regularization's small bias
+        # (~eps); whether the bounds bind is decided exactly: is w in A(box)?
+        status = "ok" if wrench_reachable(A, lo, hi, w - null.T @ (null @ w)) else "saturated"
     elif float(np.max(np.abs(unallocated))) > tol:
         status = "saturated"
     else:

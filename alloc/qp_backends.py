@@ -210,10 +210,10 @@ def _qp_osqp(problem: QPProblem, tolerance: float, max_iterations: int) -> Solut
         eps_abs=tolerance,
         eps_rel=tolerance,
         max_iter=max(max_iterations, 4000),
-        polish=True,
         verbose=False,
+        **OSQP_POLISH,
     )
-    res = solver.solve()
+    res = osqp_solve(solver)
     status = str(res.info.status).lower()
     iterations = int(res.info.iter)
     if "solved" in status and "inaccurate" not in status:
@@ -223,6 +223,26 @@ def _qp_osqp(problem: QPProblem, tolerance: float, max_iterations: int) -> Solut
     if res.x is not None and np.all(np.isfinite(res.x)):
         return Solution("iteration_limit", np.array(res.x, dtype=float), iterations, "osqp", status)
     return Solution("error", None, iterations, "osqp", status)
+
+
+def _osqp_major() -> int:
+    try:
+        from importlib.metadata import version
+
+        return int(version("osqp").split(".")[0])
+    except Exception:  # not installed or unreadable: the old keyword
+        return 0
+
+
+OSQP_POLISH = {"polishing": True} if _osqp_major() >= 1 else {"polish": True}
+
+
+def osqp_solve(solver):
+    """``solver.solve()`` without OSQP 1.x's pending-deprecation warning."""
+    try:
+        return solver.solve(raise_error=False)
+    except TypeError:  # OSQP < 1.0
+        return solver.solve()
 
 
 def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int) -> Solution:

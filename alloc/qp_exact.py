@@ -149,18 +149,17 @@ def kkt_residual(problem: QPProblem, x: np.ndarray, *, bound_gap: float = 1e-9) 
     return float(max(parts))
 
 
-def solve_on_face(problem: QPProblem, state: np.ndarray) -> np.ndarray:
-    """The stationary point of ``problem`` with the inputs of ``state`` != 0 at their bounds.
+def face_solution(problem: QPProblem, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stationary point ``(x, nu)`` of ``problem`` with the inputs of ``state != 0`` held.
 
-    Solves ``[P_FF E_F^T; E_F 0] [x_F; nu] = [-q_F - P_FB x_B; e - E_B x_B]`` in the least-squares
-    sense (exact when it is consistent, minimum-norm when ``P_FF`` is singular).
+    Held inputs sit at their bound (lower for ``-1``, upper for ``+1``); the free ones and the
+    equality multipliers solve ``[P_FF E_F^T; E_F 0] [x_F; nu] = [-q_F - P_FB x_B;
+    e - E_B x_B]``, in the least-squares sense when the system is singular (minimum norm).
     """
     lo, hi = problem.lower, problem.upper
     x = np.where(state == AT_LOWER, lo, np.where(state == AT_UPPER, hi, 0.0))
     free = state == FREE
     nf, m = int(free.sum()), problem.m
-    if nf == 0:
-        return x
     fixed = ~free
     P = problem.P
     top = -(problem.q[free] + P[np.ix_(free, fixed)] @ x[fixed])
@@ -170,64 +169,96 @@ def solve_on_face(problem: QPProblem, state: np.ndarray) -> np.ndarray:
         rhs = np.concatenate([top, problem.e - E[:, fixed] @ x[fixed]])
     else:
         K, rhs = P[np.ix_(free, free)], top
+    if len(rhs) == 0:
+        return x, np.zeros(0)
     try:
         sol = np.linalg.solve(K, rhs)
-        if not np.all(np.isfinite(sol)) or np.linalg.norm(K @ sol - rhs) > 1e-9 * (
-            1 + np.linalg.norm(rhs)
+        if not np.all(np.isfinite(sol)) or np.linalg.norm(K @ sol - rhs) > 1e-12 * (
+            1 + np.linalg.norm(rhs) + np.linalg.norm(K) * np.linalg.norm(sol)
         ):
             raise np.linalg.LinAlgError
     except np.linalg.LinAlgError:
         sol, *_ = np.linalg.lstsq(K, rhs, rcond=None)
     x[free] = sol[:nf]
-    return x
+    return x, sol[nf:]
+
+
+def solve_on_face(problem: QPProblem, state: np.ndarray) -> np.ndarray:
+    """The ``x`` of :func:`face_solution`."""
+    return face_solution(problem, state)[0]
 
 
 def polish(
-    problem: QPProblem, x0: np.ndarray, *, tolerance: float = 1e-10, rounds: int = 25
+    problem: QPProblem,
+    x0: np.ndarray,
+    *,
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
 ) -> tuple[np.ndarray, float] | None:
-    """Refine an approximate solution ``x0`` to the exact optimum of its face, if it verifies.
+    """Refine an approximate solution ``x0`` (e.g. Clarabel's) to the exact optimum.
 
-    Guesses the inputs at a bound from ``x0``, solves that face exactly (:func:`solve_on_face`),
-    then moves inputs that leave the box onto their bound and frees bounds whose multiplier has
-    the wrong sign (block pivoting), for up to ``rounds`` rounds.  Returns ``(x, residual)`` with
-    ``residual = kkt_residual(problem, x) <= tolerance * scale``, or ``None`` when no face
-    verifies (then keep ``x0``).
+    A primal active-set method (Nocedal & Wright, Algorithm 16.3) over the bounds, with the
+    equality constraints kept on every face (:func:`face_solution`), started from the face that
+    ``x0`` suggests (inputs within ``1e-7`` of a bound held there).  ``P`` may be singular
+    (the priority stages); the objective never increases.  Returns ``(x, residual)`` when the
+    result verifies, ``kkt_residual(problem, x) <= tolerance * (1 + |x|)``, else ``None`` (then
+    keep ``x0``).
     """
     lo, hi = problem.lower, problem.upper
-    x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    n = problem.n
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     gap = 1e-7 * (1.0 + span)
-    state = np.where(x0 - lo <= gap, AT_LOWER, np.where(hi - x0 <= gap, AT_UPPER, FREE))
-    scale = 1.0 + float(np.max(np.abs(x0), initial=0.0))
-    best = None
-    seen = set()
-    for _ in range(rounds):
-        key = state.tobytes()
-        if key in seen:
-            break
-        seen.add(key)
-        x = solve_on_face(problem, state)
+    state = np.where(
+        lo == hi,
+        AT_LOWER,
+        np.where(x - lo <= gap, AT_LOWER, np.where(hi - x <= gap, AT_UPPER, FREE)),
+    )
+    target, _ = face_solution(problem, state)
+    if np.all(target >= lo) and np.all(target <= hi):
+        x = target  # a feasible start on the suggested face
+    else:
+        x = np.where(state == AT_LOWER, lo, np.where(state == AT_UPPER, hi, x))
+    limit = 10 * n + 20 if max_iterations is None else int(max_iterations)
+    freed = -1
+    movable = lo < hi
+    for _ in range(limit):
+        target, nu = face_solution(problem, state)
         free = state == FREE
-        below = free & (x < lo)
-        above = free & (x > hi)
-        if below.any() or above.any():
+        step = target - x
+        t_best, block, side = 1.0, -1, FREE
+        for i in np.flatnonzero(free):
+            if target[i] < lo[i]:
+                t, s = (lo[i] - x[i]) / step[i], AT_LOWER
+            elif target[i] > hi[i]:
+                t, s = (hi[i] - x[i]) / step[i], AT_UPPER
+            else:
+                continue
+            if t < t_best:
+                t_best, block, side = t, i, s
+        if block < 0:
+            x = target
+            z = problem.P @ x + problem.q
+            if problem.m:
+                z = z + problem.E.T @ nu
+            lam = np.where(state == AT_LOWER, z, np.where(state == AT_UPPER, -z, np.inf))
+            lam = np.where(movable, lam, np.inf)
+            j = int(np.argmin(lam))
+            if lam[j] >= -1e-13 * _scale(problem.P, problem.q, x):
+                break
             state = state.copy()
-            state[below], state[above] = AT_LOWER, AT_UPPER
+            state[j] = FREE
+            freed = j
             continue
-        x = np.clip(x, lo, hi)
-        z = problem.P @ x + problem.q
-        if problem.m:
-            z = z + problem.E.T @ _equality_multipliers(problem, x, free)
-        ztol = tolerance * _scale(problem.P, problem.q, x)
-        wrong = ((state == AT_LOWER) & (z < -ztol)) | ((state == AT_UPPER) & (z > ztol))
-        wrong &= lo < hi
-        residual = kkt_residual(problem, x)
-        if best is None or residual < best[1]:
-            best = (x, residual)
-        if not wrong.any():
+        if block == freed and t_best <= 0.0:
             break
+        x = np.clip(x + max(t_best, 0.0) * step, lo, hi)
+        x[block] = lo[block] if side == AT_LOWER else hi[block]
         state = state.copy()
-        state[wrong] = FREE
-    if best is None or best[1] > tolerance * scale:
+        state[block] = side
+        freed = -1
+    x = np.clip(x, lo, hi)
+    residual = kkt_residual(problem, x)
+    if residual > tolerance * (1.0 + float(np.max(np.abs(x), initial=0.0))):
         return None
-    return best
+    return x, residual

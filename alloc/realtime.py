@@ -39,6 +39,7 @@ from .vehicle import Vehicle
 MAX_ROTORS = 12
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
 STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input")
+REFINE_CONDITION = 1e3  # cond(H) above which each free-set solve is refined once
 DUAL_TOLERANCE = 1e-13  # relative; a held bound is released when its multiplier is below -this
 
 _KERNEL = None
@@ -115,8 +116,6 @@ class RealtimeAllocator:
         "n",
         "status",
         "_data",
-        "_solve",
-        "_solve_out",
         "_u",
         "_achieved",
         "_unallocated",
@@ -129,6 +128,10 @@ class RealtimeAllocator:
         "_preferred",
         "_hover_wrench",
         "_entry",
+        "_entry_into",
+        "_address",
+        "_out",
+        "_out_address",
         "__weakref__",
     )
 
@@ -190,6 +193,7 @@ class RealtimeAllocator:
             "F": n,
             "ACH": 6,
             "UN": 6,
+            "IDX": n,
         }
         layout = {}
         pos = k.HEADER
@@ -199,10 +203,14 @@ class RealtimeAllocator:
         table_start = pos
         data = np.zeros(pos + len(table))
         data[k.N] = n
+        data[k.SIZE] = len(data)
         for name, start in layout.items():
             data[getattr(k, name)] = start
         data[k.MAXIT] = max_iterations
         data[k.DTOL] = DUAL_TOLERANCE
+        # an ill-conditioned H (rank-deficient A: flat vehicles, cond ~ |A|^2 / eps) needs one
+        # refinement step per solve for a KKT residual at round-off level
+        data[k.REFINE] = 1.0 if np.linalg.cond(H) > REFINE_CONDITION else 0.0
         lo = np.asarray(vehicle.lower, dtype=float)
         hi = np.asarray(vehicle.upper, dtype=float)
         data[k.HSCALE] = float(
@@ -229,11 +237,16 @@ class RealtimeAllocator:
         self._achieved = self._view("ACH", 6)
         self._unallocated = self._view("UN", 6)
         self._ws = self._view("WS", n)
-        self._solve, self._solve_out = k.solve, k.solve_out
-        # the compiled function without numba's type dispatch (about 0.15 us less per call);
-        # allocate() calls it only with a contiguous float64 vector
-        overload = getattr(k.solve, "overloads", {}).get(k.solve.signatures[0])
-        self._entry = getattr(overload, "entry_point", None) or k.solve
+        # The hot path calls the compiled function without numba's type dispatch (about
+        # 0.15 us less per call) and passes the state by address (no per-call record for it);
+        # allocate() checks the wrench's rank and dtype first, the kernel its length and stride.
+        overload = getattr(k.solve_at, "overloads", {}).get(k.solve_at.signatures[0])
+        self._entry = getattr(overload, "entry_point", None) or k.solve_at
+        overload = getattr(k.solve_into, "overloads", {}).get(k.solve_into.signatures[0])
+        self._entry_into = getattr(overload, "entry_point", None) or k.solve_into
+        self._out = None
+        self._out_address = 0
+        self._address = int(data.ctypes.data)
         self.status = OK
         self._hover_wrench = hover
         self._start_from(np.clip(u_pref, lo, hi))
@@ -267,38 +280,47 @@ class RealtimeAllocator:
         Returns the internal buffer (overwritten by the next call) or ``out`` when given
         (float64, length ``n``).  Sets :attr:`status`.
         """
+        # numba's bare entry point checks only the item size, so check the rank and dtype here
+        # (the kernel checks length and stride); anything else is converted first
+        try:
+            fast = wrench.ndim == 1 and wrench.dtype is _FLOAT64
+        except AttributeError:
+            fast = False
         if out is None:
-            # numba's bare entry point checks only the item size, so check the rank and dtype
-            # here (the kernel checks length and stride); anything else takes the slow path
-            try:
-                fast = wrench.ndim == 1 and wrench.dtype is _FLOAT64
-            except AttributeError:
-                fast = False
-            status = self._entry(wrench, self._data) if fast else -1
+            status = self._entry(wrench, self._address) if fast else -1
             if status < 0:
-                status = self._solve(self._coerce(wrench), self._data)
+                status = self._entry(self._coerce(wrench), self._address)
                 if status < 0:
-                    self._bad_shape(wrench, out)
+                    self._bad_shape(wrench)
             self.status = status
             return self._u
-        try:
-            status = self._solve_out(wrench, self._data, out)
-        except TypeError:
-            if not (
-                isinstance(out, np.ndarray)
-                and out.dtype == np.float64
-                and out.ndim == 1
-                and out.flags.c_contiguous
-                and out.flags.writeable
-            ):
-                raise OptionError(
-                    f"out must be a writable contiguous float64 array of length {self.n}"
-                ) from None
-            status = self._solve_out(self._coerce(wrench), self._data, out)
+        if out is not self._out:
+            self._adopt(out)
+        status = self._entry_into(wrench, self._address, self._out_address) if fast else -1
         if status < 0:
-            self._bad_shape(wrench, out)
+            status = self._entry_into(self._coerce(wrench), self._address, self._out_address)
+            if status < 0:
+                self._bad_shape(wrench)
         self.status = status
         return out
+
+    def _adopt(self, out) -> None:
+        """Check ``out`` and remember its address (the next calls with it pass the address)."""
+        if not (
+            isinstance(out, np.ndarray)
+            and out.dtype == np.float64
+            and out.ndim == 1
+            and len(out) == self.n
+            and out.flags.c_contiguous
+            and out.flags.writeable
+        ):
+            shape = getattr(out, "shape", None)
+            raise OptionError(
+                f"out must be a writable contiguous float64 array of length {self.n}; got "
+                f"{type(out).__name__} of shape {shape}"
+            )
+        self._out = out  # keeps it alive, so its address stays valid
+        self._out_address = int(out.ctypes.data)
 
     def _coerce(self, wrench) -> np.ndarray:
         try:
@@ -307,9 +329,7 @@ class RealtimeAllocator:
             raise OptionError(f"wrench {wrench!r} is not 6 numbers") from None
         return w
 
-    def _bad_shape(self, wrench, out) -> None:
-        if out is not None and len(out) != self.n:
-            raise OptionError(f"out has length {len(out)}; give a float64 array of {self.n}")
+    def _bad_shape(self, wrench) -> None:
         raise OptionError(
             f"wrench has {np.size(wrench)} entries; give 6 (fx, fy, fz [N], mx, my, mz [N m])"
         )

@@ -30,7 +30,7 @@ import numpy as np
 
 from hoverkit.alloc import OptionError, load_vehicle
 from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, preferred_input, wls_problem
-from hoverkit.alloc.qp_backends import solve_qp
+from hoverkit.alloc.qp_backends import OSQP_POLISH, osqp_solve, solve_qp
 from hoverkit.alloc.qp_exact import kkt_residual, polish
 
 from .options import parse_ids
@@ -213,15 +213,15 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
             hi,
             eps_abs=1e-10,
             eps_rel=1e-10,
-            polish=True,
             warm_starting=True,
             verbose=False,
             max_iter=20000,
+            **OSQP_POLISH,
         )
 
         def osqp_call(w, f0=f0, G=G, solver=solver):
             solver.update(q=f0 - G @ w)
-            return solver.solve().x
+            return osqp_solve(solver).x
 
         peers.append(("osqp (native, warm)", osqp_call, False, None))
     if "qpsolvers" in names:

@@ -15,6 +15,7 @@ from importlib import metadata
 from hoverkit.alloc import HoverkitError
 
 from . import (
+    alloc_commands,
     bench_commands,
     force_commands,
     hover_commands,
@@ -27,6 +28,7 @@ from . import (
 # returns the exit code.
 COMMAND_MODULES = [
     vehicle_commands,
+    alloc_commands,
     hover_commands,
     relaxed_commands,
     force_commands,

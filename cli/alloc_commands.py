@@ -1,0 +1,222 @@
+"""``hoverkit allocate``: rotor thrusts for a wanted wrench, what was achieved, what saturated."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from hoverkit.alloc import OptionError
+from hoverkit.alloc.allocation import AXES, METHODS, AllocationResult, allocate
+from hoverkit.alloc.qp_backends import QP_SOLVERS
+
+from .options import add_vehicle_arguments, parse_floats, vehicle_from_args
+from .render import fmt, print_json, table
+
+STATUS_TEXT = {
+    "ok": "the wanted wrench is produced",
+    "saturated": "rotor bounds keep the wanted wrench out of reach; the best reachable one is "
+    "produced",
+    "unreachable": "the wanted wrench has a component these rotors cannot produce at any thrust",
+    "infeasible": "not even a zero wrench fits the rotor bounds",
+    "solver_error": "the solver failed",
+}
+CRITERION = {
+    "wls": "weighted least squares",
+    "priority": "strict priorities",
+    "direct": "direct allocation (largest fraction of the wrench, same direction)",
+    "pinv": "pseudo-inverse and clipping (baseline)",
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``hoverkit allocate``."""
+    p = sub.add_parser(
+        "allocate",
+        help="rotor thrusts for a wrench, what was achieved, what saturated",
+        description="Allocate a wanted body-frame wrench (force N, moment N m) to rotor thrusts "
+        "within their bounds.",
+    )
+    add_vehicle_arguments(p)
+    p.add_argument(
+        "--wrench",
+        required=True,
+        metavar="FX,FY,FZ,MX,MY,MZ",
+        help="wanted wrench in the body frame (FLU): force in N, moment in N m; or 'hover' "
+        "for (0, 0, m g, 0, 0, 0)",
+    )
+    p.add_argument("--method", default="wls", choices=METHODS, help="allocation method (wls)")
+    p.add_argument(
+        "--weights",
+        metavar="W1,...,W6",
+        help="wls weight of each wrench axis fx..mz (default 1,1,1,1,1,1)",
+    )
+    p.add_argument(
+        "--regularization",
+        type=float,
+        default=None,
+        metavar="EPS",
+        help="wls regularization eps toward mid-range thrust (default 1e-6)",
+    )
+    p.add_argument(
+        "--groups",
+        metavar="G1;G2;...",
+        help="priority groups, highest first, e.g. 'mx,my,mz;fz;fx,fy' (tokens: fx..mz, moment, "
+        "force, hover, lateral); default 'moment;hover;lateral'",
+    )
+    p.add_argument("--solver", default="clarabel", choices=QP_SOLVERS, help="QP backend")
+    p.set_defaults(run=run_allocate)
+
+
+def parse_wrench(text: str, weight: float) -> list[float]:
+    """``--wrench``: six numbers, or ``hover``."""
+    if text.strip().lower() == "hover":
+        return [0.0, 0.0, weight, 0.0, 0.0, 0.0]
+    return parse_floats(text, 6, "--wrench")
+
+
+def parse_groups(text: str | None) -> list[list[str]] | None:
+    """``'mx,my,mz;fz'`` -> ``[['mx', 'my', 'mz'], ['fz']]``."""
+    if text is None:
+        return None
+    groups = [[t.strip() for t in g.split(",") if t.strip()] for g in text.split(";")]
+    if not all(groups):
+        raise OptionError(f"--groups {text!r} has an empty group; separate groups with ';'")
+    return groups
+
+
+def run_allocate(args: argparse.Namespace) -> int:
+    vehicle = vehicle_from_args(args)
+    wrench = parse_wrench(args.wrench, vehicle.weight)
+    options = {"method": args.method, "solver": args.solver}
+    if args.weights:
+        options["weights"] = parse_floats(args.weights, 6, "--weights")
+    if args.regularization is not None:
+        options["regularization"] = args.regularization
+    groups = parse_groups(args.groups)
+    if groups is not None:
+        if args.method != "priority":
+            raise OptionError("--groups applies to --method priority only")
+        options["groups"] = groups
+    result = allocate(vehicle, wrench, **options)
+    if args.json:
+        print_json(result_record(result, vehicle))
+        return 0
+    print(report(result, vehicle))
+    return 0
+
+
+def result_record(result: AllocationResult, vehicle) -> dict:
+    """The JSON object of ``hoverkit allocate --json``."""
+    record = {
+        "vehicle": result.vehicle,
+        "failed": list(result.failed),
+        "method": result.method,
+        "status": result.status,
+        "u": result.u,
+        "wanted": result.wanted,
+        "achieved": result.achieved,
+        "unallocated": result.unallocated,
+        "saturated": list(result.saturated),
+        "at_lower": list(result.at_lower),
+        "at_upper": list(result.at_upper),
+        "fraction_of_range": {r.id: _fraction(result.u[r.id], *r.thrust) for r in vehicle.rotors},
+        "iterations": result.iterations,
+        "rank": result.rank,
+        "unreachable": [list(v) for v in result.unreachable],
+        "scale": result.scale,
+        "solver": result.solver,
+        "kkt_residual": result.kkt_residual,
+        "message": result.message,
+    }
+    if result.tilt is not None:
+        record["tilt_deg"] = {
+            rid: [math.degrees(a), math.degrees(b)] for rid, (a, b) in result.tilt.items()
+        }
+    return record
+
+
+def _fraction(u: float, lo: float, hi: float) -> float:
+    return (u - lo) / (hi - lo) if hi > lo else 0.0
+
+
+def _direction(vec) -> str:
+    """A wrench direction as text: an axis name, or its nonzero components."""
+    v = np.asarray(vec)
+    k = int(np.argmax(np.abs(v)))
+    if abs(abs(v[k]) - 1) < 1e-9:
+        return ("-" if v[k] < 0 else "") + AXES[k]
+    parts = [f"{c:+.3f} {AXES[i]}" for i, c in enumerate(v) if abs(c) > 5e-4]
+    return "(" + " ".join(parts) + ")"
+
+
+def report(result: AllocationResult, vehicle) -> str:
+    """The readable report of ``hoverkit allocate``."""
+    failed = f", rotor(s) {','.join(map(str, result.failed))} failed" if result.failed else ""
+    lines = [
+        f"{result.vehicle}{failed}: {CRITERION[result.method]}",
+        f"status: {result.status} -- {STATUS_TEXT[result.status]}",
+    ]
+    if result.scale is not None:
+        lines.append(f"achieved fraction of the wanted wrench: {result.scale:.4g}")
+    if result.unreachable:
+        dirs = ", ".join(_direction(v) for v in result.unreachable)
+        lines.append(
+            f"these rotors produce a {result.rank}-dimensional set of wrenches; never reachable: "
+            f"{dirs}"
+        )
+        outside = float(np.linalg.norm(np.array(result.unreachable) @ result.wanted))
+        if outside > 0:
+            lines.append(f"  (the wanted wrench's component there: {outside:.4g})")
+    if result.status in ("saturated", "unreachable") and result.method == "wls":
+        lines.append(
+            "  hint: --method priority keeps the moment exact first, then the force along z"
+        )
+    if result.message:
+        lines.append(result.message)
+    lines.append("")
+    low, high = set(result.at_lower), set(result.at_upper)
+    header = ["rotor", "thrust N", "range N", "% of range", "bound"]
+    tilt = result.tilt
+    if tilt is not None:
+        header[2:2] = ["alpha deg", "beta deg"]
+    rows = []
+    for r in vehicle.rotors:
+        u = result.u[r.id]
+        mark = "LOWER" if r.id in low else "UPPER" if r.id in high else ""
+        row = [
+            r.id,
+            f"{u:.4f}",
+            f"{r.thrust[0]:g}..{r.thrust[1]:g}",
+            f"{100 * _fraction(u, *r.thrust):.1f}",
+            mark,
+        ]
+        if tilt is not None:
+            a, b = tilt[r.id]
+            row[2:2] = [f"{math.degrees(a):.2f}", f"{math.degrees(b):.2f}"]
+        rows.append(row)
+    lines.append(table(header, rows))
+    lines.append("")
+    units = ["N"] * 3 + ["N m"] * 3
+    wrows = [
+        (
+            axis,
+            unit,
+            fmt(float(result.wanted[k])),
+            fmt(_tidy(result.achieved[k])),
+            fmt(_tidy(result.unallocated[k])),
+        )
+        for k, (axis, unit) in enumerate(zip(AXES, units, strict=True))
+    ]
+    lines.append(table(["axis", "unit", "wanted", "achieved", "unallocated"], wrows))
+    lines.append("")
+    sat = ",".join(map(str, result.saturated)) or "none"
+    lines.append(f"saturated rotors: {sat}")
+    if result.kkt_residual is not None:
+        lines.append(f"optimality (KKT residual): {result.kkt_residual:.1e} N")
+    return "\n".join(lines)
+
+
+def _tidy(x: float) -> float:
+    return 0.0 if abs(x) < 5e-7 else float(x)
