@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import math
 import sys
 import time
 
 from hoverkit.alloc import OptionError
-from hoverkit.feasibility.audit import AuditCase, AuditResult, audit
+from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
 from hoverkit.feasibility.lp import LP_SOLVERS
-from hoverkit.feasibility.static_hover import StaticHoverResult, static_hover
+from hoverkit.feasibility.static_hover import StaticHoverResult
 
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
@@ -30,6 +31,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check", help="one failure set: static hover verdict, witness, margins")
     add_vehicle_arguments(p)
     p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
+    p.add_argument(
+        "--no-relaxed",
+        action="store_true",
+        help="do not look for a relaxed (spinning) hover when static hover fails",
+    )
     p.set_defaults(run=run_check)
 
     p = sub.add_parser("audit", help="every failure set up to K rotors, and the robustness class")
@@ -57,6 +63,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not look for a relaxed (spinning) hover where static hover fails",
     )
+    p.add_argument(
+        "--no-force-sets",
+        action="store_true",
+        help="skip the ODL, hover class, moment margin and LHI of each case (faster)",
+    )
     p.set_defaults(run=run_audit)
 
 
@@ -64,27 +75,127 @@ def failed_label(failed) -> str:
     return ",".join(map(str, failed)) if failed else "none"
 
 
-def check_record(result: StaticHoverResult) -> dict:
-    """The JSON object of one check (DESIGN.md contract)."""
-    return {
-        "vehicle": result.vehicle,
-        "failed": list(result.failed),
-        "static_hover": result.to_dict(),
-        "ranks": {"moment": result.moment_rank, "wrench": result.wrench_rank},
-        "thrust_to_weight": result.thrust_to_weight,
-        "preferential_direction": result.preferential_direction,
-        "weight_n": result.weight_n,
+def check_record(case: AuditCase) -> dict:
+    """The JSON object of one check (DESIGN.md contract).
+
+    ``static_hover`` is the verdict: for a vehicle with tiltable units, the hover through A'
+    (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).
+    """
+    r = case.static
+    static = r.to_dict()
+    if case.tiltable is not None:
+        t = case.tiltable.to_dict()
+        static = {
+            "feasible": case.tiltable.feasible,
+            "status": t["status"],
+            "reason": t["reason"] or None,
+            "u": t["thrust_n"],
+            "alpha_deg": t["alpha_deg"],
+            "beta_deg": t["beta_deg"],
+            "direction_body": t["direction"],
+            "roll_deg": t["roll_deg"],
+            "pitch_deg": t["pitch_deg"],
+            "margin_n": None,
+            "margin_fraction": None,
+            "constant_set": {},
+            "through": "vector allocation matrix A'",
+            "check": {
+                "residual_force_n": t["residual_force_n"],
+                "residual_moment_nm": t["residual_moment_nm"],
+            },
+            "fixed_servos": static,
+        }
+    record = {
+        "vehicle": r.vehicle,
+        "failed": list(r.failed),
+        "static_hover": static,
+        "ranks": {"moment": r.moment_rank, "wrench": r.wrench_rank},
+        "thrust_to_weight": r.thrust_to_weight,
+        "preferential_direction": r.preferential_direction,
+        "weight_n": r.weight_n,
+        "verdict": case.verdict,
+        "relaxed_hover": case.relaxed.summary() if case.relaxed is not None else None,
     }
+    if case.force_sets is not None:
+        record |= case.force_sets.to_dict()
+    return record
 
 
 def run_check(args: argparse.Namespace) -> int:
     vehicle = vehicle_from_args(args)
-    result = static_hover(vehicle, solver=args.solver)
+    case = check_case(vehicle, solver=args.solver, relaxed=not args.no_relaxed)
     if args.json:
-        print_json(check_record(result))
+        print_json(check_record(case))
         return 0
-    print(check_report(result, vehicle))
+    extra = case_extras(case)
+    if case.tiltable is not None:  # the verdict is the tilting one; the fixed-servo one after
+        print(extra)
+        print("\nwith the servos fixed at their nominal angles:")
+        print("\n".join("  " + line for line in check_report(case.static, vehicle).splitlines()))
+        return 0
+    print(check_report(case.static, vehicle))
+    if extra:
+        print("\n" + extra)
     return 0
+
+
+def case_extras(case: AuditCase) -> str:
+    """The report lines on tilting, force sets and relaxed hover."""
+    lines = []
+    t = case.tiltable
+    if t is not None:
+        r = case.static
+        plural = "s" if len(r.failed) > 1 else ""
+        failed = f", rotor{plural} {failed_label(r.failed)} failed" if r.failed else ""
+        if t.feasible:
+            roll, pitch = (math.degrees(a) for a in t.orientation)
+            lines.append(
+                f"{r.vehicle}{failed}: hovers statically by tilting its units "
+                f"(through A'), e.g. at roll {roll:.1f} deg, pitch {pitch:.1f} deg; "
+                f"largest unit thrust {fmt(t.max_thrust_n)} N"
+            )
+            rows = [
+                (i, t.thrust[i], math.degrees(a), math.degrees(b)) for i, (a, b) in t.angles.items()
+            ]
+            lines.append(table(["id", "thrust N", "alpha deg", "beta deg"], rows))
+        else:
+            lines.append(
+                f"{r.vehicle}{failed}: does NOT hover statically, even tilting its units"
+                f" ({t.reason})"
+            )
+    fs = case.force_sets
+    if fs is not None:
+        d = fs.to_dict()
+        gap = f" (certified within {fmt(d['odl_gap_n'], 2)} N)" if d["odl_gap_n"] else ""
+        lines.append(
+            f"omnidirectional lift {fmt(d['odl_n'])} N{gap} = "
+            f"{fmt(d['odl_over_weight'], 3)} x weight; hover class {d['class']}"
+            + (f" ({d['class_reason']})" if d["class_reason"] else "")
+        )
+        zero = d["moment_zero_axes"]
+        lines.append(
+            f"moment margin at hover {fmt(d['moment_margin_nm'])} N m"
+            + (f"; NO moment authority about {', '.join(zero)}" if zero else "")
+        )
+        if d["csh"] is not None:
+            lines.append(
+                f"critically statically hoverable (hovers only by tilting): "
+                f"{'yes' if d['csh'] else 'no'}"
+            )
+        if d["lhi"] is not None:
+            lines.append(f"local hoverability index {fmt(d['lhi'])} N m/s")
+    r = case.relaxed
+    if r is not None:
+        if r.feasible:
+            lines.append(
+                f"relaxed (spinning) hover: {fmt(r.power_w, 3)} W at "
+                f"{fmt(r.rotation_rate_rad_s, 3)} rad/s, "
+                f"{'stabilizable' if r.stabilizable else 'NOT stabilizable'} "
+                "(hoverkit relaxed for details)"
+            )
+        else:
+            lines.append(f"relaxed (spinning) hover: none ({r.reason})")
+    return "\n".join(lines)
 
 
 def check_report(r: StaticHoverResult, vehicle) -> str:
@@ -208,6 +319,24 @@ class _Progress:
 def case_row(case: AuditCase) -> list:
     s = case.static
     constant = ",".join(f"{i}" for i in s.constant_set) or "-"
+    if case.tiltable is not None:  # tiltable units: the verdict is the one through A'
+        t = case.tiltable
+        tilt = None
+        if t.direction is not None:
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(t.direction[2])))))
+        return [
+            failed_label(case.failed),
+            case.verdict,
+            None,
+            None,
+            None,
+            "-",
+            tilt,
+            None if case.force_sets is None else case.force_sets.odl_n,
+            "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
+            _relaxed_cell(case),
+            "" if t.feasible else t.reason,
+        ]
     return [
         failed_label(case.failed),
         case.verdict,
@@ -216,6 +345,8 @@ def case_row(case: AuditCase) -> list:
         s.thrust_to_weight,
         constant,
         s.tilt_deg,
+        None if case.force_sets is None else case.force_sets.odl_n,
+        "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
         _relaxed_cell(case),
         _reason_cell(s),
     ]
@@ -258,6 +389,8 @@ HEADER = [
     "T/W",
     "C",
     "tilt deg",
+    "ODL N",
+    "class",
     "relaxed hover",
     "reason",
 ]
@@ -268,19 +401,12 @@ def audit_record(result: AuditResult) -> dict:
     return {
         "vehicle": result.vehicle,
         "max_failures": result.max_failures,
-        "cases": [
-            check_record(c.static)
-            | {
-                "verdict": c.verdict,
-                "relaxed_hover": c.relaxed.summary() if c.relaxed is not None else None,
-            }
-            for c in result.cases
-        ],
+        "cases": [check_record(c) for c in result.cases],
         "robustness": result.robustness,
         "tolerates_failures": result.tolerates_failures,
         "worst_case": {
             "failed": list(worst.failed),
-            "feasible": worst.static.feasible,
+            "feasible": worst.hovers,
             "margin_n": worst.static.margin_n,
             "reason": worst.static.reason,
         },
@@ -307,6 +433,7 @@ def run_audit(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             solver=args.solver,
             relaxed=not args.no_relaxed,
+            force_sets=not args.no_force_sets,
             progress=bar,
         )
     finally:
@@ -341,16 +468,34 @@ def run_audit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _worst_text(case: AuditCase) -> str:
+    if case.tiltable is not None:
+        fs = case.force_sets
+        odl = f", ODL {fmt(fs.odl_n)} N" if fs is not None else ""
+        return (
+            ("hovers by tilting" + odl)
+            if case.hovers
+            else f"no static hover ({case.tiltable.reason})"
+        )
+    if case.static.feasible:
+        return f"margin {fmt(case.static.margin_n)} N"
+    return f"no static hover ({case.static.reason})"
+
+
 def audit_summary(result: AuditResult) -> str:
     lines = []
     if result.robustness:
         singles = [c for c in result.cases if len(c.failed) == 1]
-        ok = sum(c.static.feasible for c in singles)
+        ok = sum(c.hovers for c in singles)
         lines.append(
             f"robustness (Michieletto et al. Def. 2-5): {result.robustness} "
             f"({ok} of {len(singles)} single failures hover statically)"
         )
-        reasons = {c.static.reason for c in singles if not c.static.feasible}
+        reasons = {
+            (c.tiltable.reason if c.tiltable is not None else c.static.reason)
+            for c in singles
+            if not c.hovers
+        }
         if reasons:
             lines.append(
                 "  single failures that do not hover: "
@@ -374,12 +519,5 @@ def audit_summary(result: AuditResult) -> str:
         + (" (does not hover even without failures)" if k < 0 else "")
     )
     worst = result.worst_case
-    lines.append(
-        f"worst case: failed {failed_label(worst.failed)}, "
-        + (
-            f"margin {fmt(worst.static.margin_n)} N"
-            if worst.static.feasible
-            else f"no static hover ({worst.static.reason})"
-        )
-    )
+    lines.append(f"worst case: failed {failed_label(worst.failed)}, " + _worst_text(worst))
     return "\n".join(lines)

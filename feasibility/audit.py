@@ -13,8 +13,10 @@ import math
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
+
+import numpy as np
 
 from hoverkit.alloc import OptionError, Vehicle
 
@@ -32,21 +34,70 @@ def failure_sets(vehicle: Vehicle, max_failures: int) -> Iterator[tuple[int, ...
 
 @dataclass(frozen=True)
 class AuditCase:
-    """One failure set and its static-hover result (``relaxed`` is filled by the relaxed-hover
-    fallback when static hover fails)."""
+    """Everything hoverkit says about one failure set.
+
+    ``static`` is the fixed-rotor static hover (tiltable units at their nominal axes);
+    ``tiltable`` the static hover through the vector allocation matrix A' for vehicles with
+    tiltable units (Hamandi et al. eq. 15-17); ``force_sets`` the ODL, hover class, moment
+    margin, CSH and LHI; ``relaxed`` the spinning hover looked for where static hover fails.
+    """
 
     failed: tuple[int, ...]
     static: StaticHoverResult
     relaxed: Any = None
+    tiltable: Any = None
+    force_sets: Any = None
+
+    @property
+    def hovers(self) -> bool:
+        """Whether it hovers statically (through A' when the vehicle has tiltable units)."""
+        return self.tiltable.feasible if self.tiltable is not None else self.static.feasible
 
     @property
     def verdict(self) -> str:
         """``"static"``, ``"relaxed"`` or ``"none"``."""
-        if self.static.feasible:
+        if self.hovers:
             return "static"
         if self.relaxed is not None and getattr(self.relaxed, "feasible", False):
             return "relaxed"
         return "none"
+
+
+def check_case(
+    vehicle: Vehicle, *, solver: str = "highs", relaxed: bool = True, force_sets: bool = True
+) -> AuditCase:
+    """Analyse one vehicle (already ``without`` its failed rotors).
+
+    Parameters
+    ----------
+    solver : str
+        LP backend of the static-hover certificates.
+    relaxed : bool
+        Look for a relaxed (spinning) hover where static hover fails.
+    force_sets : bool
+        Add the force-set summary (ODL, class, moment margin, CSH, LHI); for vehicles with
+        tiltable units it also gives the static hover through A'.
+    """
+    static = static_hover(vehicle, solver=solver)
+    tilt = summary = None
+    if force_sets:
+        from .hover_class import force_set_summary
+
+        hover_u = None
+        if static.feasible and not vehicle.tiltable:
+            hover_u = np.array([static.u[i] for i in vehicle.ids])
+        summary = force_set_summary(vehicle, hover_u=hover_u)
+        tilt = summary.tiltable_hover
+    elif vehicle.tiltable:
+        from .tiltable import tiltable_static_hover
+
+        tilt = tiltable_static_hover(vehicle)
+    case = AuditCase(tuple(sorted(vehicle.failed)), static, None, tilt, summary)
+    if relaxed and not case.hovers:
+        from .relaxed import relaxed_hover
+
+        case = replace(case, relaxed=relaxed_hover(vehicle))
+    return case
 
 
 @dataclass(frozen=True)
@@ -63,7 +114,7 @@ class AuditResult:
         singles = [c for c in self.cases if len(c.failed) == 1]
         if not singles:
             return None
-        hover = sum(c.static.feasible for c in singles)
+        hover = sum(c.hovers for c in singles)
         if hover == len(singles):
             return "fully robust"
         return "partially robust" if hover else "fully vulnerable"
@@ -74,7 +125,7 @@ class AuditResult:
         k = -1
         for size in range(0, self.max_failures + 1):
             cases = [c for c in self.cases if len(c.failed) == size]
-            if not cases or not all(c.static.feasible for c in cases):
+            if not cases or not all(c.hovers for c in cases):
                 break
             k = size
         return k
@@ -86,7 +137,9 @@ class AuditResult:
 
         def key(case: AuditCase):
             m = case.static.margin_n
-            return (case.static.feasible, -math.inf if m is None else round(m, 9))
+            if case.tiltable is not None:  # no margin through A': rank by the ODL
+                m = case.force_sets.odl_n if case.force_sets is not None else None
+            return (case.hovers, -math.inf if m is None else round(m, 9))
 
         failures = [c for c in self.cases if c.failed] or list(self.cases)
         return min(failures, key=key)
@@ -99,17 +152,9 @@ class AuditResult:
         return out
 
 
-def _check_one(args: tuple[Vehicle, tuple[int, ...], dict, bool]) -> AuditCase:
-    """Static hover of one failure set and, where it fails, the relaxed-hover fallback."""
-    vehicle, failed, options, relaxed = args
-    smaller = vehicle.without(failed)
-    static = static_hover(smaller, **options)
-    spin = None
-    if relaxed and not static.feasible:
-        from .relaxed import relaxed_hover
-
-        spin = relaxed_hover(smaller)
-    return AuditCase(failed, static, spin)
+def _check_one(args: tuple[Vehicle, tuple[int, ...], dict]) -> AuditCase:
+    vehicle, failed, options = args
+    return check_case(vehicle.without(failed), **options)
 
 
 def audit(
@@ -119,6 +164,7 @@ def audit(
     jobs: int | None = None,
     solver: str = "highs",
     relaxed: bool = True,
+    force_sets: bool = True,
     progress: Callable[[int, int], None] | None = None,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
@@ -137,6 +183,9 @@ def audit(
         Where static hover fails, look for a relaxed (spinning) hover (Mueller & D'Andrea;
         :func:`hoverkit.feasibility.relaxed.relaxed_hover`), so each case's verdict is
         ``static``, ``relaxed`` or ``none``.
+    force_sets : bool
+        Add each case's ODL, hover class, moment margin, CSH and LHI (and, for tiltable units,
+        the static hover through A').
     progress : callable, optional
         ``progress(done, total)`` after each case (the CLI draws its bar with it).
     """
@@ -145,9 +194,9 @@ def audit(
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise OptionError(f"jobs {jobs!r} must be an integer >= 1")
     sets = list(failure_sets(vehicle, max_failures))
-    options = {"solver": solver}
+    options = {"solver": solver, "relaxed": relaxed, "force_sets": force_sets}
     jobs = jobs or os.cpu_count() or 1
-    tasks = [(vehicle, failed, options, relaxed) for failed in sets]
+    tasks = [(vehicle, failed, options) for failed in sets]
     results: list[AuditCase] = []
     if jobs == 1 or len(sets) < (8 if relaxed else 32):  # a pool costs ~0.1 s to start
         for k, task in enumerate(tasks, start=1):
