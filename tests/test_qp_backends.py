@@ -1,0 +1,106 @@
+"""The thin QP/LP backend layer: same answers from every backend, errors re-raised as ours."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hoverkit.alloc import OptionError, SolverError, qp_backends
+from hoverkit.alloc.qp_backends import (
+    LP_SOLVERS,
+    QP_SOLVERS,
+    LPProblem,
+    QPProblem,
+    solve_lp,
+    solve_qp,
+)
+
+# min 1/2 |x - c|^2 over the box [0, 1]^4: the answer is clip(c)
+C = np.array([-0.5, 0.25, 0.75, 2.0])
+PROJECTION = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))
+# ... and with x1 + x2 + x3 + x4 = 1.3: x = clip(c - t) with t chosen for the sum (t = 0.45)
+SIMPLEX = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+SIMPLEX_X = np.clip(C - 0.45, 0, 1)
+# max x1 + 2 x2 s.t. x1 + x2 = 1, 0 <= x <= 1: x = (0, 1)
+LP = LPProblem(np.array([-1.0, -2.0]), np.zeros(2), np.ones(2), np.ones((1, 2)), np.ones(1))
+
+
+@pytest.mark.parametrize("solver", QP_SOLVERS)
+def test_box_qp(solver):
+    sol = solve_qp(PROJECTION, solver=solver, tolerance=1e-10)
+    assert sol.status == "optimal" and sol.solver == solver
+    np.testing.assert_allclose(sol.x, np.clip(C, 0, 1), atol=1e-7)
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_equality_qp(solver):
+    assert SIMPLEX_X.sum() == pytest.approx(1.3)
+    sol = solve_qp(SIMPLEX, solver=solver, tolerance=1e-10)
+    assert sol.status == "optimal"
+    np.testing.assert_allclose(sol.x, SIMPLEX_X, atol=1e-6)
+
+
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_lp(solver):
+    sol = solve_lp(LP, solver=solver)
+    assert sol.status == "optimal"
+    np.testing.assert_allclose(sol.x, [0.0, 1.0], atol=1e-7)
+
+
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_infeasible_lp(solver):
+    lp = LPProblem(np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0]))
+    assert solve_lp(lp, solver=solver).status == "infeasible"
+
+
+def test_infeasible_qp():
+    qp = QPProblem(
+        np.eye(2), np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0])
+    )
+    sol = solve_qp(qp, solver="clarabel")
+    assert sol.status == "infeasible" and sol.x is None
+
+
+def test_infinite_bounds_are_dropped():
+    qp = QPProblem(
+        np.eye(2), np.array([-3.0, 1.0]), np.array([-np.inf, 0.0]), np.array([1.0, np.inf])
+    )
+    np.testing.assert_allclose(solve_qp(qp).x, [1.0, 0.0], atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "match"),
+    [
+        (lambda: solve_qp(PROJECTION, solver="cplex"), OptionError, "unknown QP solver 'cplex'"),
+        (lambda: solve_lp(LP, solver="glpk"), OptionError, "unknown LP solver 'glpk'"),
+        (lambda: solve_qp(SIMPLEX, solver="active-set"), OptionError, "box constraints only"),
+    ],
+)
+def test_misuse(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_backend_failure_is_a_solver_error(monkeypatch):
+    def broken(problem, tolerance, max_iterations):
+        raise RuntimeError("boom")
+
+    monkeypatch.setitem(qp_backends._QP_BACKENDS, "clarabel", broken)
+    with pytest.raises(SolverError, match="clarabel failed: RuntimeError: boom") as info:
+        solve_qp(PROJECTION)
+    assert isinstance(info.value.__cause__, RuntimeError)
+
+
+def test_missing_backend_is_a_solver_error(monkeypatch):
+    def missing(problem, tolerance, max_iterations):
+        raise ImportError("No module named 'osqp'")
+
+    monkeypatch.setitem(qp_backends._QP_BACKENDS, "osqp", missing)
+    with pytest.raises(SolverError, match="QP solver 'osqp' is not installed"):
+        solve_qp(PROJECTION, solver="osqp")
+
+
+def test_problem_helpers():
+    assert PROJECTION.n == 4 and PROJECTION.m == 0 and SIMPLEX.m == 1 and LP.n == 2
+    x = np.array([0.0, 0.25, 0.75, 1.0])
+    assert PROJECTION.objective(x) == pytest.approx(0.5 * x @ x - C @ x)

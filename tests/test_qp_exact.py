@@ -1,0 +1,108 @@
+"""Exact QP pieces: the box active-set solver, KKT residuals, faces and polishing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hoverkit.alloc.qp_backends import QPProblem, solve_qp
+from hoverkit.alloc.qp_exact import (
+    AT_LOWER,
+    AT_UPPER,
+    FREE,
+    box_qp_active_set,
+    face_solution,
+    kkt_residual,
+    polish,
+)
+
+C = np.array([-0.5, 0.25, 0.75, 2.0])
+PROJECTION = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))
+SIMPLEX = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+SIMPLEX_X = np.array([0.0, 0.0, 0.3, 1.0])  # clip(c - 0.45)
+
+
+def random_qp(seed: int, n: int, m: int = 0, rank: int | None = None) -> QPProblem:
+    rng = np.random.default_rng(seed)
+    M = rng.standard_normal((rank or n, n))
+    P = M.T @ M + (1e-3 * np.eye(n) if rank is None else 0)
+    q = 3 * rng.standard_normal(n)
+    E = rng.standard_normal((m, n)) if m else None
+    inside = rng.uniform(-0.5, 0.5, n)
+    return QPProblem(P, q, -np.ones(n), np.ones(n), E, None if E is None else E @ inside)
+
+
+def test_box_active_set_known_answer():
+    x, status, iterations = box_qp_active_set(np.eye(4), -C, np.zeros(4), np.ones(4))
+    assert status == "optimal"
+    np.testing.assert_array_equal(x, np.clip(C, 0, 1))
+    assert iterations >= 2
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(st.integers(0, 10_000), st.integers(1, 12))
+def test_box_active_set_matches_clarabel(seed, n):
+    qp = random_qp(seed, n)
+    x, status, _ = box_qp_active_set(qp.P, qp.q, qp.lower, qp.upper)
+    assert status == "optimal"
+    assert kkt_residual(qp, x) < 1e-12
+    ref = solve_qp(qp, tolerance=1e-11).x
+    np.testing.assert_allclose(x, ref, atol=1e-5)
+
+
+def test_box_active_set_iteration_limit_is_feasible_and_no_worse():
+    qp = random_qp(7, 10)
+    start = np.zeros(10)
+    x, status, iterations = box_qp_active_set(
+        qp.P, qp.q, qp.lower, qp.upper, x0=start, max_iterations=1
+    )
+    assert status == "iteration_limit" and iterations == 1
+    assert np.all(x >= qp.lower) and np.all(x <= qp.upper)
+    assert qp.objective(x) <= qp.objective(start)
+
+
+def test_kkt_residual_is_zero_only_at_the_optimum():
+    assert kkt_residual(PROJECTION, np.clip(C, 0, 1)) == 0.0
+    assert kkt_residual(PROJECTION, np.array([0.0, 0.2, 0.75, 1.0])) == pytest.approx(0.05)
+    assert kkt_residual(PROJECTION, np.array([0.0, 0.25, 0.75, 1.2])) == pytest.approx(0.2)
+    assert kkt_residual(SIMPLEX, SIMPLEX_X) < 1e-12
+    assert kkt_residual(SIMPLEX, np.array([0.0, 0.1, 0.2, 1.0])) > 1e-3
+
+
+def test_face_solution():
+    state = np.array([AT_LOWER, AT_LOWER, FREE, AT_UPPER])
+    x, nu = face_solution(SIMPLEX, state)
+    np.testing.assert_allclose(x, SIMPLEX_X, atol=1e-14)
+    np.testing.assert_allclose(nu, [0.45], atol=1e-14)
+
+
+@pytest.mark.parametrize("m", [0, 1, 3])
+@pytest.mark.parametrize("seed", range(8))
+def test_polish_makes_an_approximate_solution_exact(seed, m):
+    qp = random_qp(seed, 8, m)
+    rough = solve_qp(qp, tolerance=1e-5).x
+    polished = polish(qp, rough)
+    assert polished is not None
+    x, residual = polished
+    assert residual < 1e-12
+    assert kkt_residual(qp, x) == residual
+    assert qp.objective(x) <= qp.objective(np.clip(rough, qp.lower, qp.upper)) + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_polish_with_a_singular_objective(seed):
+    """The priority stages: P = M^T M of rank 3 < n, plus an equality row."""
+    qp = random_qp(seed, 7, 1, rank=3)
+    rough = solve_qp(qp, tolerance=1e-6).x
+    x, residual = polish(qp, rough)
+    assert residual < 1e-10
+    ref = solve_qp(qp, tolerance=1e-11).x
+    assert qp.objective(x) == pytest.approx(qp.objective(ref), abs=1e-8)
+
+
+def test_polish_from_a_poor_start():
+    x, residual = polish(SIMPLEX, np.array([0.9, 0.9, 0.9, 0.1]))
+    np.testing.assert_allclose(x, SIMPLEX_X, atol=1e-12)
+    assert residual < 1e-12
