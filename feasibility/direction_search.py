@@ -20,17 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .force_set import fibonacci_sphere
 from .hover_polytope import HoverProblem
 from .lp import new_highs
-
-
-def fibonacci_sphere(count: int) -> np.ndarray:
-    """``count`` nearly uniform unit vectors (rows)."""
-    k = np.arange(count) + 0.5
-    z = 1 - 2 * k / count
-    r = np.sqrt(np.maximum(0.0, 1 - z * z))
-    phi = math.pi * (1 + math.sqrt(5)) * k
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
 class DirectionalMarginLP:

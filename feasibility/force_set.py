@@ -29,8 +29,10 @@ import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
 
+from .lp import LP_SOLVERS, LinearProgram, solve_lp
+
 BOUNDS = ("thrust", "hover")
-LP_SOLVERS = ("highs", "clarabel")
+
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
 
 
@@ -438,59 +440,21 @@ def build_support_lp(vehicle: Vehicle, direction, *, bounds: str = "thrust") -> 
     )
 
 
-def _lp_highs(c, A_eq, b_eq, lower, upper):
-    from scipy.optimize import linprog
-
-    res = linprog(
-        -c, A_eq=A_eq, b_eq=b_eq, bounds=list(zip(lower, upper, strict=True)), method="highs"
-    )
-    if res.status == 2:
-        return "infeasible", None
-    if res.status != 0:
-        raise SolverError(f"highs: {res.message}")
-    return "optimal", res.x
-
-
-def _lp_clarabel(c, A_eq, b_eq, lower, upper):
-    import clarabel
-    import scipy.sparse as sp
-
-    n = len(c)
-    A = sp.csc_matrix(np.vstack([A_eq, np.eye(n), -np.eye(n)]))
-    b = np.concatenate([b_eq, upper, -lower])
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    try:
-        solver = clarabel.DefaultSolver(
-            sp.csc_matrix((n, n)),
-            -np.asarray(c, dtype=float),
-            A,
-            b,
-            [clarabel.ZeroConeT(len(b_eq)), clarabel.NonnegativeConeT(2 * n)],
-            settings,
-        )
-        sol = solver.solve()
-    except Exception as exc:  # the backend's own error, chained
-        raise SolverError(f"clarabel: {exc}") from exc
-    status = str(sol.status)
-    if "Infeasible" in status:
-        return "infeasible", None
-    if status not in ("Solved", "AlmostSolved"):
-        raise SolverError(f"clarabel: status {status}")
-    return "optimal", np.array(sol.x)
-
-
-_LP_BACKENDS = {"highs": _lp_highs, "clarabel": _lp_clarabel}
-
-
 def solve_support_lp(lp: SupportLP, *, solver: str = "highs") -> SupportValue:
-    """Solve a :class:`SupportLP` with ``solver`` (``"highs"`` via scipy, or ``"clarabel"``)."""
-    if solver not in _LP_BACKENDS:
-        raise OptionError(f"solver {solver!r} is unknown; use one of {', '.join(LP_SOLVERS)}")
-    status, u = _LP_BACKENDS[solver](lp.c, lp.A_eq, lp.b_eq, lp.lower, lp.upper)
-    if u is None:
-        return SupportValue(status, -math.inf, None, None, solver)
-    return SupportValue(status, float(lp.c @ u), u, lp.G @ u, solver)
+    """Solve a :class:`SupportLP` with ``solver`` (``"highs"`` or ``"clarabel"``, through the
+    backend layer of :mod:`.lp`)."""
+    sol = solve_lp(
+        LinearProgram(
+            c=-np.asarray(lp.c, dtype=float), A_eq=lp.A_eq, b_eq=lp.b_eq, lb=lp.lower, ub=lp.upper
+        ),
+        solver=solver,
+    )
+    if sol.status == "infeasible":
+        return SupportValue("infeasible", -math.inf, None, None, solver)
+    if sol.status != "optimal":
+        raise SolverError(f"{solver}: {sol.status} {sol.message}".strip())
+    u = sol.x
+    return SupportValue("optimal", float(lp.c @ u), u, lp.G @ u, solver)
 
 
 def support_function(
