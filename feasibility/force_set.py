@@ -29,7 +29,7 @@ import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
 
-from .lp import LP_SOLVERS, LinearProgram, solve_lp
+from .lp import LinearProgram, solve_lp
 
 BOUNDS = ("thrust", "hover")
 
