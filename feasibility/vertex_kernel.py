@@ -80,6 +80,17 @@ def _flip(b, j, up, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1):
 
 
 @njit(cache=True, inline="always")
+def _next_pattern(b, g, gray, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1):
+    """Gray-code step ``g``: flip the one non-basic rotor whose bit changes; the new pattern."""
+    j = 0
+    while not (g >> j) & 1:
+        j += 1
+    gray ^= 1 << j
+    _flip(b, j, (gray >> j) & 1, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1)
+    return gray
+
+
+@njit(cache=True, inline="always")
 def _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax):
     """``t`` interval on which the basic variables stay within their bounds."""
     t_from = tmin
@@ -107,8 +118,9 @@ def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weigh
     """The largest ``t`` at which a vertex has ``|F1 u| >= weight`` (``out[0]``, with its
     ``b, p`` in ``out[1:3]``), ``max, min |F1 u|`` over the vertices of ``P(0)``
     (``out[3], out[4]``), and ``out[5] = 1`` when that vertex has ``|F1 u| = weight`` exactly
-    there (a root of the quadratic), ``0`` when it has more.  Bound patterns are walked in Gray-code order, one rotor moving per
-    step; ``gains[b] = F1_N - F1_B M_b`` maps the non-basic inputs to the force."""
+    there (a root of the quadratic), ``0`` when it has more.  Bound patterns are walked in
+    Gray-code order, one rotor moving per step; ``gains[b] = F1_N - F1_B M_b`` maps the
+    non-basic inputs to the force."""
     nb = basic.shape[0]
     r = basic.shape[1]
     k = rest.shape[1]
@@ -128,12 +140,8 @@ def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weigh
         gray = 0
         for g in range(1 << k):
             if g > 0:
-                j = 0
-                while not (g >> j) & 1:
-                    j += 1
-                gray ^= 1 << j
-                _flip(
-                    b, j, (gray >> j) & 1, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1
+                gray = _next_pattern(
+                    b, g, gray, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1
                 )
             t_from, t_to = _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax)
             if t_from > t_to + 1e-12:
@@ -188,12 +196,8 @@ def scan_at(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, t, out):
         gray = 0
         for g in range(1 << k):
             if g > 0:
-                j = 0
-                while not (g >> j) & 1:
-                    j += 1
-                gray ^= 1 << j
-                _flip(
-                    b, j, (gray >> j) & 1, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1
+                gray = _next_pattern(
+                    b, g, gray, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1
                 )
             t_from, t_to = _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax)
             if t < t_from - 1e-12 or t > t_to + 1e-12:
