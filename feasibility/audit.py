@@ -152,9 +152,11 @@ class AuditResult:
         return out
 
 
-def _check_one(args: tuple[Vehicle, tuple[int, ...], dict]) -> AuditCase:
-    vehicle, failed, options = args
-    return check_case(vehicle.without(failed), **options)
+_SHARED: dict[str, Any] = {}  # the vehicle and options, inherited by forked workers
+
+
+def _check_shared(failed: tuple[int, ...]) -> AuditCase:
+    return check_case(_SHARED["vehicle"].without(failed), **_SHARED["options"])
 
 
 def audit(
@@ -196,21 +198,30 @@ def audit(
     sets = list(failure_sets(vehicle, max_failures))
     options = {"solver": solver, "relaxed": relaxed, "force_sets": force_sets}
     jobs = jobs or os.cpu_count() or 1
-    tasks = [(vehicle, failed, options) for failed in sets]
-    results: list[AuditCase] = []
-    if jobs == 1 or len(sets) < (8 if relaxed else 32):  # a pool costs ~0.1 s to start
-        for k, task in enumerate(tasks, start=1):
-            results.append(_check_one(task))
+    total = len(sets)
+    # the healthy vehicle first, in this process: it also loads the compiled kernels that the
+    # forked workers then inherit
+    results = [check_case(vehicle.without(sets[0]), **options)]
+    if progress:
+        progress(1, total)
+    rest = sets[1:]
+    if jobs == 1 or len(rest) < (8 if relaxed else 32):  # a pool costs ~0.1 s to start
+        for failed in rest:
+            results.append(check_case(vehicle.without(failed), **options))
             if progress:
-                progress(k, len(tasks))
+                progress(len(results), total)
     else:
         import multiprocessing
 
-        chunk = max(1, len(tasks) // (jobs * 8))
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            for k, result in enumerate(pool.map(_check_one, tasks, chunksize=chunk), start=1):
-                results.append(result)
-                if progress:
-                    progress(k, len(tasks))
+        _SHARED.update(vehicle=vehicle, options=options)
+        try:
+            chunk = max(1, len(rest) // (jobs * 4))
+            context = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+                for result in pool.map(_check_shared, rest, chunksize=chunk):
+                    results.append(result)
+                    if progress:
+                        progress(len(results), total)
+        finally:
+            _SHARED.clear()
     return AuditResult(vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results))
