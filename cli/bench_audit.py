@@ -5,7 +5,7 @@ The vehicle: 12 rotors on a 0.5 m ring, alpha = +-30 deg alternating, beta = 10 
 4 kg (thrust-to-weight 2.4).  Every failure set of up to 3 rotors: 1 + 12 + 66 + 220 = 299 cases.
 
 hoverkit: :func:`hoverkit.feasibility.audit.audit` (exact vertex method, constant-set search,
-certificates).  Baseline: for each case the margin with every rotor controlled (C empty) as a
+certificates; the force-set summary is left out, since the baseline computes no ODL either).  Baseline: for each case the margin with every rotor controlled (C empty) as a
 user would write it with cvxpy: the LP ``max t s.t. F2 u = 0, F1 u = m g d, H bounds shrunk by
 t`` over 64 hover directions ``d`` spread over the directions the zero-moment force can take,
 then Nelder-Mead on the best one (Clarabel, the problem built once with a cvxpy Parameter).  The
@@ -123,13 +123,13 @@ def baseline_margin(vehicle, samples: int) -> float:
 def run(args: argparse.Namespace) -> int:
     vehicle = parse_vehicle(BENCH_VEHICLE)
     sets = list(failure_sets(vehicle, args.max_failures))
-    audit(vehicle.without(sets[-1]), max_failures=0, jobs=1)  # warm-up (imports, caches)
+    audit(vehicle.without(sets[-1]), max_failures=0, jobs=1, force_sets=False)  # warm-up
 
     t0 = time.perf_counter()
-    ours = audit(vehicle, max_failures=args.max_failures, jobs=args.jobs)
+    ours = audit(vehicle, max_failures=args.max_failures, jobs=args.jobs, force_sets=False)
     t_ours = time.perf_counter() - t0
     t0 = time.perf_counter()
-    ours_serial = audit(vehicle, max_failures=args.max_failures, jobs=1)
+    ours_serial = audit(vehicle, max_failures=args.max_failures, jobs=1, force_sets=False)
     t_serial = time.perf_counter() - t0
 
     t0 = time.perf_counter()
