@@ -5,8 +5,9 @@ The vehicle: 12 rotors on a 0.5 m ring, alpha = +-30 deg alternating, beta = 10 
 4 kg (thrust-to-weight 2.4).  Every failure set of up to 3 rotors: 1 + 12 + 66 + 220 = 299 cases.
 
 hoverkit: :func:`hoverkit.feasibility.audit.audit` (exact vertex method, constant-set search,
-certificates; the force-set summary is left out, since the baseline computes no ODL either).  Baseline: for each case the margin with every rotor controlled (C empty) as a
-user would write it with cvxpy: the LP ``max t s.t. F2 u = 0, F1 u = m g d, H bounds shrunk by
+certificates; the force-set summary is left out, since the baseline computes no ODL either).
+Baseline: for each case the margin with every rotor controlled (C empty) as a user would write
+it with cvxpy: the LP ``max t s.t. F2 u = 0, F1 u = m g d, H bounds shrunk by
 t`` over 64 hover directions ``d`` spread over the directions the zero-moment force can take,
 then Nelder-Mead on the best one (Clarabel, the problem built once with a cvxpy Parameter).  The
 baseline does less than hoverkit (no constant-set search, no certificates), so the ratio is
