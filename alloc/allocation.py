@@ -457,10 +457,16 @@ def allocate(
     if vehicle.tiltable:
         from .tilt_allocation import allocate_tiltable
 
+        if solver != "clarabel":
+            raise OptionError(
+                f"{vehicle.name} has tiltable units: its allocation is a second-order-cone QP "
+                f"that clarabel solves; drop solver={solver!r}"
+            )
         return allocate_tiltable(
             vehicle,
             w,
             method=method,
+            preferred=u_pref,
             weights=W,
             regularization=eps,
             groups=stage_rows,

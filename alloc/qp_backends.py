@@ -291,5 +291,75 @@ def _lp_clarabel(problem: LPProblem, tolerance: float, max_iterations: int) -> S
     return _clarabel_run(np.zeros((n, n)), problem.c, A, b, m_eq, m_ineq, tolerance, max_iterations)
 
 
+# --- conic QPs (tiltable units: second-order cones) ----------------------------------------
+CONIC_SOLVERS = ("clarabel",)
+
+
+@dataclass(frozen=True)
+class ConicProblem:
+    """``min 1/2 x^T P x + q^T x`` subject to ``b - A x in K``, ``K`` a product of cones.
+
+    ``cones`` lists ``(kind, dim)`` in row order: ``"zero"`` (``A x = b``), ``"nonneg"``
+    (``A x <= b``) and ``"soc"`` (``(s_0, s_1..) `` with ``||s_1..|| <= s_0``).
+    """
+
+    P: np.ndarray
+    q: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    cones: tuple[tuple[str, int], ...]
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return len(self.q)
+
+
+def solve_conic(
+    problem: ConicProblem,
+    *,
+    solver: str = "clarabel",
+    tolerance: float = 1e-10,
+    max_iterations: int = 200,
+) -> Solution:
+    """Solve ``problem`` with ``solver`` (one of :data:`CONIC_SOLVERS`)."""
+    return _dispatch(
+        _CONIC_BACKENDS, CONIC_SOLVERS, "conic", problem, solver, tolerance, max_iterations
+    )
+
+
+def _conic_clarabel(problem: ConicProblem, tolerance: float, max_iterations: int) -> Solution:
+    import clarabel
+    from scipy import sparse
+
+    make = {
+        "zero": clarabel.ZeroConeT,
+        "nonneg": clarabel.NonnegativeConeT,
+        "soc": clarabel.SecondOrderConeT,
+    }
+    cones = [make[kind](dim) for kind, dim in problem.cones if dim]
+    settings = _clarabel_settings(tolerance, max_iterations)
+    P = 0.5 * (problem.P + problem.P.T)
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix(np.triu(P)),
+        np.asarray(problem.q, dtype=float),
+        sparse.csc_matrix(problem.A),
+        np.asarray(problem.b, dtype=float),
+        cones,
+        settings,
+    )
+    sol = solver.solve()
+    status = str(sol.status)
+    x = np.array(sol.x, dtype=float)
+    if status in ("Solved", "AlmostSolved"):
+        return Solution("optimal", x, int(sol.iterations), "clarabel", status)
+    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+        return Solution("infeasible", None, int(sol.iterations), "clarabel", status)
+    if np.all(np.isfinite(x)) and status in ("MaxIterations", "MaxTime", "InsufficientProgress"):
+        return Solution("iteration_limit", x, int(sol.iterations), "clarabel", status)
+    return Solution("error", None, int(sol.iterations), "clarabel", status)
+
+
+_CONIC_BACKENDS = {"clarabel": _conic_clarabel}
 _QP_BACKENDS = {"clarabel": _qp_clarabel, "osqp": _qp_osqp, "active-set": _qp_active_set}
 _LP_BACKENDS = {"highs": _lp_highs, "clarabel": _lp_clarabel}

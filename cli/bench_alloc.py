@@ -25,6 +25,7 @@ import math
 import os
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from .options import parse_ids
 from .render import print_json, table
 
 DEFAULT_VEHICLE = "tilted-hexarotor"
+WARM_UP = 200  # untimed calls before the timed pass
 PEERS = ("hoverkit", "daqp", "quadprog", "osqp", "qpsolvers", "pinv")
 
 
@@ -177,15 +179,18 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
         else:
             import daqp
 
-            model = daqp.Model()
-            model.setup(H, f0.copy(), np.zeros((0, n)), hi, lo, np.zeros(n, dtype=np.int32))
-            update, solve = model.update, model.solve
+            for label, settings in (("", None), (", primal_tol 1e-12", {"primal_tol": 1e-12})):
+                model = daqp.Model()
+                model.setup(H, f0.copy(), np.zeros((0, n)), hi, lo, np.zeros(n, dtype=np.int32))
+                if settings:
+                    model.settings = settings
+                update, solve = model.update, model.solve
 
-            def daqp_call(w, f0=f0, G=G, update=update, solve=solve):
-                update(f=f0 - G @ w)
-                return solve()[0]
+                def daqp_call(w, f0=f0, G=G, update=update, solve=solve):
+                    update(f=f0 - G @ w)
+                    return solve()[0]
 
-            peers.append(("daqp.Model (update+solve)", daqp_call, False, None))
+                peers.append((f"daqp.Model (update+solve{label})", daqp_call, False, None))
     if "quadprog" in names:
         if importlib.util.find_spec("quadprog") is None:
             skipped.append("quadprog")
@@ -237,6 +242,13 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
                     return np.full(len(lo), np.nan) if x is None else x
 
                 peers.append((f"qpsolvers:{backend}", qps_call, True, None))
+    if "daqp" in names or "osqp" in names or "qpsolvers" in names:
+
+        def linear_term(w, f0=f0, G=G):
+            return f0 - G @ w
+
+        # not a solver: the part of each Python peer's call above that forms f = f0 - G w
+        peers.append(("(numpy f0 - G w alone)", linear_term, False, False))
     if "pinv" in names:
         P = np.linalg.pinv(np.asarray(vehicle.wrench_matrix))
 
@@ -248,10 +260,10 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
 
 
 def time_peer(call, wrenches, keep, n):
-    """``(times ns, outputs)``: one warm-up pass (untimed), then one timed call per wrench."""
+    """``(times ns, outputs)``: ``WARM_UP`` untimed calls, then one timed call per wrench."""
     outputs = np.zeros((len(wrenches), n))
     rows = [np.ascontiguousarray(w) for w in wrenches]
-    for w in rows:  # warm-up
+    for w in rows[:WARM_UP]:  # warm-up
         call(w)
     times = np.zeros(len(rows), dtype=np.int64)
     clock = time.perf_counter_ns
@@ -263,7 +275,8 @@ def time_peer(call, wrenches, keep, n):
             u = call(w)
             t1 = clock()
             times[k] = t1 - t0
-            outputs[k] = u if keep is None else u[keep]
+            if keep is not False:
+                outputs[k] = u if keep is None else u[keep]
     finally:
         if enabled:
             gc.enable()
@@ -312,10 +325,11 @@ def run_case(full, failed, names, count, seed, target, slow_count, eps):
     rows = []
     for name, call, slow, keep in peers:
         m = len(wrenches) if not slow or slow_count is None else min(slow_count, len(wrenches))
-        with quiet_stdout():
+        with quiet_stdout(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # qpsolvers' conversion notes, OSQP's deprecations
             times, outputs = time_peer(call, wrenches[:m], keep, vehicle.n)
         err = np.abs(outputs - ref[:m])
-        err = np.where(np.isnan(err), np.inf, err)
+        err = np.where(np.isnan(err), np.inf, err) if keep is not False else None
         rows.append(
             {
                 "peer": name,
@@ -323,7 +337,7 @@ def run_case(full, failed, names, count, seed, target, slow_count, eps):
                 "median_us": float(np.median(times)) / 1e3,
                 "p99_us": float(np.percentile(times, 99)) / 1e3,
                 "max_us": float(np.max(times)) / 1e3,
-                "max_error_n": float(np.max(err)),
+                "max_error_n": None if err is None else float(np.max(err)),
             }
         )
     by_name = {r["peer"]: r for r in rows}
@@ -423,5 +437,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _err(x: float) -> str:
+def _err(x: float | None) -> str:
+    if x is None:
+        return "-"
     return "inf" if not math.isfinite(x) else f"{x:.1e}"

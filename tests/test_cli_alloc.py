@@ -180,3 +180,13 @@ def test_bench_alloc_bad_input(cli, args, message):
     code, _, err = cli("bench", "alloc", *args)
     assert code == 2
     assert message in err
+
+
+def test_tiltable_vehicle_reports_angles(cli):
+    code, out, _ = cli("allocate", "dual-tilt-trirotor", "--wrench", "3,0,9.81,0,0,0")
+    assert code == 0
+    assert "alpha deg" in out and "beta deg" in out and "status: ok" in out
+    code, out, _ = cli("allocate", "dual-tilt-trirotor", "--wrench", "3,0,9.81,0,0,0", "--json")
+    data = json.loads(out)
+    assert set(data["tilt_deg"]) == {"1", "2", "3"}
+    assert data["achieved"][0] == pytest.approx(3.0, abs=1e-4)

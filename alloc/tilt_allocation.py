@@ -1,0 +1,269 @@
+"""Wrench allocation for vehicles with tiltable units, through the vector allocation matrix A'.
+
+Hamandi et al. (eq. 9-10) make the wrench linear in the stacked unit coordinates ``x``:
+``w = A' x``, each unit's ``x_i`` living in a convex set ``C_i`` (a thrust segment for a fixed
+rotor, a disk or wedge for a one-axis unit, a ball for a two-axis one, or the hull of sampled
+extreme points; :mod:`hoverkit.alloc.tilting`).  The allocation QPs of
+:mod:`hoverkit.alloc.allocation` keep their objectives with ``A'`` for ``A`` and ``x`` for ``u``;
+the box becomes ``x_i in C_i``, which makes them second-order-cone QPs (solved by Clarabel).
+Each unit's thrust and tilt angles then follow from its ``x_i`` (``VectorAllocation
+.unit_commands``), within the unit's limits, and the achieved wrench is that of those commands
+(``tilting.unit_wrench``), so it is honest even where ``C_i`` is only a convex hull.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .allocation import (
+    AllocationResult,
+    _result,
+    independent_rows,
+    left_null_space,
+)
+from .errors import OptionError, SolverError
+from .qp_backends import ConicProblem, solve_conic
+from .tilting import VectorAllocation, unit_wrench, vector_allocation
+from .vehicle import Vehicle
+
+CONIC_TOLERANCE = 1e-9  # Clarabel's tolerances for the SOCPs (tighter stalls on the cone edges)
+
+
+def unit_set_rows(va: VectorAllocation, offset_lam: int, width: int) -> dict:
+    """The rows of ``x in C`` over ``z = [x; ...; lam]`` (``lam`` from ``offset_lam``).
+
+    Returns ``{"zero": (A, b), "nonneg": (A, b), "soc": [(A, b), ...], "lam": p}``: ``x_i =
+    P_i^T lam_i, 1^T lam_i = 1, lam_i >= 0`` for a hull unit, ``G_i x_i <= h_i`` for the linear
+    limits and ``||x_i|| <= u_max`` for a norm-bounded unit.
+    """
+    zero_A, zero_b, nn_A, nn_b, socs = [], [], [], [], []
+    lam = offset_lam
+    for unit, sl in zip(va.units, va.slices, strict=True):
+        k = unit.width
+        if unit.points is not None:
+            pts = unit.points  # (p, k)
+            p = len(pts)
+            rows = np.zeros((k + 1, width))
+            rows[:k, sl] = np.eye(k)
+            rows[:k, lam : lam + p] = -pts.T
+            rows[k, lam : lam + p] = 1.0
+            zero_A.append(rows)
+            zero_b.append(np.append(np.zeros(k), 1.0))
+            neg = np.zeros((p, width))
+            neg[:, lam : lam + p] = -np.eye(p)
+            nn_A.append(neg)
+            nn_b.append(np.zeros(p))
+            lam += p
+        G, h = unit.inequalities
+        if G.size:
+            rows = np.zeros((len(G), width))
+            rows[:, sl] = G
+            nn_A.append(rows)
+            nn_b.append(np.asarray(h, dtype=float))
+        if unit.norm_bound is not None:
+            rows = np.zeros((k + 1, width))
+            rows[1:, sl] = -np.eye(k)
+            socs.append((rows, np.append(unit.norm_bound, np.zeros(k))))
+
+    def stack(blocks, rhs):
+        if not blocks:
+            return np.zeros((0, width)), np.zeros(0)
+        return np.vstack(blocks), np.concatenate(rhs)
+
+    return {
+        "zero": stack(zero_A, zero_b),
+        "nonneg": stack(nn_A, nn_b),
+        "soc": socs,
+        "lam": lam - offset_lam,
+    }
+
+
+def hull_size(va: VectorAllocation) -> int:
+    """Number of hull weights ``lam`` (sampled units)."""
+    return sum(len(u.points) for u in va.units if u.points is not None)
+
+
+def conic_problem(
+    va: VectorAllocation,
+    P_x: np.ndarray,
+    q_x: np.ndarray,
+    *,
+    held: tuple[np.ndarray, np.ndarray] | None = None,
+    scale_of: np.ndarray | None = None,
+) -> ConicProblem:
+    """A QP over ``x in C`` (plus hull weights), as a :class:`ConicProblem`.
+
+    ``held = (E, e)`` adds ``E x = e``; ``scale_of = w`` adds a variable ``s`` (after ``x``) with
+    ``A' x = s w`` and ``0 <= s <= 1``, the objective then being ``q_x`` over ``[x; s]``.
+    """
+    m = va.m
+    extra = 1 if scale_of is not None else 0
+    p = hull_size(va)
+    width = m + extra + p
+    sets = unit_set_rows(va, m + extra, width)
+    zero_A, zero_b = [sets["zero"][0]], [sets["zero"][1]]
+    nn_A, nn_b = [sets["nonneg"][0]], [sets["nonneg"][1]]
+    if held is not None:
+        E, e = held
+        rows = np.zeros((len(E), width))
+        rows[:, :m] = E
+        zero_A.append(rows)
+        zero_b.append(e)
+    if scale_of is not None:
+        rows = np.zeros((6, width))
+        rows[:, :m] = va.matrix
+        rows[:, m] = -np.asarray(scale_of, dtype=float)
+        zero_A.append(rows)
+        zero_b.append(np.zeros(6))
+        box = np.zeros((2, width))
+        box[0, m], box[1, m] = -1.0, 1.0
+        nn_A.append(box)
+        nn_b.append(np.array([0.0, 1.0]))
+    blocks = [np.vstack(zero_A), np.vstack(nn_A)] + [A for A, _ in sets["soc"]]
+    rhs = [np.concatenate(zero_b), np.concatenate(nn_b)] + [b for _, b in sets["soc"]]
+    cones = (("zero", len(blocks[0])), ("nonneg", len(blocks[1]))) + tuple(
+        ("soc", len(A)) for A, _ in sets["soc"]
+    )
+    P = np.zeros((width, width))
+    P[: len(P_x), : len(P_x)] = P_x
+    q = np.zeros(width)
+    q[: len(q_x)] = q_x
+    return ConicProblem(P, q, np.vstack(blocks), np.concatenate(rhs), cones)
+
+
+def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int, str]:
+    sol = solve_conic(problem, tolerance=CONIC_TOLERANCE)
+    if sol.x is None:
+        raise SolverError(f"clarabel could not solve a tilt allocation problem ({sol.message})")
+    note = "" if sol.status == "optimal" else f"clarabel stopped early ({sol.message}); "
+    return sol.x[:n_keep], sol.iterations, note
+
+
+def reachable(va: VectorAllocation, wrench: np.ndarray) -> bool:
+    """Whether ``A' x = wrench`` for some ``x in C``."""
+    prob = conic_problem(
+        va,
+        np.zeros((va.m, va.m)),
+        np.zeros(va.m),
+        held=(va.matrix, np.asarray(wrench, dtype=float)),
+    )
+    return solve_conic(prob, tolerance=1e-9).status == "optimal"
+
+
+def allocate_tiltable(
+    vehicle: Vehicle,
+    w: np.ndarray,
+    *,
+    method: str,
+    weights: np.ndarray,
+    regularization: float,
+    preferred: np.ndarray,
+    groups: list[np.ndarray] | None,
+    tolerance: float,
+    rank_tolerance: float,
+) -> AllocationResult:
+    """:func:`hoverkit.alloc.allocation.allocate` for a vehicle with tiltable units.
+
+    ``preferred`` are thrusts [N] at the units' nominal angles (``x_pref``).
+    """
+    va = vector_allocation(vehicle)
+    A = va.matrix
+    m = va.m
+    x_pref = va.stacked(vehicle.by_id(preferred))
+    rank, null = left_null_space(A, rank_tolerance)
+    w2 = weights**2
+    iterations = 0
+    note = ""
+    scale = None
+    if method == "wls":
+        H = A.T @ (w2[:, None] * A) + regularization * np.eye(m)
+        f = -(A.T @ (w2 * w) + regularization * x_pref)
+        x, iterations, note = _solve(conic_problem(va, H, f), m)
+    elif method == "pinv":
+        x = np.linalg.pinv(A, rcond=rank_tolerance) @ w
+    elif method == "priority":
+        held = None
+        x = x_pref
+        for rows in groups:
+            M = rows * weights[None, :]
+            MA = M @ A
+            x, its, more = _solve(conic_problem(va, MA.T @ MA, -(MA.T @ (M @ w)), held=held), m)
+            iterations += its
+            note += more
+            stacked = rows @ A if held is None else np.vstack([held[0], rows @ A])
+            held = independent_rows(stacked, x)
+        x, its, more = _solve(conic_problem(va, np.eye(m), -x_pref, held=held), m)
+        iterations += its
+        note += more
+    elif method == "direct":
+        c = np.zeros(m + 1)
+        c[m] = -1.0
+        prob = conic_problem(va, np.zeros((m + 1, m + 1)), c, scale_of=w)
+        xs, iterations, note = _solve(prob, m + 1)
+        scale = float(min(max(xs[m], 0.0), 1.0))
+        held = independent_rows(A, xs[:m])
+        x, its, more = _solve(conic_problem(va, np.eye(m), -x_pref, held=held), m)
+        iterations += its
+        note += more
+    else:  # pragma: no cover - allocate() checks the method
+        raise OptionError(f"unknown allocation method {method!r}")
+    thrust_map, angles = va.unit_commands(x, clip=True)
+    realizable = va.realizable(x)
+    thrust = np.array([thrust_map[rid] for rid in vehicle.ids])
+    achieved = unit_wrench(vehicle, thrust_map, angles)
+    messages = [note.rstrip("; ")] if note else []
+    off = sorted(rid for rid, ok in realizable.items() if not ok)
+    if off:
+        messages.append(
+            f"units {off}: the allocated thrust vector lies outside what the unit reaches; its "
+            "thrust and angles were clipped into their limits (achieved is what they produce)"
+        )
+    if not va.exact:
+        messages.append("some unit sets are convex hulls or sampled inner approximations")
+    limited = _angle_limited(vehicle, angles)
+    if limited:
+        messages.append(f"tilt angle at its limit: units {limited}")
+    residual = float(np.max(np.abs(w - achieved)))
+    outside = float(np.max(np.abs(null @ w), initial=0.0)) if len(null) else 0.0
+    if outside > tolerance:
+        status = "unreachable"
+    elif residual <= tolerance:
+        status = "ok"
+    elif method == "wls":
+        status = "ok" if reachable(va, w - null.T @ (null @ w)) and residual < 1e-3 else "saturated"
+    else:
+        status = "saturated"
+    return _result(
+        vehicle,
+        method,
+        w,
+        thrust,
+        A,
+        null,
+        rank,
+        tolerance,
+        iterations,
+        "clarabel (SOCP)",
+        None,
+        scale,
+        "; ".join(messages),
+        status_override=status,
+        achieved=achieved,
+        tilt=angles,
+    )
+
+
+def _angle_limited(vehicle: Vehicle, angles: dict[int, tuple[float, float]]) -> list[int]:
+    out = []
+    for r in vehicle.rotors:
+        a, b = angles[r.id]
+        for name, (lo, hi) in zip(r.tilt_axes, r.tilt_range, strict=True):
+            if hi - lo >= 2 * math.pi - 1e-9:
+                continue
+            value = a if name == "radial" else b
+            if min(abs(value - lo), abs(value - hi)) < 1e-7:
+                out.append(r.id)
+                break
+    return out
