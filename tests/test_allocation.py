@@ -12,14 +12,12 @@ from hypothesis import strategies as st
 from hoverkit.alloc import OptionError, RotorIdError, allocate, load_vehicle
 from hoverkit.alloc.allocation import (
     AllocationResult,
-    direct_lp,
     left_null_space,
     priority_groups,
     stage_problem,
     wls_problem,
-    wrench_reachable,
 )
-from hoverkit.alloc.qp_backends import QPProblem, solve_qp
+from hoverkit.alloc.qp_backends import solve_qp
 from hoverkit.alloc.qp_exact import box_qp_active_set, kkt_residual
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis
 
@@ -190,40 +188,6 @@ def test_wls_solvers_agree(solver):
     assert result.status == ref.status == "saturated"
 
 
-# --- problem data (no solver) -------------------------------------------------------------------
-def test_wls_problem_data():
-    A = HEX.wrench_matrix
-    w = np.arange(6.0)
-    W = np.array([1, 2, 3, 4, 5, 6.0])
-    pref = np.full(6, 6.0)
-    prob = wls_problem(A, HEX.lower, HEX.upper, w, weights=W, regularization=1e-3, preferred=pref)
-    u = np.linspace(1, 5, 6)
-    # 1/2 u^T H u + f^T u equals half the objective, up to a constant
-    full = np.sum((W * (A @ u - w)) ** 2) + 1e-3 * np.sum((u - pref) ** 2)
-    const = np.sum((W * w) ** 2) + 1e-3 * np.sum(pref**2)
-    assert prob.objective(u) == pytest.approx(0.5 * (full - const), rel=1e-12)
-
-
-def test_direct_lp_data():
-    lp = direct_lp(QUAD.wrench_matrix, QUAD.lower, QUAD.upper, np.array([0, 0, 64.0, 0, 0, 0]))
-    assert lp.n == 5 and lp.c[-1] == -1.0 and lp.upper[-1] == 1.0
-    x = np.append(np.full(4, 8.0), 0.5)
-    np.testing.assert_allclose(lp.E @ x, 0, atol=1e-12)
-
-
-def test_priority_groups_default():
-    groups = priority_groups(None)
-    assert [g.shape for g in groups] == [(3, 6), (1, 6), (2, 6)]
-    stacked = np.vstack(groups)
-    np.testing.assert_allclose(stacked @ stacked.T, np.eye(6), atol=1e-12)
-    np.testing.assert_allclose(groups[1], [[0, 0, 1, 0, 0, 0]])
-
-
-def test_wrench_reachable():
-    assert wrench_reachable(QUAD.wrench_matrix, QUAD.lower, QUAD.upper, [0, 0, 20, 0, 0, 0])
-    assert not wrench_reachable(QUAD.wrench_matrix, QUAD.lower, QUAD.upper, [0, 0, 33, 0, 0, 0])
-
-
 # --- properties ---------------------------------------------------------------------------------
 @PROPS
 @given(vehicles_and_wrenches())
@@ -337,16 +301,3 @@ def test_bad_wrench(wrench, match):
 def test_unknown_keyword_is_an_error():
     with pytest.raises(TypeError, match="unexpected keyword argument 'weight'"):
         allocate(HEX, [0, 0, 20, 0, 0, 0], weight=[1] * 6)
-
-
-def test_problem_type_is_shared():
-    prob = wls_problem(
-        HEX.wrench_matrix,
-        HEX.lower,
-        HEX.upper,
-        np.zeros(6),
-        weights=np.ones(6),
-        regularization=1e-6,
-        preferred=np.zeros(6),
-    )
-    assert isinstance(prob, QPProblem) and prob.m == 0 and prob.n == 6

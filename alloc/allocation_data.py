@@ -1,0 +1,266 @@
+"""Allocation problem data: the options checked, and the QPs and LPs built (no solver here).
+
+The allocation methods of :mod:`hoverkit.alloc.allocation` build their problems with these
+functions, which a test can call without any solver; :mod:`hoverkit.alloc.qp_backends` solves
+them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .errors import OptionError, RotorIdError
+from .qp_backends import LPProblem, QPProblem, solve_lp
+from .vehicle import Vehicle
+
+AXES = ("fx", "fy", "fz", "mx", "my", "mz")
+DEFAULT_GROUPS = (("moment",), ("hover",), ("lateral",))
+GROUP_TOKENS = ("moment", "force", "hover", "lateral") + AXES
+
+
+# --- options ------------------------------------------------------------------------------------
+def wrench_vector(wrench: Sequence[float] | np.ndarray, name: str = "wrench") -> np.ndarray:
+    """``(fx, fy, fz, mx, my, mz)`` [N, N m] as a float array; OptionError unless 6 finite."""
+    try:
+        w = np.array(wrench, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionError(f"{name} {wrench!r} is not 6 numbers (fx, fy, fz, mx, my, mz)") from None
+    if w.shape != (6,) or not np.all(np.isfinite(w)):
+        raise OptionError(
+            f"{name} {np.asarray(wrench).tolist()!r} must be 6 finite numbers "
+            "(fx, fy, fz [N], mx, my, mz [N m])"
+        )
+    return w
+
+
+def wrench_weights(weights: Sequence[float] | None) -> np.ndarray:
+    """The 6 wrench weights ``W`` (default all 1); each finite and > 0."""
+    if weights is None:
+        return np.ones(6)
+    try:
+        w = np.array(weights, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionError(f"weights {weights!r} is not 6 numbers") from None
+    if w.shape != (6,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise OptionError(
+            f"weights {np.asarray(weights).tolist()!r} must be 6 finite numbers > 0, one per "
+            "wrench axis (fx, fy, fz, mx, my, mz)"
+        )
+    return w
+
+
+def check_regularization(regularization: float) -> float:
+    """``eps`` of the wls objective: finite and > 0 (it makes the optimum unique)."""
+    try:
+        eps = float(regularization)
+    except (TypeError, ValueError):
+        raise OptionError(f"regularization {regularization!r} is not a number") from None
+    if not math.isfinite(eps) or eps <= 0:
+        raise OptionError(
+            f"regularization {regularization!r} must be finite and > 0 (e.g. 1e-6); it keeps "
+            "the QP strictly convex"
+        )
+    return eps
+
+
+def preferred_input(
+    vehicle: Vehicle, preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None
+) -> np.ndarray:
+    """``u_pref`` [N] in column order: the mid-range input by default.
+
+    ``preferred`` may be an array (one value per healthy rotor, column order) or ``{id: N}``
+    naming every healthy rotor (ids of failed rotors are ignored).
+    """
+    if preferred is None:
+        return 0.5 * (vehicle.lower + vehicle.upper)
+    if isinstance(preferred, Mapping):
+        known = set(vehicle.ids) | set(vehicle.failed)
+        unknown = sorted(k for k in preferred if k not in known)
+        if unknown:
+            raise RotorIdError(
+                f"preferred names rotor(s) {unknown} that {vehicle.name} does not have "
+                f"(ids: {','.join(map(str, vehicle.ids))})"
+            )
+        missing = [rid for rid in vehicle.ids if rid not in preferred]
+        if missing:
+            raise OptionError(f"preferred has no value for rotor(s) {missing}; give one per rotor")
+        values = [preferred[rid] for rid in vehicle.ids]
+    else:
+        values = preferred
+    try:
+        u = np.array(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionError(f"preferred {preferred!r} is not a list of thrusts in N") from None
+    if u.shape != (vehicle.n,) or not np.all(np.isfinite(u)):
+        raise OptionError(
+            f"preferred must give {vehicle.n} finite thrusts in N (one per rotor of "
+            f"{vehicle.name}, ids {','.join(map(str, vehicle.ids))}); got {np.asarray(u).tolist()}"
+        )
+    return u
+
+
+def priority_groups(
+    groups: Sequence[Sequence[str | Sequence[float]]] | None,
+    hover_direction: Sequence[float] = (0.0, 0.0, 1.0),
+) -> list[np.ndarray]:
+    """The priority groups as matrices ``S_k`` (rows: wrench directions), highest first.
+
+    A group is a list of tokens: an axis name (``fx`` ... ``mz``), ``moment`` (mx, my, mz),
+    ``force`` (fx, fy, fz), ``hover`` (the force along ``hover_direction``), ``lateral`` (the two
+    force directions orthogonal to it) or a 6-vector.  Default :data:`DEFAULT_GROUPS`: the
+    moment, then the force along the hover direction, then the rest of the force.
+    """
+    d = np.array(hover_direction, dtype=float).reshape(-1)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
+        raise OptionError(
+            f"hover_direction {list(np.atleast_1d(hover_direction))!r} must be a nonzero 3-vector"
+        )
+    d /= np.linalg.norm(d)
+    # two unit vectors orthogonal to d
+    helper = np.eye(3)[int(np.argmin(np.abs(d)))]
+    e1 = np.cross(d, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(d, e1)
+    eye = np.eye(6)
+    named = {axis: [eye[k]] for k, axis in enumerate(AXES)}
+    named["moment"] = [eye[3], eye[4], eye[5]]
+    named["force"] = [eye[0], eye[1], eye[2]]
+    named["hover"] = [np.concatenate([d, np.zeros(3)])]
+    named["lateral"] = [np.concatenate([e1, np.zeros(3)]), np.concatenate([e2, np.zeros(3)])]
+    out = []
+    for group in DEFAULT_GROUPS if groups is None else groups:
+        if isinstance(group, str):
+            group = (group,)
+        rows = []
+        for token in group:
+            if isinstance(token, str):
+                if token not in named:
+                    raise OptionError(
+                        f"priority group entry {token!r} is unknown; use one of "
+                        f"{', '.join(GROUP_TOKENS)} or a 6-vector"
+                    )
+                rows += named[token]
+            else:
+                row = np.array(token, dtype=float).reshape(-1)
+                if row.shape != (6,) or not np.all(np.isfinite(row)) or not row.any():
+                    raise OptionError(f"priority group entry {token!r} is not a nonzero 6-vector")
+                rows.append(row / np.linalg.norm(row))
+        if not rows:
+            raise OptionError("a priority group is empty; give at least one axis per group")
+        out.append(np.array(rows))
+    if not out:
+        raise OptionError("groups is empty; give at least one priority group")
+    return out
+
+
+# --- problem data (no solver) -------------------------------------------------------------------
+def wls_problem(
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    wrench: np.ndarray,
+    *,
+    weights: np.ndarray,
+    regularization: float,
+    preferred: np.ndarray,
+) -> QPProblem:
+    """The wls QP ``min ||W (A u - w)||^2 + eps ||u - u_pref||^2``, ``lower <= u <= upper``.
+
+    As ``1/2 u^T H u + f^T u`` with ``H = A^T W^2 A + eps I`` and
+    ``f = -(A^T W^2 w + eps u_pref)`` (half the objective, same minimiser).
+    """
+    w2 = np.asarray(weights, dtype=float) ** 2
+    n = A.shape[1]
+    H = A.T @ (w2[:, None] * A) + regularization * np.eye(n)
+    f = -(A.T @ (w2 * wrench) + regularization * preferred)
+    return QPProblem(H, f, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+
+
+def stage_problem(
+    A: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    wrench: np.ndarray,
+    rows: np.ndarray,
+    weights: np.ndarray,
+    held: tuple[np.ndarray, np.ndarray] | None,
+) -> QPProblem:
+    """One priority stage: ``min ||S W (A u - w)||^2`` s.t. the box and ``E u = e`` (``held``).
+
+    ``S = rows`` (k x 6); ``held = (E, e)`` keeps the earlier groups at their optima.
+    """
+    M = rows * np.asarray(weights, dtype=float)[None, :]
+    MA = M @ A
+    E, e = held if held is not None else (None, None)
+    return QPProblem(MA.T @ MA, -(MA.T @ (M @ wrench)), lower, upper, E, e)
+
+
+def tie_break_problem(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    preferred: np.ndarray,
+    held: tuple[np.ndarray, np.ndarray] | None,
+) -> QPProblem:
+    """``min ||u - u_pref||^2`` s.t. the box and ``E u = e``: one input among the optimal ones."""
+    n = len(preferred)
+    E, e = held if held is not None else (None, None)
+    return QPProblem(np.eye(n), -np.asarray(preferred, dtype=float), lower, upper, E, e)
+
+
+def direct_lp(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.ndarray) -> LPProblem:
+    """Direct allocation's LP over ``(u, lambda)``: ``max lambda`` s.t. ``A u - lambda w = 0``,
+    ``lower <= u <= upper``, ``0 <= lambda <= 1``."""
+    n = A.shape[1]
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    E = np.hstack([A, -np.asarray(wrench, dtype=float).reshape(6, 1)])
+    return LPProblem(c, np.append(lower, 0.0), np.append(upper, 1.0), E, np.zeros(6))
+
+
+def independent_rows(E: np.ndarray, point: np.ndarray, tol: float = 1e-10) -> tuple:
+    """``(E', E' point)`` with ``E'`` an orthonormal basis of the row space of ``E``.
+
+    Keeps held equalities independent (redundant rows make interior-point KKT systems singular)
+    and consistent (their right-hand side is that of a feasible ``point``).
+    """
+    if E.size == 0:
+        return None
+    _, s, vt = np.linalg.svd(E, full_matrices=False)
+    keep = s > tol * max(float(s[0]), 1.0)
+    if not keep.any():
+        return None
+    rows = vt[keep]
+    return rows, rows @ point
+
+
+def left_null_space(A: np.ndarray, rank_tolerance: float) -> tuple[int, np.ndarray]:
+    """``(rank, N)``: ``N`` (k x 6) is an orthonormal basis of the wrenches ``A`` cannot produce.
+
+    Singular values at or below ``rank_tolerance * sigma_max`` count as zero.
+    """
+    U, s, _ = np.linalg.svd(A, full_matrices=True)
+    cut = rank_tolerance * (float(s[0]) if s.size else 0.0)
+    rank = int(np.sum(s > cut))
+    basis = U[:, rank:].T
+    if not len(basis):
+        return rank, basis.reshape(0, 6)
+    # prefer coordinate axes (fx, fy of a flat vehicle) where the null space contains them
+    axes = [np.eye(6)[k] for k in range(6) if np.linalg.norm(basis @ np.eye(6)[k]) > 1 - 1e-9]
+    rest = basis
+    if axes:
+        C = np.array(axes)
+        rest = basis - (basis @ C.T) @ C
+        _, s2, vt = np.linalg.svd(rest, full_matrices=False)
+        rest = vt[s2 > 1e-9]
+    return rank, np.vstack(axes + [rest]).reshape(-1, 6) if axes else basis
+
+
+def wrench_reachable(
+    A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.ndarray, *, solver="highs"
+) -> bool:
+    """Whether ``A u = wrench`` has a solution with ``lower <= u <= upper`` (an LP)."""
+    lp = LPProblem(np.zeros(A.shape[1]), lower, upper, A, np.asarray(wrench, dtype=float))
+    return solve_lp(lp, solver=solver).status == "optimal"
