@@ -20,7 +20,6 @@ into it, and the Python wrapper makes one compiled call.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import combinations
 
@@ -389,10 +388,11 @@ class RealtimeAllocator:
     ) -> None:
         """Switch to the failure set ``ids`` (rotor ids of ``vehicle``; ``()`` for none).
 
-        O(1) in the factorisations (they are all precomputed): the failed inputs are held at 0,
-        the others keep their last command and active set.  ``preferred`` optionally replaces
-        ``u_pref`` for the healthy rotors (array over them, or ``{id: N}``); by default the
-        healthy rotors keep theirs, which equals a fresh allocator on ``vehicle.without(ids)``.
+        No factorisation happens (they are all precomputed), only O(n) bookkeeping: the failed
+        inputs are held at 0, the others keep their last command and active set (the warm
+        start).  ``preferred`` optionally replaces ``u_pref`` for the healthy rotors (an array
+        over them, or ``{id: N}``); by default they keep theirs, which equals a fresh allocator
+        on ``vehicle.without(ids)``.
         """
         ids = frozenset(int(i) for i in ids)
         for rid in sorted(ids):
@@ -403,22 +403,17 @@ class RealtimeAllocator:
                 )
         if len(ids) >= self.n:
             raise RotorIdError(f"failing rotors {sorted(ids)} leaves no rotor; fail fewer rotors")
-        healthy = self.vehicle.without(ids) if ids else self.vehicle
         if preferred is not None:
+            healthy = self.vehicle.without(ids) if ids else self.vehicle
             u_h = preferred_input(healthy, preferred)
             for rid, value in zip(healthy.ids, u_h, strict=True):
                 self._preferred[self.vehicle.index(rid)] = value
             self._put("C0", -self._eps * self._preferred)
         failed_mask = np.array([rid in ids for rid in self.ids])
-        lo = np.where(failed_mask, 0.0, self._lower)
-        hi = np.where(failed_mask, 0.0, self._upper)
-        self._put("LO", lo)
-        self._put("HI", hi)
-        u = np.where(failed_mask, 0.0, self._u)
-        self._start_from(u)
+        self._put("LO", np.where(failed_mask, 0.0, self._lower))
+        self._put("HI", np.where(failed_mask, 0.0, self._upper))
+        self._start_from(np.where(failed_mask, 0.0, self._u))
         self._failed = ids
-        if not math.isfinite(float(np.sum(self._u))):  # pragma: no cover - defensive
-            self._start_from(np.clip(self._preferred, lo, hi))
 
     def hover_command(self) -> np.ndarray:
         """Allocate the hover wrench now (for the current failure set) and return a copy of ``u``.
