@@ -9,7 +9,9 @@ certificates; the force-set summary is left out, since the baseline computes no 
 Baseline: for each case the margin with every rotor controlled (C empty) as a user would write
 it with cvxpy: the LP ``max t s.t. F2 u = 0, F1 u = m g d, H bounds shrunk by
 t`` over 64 hover directions ``d`` spread over the directions the zero-moment force can take,
-then Nelder-Mead on the best one (Clarabel, the problem built once with a cvxpy Parameter).  The
+plus seed directions that can hover, found from support points of the force set (cvxpy LPs
+too: hovers in a small cap of directions are missed by sampling alone), then Nelder-Mead on the
+best one (Clarabel, each problem built once with cvxpy Parameters).  The
 baseline does less than hoverkit (no constant-set search, no certificates), so the ratio is
 conservative.  Both C-empty margins are compared case by case.
 """
@@ -24,7 +26,11 @@ import numpy as np
 
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit, failure_sets
-from hoverkit.feasibility.direction_search import fibonacci_sphere, force_subspace
+from hoverkit.feasibility.direction_search import (
+    fibonacci_sphere,
+    force_subspace,
+    hover_direction_seeds,
+)
 from hoverkit.feasibility.hover_polytope import build_hover_problem
 
 from .render import print_json, table
@@ -74,9 +80,11 @@ class CvxpyMarginLP:
         ]
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
         self.weight = problem.weight
+        self.solves = 0
 
     def margin(self, d: np.ndarray) -> float:
         self.b.value = self.weight * d / np.linalg.norm(d)
+        self.solves += 1
         try:
             self.problem.solve(solver=self.cp.CLARABEL)
         except self.cp.SolverError:
@@ -86,8 +94,36 @@ class CvxpyMarginLP:
         return float(self.t.value)
 
 
-def baseline_margin(vehicle, samples: int) -> float:
-    """C-empty max margin by the cvxpy direction search (see the module docstring)."""
+class CvxpySupportLP:
+    """``argmax d^T F1 u`` over zero-moment inputs within bounds at ``t_min``, with cvxpy."""
+
+    def __init__(self, problem):
+        import cvxpy as cp
+
+        self.cp = cp
+        self.c = cp.Parameter(3)
+        self.u = cp.Variable(problem.n)
+        lo, hi = problem.bounds_at(problem.t_min)
+        self.force = problem.force
+        self.problem = cp.Problem(
+            cp.Maximize(self.c @ (problem.force @ self.u)),
+            [problem.moment @ self.u == 0, self.u >= lo, self.u <= hi],
+        )
+
+    def point(self, d: np.ndarray) -> np.ndarray | None:
+        self.c.value = np.asarray(d, dtype=float)
+        try:
+            self.problem.solve(solver=self.cp.CLARABEL)
+        except self.cp.SolverError:
+            return None
+        if self.u.value is None:
+            return None
+        return self.force @ self.u.value
+
+
+def baseline_margin(vehicle, samples: int) -> tuple[float, int]:
+    """C-empty max margin by the cvxpy direction search (see the module docstring) and the
+    number of LPs it solved."""
     from scipy.optimize import minimize
 
     problem = build_hover_problem(vehicle)
@@ -95,19 +131,24 @@ def baseline_margin(vehicle, samples: int) -> float:
     basis = force_subspace(problem)
     dim = basis.shape[1]
     if dim == 0:
-        return -math.inf
+        return -math.inf, 0
     if dim == 1:
-        return max(lp.margin(basis[:, 0]), lp.margin(-basis[:, 0]))
+        return max(lp.margin(basis[:, 0]), lp.margin(-basis[:, 0])), lp.solves
     if dim == 2:
         a = np.arange(samples) * 2 * math.pi / samples
         local = np.column_stack([np.cos(a), np.sin(a)])
     else:
         local = fibonacci_sphere(samples)
     dirs = local @ basis.T
+    seeds = hover_direction_seeds(
+        problem, dirs[:: max(1, samples // 16)], iterations=30, support=CvxpySupportLP(problem)
+    )
+    if seeds:
+        dirs = np.vstack([dirs, seeds])
     values = np.array([lp.margin(d) for d in dirs])
     k = int(np.argmax(values))
     if not np.isfinite(values[k]):
-        return -math.inf
+        return -math.inf, lp.solves
     e = np.linalg.svd(dirs[k][None, :])[2][1:]  # two directions orthogonal to d_k
 
     def objective(x):
@@ -116,9 +157,17 @@ def baseline_margin(vehicle, samples: int) -> float:
 
     x0 = np.zeros(max(dim - 1, 1))
     res = minimize(
-        objective, x0, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 120}
+        objective,
+        x0,
+        method="Nelder-Mead",
+        options={
+            "xatol": 1e-9,
+            "fatol": 1e-10,
+            "maxiter": 120,
+            "initial_simplex": np.vstack([x0, x0 + 0.01 * np.eye(len(x0))]),
+        },
     )
-    return max(values[k], -res.fun)
+    return max(values[k], -res.fun), lp.solves
 
 
 def run(args: argparse.Namespace) -> int:
@@ -134,8 +183,10 @@ def run(args: argparse.Namespace) -> int:
     t_serial = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    base = [baseline_margin(vehicle.without(f), args.samples) for f in sets]
+    runs = [baseline_margin(vehicle.without(f), args.samples) for f in sets]
     t_base = time.perf_counter() - t0
+    base = [m for m, _ in runs]
+    solves = sum(n for _, n in runs)
 
     def empty_margin(case) -> float:
         s = case.static
@@ -169,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
         "ratio": t_base / t_ours,
         "ratio_serial": t_base / t_serial,
         "verdicts_agree": verdicts,
+        "baseline_lps": solves,
         "max_margin_difference_n": float(diff.max(initial=0.0)),
         "agree": agree and serial_same,
         "tolerates_failures": ours.tolerates_failures,

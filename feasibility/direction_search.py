@@ -123,13 +123,14 @@ class SupportLP:
 
 
 def hover_direction_seeds(
-    problem: HoverProblem, directions: np.ndarray, iterations: int = 200
+    problem: HoverProblem, directions: np.ndarray, iterations: int = 200, support=None
 ) -> list[np.ndarray]:
     """Directions ``d`` with ``m g d`` in the force set at ``t_min`` (so ``phi(d)`` is finite),
     found without the vertex method: support points ``f_k`` of the force set, a low-norm point
     ``g`` of the set by Frank-Wolfe on ``|f|^2``, and where the segment ``g -> f_k`` crosses the
-    sphere of radius ``m g``.  Needed when only a small cap of directions can hover."""
-    support = SupportLP(problem)
+    sphere of radius ``m g``.  Needed when only a small cap of directions can hover.
+    ``support`` is any object with ``point(d)`` (default: :class:`SupportLP`)."""
+    support = support or SupportLP(problem)
     points = [f for f in (support.point(d) for d in directions) if f is not None]
     if not points:
         return []
