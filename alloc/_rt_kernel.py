@@ -25,6 +25,7 @@ N, G, C0, HM, LO, HI, AM, INV = range(8)  # sizes and offsets of the data blocks
 WS, U, X, R, F, ACH, UN = range(8, 15)
 MAXIT, ITER, STATUS, DTOL, HSCALE, FREEM, LOWM, UPM = range(15, 23)  # settings, state, results
 REFINE, IDX, SIZE = 23, 24, 25  # refine flag (ill-conditioned H), index scratch, len(d)
+FASTM, KF, K0, FIXNZ = 26, 27, 28, 29  # the all-free shortcut; inputs held at a nonzero value
 HEADER = 32
 
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
@@ -103,6 +104,41 @@ def _core(w, d):
     w5 = w[5]
     if not np.isfinite(w0 + w1 + w2 + w3 + w4 + w5):
         return _finish(d, n, w, INVALID_INPUT, 0, False, free, low, up)
+    ox = int(d[X])
+    refine = d[REFINE] != 0.0
+    if free == int(d[FASTM]) and not refine:
+        # every movable input free: try x = K w + k0 (K = inv(H_FF) G_F, k0 = -inv(H_FF) c0_F)
+        # first; inside the box it is the optimum (no bound held, so no multiplier to check)
+        ok = int(d[KF])
+        o0 = int(d[K0])
+        olo = int(d[LO])
+        ohi = int(d[HI])
+        inside = True
+        a = 0
+        for i in range(n):
+            if free >> i & 1:
+                b = ok + 6 * a
+                x = d[o0 + a] + (
+                    d[b] * w0
+                    + d[b + 1] * w1
+                    + d[b + 2] * w2
+                    + d[b + 3] * w3
+                    + d[b + 4] * w4
+                    + d[b + 5] * w5
+                )
+                if not (d[olo + i] <= x <= d[ohi + i]):
+                    inside = False
+                    break
+                d[ox + a] = x
+                a += 1
+        if inside:
+            ou = int(d[U])
+            a = 0
+            for i in range(n):
+                if free >> i & 1:
+                    d[ou + i] = d[ox + a]
+                    a += 1
+            return _finish(d, n, w, OK, 1, True, free, low, up)
     og = int(d[G])
     oc = int(d[C0])
     of = int(d[F])
@@ -129,11 +165,10 @@ def _core(w, d):
     ohi = int(d[HI])
     oinv = int(d[INV])
     ou = int(d[U])
-    ox = int(d[X])
     orr = int(d[R])
     maxit = int(d[MAXIT])
-    refine = d[REFINE] != 0.0
     oidx = int(d[IDX])
+    fixnz = int(d[FIXNZ])
     tol = d[DTOL] * (fmax + d[HSCALE])
     held = low | up
     freed = -1
@@ -146,14 +181,15 @@ def _core(w, d):
         it += 1
         # right-hand side r_F = -(f_F + H_FB u_B) on the free set
         k = 0
-        fixed = ~free
+        dep = held | fixnz  # the inputs away from 0 that are not free
         for i in range(n):
             if free >> i & 1:
                 s = -d[of + i]
-                row = oh + i * n
-                for j in range(n):
-                    if fixed >> j & 1:
-                        s -= d[row + j] * d[ou + j]
+                if dep:
+                    row = oh + i * n
+                    for j in range(n):
+                        if dep >> j & 1:
+                            s -= d[row + j] * d[ou + j]
                 d[orr + k] = s
                 d[oidx + k] = i
                 k += 1

@@ -14,8 +14,16 @@ those inputs held at 0, and its Hessian is a principal submatrix of ``H``.  So t
 at construction and serve every failure set; :meth:`RealtimeAllocator.set_failed` only marks the
 failed inputs as held at 0.
 
-Per call nothing is allocated: the state is one preallocated float64 buffer, results are views
-into it, and the Python wrapper makes one compiled call.
+When the previous call left every input free, the call first tries the unconstrained optimum
+``x = K w + k0`` (precomputed ``K = inv(H) A^T W^2``); inside the box it is the answer.  For an
+ill-conditioned ``H`` (a rank-deficient ``A``, e.g. a flat vehicle: ``cond(H) ~ |A|^2 / eps``)
+every free-set solve gets one step of iterative refinement, which keeps the KKT residual at
+round-off level.
+
+Per call no Python object is created and nothing is retained: the state is one preallocated
+float64 buffer passed by address, results are views into it, and the Python wrapper makes one
+compiled call.  (numba's unboxing of the wrench array itself allocates a 48-byte record and
+frees it before the call returns.)
 """
 
 from __future__ import annotations
@@ -131,6 +139,8 @@ class RealtimeAllocator:
         "_address",
         "_out",
         "_out_address",
+        "_H",
+        "_G",
         "__weakref__",
     )
 
@@ -193,6 +203,8 @@ class RealtimeAllocator:
             "ACH": 6,
             "UN": 6,
             "IDX": n,
+            "KF": 6 * n,
+            "K0": n,
         }
         layout = {}
         pos = k.HEADER
@@ -248,7 +260,9 @@ class RealtimeAllocator:
         self._address = int(data.ctypes.data)
         self.status = OK
         self._hover_wrench = hover
+        self._H, self._G = H, Gm
         self._start_from(np.clip(u_pref, lo, hi))
+        self._refresh_shortcut()
         self.allocate(hover)
 
     # --- buffer helpers ---------------------------------------------------------------------
@@ -270,6 +284,28 @@ class RealtimeAllocator:
         k = _kernel()
         for slot, code in ((k.FREEM, 0.0), (k.LOWM, -1.0), (k.UPM, 1.0)):
             self._data[slot] = float(sum(1 << i for i in range(self.n) if ws[i] == code))
+
+    def _refresh_shortcut(self) -> None:
+        """The all-free solution ``x_F = K w + k0`` for the current bounds and ``u_pref``.
+
+        ``F`` are the movable inputs (lower < upper); ``K = inv(H_FF) G_F`` and
+        ``k0 = -inv(H_FF) (c0_F + H_FX u_X)`` with ``X`` the inputs held at a fixed value.
+        """
+        k = _kernel()
+        lo, hi = self._view("LO", self.n), self._view("HI", self.n)
+        movable = lo < hi
+        fixed = ~movable
+        c0 = self._view("C0", self.n)
+        H = self._H
+        F = np.flatnonzero(movable)
+        H_FF = H[np.ix_(F, F)]
+        K = np.linalg.solve(H_FF, self._G[F]) if len(F) else np.zeros((0, 6))
+        rhs = c0[F] + H[np.ix_(F, np.flatnonzero(fixed))] @ lo[fixed]
+        k0 = -np.linalg.solve(H_FF, rhs) if len(F) else np.zeros(0)
+        self._put("KF", K.ravel())
+        self._put("K0", k0)
+        self._data[k.FASTM] = float(sum(1 << int(i) for i in F))
+        self._data[k.FIXNZ] = float(sum(1 << i for i in range(self.n) if fixed[i] and lo[i] != 0.0))
 
     # --- the hot path -----------------------------------------------------------------------
     def allocate(self, wrench: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -413,6 +449,7 @@ class RealtimeAllocator:
         self._put("LO", np.where(failed_mask, 0.0, self._lower))
         self._put("HI", np.where(failed_mask, 0.0, self._upper))
         self._start_from(np.where(failed_mask, 0.0, self._u))
+        self._refresh_shortcut()
         self._failed = ids
 
     def hover_command(self) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tracemalloc
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -411,3 +412,16 @@ def test_status_names():
         "iteration_limit",
         "invalid_input",
     ]
+
+
+def test_a_rotor_fixed_at_a_nonzero_thrust():
+    """``lower == upper != 0``: held at that value, in the shortcut and in the active set."""
+    rotors = tuple(
+        replace(r, thrust=(3.0, 3.0), hover=(3.0, 3.0)) if r.id == 2 else r for r in HEX.rotors
+    )
+    vehicle = replace(HEX, rotors=rotors)
+    ra = RealtimeAllocator(vehicle)
+    for w in wrenches(30, seed=4, scale=0.5):
+        u = ra.allocate(w)
+        assert u[1] == 3.0
+        np.testing.assert_allclose(u, reference(vehicle, w), rtol=0, atol=1e-9)
