@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hoverkit",
         description="Can a multirotor hover with every set of failed rotors, and which rotor "
-                    "commands produce a wanted wrench?",
+        "commands produce a wanted wrench?",
         allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"hoverkit {version()}")
@@ -82,8 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug: say so in one line, traceback only on request
         if os.environ.get("HOVERKIT_DEBUG"):
             traceback.print_exc()
-        print(f"hoverkit {args.command}: internal error ({exc.__class__.__name__}: {exc}); "
-              "set HOVERKIT_DEBUG=1 for the traceback and please report it", file=sys.stderr)
+        print(
+            f"hoverkit {args.command}: internal error ({exc.__class__.__name__}: {exc}); "
+            "set HOVERKIT_DEBUG=1 for the traceback and please report it",
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 
