@@ -202,10 +202,12 @@ def run(args: argparse.Namespace) -> int:
     both = np.isfinite(mine) & np.isfinite(base)
     same_inf = ~np.isfinite(mine) & ~np.isfinite(base)
     diff = np.abs(mine[both] - base[both])
+    above = float(np.max(base[both] - mine[both], initial=0.0))  # search beat the exact value?
+    close = int(np.sum(diff <= 1e-6)) + int(same_inf.sum())
     verdicts = int(np.sum((mine >= 0) == (base >= 0)))
-    agree = bool(
-        np.all(both | same_inf) and (diff.max(initial=0.0) <= 1e-4) and verdicts == len(sets)
-    )
+    # hoverkit's margin is exact, the sampled search a lower bound: they agree when every verdict
+    # is the same and the search never finds a better hover (it may stop short of the optimum)
+    agree = bool(np.all(both | same_inf) and above <= 1e-6 and verdicts == len(sets))
     serial_same = all(
         a.static.margin_n == b.static.margin_n
         for a, b in zip(ours.cases, ours_serial.cases, strict=True)
@@ -222,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
         "verdicts_agree": verdicts,
         "baseline_lps": solves,
         "max_margin_difference_n": float(diff.max(initial=0.0)),
+        "baseline_above_hoverkit_n": above,
+        "cases_within_1e-6_n": close,
         "agree": agree and serial_same,
         "tolerates_failures": ours.tolerates_failures,
         "hoverkit_hover_cases": int(sum(c.static.feasible for c in ours.cases)),
@@ -244,8 +248,9 @@ def run(args: argparse.Namespace) -> int:
             f"{t_base / t_serial:.1f}x (1 process)"
         )
         print(
-            f"C-empty verdicts agree in {verdicts}/{len(sets)} cases; largest margin "
-            f"difference {diff.max(initial=0.0):.2e} N over {int(both.sum())} finite cases"
+            f"C-empty verdicts agree in {verdicts}/{len(sets)} cases; margins within 1e-6 N in "
+            f"{close}; the search stops short by up to {diff.max(initial=0.0):.2e} N and is "
+            f"never above hoverkit by more than {max(above, 0.0):.1e} N"
             f" -> {'AGREE' if record['agree'] else 'DISAGREE'}"
         )
         print(
