@@ -1,0 +1,397 @@
+"""The simulated vehicle: rigid body (Michieletto et al. eq. 1, 5), RK4, motors and ESC (Sec. VI).
+
+State ``x = (p, v, q, omega, w)``: position ``p`` and velocity ``v`` in the world frame (ENU,
+gravity ``-g e3``) [m, m/s], the unit quaternion ``q = (q_w, q_x, q_y, q_z)`` of the body-to-world
+rotation ``R``, the body rate ``omega`` (FLU) [rad/s] and the rotor speeds ``w`` [rad/s].
+
+    m dv/dt = -m g e3 + R F1 u,     J d(omega)/dt = -omega x J omega + F2 u,     dR/dt = R [omega]x
+
+with ``u_i = k_f w_i |w_i|`` (DESIGN.md).  The actuator chain of Sec. VI, each stage switchable
+through :class:`NonIdealities`:
+
+* ESC: the thrust command becomes a speed command ``sqrt(u / k_f)``, quantised to ``2^bits``
+  levels over the rotor's speed range (10 bits over 0-120 Hz in the paper; here the range is the
+  rotor's own, ``0 .. sqrt(U_max / k_f)``, which is 0-120 Hz for the bundled hexarotors);
+* motor: ``G(s) = 10 / (0.05 s + 10) = 1 / (0.005 s + 1)`` on the speed, i.e. a first-order lag
+  with time constant 5 ms;
+* speed-dependent thrust noise (Table III column ``u``, "0-0.32"): read here as a thrust noise
+  whose standard deviation grows linearly with the rotor speed from 0 N at rest to 0.32 N at full
+  speed, drawn once per step and held over it (the paper gives no units; 0.32 N is 2.7 % of the
+  12 N bound, a harsher reading than 0.32 in units of ``w^2``, which would be negligible).
+
+The body and the motor lag are integrated together by classical RK4 with the speed command held
+over the step (zero-order hold); the quaternion is renormalised after every step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from hoverkit.alloc import OptionError, RotorIdError, Vehicle
+
+#: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
+PAPER_MOTOR_TIME_CONSTANT_S = 0.005
+#: The ESC's speed range of Sec. VI, used for a rotor whose file gives no k_f.
+PAPER_SPEED_RANGE_HZ = 120.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class NonIdealities:
+    """The real-world effects of Michieletto et al. Sec. VI; each one switchable.
+
+    Parameters
+    ----------
+    feedback_rate_hz : float or None
+        State feedback sampling rate [Hz] (paper: 100); ``None`` feeds back every control step.
+    feedback_delay_s : float
+        Feedback latency [s] (paper: 0.012); rounded to whole control steps.
+    position_noise_m, velocity_noise_m_s, attitude_noise_rad, rate_noise_rad_s : float
+        Standard deviations of the feedback noise (Table III): position 6.4e-4 m, velocity
+        1.4e-3 m/s, attitude 1.2e-3 rad (a random rotation vector in the body frame), body rate
+        2.7e-3 rad/s.
+    thrust_noise_n : float
+        Standard deviation of the thrust noise at full speed [N] (Table III "0-0.32"), linear in
+        the rotor speed.
+    motor_time_constant_s : float or None
+        First-order motor lag on the speed [s] (paper: 0.005); ``None``: speed follows at once.
+    esc_bits : int or None
+        ESC speed quantisation (paper: 10 bits); ``None``: continuous.
+    """
+
+    feedback_rate_hz: float | None = 100.0
+    feedback_delay_s: float = 0.012
+    position_noise_m: float = 6.4e-4
+    velocity_noise_m_s: float = 1.4e-3
+    attitude_noise_rad: float = 1.2e-3
+    rate_noise_rad_s: float = 2.7e-3
+    thrust_noise_n: float = 0.32
+    motor_time_constant_s: float | None = PAPER_MOTOR_TIME_CONSTANT_S
+    esc_bits: int | None = 10
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None and f.name in (
+                "feedback_rate_hz",
+                "motor_time_constant_s",
+                "esc_bits",
+            ):
+                continue
+            if f.name == "esc_bits":
+                if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 24:
+                    raise OptionError(
+                        f"esc_bits {value!r} must be an integer from 1 to 24 (paper: 10), or "
+                        "None for a continuous ESC"
+                    )
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise OptionError(f"{f.name} {value!r} is not a number")
+            positive = f.name in ("feedback_rate_hz", "motor_time_constant_s")
+            if not math.isfinite(value) or value < 0 or (positive and value == 0):
+                need = "> 0 (or None to switch it off)" if positive else ">= 0 (0 switches it off)"
+                raise OptionError(f"{f.name} {value!r} must be finite and {need}")
+            object.__setattr__(self, f.name, float(value))
+
+    @classmethod
+    def ideal(cls) -> NonIdealities:
+        """No effect at all: exact feedback every step, instant motors, no quantisation/noise."""
+        return cls(
+            feedback_rate_hz=None,
+            feedback_delay_s=0.0,
+            position_noise_m=0.0,
+            velocity_noise_m_s=0.0,
+            attitude_noise_rad=0.0,
+            rate_noise_rad_s=0.0,
+            thrust_noise_n=0.0,
+            motor_time_constant_s=None,
+            esc_bits=None,
+        )
+
+    @property
+    def is_ideal(self) -> bool:
+        """Whether every effect is off."""
+        return self == NonIdealities.ideal()
+
+    def to_dict(self) -> dict:
+        """The settings as a JSON-ready dict."""
+        return asdict(self)
+
+
+def rotor_thrust_coefficients(vehicle: Vehicle) -> np.ndarray:
+    """``k_f`` per rotor [N s^2/rad^2], column order; a rotor without one gets the value that puts
+    its upper thrust bound at :data:`PAPER_SPEED_RANGE_HZ`."""
+    w_max = 2 * math.pi * PAPER_SPEED_RANGE_HZ
+    return np.array(
+        [
+            r.k_f if r.k_f is not None else max(abs(r.thrust[0]), abs(r.thrust[1])) / w_max**2
+            for r in vehicle.rotors
+        ]
+    )
+
+
+def thrust_to_speed(u: np.ndarray, k_f: np.ndarray) -> np.ndarray:
+    """Signed speed ``w`` [rad/s] with ``k_f w |w| = u`` [N]."""
+    return np.copysign(np.sqrt(np.abs(u) / k_f), u)
+
+
+def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the unit quaternion ``(q_w, q_x, q_y, q_z)``."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``(q_w, q_x, q_y, q_z)`` (``q_w >= 0``) of a rotation matrix."""
+    R = np.asarray(R, dtype=float)
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = [0.0] * 4
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
+class Plant:
+    """The vehicle in flight: eq. (5) with the actuator chain of Sec. VI, stepped by RK4.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The healthy vehicle (fixed rotors); rotors fail through :meth:`fail`.
+    dt : float
+        Step [s] (the controller period, 0.002 s at 500 Hz).
+    nonideal : NonIdealities
+        Which effects are on (only the actuator ones are used here; feedback is
+        :class:`hoverkit.sim.sensing.Feedback`).
+    rng : numpy.random.Generator
+        Source of the thrust noise.
+    position : 3 floats
+        Initial position [m] (world); the vehicle starts at rest.
+    rotation : 3x3, optional
+        Initial attitude ``R`` (default identity).
+    thrust : array, optional
+        Initial rotor thrusts [N] (column order): the motors start at these speeds.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        *,
+        dt: float,
+        nonideal: NonIdealities,
+        rng: np.random.Generator,
+        position: Iterable[float] = (0.0, 0.0, 0.0),
+        rotation: np.ndarray | None = None,
+        thrust: np.ndarray | None = None,
+    ) -> None:
+        if vehicle.tiltable:
+            raise OptionError(
+                f"{vehicle.name} has tiltable units; the simulation flies fixed rotors only"
+            )
+        if not (isinstance(dt, int | float) and math.isfinite(dt) and 0 < dt <= 0.05):
+            raise OptionError(f"dt {dt!r} s must be in (0, 0.05]; e.g. 0.002 for 500 Hz")
+        n = vehicle.n
+        self.vehicle = vehicle
+        self.ids = vehicle.ids
+        self.n = n
+        self.dt = float(dt)
+        self.nonideal = nonideal
+        self._rng = rng
+        self.mass = vehicle.mass
+        self.gravity = vehicle.gravity
+        self._J = vehicle.inertia_matrix
+        self._J_inv = np.linalg.inv(self._J)
+        self._Jl = self._J.tolist()
+        self._Jil = self._J_inv.tolist()
+        # rows: F1 / m (acceleration per N), F2 (moment per N)
+        self._A = np.vstack(
+            [np.asarray(vehicle.force_matrix) / vehicle.mass, np.asarray(vehicle.moment_matrix)]
+        )
+        self._dx = np.zeros(13 + n)
+        self.k_f = rotor_thrust_coefficients(vehicle)
+        lower = np.asarray(vehicle.lower, dtype=float)
+        upper = np.asarray(vehicle.upper, dtype=float)
+        self.speed_lower = thrust_to_speed(lower, self.k_f)
+        self.speed_upper = thrust_to_speed(upper, self.k_f)
+        self.speed_max = np.maximum(np.abs(self.speed_lower), np.abs(self.speed_upper))
+        bits = nonideal.esc_bits
+        self._esc_step = (
+            (self.speed_upper - self.speed_lower) / (2**bits - 1) if bits is not None else None
+        )
+        tau = nonideal.motor_time_constant_s
+        self._lag = None if tau is None else 1.0 / tau
+        self._noise_per_speed = nonideal.thrust_noise_n / self.speed_max  # N per rad/s
+        self._noisy = nonideal.thrust_noise_n > 0
+        self._healthy = np.ones(n)
+        self._failed: frozenset[int] = frozenset()
+        self.time = 0.0
+        x = np.zeros(13 + n)
+        x[0:3] = np.asarray(tuple(position), dtype=float)
+        x[6:10] = (1.0, 0.0, 0.0, 0.0) if rotation is None else rotation_to_quaternion(rotation)
+        u0 = np.zeros(n) if thrust is None else np.clip(np.asarray(thrust, float), lower, upper)
+        x[13:] = thrust_to_speed(u0, self.k_f)
+        self.x = x
+        self.speed_command = x[13:].copy()
+        self.thrust = self.k_f * x[13:] * np.abs(x[13:])
+
+    # --- state --------------------------------------------------------------------------------
+    @property
+    def position(self) -> np.ndarray:
+        """``p`` [m] (world; a view)."""
+        return self.x[0:3]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """``v`` [m/s] (world; a view)."""
+        return self.x[3:6]
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """``q`` (body to world; a view)."""
+        return self.x[6:10]
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """``R`` (body to world)."""
+        return quaternion_to_rotation(self.x[6:10])
+
+    @property
+    def rate(self) -> np.ndarray:
+        """``omega`` [rad/s] (body; a view)."""
+        return self.x[10:13]
+
+    @property
+    def speeds(self) -> np.ndarray:
+        """Rotor speeds ``w`` [rad/s] (column order; a view)."""
+        return self.x[13:]
+
+    @property
+    def failed(self) -> frozenset[int]:
+        """Ids of the failed rotors."""
+        return self._failed
+
+    # --- actuators ----------------------------------------------------------------------------
+    def fail(self, ids: Iterable[int]) -> None:
+        """Rotors ``ids`` stop at once: zero speed and thrust from now on (Definition 1)."""
+        ids = frozenset(int(i) for i in ids)
+        unknown = sorted(ids - set(self.ids))
+        if unknown:
+            raise RotorIdError(
+                f"rotor id(s) {unknown} are not rotors of {self.vehicle.name} "
+                f"(ids: {','.join(map(str, self.ids))})"
+            )
+        self._failed = self._failed | ids
+        for rid in ids:
+            k = self.ids.index(rid)
+            self._healthy[k] = 0.0
+            self.x[13 + k] = 0.0
+
+    def esc(self, u: np.ndarray) -> np.ndarray:
+        """The speed command [rad/s] the ESC makes of thrust commands ``u`` [N] (quantised)."""
+        w = np.clip(thrust_to_speed(u, self.k_f), self.speed_lower, self.speed_upper)
+        if self._esc_step is not None:
+            w = (
+                self.speed_lower
+                + np.round((w - self.speed_lower) / self._esc_step) * self._esc_step
+            )
+        return w * self._healthy
+
+    # --- dynamics -----------------------------------------------------------------------------
+    def _derivative(self, x: np.ndarray, w_cmd: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """``dx/dt`` of eq. (1), (5) and the motor lag, for speed command ``w_cmd``.
+
+        Scalar arithmetic for the 13 body states (small numpy operations cost more than they
+        compute), numpy for the rotors.
+        """
+        w = x[13:]
+        u = self.k_f * w * np.abs(w) + noise
+        fx, fy, fz, tx, ty, tz = (self._A @ u).tolist()  # F1 u / m, F2 u
+        _, _, _, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = x[:13].tolist()
+        # R (F1 u / m), R from the quaternion
+        ax = (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy
+        ax += 2 * (qx * qz + qw * qy) * fz
+        ay = 2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy
+        ay += 2 * (qy * qz - qw * qx) * fz
+        az = 2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy
+        az += (1 - 2 * (qx * qx + qy * qy)) * fz - self.gravity
+        # J omega, then J^-1 (tau - omega x J omega)
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._Jl
+        hx = j00 * ox + j01 * oy + j02 * oz
+        hy = j10 * ox + j11 * oy + j12 * oz
+        hz = j20 * ox + j21 * oy + j22 * oz
+        mx = tx - (oy * hz - oz * hy)
+        my = ty - (oz * hx - ox * hz)
+        mz = tz - (ox * hy - oy * hx)
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._Jil
+        dx = self._dx
+        dx[:13] = (
+            vx,
+            vy,
+            vz,
+            ax,
+            ay,
+            az,
+            0.5 * (-qx * ox - qy * oy - qz * oz),
+            0.5 * (qw * ox + qy * oz - qz * oy),
+            0.5 * (qw * oy + qz * ox - qx * oz),
+            0.5 * (qw * oz + qx * oy - qy * ox),
+            i00 * mx + i01 * my + i02 * mz,
+            i10 * mx + i11 * my + i12 * mz,
+            i20 * mx + i21 * my + i22 * mz,
+        )
+        if self._lag is None:
+            dx[13:] = 0.0
+        else:
+            np.subtract(w_cmd, w, out=dx[13:])
+            dx[13:] *= self._lag
+        return dx
+
+    def step(self, u_command: np.ndarray) -> None:
+        """Advance one ``dt`` under thrust commands ``u_command`` [N] (column order)."""
+        w_cmd = self.esc(u_command)
+        self.speed_command = w_cmd
+        x = self.x
+        if self._lag is None:
+            x[13:] = w_cmd
+        if self._noisy:
+            noise = self._noise_per_speed * np.abs(x[13:]) * self._rng.standard_normal(self.n)
+            noise *= self._healthy
+        else:
+            noise = np.zeros(self.n)
+        h = self.dt
+        f = self._derivative
+        k1 = f(x, w_cmd, noise).copy()
+        k2 = f(x + (0.5 * h) * k1, w_cmd, noise).copy()
+        k3 = f(x + (0.5 * h) * k2, w_cmd, noise).copy()
+        k4 = f(x + h * k3, w_cmd, noise)
+        k2 += k3
+        k2 *= 2.0
+        k2 += k1
+        k2 += k4
+        k2 *= h / 6.0
+        x += k2
+        x[6:10] /= math.sqrt(float(x[6:10] @ x[6:10]))
+        x[13:] *= self._healthy
+        w = x[13:]
+        self.thrust = self.k_f * w * np.abs(w) + noise
+        self.time += h

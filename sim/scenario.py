@@ -1,0 +1,610 @@
+"""The rotor-failure scenario of Michieletto et al. Sec. VI, flown in closed loop.
+
+* Phase I: hover at ``p_r`` with the reference orientation.
+* At ``t_f`` rotor ``k``'s thrust drops to 0 in the plant.  The controller does not know yet.
+* Phase II (from ``t_f`` + the detection delay): the controller switches to the failure set and
+  its hover (:func:`~hoverkit.sim.controller.hover_point`: new ``d*``, ``b2``, constant set, e.g.
+  the opposite rotor off) with ``K_p = 0``, until the attitude has settled (attitude error and
+  body rate below thresholds, after a minimum time; or a maximum time).
+* Phase III: ``K_p`` back on, holding the position measured at that instant, until the speed
+  falls below a threshold (after a minimum time).
+* Phase IV: back to ``p_r`` along a minimum-jerk trajectory (its velocity and acceleration fed
+  forward), whose duration follows from the distance and a peak speed.
+
+Another failure restarts phase II with the larger failure set.  The run stops early if the
+vehicle flies off (``divergence_m``) or the state stops being finite.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from hoverkit.alloc import OptionError, RotorIdError, Vehicle
+
+from .controller import ControllerGains, HoverController, HoverPoint, hover_point
+from .plant import NonIdealities, Plant
+from .sensing import Feedback
+
+PHASES = ("I", "II", "III", "IV")
+STATUSES = ("recovered", "not_recovered", "diverged")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecoveryOptions:
+    """Thresholds and timings of the failure scenario (Sec. VI leaves them open).
+
+    Parameters
+    ----------
+    detection_delay_s : float
+        From the failure to the controller's switch to the failure set [s].
+    settle_min_s, settle_max_s : float
+        Phase II lasts at least / at most this long [s].
+    settle_attitude_deg, settle_rate_rad_s : float
+        Phase II ends once the attitude error and the body rate are below these.
+    hold_min_s : float
+        Phase III lasts at least this long [s].
+    speed_threshold_m_s : float
+        Phase IV starts once the measured speed is below this [m/s].
+    return_speed_m_s, return_min_s : float
+        Peak speed [m/s] and shortest duration [s] of the return trajectory.
+    position_tolerance_m, attitude_tolerance_deg : float
+        "Recovered" needs the final position error, attitude error and yaw error within these.
+    divergence_m : float
+        The run stops when the position error exceeds this [m].
+    """
+
+    detection_delay_s: float = 0.05
+    settle_min_s: float = 0.5
+    settle_max_s: float = 3.0
+    settle_attitude_deg: float = 3.0
+    settle_rate_rad_s: float = 0.3
+    hold_min_s: float = 0.5
+    speed_threshold_m_s: float = 0.05
+    return_speed_m_s: float = 0.5
+    return_min_s: float = 2.0
+    position_tolerance_m: float = 0.1
+    attitude_tolerance_deg: float = 5.0
+    divergence_m: float = 50.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            zero_ok = f.name in ("detection_delay_s", "settle_min_s", "hold_min_s")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+                or value < 0
+                or (value == 0 and not zero_ok)
+            ):
+                need = ">= 0" if zero_ok else "> 0"
+                raise OptionError(f"{f.name} {value!r} must be a finite number {need}")
+            object.__setattr__(self, f.name, float(value))
+        if self.settle_max_s < self.settle_min_s:
+            raise OptionError(
+                f"settle_max_s {self.settle_max_s} is below settle_min_s {self.settle_min_s}; "
+                "give settle_max_s >= settle_min_s"
+            )
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    """The run sampled at every control step (read-only arrays; ``N`` samples).
+
+    ``t`` [s]; ``position``, ``reference`` [m] (N x 3, world); ``velocity`` [m/s];
+    ``attitude_deg`` (N x 3: roll, pitch, yaw, ZYX Euler angles of ``R``); ``desired_deg`` (the
+    same for ``R_d``); ``rate`` [rad/s] (body); ``command`` [N] (N x n, what the controller sent);
+    ``speed_hz`` (N x n, the rotor speeds); ``at_bound`` (N x n, command on a thrust bound, only
+    rotors under control); ``phase`` (1-4); ``attitude_error_deg`` (angle of ``R_d^T R``);
+    ``yaw_error_deg`` (rotation of ``R`` from ``R_d`` about the world vertical); ``tilt_deg``
+    (body z from the vertical).  Columns of the rotor arrays follow ``ids``.
+    """
+
+    ids: tuple[int, ...]
+    t: np.ndarray
+    position: np.ndarray
+    reference: np.ndarray
+    velocity: np.ndarray
+    attitude_deg: np.ndarray
+    desired_deg: np.ndarray
+    rate: np.ndarray
+    command: np.ndarray
+    speed_hz: np.ndarray
+    at_bound: np.ndarray
+    phase: np.ndarray
+    attitude_error_deg: np.ndarray
+    yaw_error_deg: np.ndarray
+    tilt_deg: np.ndarray
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A failure-recovery run: the verdict, its numbers and the time series.
+
+    Attributes
+    ----------
+    status : str
+        ``"recovered"`` (phase IV completed and the final position, attitude and yaw errors
+        within tolerance), ``"not_recovered"`` or ``"diverged"`` (stopped early).
+    final_position_error_m, max_position_error_m : float
+        ``|p - p_r|`` at the end and its maximum [m].
+    max_tilt_deg : float
+        Largest angle of body z from the vertical [deg].
+    altitude_loss_m : float
+        Largest drop below ``p_r``'s height after the failure [m].
+    saturated_fraction : float
+        Fraction of the control steps from the (first) detection on with some controlled rotor's
+        command on a thrust bound (the whole run when nothing fails).
+    saturated_time_s, longest_saturation_s : dict
+        Per rotor id: total time and longest stretch [s] with its command on a bound.
+    yaw : dict
+        Yaw error statistics [deg]: ``max_abs_after_failure``, ``rms_after_settle`` (phase III
+        on), ``max_abs_after_settle``, ``final``, and ``drift_deg_per_s`` (slope over the last
+        quarter of the run).
+    hover : HoverPoint or None
+        The hover flown after the (last) failure, with what static hover predicted for it.
+    """
+
+    status: str
+    vehicle: str
+    controller: str
+    failures: tuple[tuple[int, float], ...]
+    detections: tuple[float, ...]
+    duration_s: float
+    rate_hz: float
+    seed: int
+    nonideal: NonIdealities
+    reference_position: tuple[float, float, float]
+    phase_times: dict[str, float | None]
+    return_completed: bool
+    final_position_error_m: float
+    max_position_error_m: float
+    max_tilt_deg: float
+    altitude_loss_m: float
+    final_attitude_error_deg: float
+    max_attitude_error_deg: float
+    saturated_fraction: float
+    saturated_time_s: dict[int, float]
+    longest_saturation_s: dict[int, float]
+    commands_within_bounds: bool
+    max_command_excess_n: float
+    yaw: dict[str, float]
+    hover: HoverPoint | None
+    wall_time_s: float
+    loop_wall_time_s: float
+    gains: dict[str, list[float]]
+    series: TimeSeries = field(repr=False)
+    note: str = ""
+
+    @property
+    def recovered(self) -> bool:
+        return self.status == "recovered"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of ``hoverkit simulate --json`` (no time series)."""
+        return {
+            "vehicle": self.vehicle,
+            "controller": self.controller,
+            "status": self.status,
+            "recovered": self.recovered,
+            "failures": [{"id": rid, "time_s": t} for rid, t in self.failures],
+            "detections_s": list(self.detections),
+            "duration_s": self.duration_s,
+            "rate_hz": self.rate_hz,
+            "seed": self.seed,
+            "ideal": self.nonideal.is_ideal,
+            "nonideal": self.nonideal.to_dict(),
+            "reference_position_m": list(self.reference_position),
+            "phase_times_s": self.phase_times,
+            "return_completed": self.return_completed,
+            "final_position_error_m": self.final_position_error_m,
+            "max_position_error_m": self.max_position_error_m,
+            "max_tilt_deg": self.max_tilt_deg,
+            "altitude_loss_m": self.altitude_loss_m,
+            "final_attitude_error_deg": self.final_attitude_error_deg,
+            "max_attitude_error_deg": self.max_attitude_error_deg,
+            "saturated_fraction": self.saturated_fraction,
+            "saturated_time_s": self.saturated_time_s,
+            "longest_saturation_s": self.longest_saturation_s,
+            "commands_within_bounds": self.commands_within_bounds,
+            "max_command_excess_n": self.max_command_excess_n,
+            "yaw_error_deg": self.yaw,
+            "hover": self.hover.to_dict() if self.hover else None,
+            "gains": self.gains,
+            "wall_time_s": self.wall_time_s,
+            "loop_wall_time_s": self.loop_wall_time_s,
+            "note": self.note,
+        }
+
+
+def _failure_schedule(vehicle: Vehicle, failures, duration: float) -> list[tuple[int, float]]:
+    if isinstance(failures, Mapping):
+        items = list(failures.items())
+    else:
+        try:
+            items = [tuple(f) for f in failures]
+        except TypeError:
+            raise OptionError(
+                f"failures {failures!r} must be {{id: time_s}} or (id, time_s) pairs"
+            ) from None
+    schedule = []
+    seen = set()
+    for item in items:
+        if len(item) != 2:
+            raise OptionError(f"failure {item!r} must be an (id, time_s) pair")
+        rid, t = item
+        if isinstance(rid, bool) or not isinstance(rid, int | np.integer):
+            raise RotorIdError(f"failure rotor id {rid!r} is not an integer")
+        rid = int(rid)
+        if rid not in vehicle.ids:
+            raise RotorIdError(
+                f"rotor id {rid} is not a rotor of {vehicle.name} "
+                f"(ids: {','.join(map(str, vehicle.ids))})"
+            )
+        if rid in seen:
+            raise RotorIdError(f"rotor {rid} fails twice; give each rotor one failure time")
+        seen.add(rid)
+        if isinstance(t, bool) or not isinstance(t, int | float) or not 0 <= t < duration:
+            raise OptionError(
+                f"failure time {t!r} s of rotor {rid} must lie in [0, {duration}) s (the run)"
+            )
+        schedule.append((rid, float(t)))
+    if len(schedule) >= vehicle.n:
+        raise RotorIdError(f"failing all {vehicle.n} rotors leaves nothing to fly with")
+    return sorted(schedule, key=lambda f: (f[1], f[0]))
+
+
+def _rotations(q: np.ndarray) -> np.ndarray:
+    """N x 3 x 3 rotation matrices of N unit quaternions."""
+    w, x, y, z = q.T
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def _euler_deg(R: np.ndarray) -> np.ndarray:
+    """ZYX (roll, pitch, yaw) [deg] of N rotations."""
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
+    return np.degrees(np.column_stack([roll, pitch, yaw]))
+
+
+def _log_vectors(E: np.ndarray) -> np.ndarray:
+    """Rotation vectors [rad] of N rotations (the log map)."""
+    cos = np.clip((np.trace(E, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    v = np.column_stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]])
+    s = np.sin(angle)
+    scale = np.where(s > 1e-9, angle / np.where(s > 1e-9, 2 * s, 1.0), 0.5)
+    return v * scale[:, None]
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of True in a boolean vector."""
+    if not mask.any():
+        return 0
+    padded = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(padded))
+    return int(np.max(edges[1::2] - edges[0::2]))
+
+
+def minimum_jerk(start: np.ndarray, end: np.ndarray, duration: float, t: float):
+    """Position, velocity, acceleration at ``t`` [s] of the quintic rest-to-rest path."""
+    s = min(max(t / duration, 0.0), 1.0)
+    pos = 10 * s**3 - 15 * s**4 + 6 * s**5
+    vel = (30 * s**2 - 60 * s**3 + 30 * s**4) / duration
+    acc = (60 * s - 180 * s**2 + 120 * s**3) / duration**2
+    delta = end - start
+    return start + pos * delta, vel * delta, acc * delta
+
+
+def simulate(
+    vehicle: Vehicle,
+    failures: Mapping[int, float] | Iterable[tuple[int, float]],
+    *,
+    duration: float = 20.0,
+    controller: str = "mapper",
+    nonideal: NonIdealities | None = None,
+    rate_hz: float = 500.0,
+    seed: int = 0,
+    reference_position: Iterable[float] = (0.0, 0.0, 0.0),
+    recovery: RecoveryOptions | None = None,
+    gains: ControllerGains | None = None,
+) -> SimulationResult:
+    """Fly the failure scenario of Sec. VI and measure the recovery.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The healthy vehicle (fixed rotors).
+    failures : {id: time_s} or (id, time_s) pairs
+        Which rotors fail and when [s]; ``{}`` flies a plain hover.
+    duration : float
+        Simulated time [s].
+    controller : str
+        ``"mapper"`` (eq. 9-11) or ``"allocator"`` (the real-time allocator).
+    nonideal : NonIdealities, optional
+        Default: every effect of Sec. VI on (``NonIdealities()``); ``NonIdealities.ideal()``
+        for none.
+    rate_hz : float
+        Controller and integration rate [Hz] (500).
+    seed : int
+        Seed of every noise source.
+    reference_position : 3 floats
+        ``p_r`` [m].
+    recovery : RecoveryOptions, optional
+        Scenario thresholds.
+    gains : ControllerGains, optional
+        Controller gains.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    t_start = time.perf_counter()
+    if not isinstance(vehicle, Vehicle):
+        raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
+    if vehicle.failed:
+        raise OptionError(
+            f"{vehicle.name} already has failed rotors {sorted(vehicle.failed)}; give the healthy "
+            "vehicle and schedule the failures"
+        )
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise OptionError(f"duration {duration!r} s must be a finite number > 0")
+    if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 20 <= rate_hz <= 1e5):
+        raise OptionError(f"rate_hz {rate_hz!r} must be in [20, 1e5] Hz (default 500)")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise OptionError(f"seed {seed!r} must be an integer >= 0")
+    nonideal = NonIdealities() if nonideal is None else nonideal
+    if not isinstance(nonideal, NonIdealities):
+        raise OptionError(f"nonideal {nonideal!r} is not a NonIdealities")
+    recovery = RecoveryOptions() if recovery is None else recovery
+    if not isinstance(recovery, RecoveryOptions):
+        raise OptionError(f"recovery {recovery!r} is not a RecoveryOptions")
+    p_r = np.array(tuple(reference_position), dtype=float)
+    if p_r.shape != (3,) or not np.all(np.isfinite(p_r)):
+        raise OptionError(f"reference_position {reference_position!r} must be 3 finite numbers")
+    schedule = _failure_schedule(vehicle, failures, float(duration))
+
+    dt = 1.0 / float(rate_hz)
+    steps = int(round(duration * rate_hz))
+    rng = np.random.default_rng(int(seed))
+    nominal = hover_point(vehicle)
+    # the hover of every failure set to come, computed before flight (as a vehicle would)
+    points: list[HoverPoint] = []
+    failed_so_far: list[int] = []
+    for rid, _ in schedule:
+        failed_so_far.append(rid)
+        points.append(hover_point(vehicle, failed_so_far))
+    fail_steps = [int(math.ceil(t / dt - 1e-9)) for _, t in schedule]
+    delay_steps = int(round(recovery.detection_delay_s / dt))
+    detect_steps = [k + delay_steps for k in fail_steps]
+    ids = vehicle.ids
+    u_hover = np.array([nominal.u[rid] for rid in ids])
+
+    plant = Plant(vehicle, dt=dt, nonideal=nonideal, rng=rng, position=p_r, thrust=u_hover)
+    feedback = Feedback(nonideal, dt=dt, rng=rng)
+    feedback.reset(plant.position, plant.velocity, plant.rotation, plant.rate)
+    ctrl = HoverController(vehicle, nominal, gains=gains, mapper=controller)
+    n = vehicle.n
+    lower, upper = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
+
+    X = np.empty((steps, 13 + n))
+    U = np.empty((steps, n))
+    RD = np.empty((steps, 3, 3))
+    REF = np.empty((steps, 3))
+    PH = np.empty(steps, dtype=np.int8)
+    BOUND = np.zeros((steps, n), dtype=bool)
+    excess = 0.0
+
+    phase = 1
+    phase_times: dict[str, float | None] = {"I": 0.0, "II": None, "III": None, "IV": None}
+    phase_times["return_end"] = None
+    t_phase = 0.0
+    p_hold = p_r.copy()
+    ret_start = ret_T = t_ret = None
+    zero3 = np.zeros(3)
+    p_ref, v_ref, a_ref = p_r.copy(), zero3, zero3
+    settle_cos = math.cos(math.radians(recovery.settle_attitude_deg))
+    settle_rate2 = recovery.settle_rate_rad_s**2
+    speed2 = recovery.speed_threshold_m_s**2
+    diverge2 = recovery.divergence_m**2
+    next_fail = 0
+    next_detect = 0
+    detections: list[float] = []
+    stopped = steps
+    loop_start = time.perf_counter()
+    x = plant.x
+    for k in range(steps):
+        t = k * dt
+        while next_fail < len(schedule) and fail_steps[next_fail] == k:
+            plant.fail([schedule[next_fail][0]])
+            next_fail += 1
+        while next_detect < len(schedule) and detect_steps[next_detect] == k:
+            ctrl.configure(points[next_detect])
+            next_detect += 1
+            detections.append(t)
+            phase, t_phase = 2, t
+            if phase_times["II"] is None:
+                phase_times["II"] = t
+        R = plant.rotation
+        feedback.update(k, x[0:3], x[3:6], R, x[10:13])
+        pm, vm, Rm, wm = feedback.position, feedback.velocity, feedback.rotation, feedback.rate
+        if phase == 2 and t - t_phase >= recovery.settle_min_s:
+            E = ctrl.R_d.T @ Rm
+            settled = (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0 >= settle_cos and float(
+                wm @ wm
+            ) <= settle_rate2
+            if settled or t - t_phase >= recovery.settle_max_s:
+                phase, t_phase = 3, t
+                p_hold = pm.copy()
+                p_ref, v_ref, a_ref = p_hold, zero3, zero3
+                if phase_times["III"] is None:
+                    phase_times["III"] = t
+        elif phase == 3 and t - t_phase >= recovery.hold_min_s and float(vm @ vm) <= speed2:
+            phase, t_phase = 4, t
+            ret_start = p_hold
+            dist = float(np.linalg.norm(p_r - p_hold))
+            ret_T = max(recovery.return_min_s, 1.875 * dist / recovery.return_speed_m_s)
+            t_ret = t
+            if phase_times["IV"] is None:
+                phase_times["IV"] = t
+        if phase == 4:
+            p_ref, v_ref, a_ref = minimum_jerk(ret_start, p_r, ret_T, t - t_ret)
+            if phase_times["return_end"] is None and t - t_ret >= ret_T:
+                phase_times["return_end"] = t
+        u = ctrl.command(pm, vm, Rm, wm, p_ref, v_ref, a_ref, position_gain=phase != 2)
+        X[k] = x
+        U[k] = u
+        RD[k] = ctrl.R_d
+        REF[k] = p_ref
+        PH[k] = phase
+        BOUND[k] = ctrl.mapper.at_bound
+        if ctrl.mapper.excess > excess:
+            excess = ctrl.mapper.excess
+        plant.step(u)
+        e = x[0:3] - p_r
+        if not float(e @ e) <= diverge2:  # also catches NaN
+            stopped = k + 1
+            break
+    loop_time = time.perf_counter() - loop_start
+
+    X, U, RD, REF, PH, BOUND = (a[:stopped] for a in (X, U, RD, REF, PH, BOUND))
+    T = np.arange(stopped) * dt
+    R_true = _rotations(X[:, 6:10])
+    err = np.linalg.norm(X[:, 0:3] - p_r, axis=1)
+    E_body = np.einsum("kji,kjl->kil", RD, R_true)  # R_d^T R
+    att_err = np.degrees(np.arccos(np.clip((np.trace(E_body, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    E_world = np.einsum("kij,klj->kil", R_true, RD)  # R R_d^T
+    yaw_err = np.degrees(_log_vectors(E_world)[:, 2])
+    tilt = np.degrees(np.arccos(np.clip(R_true[:, 2, 2], -1.0, 1.0)))
+    speed_hz = X[:, 13:] / (2 * math.pi)
+    series = TimeSeries(
+        ids=ids,
+        t=T,
+        position=X[:, 0:3].copy(),
+        reference=REF,
+        velocity=X[:, 3:6].copy(),
+        attitude_deg=_euler_deg(R_true),
+        desired_deg=_euler_deg(RD),
+        rate=X[:, 10:13].copy(),
+        command=U,
+        speed_hz=speed_hz,
+        at_bound=BOUND,
+        phase=PH,
+        attitude_error_deg=att_err,
+        yaw_error_deg=yaw_err,
+        tilt_deg=tilt,
+    )
+
+    first_fail = fail_steps[0] if schedule else stopped
+    first_detect = min(detect_steps[0], stopped) if schedule else 0
+    after_fail = slice(min(first_fail, stopped), stopped)
+    settle_k = int(round(phase_times["III"] / dt)) if phase_times["III"] is not None else stopped
+    sat_window = BOUND[first_detect:]
+    saturated_fraction = float(np.mean(sat_window.any(axis=1))) if len(sat_window) else 0.0
+    yaw_after = yaw_err[after_fail]
+    yaw_settled = yaw_err[settle_k:]
+    tail = max(2, stopped // 4)
+    drift = float(np.polyfit(T[-tail:], yaw_err[-tail:], 1)[0]) if stopped >= 4 else float("nan")
+    yaw = {
+        "max_abs_after_failure": float(np.max(np.abs(yaw_after))) if len(yaw_after) else 0.0,
+        "max_abs_after_settle": float(np.max(np.abs(yaw_settled))) if len(yaw_settled) else None,
+        "rms_after_settle": float(np.sqrt(np.mean(yaw_settled**2))) if len(yaw_settled) else None,
+        "final": float(yaw_err[-1]),
+        "drift_deg_per_s": drift,
+    }
+    z_after = X[after_fail, 2]
+    altitude_loss = float(max(0.0, np.max(p_r[2] - z_after))) if len(z_after) else 0.0
+    within = bool(np.all(U >= lower - 1e-9) and np.all(U <= upper + 1e-9))
+    final_err = float(err[-1])
+    final_att = float(att_err[-1])
+    return_done = not schedule or phase_times["return_end"] is not None
+    tol = recovery.attitude_tolerance_deg
+    if stopped < steps:
+        status = "diverged"
+        note = (
+            f"stopped at t = {stopped * dt:.2f} s: position error above {recovery.divergence_m} m"
+        )
+    elif (
+        return_done
+        and final_err < recovery.position_tolerance_m
+        and final_att < tol
+        and abs(yaw["final"]) < tol
+    ):
+        status, note = "recovered", ""
+    else:
+        status = "not_recovered"
+        why = []
+        if not return_done:
+            why.append("the return (phase IV) did not complete within the run")
+        if final_err >= recovery.position_tolerance_m:
+            why.append(f"final position error {final_err:.3g} m")
+        if final_att >= tol or abs(yaw["final"]) >= tol:
+            why.append(f"final attitude error {final_att:.3g} deg, yaw {yaw['final']:.3g} deg")
+        note = "; ".join(why)
+    return SimulationResult(
+        status=status,
+        vehicle=vehicle.name,
+        controller=controller,
+        failures=tuple(schedule),
+        detections=tuple(detections),
+        duration_s=float(duration),
+        rate_hz=float(rate_hz),
+        seed=int(seed),
+        nonideal=nonideal,
+        reference_position=tuple(float(v) for v in p_r),
+        phase_times=phase_times,
+        return_completed=return_done,
+        final_position_error_m=final_err,
+        max_position_error_m=float(np.max(err)),
+        max_tilt_deg=float(np.max(tilt)),
+        altitude_loss_m=altitude_loss,
+        final_attitude_error_deg=final_att,
+        max_attitude_error_deg=float(np.max(att_err[after_fail]))
+        if schedule
+        else float(np.max(att_err)),
+        saturated_fraction=saturated_fraction,
+        saturated_time_s={rid: float(BOUND[:, i].sum() * dt) for i, rid in enumerate(ids)},
+        longest_saturation_s={rid: _longest_run(BOUND[:, i]) * dt for i, rid in enumerate(ids)},
+        commands_within_bounds=within,
+        max_command_excess_n=float(excess),
+        yaw=yaw,
+        hover=points[-1] if points else nominal,
+        wall_time_s=time.perf_counter() - t_start,
+        loop_wall_time_s=loop_time,
+        gains={name: m.tolist() for name, m in ctrl.gains.matrices(vehicle).items()},
+        series=series,
+        note=note,
+    )
+
+
+__all__ = [
+    "PHASES",
+    "RecoveryOptions",
+    "SimulationResult",
+    "TimeSeries",
+    "minimum_jerk",
+    "simulate",
+]
