@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import Rotor, Vehicle, load_vehicle, tilted_axis
+from hoverkit.feasibility.certificates import check_witness
 from hoverkit.feasibility.direction_search import (
     DirectionalMarginLP,
     fibonacci_sphere,
@@ -79,37 +80,55 @@ def random_vehicle(rng: np.random.Generator, index: int) -> Vehicle:
     )
 
 
-def cross_check(count: int, seed: int) -> list[str]:
-    """Margins of the vertex method against the direction search; returns the disagreements."""
+def cross_check(count: int, seed: int) -> tuple[list[str], int, int]:
+    """The vertex method against the direction search on ``count`` random vehicles.
+
+    Both give a margin achieved by a hover input; the vertex method claims the global maximum,
+    which the search can only refute by finding a larger one.  A disagreement is: different
+    verdicts, the search above the exact margin (a vertex the exact method missed), or the exact
+    witness failing its check at its margin.  Returns the disagreements and how many margins
+    agree to 1e-5 N (the search, a local method, may stop short of the global maximum), out of
+    how many problems."""
     rng = np.random.default_rng(seed)
-    disagreements = []
+    disagreements, close, problems = [], 0, 0
     verdicts = {True: 0, False: 0}
     for k in range(count):
         v = random_vehicle(rng, k)
         for constant in ((), (v.ids[0],)) if v.n >= 5 and k % 5 == 0 else ((),):
+            problems += 1
             p = build_hover_problem(v, constant)
-            exact = max_margin_hover(p).margin
+            sol = max_margin_hover(p)
+            exact = sol.margin
             search = search_directions(p, samples=300, seed=k).margin
             scale = max(1.0, abs(exact)) if np.isfinite(exact) else 1.0
-            same = (exact == search == -math.inf) or abs(exact - search) <= 1e-5 * scale
+            if exact == search == -math.inf or abs(exact - search) <= 1e-5 * scale:
+                close += 1
             if np.isfinite(exact):
                 verdicts[exact >= 0] += 1
-            if not same or search > exact + 1e-6 * scale or (exact >= 0) != (search >= 0):
+                lo, hi = p.bounds_at(exact)
+                witness = check_witness(sol.u, p.force, p.moment, lo, hi, p.weight)
+                if not witness.passed:
+                    disagreements.append(f"vehicle {k} C={constant}: exact witness fails")
+            wrong_verdict = (exact >= 0) != (search >= 0)
+            if wrong_verdict or search > exact + 1e-6 * scale:
                 disagreements.append(f"vehicle {k} C={constant}: exact {exact}, search {search}")
     assert verdicts[True] > 0 and verdicts[False] > 0  # the sample has both verdicts
-    return disagreements
+    return disagreements, close, problems
 
 
 def test_cross_check_on_random_vehicles_quick():
-    assert cross_check(12, seed=1) == []
+    disagreements, close, problems = cross_check(12, seed=1)
+    assert disagreements == [] and close >= problems - 1
 
 
 @pytest.mark.slow
 def test_cross_check_on_500_random_vehicles():
-    """Every verdict and margin of the exact method agrees with the direction search on 500
-    seeded random vehicles: the same verdict, margins within 1e-5 N (relative above 1 N; the
-    search's local refinement converges to about 1e-6), and the search never above the exact
-    value by more than 1e-6 N (that would mean a missed vertex).  Every fifth vehicle is also
+    """No disagreement between the exact method and the direction search on 500 seeded random
+    vehicles (see :func:`cross_check`): the same verdicts, the search never above the exact
+    margin by more than 1e-6 N, every exact witness checked, and the margins equal to 1e-5 N
+    (relative above 1 N) in at least 99 % of the problems.  Every fifth vehicle is also
     checked with rotor 1 held constant.
     About 3 minutes on two cores."""
-    assert cross_check(500, seed=2026) == []
+    disagreements, close, problems = cross_check(500, seed=2026)
+    assert disagreements == [] and problems > 500
+    assert close >= 0.99 * problems  # a handful where the local search stops short
