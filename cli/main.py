@@ -21,6 +21,7 @@ from . import (
     hover_commands,
     plot_commands,
     relaxed_commands,
+    sim_commands,
     vehicle_commands,
 )
 
@@ -33,6 +34,7 @@ COMMAND_MODULES = [
     relaxed_commands,
     force_commands,
     plot_commands,
+    sim_commands,
     bench_commands,
 ]
 

@@ -238,9 +238,20 @@ def attitude_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 
 class WrenchMapper:
-    """Eq. (9)-(11) on the controlled rotors of a hover point, clipped to the thrust bounds.
+    """Eq. (9)-(11) on the controlled rotors of a hover point, kept within the thrust bounds.
 
-    ``F2^+`` is damped by ``damping_m`` [m] (see :class:`ControllerGains`).
+    ``F2^+`` is damped by ``damping_m`` [m] (see :class:`ControllerGains`).  Written in the
+    singular directions of ``F2`` (``F2 = sum_i s_i a_i v_i^T``), eq. (11) is
+
+        u = b2 c0 + sum_i t_i w_i,    t_i = a_i . tau_r,
+        w_i = v_i s_i / (s_i^2 + delta^2) - b2 (F1 v_i . d*) s_i / ((s_i^2 + delta^2) |F1 b2|),
+
+    with ``c0 = (f_r - R F1 u*)^T R d* / |F1 b2|`` (eq. 10 without the moment).  The paper says
+    nothing about bounds.  When this ``u`` leaves them, the mapper keeps the force term ``b2 c0``
+    (clipped) and adds the moment directions one by one from the strongest, each scaled down just
+    enough to stay within bounds: the moment keeps its direction where the rotors have authority,
+    and a weak direction gets what is left -- instead of clipping each rotor, which turns the
+    moment in directions nobody asked for.
     """
 
     def __init__(self, vehicle: Vehicle, point: HoverPoint, *, damping_m: float) -> None:
@@ -250,6 +261,8 @@ class WrenchMapper:
         self.controlled = ctrl
         self.lower = np.asarray(vehicle.lower, dtype=float)
         self.upper = np.asarray(vehicle.upper, dtype=float)
+        self._lo_c = self.lower[ctrl]
+        self._hi_c = self.upper[ctrl]
         F1 = np.asarray(vehicle.force_matrix, dtype=float)
         F2 = np.asarray(vehicle.moment_matrix, dtype=float)
         base = np.zeros(vehicle.n)  # failed 0, constant u*
@@ -259,8 +272,6 @@ class WrenchMapper:
         self.f_const = F1 @ base
         self.t_const = F2 @ base
         F1c, F2c = F1[:, ctrl], F2[:, ctrl]
-        lam = damping_m * damping_m
-        self.pinv = F2c.T @ np.linalg.inv(F2c @ F2c.T + lam * np.eye(3))  # damped F2^+
         u_c = np.array([point.u.get(rid, 0.0) for rid, c in zip(ids, ctrl, strict=True) if c])
         kernel = null_space(F2c)
         k = kernel @ (kernel.T @ u_c) if kernel.size else np.zeros_like(u_c)
@@ -270,29 +281,64 @@ class WrenchMapper:
         f = F1c @ self.b2
         self.force_per_c = float(np.linalg.norm(f))  # |F1 b2|
         self.d = f / self.force_per_c
-        self.M = F1c @ self.pinv  # F1 F2^+
+        a, sv, vt = np.linalg.svd(F2c, full_matrices=False)  # strongest direction first
+        gain = sv / (sv * sv + damping_m * damping_m)
+        self.singular_values = sv
+        self.moment_axes = a.T.copy()  # rows a_i^T
+        W = vt.T * gain  # columns v_i s_i / (s_i^2 + delta^2): damped F2^+ = W a^T
+        self.pinv = W @ a.T
+        self.W = W - np.outer(self.b2, (F1c @ W).T @ self.d / self.force_per_c)
         self._raw = np.zeros(vehicle.n)
+        self.excess = 0.0
 
     def command(self, R: np.ndarray, f_r: np.ndarray, tau_r: np.ndarray, out: np.ndarray) -> None:
         """Write ``u`` [N] (column order) into ``out``; ``self.excess``/``self.at_bound`` after."""
-        tau = tau_r - self.t_const
-        u_tau = self.pinv @ tau
+        t = self.moment_axes @ (tau_r - self.t_const)
         Rd = R @ self.d
-        c = float((f_r - R @ (self.M @ tau + self.f_const)) @ Rd) / self.force_per_c
+        c0 = float((f_r - R @ self.f_const) @ Rd) / self.force_per_c
+        u_c = self.b2 * c0 + self.W @ t
+        lo, hi = self._lo_c, self._hi_c
+        over = np.maximum(u_c - hi, lo - u_c)
+        self.excess = float(over.max())
+        if self.excess > 0.0:
+            u_c = self._within_bounds(c0, t)
         raw = self._raw
         raw[:] = self.base
-        raw[self.controlled] = u_tau + self.b2 * c
+        raw[self.controlled] = u_c
         np.clip(raw, self.lower, self.upper, out=out)
-        over = np.maximum(raw - self.upper, self.lower - raw)
-        self.excess = float(np.max(over[self.controlled]))
-        self.at_bound = self.controlled & (over > -AT_BOUND_N)
+        self.at_bound = self.controlled & (
+            (out <= self.lower + AT_BOUND_N) | (out >= self.upper - AT_BOUND_N)
+        )
+
+    def _within_bounds(self, c0: float, t: np.ndarray) -> np.ndarray:
+        """The force term clipped, then each moment direction (strongest first) scaled to fit."""
+        lo, hi = self._lo_c, self._hi_c
+        u = np.clip(self.b2 * c0, lo, hi)
+        for i in range(len(t)):
+            step = self.W[:, i] * t[i]
+            up, down = step > 1e-15, step < -1e-15
+            s = 1.0
+            if up.any():
+                s = min(s, float(np.min((hi[up] - u[up]) / step[up])))
+            if down.any():
+                s = min(s, float(np.min((lo[down] - u[down]) / step[down])))
+            if s > 0.0:
+                u = u + s * step
+        return u
 
 
 class AllocatorMapper:
-    """:class:`~hoverkit.alloc.RealtimeAllocator` in place of eq. (9)-(11)."""
+    """:class:`~hoverkit.alloc.RealtimeAllocator` in place of eq. (9)-(11).
 
-    def __init__(self, vehicle: Vehicle, weights: Sequence[float]) -> None:
+    Before allocation the moment demand is limited, in each singular direction ``a_i`` of the
+    controlled rotors' ``F2``, to the authority about the hover input: ``s_i`` times the longest
+    symmetric step along ``v_i`` within bounds.  A demand the rotors cannot give in a weak
+    direction would otherwise make the wls optimum trade the strong directions for it.
+    """
+
+    def __init__(self, vehicle: Vehicle, weights: Sequence[float], *, damping_m: float) -> None:
         self.allocator = RealtimeAllocator(vehicle, weights=weights)
+        self.damping_m = damping_m
         self.ids = vehicle.ids
         self.n = vehicle.n
         self._F1 = np.asarray(vehicle.force_matrix, dtype=float)
@@ -313,12 +359,29 @@ class AllocatorMapper:
         self.t_const = self._F2 @ base
         preferred = {rid: point.u.get(rid, 0.0) for rid in self.ids if rid not in held}
         self.allocator.set_failed(held, preferred=preferred)
+        ctrl = self.controlled
+        u_c = np.array([point.u.get(rid, 0.0) for rid in np.array(self.ids)[ctrl]])
+        lo = np.asarray(self.allocator.vehicle.lower)[ctrl]
+        hi = np.asarray(self.allocator.vehicle.upper)[ctrl]
+        margin = np.maximum(np.minimum(u_c - lo, hi - u_c), 0.0)
+        a, sv, vt = np.linalg.svd(self._F2[:, ctrl], full_matrices=False)
+        reach = np.array(
+            [np.min(margin / np.maximum(np.abs(v), 1e-12)) for v in vt]
+        )  # longest symmetric step along each v_i
+        self.moment_axes = a
+        # N m per singular direction, over the share the moment weighting lets through
+        passed = sv * sv / (sv * sv + self.damping_m**2)
+        self.authority = sv * reach / passed
 
     def command(self, R: np.ndarray, f_r: np.ndarray, tau_r: np.ndarray, out: np.ndarray) -> None:
         """Write ``u`` [N] into ``out`` (always within bounds); ``self.at_bound`` after."""
         w = self._wrench
         w[0:3] = R.T @ f_r - self.f_const
-        w[3:6] = tau_r - self.t_const
+        tau = tau_r - self.t_const
+        a = self.moment_axes
+        t = a.T @ tau
+        limited = np.clip(t, -self.authority, self.authority)
+        w[3:6] = tau + a @ (limited - t)
         self.allocator.allocate(w, out=self._u)
         np.add(self._u, self.base, out=out)
         self.at_bound = self.controlled & (np.abs(self.allocator.saturation) == 1.0)
@@ -378,6 +441,7 @@ class HoverController:
                 (1.0, 1.0, 1.0, *(3 * [1.0 / gains.moment_damping_m]))
                 if allocator_weights is None
                 else allocator_weights,
+                damping_m=gains.moment_damping_m,
             )
             if mapper == "allocator"
             else None

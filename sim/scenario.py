@@ -59,7 +59,7 @@ class RecoveryOptions:
         The run stops when the position error exceeds this [m].
     """
 
-    detection_delay_s: float = 0.05
+    detection_delay_s: float = 0.01
     settle_min_s: float = 0.5
     settle_max_s: float = 3.0
     settle_attitude_deg: float = 3.0

@@ -1,0 +1,216 @@
+"""``hoverkit simulate VEHICLE --fail ID@T``: closed-loop failure recovery (Michieletto et al.
+Sec. VI), with a verdict, the numbers behind it and, on request, a Fig. 5-like plot."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from hoverkit.alloc import OptionError, RotorIdError
+from hoverkit.sim import NonIdealities, RecoveryOptions, SimulationResult, simulate
+from hoverkit.sim.controller import MAPPERS
+
+from .options import add_vehicle_arguments, vehicle_from_args
+from .render import fmt, print_json, table
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``hoverkit simulate``."""
+    p = sub.add_parser(
+        "simulate",
+        help="closed-loop failure recovery: hover, a rotor fails, the controller recovers",
+        description="Fly the rotor-failure scenario of Michieletto et al. Sec. VI: hover (phase "
+        "I); a rotor stops; the controller switches to the failure set and its static hover "
+        "(II, K_p = 0), holds the position (III) and returns (IV).  Non-idealities of Sec. VI "
+        "are on unless --ideal.",
+    )
+    add_vehicle_arguments(p, failed=False)
+    p.add_argument(
+        "--fail",
+        action="append",
+        default=[],
+        metavar="ID@T",
+        help="rotor ID stops at T seconds, e.g. 3@5 (repeat for more failures)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=20.0, metavar="S", help="simulated seconds (20)"
+    )
+    p.add_argument(
+        "--controller",
+        choices=MAPPERS,
+        default="mapper",
+        help="rotor commands from the wrench mapper of eq. 9-11 (mapper) or the real-time "
+        "allocator (allocator)",
+    )
+    p.add_argument(
+        "--ideal", action="store_true", help="no delay, noise, motor lag or ESC quantisation"
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="noise seed (0)")
+    p.add_argument(
+        "--detection-delay",
+        type=float,
+        default=RecoveryOptions().detection_delay_s,
+        metavar="S",
+        help="seconds from the failure to the controller's switch (default %(default)s)",
+    )
+    p.add_argument(
+        "--rate", type=float, default=500.0, metavar="HZ", help="controller rate in Hz (500)"
+    )
+    p.add_argument("--plot", metavar="FILE.png", help="write a Fig. 5-like plot of the run")
+    p.set_defaults(run=run_simulate)
+
+
+def parse_failures(items: list[str]) -> list[tuple[int, float]]:
+    """``["3@5", "6@8.5"]`` -> ``[(3, 5.0), (6, 8.5)]``; bad items name ``--fail`` and the fix."""
+    out = []
+    for item in items:
+        rid_text, at, t_text = item.partition("@")
+        if not at:
+            raise OptionError(f"--fail {item!r} is not ID@T; give the rotor id and time, e.g. 3@5")
+        try:
+            rid = int(rid_text)
+        except ValueError:
+            raise RotorIdError(
+                f"--fail {item!r}: {rid_text!r} is not a rotor id; give e.g. 3@5"
+            ) from None
+        try:
+            t = float(t_text)
+        except ValueError:
+            raise OptionError(
+                f"--fail {item!r}: {t_text!r} is not a time in seconds; give e.g. 3@5"
+            ) from None
+        if not math.isfinite(t) or t < 0:
+            raise OptionError(f"--fail {item!r}: the time must be a finite number of s >= 0")
+        out.append((rid, t))
+    return out
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    vehicle = vehicle_from_args(args, apply_failed=False)
+    failures = parse_failures(args.fail)
+    for name, value in (("--duration", args.duration), ("--detection-delay", args.detection_delay)):
+        if not math.isfinite(value):
+            raise OptionError(f"{name} {value!r} must be a finite number of seconds")
+    if args.seed < 0:
+        raise OptionError(f"--seed {args.seed} must be >= 0")
+    try:
+        recovery = RecoveryOptions(detection_delay_s=args.detection_delay)
+    except OptionError as exc:
+        raise OptionError(f"--detection-delay: {exc}") from None
+    result = simulate(
+        vehicle,
+        failures,
+        duration=args.duration,
+        controller=args.controller,
+        nonideal=NonIdealities.ideal() if args.ideal else NonIdealities(),
+        rate_hz=args.rate,
+        seed=args.seed,
+        recovery=recovery,
+    )
+    plot_info = None
+    if args.plot:
+        from .sim_plot import recovery_figure
+
+        plot_info = recovery_figure(result, args.plot)
+    if args.json:
+        record = result.to_dict()
+        record["plot"] = plot_info
+        print_json(record)
+    else:
+        print(report(result))
+        if plot_info:
+            print(f"\nplot written to {plot_info['path']}")
+    return 0
+
+
+VERDICT = {
+    "recovered": "RECOVERED",
+    "not_recovered": "NOT RECOVERED",
+    "diverged": "LOST (diverged)",
+}
+
+
+def _static_line(result: SimulationResult) -> str:
+    h = result.hover
+    if h is None or not h.failed:
+        return "static hover: no failure scheduled (nominal hover)"
+    s = h.static_hover
+    failed = ",".join(map(str, h.failed))
+    if s.get("feasible"):
+        const = ", ".join(f"rotor {k} held at {fmt(v, 3)} N" for k, v in h.constant_set.items())
+        return (
+            f"static hover predicted (rotor {failed} failed): hoverable, d* tilted "
+            f"{fmt(s.get('tilt_deg'), 3)} deg, margin {fmt(s.get('margin_n'), 3)} N"
+            + (f", {const}" if const else "")
+        )
+    widened = s.get("within_thrust_bounds") or {}
+    line = (
+        f"static hover predicted (rotor {failed} failed): NOT hoverable ({s.get('reason')}; "
+        f"margin {fmt(s.get('margin_n'), 3)} N)"
+    )
+    if h.source == "thrust_bounds":
+        line += (
+            "; flown on the hover with H widened to the thrust bounds (margin "
+            f"{fmt(widened.get('margin_n'), 3)} N: some rotor sits on a bound)"
+        )
+    elif h.source == "least_squares":
+        line += "; flown on the least-squares hover (it leaves a wrench error)"
+    return line
+
+
+def _phase_line(result: SimulationResult) -> str:
+    pt = result.phase_times
+    parts = []
+    names = [("II", "K_p = 0"), ("III", "hold"), ("IV", "return")]
+    for key, what in names:
+        if pt.get(key) is not None:
+            parts.append(f"{key} ({what}) from {pt[key]:.2f} s")
+    if pt.get("return_end") is not None:
+        parts.append(f"back at p_r at {pt['return_end']:.2f} s")
+    return "phases: I from 0 s" + ("; " + "; ".join(parts) if parts else "")
+
+
+def report(result: SimulationResult) -> str:
+    """The readable report of one run."""
+    fails = ", ".join(f"rotor {rid} at {t:g} s" for rid, t in result.failures) or "nothing"
+    effects = "ideal" if result.nonideal.is_ideal else f"non-idealities on, seed {result.seed}"
+    lines = [
+        f"{result.vehicle}: {fails} fails; controller {result.controller}; {effects}",
+        f"verdict: {VERDICT[result.status]}" + (f" -- {result.note}" if result.note else ""),
+        _static_line(result),
+        _phase_line(result),
+        "",
+    ]
+    y = result.yaw
+    rows = [
+        ("final position error", result.final_position_error_m, "m"),
+        ("max position error", result.max_position_error_m, "m"),
+        ("altitude loss", result.altitude_loss_m, "m"),
+        ("max tilt of body z", result.max_tilt_deg, "deg"),
+        ("final attitude error", result.final_attitude_error_deg, "deg"),
+        ("max attitude error after failure", result.max_attitude_error_deg, "deg"),
+        ("yaw error: max after failure", y["max_abs_after_failure"], "deg"),
+        ("yaw error: rms after settling (III on)", y["rms_after_settle"], "deg"),
+        ("yaw error: final", y["final"], "deg"),
+        ("yaw drift over the last quarter", y["drift_deg_per_s"], "deg/s"),
+        ("time with a rotor on a bound (from detection)", result.saturated_fraction, "fraction"),
+        ("commands within bounds", result.commands_within_bounds, ""),
+        ("mapper demand beyond bounds (clipped)", result.max_command_excess_n, "N"),
+    ]
+    lines.append(table(["quantity", "value", "unit"], rows))
+    sat = {k: v for k, v in result.saturated_time_s.items() if v > 0}
+    if sat:
+        lines.append("")
+        lines.append(
+            "rotors on a thrust bound: "
+            + ", ".join(
+                f"{k}: {fmt(v, 3)} s (longest {fmt(result.longest_saturation_s[k], 3)} s)"
+                for k, v in sat.items()
+            )
+        )
+    lines.append("")
+    lines.append(
+        f"{result.duration_s:g} s simulated at {result.rate_hz:g} Hz in "
+        f"{result.wall_time_s:.2f} s wall (control loop {result.loop_wall_time_s:.2f} s)"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,157 @@
+"""The recovery plot of ``hoverkit simulate --plot``, laid out like Michieletto et al. Fig. 5:
+position, attitude, attitude and yaw error, rotor speeds over time, with the phases marked."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from hoverkit.sim import SimulationResult
+
+from .render import write_atomically
+
+PHASE_COLOURS = {1: "#ffffff", 2: "#fde0dd", 3: "#fff7bc", 4: "#e5f5e0"}
+PHASE_LABELS = {1: "I hover", 2: "II K_p = 0", 3: "III hold", 4: "IV return"}
+AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+
+
+def _phase_spans(result: SimulationResult) -> list[tuple[int, float, float]]:
+    s = result.series
+    if len(s.t) == 0:
+        return []
+    change = np.flatnonzero(np.diff(s.phase)) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [len(s.t) - 1]])
+    return [
+        (int(s.phase[a]), float(s.t[a]), float(s.t[b])) for a, b in zip(starts, ends, strict=True)
+    ]
+
+
+def recovery_figure(result: SimulationResult, path: str) -> dict:
+    """Draw the run into ``path`` (PNG, written atomically); return what was drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.series
+    t = s.t
+    fig, axes = plt.subplots(
+        5,
+        1,
+        figsize=(10, 12),
+        dpi=110,
+        sharex=True,
+        gridspec_kw={"height_ratios": [3, 3, 2.2, 3, 1.4]},
+    )
+    spans = _phase_spans(result)
+    failed_ids = [rid for rid, _ in result.failures]
+    constant = set(result.hover.constant_set) if result.hover else set()
+
+    for ax in axes:
+        for phase, a, b in spans:
+            if phase != 1:
+                ax.axvspan(a, b, color=PHASE_COLOURS[phase], zorder=0, lw=0)
+        for _, tf in result.failures:
+            ax.axvline(tf, color="black", lw=1.0, ls="-", zorder=1)
+        ax.grid(True, lw=0.4, alpha=0.6)
+
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    pt = result.phase_times
+    handles = []
+    for phase, key in ((2, "II"), (3, "III"), (4, "IV")):
+        if pt.get(key) is not None:
+            handles.append(
+                Patch(
+                    facecolor=PHASE_COLOURS[phase],
+                    edgecolor="grey",
+                    lw=0.5,
+                    label=f"{PHASE_LABELS[phase]} from {pt[key]:.2f} s",
+                )
+            )
+    for rid, tf in result.failures:
+        handles.append(Line2D([], [], color="black", lw=1.0, label=f"rotor {rid} fails, {tf:g} s"))
+    if pt.get("return_end") is not None:
+        for ax in axes:
+            ax.axvline(pt["return_end"], color="tab:green", lw=1.0, ls=":", zorder=1)
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color="tab:green",
+                lw=1.0,
+                ls=":",
+                label=f"back at p_r, {pt['return_end']:.2f} s",
+            )
+        )
+    if handles:
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.945),
+            ncol=min(len(handles), 5),
+            fontsize=8.5,
+            frameon=False,
+        )
+
+    p_r = np.array(result.reference_position)
+    ax = axes[0]
+    for i, name in enumerate("xyz"):
+        ax.plot(t, s.position[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=1.3, label=name)
+        ax.plot(t, s.reference[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
+    ax.set_ylabel("position - p_r [m]")
+    ax.legend(loc="upper right", fontsize=8, ncol=3, title="dashed: reference", title_fontsize=8)
+
+    ax = axes[1]
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        ax.plot(t, s.attitude_deg[:, i], color=AXIS_COLOURS[i], lw=1.3, label=name)
+        ax.plot(t, s.desired_deg[:, i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
+    ax.set_ylabel("attitude [deg]")
+    ax.legend(loc="upper right", fontsize=8, ncol=3, title="dashed: desired R_d", title_fontsize=8)
+
+    ax = axes[2]
+    ax.plot(t, s.attitude_error_deg, color="tab:purple", lw=1.2, label="attitude error |R_d^T R|")
+    ax.plot(t, s.yaw_error_deg, color="tab:orange", lw=1.2, label="yaw error (about vertical)")
+    ax.axhline(0.0, color="grey", lw=0.6)
+    ax.set_ylabel("error [deg]")
+    ax.legend(loc="upper right", fontsize=8)
+    lim = max(5.0, float(np.nanmax(np.abs(s.yaw_error_deg))) if len(t) else 5.0)
+    lim = max(lim, float(np.nanmax(s.attitude_error_deg)) if len(t) else 5.0)
+    ax.set_ylim(-1.08 * lim, 1.08 * lim)
+
+    ax = axes[3]
+    cmap = plt.get_cmap("tab10")
+    for i, rid in enumerate(s.ids):
+        tag = " (failed)" if rid in failed_ids else " (held)" if rid in constant else ""
+        ax.plot(t, s.speed_hz[:, i], color=cmap(i % 10), lw=1.1, label=f"rotor {rid}{tag}")
+    ax.set_ylabel("rotor speed [Hz]")
+    ax.legend(loc="upper right", fontsize=8, ncol=min(3, len(s.ids)))
+
+    ax = axes[4]
+    for i in range(len(s.ids)):
+        sat = s.at_bound[:, i]
+        if sat.any():
+            ax.fill_between(t, i - 0.4, i + 0.4, where=sat, color=cmap(i % 10), step="mid", lw=0)
+    ax.set_yticks(range(len(s.ids)), [str(rid) for rid in s.ids])
+    ax.set_ylim(-0.7, len(s.ids) - 0.3)
+    ax.set_ylabel("rotor on a bound")
+    ax.set_xlabel("time [s]")
+
+    fails = ", ".join(f"rotor {rid} fails at {tf:g} s" for rid, tf in result.failures) or "hover"
+    verdict = {"recovered": "recovered", "not_recovered": "NOT recovered", "diverged": "LOST"}
+    effects = "ideal" if result.nonideal.is_ideal else "non-ideal (Sec. VI)"
+    fig.suptitle(
+        f"{result.vehicle}: {fails}; {result.controller}, {effects}\n"
+        f"{verdict[result.status]}: final position error {result.final_position_error_m:.3f} m, "
+        f"max {result.max_position_error_m:.2f} m, yaw error {result.yaw['final']:.2f} deg",
+        fontsize=11,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    write_atomically(path, buf.getvalue())
+    return {"path": str(path), "panels": ["position", "attitude", "errors", "speeds", "bounds"]}
