@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 from hoverkit.alloc import OptionError, RotorIdError
 from hoverkit.sim import NonIdealities, RecoveryOptions, SimulationResult, simulate
@@ -93,6 +94,13 @@ def run_simulate(args: argparse.Namespace) -> int:
             raise OptionError(f"{name} {value!r} must be a finite number of seconds")
     if args.seed < 0:
         raise OptionError(f"--seed {args.seed} must be >= 0")
+    if args.plot:
+        folder = Path(args.plot).parent
+        if not (folder if str(folder) else Path(".")).is_dir():
+            raise OptionError(
+                f"cannot write {args.plot}: folder {folder} does not exist; give a path in an "
+                "existing, writable folder"
+            )
     try:
         recovery = RecoveryOptions(detection_delay_s=args.detection_delay)
     except OptionError as exc:

@@ -14,6 +14,7 @@ from .render import write_atomically
 PHASE_COLOURS = {1: "#ffffff", 2: "#fde0dd", 3: "#fff7bc", 4: "#e5f5e0"}
 PHASE_LABELS = {1: "I hover", 2: "II K_p = 0", 3: "III hold", 4: "IV return"}
 AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+MAX_POINTS = 4000  # samples drawn per line (a 20 s run at 500 Hz is thinned to every 3rd)
 
 
 def _phase_spans(result: SimulationResult) -> list[tuple[int, float, float]]:
@@ -28,6 +29,35 @@ def _phase_spans(result: SimulationResult) -> list[tuple[int, float, float]]:
     ]
 
 
+def _decimated(series, points: int = MAX_POINTS):
+    """The series thinned to at most about ``points`` samples (a bound held in a window shows)."""
+    n = len(series.t)
+    stride = max(1, n // points)
+    if stride == 1:
+        return series
+    idx = np.arange(0, n, stride)
+    fields = {
+        name: getattr(series, name)[idx]
+        for name in (
+            "t",
+            "position",
+            "reference",
+            "velocity",
+            "attitude_deg",
+            "desired_deg",
+            "rate",
+            "command",
+            "speed_hz",
+            "phase",
+            "attitude_error_deg",
+            "yaw_error_deg",
+            "tilt_deg",
+        )
+    }
+    fields["at_bound"] = np.logical_or.reduceat(series.at_bound, idx, axis=0)
+    return type(series)(ids=series.ids, **fields)
+
+
 def recovery_figure(result: SimulationResult, path: str) -> dict:
     """Draw the run into ``path`` (PNG, written atomically); return what was drawn."""
     import matplotlib
@@ -35,7 +65,7 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    s = result.series
+    s = _decimated(result.series)
     t = s.t
     fig, axes = plt.subplots(
         5,
@@ -91,7 +121,7 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
         fig.legend(
             handles=handles,
             loc="upper center",
-            bbox_to_anchor=(0.5, 0.945),
+            bbox_to_anchor=(0.5, 0.953),
             ncol=min(len(handles), 5),
             fontsize=8.5,
             frameon=False,
@@ -149,7 +179,7 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
         f"max {result.max_position_error_m:.2f} m, yaw error {result.yaw['final']:.2f} deg",
         fontsize=11,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.tight_layout(rect=(0, 0, 1, 0.945))
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

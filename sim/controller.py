@@ -36,6 +36,7 @@ from hoverkit.feasibility.static_hover import null_space, static_hover
 MAPPERS = ("mapper", "allocator")
 HOVER_SOURCES = ("static_hover", "thrust_bounds", "least_squares")
 AT_BOUND_N = 1e-6  # a command within this of a thrust bound counts as saturated
+WEAK_DIRECTION = 0.1  # a moment direction below this share of the strongest is "weak"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -327,13 +328,26 @@ class WrenchMapper:
         return u
 
 
+def _reach(u: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The largest ``s >= 0`` with ``lo <= u + s v <= hi``."""
+    s = np.inf
+    up, down = v > 1e-12, v < -1e-12
+    if up.any():
+        s = min(s, float(np.min((hi[up] - u[up]) / v[up])))
+    if down.any():
+        s = min(s, float(np.min((lo[down] - u[down]) / v[down])))
+    return max(s, 0.0)
+
+
 class AllocatorMapper:
     """:class:`~hoverkit.alloc.RealtimeAllocator` in place of eq. (9)-(11).
 
-    Before allocation the moment demand is limited, in each singular direction ``a_i`` of the
-    controlled rotors' ``F2``, to the authority about the hover input: ``s_i`` times the longest
-    symmetric step along ``v_i`` within bounds.  A demand the rotors cannot give in a weak
-    direction would otherwise make the wls optimum trade the strong directions for it.
+    Before allocation the moment demand is limited in the weak singular directions ``a_i`` of
+    the controlled rotors' ``F2`` (``s_i`` below :data:`WEAK_DIRECTION` of the largest), each
+    sign to the authority about the hover input: ``s_i`` times the longest step along ``+-v_i``
+    within bounds (zero when the hover has a rotor on the bound that the step would cross).  A
+    demand the rotors cannot give in a weak direction would otherwise make the wls optimum trade
+    the strong directions for it.
     """
 
     def __init__(self, vehicle: Vehicle, weights: Sequence[float], *, damping_m: float) -> None:
@@ -363,15 +377,17 @@ class AllocatorMapper:
         u_c = np.array([point.u.get(rid, 0.0) for rid in np.array(self.ids)[ctrl]])
         lo = np.asarray(self.allocator.vehicle.lower)[ctrl]
         hi = np.asarray(self.allocator.vehicle.upper)[ctrl]
-        margin = np.maximum(np.minimum(u_c - lo, hi - u_c), 0.0)
         a, sv, vt = np.linalg.svd(self._F2[:, ctrl], full_matrices=False)
-        reach = np.array(
-            [np.min(margin / np.maximum(np.abs(v), 1e-12)) for v in vt]
-        )  # longest symmetric step along each v_i
-        self.moment_axes = a
-        # N m per singular direction, over the share the moment weighting lets through
+        # over the share of a demand that the moment weighting lets through
         passed = sv * sv / (sv * sv + self.damping_m**2)
-        self.authority = sv * reach / passed
+        weak = sv < WEAK_DIRECTION * sv[0]
+        upper = np.full(len(sv), np.inf)
+        lower = np.full(len(sv), -np.inf)
+        for i in np.flatnonzero(weak):
+            upper[i] = sv[i] * _reach(u_c, vt[i], lo, hi) / passed[i]
+            lower[i] = -sv[i] * _reach(u_c, -vt[i], lo, hi) / passed[i]
+        self.moment_axes = a
+        self.authority = (lower, upper)  # N m per singular direction
 
     def command(self, R: np.ndarray, f_r: np.ndarray, tau_r: np.ndarray, out: np.ndarray) -> None:
         """Write ``u`` [N] into ``out`` (always within bounds); ``self.at_bound`` after."""
@@ -380,7 +396,7 @@ class AllocatorMapper:
         tau = tau_r - self.t_const
         a = self.moment_axes
         t = a.T @ tau
-        limited = np.clip(t, -self.authority, self.authority)
+        limited = np.clip(t, *self.authority)
         w[3:6] = tau + a @ (limited - t)
         self.allocator.allocate(w, out=self._u)
         np.add(self._u, self.base, out=out)

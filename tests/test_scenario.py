@@ -1,0 +1,185 @@
+"""The failure scenario of Michieletto et al. Sec. VI flown in closed loop, and its verdict."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hoverkit.alloc import OptionError, RotorIdError, load_vehicle
+from hoverkit.sim import NonIdealities, RecoveryOptions, simulate
+from hoverkit.sim.scenario import minimum_jerk
+
+TILTED = load_vehicle("tilted-hexarotor")
+COLLINEAR = load_vehicle("collinear-hexarotor")
+LOWER, UPPER = np.asarray(TILTED.lower), np.asarray(TILTED.upper)
+
+
+def assert_recovered(r):
+    """The acceptance criterion: back within 0.1 m, attitude and yaw held, commands in bounds."""
+    assert r.status == "recovered", r.note
+    assert r.recovered and r.return_completed
+    assert r.final_position_error_m < 0.1
+    assert r.final_attitude_error_deg < 5.0
+    assert abs(r.yaw["final"]) < 5.0
+    assert r.yaw["max_abs_after_settle"] < 5.0  # yaw held from phase III on
+    assert r.commands_within_bounds
+    assert np.all(r.series.command >= LOWER - 1e-9) and np.all(r.series.command <= UPPER + 1e-9)
+    failed = [TILTED.ids.index(rid) for rid, _ in r.failures]
+    after = r.series.t >= r.failures[0][1]
+    assert np.all(r.series.speed_hz[np.ix_(after, failed)] == 0.0)  # the failed rotor stays off
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"detection_delay_s": -0.01}, "detection_delay_s -0.01 must be a finite number >= 0"),
+        ({"speed_threshold_m_s": 0.0}, "speed_threshold_m_s 0.0 must be a finite number > 0"),
+        ({"position_tolerance_m": "0.1"}, "position_tolerance_m '0.1' must be a finite"),
+        ({"settle_min_s": 2.0, "settle_max_s": 1.0}, "settle_max_s 1.0 is below settle_min_s"),
+    ],
+)
+def test_recovery_options_reject_bad_values(options, match):
+    with pytest.raises(OptionError, match=match):
+        RecoveryOptions(**options)
+
+
+@pytest.mark.parametrize(
+    ("failures", "kwargs", "error", "match"),
+    [
+        ({9: 1.0}, {}, RotorIdError, r"rotor id 9 is not a rotor of tilted-hexarotor"),
+        ({3: 25.0}, {}, OptionError, r"failure time 25.0 s of rotor 3 must lie in \[0, 20.0\)"),
+        ([(3, 1.0), (3, 2.0)], {}, RotorIdError, "rotor 3 fails twice"),
+        ([(3,)], {}, OptionError, r"failure \(3,\) must be an \(id, time_s\) pair"),
+        ({3: 1.0}, {"controller": "pid"}, OptionError, "controller 'pid' is unknown"),
+        ({3: 1.0}, {"duration": -1.0}, OptionError, "duration -1.0 s must be a finite number"),
+        ({3: 1.0}, {"rate_hz": 5.0}, OptionError, r"rate_hz 5.0 must be in \[20, 1e5\]"),
+        ({3: 1.0}, {"seed": -2}, OptionError, "seed -2 must be an integer >= 0"),
+        ({3: 1.0}, {"nonideal": "ideal"}, OptionError, "nonideal 'ideal' is not a NonIdealities"),
+        ({3: 1.0}, {"reference_position": (0, 0)}, OptionError, "reference_position"),
+    ],
+)
+def test_simulate_rejects_bad_input(failures, kwargs, error, match):
+    with pytest.raises(error, match=match):
+        simulate(TILTED, failures, **kwargs)
+
+
+def test_simulate_wants_the_healthy_vehicle():
+    with pytest.raises(OptionError, match="already has failed rotors"):
+        simulate(TILTED.without({3}), {})
+
+
+def test_minimum_jerk_is_rest_to_rest():
+    a, b = np.zeros(3), np.array([1.0, -2.0, 0.5])
+    for t, pos in ((0.0, a), (2.0, b), (5.0, b)):
+        p, v, acc = minimum_jerk(a, b, 2.0, t)
+        assert p == pytest.approx(pos) and v == pytest.approx(np.zeros(3), abs=1e-12)
+    p, v, _ = minimum_jerk(a, b, 2.0, 1.0)
+    assert p == pytest.approx(0.5 * b) and v == pytest.approx(1.875 * b / 2.0)
+
+
+def test_plain_hover_with_the_paper_non_idealities_holds_position():
+    r = simulate(TILTED, {}, duration=3.0)
+    assert r.recovered and r.phase_times["II"] is None
+    assert r.max_position_error_m < 0.02
+    assert r.max_attitude_error_deg < 2.0
+    assert r.saturated_fraction == 0.0
+
+
+def test_ideal_recovery_from_a_failure():
+    r = simulate(TILTED, {3: 1.0}, duration=9.0, nonideal=NonIdealities.ideal())
+    assert_recovered(r)
+    assert r.final_position_error_m < 0.02  # a slow, lightly damped weak-axis mode settles
+    assert r.final_attitude_error_deg < 0.1
+    pt = r.phase_times
+    assert pt["I"] == 0.0 < 1.0 < pt["II"] < pt["III"] < pt["IV"] < pt["return_end"] < 9.0
+    assert pt["II"] == pytest.approx(1.0 + 0.01)  # the detection delay
+    assert r.hover.constant_set == {6: 0.0}  # the opposite rotor switched off
+    assert r.max_tilt_deg > 19.6  # the new hover attitude tilts d* up (19.6 deg)
+
+
+@pytest.mark.parametrize("controller", ["mapper", "allocator"])
+def test_recovery_with_non_idealities_fast_case(controller):
+    r = simulate(TILTED, {2: 1.5}, duration=9.0, controller=controller)
+    assert_recovered(r)
+    assert r.altitude_loss_m < 0.1
+    assert r.saturated_fraction < 0.1
+
+
+def test_runs_are_reproducible_by_seed_and_results_frozen():
+    a = simulate(TILTED, {4: 0.5}, duration=1.5, seed=7)
+    b = simulate(TILTED, {4: 0.5}, duration=1.5, seed=7)
+    c = simulate(TILTED, {4: 0.5}, duration=1.5, seed=8)
+    assert np.array_equal(a.series.position, b.series.position)
+    assert not np.array_equal(a.series.position, c.series.position)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.status = "recovered"
+    with pytest.raises(ValueError, match="read-only"):
+        a.series.position[0, 0] = 1.0
+    d = a.to_dict()
+    for key in (
+        "recovered",
+        "final_position_error_m",
+        "max_position_error_m",
+        "max_tilt_deg",
+        "altitude_loss_m",
+        "saturated_fraction",
+        "yaw_error_deg",
+    ):
+        assert key in d
+    assert d["failures"] == [{"id": 4, "time_s": 0.5}]
+
+
+def test_tilted_and_collinear_differ_as_static_hover_predicts():
+    """Same code, same failure: the tilted hexarotor recovers, the collinear one cannot hold yaw.
+
+    Pinned measurements (allocator, rotor 3 fails at 2 s, 10 s, seed 0): the tilted hexarotor is
+    back within 0.02 m, yaw held within about 1 deg, a rotor on a bound about 1 % of the time.
+    The collinear hexarotor (no static hover: the opposite rotor must leave H) keeps position
+    (0.05 m) and altitude (0.01 m), but has a rotor on its lower bound at every step (rotor 6
+    about half of the time) and its yaw drifts at about -5.6 deg/s, -36 deg by the end.
+    """
+    t = simulate(TILTED, {3: 2.0}, duration=10.0, controller="allocator")
+    c = simulate(COLLINEAR, {3: 2.0}, duration=10.0, controller="allocator")
+    assert t.hover.static_hover["feasible"] and not c.hover.static_hover["feasible"]
+    assert c.hover.source == "thrust_bounds"
+    assert_recovered(t)
+    assert t.saturated_fraction < 0.05
+    assert abs(t.yaw["drift_deg_per_s"]) < 0.2
+    assert c.status == "not_recovered" and "yaw" in c.note
+    assert c.final_position_error_m < 0.1 and c.altitude_loss_m < 0.05  # position is held
+    assert c.saturated_fraction > 0.95
+    assert 2.0 < c.saturated_time_s[6] < 8.0  # of the 8 s after the failure
+    assert c.yaw["drift_deg_per_s"] < -3.0
+    assert c.yaw["final"] < -20.0
+    assert abs(c.yaw["final"]) > 20 * abs(t.yaw["final"]) + 10.0
+
+
+def test_the_mapper_loses_the_collinear_hexarotor():
+    """Eq. (11) needs its hover inside the bounds (third prerequisite); the collinear failure
+    puts the opposite rotor on its bound, and the mapper rolls the vehicle over."""
+    r = simulate(COLLINEAR, {3: 1.0}, duration=8.0, controller="mapper")
+    assert r.status == "diverged"
+    assert len(r.series.t) < 8.0 * 500  # stopped early
+    assert r.altitude_loss_m > 10.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["mapper", "allocator"])
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4, 5, 6])
+def test_tilted_hexarotor_recovers_from_any_single_failure(rotor, controller):
+    """Acceptance: any single rotor, both controllers, the paper's non-idealities, 20 s."""
+    r = simulate(TILTED, {rotor: 5.0}, duration=20.0, controller=controller)
+    assert_recovered(r)
+    opposite = {1: 4, 2: 5, 3: 6, 4: 1, 5: 2, 6: 3}[rotor]
+    assert r.hover.constant_set == {opposite: 0.0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("delay", "recovers"), [(0.0, True), (0.02, True), (0.05, False)])
+def test_detection_delay_budget(delay, recovers):
+    """The weak moment direction left by the failure (0.003 N m per N) cannot stop the spin a
+    late switch lets build up: 20 ms of detection delay is recovered from, 50 ms is not."""
+    r = simulate(TILTED, {3: 5.0}, duration=20.0, recovery=RecoveryOptions(detection_delay_s=delay))
+    assert r.recovered is recovers
