@@ -152,9 +152,11 @@ def _static_line(result: SimulationResult) -> str:
             + (f", {const}" if const else "")
         )
     widened = s.get("within_thrust_bounds") or {}
+    margin = s.get("margin_n")
+    margin_text = f"; margin {fmt(margin, 3)} N" if margin is not None else ""
     line = (
-        f"static hover predicted (rotor {failed} failed): NOT hoverable ({s.get('reason')}; "
-        f"margin {fmt(s.get('margin_n'), 3)} N)"
+        f"static hover predicted (rotor {failed} failed): NOT hoverable "
+        f"({s.get('reason')}{margin_text})"
     )
     if h.source == "thrust_bounds":
         line += (

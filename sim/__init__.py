@@ -9,12 +9,14 @@ hover after a failure and the allocators (``hoverkit.alloc``) for the rotor comm
 * :mod:`.sensing` — state feedback at a reduced rate, delayed and noisy (Table III);
 * :mod:`.controller` — position PD (eq. 6), desired orientation, attitude control (eq. 7-8),
   wrench mapper (eq. 9-11) or the real-time allocator;
-* :mod:`.scenario` — the failure scenario (phases I-IV) and its frozen result.
+* :mod:`.scenario` — the failure scenario (phases I-IV);
+* :mod:`.result` — the frozen result, its time series and metrics.
 """
 
 from .controller import ControllerGains, HoverController, HoverPoint, hover_point
 from .plant import NonIdealities, Plant
-from .scenario import RecoveryOptions, SimulationResult, simulate
+from .result import SimulationResult, TimeSeries
+from .scenario import RecoveryOptions, simulate
 
 __all__ = [
     "ControllerGains",
@@ -25,5 +27,6 @@ __all__ = [
     "Plant",
     "RecoveryOptions",
     "SimulationResult",
+    "TimeSeries",
     "simulate",
 ]
