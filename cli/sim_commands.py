@@ -182,10 +182,10 @@ def _phase_line(result: SimulationResult) -> str:
 
 def report(result: SimulationResult) -> str:
     """The readable report of one run."""
-    fails = ", ".join(f"rotor {rid} at {t:g} s" for rid, t in result.failures) or "nothing"
+    fails = ", ".join(f"rotor {rid} fails at {t:g} s" for rid, t in result.failures)
     effects = "ideal" if result.nonideal.is_ideal else f"non-idealities on, seed {result.seed}"
     lines = [
-        f"{result.vehicle}: {fails} fails; controller {result.controller}; {effects}",
+        f"{result.vehicle}: {fails or 'no failure'}; controller {result.controller}; {effects}",
         f"verdict: {VERDICT[result.status]}" + (f" -- {result.note}" if result.note else ""),
         _static_line(result),
         _phase_line(result),

@@ -82,6 +82,14 @@ class SimulationResult:
         quarter of the run).
     hover : HoverPoint or None
         The hover flown after the (last) failure, with what static hover predicted for it.
+    phase_times : dict
+        Start [s] of phases ``"I"`` .. ``"IV"`` and ``"return_end"`` (back at ``p_r``), for the
+        recovery from the latest failure (``None``: not reached).
+    commands_within_bounds, max_command_excess_n
+        Whether every command sent lay within the thrust bounds, and how far the mapper's raw
+        eq. (11) went beyond them before it was brought back [N] (0 for the allocator).
+    wall_time_s, loop_wall_time_s : float
+        Wall-clock time of the whole call and of the control loop alone [s].
     """
 
     status: str

@@ -266,8 +266,8 @@ def simulate(
             next_detect += 1
             detections.append(t)
             phase, t_phase = 2, t
-            if phase_times["II"] is None:
-                phase_times["II"] = t
+            # the phase times describe the recovery from the latest failure
+            phase_times.update(II=t, III=None, IV=None, return_end=None)
         R = plant.rotation
         feedback.update(k, x[0:3], x[3:6], R, x[10:13])
         pm, vm, Rm, wm = feedback.position, feedback.velocity, feedback.rotation, feedback.rate
@@ -280,16 +280,14 @@ def simulate(
                 phase, t_phase = 3, t
                 p_hold = pm.copy()
                 p_ref, v_ref, a_ref = p_hold, zero3, zero3
-                if phase_times["III"] is None:
-                    phase_times["III"] = t
+                phase_times["III"] = t
         elif phase == 3 and t - t_phase >= recovery.hold_min_s and float(vm @ vm) <= speed2:
             phase, t_phase = 4, t
             ret_start = p_hold
             dist = float(np.linalg.norm(p_r - p_hold))
             ret_T = max(recovery.return_min_s, 1.875 * dist / recovery.return_speed_m_s)
             t_ret = t
-            if phase_times["IV"] is None:
-                phase_times["IV"] = t
+            phase_times["IV"] = t
         if phase == 4:
             p_ref, v_ref, a_ref = minimum_jerk(ret_start, p_r, ret_T, t - t_ret)
             if phase_times["return_end"] is None and t - t_ret >= ret_T:

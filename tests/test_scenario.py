@@ -183,3 +183,13 @@ def test_detection_delay_budget(delay, recovers):
     late switch lets build up: 20 ms of detection delay is recovered from, 50 ms is not."""
     r = simulate(TILTED, {3: 5.0}, duration=20.0, recovery=RecoveryOptions(detection_delay_s=delay))
     assert r.recovered is recovers
+
+
+def test_a_second_failure_restarts_the_recovery():
+    octo = load_vehicle("octorotor-x")
+    r = simulate(octo, [(5, 3.0), (1, 1.0)], duration=7.0, nonideal=NonIdealities.ideal())
+    assert r.failures == ((1, 1.0), (5, 3.0))
+    assert r.detections == pytest.approx((1.01, 3.01))
+    assert r.phase_times["II"] == pytest.approx(3.01)  # the recovery from the latest failure
+    assert r.hover.failed == (1, 5)
+    assert r.recovered, r.note
