@@ -12,10 +12,20 @@
 4. Rotor commands, either
    * ``"mapper"``: eq. (9)-(11), ``u = F2^+ tau_r + b2 c`` with
      ``c = (f_r - R F1 F2^+ tau_r)^T R d* / |F1 b2|`` over the controlled rotors (the constant set
-     held at its ``u*``, the failed ones at 0), then clipped to the thrust bounds; or
+     held at its ``u*``, the failed ones at 0); ``F2^+`` damped in directions the rotors can
+     hardly push (:class:`ControllerGains`), and a command beyond the bounds brought back by
+     scaling the moment directions, strongest first (:class:`WrenchMapper`); or
    * ``"allocator"``: hoverkit's :class:`~hoverkit.alloc.RealtimeAllocator` on the body wrench
-     ``(R^T f_r, tau_r)`` with the moment weighted above the force (the wls QP, within bounds),
-     switched to the failure set by ``set_failed``.
+     ``(R^T f_r, tau_r)`` with the moment weighted ``1 / delta`` against the force (the wls QP,
+     within bounds), switched to the failure set by ``set_failed``; the moment demand in a weak
+     direction is first limited to what the rotors can give (:class:`AllocatorMapper`).
+
+Why the two additions: with one rotor of the bundled tilted hexarotor failed and its opposite
+off, the four controlled rotors give 0.003 N m per N of thrust in their weakest moment direction
+(smallest singular value of ``F2``, against 0.57 and 0.55), so the full inverse turns the
+feedback noise into saturating thrust swings (a rotor on a bound a third of the time, measured),
+and per-rotor clipping turns the moment away from what the attitude loop asked for (7 of 18
+seeded runs with a 10 ms detection delay diverged with clipping; none with the scaling).
 
 The hover of a failure set (``d*``, ``b2``, the constant set) comes from the static-hover analysis
 (:func:`hover_point`).
