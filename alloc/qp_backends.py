@@ -1,19 +1,22 @@
-"""The QPs and LPs of wrench allocation: one data type each, one thin layer over the backends.
+"""hoverkit's QPs and LPs: one data type each, one thin layer over the backends.
 
 :class:`QPProblem` holds ``min 1/2 x^T P x + q^T x  s.t.  E x = e,  lower <= x <= upper`` and
-:class:`LPProblem` holds ``min c^T x  s.t.  E x = e,  lower <= x <= upper``; the allocation module
-builds them, :func:`solve_qp` / :func:`solve_lp` solve them.  Every backend has the same signature
-``backend(problem, tolerance, max_iterations) -> Solution`` and a backend's own failure is re-raised
-as :class:`~hoverkit.alloc.errors.SolverError` with the original chained.
+:class:`LPProblem` holds ``min c^T x  s.t.  E x = e,  A_ub x <= b_ub,  lower <= x <= upper``; the
+allocation and feasibility modules build them, :func:`solve_qp` / :func:`solve_lp` solve them.
+Every backend has the same signature ``backend(problem, tolerance, max_iterations) -> Solution``
+and a backend's own failure is re-raised as :class:`~hoverkit.alloc.errors.SolverError` with the
+original chained.
 
 QP backends: ``"clarabel"`` (interior point, the reference; tolerances set from ``tolerance``),
 ``"osqp"`` (ADMM with solution polishing) and ``"active-set"`` (the exact dense primal active-set
-method of :mod:`hoverkit.alloc.qp_exact`; box constraints only).  LP backends: ``"highs"`` (dual
-simplex through SciPy) and ``"clarabel"``.
+method of :mod:`hoverkit.alloc.qp_exact`; box constraints only).  LP backends: ``"highs"`` (simplex
+through its own API, ``highspy``) and ``"clarabel"``.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,13 +59,16 @@ class QPProblem:
 
 @dataclass(frozen=True)
 class LPProblem:
-    """``min c^T x`` subject to ``E x = e`` and ``lower <= x <= upper`` (bounds may be infinite)."""
+    """``min c^T x`` subject to ``E x = e``, ``A_ub x <= b_ub`` and ``lower <= x <= upper``
+    (bounds may be infinite; ``E``/``A_ub`` may be ``None``)."""
 
     c: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
     E: np.ndarray | None = None
     e: np.ndarray | None = None
+    A_ub: np.ndarray | None = None
+    b_ub: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -128,19 +134,25 @@ def _dispatch(backends, names, kind, problem, solver, tolerance, max_iterations)
 
 
 # --- QP backends ------------------------------------------------------------------------------
-def _stacked_constraints(n, E, e, lower, upper):
-    """``E x = e`` and the finite bounds as rows of ``A x + s = b`` (Clarabel's form)."""
+def _stacked_constraints(n, E, e, lower, upper, A_ub=None, b_ub=None):
+    """``E x = e``, ``A_ub x <= b_ub`` and the finite bounds as rows of ``A x + s = b``
+    (Clarabel's form)."""
     rows, rhs = [], []
     m_eq = 0
     if E is not None and len(E):
         rows.append(np.asarray(E, dtype=float))
         rhs.append(np.asarray(e, dtype=float))
         m_eq = len(E)
+    m_ub = 0
+    if A_ub is not None and len(A_ub):
+        rows.append(np.asarray(A_ub, dtype=float))
+        rhs.append(np.asarray(b_ub, dtype=float))
+        m_ub = len(A_ub)
     eye = np.eye(n)
     up, lo = np.isfinite(upper), np.isfinite(lower)
     rows += [eye[up], -eye[lo]]
     rhs += [upper[up], -lower[lo]]
-    return np.vstack(rows), np.concatenate(rhs), m_eq, int(up.sum() + lo.sum())
+    return np.vstack(rows), np.concatenate(rhs), m_eq, m_ub + int(up.sum() + lo.sum())
 
 
 def _clarabel_settings(tolerance: float, max_iterations: int):
@@ -260,34 +272,79 @@ def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int) ->
 
 
 # --- LP backends ------------------------------------------------------------------------------
-def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int) -> Solution:
-    from scipy.optimize import linprog
+_BANNER_SHOWN = False
 
-    res = linprog(
-        problem.c,
-        A_eq=problem.E,
-        b_eq=problem.e,
-        bounds=np.column_stack([problem.lower, problem.upper]),
-        method="highs",
-        options={
-            "primal_feasibility_tolerance": max(tolerance, 1e-10),
-            "dual_feasibility_tolerance": max(tolerance, 1e-10),
-            "maxiter": max_iterations,
-        },
-    )
-    iterations = int(getattr(res, "nit", 0) or 0)
-    if res.status == 0:
-        return Solution("optimal", np.asarray(res.x, dtype=float), iterations, "highs", res.message)
-    if res.status == 2:
-        return Solution("infeasible", None, iterations, "highs", res.message)
-    if res.status == 1 and res.x is not None:
-        return Solution("iteration_limit", np.asarray(res.x), iterations, "highs", res.message)
-    return Solution("error", None, iterations, "highs", res.message)
+
+def quiet_highs():
+    """A silent ``highspy.Highs``.  HiGHS prints a banner on stdout when the first instance of
+    a process is made, which would break ``--json`` output: that first construction runs with
+    file descriptor 1 pointed at ``/dev/null``."""
+    global _BANNER_SHOWN
+    import highspy
+
+    if _BANNER_SHOWN:
+        h = highspy.Highs()
+    else:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        _BANNER_SHOWN = True
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int) -> Solution:
+    """HiGHS through its own API (``highspy``): scipy's ``linprog`` costs about a millisecond of
+    set-up per call, more than these small LPs take to solve."""
+    import highspy
+
+    n = problem.n
+    inf = highspy.kHighsInf
+    h = quiet_highs()
+    h.setOptionValue("primal_feasibility_tolerance", max(tolerance, 1e-10))
+    h.setOptionValue("dual_feasibility_tolerance", max(tolerance, 1e-10))
+    h.setOptionValue("simplex_iteration_limit", int(max_iterations))
+    lower = np.where(np.isfinite(problem.lower), problem.lower, -inf).astype(float)
+    upper = np.where(np.isfinite(problem.upper), problem.upper, inf).astype(float)
+    h.addVars(n, lower, upper)
+    h.changeColsCost(n, np.arange(n, dtype=np.int32), np.asarray(problem.c, dtype=float))
+    blocks = []
+    if problem.E is not None and len(problem.E):
+        e = np.asarray(problem.e, dtype=float)
+        blocks.append((np.asarray(problem.E, dtype=float), e, e))
+    if problem.A_ub is not None and len(problem.A_ub):
+        b = np.asarray(problem.b_ub, dtype=float)
+        blocks.append((np.asarray(problem.A_ub, dtype=float), np.full(len(b), -inf), b))
+    for rows, row_lo, row_hi in blocks:
+        for row, lo, hi in zip(rows, row_lo, row_hi, strict=True):
+            idx = np.nonzero(row)[0].astype(np.int32)
+            h.addRow(float(lo), float(hi), len(idx), idx, row[idx])
+    h.run()
+    status = h.getModelStatus()
+    iterations = int(h.getInfo().simplex_iteration_count)
+    name = h.modelStatusToString(status)
+    if status == highspy.HighsModelStatus.kOptimal:
+        return Solution("optimal", np.array(h.getSolution().col_value), iterations, "highs", name)
+    if status == highspy.HighsModelStatus.kInfeasible:
+        return Solution("infeasible", None, iterations, "highs", name)
+    if status == highspy.HighsModelStatus.kIterationLimit:
+        return Solution(
+            "iteration_limit", np.array(h.getSolution().col_value), iterations, "highs", name
+        )
+    return Solution("error", None, iterations, "highs", name)
 
 
 def _lp_clarabel(problem: LPProblem, tolerance: float, max_iterations: int) -> Solution:
     n = problem.n
-    A, b, m_eq, m_ineq = _stacked_constraints(n, problem.E, problem.e, problem.lower, problem.upper)
+    A, b, m_eq, m_ineq = _stacked_constraints(
+        n, problem.E, problem.e, problem.lower, problem.upper, problem.A_ub, problem.b_ub
+    )
     return _clarabel_run(np.zeros((n, n)), problem.c, A, b, m_eq, m_ineq, tolerance, max_iterations)
 
 

@@ -10,8 +10,8 @@ import sys
 import time
 
 from hoverkit.alloc import OptionError
+from hoverkit.alloc.qp_backends import LP_SOLVERS
 from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
-from hoverkit.feasibility.lp import LP_SOLVERS
 from hoverkit.feasibility.static_hover import StaticHoverResult
 
 from .options import add_vehicle_arguments, vehicle_from_args

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lp import LinearProgram, solve_lp
+from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 
 #: Absolute tolerances of the witness check: thrust [N], moment [N m], force norm [N].
 BOUND_TOL = 1e-7
@@ -58,7 +58,7 @@ def check_witness(
     return WitnessCheck(violation, residual, error, passed)
 
 
-def build_farkas_lp(moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> LinearProgram:
+def build_farkas_lp(moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> LPProblem:
     """LP ``max sum z  s.t.  z_i <= c_i lo_i, z_i <= c_i hi_i, c = F2^T y, -1 <= y <= 1``.
 
     Variables ``x = (y (3), z (n))``; a positive optimum is a Farkas certificate that no
@@ -70,7 +70,7 @@ def build_farkas_lp(moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) ->
     a_hi = np.hstack([-(moment.T * upper[:, None]), np.eye(n)])
     lb = np.concatenate([-np.ones(m), np.full(n, -np.inf)])
     ub = np.concatenate([np.ones(m), np.full(n, np.inf)])
-    return LinearProgram(c=c, A_ub=np.vstack([a_lo, a_hi]), b_ub=np.zeros(2 * n), lb=lb, ub=ub)
+    return LPProblem(c=c, lower=lb, upper=ub, A_ub=np.vstack([a_lo, a_hi]), b_ub=np.zeros(2 * n))
 
 
 def farkas_value(y: np.ndarray, moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoverkit.alloc.qp_backends import quiet_highs
+
 from .force_set import fibonacci_sphere
 from .hover_polytope import HoverProblem
-from .lp import new_highs
 
 
 class DirectionalMarginLP:
@@ -40,7 +41,7 @@ class DirectionalMarginLP:
         self.problem = problem
         n = problem.n
         self._n = n
-        self._highs = h = new_highs()
+        self._highs = h = quiet_highs()
         inf = highspy.kHighsInf
         m = n + 1 + 6  # u, t, s+ (3), s- (3)
         lower = np.concatenate([np.full(n, -inf), [problem.t_min], np.zeros(6)])
@@ -104,7 +105,7 @@ class SupportLP:
 
         n = problem.n
         self._force = problem.force
-        self._highs = h = new_highs()
+        self._highs = h = quiet_highs()
         lo, hi = problem.bounds_at(problem.t_min)
         h.addVars(n, lo, hi)
         for k in range(3):

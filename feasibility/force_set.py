@@ -28,8 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
-
-from .lp import LinearProgram, solve_lp
+from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 
 BOUNDS = ("thrust", "hover")
 
@@ -442,10 +441,10 @@ def build_support_lp(vehicle: Vehicle, direction, *, bounds: str = "thrust") -> 
 
 def solve_support_lp(lp: SupportLP, *, solver: str = "highs") -> SupportValue:
     """Solve a :class:`SupportLP` with ``solver`` (``"highs"`` or ``"clarabel"``, through the
-    backend layer of :mod:`.lp`)."""
+    backend layer of :mod:`hoverkit.alloc.qp_backends`)."""
     sol = solve_lp(
-        LinearProgram(
-            c=-np.asarray(lp.c, dtype=float), A_eq=lp.A_eq, b_eq=lp.b_eq, lb=lp.lower, ub=lp.upper
+        LPProblem(
+            c=-np.asarray(lp.c, dtype=float), lower=lp.lower, upper=lp.upper, E=lp.A_eq, e=lp.b_eq
         ),
         solver=solver,
     )

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
 from .hover_polytope import (
@@ -30,7 +31,6 @@ from .hover_polytope import (
     compiled_bases,
     max_margin_hover,
 )
-from .lp import LP_SOLVERS, LinearProgram, solve_lp
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
 DEFAULT_MAX_CONSTANT = 2  # rotors held constant, at most (see static_hover)
@@ -174,7 +174,8 @@ def static_hover(
     vehicle : Vehicle
         The vehicle; tiltable units are taken at their nominal axes (``nominal_tilt``).
     solver : str
-        LP backend for the certificates (``"highs"`` or ``"clarabel"``).
+        LP backend for the certificates (``"highs"`` or ``"clarabel"``, see
+        :mod:`hoverkit.alloc.qp_backends`).
     max_constant : int, optional
         Largest constant set tried.  Michieletto et al. (Prop. 1) allow ``|C| <= n - 4``; the
         search over sets grows as ``C(n, |C|)``, so the default is ``min(n - 4, 2)`` and a
@@ -336,14 +337,14 @@ def _bounds_evidence(vehicle: Vehicle, empty: MarginSolution, solver: str) -> di
     return evidence
 
 
-def build_rotor_range_lp(vehicle: Vehicle, rotor_id: int, sense: float) -> LinearProgram:
+def build_rotor_range_lp(vehicle: Vehicle, rotor_id: int, sense: float) -> LPProblem:
     """LP ``min sense * u_k  s.t.  F2 u = 0, u_k in U_k, u_j in H_j (j != k)``."""
     k = vehicle.index(rotor_id)
     c = np.zeros(vehicle.n)
     c[k] = sense
     lb, ub = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
     lb[k], ub[k] = vehicle.lower[k], vehicle.upper[k]
-    return LinearProgram(c=c, A_eq=np.array(vehicle.moment_matrix), b_eq=np.zeros(3), lb=lb, ub=ub)
+    return LPProblem(c=c, lower=lb, upper=ub, E=np.array(vehicle.moment_matrix), e=np.zeros(3))
 
 
 def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[float]]:
@@ -352,11 +353,12 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
     al. Prop. 2: the collinear hexarotor's rotor opposite the failed one is forced to 0)."""
     out = {}
     for rotor in vehicle.rotors:
+        k = vehicle.index(rotor.id)
         lo = solve_lp(build_rotor_range_lp(vehicle, rotor.id, 1.0), solver=solver)
         hi = solve_lp(build_rotor_range_lp(vehicle, rotor.id, -1.0), solver=solver)
         if lo.status != "optimal" or hi.status != "optimal":
             continue
-        span = [float(lo.objective), float(-hi.objective)]
+        span = [float(lo.x[k]), float(hi.x[k])]
         span = [0.0 if abs(x) < 1e-9 else x for x in span]
         if span[1] < rotor.hover[0] - 1e-9 or span[0] > rotor.hover[1] + 1e-9:
             out[rotor.id] = span

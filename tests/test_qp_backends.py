@@ -104,3 +104,23 @@ def test_problem_helpers():
     assert PROJECTION.n == 4 and PROJECTION.m == 0 and SIMPLEX.m == 1 and LP.n == 2
     x = np.array([0.0, 0.25, 0.75, 1.0])
     assert PROJECTION.objective(x) == pytest.approx(0.5 * x @ x - C @ x)
+
+
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_lp_with_inequality_rows(solver):
+    """min -x0 - x1  s.t.  x0 + 2 x1 <= 2,  x0 - x1 = 0,  0 <= x <= 5  ->  x = (2/3, 2/3)."""
+    lp = LPProblem(
+        np.array([-1.0, -1.0]),
+        np.zeros(2),
+        np.full(2, 5.0),
+        np.array([[1.0, -1.0]]),
+        np.zeros(1),
+        A_ub=np.array([[1.0, 2.0]]),
+        b_ub=np.array([2.0]),
+    )
+    sol = solve_lp(lp, solver=solver)
+    assert sol.status == "optimal" and np.allclose(sol.x, [2 / 3, 2 / 3], atol=1e-8)
+    infeasible = LPProblem(
+        np.zeros(2), np.zeros(2), np.ones(2), A_ub=-np.ones((1, 2)), b_ub=np.array([-3.0])
+    )
+    assert solve_lp(infeasible, solver=solver).status == "infeasible"
