@@ -367,7 +367,7 @@ def max_margin_hover(problem: HoverProblem, bases: tuple | None = None) -> Margi
     ``bases`` (from :func:`compiled_bases`) depend only on ``F1, F2``: pass them to reuse them
     across constant sets of one vehicle.
     """
-    from .vertex_kernel import scan_at, scan_margin, vertex_input
+    from .vertex_kernel import scan, vertex_input
 
     mats, gains, basic, rest = bases if bases is not None else compiled_bases(problem)
     vertex_args = (
@@ -378,29 +378,29 @@ def max_margin_hover(problem: HoverProblem, bases: tuple | None = None) -> Margi
         np.asarray(problem.upper, float),
         np.asarray(problem.slope, float),
     )
-    args = (mats, gains, *vertex_args[1:])
-    out = np.empty(6)
-    scan_margin(*args, problem.t_min, problem.t_max, problem.weight, out)
-    t_high, hi0, lo0 = float(out[0]), float(out[3]), float(out[4])
+    args = (mats, gains, *vertex_args[1:], problem.t_min, problem.t_max, problem.weight)
+    out = np.empty(10)
+    scan(*args, 0.0, out)  # the margin, and the force range at t = 0 (thrust-to-weight)
+    t_high, hi0, lo0 = float(out[0]), float(out[4]), float(out[7])
     if out[1] < 0:
         return MarginSolution(-np.inf, None, hi0, lo0)
     u_high = vertex_input(out[1], out[2], t_high, *vertex_args)
     lo, hi = problem.bounds_at(t_high)
-    if out[5]:  # that vertex has |F1 u| = W exactly: it is the witness
+    if out[3]:  # that vertex has |F1 u| = W exactly: it is the witness
         return MarginSolution(t_high, np.clip(u_high, lo, hi), hi0, lo0)
-    at = np.empty(6)
-    scan_at(*args, problem.t_min, problem.t_max, t_high, at)
+    at = np.empty(10)
+    scan(*args, t_high, at)  # is there a vertex of P(t_high) with |F1 u| <= W?
     t_star = t_high
-    if at[3] <= problem.weight:
-        u_low = vertex_input(at[4], at[5], t_high, *vertex_args)
+    if at[7] <= problem.weight:
+        u_low = vertex_input(at[8], at[9], t_high, *vertex_args)
     else:
         t_low, u_low = largest_margin_with_low_thrust(problem)
         if u_low is None:
             return MarginSolution(-np.inf, None, hi0, lo0)
         if t_low < t_high:
             t_star = t_low
-            scan_at(*args, problem.t_min, problem.t_max, t_star, at)
-            u_high = vertex_input(at[1], at[2], t_star, *vertex_args)
+            scan(*args, t_star, at)
+            u_high = vertex_input(at[5], at[6], t_star, *vertex_args)
     lo, hi = problem.bounds_at(t_star)
     u_low = np.clip(u_low, lo, hi)
     u = point_on_segment_with_norm(problem.force, u_low, u_high, problem.weight)

@@ -114,13 +114,13 @@ def _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax):
 
 
 @njit(cache=True)
-def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, out):
-    """The largest ``t`` at which a vertex has ``|F1 u| >= weight`` (``out[0]``, with its
-    ``b, p`` in ``out[1:3]``), ``max, min |F1 u|`` over the vertices of ``P(0)``
-    (``out[3], out[4]``), and ``out[5] = 1`` when that vertex has ``|F1 u| = weight`` exactly
-    there (a root of the quadratic), ``0`` when it has more.  Bound patterns are walked in
-    Gray-code order, one rotor moving per step; ``gains[b] = F1_N - F1_B M_b`` maps the
-    non-basic inputs to the force."""
+def scan(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at, out):
+    """One walk over every vertex of ``P(t)``: ``out[0]`` the largest ``t`` at which a vertex
+    has ``|F1 u| >= weight``, with that vertex's ``b, p`` in ``out[1:3]`` and ``out[3] = 1`` when
+    it has ``|F1 u| = weight`` exactly there (a root of the quadratic), ``0`` when more; and the
+    vertices of ``P(t_at)`` with the largest and smallest ``|F1 u|``: ``out[4:7] = (max, b, p)``,
+    ``out[7:10] = (min, b, p)``.  Bound patterns are walked in Gray-code order, one rotor moving
+    per step; ``gains[b] = F1_N - F1_B M_b`` maps the non-basic inputs to the force."""
     nb = basic.shape[0]
     r = basic.shape[1]
     k = rest.shape[1]
@@ -129,11 +129,10 @@ def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weigh
     f0 = np.zeros(3)
     f1 = np.zeros(3)
     best = -np.inf
-    best_b = -1
-    best_p = -1
+    best_b = best_p = hi_b = hi_p = lo_b = lo_p = -1
     best_root = False
-    max0 = -np.inf
-    min0 = np.inf
+    hi = -np.inf
+    lo = np.inf
     w2 = weight * weight
     for b in range(nb):
         _start_basis(b, mats, gains, basic, rest, lower, upper, slope, ub0, ub1, f0, f1)
@@ -146,10 +145,15 @@ def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weigh
             t_from, t_to = _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax)
             if t_from > t_to + 1e-12:
                 continue
-            if t_from <= 1e-12 and 0.0 <= t_to + 1e-12:
-                norm0 = np.sqrt(f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2])
-                max0 = max(max0, norm0)
-                min0 = min(min0, norm0)
+            if t_from <= t_at + 1e-12 and t_at <= t_to + 1e-12:
+                x = f0[0] + t_at * f1[0]
+                y = f0[1] + t_at * f1[1]
+                z = f0[2] + t_at * f1[2]
+                norm = np.sqrt(x * x + y * y + z * z)
+                if norm > hi:
+                    hi, hi_b, hi_p = norm, b, gray
+                if norm < lo:
+                    lo, lo_b, lo_p = norm, b, gray
             qa = f1[0] * f1[0] + f1[1] * f1[1] + f1[2] * f1[2]
             qb = 2.0 * (f0[0] * f1[0] + f0[1] * f1[1] + f0[2] * f1[2])
             qc = f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2] - w2
@@ -165,61 +169,17 @@ def scan_margin(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weigh
             else:
                 continue
             if cand > best:
-                best = cand
-                best_b = b
-                best_p = gray
-                best_root = root
+                best, best_b, best_p, best_root = cand, b, gray, root
     out[0] = best
     out[1] = best_b
     out[2] = best_p
-    out[3] = max0
-    out[4] = min0
-    out[5] = 1.0 if best_root else 0.0
-
-
-@njit(cache=True)
-def scan_at(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, t, out):
-    """The vertices of ``P(t)`` with the largest and smallest ``|F1 u|``: ``out = (max, b, p,
-    min, b, p)``."""
-    nb = basic.shape[0]
-    r = basic.shape[1]
-    k = rest.shape[1]
-    ub0 = np.zeros(r)
-    ub1 = np.zeros(r)
-    f0 = np.zeros(3)
-    f1 = np.zeros(3)
-    hi = -np.inf
-    lo = np.inf
-    hi_b = hi_p = lo_b = lo_p = -1
-    for b in range(nb):
-        _start_basis(b, mats, gains, basic, rest, lower, upper, slope, ub0, ub1, f0, f1)
-        gray = 0
-        for g in range(1 << k):
-            if g > 0:
-                gray = _next_pattern(
-                    b, g, gray, mats, gains, rest, lower, upper, slope, ub0, ub1, f0, f1
-                )
-            t_from, t_to = _basic_interval(b, basic, lower, upper, slope, ub0, ub1, tmin, tmax)
-            if t < t_from - 1e-12 or t > t_to + 1e-12:
-                continue
-            x = f0[0] + t * f1[0]
-            y = f0[1] + t * f1[1]
-            z = f0[2] + t * f1[2]
-            norm = np.sqrt(x * x + y * y + z * z)
-            if norm > hi:
-                hi = norm
-                hi_b = b
-                hi_p = gray
-            if norm < lo:
-                lo = norm
-                lo_b = b
-                lo_p = gray
-    out[0] = hi
-    out[1] = hi_b
-    out[2] = hi_p
-    out[3] = lo
-    out[4] = lo_b
-    out[5] = lo_p
+    out[3] = 1.0 if best_root else 0.0
+    out[4] = hi
+    out[5] = hi_b
+    out[6] = hi_p
+    out[7] = lo
+    out[8] = lo_b
+    out[9] = lo_p
 
 
 def vertex_input(b: int, p: int, t: float, mats, basic, rest, lower, upper, slope) -> np.ndarray:
