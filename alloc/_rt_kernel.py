@@ -20,6 +20,8 @@ import numpy as np
 from numba import carray, float64, int64, njit, types
 from numba.core.extending import intrinsic
 
+from . import compiled  # noqa: F401  (numba cache folder, before the decorators)
+
 # header slots
 N, G, C0, HM, LO, HI, AM, INV = range(8)  # sizes and offsets of the data blocks
 WS, U, X, R, F, ACH, UN = range(8, 15)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hoverkit.alloc import compiled  # noqa: F401  (numba cache folder, before the decorators)
+
 
 @njit(cache=True, inline="always")
 def _vertex_line(b, p, mats, basic, rest, lower, upper, slope, u0, u1):
