@@ -1,0 +1,223 @@
+"""The report of one failure set: the readable text of ``hoverkit check`` and the JSON object
+that ``check`` prints and ``audit`` lists (DESIGN.md contract)."""
+
+from __future__ import annotations
+
+import math
+
+from hoverkit.feasibility.audit import AuditCase
+from hoverkit.feasibility.static_hover import StaticHoverResult
+
+from .render import fmt, table
+
+REASON_TEXT = {
+    "too_few_rotors": "fewer than 4 rotors can take part in control",
+    "moment_rank": "the rotors cannot produce every moment (rank F2 < 3)",
+    "no_zero_moment_thrust": "no zero-moment input produces any thrust",
+    "thrust_bounds": "no hover fits within the thrust/hover bounds",
+    "witness_check_failed": "the solver's witness failed its check",
+}
+
+
+def failed_label(failed) -> str:
+    return ",".join(map(str, failed)) if failed else "none"
+
+
+def check_record(case: AuditCase) -> dict:
+    """The JSON object of one check (DESIGN.md contract).
+
+    ``static_hover`` is the verdict: for a vehicle with tiltable units, the hover through A'
+    (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).
+    """
+    r = case.static
+    static = r.to_dict()
+    if case.tiltable is not None:
+        t = case.tiltable.to_dict()
+        static = {
+            "feasible": case.tiltable.feasible,
+            "status": t["status"],
+            "reason": t["reason"] or None,
+            "u": t["thrust_n"],
+            "alpha_deg": t["alpha_deg"],
+            "beta_deg": t["beta_deg"],
+            "direction_body": t["direction"],
+            "roll_deg": t["roll_deg"],
+            "pitch_deg": t["pitch_deg"],
+            "margin_n": None,
+            "margin_fraction": None,
+            "constant_set": {},
+            "through": "vector allocation matrix A'",
+            "check": {
+                "residual_force_n": t["residual_force_n"],
+                "residual_moment_nm": t["residual_moment_nm"],
+            },
+            "fixed_servos": static,
+        }
+    record = {
+        "vehicle": r.vehicle,
+        "failed": list(r.failed),
+        "static_hover": static,
+        "ranks": {"moment": r.moment_rank, "wrench": r.wrench_rank},
+        "thrust_to_weight": r.thrust_to_weight,
+        "preferential_direction": r.preferential_direction,
+        "weight_n": r.weight_n,
+        "verdict": case.verdict,
+        "relaxed_hover": case.relaxed.summary() if case.relaxed is not None else None,
+    }
+    if case.force_sets is not None:
+        record |= case.force_sets.to_dict()
+    return record
+
+
+def case_extras(case: AuditCase) -> str:
+    """The report lines on tilting, force sets and relaxed hover."""
+    lines = []
+    t = case.tiltable
+    if t is not None:
+        r = case.static
+        plural = "s" if len(r.failed) > 1 else ""
+        failed = f", rotor{plural} {failed_label(r.failed)} failed" if r.failed else ""
+        if t.feasible:
+            roll, pitch = (math.degrees(a) for a in t.orientation)
+            lines.append(
+                f"{r.vehicle}{failed}: hovers statically by tilting its units "
+                f"(through A'), e.g. at roll {roll:.1f} deg, pitch {pitch:.1f} deg; "
+                f"largest unit thrust {fmt(t.max_thrust_n)} N"
+            )
+            rows = [
+                (i, t.thrust[i], math.degrees(a), math.degrees(b)) for i, (a, b) in t.angles.items()
+            ]
+            lines.append(table(["id", "thrust N", "alpha deg", "beta deg"], rows))
+        else:
+            lines.append(
+                f"{r.vehicle}{failed}: does NOT hover statically, even tilting its units"
+                f" ({t.reason})"
+            )
+    fs = case.force_sets
+    if fs is not None:
+        d = fs.to_dict()
+        gap = f" (certified within {fmt(d['odl_gap_n'], 2)} N)" if d["odl_gap_n"] else ""
+        lines.append(
+            f"omnidirectional lift {fmt(d['odl_n'])} N{gap} = "
+            f"{fmt(d['odl_over_weight'], 3)} x weight; hover class {d['class']}"
+            + (f" ({d['class_reason']})" if d["class_reason"] else "")
+        )
+        zero = d["moment_zero_axes"]
+        lines.append(
+            f"moment margin at hover {fmt(d['moment_margin_nm'])} N m"
+            + (f"; NO moment authority about {', '.join(zero)}" if zero else "")
+        )
+        if d["csh"] is not None:
+            lines.append(
+                f"critically statically hoverable (hovers only by tilting): "
+                f"{'yes' if d['csh'] else 'no'}"
+            )
+        if d["lhi"] is not None:
+            lines.append(f"local hoverability index {fmt(d['lhi'])} N m/s")
+    r = case.relaxed
+    if r is not None:
+        if r.feasible:
+            lines.append(
+                f"relaxed (spinning) hover: {fmt(r.power_w, 3)} W at "
+                f"{fmt(r.rotation_rate_rad_s, 3)} rad/s, "
+                f"{'stabilizable' if r.stabilizable else 'NOT stabilizable'} "
+                "(hoverkit relaxed for details)"
+            )
+        else:
+            lines.append(f"relaxed (spinning) hover: none ({r.reason})")
+    return "\n".join(lines)
+
+
+def check_report(r: StaticHoverResult, vehicle) -> str:
+    """The readable report of one check."""
+    failed = (
+        f", rotor{'s' if len(r.failed) > 1 else ''} {failed_label(r.failed)} failed"
+        if r.failed
+        else ""
+    )
+    lines = []
+    if r.feasible:
+        lines.append(f"{r.vehicle}{failed}: hovers statically")
+        held = ", ".join(f"rotor {i} held at {fmt(v)} N" for i, v in r.constant_set.items())
+        lines.append(
+            f"  margin {fmt(r.margin_n)} N ({fmt(100 * r.margin_fraction, 3)} % of the "
+            "narrowest hover range)"
+            + (f"; {held} (constant set C)" if held else "; every rotor takes part in control")
+        )
+        d = r.direction_body
+        lines.append(
+            f"  hover force direction (body) [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}], "
+            f"{fmt(r.tilt_deg, 3)} deg from body z"
+        )
+    elif r.status == "solver_error":
+        lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - the witness failed its check")
+    else:
+        lines.append(
+            f"{r.vehicle}{failed}: does NOT hover statically: "
+            f"{REASON_TEXT.get(r.reason, r.reason)} ({r.reason})"
+        )
+        ev = r.evidence
+        if "farkas_certificate" in ev:
+            lines.append(
+                "  evidence: no zero-moment input lies within the hover bounds H "
+                f"(Farkas certificate y = {[round(x, 4) for x in ev['farkas_certificate']['y']]})"
+            )
+        for rid, (lo, hi) in ev.get("forced_rotors", {}).items():
+            span = f"{fmt(lo)} N" if abs(hi - lo) < 1e-9 else f"{fmt(lo)}..{fmt(hi)} N"
+            lines.append(
+                f"  rotor {rid} is forced to {span} by zero moment, outside its hover "
+                f"bounds {fmt(vehicle.rotor(rid).hover[0])}..{fmt(vehicle.rotor(rid).hover[1])} N"
+            )
+        if "outside_hover_bounds_n" in ev:
+            lines.append(
+                f"  a hover would need rotors {fmt(ev['outside_hover_bounds_n'])} N "
+                "outside their hover bounds H"
+            )
+        if "thrust_needed_factor" in ev:
+            lines.append(
+                f"  the largest zero-moment force is {fmt(ev['max_zero_moment_force_n'])} N"
+                f" for a weight of {fmt(ev['weight_n'])} N: "
+                f"{fmt(ev['thrust_needed_factor'], 3)}x the thrust would be needed"
+            )
+        if r.reason in ("moment_rank", "no_zero_moment_thrust", "too_few_rotors"):
+            lines.append(f"  evidence: {ev.get('note', '')}")
+        tried = [a for a in r.attempts if a["constant_set"]]
+        if tried:
+            why = {}
+            for a in tried:
+                why.setdefault(a["reason"], []).append(
+                    "{" + ",".join(map(str, a["constant_set"])) + "}"
+                )
+            lines.append(
+                "  holding rotors constant does not help: "
+                + "; ".join(
+                    f"C = {' '.join(v[:6])}{' ...' if len(v) > 6 else ''}: {k}"
+                    for k, v in why.items()
+                )
+            )
+    lines.append(
+        f"  thrust-to-weight (every rotor within H): {fmt(r.thrust_to_weight, 3)}; "
+        f"ranks: moment {r.moment_rank}, wrench {r.wrench_rank}"
+    )
+    if r.nominal_tilt:
+        lines.append("  tiltable units taken at their nominal axes (servos fixed)")
+    if r.check is not None:
+        c = r.check
+        lines.append(
+            f"  witness check: bounds {fmt(c.bound_violation_n, 2)} N, |F2 u| "
+            f"{fmt(c.moment_residual_nm, 2)} N m, ||F1 u| - m g| {fmt(c.force_error_n, 2)}"
+            f" N ({'passed' if c.passed else 'FAILED'}, tolerance 1e-7)"
+        )
+    if r.u is not None:
+        rows = []
+        for rid, u in r.u.items():
+            rotor = vehicle.rotor(rid)
+            role = "constant" if rid in r.constant_set else "controlled"
+            lo, hi = rotor.thrust if role == "constant" else rotor.hover
+            speed = None
+            if rotor.k_f:
+                speed = (abs(u) / rotor.k_f) ** 0.5
+            rows.append((rid, u, f"{lo:g}..{hi:g}", min(u - lo, hi - u), speed, role))
+        lines.append("")
+        lines.append(table(["id", "thrust N", "bounds N", "room N", "speed rad/s", "role"], rows))
+    return "\n".join(lines)
