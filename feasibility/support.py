@@ -1,0 +1,167 @@
+"""Inscribed radius of a compact convex set from its support function, with certified bounds.
+
+A convex ``K`` in R^3 known only through an oracle ``d -> (h(d), y)``, with ``h(d) = max {d . y
+: y in K}`` and ``y`` a maximiser, has inscribed radius (largest origin-centred ball inside)
+``max(0, min_{|d|=1} h(d))``; for a zero-moment force set this is the ODL (Hamandi et al. Def.
+6).  :func:`radius_from_support` bounds it from both sides: above by the smallest sampled
+``h(d_k)``, below by the inner polytope ``conv{y_k}`` and by a Lipschitz bound through the
+covering radius of the sampled directions (:func:`covering_chord`), starting from
+:func:`fibonacci_sphere` and refining at the inner polytope's facets nearest the origin.  The
+bounds (:class:`RadiusBound`) are in the oracle's units ([N] for force sets).  Oracles: the LP of
+fixed rotors (:func:`hoverkit.feasibility.force_set.lp_oracle`) and the SOCP of tiltable units
+(:class:`hoverkit.feasibility.tiltable_support.SupportOracle`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def fibonacci_sphere(count: int) -> np.ndarray:
+    """``count`` nearly uniform unit vectors (golden-angle spiral), shape (count, 3)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+# --- inscribed radius of a convex set from its support oracle ----------------------------------
+
+
+@dataclass(frozen=True)
+class RadiusBound:
+    """Certified bounds on the inscribed radius of a convex set ``K`` around the origin.
+
+    ``lower <= r <= upper``: ``upper = min_k h(d_k)`` over the evaluated directions; ``lower`` is
+    the better of (a) the inscribed radius of the inner polytope ``conv{y_k}`` of the support
+    points (each ``y_k`` in ``K``) and (b) the Lipschitz bound ``min_k h(d_k) - R delta`` with
+    ``R`` a bound on ``max |y|`` over ``K`` and ``delta`` the chordal covering radius of the
+    sampled directions.  ``points``/``values``/``directions`` are every evaluation.
+    """
+
+    lower: float
+    upper: float
+    lower_inner: float
+    lower_lipschitz: float
+    direction: np.ndarray
+    points: np.ndarray
+    directions: np.ndarray
+    values: np.ndarray
+    evaluations: int
+    converged: bool
+
+    @property
+    def gap(self) -> float:
+        """``upper - lower``."""
+        return self.upper - self.lower
+
+    @property
+    def value(self) -> float:
+        """The reported radius: the upper bound (attained by a direction within ``gap``)."""
+        return self.upper
+
+
+def covering_chord(directions: np.ndarray) -> float:
+    """Chordal covering radius of unit vectors: the largest distance from a point of the sphere
+    to the nearest direction (from the spherical Delaunay triangles, i.e. their convex hull)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(directions)
+    except (QhullError, ValueError):
+        return 2.0
+    offsets = -hull.equations[:, 3]
+    if np.any(offsets <= 0):
+        return 2.0
+    return float(np.sqrt(max(0.0, 2.0 - 2.0 * offsets.min())))
+
+
+def radius_from_support(
+    oracle: Callable[[np.ndarray], tuple[float, np.ndarray]],
+    *,
+    radius_bound: float,
+    tol: float,
+    initial: int = 98,
+    max_evaluations: int = 2000,
+    batch: int = 32,
+) -> RadiusBound:
+    """Bound the inscribed radius of a compact convex ``K`` from ``oracle(d) = (h(d), y)``.
+
+    Evaluates ``h`` on ``initial`` Fibonacci directions, then repeatedly at the normals of the
+    ``batch`` facets of the inner polytope ``conv{y_k}`` nearest the origin (local refinement)
+    until ``upper - lower <= tol`` (for a polytope it terminates exactly).  ``radius_bound``
+    bounds ``|y|`` over ``K`` (for the Lipschitz bound).
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    dirs = list(fibonacci_sphere(initial))
+    values, points = [], []
+    for d in dirs:
+        h, y = oracle(d)
+        values.append(h)
+        points.append(y)
+    lower_inner, converged = 0.0, False
+    faces: set[tuple] = set()  # facet normals already evaluated
+    hull = None
+    while True:
+        upper = float(min(values))
+        if upper <= tol:  # the origin is on the boundary or outside, or K is flat
+            lower_inner, converged = 0.0, True
+            break
+        try:
+            if hull is None:
+                hull = ConvexHull(np.array(points), incremental=True)
+            else:
+                hull.add_points(np.array(points[hull.npoints :]))
+        except (QhullError, ValueError):  # the support points are flat
+            lower_inner = 0.0
+            break
+        offsets = -hull.equations[:, 3]
+        order = np.argsort(offsets)
+        lower_inner = max(0.0, float(offsets[order[0]]))
+        if upper - lower_inner <= tol:
+            converged = True
+            break
+        if len(values) >= max_evaluations:
+            break
+        added = 0
+        for j in order:
+            if added >= batch or offsets[j] > upper - tol:
+                break
+            n = hull.equations[j, :3]
+            key = tuple(np.round(n, 9))
+            if key in faces:
+                continue
+            faces.add(key)
+            h, y = oracle(n)
+            dirs.append(n.copy())
+            values.append(h)
+            points.append(y)
+            added += 1
+        if not added:
+            converged = True
+            break
+    if hull is not None:
+        hull.close()
+    arr_dirs = np.array(dirs)
+    best_dir = arr_dirs[int(np.argmin(values))]
+    upper = max(0.0, float(min(values)))  # a negative h: the origin is outside K, radius 0
+    lipschitz = max(0.0, upper - radius_bound * covering_chord(arr_dirs))
+    lower = min(max(lower_inner, lipschitz), upper)
+    return RadiusBound(
+        lower,
+        upper,
+        lower_inner,
+        lipschitz,
+        best_dir,
+        np.array(points),
+        arr_dirs,
+        np.array(values),
+        len(values),
+        converged,
+    )

@@ -1,0 +1,215 @@
+"""The SOCP over the unit sets of A': clarabel's standard form and its solver backends.
+
+With the vector allocation matrix ``A'`` (:func:`hoverkit.alloc.tilting.vector_allocation`) the
+wrench is linear in the stacked unit coordinates ``x`` (``V'``, thrust components [N]), each in a
+set ``C_i``: a segment, a disk or wedge, a ball, or a sampled hull (Hamandi et al.).
+:func:`build_conic` writes ``E x = e``, ``x_i in C_i`` as ``A z + s = b``, ``s`` in zero,
+nonnegative and second-order cones (a sampled hull through convex weights ``lambda``), optionally
+with ``tau >= |x_i|`` to minimise the largest unit thrust (the hover witness of eq. 15-17).
+:func:`conic_backend` solves it for any cost ``q``: through clarabel's own API with one
+factorisation pattern reused for every cost (``"clarabel"``), or through cvxpy (``"cvxpy"``,
+slower, for cross-checks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from hoverkit.alloc import OptionError, SolverError
+from hoverkit.alloc.tilting import VectorAllocation
+
+from .polytope import _row_reduce
+
+CONIC_SOLVERS = ("clarabel", "cvxpy")
+
+
+# --- the conic data: build, then solve ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ConicData:
+    """``min q . z  s.t.  A z + s = b, s in cones`` over ``z = [x; lambdas; (tau)]`` (clarabel's
+    standard form), built from ``E x = e``, ``x_i in C_i``.
+
+    ``cones`` lists ``("zero", k)``, ``("nonneg", k)`` and ``("soc", k)`` row blocks in order.
+    ``n_x`` is the length of ``x``; ``tau`` the index of the min-max variable (or None).
+    """
+
+    A: sp.csc_matrix
+    b: np.ndarray
+    cones: tuple[tuple[str, int], ...]
+    n_var: int
+    n_x: int
+    tau: int | None
+
+
+def build_conic(
+    alloc: VectorAllocation, E: np.ndarray, e: np.ndarray, *, minmax: bool = False
+) -> ConicData | None:
+    """Constraints ``E x = e``, ``x_i in C_i`` in clarabel's form; None if ``E x = e`` is
+    inconsistent.  With ``minmax`` a variable ``tau >= ||x_i||`` (``|x_i|`` for fixed units) is
+    appended, to minimise the largest unit thrust."""
+    reduced = _row_reduce(E, e)
+    if reduced is None:
+        return None
+    Er, er = reduced
+    m = alloc.m
+    n_lam = sum(len(u.points) for u in alloc.units if u.points is not None)
+    n_var = m + n_lam + (1 if minmax else 0)
+    tau = m + n_lam if minmax else None
+    zero_rows, zero_b, nn_rows, nn_b, soc_blocks = [], [], [], [], []
+
+    def row(cols: dict[int, float]) -> np.ndarray:
+        r = np.zeros(n_var)
+        for k, v in cols.items():
+            r[k] += v
+        return r
+
+    for k in range(Er.shape[0]):
+        zero_rows.append(np.concatenate([Er[k], np.zeros(n_var - m)]))
+        zero_b.append(er[k])
+    lam = m
+    for unit, sl in zip(alloc.units, alloc.slices, strict=True):
+        idx = list(range(sl.start, sl.stop))
+        G, h = unit.inequalities
+        for gi, hi in zip(G, h, strict=True):
+            nn_rows.append(row(dict(zip(idx, gi, strict=True))))
+            nn_b.append(hi)
+        if unit.points is not None:
+            P = unit.points
+            lam_idx = list(range(lam, lam + len(P)))
+            lam += len(P)
+            for c in range(unit.width):  # x_i - P^T lambda = 0
+                cols = {idx[c]: 1.0}
+                cols.update({j: -P[q, c] for q, j in enumerate(lam_idx)})
+                zero_rows.append(row(cols))
+                zero_b.append(0.0)
+            zero_rows.append(row({j: 1.0 for j in lam_idx}))
+            zero_b.append(1.0)
+            for j in lam_idx:
+                nn_rows.append(row({j: -1.0}))
+                nn_b.append(0.0)
+        if unit.norm_bound is not None:
+            block = [row({}), *[row({i: -1.0}) for i in idx]]
+            soc_blocks.append((block, [unit.norm_bound] + [0.0] * len(idx)))
+        if minmax:
+            if unit.kind == "fixed":
+                nn_rows += [row({idx[0]: 1.0, tau: -1.0}), row({idx[0]: -1.0, tau: -1.0})]
+                nn_b += [0.0, 0.0]
+            else:
+                block = [row({tau: -1.0}), *[row({i: -1.0}) for i in idx]]
+                soc_blocks.append((block, [0.0] * (len(idx) + 1)))
+    rows = zero_rows + nn_rows + [r for blk, _ in soc_blocks for r in blk]
+    rhs = zero_b + nn_b + [v for _, bb in soc_blocks for v in bb]
+    cones = []
+    if zero_rows:
+        cones.append(("zero", len(zero_rows)))
+    if nn_rows:
+        cones.append(("nonneg", len(nn_rows)))
+    cones += [("soc", len(blk)) for blk, _ in soc_blocks]
+    A = sp.csc_matrix(np.array(rows).reshape(len(rows), n_var))
+    return ConicData(A, np.array(rhs, dtype=float), tuple(cones), n_var, m, tau)
+
+
+def _clarabel_cones(cones):
+    import clarabel
+
+    make = {
+        "zero": clarabel.ZeroConeT,
+        "nonneg": clarabel.NonnegativeConeT,
+        "soc": clarabel.SecondOrderConeT,
+    }
+    return [make[kind](k) for kind, k in cones]
+
+
+class _ClarabelBackend:
+    """One clarabel solver per problem; ``solve(q)`` updates the cost and re-solves."""
+
+    def __init__(self, data: ConicData):
+        import clarabel
+
+        self._status_ok = ("Solved", "AlmostSolved")
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False
+        settings.tol_gap_abs = settings.tol_gap_rel = 1e-9
+        settings.tol_feas = 1e-9
+        self._data = data
+        self._solver = None
+        self._settings = settings
+        self._clarabel = clarabel
+
+    def solve(self, q: np.ndarray) -> tuple[str, np.ndarray | None]:
+        try:
+            if self._solver is None:
+                d = self._data
+                self._solver = self._clarabel.DefaultSolver(
+                    sp.csc_matrix((d.n_var, d.n_var)),
+                    q,
+                    d.A,
+                    d.b,
+                    _clarabel_cones(d.cones),
+                    self._settings,
+                )
+            else:
+                self._solver.update(q=q)
+            sol = self._solver.solve()
+        except Exception as exc:  # the backend's own error, chained
+            raise SolverError(f"clarabel: {exc}") from exc
+        status = str(sol.status)
+        if "Infeasible" in status:
+            return "infeasible", None
+        if status not in self._status_ok:
+            raise SolverError(f"clarabel: status {status}")
+        return "optimal", np.array(sol.x)
+
+
+class _CvxpyBackend:
+    """The same problem through cvxpy (clarabel underneath), with ``q`` a parameter."""
+
+    def __init__(self, data: ConicData):
+        import cvxpy as cp
+
+        self._cp = cp
+        z = cp.Variable(data.n_var)
+        self._q = cp.Parameter(data.n_var)
+        cons, start = [], 0
+        A = data.A.toarray()
+        for kind, k in data.cones:
+            Ab, bb = A[start : start + k], data.b[start : start + k]
+            s = bb - Ab @ z
+            if kind == "zero":
+                cons.append(s == 0)
+            elif kind == "nonneg":
+                cons.append(s >= 0)
+            else:
+                cons.append(cp.SOC(s[0], s[1:]))
+            start += k
+        self._z = z
+        self._problem = cp.Problem(cp.Minimize(self._q @ z), cons)
+
+    def solve(self, q: np.ndarray) -> tuple[str, np.ndarray | None]:
+        self._q.value = np.asarray(q, dtype=float)
+        try:
+            self._problem.solve(solver=self._cp.CLARABEL)
+        except self._cp.error.SolverError as exc:
+            raise SolverError(f"cvxpy: {exc}") from exc
+        status = self._problem.status
+        if status in ("infeasible", "infeasible_inaccurate"):
+            return "infeasible", None
+        if status not in ("optimal", "optimal_inaccurate"):
+            raise SolverError(f"cvxpy: status {status}")
+        return "optimal", np.array(self._z.value)
+
+
+_BACKENDS = {"clarabel": _ClarabelBackend, "cvxpy": _CvxpyBackend}
+
+
+def conic_backend(data: ConicData, solver: str):
+    """The backend object for ``solver`` (``"clarabel"`` or ``"cvxpy"``)."""
+    if solver not in _BACKENDS:
+        raise OptionError(f"solver {solver!r} is unknown; use one of {', '.join(CONIC_SOLVERS)}")
+    return _BACKENDS[solver](data)

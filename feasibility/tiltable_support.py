@@ -1,0 +1,275 @@
+"""Support function and certified ODL of the zero-moment force set through A' (Hamandi et al.).
+
+For a vehicle with tiltable units the zero-moment force set (eq. 12)
+
+    F = {A'_f x : A'_m x = 0, x_i in C_i}
+
+is convex when every ``C_i`` is (thrust lower bound 0 and tilt ranges of at most 180 deg, or a
+full circle / sphere); otherwise the sets used are convex hulls and so is the answer (``exact``
+is then False).  Its support function ``h(d)`` [N] is one SOCP per direction
+(:class:`SupportOracle`, on the conic form of :mod:`hoverkit.feasibility.tiltable_conic`).  The
+ODL (Def. 6) is ``min_{|d|=1} h(d)`` [N], bounded from both sides by
+:func:`hoverkit.feasibility.support.radius_from_support` (:func:`tiltable_force_set`), and 0
+exactly when ``rank(A'_f B'_m) < 3`` (eq. 17, Prop. 1: :func:`force_span_rank`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.tilting import VectorAllocation, vector_allocation
+
+from .force_set import bounded_vehicle
+from .support import RadiusBound, radius_from_support
+from .tiltable_conic import build_conic, conic_backend
+
+RANK_TOL = 1e-9
+
+
+def numeric_rank(matrix: np.ndarray, tol: float = RANK_TOL) -> int:
+    """Rank with singular values below ``tol * max(1, s_max)`` counted as zero."""
+    matrix = np.atleast_2d(matrix)
+    if matrix.size == 0:
+        return 0
+    s = np.linalg.svd(matrix, compute_uv=False)
+    return int(np.sum(s > tol * max(1.0, s[0])))
+
+
+def force_span_rank(alloc: VectorAllocation) -> int:
+    """``rank(A'_f B'_m)`` with ``B'_m`` a basis of ``ker A'_m`` (Hamandi eq. 17, Prop. 1): the
+    dimension of the span of the zero-moment forces (< 3: the force set is flat, ODL 0)."""
+    from scipy.linalg import null_space
+
+    basis = null_space(alloc.moment_rows, rcond=RANK_TOL)
+    return numeric_rank(alloc.force_rows @ basis) if basis.size else 0
+
+
+# --- the support function: one SOCP per direction ----------------------------------------------
+
+
+class SupportOracle:
+    """``h(d) = max {d . G x : E x = e, x_i in C_i}`` and its maximiser, one SOCP per call.
+
+    ``oracle(d) -> (h, G x*)``; ``last_x`` holds the last maximiser.  ``G`` is 3 x m.
+    """
+
+    def __init__(
+        self,
+        alloc: VectorAllocation,
+        G: np.ndarray,
+        E: np.ndarray,
+        e: np.ndarray,
+        *,
+        solver: str = "clarabel",
+    ):
+        self.alloc = alloc
+        self.G = np.asarray(G, dtype=float)
+        self.data = build_conic(alloc, E, e)
+        self.feasible = self.data is not None
+        self._backend = conic_backend(self.data, solver) if self.feasible else None
+        self.last_x: np.ndarray | None = None
+        self.calls = 0
+
+    def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
+        if not self.feasible:
+            raise SolverError("the constraints E x = e are inconsistent")
+        q = np.zeros(self.data.n_var)
+        q[: self.data.n_x] = -(self.G.T @ np.asarray(d, dtype=float))
+        status, z = self._backend.solve(q)
+        self.calls += 1
+        if z is None:
+            self.feasible = False
+            raise SolverError("the set is empty (no input satisfies the constraints)")
+        x = z[: self.data.n_x]
+        self.last_x = x
+        y = self.G @ x
+        return float(np.asarray(d, dtype=float) @ y), y
+
+
+def force_oracle(
+    vehicle: Vehicle, *, bounds: str = "thrust", solver: str = "clarabel"
+) -> SupportOracle:
+    """The support oracle of the zero-moment force set ``{A'_f x : A'_m x = 0}``."""
+    alloc = vector_allocation(bounded_vehicle(vehicle, bounds))
+    return SupportOracle(alloc, alloc.force_rows, alloc.moment_rows, np.zeros(3), solver=solver)
+
+
+def support_value(
+    vehicle: Vehicle, direction, *, bounds: str = "thrust", solver: str = "clarabel"
+) -> float:
+    """``h(d)`` of the zero-moment force set of any vehicle (fixed or tiltable) [N]."""
+    return force_oracle(vehicle, bounds=bounds, solver=solver)(np.asarray(direction, float))[0]
+
+
+# --- the force set and its ODL -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TiltableForceSet:
+    """The zero-moment force set of a vehicle through A', with certified ODL bounds.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"`` or ``"empty"`` (no input gives zero moment).
+    odl_n : float
+        The ODL [N] (the upper bound: attained within ``gap_n`` by direction ``direction``).
+    lower_n, upper_n, gap_n : float
+        Certified bounds ``lower <= ODL <= upper`` [N] and their difference.
+    direction : (3,) array
+        The worst direction found (unit, body frame).
+    exact : bool
+        False when a unit's set is not convex: the numbers are then for the convex hull.
+    points : (p, 3) array
+        Support points of ``F`` (an inner polytope; for plots) [N].
+    radius_n : float
+        ``max |f|`` over the support points (how far ``F`` reaches) [N].
+    evaluations : int
+        Support-function SOCPs solved.
+    """
+
+    status: str
+    odl_n: float
+    lower_n: float
+    upper_n: float
+    gap_n: float
+    direction: np.ndarray
+    exact: bool
+    points: np.ndarray
+    radius_n: float
+    weight_n: float
+    evaluations: int
+    bound: RadiusBound | None = field(default=None, repr=False)
+
+    @property
+    def odl_over_weight(self) -> float:
+        """``ODL / (m g)``."""
+        return self.odl_n / self.weight_n
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "status": self.status,
+            "odl_n": self.odl_n,
+            "odl_lower_n": self.lower_n,
+            "odl_upper_n": self.upper_n,
+            "odl_gap_n": self.gap_n,
+            "odl_over_weight": self.odl_over_weight,
+            "weight_n": self.weight_n,
+            "direction": self.direction.tolist(),
+            "exact": self.exact,
+            "max_force_n": self.radius_n,
+            "evaluations": self.evaluations,
+        }
+
+
+def unit_thrust_sum(vehicle: Vehicle) -> float:
+    """``sum_i max |u_i|``: a bound on ``|f|`` over the force set (for the Lipschitz bound)."""
+    return float(sum(max(abs(r.thrust[0]), abs(r.thrust[1])) for r in vehicle.rotors))
+
+
+def tiltable_force_set(
+    vehicle: Vehicle,
+    *,
+    tol: float | None = None,
+    bounds: str = "thrust",
+    solver: str = "clarabel",
+    initial: int = 98,
+    max_evaluations: int = 3000,
+) -> TiltableForceSet:
+    """The zero-moment force set through A' and its ODL with a certified gap.
+
+    Parameters
+    ----------
+    tol : float, optional
+        Target gap ``upper - lower`` [N]; default ``1e-4 u_max`` (largest unit thrust).
+    bounds : {"thrust", "hover"}
+        Input bounds used for the thrust of each unit.
+    solver : {"clarabel", "cvxpy"}
+        The SOCP backend.
+    initial : int
+        Fibonacci directions sampled before the local refinement.
+    """
+    veh = bounded_vehicle(vehicle, bounds)
+    u_max = max(max(abs(r.thrust[0]), abs(r.thrust[1])) for r in veh.rotors)
+    tol = 1e-4 * u_max if tol is None else float(tol)
+    if tol <= 0:
+        raise OptionError(f"tol {tol!r} N must be > 0")
+    oracle = force_oracle(vehicle, bounds=bounds, solver=solver)
+    exact = oracle.alloc.exact
+    nothing = np.zeros((0, 3))
+    if not oracle.feasible:
+        return TiltableForceSet(
+            "empty",
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            np.array([0.0, 0.0, 1.0]),
+            exact,
+            nothing,
+            0.0,
+            vehicle.weight,
+            0,
+        )
+    flat = force_span_rank(oracle.alloc) < 3
+    if flat:  # F lies in a plane or a line (rank A'_f B'_m < 3): the ODL is 0 exactly
+        tol = math.inf
+    try:
+        bound = radius_from_support(
+            oracle,
+            radius_bound=unit_thrust_sum(veh),
+            tol=tol,
+            initial=initial,
+            max_evaluations=max_evaluations,
+        )
+    except SolverError:
+        if oracle.feasible:
+            raise
+        return TiltableForceSet(
+            "empty",
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            np.array([0.0, 0.0, 1.0]),
+            exact,
+            nothing,
+            0.0,
+            vehicle.weight,
+            oracle.calls,
+        )
+    radius = float(np.linalg.norm(bound.points, axis=1).max())
+    if flat:
+        return TiltableForceSet(
+            "ok",
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            bound.direction,
+            exact,
+            bound.points,
+            radius,
+            vehicle.weight,
+            bound.evaluations,
+            bound,
+        )
+    return TiltableForceSet(
+        "ok",
+        bound.value,
+        bound.lower,
+        bound.upper,
+        bound.gap,
+        bound.direction,
+        exact,
+        bound.points,
+        radius,
+        vehicle.weight,
+        bound.evaluations,
+        bound,
+    )
