@@ -6,7 +6,7 @@ import argparse
 import math
 import sys
 
-from hoverkit.alloc import bundled_vehicles, format_px4_airframe, load_vehicle
+from hoverkit.alloc import bundled_vehicles, format_px4_airframe, load_vehicle, px4_parameters
 
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import print_json, table, write_atomically
@@ -162,6 +162,17 @@ def run_export(args: argparse.Namespace) -> int:
     if args.out:
         write_atomically(args.out, text)
         print(f"wrote {args.out}", file=sys.stderr)
-    else:
+    if args.json:  # the parameters as one object (and the file's text when not written out)
+        print_json(
+            {
+                "vehicle": v.name,
+                "format": "px4",
+                "ids": list(v.ids),
+                "parameters": px4_parameters(v),
+                "out": args.out,
+                "text": None if args.out else text,
+            }
+        )
+    elif not args.out:
         sys.stdout.write(text)
     return 0
