@@ -16,6 +16,23 @@ from .qp_backends import QPProblem
 AT_LOWER, FREE, AT_UPPER = -1, 0, 1
 
 
+def _blocking_bound(x, target, step, free, lo, hi) -> tuple[float, int, int]:
+    """Ratio test of a primal active-set step ``x -> target``: the fraction ``t`` of ``step``
+    at which the first free variable reaches a bound, that variable and the bound's state
+    (``(1.0, -1, FREE)`` when the whole step stays within the bounds)."""
+    t_best, block, side = 1.0, -1, FREE
+    for i in np.flatnonzero(free):
+        if target[i] < lo[i]:
+            t, s = (lo[i] - x[i]) / step[i], AT_LOWER
+        elif target[i] > hi[i]:
+            t, s = (hi[i] - x[i]) / step[i], AT_UPPER
+        else:
+            continue
+        if t < t_best:
+            t_best, block, side = t, i, s
+    return t_best, block, side
+
+
 def _scale(P: np.ndarray, q: np.ndarray, x: np.ndarray) -> float:
     return (
         1.0
@@ -60,16 +77,7 @@ def box_qp_active_set(
             rhs = -(f[free] + H[np.ix_(free, fixed)] @ x[fixed])
             target[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
         step = target - x
-        t_best, block, side = 1.0, -1, FREE
-        for i in np.flatnonzero(free):
-            if target[i] < lo[i]:
-                t, s = (lo[i] - x[i]) / step[i], AT_LOWER
-            elif target[i] > hi[i]:
-                t, s = (hi[i] - x[i]) / step[i], AT_UPPER
-            else:
-                continue
-            if t < t_best:
-                t_best, block, side = t, i, s
+        t_best, block, side = _blocking_bound(x, target, step, free, lo, hi)
         if block < 0:
             x = target
             g = H @ x + f
@@ -226,16 +234,7 @@ def polish(
         target, nu = face_solution(problem, state)
         free = state == FREE
         step = target - x
-        t_best, block, side = 1.0, -1, FREE
-        for i in np.flatnonzero(free):
-            if target[i] < lo[i]:
-                t, s = (lo[i] - x[i]) / step[i], AT_LOWER
-            elif target[i] > hi[i]:
-                t, s = (hi[i] - x[i]) / step[i], AT_UPPER
-            else:
-                continue
-            if t < t_best:
-                t_best, block, side = t, i, s
+        t_best, block, side = _blocking_bound(x, target, step, free, lo, hi)
         if block < 0:
             x = target
             z = problem.P @ x + problem.q

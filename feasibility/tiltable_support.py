@@ -172,6 +172,23 @@ def unit_thrust_sum(vehicle: Vehicle) -> float:
     return float(sum(max(abs(r.thrust[0]), abs(r.thrust[1])) for r in vehicle.rotors))
 
 
+def _empty_force_set(exact: bool, weight: float, calls: int) -> TiltableForceSet:
+    """The result for a vehicle with no zero-moment force at all (status ``"empty"``)."""
+    return TiltableForceSet(
+        "empty",
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        np.array([0.0, 0.0, 1.0]),
+        exact,
+        np.zeros((0, 3)),
+        0.0,
+        weight,
+        calls,
+    )
+
+
 def tiltable_force_set(
     vehicle: Vehicle,
     *,
@@ -201,21 +218,8 @@ def tiltable_force_set(
         raise OptionError(f"tol {tol!r} N must be > 0")
     oracle = force_oracle(vehicle, bounds=bounds, solver=solver)
     exact = oracle.alloc.exact
-    nothing = np.zeros((0, 3))
     if not oracle.feasible:
-        return TiltableForceSet(
-            "empty",
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            np.array([0.0, 0.0, 1.0]),
-            exact,
-            nothing,
-            0.0,
-            vehicle.weight,
-            0,
-        )
+        return _empty_force_set(exact, vehicle.weight, 0)
     flat = force_span_rank(oracle.alloc) < 3
     if flat:  # F lies in a plane or a line (rank A'_f B'_m < 3): the ODL is 0 exactly
         tol = math.inf
@@ -230,19 +234,7 @@ def tiltable_force_set(
     except SolverError:
         if oracle.feasible:
             raise
-        return TiltableForceSet(
-            "empty",
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            np.array([0.0, 0.0, 1.0]),
-            exact,
-            nothing,
-            0.0,
-            vehicle.weight,
-            oracle.calls,
-        )
+        return _empty_force_set(exact, vehicle.weight, oracle.calls)
     radius = float(np.linalg.norm(bound.points, axis=1).max())
     if flat:
         return TiltableForceSet(
