@@ -1,0 +1,125 @@
+"""The one numeric-rank rule of hoverkit.
+
+Every rank and null-space decision (moment rank, wrench rank, reachable wrenches, bases of the
+vertex walk, null spaces of the controller) counts a singular value ``s_i`` of a matrix as
+nonzero when
+
+    s_i > RANK_RTOL * s_max,
+
+``s_max`` the matrix's largest singular value (a zero matrix has rank 0).  The rule is relative,
+so it does not depend on the units a matrix is written in (N vs N m vs kN).  ``RANK_RTOL = 1e-6``
+is about the relative precision of a vehicle's geometry as files give it: a lever arm of 1e-7 m
+on a 1 m vehicle is no lever arm, and a moment direction only reachable through it is reported as
+missing, with the singular value behind that decision (``RankDecision.deciding_value``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Relative rank tolerance: singular values at or below ``RANK_RTOL * s_max`` count as zero.
+RANK_RTOL = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True)
+class RankDecision:
+    """A rank with the singular values behind it.
+
+    ``rank`` counts the singular values above ``threshold = RANK_RTOL * s_max``;
+    ``smallest_kept`` is the smallest of those (``None`` for rank 0), ``largest_dropped`` the
+    largest below it (``None`` at full rank).  ``deciding_value`` is the one closest to the
+    threshold on the log scale: the value a report cites.
+    """
+
+    rank: int
+    singular_values: tuple[float, ...]
+    threshold: float
+    smallest_kept: float | None
+    largest_dropped: float | None
+
+    @property
+    def deciding_value(self) -> float | None:
+        kept, dropped = self.smallest_kept, self.largest_dropped
+        if kept is None or dropped is None:
+            return kept if dropped is None else dropped
+        if self.threshold <= 0:
+            return kept
+        # log distance to the threshold; a dropped value of 0 is infinitely far
+        d_kept = np.log(kept / self.threshold)
+        d_drop = np.inf if dropped <= 0 else np.log(self.threshold / dropped)
+        return kept if d_kept <= d_drop else dropped
+
+    def to_dict(self) -> dict:
+        return {
+            "rank": self.rank,
+            "singular_values": list(self.singular_values),
+            "threshold": self.threshold,
+            "smallest_kept": self.smallest_kept,
+            "largest_dropped": self.largest_dropped,
+            "relative_tolerance": RANK_RTOL,
+        }
+
+
+def rank_threshold(singular_values: np.ndarray) -> float:
+    """``RANK_RTOL * s_max`` (0 for an empty or zero matrix)."""
+    s = np.asarray(singular_values, dtype=float)
+    return float(RANK_RTOL * s[0]) if s.size else 0.0
+
+
+def _rank_of(s: np.ndarray) -> int:
+    if not s.size or s[0] <= 0:
+        return 0
+    return int(np.sum(s > RANK_RTOL * s[0]))
+
+
+def rank_decision(matrix: np.ndarray) -> RankDecision:
+    """The rank of ``matrix`` by the rule above, with its singular values."""
+    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
+    s = np.linalg.svd(matrix, compute_uv=False) if matrix.size else np.zeros(0)
+    r = _rank_of(s)
+    return RankDecision(
+        rank=r,
+        singular_values=tuple(float(x) for x in s),
+        threshold=rank_threshold(s),
+        smallest_kept=float(s[r - 1]) if r > 0 else None,
+        largest_dropped=float(s[r]) if r < len(s) else None,
+    )
+
+
+def numeric_rank(matrix: np.ndarray) -> int:
+    """The rank of ``matrix`` by the rule above."""
+    matrix = np.asarray(matrix, dtype=float)
+    if matrix.size == 0:
+        return 0
+    return _rank_of(np.linalg.svd(matrix, compute_uv=False))
+
+
+def null_space(matrix: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (columns, ``n x (n - rank)``) of ``ker matrix``."""
+    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
+    n = matrix.shape[1]
+    if matrix.size == 0:
+        return np.eye(n)
+    _, s, vt = np.linalg.svd(matrix)
+    return vt[_rank_of(s) :].T
+
+
+def row_space(matrix: np.ndarray) -> np.ndarray:
+    """Orthonormal rows (``rank x n``) spanning the row space of ``matrix``."""
+    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
+    if matrix.size == 0:
+        return np.zeros((0, matrix.shape[1]))
+    _, s, vt = np.linalg.svd(matrix, full_matrices=False)
+    return vt[: _rank_of(s)]
+
+
+def left_null_space(matrix: np.ndarray) -> np.ndarray:
+    """Orthonormal rows (``(m - rank) x m``) spanning ``{y : y^T matrix = 0}``."""
+    matrix = np.atleast_2d(np.asarray(matrix, dtype=float))
+    m = matrix.shape[0]
+    if matrix.size == 0:
+        return np.eye(m)
+    u, s, _ = np.linalg.svd(matrix, full_matrices=True)
+    return u[:, _rank_of(s) :].T
