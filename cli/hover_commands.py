@@ -19,6 +19,9 @@ from .hover_report import REASON_TEXT, case_extras, check_record, check_report, 
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
+# the exit codes of hoverkit.cli.main (which imports this module, so they are restated here)
+EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED = 0, 1, 3
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``check`` and ``audit``."""
@@ -37,9 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-failures",
         type=int,
-        default=1,
         metavar="K",
-        help="audit every failure set of up to K rotors (default 1)",
+        help="audit every failure set of up to K rotors (default 1, or 0 for a single rotor;"
+        " at least the --require-tolerance)",
     )
     out = p.add_mutually_exclusive_group()
     out.add_argument("--csv", action="store_true", help="one CSV row per failure set")
@@ -48,7 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--require-tolerance",
         type=int,
         metavar="K",
-        help="exit 1 unless every failure set of up to K rotors hovers",
+        help="exit 1 unless every failure set of up to K rotors hovers (audits sets of up to"
+        " at least K rotors)",
     )
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
@@ -66,21 +70,27 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_check(args: argparse.Namespace) -> int:
+    """``hoverkit check``: exit 0 when answered, 3 when the case could not be answered (a solver
+    error or an undetermined hover; the report is printed whole all the same)."""
     vehicle = vehicle_from_args(args)
     case = check_case(vehicle, solver=args.solver, relaxed=not args.no_relaxed)
+    code = EXIT_OK if case.complete else EXIT_UNANSWERED
     if args.json:
         print_json(check_record(case))
-        return 0
-    extra = case_extras(case)
-    if case.tiltable is not None:  # the verdict is the tilting one; the fixed-servo one after
-        print(extra)
-        print("\nwith the servos fixed at their nominal angles:")
-        print("\n".join("  " + line for line in check_report(case.static, vehicle).splitlines()))
-        return 0
-    print(check_report(case.static, vehicle))
-    if extra:
-        print("\n" + extra)
-    return 0
+    else:
+        extra = case_extras(case)
+        if case.through_tilt:  # the verdict is the tilting one; the fixed-servo one after
+            print(extra)
+            print("\nwith the servos fixed at their nominal angles:")
+            report = check_report(case.static, vehicle)
+            print("\n".join("  " + line for line in report.splitlines()))
+        else:
+            print(check_report(case.static, vehicle))
+            if extra:
+                print("\n" + extra)
+    if code == EXIT_UNANSWERED:
+        print(f"hoverkit check: could not be answered: {case.message}", file=sys.stderr)
+    return code
 
 
 class _Progress:
@@ -107,12 +117,14 @@ class _Progress:
 
 
 def case_row(case: AuditCase) -> list:
+    """One row of the audit table (:data:`HEADER`); a case that could not be answered has its
+    message in the reason column."""
     s = case.static
     constant = ",".join(f"{i}" for i in s.constant_set) or "-"
-    if case.tiltable is not None:  # tiltable units: the verdict is the one through A'
+    if case.through_tilt:  # tiltable units: the verdict is the one through A'
         t = case.tiltable
         tilt = None
-        if t.direction is not None:
+        if t is not None and t.direction is not None:
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(t.direction[2])))))
         return [
             failed_label(case.failed),
@@ -125,7 +137,7 @@ def case_row(case: AuditCase) -> list:
             None if case.force_sets is None else case.force_sets.odl_n,
             "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
             _relaxed_cell(case),
-            "" if t.feasible else t.reason,
+            case.message if not case.complete else ("" if t.feasible else t.reason),
         ]
     return [
         failed_label(case.failed),
@@ -138,14 +150,14 @@ def case_row(case: AuditCase) -> list:
         None if case.force_sets is None else case.force_sets.odl_n,
         "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
         _relaxed_cell(case),
-        _reason_cell(s),
+        case.message if not case.complete else _reason_cell(s),
     ]
 
 
 def _relaxed_cell(case: AuditCase) -> str:
     """``power W @ rate rad/s`` of the relaxed hover, ``no`` / ``n/a`` / ``-``."""
     r = case.relaxed
-    if case.static.feasible or r is None:
+    if case.hovers or r is None:
         return "-"
     if r.feasible:
         stab = "" if r.stabilizable else " (not stabilizable)"
@@ -187,39 +199,77 @@ HEADER = [
 
 
 def audit_record(result: AuditResult) -> dict:
+    """The JSON object of ``hoverkit audit``.
+
+    ``status`` is ``"answered"`` or ``"not_answered"`` (some case is a ``solver_error`` or
+    ``undetermined``: ``unanswered_cases`` lists their failure sets); ``tolerates_failures``
+    is exact only when ``tolerates_failures_exact`` (else a lower bound, checked up to
+    ``checked_up_to`` failures); ``worst_case`` is the worst answered case (``null`` when none
+    was), ``worst_case_exact`` false when an unanswered case could be worse.
+    """
     worst = result.worst_case
+    unanswered = result.unanswered
     return {
         "vehicle": result.vehicle,
         "max_failures": result.max_failures,
+        "checked_up_to": result.checked_up_to,
+        "status": "not_answered" if unanswered else "answered",
         "cases": [check_record(c) for c in result.cases],
         "robustness": result.robustness,
         "tolerates_failures": result.tolerates_failures,
-        "worst_case": {
+        "tolerates_failures_exact": result.tolerates_failures_exact,
+        "worst_case": None
+        if worst is None
+        else {
             "failed": list(worst.failed),
             "feasible": worst.hovers,
             "margin_n": worst.static.margin_n,
             "reason": worst.static.reason,
         },
+        "worst_case_exact": result.worst_case_exact,
         "counts": result.counts(),
+        "unanswered_cases": [
+            {"failed": list(c.failed), "status": c.status, "message": c.message} for c in unanswered
+        ],
     }
 
 
+def audit_sizes(args: argparse.Namespace, name: str, rotors: int) -> int:
+    """The largest failure set to audit: ``--max-failures`` (default 1, 0 for a single rotor),
+    raised to ``--require-tolerance`` so that the requirement is checked, not assumed."""
+    if args.max_failures is not None and args.max_failures >= rotors:
+        raise OptionError(
+            f"--max-failures {args.max_failures}: {name} has only "
+            f"{rotors} rotors; give at most {rotors - 1}"
+        )
+    k = args.max_failures if args.max_failures is not None else min(1, rotors - 1)
+    required = args.require_tolerance
+    if required is not None:
+        if required < 0:
+            raise OptionError(f"--require-tolerance {required} must be >= 0")
+        if required >= rotors:
+            raise OptionError(
+                f"--require-tolerance {required}: {name} has only {rotors} rotors and cannot"
+                f" hover with all of them failed; give at most {rotors - 1}"
+            )
+        k = max(k, required)
+    return k
+
+
 def run_audit(args: argparse.Namespace) -> int:
-    if args.max_failures < 0:
+    """``hoverkit audit``: exit 0 when answered, 1 when ``--require-tolerance`` fails, 3 when
+    some case could not be answered (the table or JSON is printed whole all the same)."""
+    if args.max_failures is not None and args.max_failures < 0:
         raise OptionError(f"--max-failures {args.max_failures} must be >= 0")
     if args.jobs is not None and args.jobs < 1:
         raise OptionError(f"--jobs {args.jobs} must be >= 1")
     vehicle = vehicle_from_args(args, apply_failed=False)
-    if args.max_failures >= vehicle.n:
-        raise OptionError(
-            f"--max-failures {args.max_failures}: {vehicle.name} has only "
-            f"{vehicle.n} rotors; give at most {vehicle.n - 1}"
-        )
+    max_failures = audit_sizes(args, vehicle.name, vehicle.n)
     bar = _Progress()
     try:
         result = audit(
             vehicle,
-            max_failures=args.max_failures,
+            max_failures=max_failures,
             jobs=args.jobs,
             solver=args.solver,
             relaxed=not args.no_relaxed,
@@ -248,18 +298,29 @@ def run_audit(args: argparse.Namespace) -> int:
         print(text)
         print()
         print(audit_summary(result))
+    unanswered = result.unanswered
+    if unanswered:
+        first = unanswered[0]
+        print(
+            f"hoverkit audit: {len(unanswered)} of {len(result.cases)} cases could not be "
+            f"answered (failed {failed_label(first.failed)}: {first.message}"
+            + (", ..." if len(unanswered) > 1 else "")
+            + ")",
+            file=sys.stderr,
+        )
+        return EXIT_UNANSWERED
     if args.require_tolerance is not None and result.tolerates_failures < args.require_tolerance:
         print(
             f"hoverkit audit: {result.vehicle} tolerates {result.tolerates_failures} failure(s),"
             f" fewer than the required {args.require_tolerance}",
             file=sys.stderr,
         )
-        return 1
-    return 0
+        return EXIT_REQUIREMENT
+    return EXIT_OK
 
 
 def _worst_text(case: AuditCase) -> str:
-    if case.tiltable is not None:
+    if case.through_tilt:
         fs = case.force_sets
         odl = f", ODL {fmt(fs.odl_n)} N" if fs is not None else ""
         return (
@@ -272,19 +333,39 @@ def _worst_text(case: AuditCase) -> str:
     return f"no static hover ({case.static.reason})"
 
 
+def tolerance_text(result: AuditResult) -> str:
+    """``"1"``, ``"≥ 2 (checked up to 2)"`` or ``"≥ 0 (2 cases of 2 failures not answered)"``."""
+    k = result.tolerates_failures
+    if result.tolerates_failures_exact:
+        return f"{k}" + (" (does not hover even without failures)" if k < 0 else "")
+    if k == result.checked_up_to:
+        return f"≥ {k} (checked up to {k})"
+    open_cases = [c for c in result.cases if len(c.failed) == k + 1 and not c.answered]
+    size = "no failure" if k + 1 == 0 else f"{k + 1} failure{'s' if k + 1 != 1 else ''}"
+    return (
+        f"≥ {max(k, 0) if k >= 0 else k} ({len(open_cases)} case"
+        f"{'s' if len(open_cases) != 1 else ''} of {size} not answered)"
+    )
+
+
 def audit_summary(result: AuditResult) -> str:
+    """The lines after the audit table: robustness, verdict counts, tolerance, worst case and
+    what could not be answered."""
     lines = []
     if result.robustness:
         singles = [c for c in result.cases if len(c.failed) == 1]
         ok = sum(c.hovers for c in singles)
+        unknown = sum(not c.answered for c in singles)
         lines.append(
             f"robustness (Michieletto et al. Def. 2-5): {result.robustness} "
-            f"({ok} of {len(singles)} single failures hover statically)"
+            f"({ok} of {len(singles)} single failures hover statically"
+            + (f", {unknown} not answered" if unknown else "")
+            + ")"
         )
         reasons = {
             (c.tiltable.reason if c.tiltable is not None else c.static.reason)
             for c in singles
-            if not c.hovers
+            if c.answered and not c.hovers
         }
         if reasons:
             lines.append(
@@ -295,6 +376,11 @@ def audit_summary(result: AuditResult) -> str:
     lines.append(
         f"verdicts: {counts['static']} static hover, {counts['relaxed']} relaxed "
         f"(spinning) hover only, {counts['none']} none"
+        + "".join(
+            f", {counts[k]} {k.replace('_', ' ')}"
+            for k in ("solver_error", "undetermined")
+            if counts[k]
+        )
     )
     relaxed = [c for c in result.cases if c.verdict == "relaxed"]
     if relaxed:
@@ -303,11 +389,18 @@ def audit_summary(result: AuditResult) -> str:
             f"  the relaxed hovers need {fmt(min(powers), 3)} to {fmt(max(powers), 3)} W "
             "of mechanical power"
         )
-    k = result.tolerates_failures
-    lines.append(
-        f"tolerates failures (static hover): {k}"
-        + (" (does not hover even without failures)" if k < 0 else "")
-    )
+    lines.append(f"tolerates failures (static hover): {tolerance_text(result)}")
     worst = result.worst_case
-    lines.append(f"worst case: failed {failed_label(worst.failed)}, " + _worst_text(worst))
+    if worst is None:
+        lines.append("worst case: none answered")
+    else:
+        lines.append(
+            f"worst {'' if result.worst_case_exact else 'answered '}case: failed "
+            f"{failed_label(worst.failed)}, " + _worst_text(worst)
+        )
+    unanswered = result.unanswered
+    if unanswered:
+        lines.append(f"NOT ANSWERED: {len(unanswered)} of {len(result.cases)} cases")
+        for case in unanswered:
+            lines.append(f"  failed {failed_label(case.failed)}: {case.status}: {case.message}")
     return "\n".join(lines)

@@ -16,6 +16,7 @@ REASON_TEXT = {
     "no_zero_moment_thrust": "no zero-moment input produces any thrust",
     "thrust_bounds": "no hover fits within the thrust/hover bounds",
     "witness_check_failed": "the solver's witness failed its check",
+    "analysis_error": "the analysis raised an error",
 }
 
 
@@ -27,11 +28,26 @@ def check_record(case: AuditCase) -> dict:
     """The JSON object of one check (DESIGN.md contract).
 
     ``static_hover`` is the verdict: for a vehicle with tiltable units, the hover through A'
-    (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).
+    (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).  ``status`` is the
+    case's: ``feasible``/``infeasible`` when answered, else ``solver_error``/``undetermined``
+    with ``message`` saying what could not be answered and why.
     """
     r = case.static
     static = r.to_dict()
-    if case.tiltable is not None:
+    if case.through_tilt and case.tiltable is None:  # the hover through A' raised
+        static = {
+            "feasible": False,
+            "status": "solver_error",
+            "reason": "analysis_error",
+            "u": None,
+            "direction_body": None,
+            "margin_n": None,
+            "margin_fraction": None,
+            "constant_set": {},
+            "through": "vector allocation matrix A'",
+            "fixed_servos": static,
+        }
+    elif case.tiltable is not None:
         t = case.tiltable.to_dict()
         static = {
             "feasible": case.tiltable.feasible,
@@ -56,6 +72,8 @@ def check_record(case: AuditCase) -> dict:
     record = {
         "vehicle": r.vehicle,
         "failed": list(r.failed),
+        "status": case.status,
+        "message": case.message or None,
         "static_hover": static,
         "ranks": {"moment": r.moment_rank, "wrench": r.wrench_rank},
         "thrust_to_weight": r.thrust_to_weight,
@@ -73,10 +91,12 @@ def case_extras(case: AuditCase) -> str:
     """The report lines on tilting, force sets and relaxed hover."""
     lines = []
     t = case.tiltable
-    if t is not None:
-        r = case.static
-        plural = "s" if len(r.failed) > 1 else ""
-        failed = f", rotor{plural} {failed_label(r.failed)} failed" if r.failed else ""
+    r = case.static
+    plural = "s" if len(r.failed) > 1 else ""
+    failed = f", rotor{plural} {failed_label(r.failed)} failed" if r.failed else ""
+    if case.through_tilt and t is None:
+        lines.append(f"{r.vehicle}{failed}: the hover through A' could not be analysed")
+    elif t is not None:
         if t.feasible:
             roll, pitch = (math.degrees(a) for a in t.orientation)
             lines.append(
@@ -88,10 +108,16 @@ def case_extras(case: AuditCase) -> str:
                 (i, t.thrust[i], math.degrees(a), math.degrees(b)) for i, (a, b) in t.angles.items()
             ]
             lines.append(table(["id", "thrust N", "alpha deg", "beta deg"], rows))
-        else:
+        elif t.status == "infeasible":
             lines.append(
                 f"{r.vehicle}{failed}: does NOT hover statically, even tilting its units"
                 f" ({t.reason})"
+            )
+        else:
+            lines.append(
+                f"{r.vehicle}{failed}: static hover by tilting NOT ANSWERED ({t.status}"
+                + (f": {t.reason}" if t.reason else "")
+                + ")"
             )
     fs = case.force_sets
     if fs is not None:
@@ -125,6 +151,8 @@ def case_extras(case: AuditCase) -> str:
             )
         else:
             lines.append(f"relaxed (spinning) hover: none ({r.reason})")
+    if not case.complete:
+        lines.append(f"NOT ANSWERED ({case.status}): {case.message}")
     return "\n".join(lines)
 
 
@@ -149,8 +177,21 @@ def check_report(r: StaticHoverResult, vehicle) -> str:
             f"  hover force direction (body) [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}], "
             f"{fmt(r.tilt_deg, 3)} deg from body z"
         )
+    elif r.status == "solver_error" and r.reason == "analysis_error":
+        lines.append(
+            f"{r.vehicle}{failed}: SOLVER ERROR - the static-hover analysis raised "
+            f"{r.evidence.get('error', 'an error')}"
+        )
     elif r.status == "solver_error":
         lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - the witness failed its check")
+    elif r.status != "infeasible":
+        lines.append(
+            f"{r.vehicle}{failed}: static hover {r.status.upper()}"
+            + (f": {REASON_TEXT.get(r.reason, r.reason)} ({r.reason})" if r.reason else "")
+        )
+        note = r.evidence.get("note")
+        if note:
+            lines.append(f"  evidence: {note}")
     else:
         lines.append(
             f"{r.vehicle}{failed}: does NOT hover statically: "

@@ -1,7 +1,9 @@
 """``hoverkit <command>``: the command-line contract of DESIGN.md.
 
 Exit codes: 0 the question was answered (whatever the verdict); 1 a ``--require`` threshold
-failed; 2 bad input (one message on stderr, no traceback, nothing written).
+failed; 2 bad input (one message on stderr, no traceback, nothing written); 3 some question could
+not be answered -- a solver error or an undetermined case (``check`` and ``audit`` still print
+their report or JSON whole) -- or an internal error (one line on stderr).
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ COMMAND_MODULES = [
     bench_commands,
 ]
 
-EXIT_OK, EXIT_REQUIREMENT, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_OK, EXIT_REQUIREMENT, EXIT_BAD_INPUT, EXIT_UNANSWERED = 0, 1, 2, 3
+EXIT_INTERNAL = EXIT_UNANSWERED  # a bug is a question left unanswered too
 
 
 def version() -> str:

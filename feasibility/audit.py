@@ -4,6 +4,13 @@ Michieletto et al. Def. 2-5: a vehicle is ``{k}``-loss robust when it still hove
 rotor ``k`` failed; *fully robust* when that holds for every rotor, *partially robust* for at
 least one, *fully vulnerable* for none.  ``tolerates_failures`` is the largest ``k`` such that
 every failure set of size ``<= k`` hovers (``-1``: not even the healthy vehicle hovers).
+
+Every case is isolated: an analysis that raises (static hover, force sets, relaxed hover, the
+hover through A') makes that case's status ``"solver_error"`` with the message, and the other
+cases still run, in worker processes too.  A case whose hover question has no answer
+(``"solver_error"`` or ``"undetermined"``) never counts as "does not hover": the summaries say
+what the answered cases decide and flag what the others could change (see
+:class:`AuditResult`).
 """
 
 from __future__ import annotations
@@ -18,11 +25,15 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc import OptionError, RotorIdError, Vehicle, VehicleFileError
 
 from .static_hover import StaticHoverResult, static_hover
 
-ROBUSTNESS = ("fully robust", "partially robust", "fully vulnerable")
+ROBUSTNESS = ("fully robust", "partially robust", "fully vulnerable", "undetermined")
+ANSWERED = ("feasible", "infeasible")  # hover statuses that answer the question
+VERDICTS = ("static", "relaxed", "none", "solver_error", "undetermined")
+# bad input, not a failure of the analysis: these still propagate (exit code 2 on the CLI)
+USAGE_ERRORS = (OptionError, RotorIdError, VehicleFileError)
 
 
 def failure_sets(vehicle: Vehicle, max_failures: int) -> Iterator[tuple[int, ...]]:
@@ -40,6 +51,8 @@ class AuditCase:
     ``tiltable`` the static hover through the vector allocation matrix A' for vehicles with
     tiltable units (Hamandi et al. eq. 15-17); ``force_sets`` the ODL, hover class, moment
     margin, CSH and LHI; ``relaxed`` the spinning hover looked for where static hover fails.
+    ``errors`` lists ``(step, message)`` for every analysis that raised (its result is then
+    missing); ``through_tilt`` says that the verdict is the hover through A'.
     """
 
     failed: tuple[int, ...]
@@ -47,26 +60,109 @@ class AuditCase:
     relaxed: Any = None
     tiltable: Any = None
     force_sets: Any = None
+    errors: tuple[tuple[str, str], ...] = ()
+    through_tilt: bool = False
+
+    @property
+    def hover_status(self) -> str:
+        """Status of the static-hover question: ``"feasible"``, ``"infeasible"``,
+        ``"solver_error"`` or ``"undetermined"`` (through A' for tiltable units)."""
+        if self.through_tilt or self.tiltable is not None:
+            return self.tiltable.status if self.tiltable is not None else "solver_error"
+        return self.static.status
+
+    @property
+    def answered(self) -> bool:
+        """Whether the static-hover question has an answer (hovers or provably not)."""
+        return self.hover_status in ANSWERED
 
     @property
     def hovers(self) -> bool:
         """Whether it hovers statically (through A' when the vehicle has tiltable units)."""
-        return self.tiltable.feasible if self.tiltable is not None else self.static.feasible
+        return self.hover_status == "feasible"
+
+    @property
+    def status(self) -> str:
+        """The row's status: the hover status, or ``"solver_error"`` when any analysis of the
+        case raised (``message`` says which and why)."""
+        if self.errors and self.hover_status in ANSWERED:
+            return "solver_error"
+        return self.hover_status
+
+    @property
+    def complete(self) -> bool:
+        """Whether every analysis of the case gave an answer (``status`` feasible/infeasible)."""
+        return self.status in ANSWERED
+
+    @property
+    def message(self) -> str:
+        """What could not be answered and why (empty for a complete case)."""
+        parts = [f"{step} raised {text}" for step, text in self.errors]
+        if not parts and not self.answered:
+            result = self.tiltable if self.tiltable is not None else self.static
+            reason = getattr(result, "reason", "") or ""
+            parts.append(f"static hover {self.hover_status}" + (f" ({reason})" if reason else ""))
+        return "; ".join(parts)
 
     @property
     def verdict(self) -> str:
-        """``"static"``, ``"relaxed"`` or ``"none"``."""
+        """``"static"``, ``"relaxed"``, ``"none"``, or, when that cannot be told,
+        ``"solver_error"`` / ``"undetermined"``."""
+        if not self.answered:
+            return self.hover_status if self.hover_status in VERDICTS else "solver_error"
         if self.hovers:
             return "static"
         if self.relaxed is not None and getattr(self.relaxed, "feasible", False):
             return "relaxed"
+        if any(step == "relaxed hover" for step, _ in self.errors):
+            return "solver_error"  # static hover fails; whether a spinning one exists is unknown
         return "none"
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{exc.__class__.__name__}: {text[0]}" if text else exc.__class__.__name__
+
+
+def _error_static(vehicle: Vehicle, solver: str, message: str) -> StaticHoverResult:
+    """A ``solver_error`` static result for a case whose static-hover analysis raised."""
+    r2 = rw = None
+    try:  # the ranks are cheap and independent of the solver; report them when they work
+        from .static_hover import ranks
+
+        r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
+    except Exception:  # noqa: BLE001 - the case is already an error row
+        pass
+    return StaticHoverResult(
+        vehicle=vehicle.name,
+        failed=tuple(sorted(vehicle.failed)),
+        ids=vehicle.ids,
+        status="solver_error",
+        reason="analysis_error",
+        u=None,
+        direction_body=None,
+        tilt_deg=None,
+        constant_set={},
+        margin_n=None,
+        margin_fraction=None,
+        thrust_to_weight=None,
+        moment_rank=r2,
+        wrench_rank=rw,
+        weight_n=vehicle.weight,
+        evidence={"error": message},
+        nominal_tilt=vehicle.tiltable,
+        solver=solver,
+    )
 
 
 def check_case(
     vehicle: Vehicle, *, solver: str = "highs", relaxed: bool = True, force_sets: bool = True
 ) -> AuditCase:
     """Analyse one vehicle (already ``without`` its failed rotors).
+
+    An analysis step that raises does not propagate (except bad input: :data:`USAGE_ERRORS`):
+    the case records ``(step, message)`` in ``errors`` and its status becomes
+    ``"solver_error"``; the other steps still run.
 
     Parameters
     ----------
@@ -78,7 +174,20 @@ def check_case(
         Add the force-set summary (ODL, class, moment margin, CSH, LHI); for vehicles with
         tiltable units it also gives the static hover through A'.
     """
-    static = static_hover(vehicle, solver=solver)
+    errors: list[tuple[str, str]] = []
+
+    def attempt(step: str, fn: Callable[[], Any]) -> Any:
+        try:
+            return fn()
+        except USAGE_ERRORS:
+            raise
+        except Exception as exc:  # noqa: BLE001 - isolated: becomes the case's message
+            errors.append((step, _describe(exc)))
+            return None
+
+    static = attempt("static hover", lambda: static_hover(vehicle, solver=solver))
+    if static is None:
+        static = _error_static(vehicle, solver, errors[-1][1])
     tilt = summary = None
     if force_sets:
         from .hover_class import force_set_summary
@@ -86,77 +195,169 @@ def check_case(
         hover_u = None
         if static.feasible and not vehicle.tiltable:
             hover_u = np.array([static.u[i] for i in vehicle.ids])
-        summary = force_set_summary(vehicle, hover_u=hover_u)
-        tilt = summary.tiltable_hover
-    elif vehicle.tiltable:
+        summary = attempt("force sets", lambda: force_set_summary(vehicle, hover_u=hover_u))
+        if summary is not None:
+            tilt = summary.tiltable_hover
+    if vehicle.tiltable and summary is None:  # no force sets (skipped or failed): A' alone
         from .tiltable import tiltable_static_hover
 
-        tilt = tiltable_static_hover(vehicle)
-    case = AuditCase(tuple(sorted(vehicle.failed)), static, None, tilt, summary)
-    if relaxed and not case.hovers:
+        tilt = attempt("tiltable hover", lambda: tiltable_static_hover(vehicle))
+    case = AuditCase(
+        tuple(sorted(vehicle.failed)),
+        static,
+        None,
+        tilt,
+        summary,
+        errors=(),
+        through_tilt=bool(vehicle.tiltable),
+    )
+    if relaxed and case.answered and not case.hovers:
         from .relaxed import relaxed_hover
 
-        case = replace(case, relaxed=relaxed_hover(vehicle))
-    return case
+        case = replace(case, relaxed=attempt("relaxed hover", lambda: relaxed_hover(vehicle)))
+    return replace(case, errors=tuple(errors))
+
+
+def error_case(vehicle: Vehicle, failed: tuple[int, ...], step: str, message: str) -> AuditCase:
+    """The row of a failure set whose analysis could not run at all (e.g. its worker process
+    ended): status ``"solver_error"`` with ``message``."""
+    failed_vehicle = vehicle.without(failed)
+    return AuditCase(
+        tuple(sorted(failed)),
+        _error_static(failed_vehicle, "-", message),
+        errors=((step, message),),
+        through_tilt=bool(vehicle.tiltable),
+    )
 
 
 @dataclass(frozen=True)
 class AuditResult:
-    """Every case of an audit and its summary."""
+    """Every case of an audit and its summary.
+
+    Cases that could not be answered (``status`` ``solver_error`` / ``undetermined``) never count
+    as "does not hover":
+
+    - ``robustness`` is ``"undetermined"`` when the unanswered single failures could change
+      the class (e.g. 3 of 6 hover, 3 unanswered: partially or fully robust);
+    - ``tolerates_failures`` is the largest ``k`` such that every failure set of size ``<= k``
+      was answered and hovers: exact when some set of size ``k + 1`` was answered and does not
+      hover (or ``k = n - 1``), else a lower bound (``tolerates_failures_exact`` false): every
+      audited set hovers (the true count may be higher: "tolerates >= k (checked up to K)"), or
+      a set of size ``k + 1`` could not be answered;
+    - ``worst_case`` is the worst *answered* case (``worst_case_exact`` false when an unanswered
+      one could be worse);
+    - ``counts()`` counts the unanswered cases apart.
+    """
 
     vehicle: str
     max_failures: int
     cases: tuple[AuditCase, ...]
+    rotors: int = 0
+
+    @property
+    def checked_up_to(self) -> int:
+        """The largest failure set size audited."""
+        return max((len(c.failed) for c in self.cases), default=-1)
+
+    @property
+    def unanswered(self) -> tuple[AuditCase, ...]:
+        """The cases whose row is not a complete answer (status not feasible/infeasible)."""
+        return tuple(c for c in self.cases if not c.complete)
 
     @property
     def robustness(self) -> str | None:
-        """Michieletto's class over single failures (``None`` if they were not audited)."""
+        """Michieletto's class over single failures (``None`` if they were not audited;
+        ``"undetermined"`` if unanswered single failures could change it)."""
         singles = [c for c in self.cases if len(c.failed) == 1]
         if not singles:
             return None
         hover = sum(c.hovers for c in singles)
-        if hover == len(singles):
-            return "fully robust"
-        return "partially robust" if hover else "fully vulnerable"
+        unknown = sum(not c.answered for c in singles)
+
+        def cls(k: int) -> str:
+            if k == len(singles):
+                return "fully robust"
+            return "partially robust" if k else "fully vulnerable"
+
+        low, high = cls(hover), cls(hover + unknown)
+        return low if low == high else "undetermined"
+
+    def _tolerance(self) -> tuple[int, bool]:
+        k = -1
+        for size in range(0, self.checked_up_to + 1):
+            cases = [c for c in self.cases if len(c.failed) == size]
+            if not cases:
+                break
+            if all(c.hovers for c in cases):
+                k = size
+                continue
+            # some set of this size does not provably hover: exact if one provably does not
+            return k, any(c.answered and not c.hovers for c in cases)
+        return k, bool(self.rotors) and k >= self.rotors - 1
 
     @property
     def tolerates_failures(self) -> int:
-        """Largest ``k`` such that every failure set of size ``<= k`` hovers statically."""
-        k = -1
-        for size in range(0, self.max_failures + 1):
-            cases = [c for c in self.cases if len(c.failed) == size]
-            if not cases or not all(c.hovers for c in cases):
-                break
-            k = size
-        return k
+        """Largest ``k`` such that every failure set of size ``<= k`` hovers statically, as
+        far as the audit tells (a lower bound unless :attr:`tolerates_failures_exact`)."""
+        return self._tolerance()[0]
 
     @property
-    def worst_case(self) -> AuditCase:
-        """The failure case with the smallest margin (an infeasible one before any feasible one;
-        the healthy vehicle only when no failure was audited)."""
+    def tolerates_failures_exact(self) -> bool:
+        """Whether :attr:`tolerates_failures` is exact (a set of the next size provably does not
+        hover) rather than a lower bound."""
+        return self._tolerance()[1]
 
-        def key(case: AuditCase):
-            m = case.static.margin_n
-            if case.tiltable is not None:  # no margin through A': rank by the ODL
-                m = case.force_sets.odl_n if case.force_sets is not None else None
-            return (case.hovers, -math.inf if m is None else round(m, 9))
+    def _worst_key(self, case: AuditCase):
+        m = case.static.margin_n
+        if case.tiltable is not None:  # no margin through A': rank by the ODL
+            m = case.force_sets.odl_n if case.force_sets is not None else None
+        return (case.hovers, -math.inf if m is None else round(m, 9))
 
+    @property
+    def worst_case(self) -> AuditCase | None:
+        """The answered failure case with the smallest margin (an infeasible one before any
+        feasible one; the healthy vehicle only when no failure was audited); ``None`` when no
+        case was answered."""
         failures = [c for c in self.cases if c.failed] or list(self.cases)
-        return min(failures, key=key)
+        answered = [c for c in failures if c.answered]
+        return min(answered, key=self._worst_key) if answered else None
+
+    @property
+    def worst_case_exact(self) -> bool:
+        """Whether no unanswered case could be worse than :attr:`worst_case` (a case that does
+        not hover is as bad as it gets)."""
+        worst = self.worst_case
+        failures = [c for c in self.cases if c.failed] or list(self.cases)
+        if worst is None:
+            return False
+        return not worst.hovers or all(c.answered for c in failures)
 
     def counts(self) -> dict[str, int]:
-        """How many cases hover statically, only relaxed, or not at all."""
-        out = {"static": 0, "relaxed": 0, "none": 0}
+        """How many cases hover statically, only relaxed, not at all, or could not be told
+        (``solver_error``, ``undetermined``)."""
+        out = dict.fromkeys(VERDICTS, 0)
         for case in self.cases:
             out[case.verdict] += 1
         return out
 
 
-_SHARED: dict[str, Any] = {}  # the vehicle and options, inherited by forked workers
+_SHARED: dict[str, Any] = {}  # the vehicle and options of the workers (set by _init_worker)
+
+
+def _init_worker(vehicle: Vehicle, options: dict[str, Any]) -> None:
+    _SHARED.update(vehicle=vehicle, options=options)
 
 
 def _check_shared(failed: tuple[int, ...]) -> AuditCase:
-    return check_case(_SHARED["vehicle"].without(failed), **_SHARED["options"])
+    vehicle = _SHARED["vehicle"]
+    try:
+        return check_case(vehicle.without(failed), **_SHARED["options"])
+    except Exception as exc:  # noqa: BLE001 - even bad input is one row here, not a dead pool
+        return error_case(vehicle, failed, "analysis", _describe(exc))
+
+
+def _check_chunk(sets: list[tuple[int, ...]]) -> list[AuditCase]:
+    return [_check_shared(failed) for failed in sets]
 
 
 def audit(
@@ -190,6 +391,13 @@ def audit(
         the static hover through A').
     progress : callable, optional
         ``progress(done, total)`` after each case (the CLI draws its bar with it).
+
+    Returns
+    -------
+    AuditResult
+        One case per failure set, in :func:`failure_sets` order; a case whose analysis raised
+        is a ``solver_error`` row with its message, never an exception (bad options still
+        raise :class:`~hoverkit.alloc.OptionError`).
     """
     if isinstance(max_failures, bool) or not isinstance(max_failures, int) or max_failures < 0:
         raise OptionError(f"max_failures {max_failures!r} must be an integer >= 0")
@@ -200,7 +408,7 @@ def audit(
     jobs = jobs or os.cpu_count() or 1
     total = len(sets)
     # the healthy vehicle first, in this process: it also loads the compiled kernels that the
-    # forked workers then inherit
+    # forked workers then inherit (bad options raise here, before any pool starts)
     results = [check_case(vehicle.without(sets[0]), **options)]
     if progress:
         progress(1, total)
@@ -211,17 +419,50 @@ def audit(
             if progress:
                 progress(len(results), total)
     else:
-        import multiprocessing
+        results.extend(_audit_in_pool(vehicle, options, rest, jobs, len(results), total, progress))
+    return AuditResult(
+        vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results), rotors=vehicle.n
+    )
 
-        _SHARED.update(vehicle=vehicle, options=options)
-        try:
-            chunk = max(1, len(rest) // (jobs * 4))
-            context = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-                for result in pool.map(_check_shared, rest, chunksize=chunk):
-                    results.append(result)
-                    if progress:
-                        progress(len(results), total)
-        finally:
-            _SHARED.clear()
-    return AuditResult(vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results))
+
+def _audit_in_pool(
+    vehicle: Vehicle,
+    options: dict[str, Any],
+    sets: list[tuple[int, ...]],
+    jobs: int,
+    done: int,
+    total: int,
+    progress: Callable[[int, int], None] | None,
+) -> list[AuditCase]:
+    """The cases of ``sets`` in worker processes, in order.  A chunk whose worker fails (the
+    process ended, a result that does not pickle) becomes ``solver_error`` rows."""
+    import multiprocessing
+    from concurrent.futures import as_completed
+
+    # fork: the workers inherit the compiled kernels; elsewhere the initializer sends the vehicle
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else None)
+    size = max(1, len(sets) // (jobs * 4))
+    chunks = [sets[i : i + size] for i in range(0, len(sets), size)]
+    out: dict[int, list[AuditCase]] = {}
+    try:
+        with ProcessPoolExecutor(
+            max_workers=jobs,
+            mp_context=context,
+            initializer=_init_worker,
+            initargs=(vehicle, options),
+        ) as pool:
+            futures = {pool.submit(_check_chunk, chunk): k for k, chunk in enumerate(chunks)}
+            for future in as_completed(futures):
+                k = futures[future]
+                try:
+                    out[k] = future.result()
+                except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
+                    message = f"the worker process failed ({_describe(exc)})"
+                    out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
+                done += len(out[k])
+                if progress:
+                    progress(done, total)
+    finally:
+        _SHARED.clear()
+    return [case for k in range(len(chunks)) for case in out[k]]

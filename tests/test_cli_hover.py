@@ -91,7 +91,13 @@ def test_audit_relaxed_column(cli):
     verdicts = {tuple(c["failed"]): c["verdict"] for c in d["cases"]}
     assert verdicts[()] == "static" and verdicts[(4,)] == "relaxed"
     assert verdicts[(2, 4)] == "relaxed" and verdicts[(3, 4)] == "none"
-    assert d["counts"] == {"static": 1, "relaxed": 6, "none": 4}
+    assert d["counts"] == {
+        "static": 1,
+        "relaxed": 6,
+        "none": 4,
+        "solver_error": 0,
+        "undetermined": 0,
+    }
     relaxed = next(c for c in d["cases"] if c["failed"] == [4])["relaxed_hover"]
     assert relaxed["feasible"] and 40 < relaxed["power_w"] < 55
 
