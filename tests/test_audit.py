@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from hoverkit.alloc import OptionError, load_vehicle
-from hoverkit.feasibility.audit import audit, failure_sets
+from hoverkit.feasibility import audit as audit_module
+from hoverkit.feasibility.audit import AuditResult, audit, failure_sets
+from hoverkit.feasibility.static_hover import static_hover
 
 
 def test_failure_sets_are_ordered_by_size_then_ids():
@@ -109,3 +113,185 @@ def test_progress_is_reported():
 def test_bad_options(options, match):
     with pytest.raises(OptionError, match=match):
         audit(load_vehicle("quadrotor-x"), **options)
+
+
+# --- cases that cannot be answered ---------------------------------------------------------------
+
+
+def _raise_for(failed_sets, exc=None):
+    """A stand-in for ``static_hover`` that raises ``exc`` (default: the ZeroDivisionError of a
+    zero largest force) for the given failure sets."""
+
+    def fake(vehicle, **kwargs):
+        if tuple(sorted(vehicle.failed)) in failed_sets:
+            raise exc if exc is not None else ZeroDivisionError("float division by zero")
+        return static_hover(vehicle, **kwargs)
+
+    return fake
+
+
+def _status_for(failed_sets, status):
+    """A stand-in for ``static_hover`` whose result has ``status`` for the given sets."""
+
+    def fake(vehicle, **kwargs):
+        result = static_hover(vehicle, **kwargs)
+        if tuple(sorted(vehicle.failed)) in failed_sets:
+            return dataclasses.replace(result, status=status, reason="constant_sets_capped")
+        return result
+
+    return fake
+
+
+def test_a_case_that_raises_is_a_solver_error_row_and_the_others_complete(monkeypatch):
+    monkeypatch.setattr(audit_module, "static_hover", _raise_for({(3,)}))
+    result = audit(load_vehicle("tilted-hexarotor"), max_failures=1, jobs=1)
+    assert [c.failed for c in result.cases] == [(), (1,), (2,), (3,), (4,), (5,), (6,)]
+    bad = result.cases[3]
+    assert bad.status == "solver_error" and bad.verdict == "solver_error"
+    assert not bad.answered and not bad.hovers and not bad.complete
+    assert "static hover raised ZeroDivisionError: float division by zero" in bad.message
+    assert bad.static.status == "solver_error" and bad.static.reason == "analysis_error"
+    assert bad.static.moment_rank == 3  # what could still be computed is reported
+    assert all(c.complete and c.hovers for c in result.cases if c is not bad)
+    assert result.unanswered == (bad,)
+    # five of six single failures hover and the sixth is unknown: fully or partially robust
+    assert result.robustness == "undetermined"
+    assert result.tolerates_failures == 0 and not result.tolerates_failures_exact
+    assert result.counts() == {
+        "static": 6,
+        "relaxed": 0,
+        "none": 0,
+        "solver_error": 1,
+        "undetermined": 0,
+    }
+    assert result.worst_case.failed != (3,) and not result.worst_case_exact
+
+
+def test_what_an_unanswered_case_can_and_cannot_change(monkeypatch):
+    """The collinear hexarotor with one single failure unknown: the five that provably do not
+    hover leave the class open (fully vulnerable, or partially robust if the sixth hovers), but
+    they decide the tolerance (0, exact) and the worst case.  With one single failure hovering
+    and one provably not, an unknown one cannot change "partially robust"."""
+    monkeypatch.setattr(audit_module, "static_hover", _raise_for({(2,)}))
+    result = audit(load_vehicle("collinear-hexarotor"), max_failures=1, jobs=1, relaxed=False)
+    assert result.robustness == "undetermined"
+    assert result.tolerates_failures == 0 and result.tolerates_failures_exact
+    assert not result.worst_case.hovers and result.worst_case_exact
+    cases = audit(load_vehicle("tilted-hexarotor"), max_failures=1, jobs=1).cases
+    fake = [cases[0], cases[1]] + [
+        dataclasses.replace(c, static=dataclasses.replace(c.static, status="infeasible"))
+        for c in cases[2:6]
+    ]
+    fake.append(dataclasses.replace(cases[6], static=_unknown(cases[6].static)))
+    mixed = AuditResult("mixed", 1, tuple(fake), rotors=6)
+    assert mixed.robustness == "partially robust"
+
+
+def _unknown(static):
+    return dataclasses.replace(static, status="undetermined", reason="constant_sets_capped")
+
+
+def test_an_undetermined_static_hover_never_counts_as_not_hovering(monkeypatch):
+    monkeypatch.setattr(audit_module, "static_hover", _status_for({(1, 2)}, "undetermined"))
+    result = audit(load_vehicle("omnicopter"), max_failures=2, jobs=1, relaxed=False)
+    case = next(c for c in result.cases if c.failed == (1, 2))
+    assert case.status == case.verdict == "undetermined" and not case.answered
+    assert "static hover undetermined (constant_sets_capped)" in case.message
+    assert case.relaxed is None  # nothing is looked for on top of an unknown verdict
+    assert result.robustness == "fully robust"  # the single failures all answered
+    assert result.tolerates_failures == 1 and not result.tolerates_failures_exact
+    assert result.counts()["undetermined"] == 1 and result.counts()["none"] == 0
+
+
+@pytest.mark.parametrize("step", ["force sets", "relaxed hover"])
+def test_a_later_step_that_raises_keeps_the_static_answer(monkeypatch, step):
+    import hoverkit.feasibility.hover_class as hover_class
+    import hoverkit.feasibility.relaxed as relaxed
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("backend went away\nsecond line")
+
+    if step == "force sets":
+        monkeypatch.setattr(hover_class, "force_set_summary", boom)
+        vehicle, failed = "tilted-hexarotor", (3,)
+    else:
+        monkeypatch.setattr(relaxed, "relaxed_hover", boom)
+        vehicle, failed = "quadrotor-x", (3,)
+    result = audit(load_vehicle(vehicle), max_failures=1, jobs=1)
+    case = next(c for c in result.cases if c.failed == failed)
+    assert case.answered and case.status == "solver_error"
+    assert case.message == f"{step} raised RuntimeError: backend went away"
+    if step == "force sets":
+        assert case.hovers and case.verdict == "static" and case.force_sets is None
+        assert result.robustness == "fully robust"
+    else:  # static hover provably fails; whether a spinning hover exists is unknown
+        assert case.verdict == "solver_error" and not case.hovers
+        assert result.robustness == "fully vulnerable"
+        assert result.tolerates_failures == 0 and result.tolerates_failures_exact
+
+
+def test_a_tiltable_vehicle_whose_hover_through_a_prime_raises_is_not_answered(monkeypatch):
+    import hoverkit.feasibility.hover_class as hover_class
+    import hoverkit.feasibility.tiltable as tiltable
+
+    def boom(*args, **kwargs):
+        raise ValueError("no")
+
+    monkeypatch.setattr(hover_class, "force_set_summary", boom)
+    monkeypatch.setattr(tiltable, "tiltable_static_hover", boom)
+    case = audit_module.check_case(load_vehicle("dual-tilt-trirotor"), relaxed=False)
+    assert case.through_tilt and case.tiltable is None
+    assert case.hover_status == "solver_error" and not case.hovers  # never the fixed-servo one
+    assert "force sets raised ValueError: no" in case.message
+    assert "tiltable hover raised ValueError: no" in case.message
+
+
+def test_bad_options_still_raise_inside_a_case(monkeypatch):
+    from hoverkit.alloc import OptionError as Bad
+
+    monkeypatch.setattr(audit_module, "static_hover", _raise_for({()}, Bad("unknown solver")))
+    with pytest.raises(Bad, match="unknown solver"):
+        audit(load_vehicle("quadrotor-x"), max_failures=1, jobs=1)
+
+
+def test_cases_that_raise_in_worker_processes_are_rows(monkeypatch):
+    v = load_vehicle("octorotor-x")
+    sets = {(2,), (5,)}
+    monkeypatch.setattr(audit_module, "static_hover", _raise_for(sets))
+    parallel = audit(v, max_failures=1, jobs=2, relaxed=False, force_sets=False)
+    serial = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False)
+    assert [c.failed for c in parallel.cases] == [c.failed for c in serial.cases]
+    assert [c.status for c in parallel.cases] == [c.status for c in serial.cases]
+    assert {c.failed for c in parallel.unanswered} == sets
+    assert [c.message for c in parallel.unanswered] == [c.message for c in serial.unanswered]
+
+
+def test_a_worker_process_that_dies_leaves_rows_not_a_crash(monkeypatch):
+    import os
+
+    real = audit_module.check_case
+
+    def dies(vehicle, **kwargs):
+        if tuple(sorted(vehicle.failed)) == (4,) and os.getpid() != parent:
+            os._exit(1)
+        return real(vehicle, **kwargs)
+
+    parent = os.getpid()
+    monkeypatch.setattr(audit_module, "check_case", dies)
+    result = audit(load_vehicle("octorotor-x"), max_failures=1, jobs=2, force_sets=False)
+    assert [c.failed for c in result.cases] == [()] + [(k,) for k in range(1, 9)]
+    dead = next(c for c in result.cases if c.failed == (4,))
+    assert dead.status == "solver_error" and "worker process failed" in dead.message
+    assert result.robustness == "undetermined"
+
+
+def test_tolerance_is_exact_or_a_lower_bound():
+    """Every audited set hovers: a lower bound ('tolerates >= k, checked up to k'); a set of the
+    next size that does not hover makes it exact."""
+    tilted = audit(load_vehicle("tilted-hexarotor"), max_failures=1, jobs=1, relaxed=False)
+    assert tilted.tolerates_failures == 1 and not tilted.tolerates_failures_exact
+    assert tilted.checked_up_to == 1
+    tilted2 = audit(load_vehicle("tilted-hexarotor"), max_failures=2, jobs=1, relaxed=False)
+    assert tilted2.tolerates_failures == 1 and tilted2.tolerates_failures_exact
+    collinear = audit(load_vehicle("collinear-hexarotor"), max_failures=1, jobs=1)
+    assert collinear.tolerates_failures == 0 and collinear.tolerates_failures_exact

@@ -138,3 +138,140 @@ def test_bad_input_exits_2_with_one_line(cli, args, message):
     code, out, err = cli(*args)
     assert code == 2 and out == ""
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+# --- questions that cannot be answered: exit 3, the output still whole -------------------------
+
+
+@pytest.fixture
+def static_hover_raises(monkeypatch):
+    """``static_hover_raises({(3,)})``: the audit's static hover raises ZeroDivisionError for
+    those failure sets (as a zero largest zero-moment force once did)."""
+    from hoverkit.feasibility import audit as audit_module
+    from hoverkit.feasibility.static_hover import static_hover
+
+    def install(failed_sets):
+        def fake(vehicle, **kwargs):
+            if tuple(sorted(vehicle.failed)) in failed_sets:
+                raise ZeroDivisionError("float division by zero")
+            return static_hover(vehicle, **kwargs)
+
+        monkeypatch.setattr(audit_module, "static_hover", fake)
+
+    return install
+
+
+def test_check_that_raises_exits_3_with_one_json_object(cli, static_hover_raises):
+    static_hover_raises({(3,)})
+    code, out, err = cli("check", "tilted-hexarotor", "--failed", "3", "--json")
+    assert code == 3
+    d = json.loads(out)  # one object, whole
+    assert d["status"] == "solver_error" and d["verdict"] == "solver_error"
+    assert "ZeroDivisionError" in d["message"] and d["static_hover"]["feasible"] is False
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "could not be answered" in err
+    code, out, err = cli("check", "tilted-hexarotor", "--failed", "3")
+    assert code == 3 and "SOLVER ERROR" in out and "NOT ANSWERED" in out
+
+
+def test_check_answered_exits_0_with_status(cli):
+    code, out, _ = cli("check", "collinear-hexarotor", "--failed", "3", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["status"] == "infeasible" and d["message"] is None
+
+
+def test_audit_isolates_a_case_that_raises(cli, static_hover_raises):
+    static_hover_raises({(2,)})
+    code, out, err = cli("audit", "tilted-hexarotor", "--json")
+    assert code == 3 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    d = json.loads(out)
+    assert [c["failed"] for c in d["cases"]] == [[]] + [[k] for k in range(1, 7)]
+    statuses = {tuple(c["failed"]): c["status"] for c in d["cases"]}
+    assert statuses.pop((2,)) == "solver_error"
+    assert set(statuses.values()) == {"feasible"}
+    assert d["status"] == "not_answered" and d["robustness"] == "undetermined"
+    assert d["unanswered_cases"] == [
+        {
+            "failed": [2],
+            "status": "solver_error",
+            "message": "static hover raised ZeroDivisionError: float division by zero",
+        }
+    ]
+    assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"] is False
+    assert d["counts"]["solver_error"] == 1 and d["counts"]["none"] == 0
+    code, out, err = cli("audit", "tilted-hexarotor")
+    assert code == 3
+    assert out.count("\n") > 12  # the whole table and summary
+    assert "robustness (Michieletto et al. Def. 2-5): undetermined" in out
+    assert "1 not answered" in out and "NOT ANSWERED: 1 of 7 cases" in out
+    assert "≥ 0 (1 case of 1 failure not answered)" in out
+    row = next(line for line in out.splitlines() if line.lstrip().startswith("2 "))
+    assert "solver_error" in row and "ZeroDivisionError" in row
+
+
+def test_audit_unanswered_wins_over_a_failed_requirement(cli, static_hover_raises):
+    static_hover_raises({(2,)})
+    assert cli("audit", "collinear-hexarotor", "--require-tolerance", "1")[0] == 3
+
+
+def test_audit_answered_json_says_so(cli):
+    code, out, _ = cli("audit", "collinear-hexarotor", "--json", "--no-relaxed")
+    d = json.loads(out)
+    assert code == 0 and d["status"] == "answered" and d["unanswered_cases"] == []
+    assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"] is True
+    assert d["worst_case_exact"] is True and all(c["status"] for c in d["cases"])
+
+
+# --- --require-tolerance checks what it requires -----------------------------------------------
+
+
+def test_require_tolerance_audits_up_to_k(cli):
+    """The omnicopter tolerates 3 failures: --max-failures 1 --require-tolerance 2 must audit
+    every pair, not cap the count at 1 and fail."""
+    code, out, err = cli(
+        "audit", "omnicopter", "--max-failures", "1", "--require-tolerance", "2", "--json"
+    )
+    d = json.loads(out)
+    assert code == 0 and err == ""
+    assert d["max_failures"] == d["checked_up_to"] == 2 and len(d["cases"]) == 1 + 8 + 28
+    assert d["tolerates_failures"] == 2 and d["tolerates_failures_exact"] is False
+    code, out, _ = cli(
+        "audit", "omnicopter", "--require-tolerance", "2", "--no-relaxed", "--no-force-sets"
+    )
+    assert code == 0
+    assert "tolerates failures (static hover): ≥ 2 (checked up to 2)" in out
+    assert "up to 2 rotors (37 cases)" in out
+
+
+def test_require_tolerance_exact_failure_exits_1(cli):
+    code, _, err = cli("audit", "tilted-hexarotor", "--require-tolerance", "2", "--no-relaxed")
+    assert code == 1 and "tolerates 1 failure(s), fewer than the required 2" in err
+
+
+def test_tolerance_text_exact(cli):
+    out = cli("audit", "tilted-hexarotor", "--max-failures", "2", "--no-relaxed")[1]
+    assert "tolerates failures (static hover): 1\n" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("audit", "quadrotor-x", "--require-tolerance", "4"), "cannot hover with all"),
+        (("audit", "quadrotor-x", "--require-tolerance", "-1"), "must be >= 0"),
+    ],
+)
+def test_require_tolerance_bad_input(cli, args, message):
+    code, out, err = cli(*args)
+    assert code == 2 and out == "" and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_audit_of_a_single_rotor_audits_the_healthy_vehicle_only(cli, write_file):
+    path = write_file(
+        "param set-default CA_ROTOR_COUNT 1\nparam set-default CA_ROTOR0_PX 0.1\n",
+        name="plane",
+    )
+    code, out, err = cli("audit", path, "--mass", "1", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["max_failures"] == 0 and len(d["cases"]) == 1
+    assert d["robustness"] is None and d["tolerates_failures"] == -1
+    assert d["tolerates_failures_exact"] is True
