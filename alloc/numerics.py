@@ -68,10 +68,12 @@ def rank_threshold(singular_values: np.ndarray) -> float:
     return float(RANK_RTOL * s[0]) if s.size else 0.0
 
 
-def _rank_of(s: np.ndarray) -> int:
-    if not s.size or s[0] <= 0:
+def _rank_of(s: np.ndarray, reference: float | None = None) -> int:
+    top = float(s[0]) if s.size else 0.0
+    top = top if reference is None else float(reference)
+    if not s.size or top <= 0:
         return 0
-    return int(np.sum(s > RANK_RTOL * s[0]))
+    return int(np.sum(s > RANK_RTOL * top))
 
 
 def rank_decision(matrix: np.ndarray) -> RankDecision:
@@ -88,12 +90,17 @@ def rank_decision(matrix: np.ndarray) -> RankDecision:
     )
 
 
-def numeric_rank(matrix: np.ndarray) -> int:
-    """The rank of ``matrix`` by the rule above."""
+def numeric_rank(matrix: np.ndarray, *, reference: float | None = None) -> int:
+    """The rank of ``matrix`` by the rule above.
+
+    ``reference`` replaces ``s_max`` for a matrix derived from another by an orthonormal
+    basis, e.g. ``F1 K`` with ``K`` an orthonormal basis of ``ker F2``: its singular values are
+    measured against ``s_max(F1)`` (a product that is zero up to rounding, 1e-17, must not count
+    as rank 3 against its own tiny largest value)."""
     matrix = np.asarray(matrix, dtype=float)
     if matrix.size == 0:
         return 0
-    return _rank_of(np.linalg.svd(matrix, compute_uv=False))
+    return _rank_of(np.linalg.svd(matrix, compute_uv=False), reference)
 
 
 def null_space(matrix: np.ndarray) -> np.ndarray:

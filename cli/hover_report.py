@@ -209,7 +209,16 @@ def check_report(r: StaticHoverResult, vehicle) -> str:
                 f"  rotor {rid} is forced to {span} by zero moment, outside its hover "
                 f"bounds {fmt(vehicle.rotor(rid).hover[0])}..{fmt(vehicle.rotor(rid).hover[1])} N"
             )
-        if "outside_hover_bounds_n" in ev:
+        at_bound = ev.get("rotors_at_bound") or {}
+        if at_bound:
+            where = ", ".join(
+                f"rotor {rid} would sit at its bound {fmt(x)} N" for rid, x in at_bound.items()
+            )
+            lines.append(
+                f"  the best hover only touches the hover bounds: {where} "
+                "(a controlled rotor must stay strictly inside H to move both ways)"
+            )
+        elif "outside_hover_bounds_n" in ev:
             lines.append(
                 f"  a hover would need rotors {fmt(ev['outside_hover_bounds_n'])} N "
                 "outside their hover bounds H"

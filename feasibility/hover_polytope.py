@@ -28,7 +28,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from hoverkit.alloc import Vehicle
+from hoverkit.alloc import SolverError, Vehicle
 
 RANK_TOL = 1e-9
 FEAS_TOL = 1e-9
@@ -278,9 +278,8 @@ def point_on_segment_with_norm(
 
 def low_thrust_socp(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, list, np.ndarray]:
     """Build ``max t  s.t.  F2 u = 0,  box(t),  |F1 u| <= W,  t_min <= t <= t_max`` in
-    Clarabel's conic form ``min q^T x, A x + s = b, s in K`` with ``x = (u, t)``."""
-    import clarabel
-
+    conic form ``min q^T x, b - A x in K`` with ``x = (u, t)`` (cones as
+    :class:`hoverkit.alloc.qp_backends.ConicProblem` lists them)."""
     n = problem.n
     q = np.zeros(n + 1)
     q[-1] = -1.0
@@ -301,38 +300,37 @@ def low_thrust_socp(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, list
             [problem.weight, 0, 0, 0],
         ]
     )
-    cones = [
-        clarabel.ZeroConeT(3),
-        clarabel.NonnegativeConeT(2 * n + 2),
-        clarabel.SecondOrderConeT(4),
-    ]
+    cones = (("zero", 3), ("nonneg", 2 * n + 2), ("soc", 4))
     return q, A, cones, b
 
 
 def largest_margin_with_low_thrust(problem: HoverProblem) -> tuple[float, np.ndarray | None]:
     """``max t`` with some ``u`` in ``P(t)`` having ``|F1 u| <= W`` (the SOCP of
-    :func:`low_thrust_socp`, solved with Clarabel); ``(-inf, None)`` when infeasible."""
-    import clarabel
-    from scipy import sparse
+    :func:`low_thrust_socp`); ``(-inf, None)`` when the solver proves it infeasible.
+
+    Raises
+    ------
+    SolverError
+        The solver did not say solved, or its answer fails the residual check (never read as
+        "no hover").
+    """
+    from hoverkit.alloc.qp_backends import ConicProblem, solve_conic
 
     q, A, cones, b = low_thrust_socp(problem)
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-11
     n1 = len(q)
-    sol = clarabel.DefaultSolver(
-        sparse.csc_matrix((n1, n1)), q, sparse.csc_matrix(A), b, cones, settings
-    ).solve()
-    status = str(sol.status)
-    if status not in ("Solved", "AlmostSolved"):
+    problem_data = ConicProblem(P=np.zeros((n1, n1)), q=q, A=A, b=b, cones=cones)
+    sol = solve_conic(problem_data, tolerance=1e-9)
+    if sol.status == "infeasible":
         return -np.inf, None
-    x = np.array(sol.x)
+    if sol.status != "optimal":
+        raise SolverError(f"low-thrust SOCP: {sol.message or sol.status}")
+    x = np.asarray(sol.x, dtype=float)
     return float(x[-1]), x[:-1]
 
 
 def compiled_bases(problem: HoverProblem) -> tuple[np.ndarray, ...]:
     """:func:`vertex_bases` with the force gains ``F1_N - F1_B M`` per basis, laid out for the
-    compiled kernels: ``(M, gains, B, N)``."""
+    compiled walk: ``(M, gains, B, N)``."""
     mats, basic, rest = vertex_bases(problem)
     force = np.asarray(problem.force, dtype=float)
     gains = force[:, rest].transpose(1, 0, 2) - np.einsum("cbr,brk->bck", force[:, basic], mats)
@@ -344,64 +342,127 @@ def compiled_bases(problem: HoverProblem) -> tuple[np.ndarray, ...]:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MarginSolution:
     """The max-margin hover of one :class:`HoverProblem`.
 
     ``margin`` [N] is ``-inf`` when no hover exists even at ``t_min``; ``u`` is a hover input at
-    that margin (``None`` when there is none); ``max_force`` [N] is ``max |F1 u|`` over ``P(0)``.
+    that margin (``None`` when there is none); ``max_force_at_zero`` [N] is ``max |F1 u|`` over
+    ``P(0)`` (exact; ``-inf`` when ``P(0)`` is empty); ``vertices`` the vertices the walk scored;
+    ``complete`` is ``False`` when the walk could not try every candidate (see
+    :data:`.vertex_kernel.MAX_FREE`): the margin is then only a lower bound.
     """
 
     margin: float
     u: np.ndarray | None
     max_force_at_zero: float
-    min_force_at_zero: float
+    vertices: int = 0
+    complete: bool = True
 
 
-def max_margin_hover(problem: HoverProblem, bases: tuple | None = None) -> MarginSolution:
-    """Exact max-margin static hover of ``problem``: ``t* = min(t_high, t_low)`` with
-    ``t_high`` from the vertices and ``t_low`` from the SOCP when no vertex of ``P(t_high)`` has
-    ``|F1 u| <= W`` (see the module docstring); the witness lies on the segment between a vertex
-    with ``|F1 u| >= W`` and a point with ``|F1 u| <= W``, both in ``P(t*)``.
+def _walk(problem: HoverProblem, bases: tuple, t_at: float) -> tuple[np.ndarray, np.ndarray]:
+    from .vertex_kernel import walk
 
-    ``bases`` (from :func:`compiled_bases`) depend only on ``F1, F2``: pass them to reuse them
-    across constant sets of one vehicle.
-    """
-    from .vertex_kernel import scan, vertex_input
-
-    mats, gains, basic, rest = bases if bases is not None else compiled_bases(problem)
-    vertex_args = (
+    mats, gains, basic, rest = bases
+    out = np.empty(6)
+    lines = np.zeros((3, 2, problem.n))
+    walk(
         mats,
+        gains,
         basic,
         rest,
         np.asarray(problem.lower, float),
         np.asarray(problem.upper, float),
         np.asarray(problem.slope, float),
+        float(problem.t_min),
+        float(problem.t_max),
+        float(problem.weight),
+        float(t_at),
+        out,
+        lines,
     )
-    args = (mats, gains, *vertex_args[1:], problem.t_min, problem.t_max, problem.weight)
-    out = np.empty(10)
-    scan(*args, 0.0, out)  # the margin, and the force range at t = 0 (thrust-to-weight)
-    t_high, hi0, lo0 = float(out[0]), float(out[4]), float(out[7])
-    if out[1] < 0:
-        return MarginSolution(-np.inf, None, hi0, lo0)
-    u_high = vertex_input(out[1], out[2], t_high, *vertex_args)
-    lo, hi = problem.bounds_at(t_high)
-    if out[3]:  # that vertex has |F1 u| = W exactly: it is the witness
-        return MarginSolution(t_high, np.clip(u_high, lo, hi), hi0, lo0)
-    at = np.empty(10)
-    scan(*args, t_high, at)  # is there a vertex of P(t_high) with |F1 u| <= W?
+    return out, lines
+
+
+def min_force_at(problem: HoverProblem, t: float) -> float | None:
+    """``min |F1 u|`` [N] over ``P(t)`` (an SOCP: ``min s  s.t.  |F1 u| <= s, u in P(t)``);
+    ``None`` when ``P(t)`` is empty.
+
+    Raises
+    ------
+    SolverError
+        The SOCP did not solve.
+    """
+    from hoverkit.alloc.qp_backends import ConicProblem, solve_conic
+
+    n = problem.n
+    lo, hi = problem.bounds_at(t)
+    q = np.zeros(n + 1)
+    q[-1] = 1.0
+    eye = np.hstack([np.eye(n), np.zeros((n, 1))])
+    soc = np.vstack([-np.eye(1, n + 1, n), -np.hstack([problem.force, np.zeros((3, 1))])])
+    A = np.vstack([np.hstack([problem.moment, np.zeros((3, 1))]), eye, -eye, soc])
+    b = np.concatenate([np.zeros(3), hi, -lo, np.zeros(4)])
+    cones = (("zero", 3), ("nonneg", 2 * n), ("soc", 4))
+    sol = solve_conic(
+        ConicProblem(P=np.zeros((n + 1, n + 1)), q=q, A=A, b=b, cones=cones), tolerance=1e-9
+    )
+    if sol.status == "infeasible":
+        return None
+    if sol.status != "optimal":
+        raise SolverError(f"smallest zero-moment force SOCP: {sol.message or sol.status}")
+    return float(np.linalg.norm(problem.force @ np.asarray(sol.x)[:-1]))
+
+
+def max_force_at(problem: HoverProblem, t: float, bases: tuple | None = None) -> float:
+    """``max |F1 u|`` [N] over ``P(t)`` (exact; ``-inf`` when ``P(t)`` is empty)."""
+    out, _ = _walk(problem, bases if bases is not None else compiled_bases(problem), t)
+    return float(out[2])
+
+
+def max_margin_hover(
+    problem: HoverProblem, bases: tuple | None = None, *, stop_below: float = -np.inf
+) -> MarginSolution:
+    """Exact max-margin static hover of ``problem``: ``t* = min(t_high, t_low)`` with
+    ``t_high`` from the vertex walk and ``t_low`` from the SOCP when no vertex of ``P(t_high)``
+    has ``|F1 u| <= W`` (see the module docstring); the witness lies on the segment between a
+    vertex with ``|F1 u| >= W`` and a point with ``|F1 u| <= W``, both in ``P(t*)``.
+
+    ``bases`` (from :func:`compiled_bases`) depend only on ``F1, F2``: pass them to reuse them
+    across constant sets of one vehicle.  With ``stop_below``, a ``t_high <= stop_below`` is
+    returned as the margin (with no witness) without solving the low side: the margin is at most
+    that, which is all a search for a margin above ``stop_below`` needs.
+
+    Raises
+    ------
+    SolverError
+        The low-thrust SOCP was needed and did not solve.
+    """
+    bases = bases if bases is not None else compiled_bases(problem)
+    out, lines = _walk(problem, bases, 0.0)  # the margin, and the largest force at t = 0
+    t_high, hi0 = float(out[0]), float(out[2])
+    common = {"max_force_at_zero": hi0, "vertices": int(out[4]), "complete": out[5] == 0}
+    if not np.isfinite(t_high):
+        return MarginSolution(margin=-np.inf, u=None, **common)
+    if t_high <= stop_below:
+        return MarginSolution(margin=t_high, u=None, **common)
+    u_high = lines[0, 0] + t_high * lines[0, 1]
+    if out[1]:  # that vertex has |F1 u| = W there: it is the witness
+        lo, hi = problem.bounds_at(t_high)
+        return MarginSolution(margin=t_high, u=np.clip(u_high, lo, hi), **common)
+    at, at_lines = _walk(problem, bases, t_high)  # a vertex of P(t_high) with |F1 u| <= W?
     t_star = t_high
-    if at[7] <= problem.weight:
-        u_low = vertex_input(at[8], at[9], t_high, *vertex_args)
+    if at[3] <= problem.weight:
+        u_low = at_lines[2, 0] + t_high * at_lines[2, 1]
     else:
         t_low, u_low = largest_margin_with_low_thrust(problem)
         if u_low is None:
-            return MarginSolution(-np.inf, None, hi0, lo0)
+            return MarginSolution(margin=-np.inf, u=None, **common)
         if t_low < t_high:
-            t_star = t_low
-            scan(*args, t_star, at)
-            u_high = vertex_input(at[5], at[6], t_star, *vertex_args)
+            t_star = max(t_low, problem.t_min)
+            at, at_lines = _walk(problem, bases, t_star)
+            u_high = at_lines[1, 0] + t_star * at_lines[1, 1]
     lo, hi = problem.bounds_at(t_star)
     u_low = np.clip(u_low, lo, hi)
     u = point_on_segment_with_norm(problem.force, u_low, u_high, problem.weight)
-    return MarginSolution(t_star, np.clip(u, lo, hi), hi0, lo0)
+    return MarginSolution(margin=t_star, u=np.clip(u, lo, hi), **common)

@@ -20,47 +20,51 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
 from .hover_polytope import (
-    RANK_TOL,
     MarginSolution,
     build_hover_problem,
     compiled_bases,
     max_margin_hover,
+    min_force_at,
 )
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
-DEFAULT_MAX_CONSTANT = 2  # rotors held constant, at most (see static_hover)
-MARGIN_TOL = 1e-9  # N: a margin above -MARGIN_TOL counts as hoverable (touching H is allowed)
+STATUSES = ("feasible", "infeasible", "undetermined", "solver_error")
+#: A controlled rotor hovers strictly inside ``H`` when the margin exceeds ``STRICT_RTOL`` times
+#: the widest controlled hover range [N]: a hover that only touches a bound does not count (the
+#: rotor could then move one way only).  Constant rotors may sit anywhere in ``U``.
+STRICT_RTOL = 1e-6
+#: Constant sets evaluated at most before the search gives up with ``undetermined``.
+SET_BUDGET = 20_000
+#: Failed constant sets listed in ``attempts`` at most (the counts per size are all kept).
+ATTEMPTS_LISTED = 40
 
 
 def matrix_rank(matrix: np.ndarray) -> int:
-    """Numerical rank with a relative tolerance of 1e-9."""
-    if matrix.size == 0:
-        return 0
-    s = np.linalg.svd(matrix, compute_uv=False)
-    return int(np.sum(s > RANK_TOL * max(1.0, s[0])))
-
-
-def null_space(matrix: np.ndarray) -> np.ndarray:
-    """Orthonormal basis (columns) of ``ker matrix``."""
-    n = matrix.shape[1]
-    if matrix.size == 0:
-        return np.eye(n)
-    _, s, vt = np.linalg.svd(matrix)
-    rank = int(np.sum(s > RANK_TOL * max(1.0, s[0] if len(s) else 0.0)))
-    return vt[rank:].T
+    """Numerical rank by the one rule of :mod:`hoverkit.alloc.numerics`."""
+    return numeric_rank(matrix)
 
 
 def ranks(force: np.ndarray, moment: np.ndarray) -> tuple[int, int]:
     """``(rank F2, rank [F1; F2])``; the second as ``rank F2 + rank(F1 ker F2)`` so that the
     different units of the rows do not bias the tolerance."""
-    r2 = matrix_rank(moment)
+    r2 = numeric_rank(moment)
     kernel = null_space(moment)
-    return r2, r2 + (matrix_rank(force @ kernel) if kernel.size else 0)
+    if not kernel.size or not force.size:
+        return r2, r2
+    scale = float(np.linalg.norm(force, 2))
+    return r2, r2 + numeric_rank(force @ kernel, reference=scale)
+
+
+def strict_margin(vehicle: Vehicle, constant: tuple[int, ...] = ()) -> float:
+    """The margin [N] a hover must exceed: ``STRICT_RTOL`` x the widest controlled ``H``."""
+    widths = [r.hover[1] - r.hover[0] for r in vehicle.rotors if r.id not in constant]
+    return STRICT_RTOL * max(widths, default=0.0)
 
 
 @dataclass(frozen=True)
@@ -70,7 +74,10 @@ class StaticHoverResult:
     Attributes
     ----------
     status : str
-        ``"feasible"``, ``"infeasible"`` or ``"solver_error"`` (a verdict failed its own check).
+        One of :data:`STATUSES`: ``"feasible"``, ``"infeasible"``, ``"undetermined"`` (the
+        search stopped before a verdict: a ``max_constant`` cap or the set budget) or
+        ``"solver_error"`` (a solver did not solve, or a witness failed its check); the last two
+        are no verdict.
     u : dict or None
         Witness thrusts [N] per rotor id, at the max-margin hover.
     direction_body : tuple or None
@@ -87,7 +94,10 @@ class StaticHoverResult:
     moment_rank, wrench_rank : int
         ``rank F2`` and ``rank [F1; F2]`` of the (failed) vehicle.
     reason : str or None
-        For an infeasible verdict: one of :data:`REASONS`; ``evidence`` says why.
+        For an infeasible verdict: one of :data:`REASONS`; ``evidence`` says why (with
+        ``rotors_at_bound`` when the best hover only touches ``H``).  For ``undetermined``:
+        ``search_limit`` or ``vertex_walk_incomplete``; for ``solver_error``: ``solver_failed``
+        or ``witness_check_failed``.
     """
 
     vehicle: str
@@ -151,12 +161,13 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _controlled_conditions(vehicle: Vehicle, constant: tuple[int, ...]) -> str | None:
-    """The rank conditions of the SHCs for the controlled rotors; the failing reason or None."""
+    """The rank conditions of the SHCs for the controlled rotors; the failing reason or None.
+
+    They are monotone: a superset of a failing constant set fails too (fewer columns)."""
     mask = np.array([i not in constant for i in vehicle.ids])
-    f1, f2 = vehicle.force_matrix[:, mask], vehicle.moment_matrix[:, mask]
     if mask.sum() < 4:
         return "too_few_rotors"
-    r2, rw = ranks(f1, f2)
+    r2, rw = ranks(vehicle.force_matrix[:, mask], vehicle.moment_matrix[:, mask])
     if r2 < 3:
         return "moment_rank"
     if rw < 4:
@@ -177,26 +188,30 @@ def static_hover(
         LP backend for the certificates (``"highs"`` or ``"clarabel"``, see
         :mod:`hoverkit.alloc.qp_backends`).
     max_constant : int, optional
-        Largest constant set tried.  Michieletto et al. (Prop. 1) allow ``|C| <= n - 4``; the
-        search over sets grows as ``C(n, |C|)``, so the default is ``min(n - 4, 2)`` and a
-        vehicle that would need more rotors held constant is reported as not hovering, with
-        ``evidence["constant_sets_tried_up_to"]`` saying so.
+        Largest constant set tried (default: ``n - 4``, every size Michieletto et al. Prop. 1
+        allows).  When a smaller cap stops the search while a hover with every rotor in ``U``
+        exists, the status is ``undetermined`` and ``evidence["constant_set_sizes_not_tried"]``
+        names the sizes left out; so is a search that exceeds :data:`SET_BUDGET` sets.
 
     Returns
     -------
     StaticHoverResult
-        The smallest constant set that admits a hover (empty whenever possible), among those
-        of that size the one with the largest margin (ties: lowest ids); the witness, margin
-        and checked evidence.
+        ``feasible``: the smallest constant set that admits a hover with every controlled rotor
+        strictly inside ``H`` (margin above :func:`strict_margin`), among those of that size the
+        one with the largest margin (ties: lowest ids), with its checked witness.
+        ``infeasible``: no constant set can work, with the reason and checked evidence.
+        ``undetermined`` / ``solver_error``: no verdict, with the reason (never read as one).
     """
     if solver not in LP_SOLVERS:
         raise OptionError(f"unknown solver {solver!r}; choose one of {', '.join(LP_SOLVERS)}")
-    n = vehicle.n
     if max_constant is not None and (
-        isinstance(max_constant, bool) or not isinstance(max_constant, int) or max_constant < 0
+        isinstance(max_constant, bool)
+        or not isinstance(max_constant, int | np.integer)
+        or max_constant < 0
     ):
         raise OptionError(f"max_constant {max_constant!r} must be an integer >= 0")
-    limit = min(n - 4, DEFAULT_MAX_CONSTANT if max_constant is None else max_constant)
+    n = vehicle.n
+    moment_rank = rank_decision(vehicle.moment_matrix)
     r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
     base = dict(
         vehicle=vehicle.name,
@@ -207,90 +222,147 @@ def static_hover(
         weight_n=vehicle.weight,
         nominal_tilt=vehicle.tiltable,
         solver=solver,
+        thrust_to_weight=None,
     )
-
-    empty_problem = build_hover_problem(vehicle)
-    bases = compiled_bases(empty_problem)  # F2 is the same for every constant set
-    empty = max_margin_hover(empty_problem, bases)
-    twr = empty.max_force_at_zero / vehicle.weight if np.isfinite(empty.max_force_at_zero) else None
-    base["thrust_to_weight"] = twr
-
-    def infeasible(reason: str, evidence: dict, attempts=(), margin=None) -> StaticHoverResult:
-        return StaticHoverResult(
-            status="infeasible",
-            reason=reason,
-            u=None,
-            direction_body=None,
-            tilt_deg=None,
-            constant_set={},
-            margin_n=margin,
-            margin_fraction=None,
-            evidence=evidence,
-            attempts=tuple(attempts),
-            **base,
-        )
-
     if n < 4:
-        return infeasible(
+        return _verdict(
+            base,
+            "infeasible",
             "too_few_rotors",
             {"rotors": n, "needed": 4, "note": "static hover needs n - |C| >= 4 (Prop. 1)"},
         )
     if r2 < 3:
-        s = np.linalg.svd(vehicle.moment_matrix, compute_uv=False)
-        return infeasible(
+        return _verdict(
+            base,
+            "infeasible",
             "moment_rank",
             {
                 "moment_rank": r2,
-                "singular_values": s.tolist(),
+                "singular_values": list(moment_rank.singular_values),
+                "deciding_singular_value": moment_rank.deciding_value,
+                "rank_threshold": moment_rank.threshold,
                 "note": "rank F2 < 3: some moment cannot be produced",
             },
         )
     if rw < 4:
         kernel = null_space(vehicle.moment_matrix)
-        return infeasible(
+        gain = float(np.linalg.norm(vehicle.force_matrix @ kernel, 2)) if kernel.size else 0.0
+        return _verdict(
+            base,
+            "infeasible",
             "no_zero_moment_thrust",
             {
                 "wrench_rank": rw,
-                "largest_force_per_unit_zero_moment_input": float(
-                    np.linalg.norm(vehicle.force_matrix @ kernel, 2)
-                )
-                if kernel.size
-                else 0.0,
+                "largest_force_per_unit_zero_moment_input": gain,
                 "note": "every zero-moment input produces zero force",
             },
         )
+    limit = n - 4 if max_constant is None else min(n - 4, max_constant)
+    try:
+        return _search(vehicle, base, solver, limit)
+    except SolverError as exc:
+        return _verdict(base, "solver_error", "solver_failed", {"message": str(exc)})
 
-    attempts: list[dict] = []
+
+def _verdict(base: dict, status: str, reason: str, evidence: dict, **fields) -> StaticHoverResult:
+    """A result without a hover (``infeasible``, ``undetermined`` or ``solver_error``)."""
+    values = dict(
+        u=None,
+        direction_body=None,
+        tilt_deg=None,
+        constant_set={},
+        margin_n=None,
+        margin_fraction=None,
+        attempts=(),
+    )
+    values.update(fields)
+    return StaticHoverResult(status=status, reason=reason, evidence=evidence, **values, **base)
+
+
+def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHoverResult:
+    """The constant-set search of :func:`static_hover` (sizes ``0..limit``, smallest first)."""
+    n = vehicle.n
+    empty_problem = build_hover_problem(vehicle)
+    bases = compiled_bases(empty_problem)  # F2 is the same for every constant set
+    empty = max_margin_hover(empty_problem, bases)
+    weight = vehicle.weight
+    if np.isfinite(empty.max_force_at_zero) and weight > 0:
+        base["thrust_to_weight"] = empty.max_force_at_zero / weight
+    eps = strict_margin(vehicle)
+    if empty.margin > eps:
+        return _feasible_result(vehicle, (empty.margin, (), empty), base, [])
+    incomplete = not empty.complete
+    attempts = [_attempt((), "thrust_bounds", empty.margin)]
+    tried = {0: 1}
+    in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"), bases)
+    incomplete |= not in_u.complete
     best: tuple[float, tuple[int, ...], MarginSolution] | None = None
-    possible = True
-    if empty.margin >= -MARGIN_TOL:
-        best = (empty.margin, (), empty)
-    else:
-        attempts.append(_attempt((), "thrust_bounds", empty.margin))
-        in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"), bases)
-        possible = in_u.u is not None
-        for size in range(1, limit + 1) if possible else ():
+    failing_rank: list[frozenset[int]] = []
+    stopped_at = None
+    evaluated = 0
+    if in_u.u is not None:  # some hover with every rotor in U: holding rotors may help
+        for size in range(1, limit + 1):
             for constant in itertools.combinations(vehicle.ids, size):
+                if any(f <= set(constant) for f in failing_rank):
+                    tried[size] = tried.get(size, 0) + 1
+                    continue
+                if evaluated >= SET_BUDGET:
+                    stopped_at = size
+                    break
+                evaluated += 1
+                tried[size] = tried.get(size, 0) + 1
                 failing = _controlled_conditions(vehicle, constant)
                 if failing:
-                    attempts.append(_attempt(constant, failing, None))
+                    failing_rank.append(frozenset(constant))
+                    if len(attempts) < ATTEMPTS_LISTED:
+                        attempts.append(_attempt(constant, failing, None))
                     continue
-                sol = max_margin_hover(build_hover_problem(vehicle, constant), bases)
-                if sol.margin >= -MARGIN_TOL:
-                    if best is None or sol.margin > best[0] + 1e-9:
+                eps_c = strict_margin(vehicle, constant)
+                problem = build_hover_problem(vehicle, constant)
+                sol = max_margin_hover(problem, bases, stop_below=eps_c)
+                incomplete |= not sol.complete
+                if sol.margin > eps_c:
+                    if best is None or sol.margin > best[0] + 1e-9 * max(1.0, abs(best[0])):
                         best = (sol.margin, constant, sol)
-                else:
+                elif len(attempts) < ATTEMPTS_LISTED:
                     attempts.append(_attempt(constant, "thrust_bounds", sol.margin))
-            if best is not None:
+            if best is not None or stopped_at is not None:
                 break
-    if best is None:
-        return infeasible(
-            "thrust_bounds",
-            _bounds_evidence(vehicle, empty, solver),
-            attempts,
-            margin=empty.margin if np.isfinite(empty.margin) else None,
+    if best is not None:
+        return _feasible_result(vehicle, best, base, attempts, tried)
+    searched = {"constant_sets_tried": {str(k): v for k, v in sorted(tried.items())}}
+    not_tried = [] if in_u.u is None else list(range(stopped_at or limit + 1, n - 3))
+    if not_tried or incomplete:
+        why = (
+            f"no hover with at most {(stopped_at or limit + 1) - 1} rotors held constant; "
+            f"constant sets of {not_tried[0]}..{not_tried[-1]} rotors were not tried "
+            + ("(the search budget ran out)" if stopped_at else "(max_constant)")
+            if not_tried
+            else "the vertex walk could not try every candidate (rotors without force gain)"
         )
-    return _feasible_result(vehicle, best, base, attempts)
+        evidence = {"constant_set_sizes_not_tried": not_tried, "note": why, **searched}
+        return _verdict(
+            base,
+            "undetermined",
+            "search_limit" if not_tried else "vertex_walk_incomplete",
+            evidence,
+            attempts=tuple(attempts),
+        )
+    evidence = _bounds_evidence(vehicle, empty_problem, empty, solver, eps)
+    evidence.update(searched)
+    if in_u.u is None:
+        evidence["note"] = "no hover even with every rotor anywhere within its thrust bounds U"
+    margin = empty.margin if np.isfinite(empty.margin) else None
+    if margin is not None and abs(margin) <= eps:
+        margin = 0.0  # touching H (rounding aside): the evidence names the rotors at a bound
+    return _verdict(
+        base,
+        "infeasible",
+        "thrust_bounds",
+        evidence,
+        attempts=tuple(attempts),
+        margin_n=margin,
+    )
 
 
 def _attempt(constant: tuple[int, ...], reason: str, margin: float | None) -> dict[str, Any]:
@@ -302,10 +374,23 @@ def _attempt(constant: tuple[int, ...], reason: str, margin: float | None) -> di
     }
 
 
-def _bounds_evidence(vehicle: Vehicle, empty: MarginSolution, solver: str) -> dict[str, Any]:
-    """Why no hover fits the bounds: a checked Farkas certificate when no zero-moment input lies
-    within ``H``, else the exact largest (or smallest) zero-moment force against ``m g``."""
+def _bounds_evidence(
+    vehicle: Vehicle, problem, empty: MarginSolution, solver: str, eps: float
+) -> dict[str, Any]:
+    """Why no hover fits the bounds: the rotors a hover would put at a bound when the best one
+    only touches ``H``; a checked Farkas certificate when no zero-moment input lies within
+    ``H``; else the exact largest and smallest zero-moment forces against ``m g``."""
     evidence: dict[str, Any] = {"weight_n": vehicle.weight}
+    if np.isfinite(empty.margin):
+        evidence["outside_hover_bounds_n"] = max(-empty.margin, 0.0)
+    if empty.u is not None and abs(empty.margin) <= eps:
+        lo, hi = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
+        room = np.minimum(empty.u - lo, hi - empty.u)
+        at = np.nonzero(room <= eps + abs(empty.margin) + 1e-12 * max(1.0, float(hi.max())))[0]
+        evidence["rotors_at_bound"] = {
+            vehicle.ids[i]: float(lo[i] if empty.u[i] - lo[i] <= hi[i] - empty.u[i] else hi[i])
+            for i in at
+        }
     y = farkas_certificate(
         vehicle.moment_matrix,
         np.array(vehicle.hover_lower),
@@ -323,17 +408,15 @@ def _bounds_evidence(vehicle: Vehicle, empty: MarginSolution, solver: str) -> di
             ),
             "meaning": "y^T F2 u > 0 for every u within H: no zero-moment input lies within H",
         }
-    else:
-        evidence["max_zero_moment_force_n"] = empty.max_force_at_zero
-        evidence["min_zero_moment_force_n"] = empty.min_force_at_zero
-        if empty.max_force_at_zero < vehicle.weight:
-            evidence["thrust_needed_factor"] = vehicle.weight / empty.max_force_at_zero
-    if np.isfinite(empty.margin):
-        evidence["outside_hover_bounds_n"] = -empty.margin
-    if y is not None:  # no zero-moment input within H: say which rotor zero moment forces out
         forced = forced_rotors(vehicle, solver=solver)
         if forced:
             evidence["forced_rotors"] = forced
+    else:
+        top = empty.max_force_at_zero
+        evidence["max_zero_moment_force_n"] = top
+        evidence["min_zero_moment_force_n"] = min_force_at(problem, 0.0)
+        if top < vehicle.weight:
+            evidence["thrust_needed_factor"] = vehicle.weight / top if top > 0 else None
     return evidence
 
 
@@ -352,20 +435,21 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
     within its own: ``{id: [min, max]}`` [N] of what that rotor can then take (Michieletto et
     al. Prop. 2: the collinear hexarotor's rotor opposite the failed one is forced to 0)."""
     out = {}
+    scale = max(1.0, float(np.max(np.abs(vehicle.upper))))
     for rotor in vehicle.rotors:
         k = vehicle.index(rotor.id)
         lo = solve_lp(build_rotor_range_lp(vehicle, rotor.id, 1.0), solver=solver)
         hi = solve_lp(build_rotor_range_lp(vehicle, rotor.id, -1.0), solver=solver)
         if lo.status != "optimal" or hi.status != "optimal":
-            continue
+            continue  # evidence only: a rotor without a solved range is not listed
         span = [float(lo.x[k]), float(hi.x[k])]
-        span = [0.0 if abs(x) < 1e-9 else x for x in span]
-        if span[1] < rotor.hover[0] - 1e-9 or span[0] > rotor.hover[1] + 1e-9:
+        span = [0.0 if abs(x) < 1e-9 * scale else x for x in span]
+        if span[1] < rotor.hover[0] - 1e-9 * scale or span[0] > rotor.hover[1] + 1e-9 * scale:
             out[rotor.id] = span
     return out
 
 
-def _feasible_result(vehicle: Vehicle, best, base: dict, attempts) -> StaticHoverResult:
+def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -> StaticHoverResult:
     margin, constant, sol = best
     problem = build_hover_problem(vehicle, constant)
     u = _snap_to_bounds(sol.u, np.array(vehicle.lower), np.array(vehicle.upper))
@@ -375,10 +459,14 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts) -> StaticHove
     direction = _unit(vehicle.force_matrix @ u)
     ctrl = problem.controlled
     width = float(np.min((problem.upper - problem.lower)[ctrl]))
-    status = "feasible" if check.passed else "solver_error"
     constant_set = {rid: float(u[vehicle.index(rid)]) for rid in constant}
+    evidence = {}
+    if tried:
+        evidence["constant_sets_tried"] = {str(k): v for k, v in sorted(tried.items())}
+    if not check.passed:
+        evidence["note"] = "the hover witness failed its own check; no verdict"
     return StaticHoverResult(
-        status=status,
+        status="feasible" if check.passed else "solver_error",
         reason=None if check.passed else "witness_check_failed",
         u=vehicle.by_id(u),
         direction_body=tuple(float(x) for x in direction),
@@ -386,7 +474,7 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts) -> StaticHove
         constant_set=constant_set,
         margin_n=float(margin),
         margin_fraction=float(margin / width) if width > 0 else None,
-        evidence={},
+        evidence=evidence,
         check=check,
         attempts=tuple(attempts),
         **base,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -264,9 +265,9 @@ def test_thrust_bounds_says_how_much_thrust_is_missing():
 def test_a_witness_that_fails_its_check_is_a_solver_error(monkeypatch):
     real = sh.max_margin_hover
 
-    def corrupted(*args):
-        sol = real(*args)
-        return sol.__class__(sol.margin, sol.u * 1.01, sol.max_force_at_zero, sol.min_force_at_zero)
+    def corrupted(*args, **kwargs):
+        sol = real(*args, **kwargs)
+        return dataclasses.replace(sol, u=sol.u * 1.01)
 
     monkeypatch.setattr(sh, "max_margin_hover", corrupted)
     s = static_hover(load_vehicle("tilted-hexarotor"))
