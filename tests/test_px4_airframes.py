@@ -46,7 +46,7 @@ PLANAR_HEXAROTORS = {
     "6011_gazebo-classic_typhoon_h480",
 }
 PLANAR_OCTOROTORS = {"8001_octo_x", "9001_octo_+"}
-STANDARD_VTOLS = {  # four lift rotors and a pusher: no zero-moment force with a lift rotor failed
+STANDARD_VTOLS = {  # four lift rotors and a pusher: a lift rotor lost leaves no static hover
     "1103_standard_vtol_sih.hil",
     "13000_generic_vtol_standard",
     "10043_sihsim_standard_vtol",
@@ -71,20 +71,6 @@ SUBSET = {
     "70000_atmos",
     "2100_standard_plane",
 }
-
-# Cases that fail today because of static-hover defects being fixed in feasibility/
-# (static_hover.py, hover_polytope.py, vertex_kernel.py); remove each mark when it passes.
-TOUCHING = "static hover touching a bound"
-ZERO_FORCE = "static hover: ZeroDivisionError when the largest zero-moment force is 0"
-DEGENERATE = "static hover: the witness of a mid-range (degenerate) hover fails its check"
-XFAIL = (
-    {(name, k): TOUCHING for name in PLANAR_HEXAROTORS for k in THRUST_TO_WEIGHT}
-    | {(name, k): ZERO_FORCE for name in STANDARD_VTOLS for k in THRUST_TO_WEIGHT}
-    | {
-        (name, 2): DEGENERATE
-        for name in ("8001_octo_x", "9001_octo_+", "12001_octo_cox", "24001_dodeca_cox")
-    }
-)
 
 
 def kind(vehicle) -> str | None:
@@ -119,10 +105,7 @@ def _cases(names):
         if not _imports(name):
             continue
         for k in THRUST_TO_WEIGHT:
-            marks = []
-            if (name, k) in XFAIL:
-                marks.append(pytest.mark.xfail(strict=True, reason=XFAIL[(name, k)]))
-            yield pytest.param(name, k, marks=marks, id=f"{name}-tw{k}")
+            yield pytest.param(name, k, id=f"{name}-tw{k}")
 
 
 def check_audit(cli, name: str, thrust_to_weight: int) -> None:
@@ -138,6 +121,9 @@ def check_audit(cli, name: str, thrust_to_weight: int) -> None:
     n = load_vehicle(path, mass=mass).n
     assert d["checked_up_to"] == min(1, n - 1)
     expected = kind(load_vehicle(path, mass=mass))
+    if name in STANDARD_VTOLS:  # a lift rotor lost: no static hover; the pusher lost: a quad
+        assert d["robustness"] == "partially robust"
+        assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"]
     if expected == "planar hexarotor":  # Prop. 2
         assert d["robustness"] == "fully vulnerable"
         assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"]
