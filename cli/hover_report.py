@@ -17,6 +17,9 @@ REASON_TEXT = {
     "thrust_bounds": "no hover fits within the thrust/hover bounds",
     "witness_check_failed": "the solver's witness failed its check",
     "analysis_error": "the analysis raised an error",
+    "solver_failed": "a solver did not solve its problem",
+    "search_limit": "constant sets of some sizes were not tried",
+    "vertex_walk_incomplete": "the vertex walk could not try every candidate",
 }
 
 
@@ -182,8 +185,11 @@ def check_report(r: StaticHoverResult, vehicle) -> str:
             f"{r.vehicle}{failed}: SOLVER ERROR - the static-hover analysis raised "
             f"{r.evidence.get('error', 'an error')}"
         )
-    elif r.status == "solver_error":
+    elif r.status == "solver_error" and r.reason == "witness_check_failed":
         lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - the witness failed its check")
+    elif r.status == "solver_error":
+        detail = r.evidence.get("message") or REASON_TEXT.get(r.reason, r.reason or "")
+        lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - {detail}")
     elif r.status != "infeasible":
         lines.append(
             f"{r.vehicle}{failed}: static hover {r.status.upper()}"

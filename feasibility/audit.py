@@ -101,7 +101,13 @@ class AuditCase:
         if not parts and not self.answered:
             result = self.tiltable if self.tiltable is not None else self.static
             reason = getattr(result, "reason", "") or ""
-            parts.append(f"static hover {self.hover_status}" + (f" ({reason})" if reason else ""))
+            evidence = getattr(result, "evidence", None) or {}
+            detail = evidence.get("message") or evidence.get("note") or ""
+            parts.append(
+                f"static hover {self.hover_status}"
+                + (f" ({reason})" if reason else "")
+                + (f": {detail}" if detail else "")
+            )
         return "; ".join(parts)
 
     @property

@@ -275,3 +275,27 @@ def test_audit_of_a_single_rotor_audits_the_healthy_vehicle_only(cli, write_file
     assert code == 0 and d["max_failures"] == 0 and len(d["cases"]) == 1
     assert d["robustness"] is None and d["tolerates_failures"] == -1
     assert d["tolerates_failures_exact"] is True
+
+
+def test_an_undetermined_static_hover_exits_3_and_is_never_read_as_a_verdict(cli, monkeypatch):
+    """No constant set allowed (``max_constant=0``): the tilted hexarotor's single failures,
+    which need the opposite rotor held constant, are undetermined, not "does not hover"."""
+    import functools
+
+    from hoverkit.feasibility import audit as audit_module
+    from hoverkit.feasibility.static_hover import static_hover
+
+    monkeypatch.setattr(
+        audit_module, "static_hover", functools.partial(static_hover, max_constant=0)
+    )
+    code, out, err = cli("audit", "tilted-hexarotor", "--json", "--no-force-sets")
+    assert code == 3 and len(err.strip().splitlines()) == 1
+    d = json.loads(out)
+    singles = [c for c in d["cases"] if len(c["failed"]) == 1]
+    assert {c["status"] for c in singles} == {"undetermined"}
+    assert {c["verdict"] for c in singles} == {"undetermined"}
+    assert all("not tried" in c["message"] for c in singles)
+    assert d["robustness"] == "undetermined" and d["counts"]["none"] == 0
+    assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"] is False
+    code, out, _ = cli("check", "tilted-hexarotor", "--failed", "3")
+    assert code == 3 and "static hover UNDETERMINED" in out
