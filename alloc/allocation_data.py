@@ -13,12 +13,17 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .errors import OptionError, RotorIdError
+from .numerics import RANK_RTOL, RankDecision, rank_decision, row_space
 from .qp_backends import LPProblem, QPProblem, solve_lp
 from .vehicle import Vehicle
 
 AXES = ("fx", "fy", "fz", "mx", "my", "mz")
 DEFAULT_GROUPS = (("moment",), ("hover",), ("lateral",))
 GROUP_TOKENS = ("moment", "force", "hover", "lateral") + AXES
+#: Largest ``|w - A u|`` entry [N or N m] still counted as produced, and largest component of a
+#: wanted wrench outside what any thrusts make still counted as reachable (``allocate`` and the
+#: real-time allocator decide "ok" / "saturated" / "unreachable" by it).
+WRENCH_TOLERANCE = 1e-4
 
 
 # --- options ------------------------------------------------------------------------------------
@@ -220,42 +225,71 @@ def direct_lp(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.nd
     return LPProblem(c, np.append(lower, 0.0), np.append(upper, 1.0), E, np.zeros(6))
 
 
-def independent_rows(E: np.ndarray, point: np.ndarray, tol: float = 1e-10) -> tuple:
+def independent_rows(E: np.ndarray, point: np.ndarray) -> tuple | None:
     """``(E', E' point)`` with ``E'`` an orthonormal basis of the row space of ``E``.
 
+    The row space is that of :func:`hoverkit.alloc.numerics.row_space` (the one rank rule).
     Keeps held equalities independent (redundant rows make interior-point KKT systems singular)
-    and consistent (their right-hand side is that of a feasible ``point``).
+    and consistent (their right-hand side is that of a feasible ``point``); None when ``E`` has
+    rank 0.
     """
     if E.size == 0:
         return None
-    _, s, vt = np.linalg.svd(E, full_matrices=False)
-    keep = s > tol * max(float(s[0]), 1.0)
-    if not keep.any():
+    rows = row_space(E)
+    if not len(rows):
         return None
-    rows = vt[keep]
     return rows, rows @ point
 
 
-def left_null_space(A: np.ndarray, rank_tolerance: float) -> tuple[int, np.ndarray]:
+def wrench_null_space(A: np.ndarray) -> tuple[RankDecision, np.ndarray]:
+    """``(decision, N)``: the rank of ``A`` (6 x n) by the rule of :mod:`hoverkit.alloc.numerics`
+    with the singular values behind it, and ``N`` (k x 6, ``k = 6 - rank``) an orthonormal basis
+    of the wrenches ``A`` cannot produce (its left null space).
+
+    Where the left null space contains coordinate axes (``fx``, ``fy`` of a flat vehicle) they
+    are basis rows of their own, first; the rest of the basis is orthogonal to them.
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    decision = rank_decision(A)
+    return decision, _left_null_basis(A, decision.rank)
+
+
+def left_null_space(A: np.ndarray, rank_tolerance: float = RANK_RTOL) -> tuple[int, np.ndarray]:
     """``(rank, N)``: ``N`` (k x 6) is an orthonormal basis of the wrenches ``A`` cannot produce.
 
-    Singular values at or below ``rank_tolerance * sigma_max`` count as zero.
+    Singular values at or below ``rank_tolerance * sigma_max`` count as zero; the default is
+    the project's one rule, :data:`hoverkit.alloc.numerics.RANK_RTOL` (see
+    :func:`wrench_null_space`, which also gives the deciding singular value).
     """
-    U, s, _ = np.linalg.svd(A, full_matrices=True)
-    cut = rank_tolerance * (float(s[0]) if s.size else 0.0)
-    rank = int(np.sum(s > cut))
-    basis = U[:, rank:].T
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    if rank_tolerance == RANK_RTOL:
+        decision, basis = wrench_null_space(A)
+        return decision.rank, basis
+    s = np.linalg.svd(A, compute_uv=False) if A.size else np.zeros(0)
+    rank = int(np.sum(s > rank_tolerance * (float(s[0]) if s.size else 0.0)))
+    return rank, _left_null_basis(A, rank)
+
+
+def _left_null_basis(A: np.ndarray, rank: int) -> np.ndarray:
+    """The last ``m - rank`` left singular vectors of ``A`` as rows, coordinate axes first."""
+    m = A.shape[0]
+    if A.size == 0:
+        basis = np.eye(m)
+    else:
+        U, _, _ = np.linalg.svd(A, full_matrices=True)
+        basis = U[:, rank:].T
     if not len(basis):
-        return rank, basis.reshape(0, 6)
+        return basis.reshape(0, m)
     # prefer coordinate axes (fx, fy of a flat vehicle) where the null space contains them
-    axes = [np.eye(6)[k] for k in range(6) if np.linalg.norm(basis @ np.eye(6)[k]) > 1 - 1e-9]
-    rest = basis
-    if axes:
-        C = np.array(axes)
-        rest = basis - (basis @ C.T) @ C
-        _, s2, vt = np.linalg.svd(rest, full_matrices=False)
-        rest = vt[s2 > 1e-9]
-    return rank, np.vstack(axes + [rest]).reshape(-1, 6) if axes else basis
+    # (a geometric test on a unit vector, not a rank decision)
+    axes = [np.eye(m)[k] for k in range(m) if np.linalg.norm(basis @ np.eye(m)[k]) > 1 - 1e-9]
+    if not axes:
+        return basis
+    C = np.array(axes)
+    rest = basis - (basis @ C.T) @ C  # the complement of the axes inside the null space
+    # its dimension is known: len(basis) - len(axes); no tolerance decides it
+    _, _, vt = np.linalg.svd(rest, full_matrices=False)
+    return np.vstack(axes + [vt[: len(basis) - len(axes)]]).reshape(-1, m)
 
 
 def wrench_reachable(

@@ -42,6 +42,7 @@ import numpy as np
 import scipy.linalg
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.numerics import RANK_RTOL
 
 STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")
 STATE_MEANINGS = {
@@ -256,33 +257,32 @@ def build_attitude_model(
     )
 
 
-def controllability(
-    a: np.ndarray, b: np.ndarray, *, tol: float = 1e-9
-) -> tuple[int, tuple[UncontrollableMode, ...]]:
+def controllability(a: np.ndarray, b: np.ndarray) -> tuple[int, tuple[UncontrollableMode, ...]]:
     """Reachable-subspace dimension and the uncontrollable modes of ``(A, B)``.
 
     The reachable subspace ``span[B, AB, ...]`` is built one orthonormal block at a time
-    (relative rank threshold ``tol``); with ``U2`` an orthonormal basis of its complement the
-    uncontrollable dynamics are ``U2^T A U2`` (Kalman decomposition), whose eigenvalues are the
-    uncontrollable modes and whose left eigenvectors, mapped back by ``U2``, name the states
-    (:data:`STATE_NAMES` for the 5 states of (27), ``x1, x2, ...`` otherwise).
+    (each block's new directions counted by the rank rule of :mod:`hoverkit.alloc.numerics`,
+    relative to the largest singular value of the block before projection); with ``U2`` an
+    orthonormal basis of its complement the uncontrollable dynamics are ``U2^T A U2`` (Kalman
+    decomposition), whose eigenvalues are the uncontrollable modes and whose left eigenvectors,
+    mapped back by ``U2``, name the states (:data:`STATE_NAMES` for the 5 states of (27),
+    ``x1, x2, ...`` otherwise).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float).reshape(a.shape[0], -1)
     size = a.shape[0]
     scale = max(1.0, float(np.linalg.norm(a, 2)))
-    basis = _orth(b, tol * max(1.0, float(np.linalg.norm(b, 2))))
+    basis = _orth(b, b)
     block = basis
     while block.shape[1] and basis.shape[1] < size:
-        new = a @ block
-        new = new - basis @ (basis.T @ new)
-        block = _orth(new, tol * scale)
+        image = a @ block
+        block = _orth(image - basis @ (basis.T @ image), image)
         basis = np.hstack([basis, block])
     rank = basis.shape[1]
     if rank == size:
         return rank, ()
-    _, _, vt = np.linalg.svd(basis.T) if rank else (None, None, np.eye(size))
-    u2 = vt[rank:].T  # orthonormal complement of the reachable subspace
+    # orthonormal complement of the reachable subspace (its dimension is known: no tolerance)
+    u2 = np.linalg.svd(basis.T)[2][rank:].T if rank else np.eye(size)
     a_u = u2.T @ a @ u2
     eigvals, left = scipy.linalg.eig(a_u, left=True, right=False)
     modes = []
@@ -340,17 +340,16 @@ def analyze_attitude(
     q_rate: float = DEFAULT_Q_RATE,
     r_input: float = DEFAULT_R_INPUT,
     balancing_id: int | None = None,
-    tol: float = 1e-9,
 ) -> AttitudeAnalysis:
     """Linearise (27), test stabilisability/controllability, design the LQR of Sec. 5.3.
 
-    Parameters are those of :func:`build_attitude_model` and :func:`lqr_weights`; ``tol`` is the
-    relative rank threshold of :func:`controllability`.
+    Parameters are those of :func:`build_attitude_model` and :func:`lqr_weights`; the
+    reachable subspace follows the rank rule of :mod:`hoverkit.alloc.numerics`.
     """
     model = build_attitude_model(vehicle, omega_body, thrusts, axis=axis, balancing_id=balancing_id)
     q, r = lqr_weights(model.b.shape[1], q_normal=q_normal, q_rate=q_rate, r_input=r_input)
     open_loop = tuple(complex(x) for x in _sorted(np.linalg.eigvals(model.a)))
-    rank, modes = controllability(model.a, model.b, tol=tol)
+    rank, modes = controllability(model.a, model.b)
     controllable = rank == 5
     stabilizable = all(m.stable for m in modes)
     gain, closed, reason = None, None, ""
@@ -397,11 +396,15 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def _orth(m: np.ndarray, tol: float) -> np.ndarray:
+def _orth(m: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Orthonormal columns spanning the directions of ``m`` whose singular values exceed
+    ``RANK_RTOL`` times the largest singular value of ``reference`` (``m`` itself, or the
+    matrix ``m`` is the projected remainder of)."""
     if m.size == 0:
         return np.zeros((m.shape[0], 0))
     u, s, _ = np.linalg.svd(m, full_matrices=False)
-    return u[:, s > tol]
+    ref = float(np.linalg.norm(reference, 2)) if reference.size else 0.0
+    return u[:, s > RANK_RTOL * ref]
 
 
 def _sorted(values: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoverkit.alloc.numerics import null_space, numeric_rank
 from hoverkit.alloc.qp_backends import quiet_highs
 
 from .force_set import fibonacci_sphere
@@ -194,14 +195,15 @@ class DirectionSearchResult:
 def force_subspace(problem: HoverProblem) -> np.ndarray:
     """Orthonormal basis (columns) of ``F1 ker F2``: every zero-moment force lies in it, so the
     hover directions are searched there (a line for collinear rotors, a plane for some tilted
-    vehicles, all of R^3 for fully actuated ones)."""
-    _, s, vt = np.linalg.svd(problem.moment)
-    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
-    image = problem.force @ vt[rank:].T
+    vehicles, all of R^3 for fully actuated ones).  Null space and span follow the one rank rule
+    of :mod:`hoverkit.alloc.numerics`, the span measured against the largest singular value of
+    ``F1``."""
+    image = problem.force @ null_space(problem.moment)
     if image.size == 0:
         return np.zeros((3, 0))
-    q, sv, _ = np.linalg.svd(image)
-    return q[:, : int(np.sum(sv > 1e-9 * max(1.0, sv[0])))]
+    q, _, _ = np.linalg.svd(image)
+    rank = numeric_rank(image, reference=float(np.linalg.norm(problem.force, 2)))
+    return q[:, :rank]
 
 
 def search_directions(

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc import Vehicle
+from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
 
 from .force_set import bounded_vehicle, force_set
@@ -35,7 +36,6 @@ from .moment_set import default_hover_direction, moment_margin
 from .tiltable import (
     TiltableHoverResult,
     force_span_rank,
-    numeric_rank,
     tiltable_force_set,
     tiltable_static_hover,
 )

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
 from hoverkit.alloc.tilting import vector_allocation
 
 from .force_set import bounded_vehicle, inscribed_radius, projected_polytope, radius_from_support
@@ -46,7 +47,6 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
     up = np.array([0.0, 0.0, 1.0])
     if vehicle.tiltable:
         return up
-    from scipy.linalg import null_space
     from scipy.optimize import linprog
 
     F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
@@ -234,12 +234,9 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
     bound = radius_from_support(
         oracle, radius_bound=radius_bound, tol=max(tol, 1e-5 * radius_bound), max_evaluations=1500
     )
-    from scipy.linalg import null_space
-
-    from .tiltable import numeric_rank
-
     basis = null_space((d @ alloc.force_rows)[None, :])
-    dim = numeric_rank(alloc.moment_rows @ basis) if basis.size else 0
+    reference = float(np.linalg.norm(alloc.moment_rows, 2))  # s_max of A'_m, not the product's
+    dim = numeric_rank(alloc.moment_rows @ basis, reference=reference) if basis.size else 0
     zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= max(tol, bound.gap))
     margin = bound.value if dim == 3 and not math.isclose(bound.value, 0.0, abs_tol=tol) else 0.0
     return MomentMargin(
@@ -277,7 +274,8 @@ def moment_condition_sweep(vehicle: Vehicle, failed_id: int, alphas, betas) -> n
     alternating tilts ``alpha_i = (-1)^(i-1) alpha`` (column order) and ``beta_i = beta``
     (Michieletto et al. Sec. V-B, Fig. 4: the matrix ``^k A_2^l``).
 
-    Returns an array (len(alphas), len(betas)); ``inf`` where the rank drops below 3.
+    Returns an array (len(alphas), len(betas)); ``inf`` where the rank drops below 3 (by the
+    rule of :mod:`hoverkit.alloc.numerics`: a condition number above ``1 / RANK_RTOL``).
     """
     from hoverkit.alloc.vehicle import tilted_axis
 
@@ -291,7 +289,8 @@ def moment_condition_sweep(vehicle: Vehicle, failed_id: int, alphas, betas) -> n
             for r in keep:
                 z = tilted_axis(r.azimuth, a * (-1) ** order[r.id], b)
                 cols.append(np.cross(np.array(r.position), z) + r.spin * r.drag_to_thrust * z)
-            s = np.linalg.svd(np.array(cols).T, compute_uv=False)
-            if len(s) == 3 and s[-1] > 1e-12 * s[0]:
+            decision = rank_decision(np.array(cols).T)
+            if decision.rank == 3:
+                s = decision.singular_values
                 out[i, j] = s[0] / s[-1]
     return out

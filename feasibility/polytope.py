@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc import OptionError
+from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, rank_threshold
 
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
 
@@ -70,7 +71,7 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
         return Polytope(pts, np.zeros((0, 3)), np.zeros(0), (), -1)
     scale = scale or max(1.0, float(np.abs(pts).max()))
     pts = _dedupe(pts, 1e-10 * scale)
-    dim = _affine_dimension(pts, 1e-9 * scale)
+    dim = _affine_dimension(pts)
     if dim < 3:
         return Polytope(_flat_hull(pts, dim), np.zeros((0, 3)), np.zeros(0), (), dim)
     try:
@@ -114,12 +115,11 @@ def _dedupe(pts: np.ndarray, tol: float) -> np.ndarray:
     return pts[np.sort(idx)]
 
 
-def _affine_dimension(pts: np.ndarray, tol: float) -> int:
+def _affine_dimension(pts: np.ndarray) -> int:
+    """The rank of the centred points by the rule of :mod:`hoverkit.alloc.numerics` (-1: none)."""
     if len(pts) == 0:
         return -1
-    centred = pts - pts.mean(axis=0)
-    s = np.linalg.svd(centred, compute_uv=False) if len(pts) > 1 else np.zeros(0)
-    return int(np.sum(s > tol))
+    return numeric_rank(pts - pts.mean(axis=0)) if len(pts) > 1 else 0
 
 
 def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
@@ -137,14 +137,17 @@ def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
 # --- exact vertex enumeration of {G u : E u = b, lo <= u <= hi} -------------------------------
 
 
-def _row_reduce(E: np.ndarray, b: np.ndarray, tol: float = 1e-10):
-    """Full-row-rank ``(E', b')`` with the solutions of ``E u = b``; None when inconsistent."""
+def _row_reduce(E: np.ndarray, b: np.ndarray):
+    """Full-row-rank ``(E', b')`` with the solutions of ``E u = b``; None when inconsistent.
+
+    The rank of ``E`` follows the rule of :mod:`hoverkit.alloc.numerics`.
+    """
     E = np.atleast_2d(np.asarray(E, dtype=float))
     b = np.asarray(b, dtype=float).reshape(-1)
     if E.size == 0:
         return np.zeros((0, E.shape[1])), np.zeros(0)
     U, s, Vt = np.linalg.svd(E)
-    r = int(np.sum(s > tol * max(1.0, s[0] if len(s) else 0.0)))
+    r = int(np.sum(s > rank_threshold(s)))
     if np.linalg.norm(U[:, r:].T @ b) > 1e-9 * max(1.0, np.linalg.norm(b)):
         return None
     return s[:r, None] * Vt[:r], U[:, :r].T @ b
@@ -156,7 +159,8 @@ def slice_vertices(
     """The vertices of ``{u : E u = b, lower <= u <= upper}`` (rows), by basic solutions.
 
     Every vertex has ``n - r`` inputs at a bound (``r = rank E``) and the ``r`` others solving
-    the equations with a nonsingular ``r x r`` block.  Raises :class:`OptionError` when there
+    the equations with a nonsingular ``r x r`` block (rank ``r`` by the rule of
+    :mod:`hoverkit.alloc.numerics`).  Raises :class:`OptionError` when there
     are more than ``MAX_CANDIDATES`` candidates.
     """
     lower = np.asarray(lower, dtype=float)
@@ -184,8 +188,8 @@ def slice_vertices(
     )
     if r:
         EB = np.transpose(Er[:, combos], (1, 0, 2))  # (C, r, r)
-        scale = np.maximum(1.0, np.abs(EB).max(axis=(1, 2))) ** r
-        good = np.abs(np.linalg.det(EB)) >= 1e-12 * scale
+        sv = np.linalg.svd(EB, compute_uv=False)  # a basis: rank r by the one rank rule
+        good = sv[:, -1] > RANK_RTOL * sv[:, 0]
         combos, others, EB = combos[good], others[good], EB[good]
     out = []
     chunk = max(1, 200_000 // len(patterns))

@@ -20,17 +20,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank
 from hoverkit.alloc.tilting import VectorAllocation, unit_wrench, vector_allocation
 
 from .force_set import bounded_vehicle
 from .tiltable_conic import CONIC_SOLVERS, ConicData, build_conic, conic_backend
 from .tiltable_support import (
-    RANK_TOL,
     SupportOracle,
     TiltableForceSet,
     force_oracle,
     force_span_rank,
-    numeric_rank,
     support_value,
     tiltable_force_set,
     unit_thrust_sum,
@@ -38,7 +37,7 @@ from .tiltable_support import (
 
 __all__ = [
     "CONIC_SOLVERS",
-    "RANK_TOL",
+    "RANK_RTOL",
     "ConicData",
     "SupportOracle",
     "TiltableForceSet",

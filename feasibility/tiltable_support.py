@@ -21,31 +21,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.numerics import null_space, numeric_rank
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation
 
 from .force_set import bounded_vehicle
 from .support import RadiusBound, radius_from_support
 from .tiltable_conic import build_conic, conic_backend
 
-RANK_TOL = 1e-9
-
-
-def numeric_rank(matrix: np.ndarray, tol: float = RANK_TOL) -> int:
-    """Rank with singular values below ``tol * max(1, s_max)`` counted as zero."""
-    matrix = np.atleast_2d(matrix)
-    if matrix.size == 0:
-        return 0
-    s = np.linalg.svd(matrix, compute_uv=False)
-    return int(np.sum(s > tol * max(1.0, s[0])))
-
 
 def force_span_rank(alloc: VectorAllocation) -> int:
     """``rank(A'_f B'_m)`` with ``B'_m`` a basis of ``ker A'_m`` (Hamandi eq. 17, Prop. 1): the
-    dimension of the span of the zero-moment forces (< 3: the force set is flat, ODL 0)."""
-    from scipy.linalg import null_space
+    dimension of the span of the zero-moment forces (< 3: the force set is flat, ODL 0).
 
-    basis = null_space(alloc.moment_rows, rcond=RANK_TOL)
-    return numeric_rank(alloc.force_rows @ basis) if basis.size else 0
+    Both the null space and the rank follow the one rule of :mod:`hoverkit.alloc.numerics`; the
+    product's singular values are measured against the largest of ``A'_f``.
+    """
+    basis = null_space(alloc.moment_rows)
+    if not basis.size:
+        return 0
+    reference = float(np.linalg.norm(alloc.force_rows, 2))
+    return numeric_rank(alloc.force_rows @ basis, reference=reference)
 
 
 # --- the support function: one SOCP per direction ----------------------------------------------

@@ -41,7 +41,8 @@ from typing import Any
 import numpy as np
 
 from hoverkit.alloc import OptionError, RealtimeAllocator, Vehicle
-from hoverkit.feasibility.static_hover import null_space, static_hover
+from hoverkit.alloc.numerics import null_space
+from hoverkit.feasibility.static_hover import static_hover
 
 MAPPERS = ("mapper", "allocator")
 HOVER_SOURCES = ("static_hover", "thrust_bounds", "least_squares")
