@@ -360,8 +360,11 @@ class MarginSolution:
     complete: bool = True
 
 
-def _walk(problem: HoverProblem, bases: tuple, t_at: float) -> tuple[np.ndarray, np.ndarray]:
-    from .vertex_kernel import walk
+def _walk(
+    problem: HoverProblem, bases: tuple, t_at: float, gray_max: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """One compiled walk (:func:`.vertex_kernel.walk`): its ``out`` and ``lines``."""
+    from .vertex_kernel import GRAY_MAX, walk
 
     mats, gains, basic, rest = bases
     out = np.empty(6)
@@ -380,6 +383,7 @@ def _walk(problem: HoverProblem, bases: tuple, t_at: float) -> tuple[np.ndarray,
         float(t_at),
         out,
         lines,
+        GRAY_MAX if gray_max is None else int(gray_max),
     )
     return out, lines
 

@@ -387,9 +387,10 @@ def _bounds_evidence(
         lo, hi = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
         room = np.minimum(empty.u - lo, hi - empty.u)
         at = np.nonzero(room <= eps + abs(empty.margin) + 1e-12 * max(1.0, float(hi.max())))[0]
+        pinned = [i for i in at if _pinned_by_zero_moment(vehicle, i, eps, solver)]
         evidence["rotors_at_bound"] = {
             vehicle.ids[i]: float(lo[i] if empty.u[i] - lo[i] <= hi[i] - empty.u[i] else hi[i])
-            for i in at
+            for i in (pinned or at)
         }
     y = farkas_certificate(
         vehicle.moment_matrix,
@@ -418,6 +419,23 @@ def _bounds_evidence(
         if top < vehicle.weight:
             evidence["thrust_needed_factor"] = vehicle.weight / top if top > 0 else None
     return evidence
+
+
+def _pinned_by_zero_moment(vehicle: Vehicle, index: int, eps: float, solver: str) -> bool:
+    """Whether zero moment with every rotor within ``H`` leaves rotor ``index`` no room: its
+    range over ``{F2 u = 0, u in H}`` is narrower than ``eps`` [N] (Prop. 2's opposite rotor).
+    A rotor the witness merely happens to put at a bound is not pinned."""
+    c = np.zeros(vehicle.n)
+    c[index] = 1.0
+    lb, ub = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
+    ends = []
+    for sense in (1.0, -1.0):
+        lp = LPProblem(c=sense * c, lower=lb, upper=ub, E=vehicle.moment_matrix, e=np.zeros(3))
+        sol = solve_lp(lp, solver=solver)
+        if sol.status != "optimal":
+            return False
+        ends.append(float(sol.x[index]))
+    return ends[1] - ends[0] <= eps
 
 
 def build_rotor_range_lp(vehicle: Vehicle, rotor_id: int, sense: float) -> LPProblem:

@@ -35,6 +35,9 @@ PLANE_TOL = 1e-10
 #: Rotors without force gain tried both ways, at most per basis (``2^MAX_FREE`` patterns); more
 #: makes the walk report itself incomplete (``out[5] = 1``).
 MAX_FREE = 12
+#: Bases with at most this many non-basic rotors walk all ``2^k`` bound patterns (Gray code, one
+#: rotor moving per step) instead of the cells: cheaper below about ``2^k = 8 k^2``.
+GRAY_MAX = 9
 #: Relative tolerance on ``|F1 u| >= W``: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries
 #: the weight (the witness check allows 1e-7 N).
 FORCE_RTOL = 1e-12
@@ -76,35 +79,40 @@ def _line(b, bits, mats, basic, rest, lower, upper, slope, u0, u1):
         u1[basic[b, a]] = s1
 
 
-@njit(cache=True)
-def _visit(b, bits, ub0, ub1, f0, f1, basic, rest, mats, lower, upper, slope, pars, st, lines):
+@njit(cache=True, inline="always")
+def _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st):
     """Score one vertex: its ``t``-interval, the largest ``t`` in it with ``|F1 u| >= W``, and
     its force at ``t_at``.  ``pars = (tmin, tmax, W, t_at, feas_tol)``; ``st`` holds the running
-    ``(best t, exact, max at t_at, min at t_at, vertices)``; ``lines`` the vertices behind them."""
+    ``(best t, exact, max at t_at, min at t_at, vertices)``.  Returns which of them this vertex
+    now holds (bits 1, 2, 4: best t, max, min) so that the caller records it."""
     tmin, tmax, weight, t_at, feas_tol = pars[0], pars[1], pars[2], pars[3], pars[4]
     st[4] += 1.0
     t_from = tmin
     t_to = tmax
     for a in range(basic.shape[1]):
         i = basic[b, a]
-        for side in range(2):
-            if side == 0:
-                alpha = ub0[a] - lower[i]
-                beta = ub1[a] - slope[i]
-            else:
-                alpha = upper[i] - ub0[a]
-                beta = -slope[i] - ub1[a]
-            # alpha + beta t >= 0
-            if beta > 1e-12:
-                t_from = max(t_from, -alpha / beta)
-            elif beta < -1e-12:
-                t_to = min(t_to, -alpha / beta)
-            elif alpha < -feas_tol:
-                return
+        # alpha + beta t >= 0 for the lower, then the upper bound of basic rotor i
+        alpha = ub0[a] - lower[i]
+        beta = ub1[a] - slope[i]
+        if beta > 1e-12:
+            t_from = max(t_from, -alpha / beta)
+        elif beta < -1e-12:
+            t_to = min(t_to, -alpha / beta)
+        elif alpha < -feas_tol:
+            return 0
+        alpha = upper[i] - ub0[a]
+        beta = -slope[i] - ub1[a]
+        if beta > 1e-12:
+            t_from = max(t_from, -alpha / beta)
+        elif beta < -1e-12:
+            t_to = min(t_to, -alpha / beta)
+        elif alpha < -feas_tol:
+            return 0
     if t_from > t_to + 1e-12:
-        return
+        return 0
     if t_from > t_to:
         t_to = t_from
+    held = 0
     if t_from - 1e-12 <= t_at and t_at <= t_to + 1e-12:
         x = f0[0] + t_at * f1[0]
         y = f0[1] + t_at * f1[1]
@@ -112,24 +120,23 @@ def _visit(b, bits, ub0, ub1, f0, f1, basic, rest, mats, lower, upper, slope, pa
         norm = np.sqrt(x * x + y * y + z * z)
         if norm > st[2]:
             st[2] = norm
-            _line(b, bits, mats, basic, rest, lower, upper, slope, lines[1, 0], lines[1, 1])
+            held |= 2
         if norm < st[3]:
             st[3] = norm
-            _line(b, bits, mats, basic, rest, lower, upper, slope, lines[2, 0], lines[2, 1])
+            held |= 4
     # g(t) = |f0 + t f1|^2 - W^2, convex: the largest t in [t_from, t_to] with g >= 0
     qa = f1[0] * f1[0] + f1[1] * f1[1] + f1[2] * f1[2]
     qb = 2.0 * (f0[0] * f1[0] + f0[1] * f1[1] + f0[2] * f1[2])
     qc = f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2] - weight * weight
     gtol = 2.0 * FORCE_RTOL * weight * weight
     g_to = (qa * t_to + qb) * t_to + qc
-    exact = False
     if g_to >= -gtol:
         cand = t_to
         exact = g_to <= gtol
     else:
         g_from = (qa * t_from + qb) * t_from + qc
         if g_from < -gtol:
-            return
+            return held
         exact = True
         if g_from <= gtol:
             cand = t_from
@@ -142,13 +149,28 @@ def _visit(b, bits, ub0, ub1, f0, f1, basic, rest, mats, lower, upper, slope, pa
     if cand > st[0] or (cand == st[0] and exact and st[1] == 0.0):
         st[0] = cand
         st[1] = 1.0 if exact else 0.0
-        _line(b, bits, mats, basic, rest, lower, upper, slope, lines[0, 0], lines[0, 1])
+        held |= 1
+    return held
+
+
+@njit(cache=True)
+def _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines):
+    """Store the vertex ``(b, bits)`` as the one behind each score it now holds."""
+    for q in range(3):
+        if (held >> q) & 1:
+            _line(b, bits, mats, basic, rest, lower, upper, slope, lines[q, 0], lines[q, 1])
 
 
 @njit(cache=True)
 def _largest_reach(f0, f1, weight, tmin, tmax):
-    """The largest ``t`` in ``[tmin, tmax]`` with ``|f0 + t f1| >= W`` when ``|f(tmax)| < W``
-    (``-inf``: none): below the smaller root of the convex ``|f|^2 - W^2``."""
+    """An upper bound on the largest ``t`` in ``[tmin, tmax]`` with ``|f0 + t f1| >= W``
+    (``-inf``: none): ``tmax`` when it holds there, else just above the smaller root of the
+    convex ``|f|^2 - W^2``."""
+    x = f0[0] + tmax * f1[0]
+    y = f0[1] + tmax * f1[1]
+    z = f0[2] + tmax * f1[2]
+    if np.sqrt(x * x + y * y + z * z) >= weight * (1.0 - FORCE_RTOL):
+        return tmax
     qa = f1[0] * f1[0] + f1[1] * f1[1] + f1[2] * f1[2]
     qb = 2.0 * (f0[0] * f1[0] + f0[1] * f1[1] + f0[2] * f1[2])
     qc = f0[0] * f0[0] + f0[1] * f0[1] + f0[2] * f0[2] - weight * weight
@@ -168,25 +190,16 @@ def _visit_free(
     b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest, lower, upper,
     slope, pars, st, lines,
 ):  # fmt: skip
-    """Visit a cell's vertex with every bound combination of the rotors without force gain."""
-    if nfree == 0:
-        _visit(b, bits, ub0, ub1, f0, f1, basic, rest, mats, lower, upper, slope, pars, st, lines)
-        return
-    # the force does not depend on the free rotors: skip them all when even the best interval
-    # [tmin, tmax] could not beat what is known
-    tmin, tmax, weight, t_at = pars[0], pars[1], pars[2], pars[3]
+    """Visit a cell's vertex with every bound combination of the rotors without force gain,
+    unless even the widest interval ``[tmin, tmax]`` could not improve on what is known (the
+    force does not depend on those rotors)."""
+    t_at = pars[3]
     x = f0[0] + t_at * f1[0]
     y = f0[1] + t_at * f1[1]
     z = f0[2] + t_at * f1[2]
     norm = np.sqrt(x * x + y * y + z * z)
     if st[3] <= norm <= st[2]:
-        x = f0[0] + tmax * f1[0]
-        y = f0[1] + tmax * f1[1]
-        z = f0[2] + tmax * f1[2]
-        if np.sqrt(x * x + y * y + z * z) >= weight * (1.0 - FORCE_RTOL):
-            reach = tmax
-        else:  # the largest t <= tmax with |f| >= W is below the root, which a visit finds
-            reach = _largest_reach(f0, f1, weight, tmin, tmax)
+        reach = _largest_reach(f0, f1, pars[2], pars[0], pars[1])
         if reach < st[0] or (reach == st[0] and st[1] == 1.0):
             return
     w0 = ub0.copy()
@@ -202,13 +215,83 @@ def _visit_free(
             sign = 1.0 if bits[j] == 0 else -1.0
             bits[j] = 1 - bits[j]
             _add(b, j, sign, mats, gains, d0, d1, w0, w1, g0, g1)
-        _visit(b, bits, w0, w1, g0, g1, basic, rest, mats, lower, upper, slope, pars, st, lines)
+        held = _visit(b, w0, w1, g0, g1, basic, lower, upper, slope, pars, st)
+        if held:
+            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
     for q in range(nfree):
         bits[free[q]] = 0
 
 
 @njit(cache=True)
-def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at, out, lines):
+def _edge_patterns(dx, dy, dz, nlive, live, unit, on_edge, angles, group, done):
+    """The planes through the edge ``d`` of one basis's arrangement, in angular order around it.
+
+    Fills ``on_edge[:m]`` (live indices sorted by the angle of their line in the tangent plane),
+    ``group[:m]`` (planes of one angle share a group: they are crossed together) and returns
+    ``(m, groups, t1, t2)``: ``t1, t2`` span the tangent plane.  Marks in ``done`` the live
+    pairs whose edge is this one, so that it is walked once."""
+    m = 0
+    for x in range(nlive):
+        j = live[x]
+        if abs(dx * unit[j, 0] + dy * unit[j, 1] + dz * unit[j, 2]) <= PLANE_TOL:
+            on_edge[m] = x
+            m += 1
+    ax, ay, az = (1.0, 0.0, 0.0) if abs(dx) < 0.9 else (0.0, 1.0, 0.0)
+    ad = ax * dx + ay * dy + az * dz
+    t1x, t1y, t1z = ax - ad * dx, ay - ad * dy, az - ad * dz
+    tn = np.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
+    t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
+    t2x = dy * t1z - dz * t1y
+    t2y = dz * t1x - dx * t1z
+    t2z = dx * t1y - dy * t1x
+    for e in range(m):  # the line of each plane in the tangent plane: its angle in [0, pi)
+        j = live[on_edge[e]]
+        n1 = t1x * unit[j, 0] + t1y * unit[j, 1] + t1z * unit[j, 2]
+        n2 = t2x * unit[j, 0] + t2y * unit[j, 1] + t2z * unit[j, 2]
+        ang = np.arctan2(n2, n1) + 0.5 * np.pi
+        while ang >= np.pi:
+            ang -= np.pi
+        while ang < 0.0:
+            ang += np.pi
+        angles[e] = ang
+    for e in range(1, m):  # insertion sort by angle (m is small)
+        a = angles[e]
+        x = on_edge[e]
+        f = e - 1
+        while f >= 0 and angles[f] > a:
+            angles[f + 1] = angles[f]
+            on_edge[f + 1] = on_edge[f]
+            f -= 1
+        angles[f + 1] = a
+        on_edge[f + 1] = x
+    groups = 0
+    for e in range(m):
+        if e > 0 and angles[e] - angles[e - 1] > 1e-12:
+            groups += 1
+        group[e] = groups
+    groups = groups + 1 if m else 0
+    if m and groups > 1 and angles[m - 1] - angles[0] > np.pi - 1e-12:
+        for e in range(m):  # the last angle is the first one, across pi
+            if group[e] == groups - 1:
+                group[e] = 0
+        groups -= 1
+    for e in range(m):
+        for f in range(e + 1, m):
+            p = live[on_edge[e]]
+            q = live[on_edge[f]]
+            cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
+            cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
+            cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
+            cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+            if cn > PLANE_TOL and abs(cx * dx + cy * dy + cz * dz) >= cn * (1.0 - 1e-12):
+                done[min(on_edge[e], on_edge[f]), max(on_edge[e], on_edge[f])] = True
+    return m, groups, t1x, t1y, t1z, t2x, t2y, t2z
+
+
+@njit(cache=True)
+def walk(
+    mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at, out, lines, gray_max
+):
     """Walk the candidate vertices of every basis (see the module docstring).
 
     ``out[0]``: the largest ``t`` in ``[tmin, tmax]`` at which a vertex has ``|F1 u| >= W``
@@ -217,7 +300,12 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
     ``P(t_at)`` (the largest is ``max |F1 u|`` over ``P(t_at)``, exactly); ``out[4]`` the
     vertices scored; ``out[5] = 1`` when a basis had more than ``MAX_FREE`` rotors without force
     gain (the walk is then incomplete).  ``lines[q] = (u0, u1)`` is the vertex behind
-    ``out[0]``, ``out[2]``, ``out[3]`` for ``q = 0, 1, 2``.
+    ``out[0]``, ``out[2]``, ``out[3]`` for ``q = 0, 1, 2``.  Bases with at most ``gray_max``
+    non-basic rotors walk every bound pattern instead (:data:`GRAY_MAX`; the tests set it to -1
+    to check the cells against a brute force).
+
+    Around an edge the cells are walked in angular order, so that one step crosses one line
+    (one group of planes): one rotor (or a few) moves per vertex, as in a Gray code.
     """
     nb = basic.shape[0]
     r = basic.shape[1]
@@ -236,10 +324,6 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
     v1 = np.zeros(r)
     h0 = np.zeros(3)
     h1 = np.zeros(3)
-    c0 = np.zeros(r)
-    c1 = np.zeros(r)
-    e0 = np.zeros(3)
-    e1f = np.zeros(3)
     d0 = np.zeros(k)
     d1 = np.zeros(k)
     unit = np.zeros((k, 3))
@@ -247,6 +331,7 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
     free = np.zeros(k, dtype=np.int64)
     bits = np.zeros(k, dtype=np.int8)
     on_edge = np.zeros(k, dtype=np.int64)
+    group = np.zeros(k, dtype=np.int64)
     angles = np.zeros(k)
     done = np.zeros((k, k), dtype=np.bool_)
     for b_pass in range(2 * nb):  # bases whose rotors all move the force first: they set the
@@ -256,13 +341,23 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
             gmax = max(
                 gmax, np.sqrt(gains[b, 0, j] ** 2 + gains[b, 1, j] ** 2 + gains[b, 2, j] ** 2)
             )
+        nlive = 0
         nfree = 0
         for j in range(k):
             norm = np.sqrt(gains[b, 0, j] ** 2 + gains[b, 1, j] ** 2 + gains[b, 2, j] ** 2)
-            if not (norm > GAIN_ZERO_RTOL * gmax and norm > 0.0):
+            if norm > GAIN_ZERO_RTOL * gmax and norm > 0.0:
+                for c in range(3):
+                    unit[j, c] = gains[b, c, j] / norm
+                live[nlive] = j
+                nlive += 1
+            else:
+                free[nfree] = j
                 nfree += 1
         if (nfree == 0) != (b_pass < nb):
             continue
+        if nfree > MAX_FREE:
+            out[5] = 1.0
+            nfree = MAX_FREE
         # every non-basic rotor at its lower bound
         for a in range(r):
             s0 = 0.0
@@ -287,34 +382,65 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
             d0[j] = upper[i] - lower[i]
             d1[j] = -2.0 * slope[i]
             bits[j] = 0
-        nlive = 0
-        nfree = 0
-        for j in range(k):
-            norm = np.sqrt(gains[b, 0, j] ** 2 + gains[b, 1, j] ** 2 + gains[b, 2, j] ** 2)
-            if norm > GAIN_ZERO_RTOL * gmax and norm > 0.0:
-                for c in range(3):
-                    unit[j, c] = gains[b, c, j] / norm
-                live[nlive] = j
-                nlive += 1
-            else:
-                free[nfree] = j
-                nfree += 1
-        if nfree > MAX_FREE:
-            out[5] = 1.0
-            nfree = MAX_FREE
+        if k <= gray_max:  # few non-basic rotors: every bound pattern, in Gray-code order
+            for g in range(1 << k):
+                if g > 0:
+                    q = 0
+                    while not (g >> q) & 1:
+                        q += 1
+                    sign = 1.0 if bits[q] == 0 else -1.0
+                    bits[q] = 1 - bits[q]
+                    _add(b, q, sign, mats, gains, d0, d1, ub0, ub1, f0, f1)
+                held = _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st)
+                if held:
+                    _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
+            for q in range(k):
+                bits[q] = 0
+            continue
         if nlive == 0:  # no rotor moves the force: one cell
             _visit_free(
                 b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest,
                 lower, upper, slope, pars, st, lines,
             )  # fmt: skip
             continue
-        # edges of the arrangement: d = +-(g_p x g_q); none when every plane is the same one
-        any_edge = False
         for x in range(nlive):
             for y in range(nlive):
                 done[x, y] = False
+        # edges d = +-(g_p x g_q) of the arrangement; a single plane has none: then its two
+        # sides are the cells (one pass with d = g_p, whose one group is that plane)
+        single = True
         for x in range(nlive):
             for y in range(x + 1, nlive):
+                p = live[x]
+                q = live[y]
+                cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
+                cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
+                cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
+                cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+                if cn > PLANE_TOL:
+                    single = False
+                    break
+            if not single:
+                break
+        x = 0
+        y = 0
+        while True:
+            if single:  # one edge: a direction in the plane
+                if x > 0:
+                    break
+                x = 1
+                p = live[0]
+                ex, ey, ez = (1.0, 0.0, 0.0) if abs(unit[p, 0]) < 0.9 else (0.0, 1.0, 0.0)
+                cx = unit[p, 1] * ez - unit[p, 2] * ey
+                cy = unit[p, 2] * ex - unit[p, 0] * ez
+                cz = unit[p, 0] * ey - unit[p, 1] * ex
+            else:  # the next live pair (x, y) not yet walked
+                y += 1
+                if y >= nlive:
+                    x += 1
+                    y = x + 1
+                if y >= nlive:
+                    break
                 if done[x, y]:
                     continue
                 p = live[x]
@@ -322,139 +448,68 @@ def walk(mats, gains, basic, rest, lower, upper, slope, tmin, tmax, weight, t_at
                 cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
                 cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
                 cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
-                cn = np.sqrt(cx * cx + cy * cy + cz * cz)
-                if cn <= PLANE_TOL:
-                    continue
-                any_edge = True
-                dx, dy, dz = cx / cn, cy / cn, cz / cn
-                _edge_cells(
-                    b, dx, dy, dz, x, nlive, live, unit, bits, free, nfree, on_edge, angles,
-                    done, ub0, ub1, f0, f1, v0, v1, h0, h1, c0, c1, e0, e1f, mats, gains, d0,
-                    d1, basic, rest, lower, upper, slope, pars, st, lines,
-                )  # fmt: skip
-        if not any_edge:  # one plane (all gains parallel): the two half-spaces
-            p = live[0]
-            for sgn in (1.0, -1.0):
-                _edge_cells(
-                    b, sgn * unit[p, 0], sgn * unit[p, 1], sgn * unit[p, 2], -1, nlive, live,
-                    unit, bits, free, nfree, on_edge, angles, done, ub0, ub1, f0, f1, v0, v1,
-                    h0, h1, c0, c1, e0, e1f, mats, gains, d0, d1, basic, rest, lower, upper,
-                    slope, pars, st, lines,
-                )  # fmt: skip
+            cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+            if cn <= PLANE_TOL:
+                continue
+            dx, dy, dz = cx / cn, cy / cn, cz / cn
+            m, groups, t1x, t1y, t1z, t2x, t2y, t2z = _edge_patterns(
+                dx, dy, dz, nlive, live, unit, on_edge, angles, group, done
+            )
+            # the first sector starts at the first line; its middle, counterclockwise
+            nxt = angles[0] + np.pi
+            for e in range(m):
+                if group[e] != group[0]:
+                    nxt = angles[e]
+                    break
+            phi = 0.5 * (angles[0] + nxt) if m else 0.0
+            wx = np.cos(phi) * t1x + np.sin(phi) * t2x
+            wy = np.cos(phi) * t1y + np.sin(phi) * t2y
+            wz = np.cos(phi) * t1z + np.sin(phi) * t2z
+            for si in range(2):
+                sgn = 1.0 - 2.0 * si
+                # the planes off the edge take the side of +-d, those through it that of w
+                for a in range(r):
+                    v0[a] = ub0[a]
+                    v1[a] = ub1[a]
+                for c in range(3):
+                    h0[c] = f0[c]
+                    h1[c] = f1[c]
+                for xx in range(nlive):
+                    j = live[xx]
+                    bits[j] = 0
+                    s = sgn * (dx * unit[j, 0] + dy * unit[j, 1] + dz * unit[j, 2])
+                    if s > PLANE_TOL:
+                        bits[j] = 1
+                        _add(b, j, 1.0, mats, gains, d0, d1, v0, v1, h0, h1)
+                for e in range(m):
+                    j = live[on_edge[e]]
+                    if wx * unit[j, 0] + wy * unit[j, 1] + wz * unit[j, 2] > 0.0:
+                        bits[j] = 1
+                        _add(b, j, 1.0, mats, gains, d0, d1, v0, v1, h0, h1)
+                # 2 * groups sectors around the edge; each step crosses the next group's line
+                nsec = 2 * groups if m else 1
+                for sec in range(nsec):
+                    if sec > 0:
+                        g = sec % groups
+                        for e in range(m):
+                            if group[e] == g:
+                                j = live[on_edge[e]]
+                                sign = 1.0 if bits[j] == 0 else -1.0
+                                bits[j] = 1 - bits[j]
+                                _add(b, j, sign, mats, gains, d0, d1, v0, v1, h0, h1)
+                    if nfree:
+                        _visit_free(
+                            b, bits, free, nfree, v0, v1, h0, h1, mats, gains, d0, d1,
+                            basic, rest, lower, upper, slope, pars, st, lines,
+                        )  # fmt: skip
+                    else:
+                        held = _visit(b, v0, v1, h0, h1, basic, lower, upper, slope, pars, st)
+                        if held:
+                            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
+        for xx in range(k):
+            bits[xx] = 0
     out[0] = st[0]
     out[1] = st[1]
     out[2] = st[2]
     out[3] = st[3]
     out[4] = st[4]
-
-
-@njit(cache=True)
-def _edge_cells(
-    b, dx, dy, dz, first, nlive, live, unit, bits, free, nfree, on_edge, angles, done, ub0, ub1,
-    f0, f1, v0, v1, h0, h1, c0, c1, e0, e1f, mats, gains, d0, d1, basic, rest, lower, upper,
-    slope, pars, st, lines,
-):  # fmt: skip
-    """Visit the cells around the edge ``+-d`` of basis ``b``'s arrangement (``first >= 0``: the
-    edge of live pair ``first, .``; both signs), or around the single direction ``d``
-    (``first < 0``: the arrangement is one plane)."""
-    nsign = 2 if first >= 0 else 1
-    # the planes through the edge, and a basis of its tangent plane
-    nk = 0
-    for x in range(nlive):
-        j = live[x]
-        if abs(dx * unit[j, 0] + dy * unit[j, 1] + dz * unit[j, 2]) <= PLANE_TOL:
-            on_edge[nk] = x
-            nk += 1
-    if abs(dx) < 0.9:
-        ax, ay, az = 1.0, 0.0, 0.0
-    else:
-        ax, ay, az = 0.0, 1.0, 0.0
-    # t1 = normalise(a - (a.d) d), t2 = d x t1
-    ad = ax * dx + ay * dy + az * dz
-    t1x, t1y, t1z = ax - ad * dx, ay - ad * dy, az - ad * dz
-    tn = np.sqrt(t1x * t1x + t1y * t1y + t1z * t1z)
-    t1x, t1y, t1z = t1x / tn, t1y / tn, t1z / tn
-    t2x = dy * t1z - dz * t1y
-    t2y = dz * t1x - dx * t1z
-    t2z = dx * t1y - dy * t1x
-    # each plane through the edge is a line in the tangent plane; its direction angle in [0, pi)
-    for e in range(nk):
-        j = live[on_edge[e]]
-        n1 = t1x * unit[j, 0] + t1y * unit[j, 1] + t1z * unit[j, 2]
-        n2 = t2x * unit[j, 0] + t2y * unit[j, 1] + t2z * unit[j, 2]
-        ang = np.arctan2(n2, n1) + 0.5 * np.pi
-        while ang >= np.pi:
-            ang -= np.pi
-        while ang < 0.0:
-            ang += np.pi
-        angles[e] = ang
-    order = np.argsort(angles[:nk])
-    # mark the live pairs whose edge is this one, so that it is walked once
-    for e in range(nk):
-        x = on_edge[e]
-        for f in range(e + 1, nk):
-            y = on_edge[f]
-            p = live[x]
-            q = live[y]
-            cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
-            cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
-            cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
-            cn = np.sqrt(cx * cx + cy * cy + cz * cz)
-            if cn > PLANE_TOL and abs(cx * dx + cy * dy + cz * dz) >= cn * (1.0 - 1e-12):
-                lo_i = min(x, y)
-                hi_i = max(x, y)
-                done[lo_i, hi_i] = True
-    for sign_index in range(nsign):
-        sgn = 1.0 - 2.0 * sign_index
-        sx, sy, sz = sgn * dx, sgn * dy, sgn * dz
-        # the pattern of the planes not through the edge
-        for a in range(ub0.shape[0]):
-            v0[a] = ub0[a]
-            v1[a] = ub1[a]
-        for c in range(3):
-            h0[c] = f0[c]
-            h1[c] = f1[c]
-        for x in range(nlive):
-            j = live[x]
-            s = sx * unit[j, 0] + sy * unit[j, 1] + sz * unit[j, 2]
-            if abs(s) > PLANE_TOL and s > 0.0:
-                bits[j] = 1
-                _add(b, j, 1.0, mats, gains, d0, d1, v0, v1, h0, h1)
-            else:
-                bits[j] = 0
-        # the cells around the edge: one per sector between consecutive lines
-        nsec = 2 * nk if nk > 0 else 1
-        for sec in range(nsec):
-            for a in range(ub0.shape[0]):
-                c0[a] = v0[a]
-                c1[a] = v1[a]
-            for c in range(3):
-                e0[c] = h0[c]
-                e1f[c] = h1[c]
-            if nk > 0:
-                half = sec % nk
-                lo_a = angles[order[half]]
-                if half + 1 < nk:
-                    hi_a = angles[order[half + 1]]
-                else:
-                    hi_a = angles[order[0]] + np.pi
-                phi = 0.5 * (lo_a + hi_a) + (np.pi if sec >= nk else 0.0)
-                # the tangent direction of this sector (the edge's sign flips its orientation)
-                cph = np.cos(phi)
-                sph = np.sin(phi)
-                wx = cph * t1x + sph * t2x
-                wy = cph * t1y + sph * t2y
-                wz = cph * t1z + sph * t2z
-                for e in range(nk):
-                    j = live[on_edge[e]]
-                    if wx * unit[j, 0] + wy * unit[j, 1] + wz * unit[j, 2] > 0.0:
-                        bits[j] = 1
-                        _add(b, j, 1.0, mats, gains, d0, d1, c0, c1, e0, e1f)
-                    else:
-                        bits[j] = 0
-            _visit_free(
-                b, bits, free, nfree, c0, c1, e0, e1f, mats, gains, d0, d1, basic, rest, lower,
-                upper, slope, pars, st, lines,
-            )  # fmt: skip
-        for x in range(nlive):
-            bits[live[x]] = 0

@@ -35,13 +35,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from hoverkit.alloc import OptionError, RealtimeAllocator, Vehicle
 from hoverkit.alloc.numerics import null_space
+from hoverkit.feasibility.hover_polytope import build_hover_problem, max_margin_hover
 from hoverkit.feasibility.static_hover import static_hover
 
 MAPPERS = ("mapper", "allocator")
@@ -155,17 +156,12 @@ class HoverPoint:
         }
 
 
-def _as_thrust_bounds(vehicle: Vehicle) -> Vehicle:
-    """``vehicle`` with every hover bound ``H_i`` widened to the thrust bound ``U_i``."""
-    return replace(vehicle, rotors=tuple(replace(r, hover=r.thrust) for r in vehicle.rotors))
-
-
 def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
     """The hover to fly with rotors ``failed`` of ``vehicle`` (the healthy vehicle) failed.
 
     Uses :func:`hoverkit.feasibility.static_hover.static_hover` on ``vehicle.without(failed)``;
-    when it finds no static hover, the same analysis with ``H`` widened to ``U`` (the rotor that
-    must leave ``H`` then sits on its thrust bound), and failing that the least-squares input.
+    when it finds no static hover, the max-margin hover with every rotor within ``U`` (the rotor
+    that must leave ``H`` then sits on its thrust bound), and failing that the least-squares input.
     Generic: no vehicle is special-cased.
     """
     failed = tuple(sorted(int(i) for i in failed))
@@ -179,22 +175,31 @@ def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
         "tilt_deg": verdict.tilt_deg,
         "constant_set": verdict.constant_set,
     }
-    result, source = verdict, "static_hover"
-    if not verdict.feasible:
-        widened = static_hover(_as_thrust_bounds(reduced))
-        result, source = widened, "thrust_bounds"
-        summary["within_thrust_bounds"] = {
-            "feasible": widened.feasible,
-            "margin_n": widened.margin_n,
-            "constant_set": widened.constant_set,
-        }
-    if result.feasible:
+    if verdict.feasible:
         return HoverPoint(
             failed=failed,
-            u=dict(result.u),
-            direction_body=tuple(result.direction_body),
-            constant_set=dict(result.constant_set),
-            source=source,
+            u=dict(verdict.u),
+            direction_body=tuple(verdict.direction_body),
+            constant_set=dict(verdict.constant_set),
+            source="static_hover",
+            static_hover=summary,
+        )
+    # no strict static hover: the hover with every rotor anywhere in U, bounds included (the
+    # rotor that must leave H then sits on its thrust bound), if there is one
+    within_u = max_margin_hover(build_hover_problem(reduced, bounds="thrust"))
+    summary["within_thrust_bounds"] = {
+        "feasible": within_u.u is not None,
+        "margin_n": float(within_u.margin) if within_u.u is not None else None,
+        "constant_set": {},
+    }
+    if within_u.u is not None:
+        f = reduced.force_matrix @ within_u.u
+        return HoverPoint(
+            failed=failed,
+            u=reduced.by_id(within_u.u),
+            direction_body=tuple(float(x) for x in f / np.linalg.norm(f)),
+            constant_set={},
+            source="thrust_bounds",
             static_hover=summary,
         )
     A = np.asarray(reduced.wrench_matrix, dtype=float)
