@@ -85,7 +85,11 @@ __all__ = [
 METHODS = ("wls", "priority", "direct", "pinv")
 STATUSES = ("ok", "saturated", "unreachable", "infeasible", "solver_error")
 DEFAULT_REGULARIZATION = 1e-6
-REFERENCE_TOLERANCE = 1e-12  # Clarabel's gap and feasibility tolerances for the QPs
+#: The backend tolerance of the allocation QPs, per QP backend (the answer is then made exact on
+#: its face by :func:`hoverkit.alloc.qp_exact.polish`): an interior-point method reaches 1e-10
+#: reliably (tighter ends in InsufficientProgress), ADMM needs thousands of iterations for 1e-9.
+QP_TOLERANCE = {"clarabel": 1e-10, "osqp": 1e-9, "active-set": 1e-12}
+REFERENCE_TOLERANCE = QP_TOLERANCE["clarabel"]
 
 
 @dataclass(frozen=True)
@@ -162,13 +166,24 @@ class AllocationResult:
 
 
 # --- solving -----------------------------------------------------------------------------------
+class Unanswered(Exception):
+    """A solve gave no answer (the layer's status ``solver_error``, or an infeasibility that a
+    well-posed allocation problem cannot have); ``str()`` names the backend status and the
+    residuals.  :func:`allocate` turns it into a result with status ``solver_error``."""
+
+
 def _solve_exact(problem: QPProblem, solver: str) -> tuple[np.ndarray, int, str, float]:
-    """Solve a QP and refine it on its face; returns ``(x, iterations, solver, kkt_residual)``."""
-    sol = solve_qp(problem, solver=solver, tolerance=REFERENCE_TOLERANCE)
+    """Solve a QP and refine it on its face; returns ``(x, iterations, solver, kkt_residual)``.
+
+    Raises :class:`Unanswered` unless the backend layer returns ``"optimal"``.
+    """
+    sol = solve_qp(problem, solver=solver, tolerance=QP_TOLERANCE.get(solver, 1e-10))
     if sol.status == "infeasible":
-        raise _Infeasible(sol.message)
-    if sol.x is None:
-        raise SolverError(f"{sol.solver} could not solve an allocation QP ({sol.message})")
+        raise Unanswered(
+            f"an allocation QP was reported infeasible, which its bounds exclude ({sol.message})"
+        )
+    if not sol.optimal:
+        raise Unanswered(f"an allocation QP was not solved: {sol.message}")
     x = np.clip(sol.x, problem.lower, problem.upper)
     refined = polish(problem, x) if solver != "active-set" else None
     if refined is not None:
@@ -176,10 +191,6 @@ def _solve_exact(problem: QPProblem, solver: str) -> tuple[np.ndarray, int, str,
     else:
         residual = kkt_residual(problem, x)
     return x, sol.iterations, sol.solver, residual
-
-
-class _Infeasible(Exception):
-    pass
 
 
 def allocate(
@@ -299,10 +310,13 @@ def allocate(
         else:  # direct
             lp = solve_lp(direct_lp(A, lo, hi, w), solver=lp_solver)
             iterations += lp.iterations
-            if lp.status != "optimal" or lp.x is None:
-                status_override = "infeasible" if lp.status == "infeasible" else "solver_error"
+            used = lp.solver
+            if lp.status == "infeasible":
+                status_override = "infeasible"
                 u = np.clip(u_pref, lo, hi)
-                message = f"direct allocation LP: {lp.status} ({lp.message})"
+                message = f"direct allocation LP: {lp.message}"
+            elif not lp.optimal:
+                raise Unanswered(f"the direct allocation LP was not solved: {lp.message}")
             else:
                 scale = float(min(max(lp.x[-1], 0.0), 1.0))
                 u_lp = np.clip(lp.x[:-1], lo, hi)
@@ -313,11 +327,11 @@ def allocate(
                     )
                     iterations += its
                     used = f"{lp.solver}+{qp_solver}"
-                except (_Infeasible, SolverError) as exc:
-                    u, used = u_lp, lp.solver
+                except (Unanswered, SolverError) as exc:  # the LP's vertex is an answer too
+                    u = u_lp
                     message = f"kept the LP vertex (the tie-break QP failed: {exc})"
-    except _Infeasible as exc:  # cannot happen for a box with lower <= upper; be explicit
-        raise SolverError(f"an allocation QP was reported infeasible ({exc})") from exc
+    except (Unanswered, SolverError) as exc:
+        return unanswered_result(vehicle, method, w, A, null, rank, iterations, used, str(exc))
     return _result(
         vehicle,
         method,
@@ -333,6 +347,48 @@ def allocate(
         scale,
         message,
         status_override,
+    )
+
+
+def unanswered_result(
+    vehicle: Vehicle,
+    method: str,
+    w: np.ndarray,
+    A: np.ndarray,
+    null: np.ndarray,
+    rank: int,
+    iterations: int,
+    solver: str,
+    message: str,
+) -> AllocationResult:
+    """The result of an allocation that the solvers could not answer: status
+    ``solver_error``, ``message`` naming the backend status and residuals, and no thrusts
+    (``thrust``, ``achieved`` and ``unallocated`` are NaN; no rotor is reported at a bound)."""
+    nan6 = np.full(6, np.nan)
+    thrust = np.full(vehicle.n, np.nan)
+    for arr in (thrust, w, nan6):
+        arr.setflags(write=False)
+    return AllocationResult(
+        method=method,
+        status="solver_error",
+        vehicle=vehicle.name,
+        failed=tuple(sorted(vehicle.failed)),
+        ids=vehicle.ids,
+        thrust=thrust,
+        wanted=w,
+        achieved=nan6,
+        unallocated=nan6,
+        saturated=(),
+        at_lower=(),
+        at_upper=(),
+        iterations=int(iterations),
+        rank=rank,
+        unreachable=tuple(tuple(float(v) for v in row) for row in null),
+        scale=None,
+        solver=solver,
+        kkt_residual=None,
+        tilt=None,
+        message=message,
     )
 
 
@@ -373,7 +429,21 @@ def _result(
     elif method == "wls" and float(np.max(np.abs(unallocated))) > 1e-9 * (1 + np.abs(w).max()):
         # the wls residual mixes the bounds' effect with the regularization's small bias
         # (~eps); whether the bounds bind is decided exactly: is w in A(box)?
-        status = "ok" if wrench_reachable(A, lo, hi, w - null.T @ (null @ w)) else "saturated"
+        try:
+            reach = wrench_reachable(A, lo, hi, w - null.T @ (null @ w))
+        except SolverError as exc:
+            status = "solver_error"
+            message = "; ".join(
+                m
+                for m in (
+                    message,
+                    f"the thrusts are the wls optimum, but whether the wanted "
+                    f"wrench is reachable was not decided: {exc}",
+                )
+                if m
+            )
+        else:
+            status = "ok" if reach else "saturated"
     elif float(np.max(np.abs(unallocated))) > tol:
         status = "saturated"
     else:

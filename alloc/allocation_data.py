@@ -295,6 +295,19 @@ def _left_null_basis(A: np.ndarray, rank: int) -> np.ndarray:
 def wrench_reachable(
     A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.ndarray, *, solver="highs"
 ) -> bool:
-    """Whether ``A u = wrench`` has a solution with ``lower <= u <= upper`` (an LP)."""
+    """Whether ``A u = wrench`` has a solution with ``lower <= u <= upper`` (an LP).
+
+    True when the LP layer finds such a ``u``, False when it certifies that none exists.
+
+    Raises
+    ------
+    SolverError
+        The LP was not answered (the layer's ``solver_error``): never read as "unreachable".
+    """
     lp = LPProblem(np.zeros(A.shape[1]), lower, upper, A, np.asarray(wrench, dtype=float))
-    return solve_lp(lp, solver=solver).status == "optimal"
+    sol = solve_lp(lp, solver=solver)
+    if sol.status == "infeasible":
+        return False
+    if not sol.optimal:
+        raise sol.error("whether a wrench is reachable (LP)")
+    return True

@@ -1,23 +1,66 @@
-"""hoverkit's QPs and LPs: one data type each, one thin layer over the backends.
+"""hoverkit's LPs, QPs and SOCPs: one data type each, one layer over the backends, one rule for
+what counts as an answer.
 
-:class:`QPProblem` holds ``min 1/2 x^T P x + q^T x  s.t.  E x = e,  lower <= x <= upper`` and
-:class:`LPProblem` holds ``min c^T x  s.t.  E x = e,  A_ub x <= b_ub,  lower <= x <= upper``; the
-allocation and feasibility modules build them, :func:`solve_qp` / :func:`solve_lp` solve them.
-Every backend has the same signature ``backend(problem, tolerance, max_iterations) -> Solution``
-and a backend's own failure is re-raised as :class:`~hoverkit.alloc.errors.SolverError` with the
-original chained.
+Problems
+    :class:`QPProblem` ``min 1/2 x^T P x + q^T x  s.t.  E x = e,  lower <= x <= upper``;
+    :class:`LPProblem` ``min c^T x  s.t.  E x = e,  A_ub x <= b_ub,  lower <= x <= upper``;
+    :class:`ConicProblem` ``min 1/2 x^T P x + q^T x  s.t.  A x + s = b,  s in K`` with ``K`` a
+    product of zero, nonnegative and second-order cones.
+Solvers
+    :func:`solve_qp` (``"clarabel"``, ``"osqp"``, ``"active-set"``), :func:`solve_lp`
+    (``"highs"``, ``"clarabel"``), :func:`solve_conic` (``"clarabel"``, ``"cvxpy"``) and
+    :class:`ConicSolver`, which keeps one backend instance for a conic problem whose cost
+    changes from solve to solve.
 
-QP backends: ``"clarabel"`` (interior point, the reference; tolerances set from ``tolerance``),
-``"osqp"`` (ADMM with solution polishing) and ``"active-set"`` (the exact dense primal active-set
-method of :mod:`hoverkit.alloc.qp_exact`; box constraints only).  LP backends: ``"highs"`` (simplex
-through its own API, ``highspy``) and ``"clarabel"``.
+The rule
+    Every problem is also written in the conic form above (bounds and inequality rows as
+    nonnegative rows, equalities as zero rows).  A backend's answer ``x`` counts only when
+
+    1. the backend says solved (``Solved``, ``solved``, ``Optimal``; its own status string is
+       :attr:`Solution.backend_status`), and
+    2. the residuals that this layer computes itself from ``x`` and the backend's duals ``z``
+       (multipliers fitted to ``x`` when the backend gives none) against the problem data pass:
+       ``primal_residual = |dist(b - A x, K)|_inf <= a (1 + max(|b|_inf, |A x|_inf))``,
+       ``dual_residual = max(|P x + q + A^T z|_inf, |dist(z, K*)|_inf)
+       <= a (1 + max(|q|_inf, |P x|_inf, |A^T z|_inf))`` and the complementarity
+       ``gap = sum_k |s_k . z_k| <= a (1 + max(|x^T P x|, |q^T x|, |b^T z|))``, with
+       ``a = accept_tolerance(tolerance) = max(100 tolerance, 1e-9)``.
+
+    Then :attr:`Solution.status` is ``"optimal"``.  It is ``"infeasible"`` only when the backend
+    reports primal infeasibility (Clarabel ``PrimalInfeasible``, HiGHS ``Infeasible``, OSQP
+    ``primal infeasible``, cvxpy ``infeasible``) *and* its certificate checks: ``z in K*``,
+    ``b^T z < 0``, ``|A^T z|_inf <= a |b^T z|`` for ``z`` scaled to ``|z|_inf = 1`` (Clarabel's
+    ``z``, OSQP's ``prim_inf_cert``, HiGHS's dual ray; cvxpy gives none and is trusted).
+    Everything else -- ``AlmostSolved``, ``solved inaccurate``, an iteration or time limit,
+    ``NumericalError``, a solved status whose residuals fail, an unchecked certificate -- is
+    ``"solver_error"``: ``x`` is ``None`` and :attr:`Solution.message` names the backend's status
+    and the residuals.  A solver error is never a verdict: callers raise
+    :class:`~hoverkit.alloc.errors.SolverError` or report the status ``solver_error``.
+
+A backend that raises, or is not installed, is re-raised as
+:class:`~hoverkit.alloc.errors.SolverError` with the original chained.
+
+Fault injection (tests only)
+    ``with inject_fault(max_iterations=1):`` / ``inject_fault(status="AlmostSolved")`` /
+    ``inject_fault(perturb=1e-3)`` makes every solve inside the block hit an iteration cap,
+    report that backend status, or have its ``x`` moved before the residual check
+    (:func:`inject_fault`).  It lives in a context variable: one lookup per solve when unused.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import io
+import math
 import os
 import sys
-from dataclasses import dataclass, field
+import tempfile
+import threading
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -25,6 +68,124 @@ from .errors import OptionError, SolverError
 
 QP_SOLVERS = ("clarabel", "osqp", "active-set")
 LP_SOLVERS = ("highs", "clarabel")
+CONIC_SOLVERS = ("clarabel", "cvxpy")
+#: The statuses of a :class:`Solution`.
+STATUSES = ("optimal", "infeasible", "solver_error")
+CONE_KINDS = ("zero", "nonneg", "soc")
+
+#: An answer passes when each residual is at most ``accept_tolerance(tolerance)`` times its
+#: scale: ``ACCEPT_FACTOR`` times the backend's tolerance, and never tighter than
+#: ``ACCEPT_FLOOR`` (a double-precision answer is not checked below that).
+ACCEPT_FACTOR = 100.0
+ACCEPT_FLOOR = 1e-9
+
+#: The backend status strings that mean "solved" and "primal infeasible", per backend.
+SOLVED_STATUS = {
+    "clarabel": ("Solved",),
+    "osqp": ("solved",),
+    "active-set": ("optimal",),
+    "highs": ("Optimal",),
+    "cvxpy": ("optimal",),
+}
+INFEASIBLE_STATUS = {
+    "clarabel": ("PrimalInfeasible",),
+    "osqp": ("primal infeasible",),
+    "highs": ("Infeasible",),
+    "cvxpy": ("infeasible",),
+}
+
+
+def accept_tolerance(tolerance: float) -> float:
+    """The relative tolerance the residuals of an answer must pass, for a backend run at
+    ``tolerance``: ``max(ACCEPT_FACTOR * tolerance, ACCEPT_FLOOR)``."""
+    return max(ACCEPT_FACTOR * float(tolerance), ACCEPT_FLOOR)
+
+
+# --- the problems -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Canonical:
+    """A problem in the conic form ``min 1/2 x^T P x + q^T x  s.t.  A x + s = b,  s in K``.
+
+    ``P`` is ``None`` for a linear cost; ``A`` a dense array or a scipy sparse matrix;
+    ``cones`` the ``(kind, rows)`` blocks in row order.  For a QP or an LP the rows are
+    ``E x = e`` (zero), then ``A_ub x <= b_ub``, the finite upper bounds and the finite lower
+    bounds (nonnegative); ``upper_rows`` / ``lower_rows`` mark which bounds are finite.
+    """
+
+    P: np.ndarray | None
+    q: np.ndarray
+    A: object
+    b: np.ndarray
+    cones: tuple[tuple[str, int], ...]
+    m_eq: int = 0
+    m_ub: int = 0
+    upper_rows: np.ndarray | None = None
+    lower_rows: np.ndarray | None = None
+
+    @cached_property
+    def rows(self) -> _Rows:
+        """The cone blocks as index sets and ``A`` as a dense array (for the residuals)."""
+        return _Rows.of(self.A, self.cones)
+
+    def with_cost(self, q: np.ndarray) -> Canonical:
+        """The same constraints (and their :attr:`rows`) with the linear cost ``q``."""
+        out = replace(self, q=np.asarray(q, dtype=float))
+        out.__dict__["rows"] = self.rows
+        return out
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """``A`` dense, and the row indices of the zero and nonnegative blocks and the
+    ``(start, stop)`` of each second-order block."""
+
+    A: np.ndarray
+    zero: np.ndarray
+    nonneg: np.ndarray
+    soc: tuple[tuple[int, int], ...]
+    soc_groups: tuple[np.ndarray, ...] = ()  # row indices (blocks x size), one per block size
+
+    @staticmethod
+    def of(A, cones) -> _Rows:
+        zero, nonneg, soc = [], [], []
+        start = 0
+        for kind, k in cones:
+            if kind == "zero":
+                zero.extend(range(start, start + k))
+            elif kind == "nonneg":
+                nonneg.extend(range(start, start + k))
+            elif k:
+                soc.append((start, start + k))
+            start += k
+        dense = A.toarray() if hasattr(A, "toarray") else np.asarray(A, dtype=float)
+        index = np.array(zero, dtype=np.intp), np.array(nonneg, dtype=np.intp)
+        sizes = sorted({stop - start for start, stop in soc})
+        groups = tuple(
+            np.array([range(a, b) for a, b in soc if b - a == k], dtype=np.intp) for k in sizes
+        )
+        return _Rows(dense, index[0], index[1], tuple(soc), groups)
+
+
+def _stacked(n, E, e, lower, upper, A_ub=None, b_ub=None) -> tuple:
+    """``E x = e``, ``A_ub x <= b_ub`` and the finite bounds as rows of ``A x + s = b``."""
+    rows, rhs = [np.zeros((0, n))], [np.zeros(0)]
+    m_eq = m_ub = 0
+    if E is not None and len(E):
+        rows.append(np.asarray(E, dtype=float))
+        rhs.append(np.asarray(e, dtype=float))
+        m_eq = len(E)
+    if A_ub is not None and len(A_ub):
+        rows.append(np.asarray(A_ub, dtype=float))
+        rhs.append(np.asarray(b_ub, dtype=float))
+        m_ub = len(A_ub)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    up, lo = np.isfinite(upper), np.isfinite(lower)
+    eye = np.eye(n)
+    rows += [eye[up], -eye[lo]]
+    rhs += [upper[up], -lower[lo]]
+    m_ineq = m_ub + int(up.sum() + lo.sum())
+    cones = tuple((kind, k) for kind, k in (("zero", m_eq), ("nonneg", m_ineq)) if k)
+    return np.vstack(rows), np.concatenate(rhs), cones, m_eq, m_ub, up, lo
 
 
 @dataclass(frozen=True)
@@ -56,6 +217,14 @@ class QPProblem:
         """``1/2 x^T P x + q^T x``."""
         return float(0.5 * x @ self.P @ x + self.q @ x)
 
+    @cached_property
+    def canonical(self) -> Canonical:
+        """The problem in the layer's conic form (:class:`Canonical`)."""
+        A, b, cones, m_eq, m_ub, up, lo = _stacked(self.n, self.E, self.e, self.lower, self.upper)
+        P = np.asarray(self.P, dtype=float)
+        q = np.asarray(self.q, dtype=float)
+        return Canonical(0.5 * (P + P.T), q, A, b, cones, m_eq, m_ub, up, lo)
+
 
 @dataclass(frozen=True)
 class LPProblem:
@@ -75,13 +244,103 @@ class LPProblem:
         """Number of variables."""
         return len(self.c)
 
+    @cached_property
+    def canonical(self) -> Canonical:
+        """The problem in the layer's conic form (:class:`Canonical`)."""
+        A, b, cones, m_eq, m_ub, up, lo = _stacked(
+            self.n, self.E, self.e, self.lower, self.upper, self.A_ub, self.b_ub
+        )
+        q = np.asarray(self.c, dtype=float)
+        return Canonical(None, q, A, b, cones, m_eq, m_ub, up, lo)
+
+
+def _cone_block(cone) -> tuple[str, int]:
+    """``(kind, rows)`` from a pair or from one of Clarabel's cone objects."""
+    names = {"ZeroConeT": "zero", "NonnegativeConeT": "nonneg", "SecondOrderConeT": "soc"}
+    kind = names.get(type(cone).__name__)
+    if kind is not None:
+        return kind, int(cone.dim)
+    kind, rows = cone
+    if kind not in CONE_KINDS:
+        raise OptionError(f"cone kind {kind!r} is unknown; use one of {', '.join(CONE_KINDS)}")
+    return str(kind), int(rows)
+
 
 @dataclass(frozen=True)
-class Solution:
-    """A backend's answer.
+class ConicProblem:
+    """``min 1/2 x^T P x + q^T x`` subject to ``A x + s = b``, ``s in K`` (Clarabel's form).
 
-    ``status`` is ``"optimal"``, ``"infeasible"``, ``"iteration_limit"`` (``x`` is the last
-    iterate) or ``"error"`` (``x`` is ``None``).
+    Parameters
+    ----------
+    q : (n,) array
+        The linear cost.
+    A : (m, n) array or scipy sparse matrix
+        The constraint rows; ``b`` (m,) their right-hand side.
+    cones : sequence
+        The blocks of ``K`` in row order, as ``(kind, rows)`` pairs -- ``("zero", k)`` for
+        ``A x = b``, ``("nonneg", k)`` for ``A x <= b``, ``("soc", k)`` for
+        ``|s_1..s_{k-1}| <= s_0`` -- or as Clarabel's ``ZeroConeT(k)``,
+        ``NonnegativeConeT(k)``, ``SecondOrderConeT(k)``; stored as pairs.
+    P : (n, n) array, optional
+        Symmetric positive semidefinite quadratic cost; ``None`` (default) for a linear cost.
+    """
+
+    q: np.ndarray
+    A: object
+    b: np.ndarray
+    cones: tuple[tuple[str, int], ...]
+    P: np.ndarray | None = None
+
+    def __post_init__(self):
+        cones = tuple(_cone_block(c) for c in self.cones)
+        object.__setattr__(self, "cones", cones)
+        object.__setattr__(self, "q", np.asarray(self.q, dtype=float).reshape(-1))
+        object.__setattr__(self, "b", np.asarray(self.b, dtype=float).reshape(-1))
+        if not hasattr(self.A, "tocsc"):
+            object.__setattr__(self, "A", np.asarray(self.A, dtype=float).reshape(-1, self.n))
+        rows = sum(k for _, k in self.cones)
+        if self.A.shape != (len(self.b), self.n) or rows != len(self.b):
+            raise OptionError(
+                f"conic problem: A is {self.A.shape[0]} x {self.A.shape[1]}, b has {len(self.b)} "
+                f"rows and the cones {rows}; they must agree with n = {self.n}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return len(self.q)
+
+    @cached_property
+    def canonical(self) -> Canonical:
+        """The problem itself, as a :class:`Canonical`."""
+        P = None if self.P is None else np.asarray(self.P, dtype=float)
+        return Canonical(None if P is None else 0.5 * (P + P.T), self.q, self.A, self.b, self.cones)
+
+
+# --- the answer -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Solution:
+    """The layer's answer to one problem.
+
+    Attributes
+    ----------
+    status : str
+        ``"optimal"``, ``"infeasible"`` or ``"solver_error"`` (module docstring).
+    x : (n,) array or None
+        The optimum; ``None`` unless ``status == "optimal"``.
+    iterations : int
+        The backend's iterations.
+    solver : str
+        The backend.
+    message : str
+        The backend, its status, its iterations and the residuals, in words.
+    backend_status : str
+        The backend's own status string (e.g. ``"Solved"``, ``"MaxIterations"``,
+        ``"Optimal"``, ``"solved inaccurate"``).
+    primal_residual, dual_residual, gap : float
+        The layer's residuals of the backend's point (module docstring), in the units of the
+        constraint rows, of the cost gradient and of the cost; NaN when the backend returned no
+        finite point.
     """
 
     status: str
@@ -89,31 +348,291 @@ class Solution:
     iterations: int
     solver: str
     message: str = field(default="", compare=False)
+    backend_status: str = field(default="", compare=False)
+    primal_residual: float = field(default=math.nan, compare=False)
+    dual_residual: float = field(default=math.nan, compare=False)
+    gap: float = field(default=math.nan, compare=False)
+
+    @property
+    def optimal(self) -> bool:
+        """Whether ``x`` is an answer."""
+        return self.status == "optimal"
+
+    def error(self, what: str) -> SolverError:
+        """A :class:`SolverError` saying that ``what`` could not be solved, and why."""
+        return SolverError(f"{what}: {self.message}")
 
 
-def solve_qp(
-    problem: QPProblem,
-    *,
-    solver: str = "clarabel",
-    tolerance: float = 1e-10,
-    max_iterations: int = 200,
-) -> Solution:
-    """Solve ``problem`` with ``solver`` (one of :data:`QP_SOLVERS`).
+@dataclass(frozen=True)
+class Residuals:
+    """The layer's check of a point ``x`` with duals ``z`` (module docstring).
 
-    ``tolerance`` sets the backend's feasibility and optimality tolerances (absolute and relative).
+    ``primal``, ``dual`` and ``gap`` are absolute; each ``*_scale`` is what its tolerance is
+    relative to.
     """
-    return _dispatch(_QP_BACKENDS, QP_SOLVERS, "QP", problem, solver, tolerance, max_iterations)
+
+    primal: float
+    dual: float
+    gap: float
+    primal_scale: float
+    dual_scale: float
+    gap_scale: float
+
+    def passes(self, accept: float) -> bool:
+        """Whether every residual is at most ``accept`` times its scale."""
+        return (
+            self.primal <= accept * self.primal_scale
+            and self.dual <= accept * self.dual_scale
+            and self.gap <= accept * self.gap_scale
+        )
+
+    def failing(self, accept: float) -> list[str]:
+        """The residuals over their limit, as ``"name value > limit"``."""
+        parts = []
+        for name, value, scale in (
+            ("primal", self.primal, self.primal_scale),
+            ("dual", self.dual, self.dual_scale),
+            ("gap", self.gap, self.gap_scale),
+        ):
+            if not value <= accept * scale:
+                parts.append(f"{name} {value:.1e} > {accept * scale:.1e}")
+        return parts
 
 
-def solve_lp(
-    problem: LPProblem,
-    *,
-    solver: str = "highs",
-    tolerance: float = 1e-10,
-    max_iterations: int = 10_000,
+def _blocks(cones) -> Iterator[tuple[str, slice]]:
+    start = 0
+    for kind, k in cones:
+        yield kind, slice(start, start + k)
+        start += k
+
+
+def _project_soc(V: np.ndarray) -> np.ndarray:
+    """Each row ``(t, u)`` of ``V`` projected onto ``{|u| <= t}``."""
+    t, U = V[:, 0], V[:, 1:]
+    norm = np.sqrt(np.einsum("ij,ij->i", U, U))
+    a = np.where(norm <= t, t, np.where(norm <= -t, 0.0, 0.5 * (t + norm)))
+    ratio = np.where(norm <= t, 1.0, a / np.where(norm > 0, norm, 1.0))
+    return np.column_stack([a, U * ratio[:, None]])
+
+
+def _project(v: np.ndarray, rows: _Rows, dual: bool) -> np.ndarray:
+    out = np.array(v, dtype=float)
+    if not dual:
+        out[rows.zero] = 0.0
+    out[rows.nonneg] = np.maximum(out[rows.nonneg], 0.0)
+    for index in rows.soc_groups:
+        out[index] = _project_soc(out[index])
+    return out
+
+
+def project(v: np.ndarray, cones, *, dual: bool = False) -> np.ndarray:
+    """The projection of ``v`` onto ``K`` (``dual=True``: onto ``K*``; the zero cone's dual is
+    every vector, the nonnegative and second-order cones are self-dual)."""
+    v = np.asarray(v, dtype=float)
+    return _project(v, _Rows.of(np.zeros((len(v), 0)), cones), dual)
+
+
+def _amax(v) -> float:
+    return float(np.abs(v).max()) if np.size(v) else 0.0
+
+
+def _fitted_duals(c: Canonical, x: np.ndarray, slack: np.ndarray, accept: float) -> np.ndarray:
+    """Multipliers for a backend that gives none: the least-squares fit of ``P x + q + A^T z =
+    0`` with ``z >= 0`` on the nonnegative rows within ``accept`` of active, 0 on the others
+    (and on second-order blocks)."""
+    from scipy.optimize import lsq_linear
+
+    rows = c.rows
+    A = rows.A
+    g = c.q + (c.P @ x if c.P is not None else 0.0)
+    z = np.zeros(len(c.b))
+    lower = np.full(len(c.b), -np.inf)
+    used = np.zeros(len(c.b), dtype=bool)
+    row_scale = 1.0 + np.abs(c.b) + np.abs(A @ x)
+    used[rows.zero] = True
+    used[rows.nonneg] = slack[rows.nonneg] <= accept * row_scale[rows.nonneg]
+    lower[rows.nonneg] = 0.0
+    if not used.any():
+        return z
+    fit = lsq_linear(A[used].T, -g, bounds=(lower[used], np.inf), method="bvls")
+    z[used] = fit.x
+    return z
+
+
+def _canonical_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> Residuals:
+    rows = c.rows
+    x = np.asarray(x, dtype=float)
+    Ax = rows.A @ x
+    r = c.b - Ax
+    s = _project(r, rows, dual=False)
+    primal = _amax(r - s)
+    if z is None:
+        z = _fitted_duals(c, x, s, ACCEPT_FLOOR)
+    z = np.asarray(z, dtype=float)
+    Px = c.P @ x if c.P is not None else np.zeros_like(x)
+    Atz = rows.A.T @ z
+    dual = max(_amax(Px + c.q + Atz), _amax(z - _project(z, rows, dual=True)))
+    gap = float(np.abs(s[rows.nonneg] * z[rows.nonneg]).sum())
+    for index in rows.soc_groups:
+        gap += float(np.abs(np.einsum("ij,ij->i", s[index], z[index])).sum())
+    return Residuals(
+        primal,
+        dual,
+        gap,
+        1.0 + max(_amax(c.b), _amax(Ax)),
+        1.0 + max(_amax(c.q), _amax(Px), _amax(Atz)),
+        1.0 + max(abs(float(x @ Px)), abs(float(c.q @ x)), abs(float(c.b @ z))),
+    )
+
+
+def residuals(problem, x: np.ndarray, z: np.ndarray | None = None) -> Residuals:
+    """The layer's residuals of ``x`` for ``problem`` (a :class:`QPProblem`, :class:`LPProblem`
+    or :class:`ConicProblem`), with duals ``z`` of its conic rows (:class:`Canonical`), or,
+    when ``z`` is ``None``, multipliers fitted to ``x`` (zero and nonnegative rows only)."""
+    return _canonical_residuals(problem.canonical, x, z)
+
+
+def certifies_infeasible(problem_or_canonical, z: np.ndarray | None, accept: float) -> bool:
+    """Whether ``z`` proves that no ``x`` has ``b - A x in K``: ``z in K*``, ``b^T z < 0`` and
+    ``|A^T z|_inf <= accept |b^T z|`` once scaled to ``|z|_inf = 1`` (then ``z^T s < 0`` for
+    every ``s = b - A x``, which ``s in K, z in K*`` forbids)."""
+    c = getattr(problem_or_canonical, "canonical", problem_or_canonical)
+    if z is None:
+        return False
+    z = np.asarray(z, dtype=float)
+    norm = _amax(z)
+    if not np.all(np.isfinite(z)) or norm == 0.0:
+        return False
+    z = z / norm
+    bz = float(c.b @ z)
+    if not bz < 0.0:
+        return False
+    cone_gap = _amax(z - _project(z, c.rows, dual=True))
+    return _amax(c.rows.A.T @ z) <= accept * -bz and cone_gap <= accept * -bz
+
+
+# --- fault injection (tests) ------------------------------------------------------------------
+@dataclass
+class Fault:
+    """What :func:`inject_fault` does to every solve; ``solves`` counts the solves it reached."""
+
+    max_iterations: int | None = None
+    status: str | None = None
+    perturb: float | None = None
+    solves: int = 0
+
+
+_FAULT: contextvars.ContextVar[Fault | None] = contextvars.ContextVar(
+    "hoverkit_solver_fault", default=None
+)
+
+
+@contextlib.contextmanager
+def inject_fault(
+    *, max_iterations: int | None = None, status: str | None = None, perturb: float | None = None
+) -> Iterator[Fault]:
+    """For tests: make every solve of this layer inside the ``with`` block fail on purpose.
+
+    Parameters
+    ----------
+    max_iterations : int, optional
+        Cap every backend at this many iterations (HiGHS then runs without presolve, which
+        could otherwise answer without a simplex iteration).
+    status : str, optional
+        Replace the backend's status string by this one after the solve (e.g.
+        ``"AlmostSolved"``, ``"MaxIterations"``, ``"solved inaccurate"``; a backend's own
+        solved string, e.g. ``"Solved"``, lets the residual check alone decide).
+    perturb : float, optional
+        Add this to every entry of the backend's ``x`` before the residual check.
+
+    Yields the :class:`Fault`, whose ``solves`` counts the solves it reached.  The fault is a
+    context variable: it follows the current thread (and asyncio task), not worker processes.
+    """
+    fault = Fault(max_iterations, status, perturb)
+    token = _FAULT.set(fault)
+    try:
+        yield fault
+    finally:
+        _FAULT.reset(token)
+
+
+# --- dispatch and classification --------------------------------------------------------------
+@dataclass
+class _Raw:
+    """What a backend returned: its status string, its point, its duals in the canonical row
+    order (``None`` if it gives none) and candidate infeasibility certificates."""
+
+    status: str
+    x: np.ndarray | None
+    z: np.ndarray | None
+    iterations: int
+    certificates: tuple = ()
+
+
+def _classify(
+    c: Canonical, raw: _Raw, solver: str, tolerance: float, fault: Fault | None
 ) -> Solution:
-    """Solve ``problem`` with ``solver`` (one of :data:`LP_SOLVERS`)."""
-    return _dispatch(_LP_BACKENDS, LP_SOLVERS, "LP", problem, solver, tolerance, max_iterations)
+    """Apply the layer's rule (module docstring) to a backend's raw answer to ``c``."""
+    if fault is not None:
+        fault.solves += 1
+        if fault.status is not None:
+            raw.status = fault.status
+        if fault.perturb is not None and raw.x is not None:
+            raw.x = np.asarray(raw.x, dtype=float) + fault.perturb
+    accept = accept_tolerance(tolerance)
+    x = None if raw.x is None else np.asarray(raw.x, dtype=float)
+    finite = x is not None and x.shape == (len(c.q),) and bool(np.all(np.isfinite(x)))
+    z = raw.z if raw.z is not None and np.all(np.isfinite(raw.z)) else None
+    res = _canonical_residuals(c, x, z) if finite else None
+    said = f"{solver} status {raw.status!r} after {raw.iterations} iterations"
+    numbers = _residual_text(res)
+    common = {
+        "iterations": int(raw.iterations),
+        "solver": solver,
+        "backend_status": raw.status,
+        "primal_residual": res.primal if res else math.nan,
+        "dual_residual": res.dual if res else math.nan,
+        "gap": res.gap if res else math.nan,
+    }
+    if raw.status in SOLVED_STATUS.get(solver, ()) and res is not None:
+        if res.passes(accept):
+            return Solution("optimal", x, message=f"{said}; {numbers}", **common)
+        failing = ", ".join(res.failing(accept))
+        return Solution(
+            "solver_error",
+            None,
+            message=f"{said}, but the answer fails the residual check ({failing}); {numbers}",
+            **common,
+        )
+    if raw.status in INFEASIBLE_STATUS.get(solver, ()):
+        trusted = solver == "cvxpy" and not raw.certificates
+        if trusted or any(certifies_infeasible(c, cert, accept) for cert in raw.certificates):
+            return Solution("infeasible", None, message=f"{said}; certificate checked", **common)
+        return Solution(
+            "solver_error",
+            None,
+            message=f"{said}, but its infeasibility certificate does not check; {numbers}",
+            **common,
+        )
+    return Solution("solver_error", None, message=f"{said}; {numbers}", **common)
+
+
+def _residual_text(res: Residuals | None) -> str:
+    if res is None:
+        return "no finite point to check"
+    return f"residuals: primal {res.primal:.1e}, dual {res.dual:.1e}, gap {res.gap:.1e}"
+
+
+def _run(kind: str, solver: str, call):
+    """``call()`` with a backend's own exception re-raised as :class:`SolverError`."""
+    try:
+        return call()
+    except (SolverError, OptionError):
+        raise
+    except ImportError as exc:
+        raise SolverError(f"{kind} solver {solver!r} is not installed ({exc})") from exc
+    except Exception as exc:  # the backend's own failure, re-raised as ours
+        raise SolverError(f"{solver} failed: {exc.__class__.__name__}: {exc}") from exc
 
 
 def _dispatch(backends, names, kind, problem, solver, tolerance, max_iterations) -> Solution:
@@ -123,45 +642,130 @@ def _dispatch(backends, names, kind, problem, solver, tolerance, max_iterations)
         raise OptionError(
             f"unknown {kind} solver {solver!r}; choose one of {', '.join(names)}"
         ) from None
-    try:
-        return backend(problem, float(tolerance), int(max_iterations))
-    except (SolverError, OptionError):
-        raise
-    except ImportError as exc:
-        raise SolverError(f"{kind} solver {solver!r} is not installed ({exc})") from exc
-    except Exception as exc:  # the backend's own failure, re-raised as ours
-        raise SolverError(f"{solver} failed: {exc.__class__.__name__}: {exc}") from exc
+    fault = _FAULT.get()
+    if fault is not None and fault.max_iterations is not None:
+        max_iterations = fault.max_iterations
+    limit = None if max_iterations is None else int(max_iterations)
+    raw = _run(kind, solver, lambda: backend(problem, float(tolerance), limit))
+    return _classify(problem.canonical, raw, solver, float(tolerance), fault)
 
 
-# --- QP backends ------------------------------------------------------------------------------
-def _stacked_constraints(n, E, e, lower, upper, A_ub=None, b_ub=None):
-    """``E x = e``, ``A_ub x <= b_ub`` and the finite bounds as rows of ``A x + s = b``
-    (Clarabel's form)."""
-    rows, rhs = [], []
-    m_eq = 0
-    if E is not None and len(E):
-        rows.append(np.asarray(E, dtype=float))
-        rhs.append(np.asarray(e, dtype=float))
-        m_eq = len(E)
-    m_ub = 0
-    if A_ub is not None and len(A_ub):
-        rows.append(np.asarray(A_ub, dtype=float))
-        rhs.append(np.asarray(b_ub, dtype=float))
-        m_ub = len(A_ub)
-    eye = np.eye(n)
-    up, lo = np.isfinite(upper), np.isfinite(lower)
-    rows += [eye[up], -eye[lo]]
-    rhs += [upper[up], -lower[lo]]
-    return np.vstack(rows), np.concatenate(rhs), m_eq, m_ub + int(up.sum() + lo.sum())
+def solve_qp(
+    problem: QPProblem,
+    *,
+    solver: str = "clarabel",
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
+) -> Solution:
+    """Solve ``problem`` with ``solver`` (one of :data:`QP_SOLVERS`).
+
+    ``tolerance`` sets the backend's feasibility and optimality tolerances (absolute and
+    relative) and, through :func:`accept_tolerance`, the layer's residual check.
+    ``max_iterations`` caps the backend's iterations (``None``: the backend's default --
+    Clarabel 200, OSQP 4000, active set ``10 n + 10``).
+    """
+    return _dispatch(_QP_BACKENDS, QP_SOLVERS, "QP", problem, solver, tolerance, max_iterations)
 
 
-def _clarabel_settings(tolerance: float, max_iterations: int):
+def solve_lp(
+    problem: LPProblem,
+    *,
+    solver: str = "highs",
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
+) -> Solution:
+    """Solve ``problem`` with ``solver`` (one of :data:`LP_SOLVERS`); ``tolerance`` and
+    ``max_iterations`` as in :func:`solve_qp` (HiGHS's default: no simplex iteration limit)."""
+    return _dispatch(_LP_BACKENDS, LP_SOLVERS, "LP", problem, solver, tolerance, max_iterations)
+
+
+def solve_conic(
+    problem: ConicProblem,
+    *,
+    solver: str = "clarabel",
+    tolerance: float = 1e-9,
+    max_iterations: int | None = None,
+) -> Solution:
+    """Solve ``problem`` (``min 1/2 x^T P x + q^T x  s.t.  A x + s = b, s in K``) with
+    ``solver`` (one of :data:`CONIC_SOLVERS`).
+
+    ``tolerance`` sets Clarabel's gap and feasibility tolerances and, through
+    :func:`accept_tolerance`, the layer's residual check; ``max_iterations`` caps Clarabel's
+    iterations (``None``: 200).  Returns a :class:`Solution`: ``"optimal"`` with ``x``,
+    ``"infeasible"`` (certified) or ``"solver_error"`` (never a verdict).
+    """
+    return _dispatch(
+        _CONIC_BACKENDS, CONIC_SOLVERS, "conic", problem, solver, tolerance, max_iterations
+    )
+
+
+class ConicSolver:
+    """One backend instance for a :class:`ConicProblem` solved for many costs ``q``.
+
+    ``ConicSolver(problem, solver=..., tolerance=...).solve(q)`` solves ``problem`` with its
+    cost replaced by ``q`` (``None``: the problem's own) and returns a :class:`Solution` by the
+    same rule as :func:`solve_conic`.  Clarabel keeps its factorisation pattern between solves
+    (its presolve is off, so that the cost can be updated); cvxpy keeps its compiled problem.
+    Under :func:`inject_fault` each solve uses a fresh instance.
+    """
+
+    def __init__(
+        self,
+        problem: ConicProblem,
+        *,
+        solver: str = "clarabel",
+        tolerance: float = 1e-9,
+        max_iterations: int | None = None,
+    ):
+        if solver not in CONIC_SOLVERS:
+            raise OptionError(
+                f"unknown conic solver {solver!r}; choose one of {', '.join(CONIC_SOLVERS)}"
+            )
+        self.problem = problem
+        self.solver = solver
+        self.tolerance = float(tolerance)
+        self.max_iterations = max_iterations
+        self._instance = None
+
+    def solve(self, q: np.ndarray | None = None) -> Solution:
+        """Solve with cost ``q`` (``None``: the problem's own)."""
+        base = self.problem.canonical
+        c = base if q is None else base.with_cost(q)
+        if _FAULT.get() is not None:
+            problem = ConicProblem(q=c.q, A=c.A, b=c.b, cones=c.cones, P=self.problem.P)
+            return solve_conic(
+                problem,
+                solver=self.solver,
+                tolerance=self.tolerance,
+                max_iterations=self.max_iterations,
+            )
+        raw = _run("conic", self.solver, lambda: self._solve(c))
+        return _classify(c, raw, self.solver, self.tolerance, None)
+
+    def _solve(self, c: Canonical) -> _Raw:
+        if self.solver == "cvxpy":
+            if self._instance is None:
+                self._instance = _CvxpyConic(c)
+            return self._instance.solve(c.q, self.max_iterations)
+        if self._instance is None:
+            self._instance = _clarabel_instance(
+                c, self.tolerance, self.max_iterations, presolve=False
+            )
+        else:
+            self._instance.update(q=c.q)
+        return _clarabel_raw(self._instance.solve())
+
+
+# --- Clarabel (QP, LP, conic) -----------------------------------------------------------------
+def _clarabel_settings(tolerance: float, max_iterations: int | None, presolve: bool = True):
     import clarabel
 
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    settings.max_iter = max_iterations
-    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+    settings.presolve_enable = presolve
+    if max_iterations is not None:
+        settings.max_iter = int(max_iterations)
+    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
         setattr(settings, name, tolerance)
     settings.tol_infeas_abs = settings.tol_infeas_rel = max(tolerance, 1e-12)
     for name in ("reduced_tol_gap_abs", "reduced_tol_gap_rel", "reduced_tol_feas"):
@@ -169,74 +773,39 @@ def _clarabel_settings(tolerance: float, max_iterations: int):
     return settings
 
 
-def _clarabel_run(P, c, A, b, m_eq, m_ineq, tolerance, max_iterations) -> Solution:
+def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool = True):
     import clarabel
     from scipy import sparse
 
-    cones = []
-    if m_eq:
-        cones.append(clarabel.ZeroConeT(m_eq))
-    if m_ineq:
-        cones.append(clarabel.NonnegativeConeT(m_ineq))
-    settings = _clarabel_settings(tolerance, max_iterations)
-    solver = clarabel.DefaultSolver(
-        sparse.csc_matrix(np.triu(P)), c, sparse.csc_matrix(A), b, cones, settings
+    make = {
+        "zero": clarabel.ZeroConeT,
+        "nonneg": clarabel.NonnegativeConeT,
+        "soc": clarabel.SecondOrderConeT,
+    }
+    n = len(c.q)
+    P = sparse.csc_matrix((n, n)) if c.P is None else sparse.csc_matrix(np.triu(c.P))
+    return clarabel.DefaultSolver(
+        P,
+        np.asarray(c.q, dtype=float),
+        sparse.csc_matrix(c.A),
+        np.asarray(c.b, dtype=float),
+        [make[kind](k) for kind, k in c.cones if k],
+        _clarabel_settings(tolerance, max_iterations, presolve),
     )
-    sol = solver.solve()
-    status = str(sol.status)
-    x = np.array(sol.x, dtype=float)
-    if status in ("Solved", "AlmostSolved"):
-        return Solution("optimal", x, int(sol.iterations), "clarabel", status)
-    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-        return Solution("infeasible", None, int(sol.iterations), "clarabel", status)
-    if status in ("MaxIterations", "MaxTime", "InsufficientProgress") and np.all(np.isfinite(x)):
-        return Solution("iteration_limit", x, int(sol.iterations), "clarabel", status)
-    return Solution("error", None, int(sol.iterations), "clarabel", status)
 
 
-def _qp_clarabel(problem: QPProblem, tolerance: float, max_iterations: int) -> Solution:
-    n = problem.n
-    A, b, m_eq, m_ineq = _stacked_constraints(n, problem.E, problem.e, problem.lower, problem.upper)
-    P = 0.5 * (problem.P + problem.P.T)
-    return _clarabel_run(P, problem.q, A, b, m_eq, m_ineq, tolerance, max_iterations)
+def _clarabel_raw(sol) -> _Raw:
+    status = str(sol.status).rsplit(".", 1)[-1]
+    z = np.array(sol.z, dtype=float)
+    return _Raw(status, np.array(sol.x, dtype=float), z, int(sol.iterations), (z,))
 
 
-def _qp_osqp(problem: QPProblem, tolerance: float, max_iterations: int) -> Solution:
-    import osqp
-    from scipy import sparse
-
-    n = problem.n
-    rows, lo, hi = [np.eye(n)], [problem.lower], [problem.upper]
-    if problem.m:
-        rows.append(problem.E)
-        lo.append(problem.e)
-        hi.append(problem.e)
-    A = np.vstack(rows)
-    solver = osqp.OSQP()
-    solver.setup(
-        sparse.csc_matrix(np.triu(0.5 * (problem.P + problem.P.T))),
-        np.asarray(problem.q, dtype=float),
-        sparse.csc_matrix(A),
-        np.concatenate(lo),
-        np.concatenate(hi),
-        eps_abs=tolerance,
-        eps_rel=tolerance,
-        max_iter=max(max_iterations, 4000),
-        verbose=False,
-        **OSQP_POLISH,
-    )
-    res = osqp_solve(solver)
-    status = str(res.info.status).lower()
-    iterations = int(res.info.iter)
-    if "solved" in status and "inaccurate" not in status:
-        return Solution("optimal", np.array(res.x, dtype=float), iterations, "osqp", status)
-    if "infeasible" in status:
-        return Solution("infeasible", None, iterations, "osqp", status)
-    if res.x is not None and np.all(np.isfinite(res.x)):
-        return Solution("iteration_limit", np.array(res.x, dtype=float), iterations, "osqp", status)
-    return Solution("error", None, iterations, "osqp", status)
+def _clarabel(problem, tolerance: float, max_iterations: int | None) -> _Raw:
+    instance = _clarabel_instance(problem.canonical, tolerance, max_iterations)
+    return _clarabel_raw(instance.solve())
 
 
+# --- OSQP -------------------------------------------------------------------------------------
 def _osqp_major() -> int:
     try:
         from importlib.metadata import version
@@ -247,6 +816,7 @@ def _osqp_major() -> int:
 
 
 OSQP_POLISH = {"polishing": True} if _osqp_major() >= 1 else {"polish": True}
+_STDOUT_LOCK = threading.Lock()
 
 
 def osqp_solve(solver):
@@ -257,7 +827,81 @@ def osqp_solve(solver):
         return solver.solve()
 
 
-def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int) -> Solution:
+@contextlib.contextmanager
+def captured_stdout() -> Iterator[None]:
+    """File descriptor 1 pointed at a temporary file for the duration of one backend call.
+
+    OSQP prints ("Polishing not needed ...") even with ``verbose=False`` -- from C, or through
+    Python's ``sys.stdout`` -- which would break ``--json`` output; what it prints inside the
+    block is dropped (``sys.stdout`` is redirected too).  Python's and C's buffers are flushed
+    on both sides, and a lock keeps two captures from interleaving.
+    """
+    with _STDOUT_LOCK:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        try:
+            with tempfile.TemporaryFile() as sink, contextlib.redirect_stdout(io.StringIO()):
+                os.dup2(sink.fileno(), 1)
+                try:
+                    yield
+                finally:
+                    _flush_c_stdout()
+                    os.dup2(saved, 1)
+        finally:
+            os.close(saved)
+
+
+def _flush_c_stdout() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C runtime to flush (e.g. Windows)
+        pass
+
+
+def _qp_osqp(problem: QPProblem, tolerance: float, max_iterations: int | None) -> _Raw:
+    import osqp
+    from scipy import sparse
+
+    n = problem.n
+    rows, lo, hi = [np.eye(n)], [problem.lower], [problem.upper]
+    if problem.m:
+        rows.append(problem.E)
+        lo.append(problem.e)
+        hi.append(problem.e)
+    options = {"eps_abs": tolerance, "eps_rel": tolerance, "verbose": False, **OSQP_POLISH}
+    if max_iterations is not None:
+        options["max_iter"] = int(max_iterations)
+    solver = osqp.OSQP()
+    with captured_stdout():
+        solver.setup(
+            sparse.csc_matrix(np.triu(problem.canonical.P)),
+            np.asarray(problem.q, dtype=float),
+            sparse.csc_matrix(np.vstack(rows)),
+            np.concatenate(lo),
+            np.concatenate(hi),
+            **options,
+        )
+        res = osqp_solve(solver)
+    c = problem.canonical
+    x = None if res.x is None else np.array(res.x, dtype=float)
+    z = None if res.y is None else _osqp_duals(c, np.array(res.y, dtype=float), n)
+    cert = getattr(res, "prim_inf_cert", None)
+    certs = () if cert is None else (_osqp_duals(c, np.array(cert, dtype=float), n),)
+    return _Raw(str(res.info.status).lower(), x, z, int(res.info.iter), certs)
+
+
+def _osqp_duals(c: Canonical, y: np.ndarray, n: int) -> np.ndarray:
+    """OSQP's ``y`` over its rows ``[I; E]`` (``y > 0`` at an upper bound) in canonical order."""
+    box = y[:n]
+    return np.concatenate(
+        [y[n:], np.maximum(box, 0.0)[c.upper_rows], np.maximum(-box, 0.0)[c.lower_rows]]
+    )
+
+
+# --- the active-set method --------------------------------------------------------------------
+def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int | None) -> _Raw:
     from .qp_exact import box_qp_active_set
 
     if problem.m:
@@ -268,10 +912,10 @@ def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int) ->
     x, status, iterations = box_qp_active_set(
         problem.P, problem.q, problem.lower, problem.upper, max_iterations=max_iterations
     )
-    return Solution(status, x, iterations, "active-set")
+    return _Raw(status, x, None, iterations)
 
 
-# --- LP backends ------------------------------------------------------------------------------
+# --- HiGHS ------------------------------------------------------------------------------------
 _BANNER_SHOWN = False
 
 
@@ -299,7 +943,7 @@ def quiet_highs():
     return h
 
 
-def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int) -> Solution:
+def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int | None) -> _Raw:
     """HiGHS through its own API (``highspy``): scipy's ``linprog`` costs about a millisecond of
     set-up per call, more than these small LPs take to solve."""
     import highspy
@@ -309,114 +953,145 @@ def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int) -> Solu
     h = quiet_highs()
     h.setOptionValue("primal_feasibility_tolerance", max(tolerance, 1e-10))
     h.setOptionValue("dual_feasibility_tolerance", max(tolerance, 1e-10))
-    h.setOptionValue("simplex_iteration_limit", int(max_iterations))
+    if max_iterations is not None:
+        h.setOptionValue("simplex_iteration_limit", int(max_iterations))
+        fault = _FAULT.get()
+        if fault is not None and fault.max_iterations is not None:
+            h.setOptionValue("presolve", "off")
     lower = np.where(np.isfinite(problem.lower), problem.lower, -inf).astype(float)
     upper = np.where(np.isfinite(problem.upper), problem.upper, inf).astype(float)
     h.addVars(n, lower, upper)
     h.changeColsCost(n, np.arange(n, dtype=np.int32), np.asarray(problem.c, dtype=float))
-    blocks = []
-    if problem.E is not None and len(problem.E):
-        e = np.asarray(problem.e, dtype=float)
-        blocks.append((np.asarray(problem.E, dtype=float), e, e))
-    if problem.A_ub is not None and len(problem.A_ub):
-        b = np.asarray(problem.b_ub, dtype=float)
-        blocks.append((np.asarray(problem.A_ub, dtype=float), np.full(len(b), -inf), b))
-    for rows, row_lo, row_hi in blocks:
-        for row, lo, hi in zip(rows, row_lo, row_hi, strict=True):
-            idx = np.nonzero(row)[0].astype(np.int32)
-            h.addRow(float(lo), float(hi), len(idx), idx, row[idx])
+    rows = _highs_rows(problem)
+    for row, lo, hi in rows:
+        idx = np.nonzero(row)[0].astype(np.int32)
+        h.addRow(float(max(lo, -inf)), float(min(hi, inf)), len(idx), idx, row[idx])
     h.run()
     status = h.getModelStatus()
-    iterations = int(h.getInfo().simplex_iteration_count)
     name = h.modelStatusToString(status)
-    if status == highspy.HighsModelStatus.kOptimal:
-        return Solution("optimal", np.array(h.getSolution().col_value), iterations, "highs", name)
+    iterations = int(h.getInfo().simplex_iteration_count)
+    c = problem.canonical
+    R = np.array([row for row, _, _ in rows]).reshape(len(rows), n)
     if status == highspy.HighsModelStatus.kInfeasible:
-        return Solution("infeasible", None, iterations, "highs", name)
-    if status == highspy.HighsModelStatus.kIterationLimit:
-        return Solution(
-            "iteration_limit", np.array(h.getSolution().col_value), iterations, "highs", name
-        )
-    return Solution("error", None, iterations, "highs", name)
+        has_ray, ray = _highs_dual_ray(h)
+        certs = ()
+        if has_ray:
+            certs = tuple(_highs_duals(c, R, sign * ray, None) for sign in (1.0, -1.0))
+        return _Raw(name, None, None, iterations, certs)
+    sol = h.getSolution()
+    x = np.array(sol.col_value, dtype=float) if len(sol.col_value) == n else None
+    z = None
+    if x is not None and sol.dual_valid:
+        z = _highs_duals(c, R, -np.array(sol.row_dual, dtype=float), np.array(sol.col_dual))
+    return _Raw(name, x, z, iterations)
 
 
-def _lp_clarabel(problem: LPProblem, tolerance: float, max_iterations: int) -> Solution:
-    n = problem.n
-    A, b, m_eq, m_ineq = _stacked_constraints(
-        n, problem.E, problem.e, problem.lower, problem.upper, problem.A_ub, problem.b_ub
-    )
-    return _clarabel_run(np.zeros((n, n)), problem.c, A, b, m_eq, m_ineq, tolerance, max_iterations)
+def _highs_rows(problem: LPProblem) -> list[tuple[np.ndarray, float, float]]:
+    """The LP's rows as ``(row, lower, upper)``: ``E`` (``e <= E x <= e``), then ``A_ub``."""
+    rows = []
+    if problem.E is not None and len(problem.E):
+        for row, v in zip(np.asarray(problem.E, float), np.asarray(problem.e, float), strict=True):
+            rows.append((row, float(v), float(v)))
+    if problem.A_ub is not None and len(problem.A_ub):
+        A_ub, b_ub = np.asarray(problem.A_ub, float), np.asarray(problem.b_ub, float)
+        for row, v in zip(A_ub, b_ub, strict=True):
+            rows.append((row, -math.inf, float(v)))
+    return rows
 
 
-# --- conic QPs (tiltable units: second-order cones) ----------------------------------------
-CONIC_SOLVERS = ("clarabel",)
+def _highs_dual_ray(h) -> tuple[bool, np.ndarray]:
+    out = h.getDualRay()
+    has_ray, ray = (out[1], out[2]) if len(out) == 3 else (out[0], out[1])
+    return bool(has_ray), np.asarray(ray, dtype=float)
 
 
-@dataclass(frozen=True)
-class ConicProblem:
-    """``min 1/2 x^T P x + q^T x`` subject to ``b - A x in K``, ``K`` a product of cones.
+def _highs_duals(
+    c: Canonical, R: np.ndarray, z_rows: np.ndarray, col_dual: np.ndarray | None
+) -> np.ndarray:
+    """Canonical multipliers from HiGHS: the row multipliers ``z_rows`` (``-row_dual`` at an
+    optimum, +-the dual ray for a certificate), then the bound multipliers, in canonical order.
 
-    ``cones`` lists ``(kind, dim)`` in row order: ``"zero"`` (``A x = b``), ``"nonneg"``
-    (``A x <= b``) and ``"soc"`` (``(s_0, s_1..) `` with ``||s_1..|| <= s_0``).
+    Canonical stationarity is ``cost + R^T z_rows + z_upper - z_lower = 0``.  At an optimum the
+    reduced costs are ``d = cost + R^T z_rows`` (HiGHS's ``col_dual``); a certificate needs
+    ``R^T z_rows + z_upper - z_lower = 0``.  Either way ``z_upper - z_lower = -v`` with ``v`` that
+    vector, split by sign (the bound of an infinite side has no row: what remains there is a
+    residual).
     """
-
-    P: np.ndarray
-    q: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    cones: tuple[tuple[str, int], ...]
-
-    @property
-    def n(self) -> int:
-        """Number of variables."""
-        return len(self.q)
+    v = R.T @ z_rows if col_dual is None else np.asarray(col_dual, dtype=float)
+    z_up, z_lo = np.maximum(-v, 0.0), np.maximum(v, 0.0)
+    return np.concatenate([z_rows, z_up[c.upper_rows], z_lo[c.lower_rows]])
 
 
-def solve_conic(
-    problem: ConicProblem,
-    *,
-    solver: str = "clarabel",
-    tolerance: float = 1e-10,
-    max_iterations: int = 200,
-) -> Solution:
-    """Solve ``problem`` with ``solver`` (one of :data:`CONIC_SOLVERS`)."""
-    return _dispatch(
-        _CONIC_BACKENDS, CONIC_SOLVERS, "conic", problem, solver, tolerance, max_iterations
-    )
+def _conic_cvxpy(problem: ConicProblem, tolerance: float, max_iterations: int | None) -> _Raw:
+    return _CvxpyConic(problem.canonical).solve(problem.q, max_iterations)
 
 
-def _conic_clarabel(problem: ConicProblem, tolerance: float, max_iterations: int) -> Solution:
-    import clarabel
-    from scipy import sparse
-
-    make = {
-        "zero": clarabel.ZeroConeT,
-        "nonneg": clarabel.NonnegativeConeT,
-        "soc": clarabel.SecondOrderConeT,
-    }
-    cones = [make[kind](dim) for kind, dim in problem.cones if dim]
-    settings = _clarabel_settings(tolerance, max_iterations)
-    P = 0.5 * (problem.P + problem.P.T)
-    solver = clarabel.DefaultSolver(
-        sparse.csc_matrix(np.triu(P)),
-        np.asarray(problem.q, dtype=float),
-        sparse.csc_matrix(problem.A),
-        np.asarray(problem.b, dtype=float),
-        cones,
-        settings,
-    )
-    sol = solver.solve()
-    status = str(sol.status)
-    x = np.array(sol.x, dtype=float)
-    if status in ("Solved", "AlmostSolved"):
-        return Solution("optimal", x, int(sol.iterations), "clarabel", status)
-    if status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-        return Solution("infeasible", None, int(sol.iterations), "clarabel", status)
-    if np.all(np.isfinite(x)) and status in ("MaxIterations", "MaxTime", "InsufficientProgress"):
-        return Solution("iteration_limit", x, int(sol.iterations), "clarabel", status)
-    return Solution("error", None, int(sol.iterations), "clarabel", status)
+_CONIC_BACKENDS = {"clarabel": _clarabel, "cvxpy": _conic_cvxpy}
+_QP_BACKENDS = {"clarabel": _clarabel, "osqp": _qp_osqp, "active-set": _qp_active_set}
+_LP_BACKENDS = {"highs": _lp_highs, "clarabel": _clarabel}
 
 
-_CONIC_BACKENDS = {"clarabel": _conic_clarabel}
-_QP_BACKENDS = {"clarabel": _qp_clarabel, "osqp": _qp_osqp, "active-set": _qp_active_set}
-_LP_BACKENDS = {"highs": _lp_highs, "clarabel": _lp_clarabel}
+# --- cvxpy (a cross-check of the conic problems; Clarabel underneath) ------------------------
+class _CvxpyConic:
+    """A :class:`Canonical` problem as a cvxpy problem with the cost ``q`` a parameter."""
+
+    def __init__(self, c: Canonical):
+        import cvxpy as cp
+
+        self._cp = cp
+        n = len(c.q)
+        x = cp.Variable(n)
+        self._q = cp.Parameter(n)
+        A = c.A.toarray() if hasattr(c.A, "toarray") else np.asarray(c.A)
+        constraints = []
+        for kind, sl in _blocks(c.cones):
+            if sl.stop == sl.start:
+                constraints.append(None)
+                continue
+            s = c.b[sl] - A[sl] @ x
+            if kind == "zero":
+                constraints.append(s == 0)
+            elif kind == "nonneg":
+                constraints.append(s >= 0)
+            else:
+                constraints.append(cp.SOC(s[0], s[1:]))
+        cost = self._q @ x
+        if c.P is not None:
+            cost = cost + 0.5 * cp.quad_form(x, cp.psd_wrap(c.P))
+        self._x = x
+        self._constraints = constraints
+        self._cones = c.cones
+        self._problem = cp.Problem(cp.Minimize(cost), [k for k in constraints if k is not None])
+
+    def solve(self, q: np.ndarray, max_iterations: int | None) -> _Raw:
+        cp = self._cp
+        self._q.value = np.asarray(q, dtype=float)
+        options = {} if max_iterations is None else {"max_iter": int(max_iterations)}
+        try:
+            with warnings.catch_warnings():  # an inaccurate answer is the layer's to judge
+                warnings.simplefilter("ignore", UserWarning)
+                self._problem.solve(solver=cp.CLARABEL, **options)
+        except cp.error.SolverError as exc:
+            raise SolverError(f"cvxpy: {exc}") from exc
+        stats = self._problem.solver_stats
+        iterations = int(getattr(stats, "num_iters", 0) or 0)
+        x = None if self._x.value is None else np.array(self._x.value, dtype=float)
+        return _Raw(str(self._problem.status), x, self._duals(), iterations)
+
+    def _duals(self) -> np.ndarray | None:
+        """The constraints' dual values in canonical sign (``q + A^T z = 0``, ``z in K*``)."""
+        parts = []
+        for (kind, _), con in zip(self._cones, self._constraints, strict=True):
+            if con is None:
+                continue
+            value = con.dual_value
+            if value is None:
+                return None
+            if kind == "soc":
+                t, u = value
+                parts.append(np.concatenate([np.atleast_1d(t), np.ravel(u)]))
+            elif kind == "zero":
+                parts.append(-np.ravel(value))
+            else:
+                parts.append(np.ravel(value))
+        return np.concatenate(parts) if parts else np.zeros(0)

@@ -19,16 +19,21 @@ import numpy as np
 
 from .allocation import (
     AllocationResult,
+    Unanswered,
     _result,
     independent_rows,
     left_null_space,
+    unanswered_result,
 )
 from .errors import OptionError, SolverError
 from .qp_backends import ConicProblem, solve_conic
 from .tilting import VectorAllocation, unit_wrench, vector_allocation
 from .vehicle import Vehicle
 
-CONIC_TOLERANCE = 1e-9  # Clarabel's tolerances for the SOCPs (tighter stalls on the cone edges)
+#: Clarabel's gap and feasibility tolerances for the SOCPs: it reaches ``Solved`` at 3e-9 on
+#: these problems, while 1e-9 often ends in ``AlmostSolved`` on the cone edges (not an answer).
+CONIC_TOLERANCE = 3e-9
+SOLVER_NAME = "clarabel (SOCP)"
 
 
 def unit_set_rows(va: VectorAllocation, offset_lam: int, width: int) -> dict:
@@ -130,26 +135,88 @@ def conic_problem(
     P[: len(P_x), : len(P_x)] = P_x
     q = np.zeros(width)
     q[: len(q_x)] = q_x
-    return ConicProblem(P, q, np.vstack(blocks), np.concatenate(rhs), cones)
+    return ConicProblem(q=q, A=np.vstack(blocks), b=np.concatenate(rhs), cones=cones, P=P)
 
 
-def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int, str]:
+def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int]:
+    """The first ``n_keep`` entries of the optimum and the iterations.
+
+    Raises :class:`~hoverkit.alloc.allocation.Unanswered` unless the layer says ``optimal``
+    (a tilt allocation problem over nonempty unit sets is never infeasible).
+    """
     sol = solve_conic(problem, tolerance=CONIC_TOLERANCE)
-    if sol.x is None:
-        raise SolverError(f"clarabel could not solve a tilt allocation problem ({sol.message})")
-    note = "" if sol.status == "optimal" else f"clarabel stopped early ({sol.message}); "
-    return sol.x[:n_keep], sol.iterations, note
+    if not sol.optimal:
+        raise Unanswered(f"a tilt allocation SOCP was not solved: {sol.message}")
+    return sol.x[:n_keep], sol.iterations
 
 
 def reachable(va: VectorAllocation, wrench: np.ndarray) -> bool:
-    """Whether ``A' x = wrench`` for some ``x in C``."""
+    """Whether ``A' x = wrench`` for some ``x in C`` (one SOCP).
+
+    Raises
+    ------
+    SolverError
+        The SOCP was not answered (never read as "unreachable").
+    """
     prob = conic_problem(
         va,
         np.zeros((va.m, va.m)),
         np.zeros(va.m),
         held=(va.matrix, np.asarray(wrench, dtype=float)),
     )
-    return solve_conic(prob, tolerance=1e-9).status == "optimal"
+    sol = solve_conic(prob, tolerance=CONIC_TOLERANCE)
+    if sol.status == "infeasible":
+        return False
+    if not sol.optimal:
+        raise sol.error("whether a wrench is reachable by the tiltable units (SOCP)")
+    return True
+
+
+def _unit_coordinates(
+    va: VectorAllocation,
+    w: np.ndarray,
+    method: str,
+    weights: np.ndarray,
+    regularization: float,
+    x_pref: np.ndarray,
+    groups: list[np.ndarray] | None,
+    rank_tolerance: float,
+) -> tuple[np.ndarray, int, float | None]:
+    """The stacked unit coordinates ``x`` [N] that ``method`` allocates to ``w``, the SOCP
+    iterations and (``direct``) the achieved fraction of ``w``.
+
+    Raises :class:`~hoverkit.alloc.allocation.Unanswered` when an SOCP is not solved.
+    """
+    A, m = va.matrix, va.m
+    w2 = weights**2
+    if method == "wls":
+        H = A.T @ (w2[:, None] * A) + regularization * np.eye(m)
+        f = -(A.T @ (w2 * w) + regularization * x_pref)
+        x, iterations = _solve(conic_problem(va, H, f), m)
+        return x, iterations, None
+    if method == "pinv":
+        return np.linalg.pinv(A, rcond=rank_tolerance) @ w, 0, None
+    iterations = 0
+    scale = None
+    held = None
+    if method == "priority":
+        for rows in groups:
+            M = rows * weights[None, :]
+            MA = M @ A
+            x, its = _solve(conic_problem(va, MA.T @ MA, -(MA.T @ (M @ w)), held=held), m)
+            iterations += its
+            stacked = rows @ A if held is None else np.vstack([held[0], rows @ A])
+            held = independent_rows(stacked, x)
+    elif method == "direct":
+        c = np.zeros(m + 1)
+        c[m] = -1.0
+        xs, iterations = _solve(conic_problem(va, np.zeros((m + 1, m + 1)), c, scale_of=w), m + 1)
+        scale = float(min(max(xs[m], 0.0), 1.0))
+        held = independent_rows(A, xs[:m])
+    else:  # pragma: no cover - allocate() checks the method
+        raise OptionError(f"unknown allocation method {method!r}")
+    x, its = _solve(conic_problem(va, np.eye(m), -x_pref, held=held), m)
+    return x, iterations + its, scale
 
 
 def allocate_tiltable(
@@ -170,50 +237,19 @@ def allocate_tiltable(
     """
     va = vector_allocation(vehicle)
     A = va.matrix
-    m = va.m
     x_pref = va.stacked(vehicle.by_id(preferred))
     rank, null = left_null_space(A, rank_tolerance)
-    w2 = weights**2
-    iterations = 0
-    note = ""
-    scale = None
-    if method == "wls":
-        H = A.T @ (w2[:, None] * A) + regularization * np.eye(m)
-        f = -(A.T @ (w2 * w) + regularization * x_pref)
-        x, iterations, note = _solve(conic_problem(va, H, f), m)
-    elif method == "pinv":
-        x = np.linalg.pinv(A, rcond=rank_tolerance) @ w
-    elif method == "priority":
-        held = None
-        x = x_pref
-        for rows in groups:
-            M = rows * weights[None, :]
-            MA = M @ A
-            x, its, more = _solve(conic_problem(va, MA.T @ MA, -(MA.T @ (M @ w)), held=held), m)
-            iterations += its
-            note += more
-            stacked = rows @ A if held is None else np.vstack([held[0], rows @ A])
-            held = independent_rows(stacked, x)
-        x, its, more = _solve(conic_problem(va, np.eye(m), -x_pref, held=held), m)
-        iterations += its
-        note += more
-    elif method == "direct":
-        c = np.zeros(m + 1)
-        c[m] = -1.0
-        prob = conic_problem(va, np.zeros((m + 1, m + 1)), c, scale_of=w)
-        xs, iterations, note = _solve(prob, m + 1)
-        scale = float(min(max(xs[m], 0.0), 1.0))
-        held = independent_rows(A, xs[:m])
-        x, its, more = _solve(conic_problem(va, np.eye(m), -x_pref, held=held), m)
-        iterations += its
-        note += more
-    else:  # pragma: no cover - allocate() checks the method
-        raise OptionError(f"unknown allocation method {method!r}")
+    try:
+        x, iterations, scale = _unit_coordinates(
+            va, w, method, weights, regularization, x_pref, groups, rank_tolerance
+        )
+    except (Unanswered, SolverError) as exc:
+        return unanswered_result(vehicle, method, w, A, null, rank, 0, SOLVER_NAME, str(exc))
     thrust_map, angles = va.unit_commands(x, clip=True)
     realizable = va.realizable(x)
     thrust = np.array([thrust_map[rid] for rid in vehicle.ids])
     achieved = unit_wrench(vehicle, thrust_map, angles)
-    messages = [note.rstrip("; ")] if note else []
+    messages = []
     off = sorted(rid for rid, ok in realizable.items() if not ok)
     if off:
         messages.append(
@@ -232,7 +268,16 @@ def allocate_tiltable(
     elif residual <= tolerance:
         status = "ok"
     elif method == "wls":
-        status = "ok" if reachable(va, w - null.T @ (null @ w)) and residual < 1e-3 else "saturated"
+        try:
+            reach = reachable(va, w - null.T @ (null @ w))
+        except SolverError as exc:
+            status = "solver_error"
+            messages.append(
+                f"the unit commands are the wls optimum, but whether the wanted wrench is "
+                f"reachable was not decided: {exc}"
+            )
+        else:
+            status = "ok" if reach and residual < 1e-3 else "saturated"
     else:
         status = "saturated"
     return _result(
@@ -245,7 +290,7 @@ def allocate_tiltable(
         rank,
         tolerance,
         iterations,
-        "clarabel (SOCP)",
+        SOLVER_NAME,
         None,
         scale,
         "; ".join(messages),

@@ -20,8 +20,11 @@ STATUS_TEXT = {
     "produced",
     "unreachable": "the wanted wrench has a component these rotors cannot produce at any thrust",
     "infeasible": "not even a zero wrench fits the rotor bounds",
-    "solver_error": "the solver failed",
+    "solver_error": "the solver gave no answer (its status and residuals below); no thrusts",
 }
+#: ``hoverkit allocate`` exits 0 when the question was answered (whatever the status) and 3 when
+#: it could not be (status ``solver_error``).
+EXIT_UNANSWERED = 3
 CRITERION = {
     "wls": "weighted least squares",
     "priority": "strict priorities",
@@ -100,11 +103,12 @@ def run_allocate(args: argparse.Namespace) -> int:
             raise OptionError("--groups applies to --method priority only")
         options["groups"] = groups
     result = allocate(vehicle, wrench, **options)
+    code = EXIT_UNANSWERED if result.status == "solver_error" else 0
     if args.json:
         print_json(result_record(result, vehicle))
-        return 0
+        return code
     print(report(result, vehicle))
-    return 0
+    return code
 
 
 def result_record(result: AllocationResult, vehicle) -> dict:
@@ -175,6 +179,8 @@ def report(result: AllocationResult, vehicle) -> str:
         )
     if result.message:
         lines.append(result.message)
+    if result.status == "solver_error":
+        return "\n".join(lines)
     lines.append("")
     low, high = set(result.at_lower), set(result.at_upper)
     header = ["rotor", "thrust N", "range N", "% of range", "bound"]

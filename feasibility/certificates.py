@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 
 #: Absolute tolerances of the witness check: thrust [N], moment [N m], force norm [N].
@@ -83,10 +84,18 @@ def farkas_certificate(
     moment: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, solver: str = "highs"
 ) -> np.ndarray | None:
     """A checked Farkas certificate ``y`` for ``{F2 u = 0, lower <= u <= upper} = {}``, or
-    ``None`` when the LP finds none (the set is not empty, or the solver could not tell)."""
+    ``None`` when the LP's optimum is no certificate (the set is not empty).
+
+    Raises
+    ------
+    SolverError
+        The LP was not answered (the backend layer's ``solver_error``, or an infeasibility
+        that this LP, feasible at ``y = 0``, cannot have): "could not tell" is never "no
+        certificate".
+    """
     sol = solve_lp(build_farkas_lp(moment, lower, upper), solver=solver)
-    if sol.status != "optimal":
-        return None
+    if not sol.optimal:
+        raise SolverError(f"the Farkas certificate LP was not solved: {sol.message}")
     y = sol.x[: moment.shape[0]]
     scale = max(1.0, float(np.max(np.abs(lower))), float(np.max(np.abs(upper))))
     return y if farkas_value(y, moment, lower, upper) > 1e-9 * scale else None

@@ -259,7 +259,16 @@ def build_support_lp(vehicle: Vehicle, direction, *, bounds: str = "thrust") -> 
 
 def solve_support_lp(lp: SupportLP, *, solver: str = "highs") -> SupportValue:
     """Solve a :class:`SupportLP` with ``solver`` (``"highs"`` or ``"clarabel"``, through the
-    backend layer of :mod:`hoverkit.alloc.qp_backends`)."""
+    backend layer of :mod:`hoverkit.alloc.qp_backends`).
+
+    Status ``"infeasible"`` (value ``-inf``) only when the layer certifies that no
+    zero-moment input lies in the bounds.
+
+    Raises
+    ------
+    SolverError
+        The LP was not answered (never read as an empty force set).
+    """
     sol = solve_lp(
         LPProblem(
             c=-np.asarray(lp.c, dtype=float), lower=lp.lower, upper=lp.upper, E=lp.A_eq, e=lp.b_eq
@@ -268,8 +277,8 @@ def solve_support_lp(lp: SupportLP, *, solver: str = "highs") -> SupportValue:
     )
     if sol.status == "infeasible":
         return SupportValue("infeasible", -math.inf, None, None, solver)
-    if sol.status != "optimal":
-        raise SolverError(f"{solver}: {sol.status} {sol.message}".strip())
+    if not sol.optimal:
+        raise sol.error("the support-function LP of the zero-moment force set")
     u = sol.x
     return SupportValue("optimal", float(lp.c @ u), u, lp.G @ u, solver)
 

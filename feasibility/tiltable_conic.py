@@ -6,9 +6,10 @@ set ``C_i``: a segment, a disk or wedge, a ball, or a sampled hull (Hamandi et a
 :func:`build_conic` writes ``E x = e``, ``x_i in C_i`` as ``A z + s = b``, ``s`` in zero,
 nonnegative and second-order cones (a sampled hull through convex weights ``lambda``), optionally
 with ``tau >= |x_i|`` to minimise the largest unit thrust (the hover witness of eq. 15-17).
-:func:`conic_backend` solves it for any cost ``q``: through clarabel's own API with one
-factorisation pattern reused for every cost (``"clarabel"``), or through cvxpy (``"cvxpy"``,
-slower, for cross-checks).
+:func:`conic_backend` solves it for any cost ``q`` through the one solver layer
+(:class:`hoverkit.alloc.qp_backends.ConicSolver`, whose status and residual rules decide what
+counts as an answer): with Clarabel, one factorisation pattern reused for every cost
+(``"clarabel"``), or through cvxpy (``"cvxpy"``, slower, for cross-checks).
 """
 
 from __future__ import annotations
@@ -18,13 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from hoverkit.alloc import OptionError, SolverError
+from hoverkit.alloc import OptionError
+from hoverkit.alloc.qp_backends import CONIC_SOLVERS, ConicProblem, ConicSolver
 from hoverkit.alloc.tilting import VectorAllocation
 
 from .polytope import _row_reduce
-
-CONIC_SOLVERS = ("clarabel", "cvxpy")
-
 
 # --- the conic data: build, then solve ---------------------------------------------------------
 
@@ -114,102 +113,36 @@ def build_conic(
     return ConicData(A, np.array(rhs, dtype=float), tuple(cones), n_var, m, tau)
 
 
-def _clarabel_cones(cones):
-    import clarabel
-
-    make = {
-        "zero": clarabel.ZeroConeT,
-        "nonneg": clarabel.NonnegativeConeT,
-        "soc": clarabel.SecondOrderConeT,
-    }
-    return [make[kind](k) for kind, k in cones]
+#: The backend tolerance of these SOCPs (Clarabel's gap and feasibility tolerances; the backend
+#: layer checks the answer's residuals against it): Clarabel reaches ``Solved`` at 3e-8 on the
+#: support problems, while 1e-9 often ends in ``AlmostSolved`` (not an answer).
+CONIC_TOLERANCE = 3e-8
 
 
-class _ClarabelBackend:
-    """One clarabel solver per problem; ``solve(q)`` updates the cost and re-solves."""
+class ConicBackend:
+    """One backend instance per problem (:class:`hoverkit.alloc.qp_backends.ConicSolver`);
+    ``solve(q)`` replaces the cost and re-solves.
 
-    def __init__(self, data: ConicData):
-        import clarabel
+    ``solve`` returns ``("optimal", z)`` or ``("infeasible", None)`` -- the latter only when the
+    backend layer certifies it -- and raises :class:`~hoverkit.alloc.errors.SolverError` for
+    anything else (the layer's ``solver_error``: never read as an empty set).
+    """
 
-        self._status_ok = ("Solved", "AlmostSolved")
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.presolve_enable = False
-        settings.tol_gap_abs = settings.tol_gap_rel = 1e-9
-        settings.tol_feas = 1e-9
-        self._data = data
-        self._solver = None
-        self._settings = settings
-        self._clarabel = clarabel
+    def __init__(self, data: ConicData, solver: str = "clarabel"):
+        problem = ConicProblem(q=np.zeros(data.n_var), A=data.A, b=data.b, cones=data.cones)
+        self._solver = ConicSolver(problem, solver=solver, tolerance=CONIC_TOLERANCE)
 
     def solve(self, q: np.ndarray) -> tuple[str, np.ndarray | None]:
-        try:
-            if self._solver is None:
-                d = self._data
-                self._solver = self._clarabel.DefaultSolver(
-                    sp.csc_matrix((d.n_var, d.n_var)),
-                    q,
-                    d.A,
-                    d.b,
-                    _clarabel_cones(d.cones),
-                    self._settings,
-                )
-            else:
-                self._solver.update(q=q)
-            sol = self._solver.solve()
-        except Exception as exc:  # the backend's own error, chained
-            raise SolverError(f"clarabel: {exc}") from exc
-        status = str(sol.status)
-        if "Infeasible" in status:
+        sol = self._solver.solve(np.asarray(q, dtype=float))
+        if sol.status == "infeasible":
             return "infeasible", None
-        if status not in self._status_ok:
-            raise SolverError(f"clarabel: status {status}")
-        return "optimal", np.array(sol.x)
-
-
-class _CvxpyBackend:
-    """The same problem through cvxpy (clarabel underneath), with ``q`` a parameter."""
-
-    def __init__(self, data: ConicData):
-        import cvxpy as cp
-
-        self._cp = cp
-        z = cp.Variable(data.n_var)
-        self._q = cp.Parameter(data.n_var)
-        cons, start = [], 0
-        A = data.A.toarray()
-        for kind, k in data.cones:
-            Ab, bb = A[start : start + k], data.b[start : start + k]
-            s = bb - Ab @ z
-            if kind == "zero":
-                cons.append(s == 0)
-            elif kind == "nonneg":
-                cons.append(s >= 0)
-            else:
-                cons.append(cp.SOC(s[0], s[1:]))
-            start += k
-        self._z = z
-        self._problem = cp.Problem(cp.Minimize(self._q @ z), cons)
-
-    def solve(self, q: np.ndarray) -> tuple[str, np.ndarray | None]:
-        self._q.value = np.asarray(q, dtype=float)
-        try:
-            self._problem.solve(solver=self._cp.CLARABEL)
-        except self._cp.error.SolverError as exc:
-            raise SolverError(f"cvxpy: {exc}") from exc
-        status = self._problem.status
-        if status in ("infeasible", "infeasible_inaccurate"):
-            return "infeasible", None
-        if status not in ("optimal", "optimal_inaccurate"):
-            raise SolverError(f"cvxpy: status {status}")
-        return "optimal", np.array(self._z.value)
-
-
-_BACKENDS = {"clarabel": _ClarabelBackend, "cvxpy": _CvxpyBackend}
+        if not sol.optimal:
+            raise sol.error("a tiltable-unit SOCP")
+        return "optimal", sol.x
 
 
 def conic_backend(data: ConicData, solver: str):
     """The backend object for ``solver`` (``"clarabel"`` or ``"cvxpy"``)."""
-    if solver not in _BACKENDS:
+    if solver not in CONIC_SOLVERS:
         raise OptionError(f"solver {solver!r} is unknown; use one of {', '.join(CONIC_SOLVERS)}")
-    return _BACKENDS[solver](data)
+    return ConicBackend(data, solver)

@@ -61,7 +61,8 @@ def test_direct_scale_at_full_thrust():
     np.testing.assert_allclose(
         result.achieved, result.scale * np.array([0, 0, 40, 0, 0, 0]), atol=1e-6
     )
-    assert result.at_upper == (1, 2, 3)
+    # every unit at its 10 N bound, to the SOCP's accuracy (the at-bound flags use 1e-8 N)
+    np.testing.assert_allclose(result.thrust, [10.0, 10.0, 10.0], atol=1e-6)
 
 
 def test_one_axis_units_reach_lateral_force_by_tilting():

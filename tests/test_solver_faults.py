@@ -1,0 +1,317 @@
+"""The one solver layer's rule, and forced solver failures at every call site.
+
+An answer counts only when the backend says solved *and* the layer's own residuals pass; a
+capped or failing backend gives ``solver_error`` (or :class:`SolverError`), never a verdict such
+as "ok", "infeasible", "unreachable" or "no certificate".
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hoverkit.alloc import SolverError, allocate, load_vehicle
+from hoverkit.alloc import qp_backends as qb
+from hoverkit.alloc.allocation_data import wrench_reachable
+from hoverkit.alloc.qp_backends import (
+    CONIC_SOLVERS,
+    LP_SOLVERS,
+    QP_SOLVERS,
+    ConicProblem,
+    ConicSolver,
+    LPProblem,
+    QPProblem,
+    accept_tolerance,
+    certifies_infeasible,
+    inject_fault,
+    residuals,
+    solve_conic,
+    solve_lp,
+    solve_qp,
+)
+from hoverkit.alloc.tilt_allocation import reachable
+from hoverkit.alloc.tilting import vector_allocation
+from hoverkit.feasibility.certificates import farkas_certificate
+from hoverkit.feasibility.force_set import support_function
+from hoverkit.feasibility.tiltable_conic import build_conic, conic_backend
+
+HEX = load_vehicle("tilted-hexarotor")
+DUAL = load_vehicle("dual-tilt-trirotor")
+FAULTS = [
+    pytest.param({"max_iterations": 1}, id="iteration-cap-1"),
+    pytest.param({"status": "AlmostSolved"}, id="AlmostSolved"),
+    pytest.param({"status": "solved inaccurate"}, id="solved-inaccurate"),
+    pytest.param({"perturb": 1e-3}, id="wrong-x"),
+]
+FORCED_STATUS = [
+    pytest.param({"max_iterations": 1}, id="iteration-cap-1"),
+    pytest.param({"status": "NumericalError"}, id="NumericalError"),
+]
+
+# --- problems with known answers ---------------------------------------------------------------
+C = np.array([-0.5, 0.25, 0.75, 2.0])
+BOX_QP = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))  # x = clip(C, 0, 1)
+SIMPLEX_QP = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+SIMPLEX_X = np.clip(C - 0.45, 0, 1)
+# max x0 + x1  s.t.  x0 + 2 x1 <= 2,  x0 = x1,  0 <= x <= 5   ->   x = (2/3, 2/3)
+LP = LPProblem(
+    np.array([-1.0, -1.0]),
+    np.zeros(2),
+    np.full(2, 5.0),
+    np.array([[1.0, -1.0]]),
+    np.zeros(1),
+    A_ub=np.array([[1.0, 2.0]]),
+    b_ub=np.array([2.0]),
+)
+LP_X = np.array([2 / 3, 2 / 3])
+# max x0 + x1 over the unit disk  ->  x = (1, 1) / sqrt 2
+DISK = ConicProblem(
+    q=np.array([-1.0, -1.0]),
+    A=np.vstack([np.zeros((1, 2)), -np.eye(2)]),
+    b=np.array([1.0, 0.0, 0.0]),
+    cones=[("soc", 3)],
+)
+DISK_X = np.full(2, 1 / np.sqrt(2))
+
+
+# --- the residual check, table-driven -----------------------------------------------------------
+@pytest.mark.parametrize(
+    ("problem", "x", "passes"),
+    [
+        (BOX_QP, np.clip(C, 0, 1), True),
+        (BOX_QP, np.clip(C, 0, 1) + [0, 1e-3, 0, 0], False),  # off the optimum, inside the box
+        (BOX_QP, np.array([0.0, 0.25, 0.75, 1.001]), False),  # outside the box
+        (BOX_QP, np.full(4, 0.5), False),  # feasible, not optimal
+        (SIMPLEX_QP, SIMPLEX_X, True),
+        (SIMPLEX_QP, SIMPLEX_X + [0, 0, 1e-4, 0], False),  # breaks the equality
+        (LP, LP_X, True),
+        (LP, np.array([0.5, 0.5]), False),  # feasible, not optimal
+        (LP, np.array([0.7, 0.7]), False),  # infeasible
+        (DISK, DISK_X, True),
+        (DISK, 1.001 * DISK_X, False),  # outside the disk
+        (DISK, np.array([1.0, 0.0]), False),  # on the disk, not optimal
+    ],
+)
+def test_the_residual_check_accepts_the_optimum_and_rejects_a_wrong_x(problem, x, passes):
+    """Multipliers are fitted to ``x`` (zero/nonnegative rows) or taken from the optimum (the
+    disk, whose dual is ``(sqrt 2, -1, -1)``)."""
+    z = np.array([np.sqrt(2), -1.0, -1.0]) if problem is DISK else None
+    assert residuals(problem, x, z).passes(accept_tolerance(1e-10)) is passes
+
+
+@pytest.mark.parametrize(
+    ("z", "certifies"),
+    [
+        (np.array([-1.0, 1.0, 1.0, 0.0, 0.0]), True),  # -(x0 + x1 = 3) + (x0 <= 1) + (x1 <= 1)
+        (np.array([1.0, 1.0, 1.0, 0.0, 0.0]), False),  # b.z > 0
+        (np.array([-1.0, 1.0, 0.0, 0.0, 0.0]), False),  # A^T z != 0
+        (np.array([-1.0, 1.0, 1.0, -1.0, 0.0]), False),  # a negative multiplier of a bound
+        (np.zeros(5), False),
+    ],
+)
+def test_infeasibility_certificates_are_checked(z, certifies):
+    """``x0 + x1 = 3`` in the unit box is empty; only a true Farkas vector certifies it."""
+    lp = LPProblem(np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0]))
+    assert certifies_infeasible(lp, z, 1e-8) is certifies
+
+
+# --- the layer under forced faults ---------------------------------------------------------------
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", QP_SOLVERS)
+def test_qp_layer_faults_are_solver_errors(fault, solver):
+    if solver == "active-set" and fault == {"max_iterations": 1}:
+        pytest.skip("the active set solves this box QP in its first iteration (exact)")
+    problem = BOX_QP if solver == "active-set" else SIMPLEX_QP
+    with inject_fault(**fault) as injected:
+        sol = solve_qp(problem, solver=solver)
+    assert injected.solves == 1
+    assert sol.status == "solver_error" and sol.x is None
+    assert sol.backend_status in sol.message and "residuals" in sol.message
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_lp_layer_faults_are_solver_errors(fault, solver):
+    with inject_fault(**fault):
+        sol = solve_lp(LP, solver=solver)
+    assert sol.status == "solver_error" and sol.x is None
+    assert repr(sol.backend_status) in sol.message
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", CONIC_SOLVERS)
+def test_conic_layer_faults_are_solver_errors(fault, solver):
+    with inject_fault(**fault):
+        sol = solve_conic(DISK, solver=solver)
+        again = ConicSolver(DISK, solver=solver).solve()
+    assert sol.status == again.status == "solver_error"
+
+
+@pytest.mark.parametrize("solver", QP_SOLVERS)
+def test_the_backends_own_solved_status_still_answers(solver):
+    """``status=<solved string>`` leaves the decision to the residual check: still optimal."""
+    problem = BOX_QP if solver == "active-set" else SIMPLEX_QP
+    with inject_fault(status=qb.SOLVED_STATUS[solver][0]):
+        sol = solve_qp(problem, solver=solver)
+    assert sol.status == "optimal"
+    assert sol.primal_residual < 1e-8 and sol.dual_residual < 1e-8
+
+
+def test_faults_stay_inside_the_block():
+    with inject_fault(max_iterations=1):
+        assert solve_lp(LP).status == "solver_error"
+    assert solve_lp(LP).status == "optimal"
+
+
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_a_forced_infeasible_status_without_a_certificate_is_an_error(solver):
+    """A feasible LP reported infeasible: its certificate does not check."""
+    status = qb.INFEASIBLE_STATUS[solver][0]
+    with inject_fault(status=status):
+        sol = solve_lp(LP, solver=solver)
+    assert sol.status == "solver_error" and "certificate does not check" in sol.message
+
+
+def test_solution_carries_status_and_residuals():
+    sol = solve_lp(LP)
+    assert sol.status == "optimal" and sol.backend_status == "Optimal"
+    np.testing.assert_allclose(sol.x, LP_X, atol=1e-9)
+    assert sol.primal_residual <= 1e-9 and sol.dual_residual <= 1e-9 and sol.gap <= 1e-9
+
+
+def test_solve_conic_takes_clarabel_cone_objects():
+    """The form of ``hoverkit.feasibility.hover_polytope.low_thrust_socp``."""
+    import clarabel
+
+    problem = ConicProblem(q=DISK.q, A=DISK.A, b=DISK.b, cones=[clarabel.SecondOrderConeT(3)])
+    assert problem.cones == (("soc", 3),)
+    sol = solve_conic(problem, tolerance=1e-11)
+    assert sol.status == "optimal"
+    np.testing.assert_allclose(sol.x, DISK_X, atol=1e-8)
+
+
+def test_conic_solver_reuses_its_instance_for_new_costs():
+    solver = ConicSolver(DISK)
+    first = solver.solve()
+    second = solver.solve(np.array([-1.0, 0.0]))
+    np.testing.assert_allclose(first.x, DISK_X, atol=1e-8)
+    np.testing.assert_allclose(second.x, [1.0, 0.0], atol=1e-7)
+    assert second.status == "optimal"
+
+
+# --- call sites ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize(
+    ("method", "solver"),
+    [("wls", "clarabel"), ("wls", "osqp"), ("priority", "clarabel"), ("direct", "clarabel")],
+)
+def test_allocate_reports_solver_error_not_ok(fault, method, solver):
+    """With the backend capped at one iteration ``allocate`` once returned "ok" with u = 0."""
+    with inject_fault(**fault):
+        result = allocate(HEX, [0, 0, 25, 0, 0, 0.5], method=method, solver=solver)
+    assert result.status == "solver_error"
+    assert "status" in result.message and "residuals" in result.message
+    assert np.all(np.isnan(result.thrust)) and result.kkt_residual is None
+
+
+@pytest.mark.parametrize("fault", FORCED_STATUS)
+def test_allocate_with_the_active_set_backend(fault):
+    with inject_fault(**fault):
+        result = allocate(HEX, [0, 0, 25, 0, 0, 0.5], solver="active-set")
+    if fault == {"max_iterations": 1}:
+        assert result.status in ("solver_error", "ok")  # an exact first iteration is an answer
+    else:
+        assert result.status == "solver_error"
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("method", ["wls", "priority", "direct"])
+def test_tiltable_allocation_reports_solver_error(fault, method):
+    with inject_fault(**fault):
+        result = allocate(DUAL, [0, 0, 9.81, 0, 0, 0], method=method)
+    assert result.status == "solver_error" and "SOCP" in result.message
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_wrench_reachable_raises_instead_of_unreachable(fault):
+    A = np.asarray(HEX.wrench_matrix)
+    w = np.array([0, 0, HEX.weight, 0, 0, 0])
+    assert wrench_reachable(A, HEX.lower, HEX.upper, w) is True
+    with inject_fault(**fault), pytest.raises(SolverError, match="reachable"):
+        wrench_reachable(A, HEX.lower, HEX.upper, w)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_tilt_reachable_raises_instead_of_unreachable(fault):
+    va = vector_allocation(DUAL)
+    w = np.array([0, 0, 9.81, 0, 0, 0])
+    assert reachable(va, w) is True
+    with inject_fault(**fault), pytest.raises(SolverError, match="reachable"):
+        reachable(va, w)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_farkas_certificate_raises_instead_of_no_certificate(fault, solver):
+    moment = np.array([[1.0, -1.0], [0.0, 0.0], [0.0, 0.0]])
+    lo, hi = np.array([2.0, 0.0]), np.array([3.0, 1.0])
+    assert farkas_certificate(moment, lo, hi, solver=solver) is not None
+    with inject_fault(**fault), pytest.raises(SolverError, match="Farkas"):
+        farkas_certificate(moment, lo, hi, solver=solver)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_support_function_raises_instead_of_an_empty_set(fault, solver):
+    exact = support_function(HEX, [0, 0, 1], solver=solver)
+    assert exact.status == "optimal"
+    try:
+        with inject_fault(**fault):
+            capped = support_function(HEX, [0, 0, 1], solver=solver)
+    except SolverError as exc:
+        assert "support" in str(exc)
+    else:  # HiGHS may finish this LP within one simplex iteration: then it is the answer
+        assert fault == {"max_iterations": 1} and solver == "highs"
+        assert capped.status == "optimal" and capped.value == pytest.approx(exact.value)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", CONIC_SOLVERS)
+def test_tiltable_conic_backend_raises_instead_of_infeasible(fault, solver):
+    va = vector_allocation(DUAL)
+    data = build_conic(va, va.moment_rows, np.zeros(3))
+    q = np.zeros(data.n_var)
+    q[: data.n_x] = -(va.force_rows.T @ np.array([0.0, 0.0, 1.0]))
+    backend = conic_backend(data, solver)
+    status, z = backend.solve(q)
+    assert status == "optimal" and z is not None
+    with inject_fault(**fault), pytest.raises(SolverError, match="SOCP"):
+        backend.solve(q)
+
+
+# --- the command line ----------------------------------------------------------------------------
+@pytest.mark.parametrize("fault", FORCED_STATUS)
+def test_cli_allocate_prints_the_solver_error_and_exits_3(cli, fault):
+    with inject_fault(**fault):
+        code, out, _ = cli("allocate", "tilted-hexarotor", "--wrench", "0,0,25,0,0,0.5", "--json")
+    assert code == 3
+    record = json.loads(out)
+    assert record["status"] == "solver_error"
+    assert "residuals" in record["message"] and set(record["u"].values()) == {None}
+    with inject_fault(**fault):
+        code, out, _ = cli("allocate", "tilted-hexarotor", "--wrench", "0,0,25,0,0,0.5")
+    assert code == 3 and "solver_error" in out and "residuals" in out
+
+
+def test_cli_allocate_json_with_osqp_is_one_object(capfd):
+    """OSQP's C code prints a polishing note on file descriptor 1; it is captured per call."""
+    from hoverkit.cli.main import main
+
+    capfd.readouterr()
+    code = main(["allocate", "tilted-hexarotor", "--wrench", "hover", "--solver", "osqp", "--json"])
+    out, _ = capfd.readouterr()
+    assert code == 0
+    assert json.loads(out)["status"] == "ok"
+    assert "Polishing" not in out
