@@ -12,6 +12,15 @@ bounds): on the working set (inputs held at a bound) the free inputs solve
 the box stops at the first bound and holds it; at a stationary point, the held bound with the
 most negative multiplier is released; none negative means optimal.  Each iterate is feasible and
 no worse than the last, so on the iteration cap the current iterate is the best one.
+
+At the optimum the status says what the command achieves, with the words and the tolerance of
+:func:`hoverkit.alloc.allocation.allocate`: ``UNREACHABLE`` when the wrench has a component
+above the tolerance ``WTOL`` [N or N m] in the left null space of ``A`` (``NK`` orthonormal rows
+``NL``, from the one rank rule), else ``SATURATED`` when the bounds keep the wrench out of reach
+(the residual ``w - A u`` has a part above ``WTOL`` that the free rotors cannot make), else
+``OK`` (:func:`_classify`).  It costs nothing when ``A`` has full rank and every movable rotor
+is free (the all-free set ``FULLM`` spans the range of ``A``), else ``6 NK`` multiply-adds, plus
+one 6 x 6 product with a precomputed projector when the residual exceeds ``WTOL``.
 """
 
 from __future__ import annotations
@@ -28,15 +37,78 @@ WS, U, X, R, F, ACH, UN = range(8, 15)
 MAXIT, ITER, STATUS, DTOL, HSCALE, FREEM, LOWM, UPM = range(15, 23)  # settings, state, results
 REFINE, IDX, SIZE = 23, 24, 25  # refine flag (ill-conditioned H), index scratch, len(d)
 FASTM, KF, K0, FIXNZ = 26, 27, 28, 29  # the all-free shortcut; inputs held at a nonzero value
-HEADER = 32
+NL, NK, WTOL = 30, 31, 32  # left null space of A (offset, rows), wrench tolerance [N, N m]
+PA, WV, PF = 33, 34, 35  # projector onto range(W A), weights W, projectors onto range(W A_F)
+FULLM = 36  # the all-free set when its rotors span the range of A (then OK needs no test), or -1
+HEADER = 40
 
-OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
+OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
 BAD_SHAPE = -1
 
 
 @njit(cache=True)
+def _classify(d, free, r0, r1, r2, r3, r4, r5):
+    """``OK``, ``SATURATED`` or ``UNREACHABLE`` for the optimum with free set ``free`` and
+    residual ``r = w - A u`` (module docstring).
+
+    ``UNREACHABLE``: ``|N w| = |N r|`` above ``WTOL`` (``N`` the left null space of ``A``).  Else a
+    residual within ``WTOL`` is ``OK``; a larger one is either the regularization's bias, which
+    the free rotors can absorb (``W r`` in the range of ``W A_F``), or the bounds' doing: the
+    part of ``W r`` in the range of ``W A`` but outside that of ``W A_F``, above ``WTOL``
+    (unweighted), is ``SATURATED``.  At ``eps -> 0`` that part is the exact shortfall, since
+    stationarity makes ``W r`` orthogonal to the range of ``W A_F``.
+    """
+    wtol = d[WTOL]
+    nk = int(d[NK])
+    if nk:
+        onl = int(d[NL])
+        for j in range(nk):
+            b = onl + 6 * j
+            # N w = N r, as N A = 0 (to rounding: 1e-16 of |A u|)
+            q = d[b] * r0 + d[b + 1] * r1 + d[b + 2] * r2 + d[b + 3] * r3 + d[b + 4] * r4
+            if abs(q + d[b + 5] * r5) > wtol:
+                return UNREACHABLE
+    if (
+        abs(r0) <= wtol
+        and abs(r1) <= wtol
+        and abs(r2) <= wtol
+        and abs(r3) <= wtol
+        and abs(r4) <= wtol
+        and abs(r5) <= wtol
+    ):
+        return OK
+    ow = int(d[WV])
+    s0 = d[ow] * r0
+    s1 = d[ow + 1] * r1
+    s2 = d[ow + 2] * r2
+    s3 = d[ow + 3] * r3
+    s4 = d[ow + 4] * r4
+    s5 = d[ow + 5] * r5
+    opa = int(d[PA])
+    opf = int(d[PF]) + 36 * free
+    for i in range(6):
+        a = opa + 6 * i
+        b = opf + 6 * i
+        t = (
+            (d[a] - d[b]) * s0
+            + (d[a + 1] - d[b + 1]) * s1
+            + (d[a + 2] - d[b + 2]) * s2
+            + (d[a + 3] - d[b + 3]) * s3
+            + (d[a + 4] - d[b + 4]) * s4
+            + (d[a + 5] - d[b + 5]) * s5
+        )
+        if abs(t) > wtol * d[ow + i]:
+            return SATURATED
+    return OK
+
+
+@njit(cache=True)
 def _finish(d, n, w, status, iterations, valid, free, low, up):
-    """Write ``A u``, ``w - A u``, the working set, the iteration count and the status."""
+    """Write ``A u``, ``w - A u``, the working set, the iteration count and the status.
+
+    ``status`` ``OK`` (the optimum) becomes ``OK``, ``SATURATED`` or ``UNREACHABLE`` by the
+    residual (module docstring).
+    """
     ou = int(d[U])
     oa = int(d[AM])  # A stored rotor-major: A[r, i] at oa + 6 i + r
     ows = int(d[WS])
@@ -73,12 +145,22 @@ def _finish(d, n, w, status, iterations, valid, free, low, up):
     d[och + 4] = a4
     d[och + 5] = a5
     if valid:
-        d[oun] = w[0] - a0
-        d[oun + 1] = w[1] - a1
-        d[oun + 2] = w[2] - a2
-        d[oun + 3] = w[3] - a3
-        d[oun + 4] = w[4] - a4
-        d[oun + 5] = w[5] - a5
+        r0 = w[0] - a0
+        r1 = w[1] - a1
+        r2 = w[2] - a2
+        r3 = w[3] - a3
+        r4 = w[4] - a4
+        r5 = w[5] - a5
+        d[oun] = r0
+        d[oun + 1] = r1
+        d[oun + 2] = r2
+        d[oun + 3] = r3
+        d[oun + 4] = r4
+        d[oun + 5] = r5
+        # nothing to test when A has full rank and the free rotors span its range: then the
+        # optimum produces the wrench up to the regularization's bias
+        if status == OK and (d[NK] != 0.0 or free != int(d[FULLM])):
+            status = _classify(d, free, r0, r1, r2, r3, r4, r5)
     else:
         for r in range(6):
             d[oun + r] = 0.0
@@ -296,8 +378,6 @@ def _core(w, d):
             d[ou + block] = d[ohi + block]
             up |= bit
         freed = -1
-    if status == OK and held:
-        status = SATURATED
     return _finish(d, n, w, status, it, True, free, low, up)
 
 

@@ -11,8 +11,18 @@ current free set ``F`` with a precomputed inverse.
 Failure sets cost nothing extra: the QP of ``vehicle.without(ids)`` is the QP of ``vehicle`` with
 those inputs held at 0, and its Hessian is a principal submatrix of ``H``.  So the inverses of
 ``H_FF`` for every subset ``F`` of the rotors (``2^n`` of them, at most 12 rotors) are computed once
-at construction and serve every failure set; :meth:`RealtimeAllocator.set_failed` only marks the
-failed inputs as held at 0.
+at construction and serve every failure set; :meth:`RealtimeAllocator.set_failed` marks the
+failed inputs as held at 0 and recomputes the all-free shortcut and the left null space of the
+healthy rotors' ``A`` (one 6 x n SVD).
+
+The status of a call uses the words, the meaning and the tolerance
+(:data:`~hoverkit.alloc.allocation_data.WRENCH_TOLERANCE`) of
+:func:`~hoverkit.alloc.allocation.allocate`: ``"ok"`` (the wanted wrench is produced, rotors at a
+bound or not), ``"saturated"`` (the rotor bounds keep it out of reach: the command is the wls
+optimum within the bounds, ``unallocated`` the part lost) or ``"unreachable"`` (it has a
+component that no thrusts produce, in :attr:`RealtimeAllocator.unreachable`).  The kernel
+decides it from the residual ``w - A u`` it computes anyway; which rotors sit at a bound is
+:attr:`RealtimeAllocator.saturated`.
 
 When the previous call left every input free, the call first tries the unconstrained optimum
 ``x = K w + k0`` (precomputed ``K = inv(H) A^T W^2``); inside the box it is the answer.  For an
@@ -28,6 +38,7 @@ frees it before the call returns.)
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from itertools import combinations
 
@@ -40,12 +51,14 @@ from .allocation import (
     wrench_vector,
     wrench_weights,
 )
+from .allocation_data import WRENCH_TOLERANCE, wrench_null_space
 from .errors import OptionError, RotorIdError
+from .numerics import RANK_RTOL, RankDecision, row_space
 from .vehicle import Vehicle
 
 MAX_ROTORS = 12
-OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT = 0, 1, 2, 3
-STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input")
+OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
+STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input", "unreachable")
 REFINE_CONDITION = 1e3  # cond(H) above which each free-set solve is refined once
 DUAL_TOLERANCE = 1e-13  # relative; a held bound is released when its multiplier is below -this
 
@@ -87,6 +100,25 @@ def free_set_inverses(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return offsets, table
 
 
+def free_set_projectors(M: np.ndarray) -> np.ndarray:
+    """``(2^n, 36)``: row ``mask`` is the orthogonal projector (6 x 6, row-major) onto the range
+    of ``M[:, F]`` for the subset ``F`` of columns with bit mask ``mask`` (``M`` is 6 x n).
+
+    The range is that of the one rank rule (:func:`hoverkit.alloc.numerics.row_space`): the left
+    singular vectors whose singular values exceed ``RANK_RTOL`` times the largest.
+    """
+    m, n = M.shape
+    table = np.zeros((1 << n, m * m))
+    for k in range(1, n + 1):
+        masks = [sum(1 << i for i in c) for c in combinations(range(n), k)]
+        idx = np.array([[i for i in range(n) if mk >> i & 1] for mk in masks])
+        U, sv, _ = np.linalg.svd(M[:, idx].transpose(1, 0, 2), full_matrices=False)
+        keep = sv > RANK_RTOL * sv[:, :1]  # (count, min(m, k)); rank 0 where sv[0] == 0
+        Uk = U * keep[:, None, :]
+        table[masks] = (Uk @ Uk.transpose(0, 2, 1)).reshape(len(masks), m * m)
+    return table
+
+
 class RealtimeAllocator:
     """Exact ``wls`` allocation at kHz rates, with O(1) switching between failure sets.
 
@@ -102,6 +134,10 @@ class RealtimeAllocator:
         ``u_pref`` [N] (default mid-range).
     max_iterations : int
         Active-set iterations per call before giving up with status ``iteration_limit``.
+    tolerance : float
+        Largest ``|w - A u|`` entry [N or N m] still counted as produced, and largest component
+        of ``w`` outside the range of ``A`` still counted as reachable (default
+        :data:`~hoverkit.alloc.allocation_data.WRENCH_TOLERANCE`, as ``allocate``).
     hover_wrench : 6 numbers, optional
         The wrench whose allocation is the initial command (default ``(0, 0, m g, 0, 0, 0)``);
         it is what an invalid first wrench falls back to.
@@ -111,10 +147,15 @@ class RealtimeAllocator:
     ``allocate(w)`` returns the command ``u`` [N] (one entry per rotor of ``vehicle``, column
     order ``ids``; failed rotors get 0).  The returned array is the allocator's own buffer,
     overwritten by the next call -- copy it, or pass ``out=``.  After each call ``status`` is one
-    of :data:`OK` (no bound active), :data:`SATURATED` (some rotor at a bound; ``unallocated``
-    tells how much of the wrench was lost), :data:`ITERATION_LIMIT` (the best feasible iterate)
-    or :data:`INVALID_INPUT` (NaN/inf in the wrench: the previous command is kept, and
-    ``unallocated`` is zero).  The output is always within the bounds and finite.
+    of :data:`OK` (the wrench is produced: every ``|w - A u|`` entry within ``tolerance``, rotors
+    at a bound or not), :data:`SATURATED` (the bounds keep the wrench out of reach: ``u`` is
+    the optimum within them and ``unallocated`` tells how much of the wrench was lost),
+    :data:`UNREACHABLE` (the wrench has a component above ``tolerance`` that no thrusts produce,
+    along :attr:`unreachable`), :data:`ITERATION_LIMIT` (the best feasible iterate) or
+    :data:`INVALID_INPUT` (NaN/inf in the wrench: the previous command is kept, and
+    ``unallocated`` is zero) -- the words and meaning of ``allocate(..., method="wls")``.
+    Which rotors sit at a bound is :attr:`saturated` / :attr:`saturation`.  The output is
+    always within the bounds and finite.
     """
 
     __slots__ = (
@@ -141,6 +182,9 @@ class RealtimeAllocator:
         "_out_address",
         "_H",
         "_G",
+        "_A",
+        "_rank",
+        "_null",
         "__weakref__",
     )
 
@@ -152,6 +196,7 @@ class RealtimeAllocator:
         regularization: float = DEFAULT_REGULARIZATION,
         preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None = None,
         max_iterations: int = 100,
+        tolerance: float = WRENCH_TOLERANCE,
         hover_wrench: Sequence[float] | None = None,
     ) -> None:
         if not isinstance(vehicle, Vehicle):
@@ -172,6 +217,12 @@ class RealtimeAllocator:
             or max_iterations < 1
         ):
             raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+        try:
+            wtol = float(tolerance)
+        except (TypeError, ValueError):
+            wtol = math.nan
+        if not math.isfinite(wtol) or wtol <= 0:
+            raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N, N m)")
         W = wrench_weights(weights)
         eps = check_regularization(regularization)
         u_pref = preferred_input(vehicle, preferred)
@@ -205,6 +256,10 @@ class RealtimeAllocator:
             "IDX": n,
             "KF": 6 * n,
             "K0": n,
+            "NL": 36,
+            "PA": 36,
+            "WV": 6,
+            "PF": 36 << n,
         }
         layout = {}
         pos = k.HEADER
@@ -219,6 +274,7 @@ class RealtimeAllocator:
             data[getattr(k, name)] = start
         data[k.MAXIT] = max_iterations
         data[k.DTOL] = DUAL_TOLERANCE
+        data[k.WTOL] = wtol
         # an ill-conditioned H (rank-deficient A: flat vehicles, cond ~ |A|^2 / eps) needs one
         # refinement step per solve for a KKT residual at round-off level
         data[k.REFINE] = 1.0 if np.linalg.cond(H) > REFINE_CONDITION else 0.0
@@ -236,6 +292,8 @@ class RealtimeAllocator:
         self._put("HI", hi)
         self._put("AM", A.T.ravel())  # rotor-major: A[r, i] at 6 i + r
         self._put("INV", offsets + table_start)
+        self._put("WV", W)
+        self._put("PF", free_set_projectors(W[:, None] * A).ravel())
         data[table_start:] = table
         self.vehicle = vehicle
         self.ids = vehicle.ids
@@ -260,9 +318,10 @@ class RealtimeAllocator:
         self._address = int(data.ctypes.data)
         self.status = OK
         self._hover_wrench = hover
-        self._H, self._G = H, Gm
+        self._H, self._G, self._A = H, Gm, A
         self._start_from(np.clip(u_pref, lo, hi))
         self._refresh_shortcut()
+        self._refresh_null_space()
         self.allocate(hover)
 
     # --- buffer helpers ---------------------------------------------------------------------
@@ -306,6 +365,26 @@ class RealtimeAllocator:
         self._put("K0", k0)
         self._data[k.FASTM] = float(sum(1 << int(i) for i in F))
         self._data[k.FIXNZ] = float(sum(1 << i for i in range(self.n) if fixed[i] and lo[i] != 0.0))
+
+    def _refresh_null_space(self) -> None:
+        """The rank and left null space of the healthy rotors' ``A`` (the one rank rule),
+        written for the kernel's status."""
+        k = _kernel()
+        healthy = [i for i, rid in enumerate(self.ids) if rid not in self._failed]
+        A = self._A[:, healthy]
+        decision, null = wrench_null_space(A)
+        self._rank, self._null = decision, null
+        null.setflags(write=False)
+        self._put("NL", null.ravel())
+        self._data[k.NK] = float(len(null))
+        W = self._view("WV", 6)
+        Q = row_space((W[:, None] * A).T)  # orthonormal rows spanning the range of W A
+        self._put("PA", (Q.T @ Q).ravel())
+        # the all-free set spans the range of A: an optimum with it free needs no status test
+        fast = int(self._data[k.FASTM])
+        start = self._layout["PF"] + 36 * fast
+        spans = round(float(np.trace(self._data[start : start + 36].reshape(6, 6)))) == len(Q)
+        self._data[k.FULLM] = float(fast) if spans else -1.0
 
     # --- the hot path -----------------------------------------------------------------------
     def allocate(self, wrench: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -397,8 +476,26 @@ class RealtimeAllocator:
 
     @property
     def status_name(self) -> str:
-        """``"ok"``, ``"saturated"``, ``"iteration_limit"`` or ``"invalid_input"``."""
+        """``"ok"``, ``"saturated"``, ``"unreachable"`` (as ``allocate``), ``"iteration_limit"``
+        or ``"invalid_input"``."""
         return STATUS_NAMES[self.status]
+
+    @property
+    def rank(self) -> int:
+        """Rank of the healthy rotors' ``A`` (the rule of :mod:`hoverkit.alloc.numerics`)."""
+        return self._rank.rank
+
+    @property
+    def rank_decision(self) -> RankDecision:
+        """That rank with its singular values [N, N m per N]; ``deciding_value`` is the one
+        behind the decision."""
+        return self._rank
+
+    @property
+    def unreachable(self) -> np.ndarray:
+        """Orthonormal rows (k x 6) spanning the wrenches no thrusts of the healthy rotors
+        produce (read-only; as ``AllocationResult.unreachable``)."""
+        return self._null
 
     @property
     def iterations(self) -> int:
@@ -424,11 +521,12 @@ class RealtimeAllocator:
     ) -> None:
         """Switch to the failure set ``ids`` (rotor ids of ``vehicle``; ``()`` for none).
 
-        No factorisation happens (they are all precomputed), only O(n) bookkeeping: the failed
-        inputs are held at 0, the others keep their last command and active set (the warm
-        start).  ``preferred`` optionally replaces ``u_pref`` for the healthy rotors (an array
-        over them, or ``{id: N}``); by default they keep theirs, which equals a fresh allocator
-        on ``vehicle.without(ids)``.
+        No free-set inverse is computed (they are all precomputed): the failed inputs are held
+        at 0, the others keep their last command and active set (the warm start); the all-free
+        shortcut and the left null space of the healthy rotors' ``A`` (:attr:`unreachable`)
+        are recomputed (a few microseconds).  ``preferred`` optionally replaces ``u_pref`` for
+        the healthy rotors (an array over them, or ``{id: N}``); by default they keep theirs,
+        which equals a fresh allocator on ``vehicle.without(ids)``.
         """
         ids = frozenset(int(i) for i in ids)
         for rid in sorted(ids):
@@ -451,6 +549,7 @@ class RealtimeAllocator:
         self._start_from(np.where(failed_mask, 0.0, self._u))
         self._refresh_shortcut()
         self._failed = ids
+        self._refresh_null_space()
 
     def hover_command(self) -> np.ndarray:
         """Allocate the hover wrench now (for the current failure set) and return a copy of ``u``.

@@ -31,6 +31,7 @@ import numpy as np
 
 from hoverkit.alloc import OptionError, load_vehicle
 from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, preferred_input, wls_problem
+from hoverkit.alloc.numerics import RANK_RTOL, null_space
 from hoverkit.alloc.qp_backends import OSQP_POLISH, osqp_solve, solve_qp
 from hoverkit.alloc.qp_exact import kkt_residual, polish
 
@@ -83,11 +84,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 # --- the wrench set -----------------------------------------------------------------------------
 def hover_center(vehicle) -> np.ndarray:
-    """A hover wrench ``(m g d, 0)``: ``d`` is the force direction of the input nearest mid-range
-    with zero moment, ``u0 = u_mid - F2^+ F2 u_mid``."""
+    """A hover wrench ``(m g d, 0)`` [N, N m]: ``d`` is the force direction of the input nearest
+    mid-range with zero moment, ``u0 = B B^T u_mid`` (``B`` an orthonormal basis of ``ker F2`` by
+    the one rank rule)."""
     mid = 0.5 * (vehicle.lower + vehicle.upper)
     F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
-    u0 = mid - np.linalg.pinv(F2) @ (F2 @ mid)
+    kernel = null_space(F2)
+    u0 = kernel @ (kernel.T @ mid)
     force = F1 @ u0
     norm = float(np.linalg.norm(force))
     d = force / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
@@ -98,8 +101,8 @@ def wrench_set(allocator, vehicle, count: int, seed: int, target: float):
     """``(wrenches (count x 6), scale, saturated fraction)``: hover plus scaled Gaussian noise.
 
     The noise per axis is the wrench spread of unit thrust noise, ``sqrt(diag(A A^T))``; its
-    scale is bisected until the share of saturating wrenches (exact, from ``allocator``) is
-    nearest ``target``.
+    scale is bisected until the share of saturating wrenches (some rotor at a bound in the exact
+    optimum, from ``allocator``) is nearest ``target``.
     """
     rng = np.random.default_rng(seed)
     z = rng.standard_normal((count, 6))
@@ -111,7 +114,7 @@ def wrench_set(allocator, vehicle, count: int, seed: int, target: float):
         hits = 0
         for row in z:
             allocator.allocate(np.ascontiguousarray(center + scale * spread * row))
-            hits += allocator.status == 1
+            hits += bool(allocator.saturated)
         return hits / count
 
     lo, hi = 0.0, 1.0
@@ -250,7 +253,7 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
         # not a solver: the part of each Python peer's call above that forms f = f0 - G w
         peers.append(("(numpy f0 - G w alone)", linear_term, False, False))
     if "pinv" in names:
-        P = np.linalg.pinv(np.asarray(vehicle.wrench_matrix))
+        P = np.linalg.pinv(np.asarray(vehicle.wrench_matrix), rcond=RANK_RTOL)
 
         def pinv_call(w, P=P, lo=lo, hi=hi):
             return np.clip(P @ w, lo, hi)

@@ -20,6 +20,7 @@ from hoverkit.alloc.realtime import (
     OK,
     SATURATED,
     STATUS_NAMES,
+    UNREACHABLE,
     free_set_inverses,
 )
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis
@@ -102,14 +103,14 @@ def test_matches_the_clarabel_reference_to_1e_9_newton(hexa, failed):
     hexa.set_failed(failed)
     vehicle = HEX.without(failed)
     keep = [HEX.index(rid) for rid in vehicle.ids]
-    saturated = 0
+    at_bound = 0
     for w in wrenches(60, seed=len(failed)):
         u = hexa.allocate(w)
-        assert hexa.status in (OK, SATURATED)
-        saturated += hexa.status == SATURATED
+        assert hexa.status in (OK, SATURATED, UNREACHABLE)
+        at_bound += bool(hexa.saturated)
         np.testing.assert_allclose(u[keep], reference(vehicle, w), rtol=0, atol=1e-9)
         assert np.all(np.delete(u, keep) == 0.0)
-    assert 5 < saturated < 60  # the set exercises both kinds
+    assert 5 < at_bound < 60  # the set exercises both kinds
     hexa.set_failed(())
 
 
@@ -143,7 +144,7 @@ def test_random_vehicles_match_allocate_wls(case):
             regularization=1e-6,
             preferred=0.5 * (vehicle.lower + vehicle.upper),
         )
-        assert ra.status in (OK, SATURATED)
+        assert ra.status in (OK, SATURATED, UNREACHABLE)
         assert np.all(u >= vehicle.lower) and np.all(u <= vehicle.upper)
         assert kkt_residual(prob, u) < 1e-11 * (1 + np.abs(u).max())
         np.testing.assert_allclose(u, reference(vehicle, w), rtol=0, atol=exactness(prob, u))
@@ -263,7 +264,7 @@ def test_any_float_wrench_is_safe(hexa, w):
     u = hexa.allocate(np.array(w, dtype=float))
     assert np.all(np.isfinite(u))
     assert np.all(u >= HEX.lower) and np.all(u <= HEX.upper)
-    assert hexa.status in (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT)
+    assert hexa.status in (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE)
 
 
 def test_iteration_limit_returns_a_feasible_iterate():
@@ -406,11 +407,13 @@ def test_too_many_rotors():
 
 
 def test_status_names():
-    assert [STATUS_NAMES[s] for s in (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT)] == [
+    codes = (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE)
+    assert [STATUS_NAMES[s] for s in codes] == [
         "ok",
         "saturated",
         "iteration_limit",
         "invalid_input",
+        "unreachable",
     ]
 
 
@@ -425,3 +428,118 @@ def test_a_rotor_fixed_at_a_nonzero_thrust():
         u = ra.allocate(w)
         assert u[1] == 3.0
         np.testing.assert_allclose(u, reference(vehicle, w), rtol=0, atol=1e-9)
+
+
+# --- status: the words and meaning of allocate ----------------------------------------------------
+def test_a_wrench_left_1_7_n_m_short_is_unreachable():
+    """Rotor 3 lost: a yaw moment of 1.8 N m at hover is left 1.69 N m short with every rotor
+    inside its bounds (the old status said "ok"); allocate and the CLI say "unreachable"."""
+    ra = RealtimeAllocator(HEX)
+    ra.set_failed({3})
+    w = np.array([0.0, 0.0, HEX.weight, 0.0, 0.0, 1.8])
+    ra.allocate(w)
+    assert ra.saturated == ()  # no rotor at a bound
+    assert np.linalg.norm(ra.unallocated[3:]) == pytest.approx(1.69, abs=0.01)
+    assert ra.status == UNREACHABLE and ra.status_name == "unreachable"
+    ref = allocate(HEX.without({3}), w)
+    assert ref.status == "unreachable"
+    assert ra.rank == ref.rank == 5
+    np.testing.assert_allclose(np.abs(ra.unreachable), np.abs(ref.unreachable), atol=1e-12)
+    # 5 columns: the sixth direction is missing by dimension; the decision rests on the
+    # smallest singular value kept
+    assert ra.rank_decision.deciding_value == ra.rank_decision.smallest_kept > 0.5
+
+
+def test_an_interior_wrench_is_ok(hexa):
+    hexa.set_failed(())
+    hexa.allocate(np.array([0.0, 0.0, HEX.weight, 0.0, 0.0, 0.0]))
+    assert hexa.status == OK and hexa.status_name == "ok" and hexa.saturated == ()
+    assert np.abs(hexa.unallocated).max() < 1e-4
+    assert hexa.rank == 6 and hexa.unreachable.shape == (0, 6)
+
+
+def test_a_wrench_out_of_the_bounds_reach_is_saturated(hexa):
+    hexa.set_failed(())
+    w = np.array([2.0, -1.0, 55.0, 1.5, -1.0, 0.6])  # every direction producible, too much
+    hexa.allocate(w)
+    assert hexa.status == SATURATED and hexa.status_name == "saturated"
+    assert allocate(HEX, w).status == "saturated"
+    assert np.abs(hexa.unallocated).max() > 0.3
+
+
+def test_a_rotor_at_its_bound_with_the_wrench_met_is_ok():
+    """Bounds active but the wrench produced: "ok", as allocate says (saturated lists the rotor)."""
+    octo = load_vehicle("octorotor-x")
+    ra = RealtimeAllocator(octo)
+    w = np.array([0.0, 0.0, 38.85, 0.12, -5.92, -0.09])
+    ra.allocate(w)
+    assert ra.saturated != ()
+    assert ra.status_name == "ok" == allocate(octo, w).status
+
+
+def test_iteration_limit_and_invalid_input_keep_their_status():
+    ra = RealtimeAllocator(HEX, max_iterations=1)
+    statuses = {int(ra.allocate(w) is not None and ra.status) for w in wrenches(40, 9, 2.0)}
+    assert ITERATION_LIMIT in statuses
+    ra.allocate(np.array([math.nan] * 6))
+    assert ra.status == INVALID_INPUT
+
+
+@pytest.mark.parametrize("tolerance", [0.0, -1.0, math.nan, "x"])
+def test_bad_tolerance(tolerance):
+    with pytest.raises(OptionError, match="tolerance .* must be finite and > 0"):
+        RealtimeAllocator(HEX, tolerance=tolerance)
+
+
+def test_the_tolerance_is_the_one_of_allocate():
+    """A 2e-4 N m null-space component: unreachable at the shared 1e-4, ok at 1e-3."""
+    vehicle = HEX.without({3})
+    null = RealtimeAllocator(vehicle).unreachable[0]
+    w = np.array([0.0, 0.0, HEX.weight, 0.0, 0.0, 0.0])
+    w = w - null * (null @ w) + 2e-4 * null / np.abs(null).max()
+    assert allocate(vehicle, w).status == "unreachable"
+    assert allocate(vehicle, w, tolerance=1e-3).status != "unreachable"
+    strict, loose = RealtimeAllocator(vehicle), RealtimeAllocator(vehicle, tolerance=1e-3)
+    strict.allocate(w)
+    loose.allocate(w)
+    assert strict.status_name == "unreachable" and loose.status_name != "unreachable"
+
+
+@st.composite
+def status_cases(draw):
+    """A vehicle (bundled or random), a failure set, weights, and wrenches around its hover,
+    half of them with the component outside the range of ``A`` removed."""
+    if draw(st.booleans()):
+        vehicle = load_vehicle(draw(st.sampled_from(BUNDLED)))
+    else:
+        vehicle = random_vehicle(draw, 4, 8)
+    k = draw(st.integers(0, min(2, vehicle.n - 4)))
+    failed = draw(st.lists(st.sampled_from(vehicle.ids), min_size=k, max_size=k, unique=True))
+    weights = draw(st.sampled_from([None, [1.0, 1.0, 1.0, 4.0, 4.0, 2.0]]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**16)))
+    healthy = vehicle.without(failed) if failed else vehicle
+    A = healthy.wrench_matrix
+    center = A @ (0.5 * (healthy.lower + healthy.upper))
+    spread = np.sqrt(np.sum(A * A, axis=1))
+    ws = center + spread * rng.standard_normal((10, 6)) * draw(st.sampled_from([0.3, 1.0, 3.0]))
+    return vehicle, tuple(failed), weights, ws, rng.random(10) < 0.5
+
+
+BUNDLED = ("tilted-hexarotor", "quadrotor-x", "octorotor-x", "collinear-hexarotor", "hummingbird")
+
+
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@given(status_cases())
+def test_status_agrees_with_allocate(case):
+    """300 wrenches: the real-time status is allocate's (wls) status, wrench by wrench."""
+    vehicle, failed, weights, ws, project = case
+    ra = RealtimeAllocator(vehicle, weights=weights)
+    ra.set_failed(failed)
+    healthy = vehicle.without(failed) if failed else vehicle
+    null = ra.unreachable
+    for w, p in zip(ws, project, strict=True):
+        if p:
+            w = w - null.T @ (null @ w)
+        ra.allocate(w)
+        expected = allocate(healthy, w, weights=weights).status
+        assert ra.status_name == expected, (w.tolist(), ra.saturated)
