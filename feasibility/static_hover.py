@@ -296,46 +296,22 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     tried = {0: 1}
     in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"), bases)
     incomplete |= not in_u.complete
-    best: tuple[float, tuple[int, ...], MarginSolution] | None = None
-    failing_rank: list[frozenset[int]] = []
-    stopped_at = None
-    evaluated = 0
+    search = _ConstantSetSearch(vehicle, bases, attempts)
+    best, not_tried = None, []
     if in_u.u is not None:  # some hover with every rotor in U: holding rotors may help
-        for size in range(1, limit + 1):
-            for constant in itertools.combinations(vehicle.ids, size):
-                if any(f <= set(constant) for f in failing_rank):
-                    tried[size] = tried.get(size, 0) + 1
-                    continue
-                if evaluated >= SET_BUDGET:
-                    stopped_at = size
-                    break
-                evaluated += 1
-                tried[size] = tried.get(size, 0) + 1
-                failing = _controlled_conditions(vehicle, constant)
-                if failing:
-                    failing_rank.append(frozenset(constant))
-                    if len(attempts) < ATTEMPTS_LISTED:
-                        attempts.append(_attempt(constant, failing, None))
-                    continue
-                eps_c = strict_margin(vehicle, constant)
-                problem = build_hover_problem(vehicle, constant)
-                sol = max_margin_hover(problem, bases, stop_below=eps_c)
-                incomplete |= not sol.complete
-                if sol.margin > eps_c:
-                    if best is None or sol.margin > best[0] + 1e-9 * max(1.0, abs(best[0])):
-                        best = (sol.margin, constant, sol)
-                elif len(attempts) < ATTEMPTS_LISTED:
-                    attempts.append(_attempt(constant, "thrust_bounds", sol.margin))
-            if best is not None or stopped_at is not None:
-                break
+        best, not_tried = search.run(limit)
+    tried.update(search.tried)
+    incomplete |= search.incomplete
+    stopped_at = not_tried[0] if search.budget_hit else None
+    if not not_tried and in_u.u is not None and limit < n - 4:
+        not_tried = list(range(limit + 1, n - 3))
     if best is not None:
         return _feasible_result(vehicle, best, base, attempts, tried)
     searched = {"constant_sets_tried": {str(k): v for k, v in sorted(tried.items())}}
-    not_tried = [] if in_u.u is None else list(range(stopped_at or limit + 1, n - 3))
     if not_tried or incomplete:
         why = (
-            f"no hover with at most {(stopped_at or limit + 1) - 1} rotors held constant; "
-            f"constant sets of {not_tried[0]}..{not_tried[-1]} rotors were not tried "
+            f"no hover found; constant sets of {', '.join(map(str, not_tried))} rotors were "
+            "not (all) tried "
             + ("(the search budget ran out)" if stopped_at else "(max_constant)")
             if not_tried
             else "the vertex walk could not try every candidate (rotors without force gain)"
@@ -363,6 +339,122 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
         attempts=tuple(attempts),
         margin_n=margin,
     )
+
+
+class _ConstantSetSearch:
+    """The smallest constant set ``C`` (then the largest margin, ties lowest ids) of one vehicle.
+
+    Two monotone facts prune it (Michieletto et al. Sec. III): the rank conditions hold for the
+    controlled rotors of ``C`` only if they hold for every subset of ``C`` (fewer columns can
+    only lose rank), so a superset of a rank-failing set is skipped; and the margin can only
+    grow with ``C`` (a rotor of ``C`` trades its hover bounds for its thrust bounds and its
+    margin requirement for none), so a subset of a set without a strict hover has none either.
+    Sizes 1 and 2 are searched upwards (cheap, and where most hovers are found); the larger
+    sizes downwards from the cap, so that sets below a failing one are never solved.
+    """
+
+    BOTTOM_UP = 2
+
+    def __init__(self, vehicle: Vehicle, bases: tuple, attempts: list) -> None:
+        self.vehicle = vehicle
+        self.bases = bases
+        self.attempts = attempts
+        self.rank_failing: list[frozenset[int]] = []
+        self.tried: dict[int, int] = {}
+        self.evaluated = 0
+        self.incomplete = False
+        self.budget_hit = False
+
+    def _count(self, size: int) -> None:
+        self.tried[size] = self.tried.get(size, 0) + 1
+
+    def evaluate(self, constant: tuple[int, ...]) -> tuple[str, float | None, Any]:
+        """``("rank", None, None)``, ``("bounds", margin, None)`` (no strict hover) or
+        ``("hover", margin, solution)``; raises ``_Budget`` past :data:`SET_BUDGET`."""
+        self._count(len(constant))
+        members = frozenset(constant)
+        if any(f <= members for f in self.rank_failing):
+            return "rank", None, None
+        if self.evaluated >= SET_BUDGET:
+            raise _Budget
+        self.evaluated += 1
+        failing = _controlled_conditions(self.vehicle, constant)
+        if failing:
+            self.rank_failing.append(members)
+            if len(self.attempts) < ATTEMPTS_LISTED:
+                self.attempts.append(_attempt(constant, failing, None))
+            return "rank", None, None
+        eps = strict_margin(self.vehicle, constant)
+        sol = max_margin_hover(
+            build_hover_problem(self.vehicle, constant), self.bases, stop_below=eps
+        )
+        self.incomplete |= not sol.complete
+        if sol.margin > eps:
+            return "hover", sol.margin, sol
+        if len(self.attempts) < ATTEMPTS_LISTED:
+            self.attempts.append(_attempt(constant, "thrust_bounds", sol.margin))
+        return "bounds", sol.margin, None
+
+    def run(self, limit: int) -> tuple[tuple | None, list[int]]:
+        """``(best, sizes not searched)``; ``best = (margin, C, solution)`` or ``None``."""
+        ids = self.vehicle.ids
+        try:
+            for size in range(1, min(limit, self.BOTTOM_UP) + 1):
+                best = self._level(itertools.combinations(ids, size), size)
+                if best is not None:
+                    return best, []
+        except _Budget:
+            self.budget_hit = True
+            return None, list(range(size, limit + 1))
+        found: dict[int, tuple] = {}
+        failing_above: set[frozenset[int]] | None = None
+        done_down_to = limit + 1
+        try:
+            for size in range(limit, self.BOTTOM_UP, -1):
+                failing: set[frozenset[int]] = set()
+                hovers = []
+                for constant in itertools.combinations(ids, size):
+                    members = frozenset(constant)
+                    if failing_above is not None and any(
+                        members | {j} in failing_above for j in ids if j not in members
+                    ):
+                        self._count(size)
+                        failing.add(members)  # below a set without a strict hover
+                        continue
+                    kind, margin, sol = self.evaluate(constant)
+                    if kind == "hover":
+                        hovers.append((margin, constant, sol))
+                    elif kind == "bounds":
+                        failing.add(members)
+                if hovers:
+                    found[size] = _best_of(hovers)
+                done_down_to = size
+                failing_above = failing
+                if len(failing) == math.comb(len(ids), size):
+                    break  # no set of this size hovers: none below can
+        except _Budget:
+            self.budget_hit = True
+            return None, list(range(self.BOTTOM_UP + 1, done_down_to))
+        return (found[min(found)] if found else None), []
+
+    def _level(self, sets, size: int) -> tuple | None:
+        hovers = []
+        for constant in sets:
+            kind, margin, sol = self.evaluate(constant)
+            if kind == "hover":
+                hovers.append((margin, constant, sol))
+        return _best_of(hovers) if hovers else None
+
+
+class _Budget(Exception):
+    """The constant-set search reached :data:`SET_BUDGET`."""
+
+
+def _best_of(hovers: list) -> tuple:
+    """The largest margin; ties (to 1e-9 relative) to the lowest ids."""
+    top = max(m for m, _, _ in hovers)
+    close = [h for h in hovers if h[0] >= top - 1e-9 * max(1.0, abs(top))]
+    return min(close, key=lambda h: h[1])
 
 
 def _attempt(constant: tuple[int, ...], reason: str, margin: float | None) -> dict[str, Any]:

@@ -110,7 +110,7 @@ def test_a_cap_on_the_constant_set_gives_undetermined_never_infeasible():
     r = static_hover(v, max_constant=2)
     assert r.status == "undetermined" and not r.feasible
     assert r.evidence["constant_set_sizes_not_tried"] == list(range(3, v.n - 3))
-    assert "not tried" in r.evidence["note"]
+    assert "were not (all) tried (max_constant)" in r.evidence["note"]
 
 
 def test_no_constant_set_is_needed_when_none_helps():
@@ -262,3 +262,36 @@ def test_16_rotor_ring_audit_with_two_failures():
     assert all(c.static.status in ("feasible", "infeasible") for c in result.cases)
     assert result.tolerates_failures == 2
     assert not math.isnan(result.worst_case.static.margin_n)
+
+
+def test_a_search_past_its_budget_is_undetermined(monkeypatch):
+    from hoverkit.feasibility import static_hover as sh
+
+    v = next(v for v in pinned_vehicles(14) if len(static_hover(v).constant_set) >= 3)
+    monkeypatch.setattr(sh, "SET_BUDGET", 5)
+    r = static_hover(v)
+    assert r.status == "undetermined" and r.reason == "search_limit"
+    assert "budget ran out" in r.evidence["note"] and r.evidence["constant_set_sizes_not_tried"]
+
+
+@pytest.mark.slow
+def test_bench_vehicle_agrees_with_the_reference_enumeration():
+    """The 12-rotor bench vehicle, every failure set of up to 3 rotors (299 cases): the pruned
+    search and the reference enumeration of every constant set of every size (brute-force
+    vertices) give the same verdict, the same constant set and the same margin."""
+    from hoverkit.cli.bench_audit import BENCH_VEHICLE
+    from hoverkit.feasibility.audit import failure_sets
+
+    vehicle = parse_vehicle(BENCH_VEHICLE)
+    sizes = {}
+    for failed in failure_sets(vehicle, 3):
+        v = vehicle.without(failed)
+        r = static_hover(v)
+        ref = reference_static_hover(v)
+        assert r.status in ("feasible", "infeasible"), (failed, r.evidence)
+        assert r.feasible == (ref is not None), failed
+        if ref is not None:
+            assert tuple(sorted(r.constant_set)) == ref[0], failed
+            assert r.margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9), failed
+            sizes[len(ref[0])] = sizes.get(len(ref[0]), 0) + 1
+    assert sizes.get(5, 0) >= 10  # the cases the old cap of 2 called "does not hover"
