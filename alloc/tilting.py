@@ -141,7 +141,17 @@ class TiltUnit:
         return float(hi * best if best >= 0 else lo * best)
 
     def contains(self, x: np.ndarray, tol: float = 1e-7) -> bool:
-        """Whether ``x`` lies in ``C_i`` within ``tol`` [N]."""
+        """Whether ``x`` lies in ``C_i`` within ``tol`` [N].
+
+        Segments, disks, wedges and balls are tested in closed form.  For a ``points`` unit the
+        distance (max norm, [N]) from ``x`` to the hull of the points is one LP through the
+        solver layer (:func:`hull_distance`); ``x`` is inside when it is at most ``tol``.
+
+        Raises
+        ------
+        SolverError
+            That LP was not answered (never read as "not contained").
+        """
         x = np.asarray(x, dtype=float)
         if self.norm_bound is not None and np.linalg.norm(x) > self.norm_bound + tol:
             return False
@@ -149,17 +159,7 @@ class TiltUnit:
         if G.size and np.any(G @ x > h + tol):
             return False
         if self.points is not None:
-            from scipy.optimize import linprog  # only for sampled hulls
-
-            p = self.points
-            res = linprog(
-                np.zeros(len(p)),
-                A_eq=np.vstack([p.T, np.ones(len(p))]),
-                b_eq=np.append(x, 1.0),
-                bounds=(0, None),
-                method="highs",
-            )
-            return bool(res.status == 0)
+            return hull_distance(self.points, x) <= tol
         return True
 
     def command(self, x: np.ndarray, *, clip: bool = True) -> tuple[float, float, float, bool]:
@@ -411,6 +411,31 @@ def _points_unit(rotor: Rotor, kind: str, basis: np.ndarray, arm: np.ndarray) ->
         None,
         rotor,
     )
+
+
+def hull_distance(points: np.ndarray, x: np.ndarray) -> float:
+    """``min |P^T lambda - x|_inf`` over ``lambda >= 0``, ``sum lambda = 1`` [N]: how far ``x``
+    is from the convex hull of the rows of ``points`` (``P``, p x k), in the max norm.
+
+    One LP in ``(lambda, t)`` (``-t <= P^T lambda - x <= t``), solved by the solver layer.  It
+    always has a solution, so anything but ``optimal`` raises
+    :class:`~hoverkit.alloc.errors.SolverError`.
+    """
+    from .qp_backends import LPProblem, solve_lp
+
+    P = np.asarray(points, dtype=float)
+    x = np.asarray(x, dtype=float)
+    p, k = P.shape
+    c = np.zeros(p + 1)
+    c[-1] = 1.0
+    A_ub = np.block([[P.T, -np.ones((k, 1))], [-P.T, -np.ones((k, 1))]])
+    b_ub = np.concatenate([x, -x])
+    E = np.append(np.ones(p), 0.0).reshape(1, -1)
+    lp = LPProblem(c, np.zeros(p + 1), np.full(p + 1, np.inf), E, np.ones(1), A_ub, b_ub)
+    sol = solve_lp(lp)
+    if not sol.optimal:
+        raise sol.error("the distance of a thrust vector to a unit's sampled hull (LP)")
+    return max(float(sol.x[-1]), 0.0)
 
 
 def vector_allocation(vehicle: Vehicle) -> VectorAllocation:

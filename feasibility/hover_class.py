@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import Vehicle
+from hoverkit.alloc import SolverError, Vehicle
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
 
@@ -177,6 +177,11 @@ def servo_stuck(
 
     ``angles`` default: the units' hover angles at ``direction`` (default: the witness of
     :func:`tiltable_static_hover`).  Units still tilting keep their servos.
+
+    Raises
+    ------
+    SolverError
+        The hover angles were needed and the hover by tilting was not answered.
     """
     hover = None
     if angles is None or direction is None:
@@ -193,6 +198,8 @@ def servo_stuck(
     )
     d = d / np.linalg.norm(d)
     if angles is None:
+        if hover is not None and hover.status not in ("feasible", "infeasible"):
+            raise SolverError(f"the hover angles are unknown ({hover.status}): {hover.reason}")
         if hover is None or not hover.feasible:
             return StuckServoResult(
                 False,
@@ -224,7 +231,8 @@ def servo_stuck(
 @dataclass(frozen=True)
 class CSHResult:
     """Critically statically hoverable (Hamandi Sec. 4): hovers by tilting, not with stuck
-    servos.  ``csh`` is None for a vehicle without tiltable units."""
+    servos.  ``csh`` is None for a vehicle without tiltable units, and when the hover by tilting
+    was not answered (its status ``solver_error`` / ``undetermined``, named in ``reason``)."""
 
     csh: bool | None
     hoverable_tilting: bool
@@ -250,6 +258,9 @@ def critically_statically_hoverable(
     if not vehicle.tiltable:
         return CSHResult(None, False, False, None, "no tiltable unit")
     hover = hover or tiltable_static_hover(vehicle)
+    if hover.status not in ("feasible", "infeasible"):  # not answered: no CSH verdict either
+        reason = f"hover by tilting {hover.status}: {hover.reason}"
+        return CSHResult(None, False, False, None, reason)
     if not hover.feasible:
         return CSHResult(False, False, False, None, "cannot hover even by tilting: " + hover.reason)
     stuck = servo_stuck(vehicle, hover.angles, direction=hover.direction)

@@ -82,6 +82,11 @@ class TiltableHoverResult:
     direction`` (body frame) with zero moment; ``residual_force_n``/``residual_moment_nm`` are
     those of the nonlinear model (eq. 2) at the witness.  ``roll``/``pitch`` [rad] is an attitude
     that puts ``direction`` up.  ``max_thrust_n`` is the largest unit thrust (minimised).
+
+    ``status`` is ``"feasible"``, ``"infeasible"`` (answered: a rank condition fails or the
+    weight provably does not fit), ``"solver_error"`` (an SOCP was not answered, or a witness of
+    exact unit sets failed its check) or ``"undetermined"`` (the witness of convex-hull unit sets
+    is not realisable by the units); the last two are no verdict, ``reason`` says why.
     """
 
     status: str
@@ -193,25 +198,14 @@ def tiltable_static_hover(
             raise OptionError(f"direction {direction!r} must be a nonzero 3-vector")
     else:
         candidates = [np.array([0.0, 0.0, 1.0])]
-    status, x = hover_witness(veh, candidates[0], alloc=alloc, solver=solver)
-    d = candidates[0] / np.linalg.norm(candidates[0])
-    if x is None and direction is None:
-        oracle = SupportOracle(
-            alloc, alloc.force_rows, alloc.moment_rows, np.zeros(3), solver=solver
+    try:
+        _, x, d = _find_witness(veh, alloc, candidates[0], direction is None, solver)
+    except SolverError as exc:
+        return _replace(
+            empty,
+            status="solver_error",
+            reason=f"a solver did not answer, so whether the weight fits is unknown: {exc}",
         )
-        from .force_set import fibonacci_sphere
-
-        best, best_y = -math.inf, None
-        try:
-            for dd in fibonacci_sphere(200):
-                h, y = oracle(dd)
-                if np.linalg.norm(y) > best:
-                    best, best_y = float(np.linalg.norm(y)), y
-        except SolverError:
-            best_y = None
-        if best_y is not None and best >= vehicle.weight * (1 - 1e-9):
-            d = best_y / np.linalg.norm(best_y)
-            status, x = hover_witness(veh, d, alloc=alloc, solver=solver)
     if x is None:
         where = (
             "along body z or any sampled direction"
@@ -229,12 +223,20 @@ def tiltable_static_hover(
     res_m = float(np.linalg.norm(w[3:]))
     ok = res_f <= tol * max(1.0, vehicle.weight) and res_m <= tol * max(1.0, vehicle.weight)
     if not ok:
+        # the witness of the convex (hull) problem fails its check in the nonlinear model: with
+        # exact unit sets that is a numerical failure, with hulls the question stays open
         reason = (
             f"the SOCP witness is not realisable by the units (residual {res_f:.2e} N, "
-            f"{res_m:.2e} N m): the convex-hull answer does not carry over"
+            f"{res_m:.2e} N m): "
+            + (
+                "the witness failed its check"
+                if alloc.exact
+                else "the convex-hull answer does not carry over, so whether the units hover "
+                "is not decided"
+            )
         )
         return TiltableHoverResult(
-            "infeasible",
+            "solver_error" if alloc.exact else "undetermined",
             d,
             thrust,
             angles,
@@ -261,6 +263,46 @@ def tiltable_static_hover(
         "the weight fits in the zero-moment force set",
         vehicle.weight,
     )
+
+
+def _find_witness(
+    veh: Vehicle, alloc: VectorAllocation, first: np.ndarray, search: bool, solver: str
+) -> tuple[str, np.ndarray | None, np.ndarray]:
+    """The hover witness along ``first`` (body frame) or, with ``search``, along the sampled
+    direction in which the zero-moment force set reaches farthest: ``(status, x, d)`` with ``d``
+    the unit direction tried last and ``x`` None when the weight does not fit.
+
+    "Does not fit" comes only from answered SOCPs: the witness problem certified infeasible,
+    the search's farthest reach below the weight [N], or a zero-moment set the layer certified
+    empty.
+
+    Raises
+    ------
+    SolverError
+        A witness or support SOCP was not answered (never read as "no direction").
+    """
+    status, x = hover_witness(veh, first, alloc=alloc, solver=solver)
+    d = first / np.linalg.norm(first)
+    if x is not None or not search:
+        return status, x, d
+    oracle = SupportOracle(alloc, alloc.force_rows, alloc.moment_rows, np.zeros(3), solver=solver)
+    from .force_set import fibonacci_sphere
+
+    best, best_y = -math.inf, None
+    for dd in fibonacci_sphere(200):
+        try:
+            _, y = oracle(dd)
+        except SolverError:
+            if oracle.feasible:  # not answered: re-raise, never "no direction"
+                raise
+            return "infeasible", None, d  # the layer certified the zero-moment set empty
+        if np.linalg.norm(y) > best:
+            best, best_y = float(np.linalg.norm(y)), y
+    if best_y is None or best < veh.weight * (1 - 1e-9) or np.linalg.norm(best_y) == 0.0:
+        return "infeasible", None, d
+    d = best_y / np.linalg.norm(best_y)
+    status, x = hover_witness(veh, d, alloc=alloc, solver=solver)
+    return status, x, d
 
 
 def _replace(result: TiltableHoverResult, **changes) -> TiltableHoverResult:

@@ -315,3 +315,100 @@ def test_cli_allocate_json_with_osqp_is_one_object(capfd):
     assert code == 0
     assert json.loads(out)["status"] == "ok"
     assert "Polishing" not in out
+
+
+# --- tiltable hover: the direction search and the unit sets ---------------------------------------
+@pytest.mark.parametrize("fault", FORCED_STATUS[:1] + [pytest.param({"status": "AlmostSolved"})])
+def test_tiltable_hover_is_a_solver_error_not_infeasible(fault):
+    """Every SOCP capped: the hover through A' is ``solver_error``, never "does not hover"."""
+    from hoverkit.feasibility.tiltable import tiltable_static_hover
+
+    with inject_fault(**fault):
+        res = tiltable_static_hover(DUAL.without((3,)))
+    assert res.status == "solver_error" and not res.feasible
+    assert "status" in res.reason and "residuals" in res.reason
+
+
+def _failing_search(monkeypatch, fault):
+    """Faults in the direction search only: the witness along body z is still answered."""
+    from hoverkit.feasibility import tiltable
+
+    class FailingOracle(tiltable.SupportOracle):
+        def __call__(self, d):
+            with inject_fault(**fault):
+                return super().__call__(d)
+
+    monkeypatch.setattr(tiltable, "SupportOracle", FailingOracle)
+
+
+@pytest.mark.parametrize("fault", [{"max_iterations": 1}, {"status": "AlmostSolved"}])
+def test_tiltable_direction_search_failure_is_not_no_direction(monkeypatch, fault):
+    """With rotor 3 failed the weight does not fit along body z (2.38 N < 9.81 N): the search
+    decides, and a search that was not answered once gave "infeasible"."""
+    from hoverkit.feasibility.tiltable import tiltable_static_hover
+
+    vehicle = DUAL.without((3,))
+    assert tiltable_static_hover(vehicle).feasible
+    _failing_search(monkeypatch, fault)
+    res = tiltable_static_hover(vehicle)
+    assert res.status == "solver_error", res.reason
+    assert "SOCP" in res.reason
+
+
+def test_tiltable_search_failure_is_unanswered_in_audit_and_check(monkeypatch, cli):
+    from hoverkit.feasibility.audit import check_case
+    from hoverkit.feasibility.hover_class import critically_statically_hoverable
+
+    _failing_search(monkeypatch, {"max_iterations": 1})
+    vehicle = DUAL.without((3,))
+    case = check_case(vehicle)
+    assert case.tiltable.status == "solver_error"
+    assert not case.answered and case.status == "solver_error" and case.verdict == "solver_error"
+    assert "SOCP" in case.message
+    assert critically_statically_hoverable(vehicle).csh is None
+    code, out, _ = cli("check", "dual-tilt-trirotor", "--failed", "3", "--json")
+    assert code == 3
+    record = json.loads(out)
+    assert record["status"] == "solver_error"
+    code, out, _ = cli("check", "dual-tilt-trirotor", "--failed", "3")
+    assert code == 3 and "tilting NOT ANSWERED" in out and "even tilting" not in out
+
+
+def _hull_unit():
+    from hoverkit.alloc.vehicle import Rotor, Vehicle
+
+    rotor = Rotor(
+        id=1,
+        position=(0.2, 0.0, 0.0),
+        axis=(0.0, 0.0, 1.0),
+        spin=1,
+        drag_to_thrust=0.01,
+        thrust=(0.0, 5.0),
+        hover=(0.0, 5.0),
+        tilt_axes=("radial", "tangential"),
+        tilt_range=((-0.5, 0.5), (-0.5, 0.5)),
+    )
+    unit = vector_allocation(Vehicle("unit", 1.0, (0.01, 0.01, 0.01), (rotor,))).units[0]
+    assert unit.set_kind == "points"
+    return unit
+
+
+def test_sampled_hull_membership_is_an_lp_of_the_layer():
+    """The distance [N] to the hull of a ``points`` unit: 0 inside, the gap outside."""
+    from hoverkit.alloc.tilting import hull_distance
+
+    unit = _hull_unit()
+    p = unit.points
+    far = p[np.argmax(np.linalg.norm(p, axis=1))]
+    assert unit.contains(p.mean(axis=0)) and unit.contains(far)
+    assert unit.contains(far * (1 + 1e-9)) and not unit.contains(far * 1.01)
+    assert hull_distance(p, p.mean(axis=0)) == pytest.approx(0.0, abs=1e-9)
+    assert hull_distance(p, p[0] + [10.0, 0.0, 0.0]) >= 10.0 - np.ptp(p[:, 0]) - 1e-9
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_sampled_hull_membership_raises_instead_of_not_contained(fault):
+    unit = _hull_unit()
+    inside = unit.points.mean(axis=0)
+    with inject_fault(**fault), pytest.raises(SolverError, match="hull"):
+        unit.contains(inside)
