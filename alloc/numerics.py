@@ -76,6 +76,12 @@ def _rank_of(s: np.ndarray, reference: float | None = None) -> int:
     return int(np.sum(s > RANK_RTOL * top))
 
 
+def rank_of_singular_values(singular_values: np.ndarray, reference: float | None = None) -> int:
+    """The rank the rule gives to these singular values (largest first), e.g. from an SVD
+    already computed; ``reference`` as in :func:`numeric_rank`."""
+    return _rank_of(np.asarray(singular_values, dtype=float), reference)
+
+
 def rank_decision(matrix: np.ndarray) -> RankDecision:
     """The rank of ``matrix`` by the rule above, with its singular values."""
     matrix = np.atleast_2d(np.asarray(matrix, dtype=float))

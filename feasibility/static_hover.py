@@ -21,7 +21,12 @@ from typing import Any
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
-from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
+from hoverkit.alloc.numerics import (
+    null_space,
+    numeric_rank,
+    rank_decision,
+    rank_of_singular_values,
+)
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
@@ -53,11 +58,14 @@ def matrix_rank(matrix: np.ndarray) -> int:
 def ranks(force: np.ndarray, moment: np.ndarray) -> tuple[int, int]:
     """``(rank F2, rank [F1; F2])``; the second as ``rank F2 + rank(F1 ker F2)`` so that the
     different units of the rows do not bias the tolerance."""
-    r2 = numeric_rank(moment)
-    kernel = null_space(moment)
+    if not moment.size:
+        return 0, numeric_rank(force)
+    _, sv, vt = np.linalg.svd(moment)
+    r2 = rank_of_singular_values(sv)
+    kernel = vt[r2:].T
     if not kernel.size or not force.size:
         return r2, r2
-    scale = float(np.linalg.norm(force, 2))
+    scale = float(np.linalg.norm(force))  # Frobenius: within sqrt(3) of s_max(F1)
     return r2, r2 + numeric_rank(force @ kernel, reference=scale)
 
 
@@ -311,8 +319,7 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     if not_tried or incomplete:
         why = (
             f"no hover found; constant sets of {', '.join(map(str, not_tried))} rotors were "
-            "not (all) tried "
-            + ("(the search budget ran out)" if stopped_at else "(max_constant)")
+            "not (all) tried " + ("(the search budget ran out)" if stopped_at else "(max_constant)")
             if not_tried
             else "the vertex walk could not try every candidate (rotors without force gain)"
         )

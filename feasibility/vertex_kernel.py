@@ -113,7 +113,10 @@ def _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st):
     if t_from > t_to:
         t_to = t_from
     held = 0
-    if t_from - 1e-12 <= t_at and t_at <= t_to + 1e-12:
+    at = t_from - 1e-12 <= t_at and t_at <= t_to + 1e-12
+    if t_to < st[0] and not at:
+        return 0  # can improve neither the margin nor the force range at t_at
+    if at:
         x = f0[0] + t_at * f1[0]
         y = f0[1] + t_at * f1[1]
         z = f0[2] + t_at * f1[2]
