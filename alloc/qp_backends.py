@@ -10,7 +10,8 @@ Solvers
     :func:`solve_qp` (``"clarabel"``, ``"osqp"``, ``"active-set"``), :func:`solve_lp`
     (``"highs"``, ``"clarabel"``), :func:`solve_conic` (``"clarabel"``, ``"cvxpy"``) and
     :class:`ConicSolver`, which keeps one backend instance for a conic problem whose cost
-    changes from solve to solve.
+    changes from solve to solve, and :class:`LPSolver`, one HiGHS instance for an LP whose cost
+    or equality right-hand side changes.
 
 The rule
     Every problem is also written in the conic form above (bounds and inequality rows as
@@ -129,21 +130,43 @@ class Canonical:
 
     def with_cost(self, q: np.ndarray) -> Canonical:
         """The same constraints (and their :attr:`rows`) with the linear cost ``q``."""
-        out = replace(self, q=np.asarray(q, dtype=float))
-        out.__dict__["rows"] = self.rows
+        return self.with_data(q=q)
+
+    def with_data(self, *, q: np.ndarray | None = None, b: np.ndarray | None = None) -> Canonical:
+        """The same constraint rows (and their :attr:`rows`) with the linear cost ``q`` and the
+        right-hand side ``b`` (``None``: unchanged)."""
+        self.rows  # noqa: B018 - computed once, shared by every copy
+        out = object.__new__(Canonical)  # a field copy: replace() costs more than a solve check
+        data = out.__dict__
+        data.update(self.__dict__)
+        if q is not None:
+            data["q"] = np.asarray(q, dtype=float)
+        if b is not None:
+            data["b"] = np.asarray(b, dtype=float)
+            data.pop("b_max", None)
         return out
+
+    @cached_property
+    def b_max(self) -> float:
+        """``|b|_inf`` (a scale of the primal residual)."""
+        return _amax(self.b)
 
 
 @dataclass(frozen=True)
 class _Rows:
-    """``A`` dense, and the row indices of the zero and nonnegative blocks and the
-    ``(start, stop)`` of each second-order block."""
+    """``A`` dense (and its transpose), and the row indices of the zero and nonnegative blocks
+    and the ``(start, stop)`` of each second-order block (and, per block size, the rows of all
+    blocks of that size as one index array)."""
 
     A: np.ndarray
     zero: np.ndarray
     nonneg: np.ndarray
     soc: tuple[tuple[int, int], ...]
     soc_groups: tuple[np.ndarray, ...] = ()  # row indices (blocks x size), one per block size
+    AT: np.ndarray | None = None  # A^T, contiguous (for A^T z)
+    soc_pairs: tuple[np.ndarray, ...] = ()  # per group: (2, blocks, size) into concat(r, z)
+    soc_start: np.ndarray | None = None  # first row of each second-order block (int64)
+    soc_size: np.ndarray | None = None  # rows of each second-order block (int64)
 
     @staticmethod
     def of(A, cones) -> _Rows:
@@ -158,12 +181,18 @@ class _Rows:
                 soc.append((start, start + k))
             start += k
         dense = A.toarray() if hasattr(A, "toarray") else np.asarray(A, dtype=float)
-        index = np.array(zero, dtype=np.intp), np.array(nonneg, dtype=np.intp)
+        dense = np.ascontiguousarray(dense, dtype=float)
+        index = np.array(zero, dtype=np.int64), np.array(nonneg, dtype=np.int64)
         sizes = sorted({stop - start for start, stop in soc})
         groups = tuple(
             np.array([range(a, b) for a, b in soc if b - a == k], dtype=np.intp) for k in sizes
         )
-        return _Rows(dense, index[0], index[1], tuple(soc), groups)
+        m = dense.shape[0]
+        pairs = tuple(np.stack([g, g + m]) for g in groups)
+        starts = np.array([a for a, _ in soc], dtype=np.int64)
+        sizes = np.array([b - a for a, b in soc], dtype=np.int64)
+        AT = np.ascontiguousarray(dense.T)
+        return _Rows(dense, index[0], index[1], tuple(soc), groups, AT, pairs, starts, sizes)
 
 
 def _stacked(n, E, e, lower, upper, A_ub=None, b_ub=None) -> tuple:
@@ -460,28 +489,95 @@ def _fitted_duals(c: Canonical, x: np.ndarray, slack: np.ndarray, accept: float)
 
 
 def _canonical_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> Residuals:
+    """The residuals of the module docstring: compiled (:mod:`._residual_kernel`, one pass
+    over the data, a few microseconds), or :func:`_numpy_residuals` where numba is missing."""
+    kernel = _kernel()
+    if kernel is None:
+        return _numpy_residuals(c, x, z)
+    rows = c.rows
+    x = np.ascontiguousarray(x, dtype=float)
+    if z is None:
+        r = c.b - rows.A @ x
+        z = _fitted_duals(c, x, _project(r, rows, dual=False), ACCEPT_FLOOR)
+    z = np.ascontiguousarray(z, dtype=float)
+    P = _NO_P if c.P is None else c.P
+    return Residuals(
+        *kernel(rows.A, c.b, c.q, P, x, z, rows.zero, rows.nonneg, rows.soc_start, rows.soc_size)
+    )
+
+
+_NO_P = np.zeros((0, 0))
+_KERNEL: list = []
+
+
+def _kernel():
+    """The compiled residual check, loaded on first use (``None`` without numba)."""
+    if not _KERNEL:
+        try:
+            from ._residual_kernel import conic_residuals
+        except ImportError:  # numba missing: the numpy form computes the same numbers
+            conic_residuals = None
+        _KERNEL.append(conic_residuals)
+    return _KERNEL[0]
+
+
+def _numpy_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> Residuals:
+    """The residuals of the module docstring, in closed form per cone block: the same numbers
+    as projecting ``r = b - A x`` onto ``K`` and ``z`` onto ``K*``, in a few vector operations.
+
+    For a second-order block ``(t, u)`` with ``n = |u|_2``: the max-norm distance to the cone
+    is ``max((n - t) / 2, -t, 0)`` (0 inside; ``-t`` in the polar cone, whose projection is 0;
+    else the projection moves ``t`` by ``(n - t) / 2`` and ``u`` by no more), and the projection
+    of ``r`` is ``(s_t, beta u)`` with ``s_t = max(t, (t + n) / 2, 0)``, ``beta = min(1, s_t / n)``.
+    """
     rows = c.rows
     x = np.asarray(x, dtype=float)
     Ax = rows.A @ x
     r = c.b - Ax
-    s = _project(r, rows, dual=False)
-    primal = _amax(r - s)
+    zero, nonneg = rows.zero, rows.nonneg
     if z is None:
-        z = _fitted_duals(c, x, s, ACCEPT_FLOOR)
+        z = _fitted_duals(c, x, _project(r, rows, dual=False), ACCEPT_FLOOR)
     z = np.asarray(z, dtype=float)
-    Px = c.P @ x if c.P is not None else np.zeros_like(x)
-    Atz = rows.A.T @ z
-    dual = max(_amax(Px + c.q + Atz), _amax(z - _project(z, rows, dual=True)))
-    gap = float(np.abs(s[rows.nonneg] * z[rows.nonneg]).sum())
-    for index in rows.soc_groups:
-        gap += float(np.abs(np.einsum("ij,ij->i", s[index], z[index])).sum())
+    primal = cone_dual = gap = 0.0
+    if zero.size:
+        primal = float(np.abs(r[zero]).max())
+    if nonneg.size:
+        r_nn, z_nn = r[nonneg], z[nonneg]
+        primal = max(primal, -float(r_nn.min()))
+        cone_dual = -float(z_nn.min())
+        gap = float(np.maximum(r_nn, 0.0) @ np.abs(z_nn))
+    if rows.soc_groups:
+        rz = np.concatenate((r, z))
+        for index in rows.soc_pairs:  # (2, blocks, k): the slack blocks, then the dual blocks
+            V = rz[index]
+            t, U = V[..., 0], V[..., 1:]
+            norm = np.sqrt(np.einsum("abi,abi->ab", U, U))
+            far = np.maximum(0.5 * (norm - t), -t).max(axis=1)
+            primal, cone_dual = max(primal, float(far[0])), max(cone_dual, float(far[1]))
+            t_r, n_r = t[0], norm[0]
+            s_t = np.maximum(np.maximum(t_r, 0.5 * (t_r + n_r)), 0.0)
+            beta = np.minimum(s_t / np.maximum(n_r, 1e-300), 1.0)
+            uz = np.einsum("ij,ij->i", U[0], U[1])
+            gap += float(np.abs(s_t * t[1] + beta * uz).sum())
+    Atz = rows.AT @ z
+    if not len(x):
+        return Residuals(max(primal, 0.0), max(cone_dual, 0.0), gap, 1.0, 1.0, 1.0)
+    if c.P is not None:
+        Px = c.P @ x
+        # |P x + q + A^T z|, |q|, |A^T z|, |P x| in one reduction
+        top = np.abs(np.concatenate((Px + c.q + Atz, c.q, Atz, Px))).reshape(4, -1).max(axis=1)
+        xPx = abs(float(x @ Px))
+    else:
+        top = np.abs(np.concatenate((c.q + Atz, c.q, Atz))).reshape(3, -1).max(axis=1)
+        xPx = 0.0
+    top = top.tolist()
     return Residuals(
-        primal,
-        dual,
+        max(primal, 0.0),
+        max(top[0], cone_dual, 0.0),
         gap,
-        1.0 + max(_amax(c.b), _amax(Ax)),
-        1.0 + max(_amax(c.q), _amax(Px), _amax(Atz)),
-        1.0 + max(abs(float(x @ Px)), abs(float(c.q @ x)), abs(float(c.b @ z))),
+        1.0 + max(c.b_max, float(np.abs(Ax).max()) if len(Ax) else 0.0),
+        1.0 + max(top[1:]),
+        1.0 + max(xPx, abs(float(c.q @ x)), abs(float(c.b @ z))),
     )
 
 
@@ -581,8 +677,8 @@ def _classify(
             raw.x = np.asarray(raw.x, dtype=float) + fault.perturb
     accept = accept_tolerance(tolerance)
     x = None if raw.x is None else np.asarray(raw.x, dtype=float)
-    finite = x is not None and x.shape == (len(c.q),) and bool(np.all(np.isfinite(x)))
-    z = raw.z if raw.z is not None and np.all(np.isfinite(raw.z)) else None
+    finite = x is not None and x.shape == (len(c.q),) and bool(np.isfinite(x).all())
+    z = raw.z if raw.z is not None and np.isfinite(raw.z).all() else None
     res = _canonical_residuals(c, x, z) if finite else None
     said = f"{solver} status {raw.status!r} after {raw.iterations} iterations"
     numbers = _residual_text(res)
@@ -754,6 +850,68 @@ class ConicSolver:
         else:
             self._instance.update(q=c.q)
         return _clarabel_raw(self._instance.solve())
+
+
+class LPSolver:
+    """One HiGHS instance for an :class:`LPProblem` solved for many costs and equality
+    right-hand sides.
+
+    ``LPSolver(problem, tolerance=...).solve(c=..., e=...)`` solves ``problem`` with its cost
+    replaced by ``c`` and/or the right-hand side of ``E x = e`` by ``e`` (``None``: unchanged
+    from the problem) and returns a :class:`Solution` by the same rule as :func:`solve_lp`: the
+    backend's status and this layer's residuals of its point, computed against the updated
+    problem.  HiGHS starts each solve from the previous basis.  Under :func:`inject_fault` each
+    solve goes through :func:`solve_lp` (a fresh instance).
+    """
+
+    def __init__(
+        self, problem: LPProblem, *, tolerance: float = 1e-10, max_iterations: int | None = None
+    ):
+        self.problem = problem
+        self.tolerance = float(tolerance)
+        self.max_iterations = max_iterations
+        self._instance = None
+        self._canonical = problem.canonical
+        self._c = np.asarray(problem.c, dtype=float)
+        self._e = np.zeros(0) if problem.E is None else np.asarray(problem.e, dtype=float)
+
+    def solve(self, c: np.ndarray | None = None, e: np.ndarray | None = None) -> Solution:
+        """Solve with cost ``c`` and equality right-hand side ``e`` (``None``: the last ones)."""
+        base = self._canonical
+        cost = self._c if c is None else np.asarray(c, dtype=float)
+        rhs = self._e if e is None else np.asarray(e, dtype=float)
+        if rhs.shape != self._e.shape or cost.shape != self._c.shape:
+            raise OptionError(
+                f"LPSolver: c has {cost.size} entries and e {rhs.size}; the problem has "
+                f"{self._c.size} variables and {self._e.size} equality rows"
+            )
+        b = base.b
+        if e is not None:
+            b = base.b.copy()
+            b[: base.m_eq] = rhs
+        canonical = base.with_data(q=cost, b=b)
+        if _FAULT.get() is not None:
+            problem = replace(self.problem, c=cost, e=rhs if self.problem.E is not None else None)
+            return solve_lp(problem, tolerance=self.tolerance, max_iterations=self.max_iterations)
+        self._c, self._e = cost, rhs
+        raw = _run("LP", "highs", lambda: self._solve(cost, rhs, c is not None, e is not None))
+        return _classify(canonical, raw, "highs", self.tolerance, None)
+
+    def _solve(self, cost: np.ndarray, rhs: np.ndarray, new_cost: bool, new_rhs: bool) -> _Raw:
+        if self._instance is None:
+            self._instance = _highs_model(self.problem, self.tolerance, self.max_iterations)
+            new_cost = new_rhs = True
+        h, R = self._instance
+        self._instance = None  # until this solve returns: a backend that raised starts afresh
+        if new_cost:
+            h.changeColsCost(len(cost), np.arange(len(cost), dtype=np.int32), cost)
+        if new_rhs:
+            for k, v in enumerate(rhs):
+                h.changeRowBounds(k, float(v), float(v))
+        h.run()
+        raw = _highs_raw(h, self._canonical, R)
+        self._instance = h, R
+        return raw
 
 
 # --- Clarabel (QP, LP, conic) -----------------------------------------------------------------
@@ -946,6 +1104,13 @@ def quiet_highs():
 def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int | None) -> _Raw:
     """HiGHS through its own API (``highspy``): scipy's ``linprog`` costs about a millisecond of
     set-up per call, more than these small LPs take to solve."""
+    h, R = _highs_model(problem, tolerance, max_iterations)
+    h.run()
+    return _highs_raw(h, problem.canonical, R)
+
+
+def _highs_model(problem: LPProblem, tolerance: float, max_iterations: int | None):
+    """A silent HiGHS instance holding ``problem``, and its rows ``R`` (``E`` then ``A_ub``)."""
     import highspy
 
     n = problem.n
@@ -966,12 +1131,18 @@ def _lp_highs(problem: LPProblem, tolerance: float, max_iterations: int | None) 
     for row, lo, hi in rows:
         idx = np.nonzero(row)[0].astype(np.int32)
         h.addRow(float(max(lo, -inf)), float(min(hi, inf)), len(idx), idx, row[idx])
-    h.run()
+    R = np.array([row for row, _, _ in rows]).reshape(len(rows), n)
+    return h, R
+
+
+def _highs_raw(h, c: Canonical, R: np.ndarray) -> _Raw:
+    """What HiGHS returned for the problem ``c`` (rows ``R``) after ``h.run()``."""
+    import highspy
+
+    n = R.shape[1]
     status = h.getModelStatus()
     name = h.modelStatusToString(status)
     iterations = int(h.getInfo().simplex_iteration_count)
-    c = problem.canonical
-    R = np.array([row for row, _, _ in rows]).reshape(len(rows), n)
     if status == highspy.HighsModelStatus.kInfeasible:
         has_ray, ray = _highs_dual_ray(h)
         certs = ()

@@ -21,75 +21,77 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.numerics import null_space, numeric_rank
-from hoverkit.alloc.qp_backends import quiet_highs
+from hoverkit.alloc.qp_backends import LPProblem, LPSolver
 
 from .force_set import fibonacci_sphere
 from .hover_polytope import HoverProblem
 
 
 class DirectionalMarginLP:
-    """The LP ``phi(d)`` built once with HiGHS; :meth:`margin` changes the force rows only.
+    """The LP ``phi(d)`` built once (one HiGHS instance through the solver layer's
+    :class:`~hoverkit.alloc.qp_backends.LPSolver`); :meth:`margin` changes the force rows' right-
+    hand side only.
 
-    The force rows carry slacks ``F1 u + s+ - s- = m g d`` priced at ``penalty`` per newton, so
-    that :meth:`penalized` is finite and concave in ``m g d`` everywhere (an exact penalty: it
-    equals ``phi`` wherever ``phi`` is finite, for a large enough price), which keeps the local
+    Variables ``(u, t, s+, s-)``: inputs [N], margin [N] and force slacks [N].  The force rows
+    carry the slacks ``F1 u + s+ - s- = m g d`` priced at ``penalty`` per newton, so that
+    :meth:`penalized` is finite and concave in ``m g d`` everywhere (an exact penalty: it equals
+    ``phi`` wherever ``phi`` is finite, for a large enough price), which keeps the local
     refinement well behaved at the edge of the directions that can hover.
+
+    Every solve is judged by the layer's rule: an answer only when HiGHS says optimal and the
+    layer's residuals pass; "no hover along ``d``" only when the layer certifies the LP
+    infeasible; anything else raises :class:`~hoverkit.alloc.errors.SolverError`.
     """
 
     def __init__(self, problem: HoverProblem, *, penalty: float = 1e3):
-        import highspy
-
         self.problem = problem
+        self.penalty = float(penalty)
         n = problem.n
         self._n = n
-        self._highs = h = quiet_highs()
-        inf = highspy.kHighsInf
-        m = n + 1 + 6  # u, t, s+ (3), s- (3)
-        lower = np.concatenate([np.full(n, -inf), [problem.t_min], np.zeros(6)])
-        upper = np.concatenate([np.full(n, inf), [problem.t_max], np.full(6, inf)])
-        h.addVars(m, lower, upper)
-        cost = np.concatenate([np.zeros(n), [-1.0], np.full(6, penalty)])
-        h.changeColsCost(m, np.arange(m, dtype=np.int32), cost)
-        rows = [(np.concatenate([problem.moment[k], np.zeros(7)]), 0.0, 0.0) for k in range(3)]
-        for k in range(3):
-            slack = np.zeros(6)
-            slack[k], slack[3 + k] = 1.0, -1.0
-            rows.append((np.concatenate([problem.force[k], [0.0], slack]), 0.0, 0.0))
-        for i in range(n):
-            e = np.zeros(m)
-            e[i], e[n] = 1.0, problem.slope[i]
-            rows.append((e, -inf, problem.upper[i]))  # u_i + s_i t <= hi_i
-            e = np.zeros(m)
-            e[i], e[n] = -1.0, problem.slope[i]
-            rows.append((e, -inf, -problem.lower[i]))  # -u_i + s_i t <= -lo_i
-        for coeffs, lo, hi in rows:
-            idx = np.nonzero(coeffs)[0].astype(np.int32)
-            h.addRow(lo, hi, len(idx), idx, coeffs[idx])
-        self._optimal = highspy.HighsModelStatus.kOptimal
+        lower = np.concatenate([np.full(n, -np.inf), [problem.t_min], np.zeros(6)])
+        upper = np.concatenate([np.full(n, np.inf), [problem.t_max], np.full(6, np.inf)])
+        cost = np.concatenate([np.zeros(n), [-1.0], np.full(6, self.penalty)])
+        slack = np.hstack([np.eye(3), -np.eye(3)])
+        E = np.vstack(
+            [
+                np.hstack([problem.moment, np.zeros((3, 7))]),
+                np.hstack([problem.force, np.zeros((3, 1)), slack]),
+            ]
+        )
+        slope = np.asarray(problem.slope, dtype=float).reshape(n, 1)
+        A_ub = np.vstack(  # u_i + s_i t <= hi_i,  -u_i + s_i t <= -lo_i
+            [
+                np.hstack([np.eye(n), slope, np.zeros((n, 6))]),
+                np.hstack([-np.eye(n), slope, np.zeros((n, 6))]),
+            ]
+        )
+        b_ub = np.concatenate([problem.upper, -np.asarray(problem.lower, dtype=float)])
+        lp = LPProblem(cost, lower, upper, E, np.zeros(6), A_ub, b_ub)
+        self._solver = LPSolver(lp)
+        self._rhs = np.zeros(6)
 
     def _solve(self, direction: np.ndarray) -> np.ndarray | None:
         d = np.asarray(direction, dtype=float)
         d = d / np.linalg.norm(d)
-        h = self._highs
-        w = self.problem.weight
-        for k in range(3):
-            h.changeRowBounds(3 + k, w * d[k], w * d[k])
-        h.run()
-        if h.getModelStatus() != self._optimal:
+        self._rhs[3:] = self.problem.weight * d
+        sol = self._solver.solve(e=self._rhs)
+        if sol.status == "infeasible":
             return None
-        return np.array(h.getSolution().col_value)
+        if not sol.optimal:
+            raise sol.error("the best margin along a hover direction (LP)")
+        return sol.x
 
     def penalized(self, direction: np.ndarray) -> float:
-        """``max t - penalty |s|_1``: finite wherever some input within ``U`` has zero
+        """``max t - penalty |s|_1`` [N]: finite wherever some input within ``U`` has zero
         moment."""
         x = self._solve(direction)
         if x is None:
             return -math.inf
         n = self._n
-        return float(x[n] - self._highs.getLp().col_cost_[n + 1] * np.sum(x[n + 1 :]))
+        return float(x[n] - self.penalty * np.sum(x[n + 1 :]))
 
     def margin(self, direction: np.ndarray) -> tuple[float, np.ndarray | None]:
-        """``phi(d)`` [N] and its input ``u``; ``(-inf, None)`` when no hover along ``d``."""
+        """``phi(d)`` [N] and its input ``u`` [N]; ``(-inf, None)`` when no hover along ``d``."""
         x = self._solve(direction)
         n = self._n
         if x is None or np.sum(x[n + 1 :]) > 1e-9 * max(1.0, self.problem.weight):
@@ -98,30 +100,28 @@ class DirectionalMarginLP:
 
 
 class SupportLP:
-    """``f(d) = F1 u*`` with ``u* = argmax d^T F1 u`` over ``P(t_min)``: support points of the
-    zero-moment force set, built once with HiGHS."""
+    """``f(d) = F1 u*`` [N] with ``u* = argmax d^T F1 u`` over ``P(t_min)``: support points of
+    the zero-moment force set, one HiGHS instance through the solver layer
+    (:class:`~hoverkit.alloc.qp_backends.LPSolver`).
+
+    :meth:`point` is None only when the layer certifies the set empty, and raises
+    :class:`~hoverkit.alloc.errors.SolverError` when the LP was not answered.
+    """
 
     def __init__(self, problem: HoverProblem):
-        import highspy
-
-        n = problem.n
-        self._force = problem.force
-        self._highs = h = quiet_highs()
+        self._force = np.asarray(problem.force, dtype=float)
         lo, hi = problem.bounds_at(problem.t_min)
-        h.addVars(n, lo, hi)
-        for k in range(3):
-            idx = np.nonzero(problem.moment[k])[0].astype(np.int32)
-            h.addRow(0.0, 0.0, len(idx), idx, problem.moment[k][idx])
-        self._optimal = highspy.HighsModelStatus.kOptimal
-        self._n = n
+        n = problem.n
+        lp = LPProblem(np.zeros(n), lo, hi, np.asarray(problem.moment, dtype=float), np.zeros(3))
+        self._solver = LPSolver(lp)
 
     def point(self, direction: np.ndarray) -> np.ndarray | None:
-        h = self._highs
-        h.changeColsCost(self._n, np.arange(self._n, dtype=np.int32), -(direction @ self._force))
-        h.run()
-        if h.getModelStatus() != self._optimal:
+        sol = self._solver.solve(c=-(np.asarray(direction, dtype=float) @ self._force))
+        if sol.status == "infeasible":
             return None
-        return self._force @ np.array(h.getSolution().col_value)
+        if not sol.optimal:
+            raise sol.error("a support point of the zero-moment force set (LP)")
+        return self._force @ sol.x
 
 
 def hover_direction_seeds(
