@@ -874,6 +874,7 @@ class LPSolver:
         self._canonical = problem.canonical
         self._c = np.asarray(problem.c, dtype=float)
         self._e = np.zeros(0) if problem.E is None else np.asarray(problem.e, dtype=float)
+        self._b = self._canonical.b  # the canonical right-hand side with the current e
 
     def solve(self, c: np.ndarray | None = None, e: np.ndarray | None = None) -> Solution:
         """Solve with cost ``c`` and equality right-hand side ``e`` (``None``: the last ones)."""
@@ -885,10 +886,11 @@ class LPSolver:
                 f"LPSolver: c has {cost.size} entries and e {rhs.size}; the problem has "
                 f"{self._c.size} variables and {self._e.size} equality rows"
             )
-        b = base.b
+        b = self._b
         if e is not None:
             b = base.b.copy()
             b[: base.m_eq] = rhs
+            self._b = b
         canonical = base.with_data(q=cost, b=b)
         if _FAULT.get() is not None:
             problem = replace(self.problem, c=cost, e=rhs if self.problem.E is not None else None)

@@ -42,12 +42,18 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
     Start from ``F1 u`` for the mid-range input projected onto ``ker F2``; then, ``iterations``
     times, solve the LP ``max s`` s.t. ``F2 u = 0``, ``lo + s w <= u <= hi - s w`` (``w`` the
     range width), ``d . F1 u >= m g`` and take ``d`` along its ``F1 u`` (the most centred hover
-    input, Michieletto et al. Sec. III).  Body z for tiltable units or when nothing works.
+    input, Michieletto et al. Sec. III).  Body z for tiltable units or when nothing works (an
+    LP the solver layer certifies infeasible stops the refinement).
+
+    Raises
+    ------
+    SolverError
+        An LP was not answered (never read as "no better direction").
     """
     up = np.array([0.0, 0.0, 1.0])
     if vehicle.tiltable:
         return up
-    from scipy.optimize import linprog
+    from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 
     F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
     basis = null_space(F2)
@@ -59,6 +65,8 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
             d = f / np.linalg.norm(f)
     n = vehicle.n
     w = vehicle.upper - vehicle.lower
+    free = np.full(n + 1, np.inf)
+    free[-1] = 1.0  # s <= 1/2 whenever some range is nonzero; bounded either way
     for _ in range(iterations):
         c = np.zeros(n + 1)
         c[-1] = -1.0
@@ -71,18 +79,12 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
         )
         b_ub = np.concatenate([-vehicle.lower, vehicle.upper, [-vehicle.weight]])
         A_eq = np.hstack([F2, np.zeros((3, 1))])
-        res = linprog(
-            c,
-            A_ub=A_ub,
-            b_ub=b_ub,
-            A_eq=A_eq,
-            b_eq=np.zeros(3),
-            bounds=[(None, None)] * (n + 1),
-            method="highs",
-        )
-        if res.status != 0:
+        sol = solve_lp(LPProblem(c, np.full(n + 1, -np.inf), free, A_eq, np.zeros(3), A_ub, b_ub))
+        if sol.status == "infeasible":  # certified: no input within U holds the weight along d
             break
-        f = F1 @ res.x[:n]
+        if not sol.optimal:
+            raise sol.error("the most centred hover input (LP)")
+        f = F1 @ sol.x[:n]
         if np.linalg.norm(f) < 1e-12:
             break
         d = f / np.linalg.norm(f)

@@ -412,3 +412,115 @@ def test_sampled_hull_membership_raises_instead_of_not_contained(fault):
     inside = unit.points.mean(axis=0)
     with inject_fault(**fault), pytest.raises(SolverError, match="hull"):
         unit.contains(inside)
+
+
+# --- LPSolver, the direction search, the default hover direction ----------------------------------
+def test_lp_solver_updates_cost_and_rhs_and_answers_as_solve_lp():
+    solver = qb.LPSolver(LP)
+    np.testing.assert_allclose(solver.solve().x, LP_X, atol=1e-9)
+    # x0 = x1 + 0.3: max x0 + x1 s.t. x0 + 2 x1 <= 2 -> x1 = 1.7 / 3
+    moved = solver.solve(e=np.array([0.3]))
+    np.testing.assert_allclose(moved.x, [2.0 / 3 + 0.2, 1.7 / 3], atol=1e-9)
+    cost = solver.solve(c=np.array([-1.0, 0.0]))  # the last e is kept
+    assert cost.status == "optimal" and cost.x[0] == pytest.approx(2.0 / 3 + 0.2)
+    empty = solver.solve(e=np.array([10.0]))  # x0 - x1 = 10 with x in [0, 5]
+    assert empty.status == "infeasible"
+    with pytest.raises(qb.OptionError, match="LPSolver"):
+        solver.solve(e=np.zeros(2))
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_lp_solver_faults_are_solver_errors(fault):
+    solver = qb.LPSolver(LP)
+    assert solver.solve().optimal
+    with inject_fault(**fault):
+        sol = solver.solve(e=np.array([0.1]))
+    assert sol.status == "solver_error" and sol.x is None
+    assert solver.solve(e=np.array([0.1])).optimal  # outside the block: answered again
+
+
+@pytest.mark.parametrize("fault", FAULTS[:2])
+def test_direction_search_raises_instead_of_no_hover(fault):
+    """A directional LP that was not answered once read as "no hover along d" (-inf)."""
+    from hoverkit.feasibility.direction_search import (
+        DirectionalMarginLP,
+        SupportLP,
+        search_directions,
+    )
+    from hoverkit.feasibility.hover_polytope import build_hover_problem
+
+    problem = build_hover_problem(HEX)
+    lp, support = DirectionalMarginLP(problem), SupportLP(problem)
+    up = np.array([0.0, 0.0, 1.0])
+    exact = support.point(up)
+    assert np.isfinite(lp.margin(up)[0]) and exact is not None
+    with inject_fault(**fault):
+        with pytest.raises(SolverError, match="hover direction"):
+            lp.margin(up)
+        with pytest.raises(SolverError, match="hover direction"):
+            lp.penalized(up)
+        with pytest.raises(SolverError):
+            search_directions(problem, samples=20)
+        try:
+            capped = support.point(up)
+        except SolverError as exc:
+            assert "support point" in str(exc)
+        else:  # HiGHS may finish this LP within one simplex iteration: then it is the answer
+            assert fault == {"max_iterations": 1}
+            np.testing.assert_allclose(capped, exact, atol=1e-9)
+
+
+def test_direction_search_no_hover_is_certified():
+    """Sideways the hexarotor cannot hold its weight: a certified infeasible LP, -inf."""
+    from hoverkit.feasibility.direction_search import DirectionalMarginLP
+    from hoverkit.feasibility.hover_polytope import build_hover_problem
+
+    lp = DirectionalMarginLP(build_hover_problem(load_vehicle("hummingbird")))
+    assert lp.margin(np.array([1.0, 0.0, 0.0])) == (-np.inf, None)
+
+
+@pytest.mark.parametrize("fault", FAULTS[:2])
+def test_default_hover_direction_raises_instead_of_stopping(fault):
+    from hoverkit.feasibility.moment_set import default_hover_direction
+
+    d = default_hover_direction(HEX)
+    assert np.linalg.norm(d) == pytest.approx(1.0)
+    with inject_fault(**fault), pytest.raises(SolverError, match="centred"):
+        default_hover_direction(HEX)
+
+
+# --- the compiled residual check against its numpy form -------------------------------------------
+def test_compiled_residuals_equal_the_projection_form():
+    """Random cones, points and duals (some slacks inside ``K``): the compiled check, its
+    numpy fallback and the definition (projections onto ``K`` and ``K*``) agree."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        kinds = rng.choice(["zero", "nonneg", "soc"], size=int(rng.integers(1, 5)))
+        cones = tuple(
+            (str(k), int(rng.integers(2, 5)) if k == "soc" else int(rng.integers(1, 4)))
+            for k in kinds
+        )
+        m, n = sum(k for _, k in cones), int(rng.integers(1, 6))
+        A, x, z = rng.normal(size=(m, n)), rng.normal(size=n), rng.normal(size=m)
+        b = rng.normal(size=m)
+        if rng.uniform() < 0.4:
+            b = A @ x + qb.project(rng.normal(size=m), cones)
+        L = rng.normal(size=(n, n))
+        P = L @ L.T if rng.uniform() < 0.5 else None
+        c = qb.Canonical(P, rng.normal(size=n), A, b, cones)
+        r = b - A @ x
+        s = qb.project(r, cones)
+        grad = c.q + A.T @ z + (P @ x if P is not None else 0.0)
+        gap = 0.0
+        for kind, block in qb._blocks(cones):  # per nonnegative row, per second-order block
+            if kind == "nonneg":
+                gap += float(np.abs(s[block] * z[block]).sum())
+            elif kind == "soc":
+                gap += abs(float(s[block] @ z[block]))
+        expected = (
+            np.abs(r - s).max(),
+            max(np.abs(grad).max(), np.abs(z - qb.project(z, cones, dual=True)).max()),
+            gap,
+        )
+        for res in (qb._canonical_residuals(c, x, z), qb._numpy_residuals(c, x, z)):
+            np.testing.assert_allclose((res.primal, res.dual, res.gap), expected, atol=1e-12)
