@@ -367,7 +367,7 @@ def _walk(
     from .vertex_kernel import GRAY_MAX, walk
 
     mats, gains, basic, rest = bases
-    out = np.empty(6)
+    out = np.empty(7)
     lines = np.zeros((3, 2, problem.n))
     walk(
         mats,
@@ -416,6 +416,62 @@ def min_force_at(problem: HoverProblem, t: float) -> float | None:
     if sol.status != "optimal":
         raise SolverError(f"smallest zero-moment force SOCP: {sol.message or sol.status}")
     return float(np.linalg.norm(problem.force @ np.asarray(sol.x)[:-1]))
+
+
+def polytope_vertex_candidates(
+    force: np.ndarray,
+    moment: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    rhs: np.ndarray | None = None,
+    *,
+    gray_max: int | None = None,
+) -> np.ndarray | None:
+    """Inputs (rows) of ``{u : E u = b, lower <= u <= upper}`` (``E = moment``, ``b = rhs``,
+    default 0) whose images include every vertex of the polytope ``{G u}`` (``G = force``,
+    3 rows): the candidates of the compiled walk (:mod:`.vertex_kernel`), far fewer than the
+    slice's own vertices for many rotors.  ``None`` when the walk could not be complete (then
+    enumerate the slice's vertices instead).
+
+    ``gray_max`` as in :func:`.vertex_kernel.walk`.  A right-hand side ``b`` is folded in as
+    one more input fixed at 1 with column ``-b``.
+    """
+    G = np.asarray(force, dtype=float)
+    E = np.atleast_2d(np.asarray(moment, dtype=float))
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    n = len(lo)
+    if rhs is not None and np.any(rhs):
+        E = np.hstack([E, -np.asarray(rhs, dtype=float).reshape(-1, 1)])
+        G = np.hstack([G, np.zeros((G.shape[0], 1))])
+        lo, hi = np.append(lo, 1.0), np.append(hi, 1.0)
+    m = len(lo)
+    problem = HoverProblem(
+        ids=tuple(range(m)),
+        constant=(),
+        force=G,
+        moment=E,
+        lower=lo,
+        upper=hi,
+        slope=np.zeros(m),
+        weight=0.0,
+        t_min=0.0,
+        t_max=0.0,
+    )
+    from .vertex_kernel import GRAY_MAX, walk
+
+    bases = compiled_bases(problem)
+    rows = 4096
+    while True:
+        out = np.empty(7)
+        lines = np.zeros((3 + rows, 2, m))
+        gray = GRAY_MAX if gray_max is None else int(gray_max)
+        walk(*bases, lo, hi, problem.slope, 0.0, 0.0, 0.0, 0.0, out, lines, gray)
+        if out[5]:
+            return None
+        count = int(out[6])
+        if count <= rows:
+            return lines[3 : 3 + count, 0, :n].copy()
+        rows = count
 
 
 def max_force_at(problem: HoverProblem, t: float, bases: tuple | None = None) -> float:

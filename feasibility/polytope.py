@@ -222,14 +222,28 @@ def projected_polytope(
 ) -> tuple[Polytope, np.ndarray]:
     """``{G u : E u = b, lower <= u <= upper}`` as a :class:`Polytope` (G is 3 x n), and the
     inputs (rows) whose images are its vertices (in the order of ``Polytope.vertices``)."""
-    U = slice_vertices(E, b, lower, upper)
+    from scipy.spatial import cKDTree
+
+    from .hover_polytope import polytope_vertex_candidates
+
+    G = np.asarray(G, dtype=float)
+    U = None
+    if G.shape[0] == 3 and _row_reduce(E, b) is not None:
+        # the walk's candidates, whose images include every vertex of the projection (far
+        # fewer than the slice's own vertices for many rotors)
+        U = polytope_vertex_candidates(G, E, lower, upper, b)
+    if U is None:
+        U = slice_vertices(E, b, lower, upper)
     if len(U) == 0:
         return Polytope(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), (), -1), U
-    Y = U @ np.asarray(G, dtype=float).T
+    Y = U @ G.T
     scale = max(1.0, float(np.abs(upper).max() + np.abs(lower).max())) * max(
         1.0, float(np.abs(G).max())
     )
+    _, first = np.unique(np.round(Y / (1e-12 * scale)), axis=0, return_index=True)
+    first = np.sort(first)  # one input per distinct image, in enumeration order
+    U, Y = U[first], Y[first]
     poly = polytope_from_points(Y, scale=scale)
     # the input behind each vertex: the first enumerated input mapping onto it
-    d = np.linalg.norm(Y[None, :, :] - poly.vertices[:, None, :], axis=2)
-    return poly, U[np.argmin(d, axis=1)]
+    _, nearest = cKDTree(Y).query(poly.vertices)
+    return poly, U[np.atleast_1d(nearest)]

@@ -319,7 +319,11 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     if not_tried or incomplete:
         why = (
             f"no hover found; constant sets of {', '.join(map(str, not_tried))} rotors were "
-            "not (all) tried " + ("(the search budget ran out)" if stopped_at else "(max_constant)")
+            + (
+                "not all tried (the search budget ran out)"
+                if stopped_at
+                else "not tried (max_constant)"
+            )
             if not_tried
             else "the vertex walk could not try every candidate (rotors without force gain)"
         )

@@ -22,7 +22,8 @@ The walk is exact for any vehicle; its cost grows as ``C(n, 3) (n - 3)^3`` rathe
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
 from hoverkit.alloc import compiled  # noqa: F401  (numba cache folder, before the decorators)
 
@@ -38,6 +39,7 @@ MAX_FREE = 12
 #: Bases with at most this many non-basic rotors walk all ``2^k`` bound patterns (Gray code, one
 #: rotor moving per step) instead of the cells: cheaper below about ``2^k = 8 k^2``.
 GRAY_MAX = 9
+_KEY = types.UniTuple(types.int64, 3)  # a force point, quantised (emitting)
 #: Relative tolerance on ``|F1 u| >= W``: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries
 #: the weight (the witness check allows 1e-7 N).
 FORCE_RTOL = 1e-12
@@ -127,6 +129,8 @@ def _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st):
         if norm < st[3]:
             st[3] = norm
             held |= 4
+        if pars[5] > 0.0:
+            held |= 8
     # g(t) = |f0 + t f1|^2 - W^2, convex: the largest t in [t_from, t_to] with g >= 0
     qa = f1[0] * f1[0] + f1[1] * f1[1] + f1[2] * f1[2]
     qb = 2.0 * (f0[0] * f1[0] + f0[1] * f1[1] + f0[2] * f1[2])
@@ -157,11 +161,17 @@ def _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st):
 
 
 @njit(cache=True)
-def _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines):
-    """Store the vertex ``(b, bits)`` as the one behind each score it now holds."""
+def _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines, st):
+    """Store the vertex ``(b, bits)`` as the one behind each score it now holds, and (bit 8,
+    when emitting) as the next vertex of ``P(t_at)`` in ``lines[3:]``."""
     for q in range(3):
         if (held >> q) & 1:
             _line(b, bits, mats, basic, rest, lower, upper, slope, lines[q, 0], lines[q, 1])
+    if held & 8:
+        row = 3 + int(st[5])
+        if row < lines.shape[0]:
+            _line(b, bits, mats, basic, rest, lower, upper, slope, lines[row, 0], lines[row, 1])
+        st[5] += 1.0
 
 
 @njit(cache=True)
@@ -191,17 +201,44 @@ def _largest_reach(f0, f1, weight, tmin, tmax):
 @njit(cache=True)
 def _visit_free(
     b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest, lower, upper,
-    slope, pars, st, lines,
+    slope, pars, st, lines, seen,
 ):  # fmt: skip
     """Visit a cell's vertex with every bound combination of the rotors without force gain,
     unless even the widest interval ``[tmin, tmax]`` could not improve on what is known (the
-    force does not depend on those rotors)."""
+    force does not depend on those rotors); when emitting, unless its force point was already
+    emitted (``seen``), and only until one combination is valid."""
     t_at = pars[3]
     x = f0[0] + t_at * f1[0]
     y = f0[1] + t_at * f1[1]
     z = f0[2] + t_at * f1[2]
     norm = np.sqrt(x * x + y * y + z * z)
-    if st[3] <= norm <= st[2]:
+    key = (0, 0, 0)
+    if pars[5] > 0.0:
+        q = pars[6]
+        key = (int(np.round(x / q)), int(np.round(y / q)), int(np.round(z / q)))
+        if key in seen:
+            return
+        fit = _free_fit(b, free, nfree, ub0, ub1, mats, d0, d1, basic, lower, upper, slope, t_at)
+        if fit == 1:  # some values of the free rotors keep the basic ones in bounds
+            row = 3 + int(st[5])
+            if row < lines.shape[0]:
+                u0 = lines[row, 0]
+                _line(b, bits, mats, basic, rest, lower, upper, slope, u0, lines[row, 1])
+                for q in range(nfree):  # mid-range: not at a bound (they move no force)
+                    i = rest[b, free[q]]
+                    u0[i] = 0.5 * (lower[i] + upper[i])
+                    lines[row, 1, i] = 0.0
+                for a in range(basic.shape[1]):
+                    acc = 0.0
+                    for j in range(rest.shape[1]):
+                        acc -= mats[b, a, j] * u0[rest[b, j]]
+                    u0[basic[b, a]] = acc
+            st[5] += 1.0
+            seen[key] = 1
+            return
+        if fit == 0:
+            return
+    if st[3] <= norm <= st[2] and pars[5] == 0.0:
         reach = _largest_reach(f0, f1, pars[2], pars[0], pars[1])
         if reach < st[0] or (reach == st[0] and st[1] == 1.0):
             return
@@ -220,9 +257,87 @@ def _visit_free(
             _add(b, j, sign, mats, gains, d0, d1, w0, w1, g0, g1)
         held = _visit(b, w0, w1, g0, g1, basic, lower, upper, slope, pars, st)
         if held:
-            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
+            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines, st)
+        if held & 8:
+            seen[key] = 1
+            break  # emitting: one input per force point is enough (these rotors move none)
     for q in range(nfree):
         bits[free[q]] = 0
+
+
+@njit(cache=True)
+def _free_fit(b, free, nfree, ub0, ub1, mats, d0, d1, basic, lower, upper, slope, t):
+    """Whether the rotors without force gain can take values (anywhere in their bounds at
+    ``t``) that keep the basic rotors within theirs: 1 yes, 0 no, -1 undecided (flat).
+
+    With the free rotors at their lower bounds the basic ones are ``v = ub0 + t ub1``; moving
+    rotor ``j`` up by ``s_j in [0, w_j]`` changes them by ``-M_j s_j``.  So the question is
+    whether the zonotope ``{M s}`` meets the box ``[v - hi_B, v - lo_B]``, i.e. whether 0 lies
+    in the zonotope ``{M s} - box``: exactly when no facet normal (cross product of two of its
+    generators) separates them."""
+    r = basic.shape[1]
+    if r != 3:
+        return -1
+    gens = np.zeros((nfree + 3, 3))
+    centre = np.zeros(3)
+    for a in range(3):
+        i = basic[b, a]
+        v = ub0[a] + t * ub1[a]
+        lo = v - (upper[i] - slope[i] * t)
+        hi = v - (lower[i] + slope[i] * t)
+        centre[a] -= 0.5 * (lo + hi)
+        gens[nfree + a, a] = 0.5 * (hi - lo)
+    for q in range(nfree):
+        j = free[q]
+        w = d0[j] + t * d1[j]
+        for a in range(3):
+            gens[q, a] = 0.5 * mats[b, a, j] * w
+            centre[a] += 0.5 * mats[b, a, j] * w
+    m = nfree + 3
+    scale = 0.0
+    for g in range(m):
+        for a in range(3):
+            scale = max(scale, abs(gens[g, a]))
+    for a in range(3):
+        scale = max(scale, abs(centre[a]))
+    tol = 1e-10 * max(scale, 1e-300)
+    normals = 0
+    for g in range(m):
+        for h in range(g + 1, m):
+            nx = gens[g, 1] * gens[h, 2] - gens[g, 2] * gens[h, 1]
+            ny = gens[g, 2] * gens[h, 0] - gens[g, 0] * gens[h, 2]
+            nz = gens[g, 0] * gens[h, 1] - gens[g, 1] * gens[h, 0]
+            nn = np.sqrt(nx * nx + ny * ny + nz * nz)
+            if nn <= 1e-12 * scale * scale:
+                continue
+            nx, ny, nz = nx / nn, ny / nn, nz / nn
+            normals += 1
+            reach = 0.0
+            for e in range(m):
+                reach += abs(nx * gens[e, 0] + ny * gens[e, 1] + nz * gens[e, 2])
+            if abs(nx * centre[0] + ny * centre[1] + nz * centre[2]) > reach + tol:
+                return 0
+    if normals == 0:
+        return -1
+    # a full-dimensional zonotope has a facet normal among the cross products: it contains 0
+    # iff no normal separates; a flat one would need in-plane normals too
+    rank_ok = False
+    for g in range(m):
+        for h in range(g + 1, m):
+            for e in range(h + 1, m):
+                det = (
+                    gens[g, 0] * (gens[h, 1] * gens[e, 2] - gens[h, 2] * gens[e, 1])
+                    - gens[g, 1] * (gens[h, 0] * gens[e, 2] - gens[h, 2] * gens[e, 0])
+                    + gens[g, 2] * (gens[h, 0] * gens[e, 1] - gens[h, 1] * gens[e, 0])
+                )
+                if abs(det) > 1e-12 * scale * scale * scale:
+                    rank_ok = True
+                    break
+            if rank_ok:
+                break
+        if rank_ok:
+            break
+    return 1 if rank_ok else -1
 
 
 @njit(cache=True)
@@ -303,7 +418,10 @@ def walk(
     ``P(t_at)`` (the largest is ``max |F1 u|`` over ``P(t_at)``, exactly); ``out[4]`` the
     vertices scored; ``out[5] = 1`` when a basis had more than ``MAX_FREE`` rotors without force
     gain (the walk is then incomplete).  ``lines[q] = (u0, u1)`` is the vertex behind
-    ``out[0]``, ``out[2]``, ``out[3]`` for ``q = 0, 1, 2``.  Bases with at most ``gray_max``
+    ``out[0]``, ``out[2]``, ``out[3]`` for ``q = 0, 1, 2``; with more rows, ``lines[3:]``
+    receives the walked vertices of ``P(t_at)`` (every vertex of the force polytope
+    ``F1 P(t_at)`` is the image of one of them) and ``out[6]`` their count (which may exceed the
+    rows given: then call again with enough).  Bases with at most ``gray_max``
     non-basic rotors walk every bound pattern instead (:data:`GRAY_MAX`; the tests set it to -1
     to check the cells against a brute force).
 
@@ -316,8 +434,16 @@ def walk(
     scale = 0.0
     for i in range(lower.shape[0]):
         scale = max(scale, abs(lower[i]), abs(upper[i]))
-    pars = np.array([tmin, tmax, weight, t_at, 1e-10 * max(scale, 1e-300)])
-    st = np.array([-np.inf, 0.0, -np.inf, np.inf, 0.0])
+    emit = 1.0 if lines.shape[0] > 3 else 0.0
+    gscale = 0.0
+    for b in range(nb):
+        for c in range(3):
+            for j in range(k):
+                gscale = max(gscale, abs(gains[b, c, j]))
+    quantum = 1e-9 * max(scale, 1e-300) * max(gscale, 1e-300)  # force points, when emitting
+    pars = np.array([tmin, tmax, weight, t_at, 1e-10 * max(scale, 1e-300), emit, quantum])
+    seen = Dict.empty(key_type=_KEY, value_type=types.int64)
+    st = np.array([-np.inf, 0.0, -np.inf, np.inf, 0.0, 0.0])
     out[5] = 0.0
     ub0 = np.zeros(r)
     ub1 = np.zeros(r)
@@ -396,14 +522,14 @@ def walk(
                     _add(b, q, sign, mats, gains, d0, d1, ub0, ub1, f0, f1)
                 held = _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st)
                 if held:
-                    _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
+                    _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines, st)
             for q in range(k):
                 bits[q] = 0
             continue
         if nlive == 0:  # no rotor moves the force: one cell
             _visit_free(
                 b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest,
-                lower, upper, slope, pars, st, lines,
+                lower, upper, slope, pars, st, lines, seen,
             )  # fmt: skip
             continue
         for x in range(nlive):
@@ -503,12 +629,14 @@ def walk(
                     if nfree:
                         _visit_free(
                             b, bits, free, nfree, v0, v1, h0, h1, mats, gains, d0, d1,
-                            basic, rest, lower, upper, slope, pars, st, lines,
+                            basic, rest, lower, upper, slope, pars, st, lines, seen,
                         )  # fmt: skip
                     else:
                         held = _visit(b, v0, v1, h0, h1, basic, lower, upper, slope, pars, st)
                         if held:
-                            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines)
+                            _record(
+                                held, b, bits, mats, basic, rest, lower, upper, slope, lines, st
+                            )
         for xx in range(k):
             bits[xx] = 0
     out[0] = st[0]
@@ -516,3 +644,4 @@ def walk(
     out[2] = st[2]
     out[3] = st[3]
     out[4] = st[4]
+    out[6] = st[5]

@@ -110,7 +110,7 @@ def test_a_cap_on_the_constant_set_gives_undetermined_never_infeasible():
     r = static_hover(v, max_constant=2)
     assert r.status == "undetermined" and not r.feasible
     assert r.evidence["constant_set_sizes_not_tried"] == list(range(3, v.n - 3))
-    assert "were not (all) tried (max_constant)" in r.evidence["note"]
+    assert "were not tried (max_constant)" in r.evidence["note"]
 
 
 def test_no_constant_set_is_needed_when_none_helps():
@@ -271,7 +271,7 @@ def test_a_search_past_its_budget_is_undetermined(monkeypatch):
     monkeypatch.setattr(sh, "SET_BUDGET", 5)
     r = static_hover(v)
     assert r.status == "undetermined" and r.reason == "search_limit"
-    assert "budget ran out" in r.evidence["note"] and r.evidence["constant_set_sizes_not_tried"]
+    assert "not all tried (the search budget ran out)" in r.evidence["note"] and r.evidence["constant_set_sizes_not_tried"]
 
 
 @pytest.mark.slow

@@ -121,3 +121,29 @@ def test_walk_is_output_sensitive_on_a_24_rotor_ring():
     assert out[4] < 2e7 and out[5] == 0
     assert out[0] == pytest.approx(ref[0], rel=1e-9)
     assert out[2] / 24 == pytest.approx(ref[2] / 12, rel=1e-9)
+
+
+@pytest.mark.parametrize("failed", [(), (1,), (2, 5)])
+def test_force_and_moment_polytopes_from_candidates_equal_the_slice_vertices(failed):
+    """The projections the force sets use ({F1 u : F2 u = 0} and the moment set at hover
+    {F2 u : d . F1 u = W}) from the walk's candidates equal those from every slice vertex."""
+    from scipy.spatial import ConvexHull
+
+    from hoverkit.feasibility.hover_polytope import polytope_vertex_candidates
+    from hoverkit.feasibility.polytope import slice_vertices
+
+    v = ring(10, 30.0, 10.0, mass=3.0).without(failed)
+    lo, hi = np.array(v.lower), np.array(v.upper)
+    d = np.array([0.1, -0.2, 1.0]) / np.linalg.norm([0.1, -0.2, 1.0])
+    for G, E, b in (
+        (v.force_matrix, v.moment_matrix, np.zeros(3)),
+        (v.moment_matrix, (d @ v.force_matrix)[None, :], np.array([v.weight])),
+    ):
+        ours = polytope_vertex_candidates(G, E, lo, hi, b, gray_max=-1)  # the cells alone
+        ref = slice_vertices(E, b, lo, hi)
+        assert ours is not None
+        assert np.allclose(ours @ np.atleast_2d(E).T, b, atol=1e-9)
+        a, r = ConvexHull(ours @ G.T), ConvexHull(ref @ G.T)
+        assert a.volume == pytest.approx(r.volume, rel=1e-9)
+        dirs = np.random.default_rng(0).normal(size=(300, 3))  # the same support function
+        assert np.allclose((ours @ G.T @ dirs.T).max(0), (ref @ G.T @ dirs.T).max(0), atol=1e-9)
