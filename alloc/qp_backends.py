@@ -76,9 +76,11 @@ CONE_KINDS = ("zero", "nonneg", "soc")
 
 #: An answer passes when each residual is at most ``accept_tolerance(tolerance)`` times its
 #: scale: ``ACCEPT_FACTOR`` times the backend's tolerance, and never tighter than
-#: ``ACCEPT_FLOOR`` (a double-precision answer is not checked below that).
+#: ``ACCEPT_FLOOR`` (a double-precision answer is not checked below that; HiGHS applies its
+#: tolerances to its scaled model, and the unscaled residuals of its "Optimal" answers reach
+#: about 1e-8 relative, seen 9e-8 N against a scale of 8 N).
 ACCEPT_FACTOR = 100.0
-ACCEPT_FLOOR = 1e-9
+ACCEPT_FLOOR = 1e-7
 
 #: The backend status strings that mean "solved" and "primal infeasible", per backend.
 SOLVED_STATUS = {
