@@ -9,8 +9,9 @@ For a body-frame hover direction ``d`` (unit), the best margin is the LP
 it is concave in ``m g d`` and well behaved locally, but its maximum over the sphere is not a
 convex problem: sample the sphere densely (Fibonacci lattice), then refine the best samples with
 Nelder-Mead.  The result is a lower bound that converges to the exact value of
-:func:`~.hover_polytope.max_margin_hover`; it is used to cross-check that method and for vehicles
-with too many rotors to enumerate vertices.
+:func:`~.hover_polytope.max_margin_hover`.  It is a cross-check of that exact method (the
+tests and ``hoverkit bench audit``), never a verdict: a sampled search can miss a hover, so it
+proves neither feasibility's absence nor the margin (the exact walk covers every rotor count).
 """
 
 from __future__ import annotations
