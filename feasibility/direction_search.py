@@ -10,8 +10,8 @@ it is concave in ``m g d`` and well behaved locally, but its maximum over the sp
 convex problem: sample the sphere densely (Fibonacci lattice), then refine the best samples with
 Nelder-Mead.  The result is a lower bound that converges to the exact value of
 :func:`~.hover_polytope.max_margin_hover`.  It is a cross-check of that exact method (the
-tests and ``hoverkit bench audit``), never a verdict: a sampled search can miss a hover, so it
-proves neither feasibility's absence nor the margin (the exact walk covers every rotor count).
+tests and ``hoverkit bench audit``), never a verdict: a sampled search can miss a hover, so its
+"no hover" proves nothing and its margin is a lower bound (the exact walk covers any rotor count).
 """
 
 from __future__ import annotations
