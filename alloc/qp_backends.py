@@ -78,9 +78,10 @@ CONE_KINDS = ("zero", "nonneg", "soc")
 #: scale: ``ACCEPT_FACTOR`` times the backend's tolerance, and never tighter than
 #: ``ACCEPT_FLOOR`` (a double-precision answer is not checked below that; HiGHS applies its
 #: tolerances to its scaled model, and the unscaled residuals of its "Optimal" answers reach
-#: about 1e-8 relative, seen 9e-8 N against a scale of 8 N).
+#: about 1e-7 relative: seen primal 9e-8 N and gap 1.2e-7 against scales of 1-8).  Garbage,
+#: e.g. a KKT residual of 12 N after one iteration, is far above this.
 ACCEPT_FACTOR = 100.0
-ACCEPT_FLOOR = 1e-7
+ACCEPT_FLOOR = 1e-6
 
 #: The backend status strings that mean "solved" and "primal infeasible", per backend.
 SOLVED_STATUS = {
