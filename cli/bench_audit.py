@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+import warnings
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from hoverkit.feasibility.direction_search import (
     hover_direction_seeds,
 )
 from hoverkit.feasibility.hover_polytope import build_hover_problem
+from hoverkit.feasibility.static_hover import strict_margin
 
 from .render import print_json, table
 
@@ -86,10 +88,12 @@ class CvxpyMarginLP:
         self.b.value = self.weight * d / np.linalg.norm(d)
         self.solves += 1
         try:
-            self.problem.solve(solver=self.cp.CLARABEL)
+            with warnings.catch_warnings():  # an inaccurate answer is not counted (below)
+                warnings.simplefilter("ignore")
+                self.problem.solve(solver=self.cp.CLARABEL)
         except self.cp.SolverError:
             return -math.inf
-        if self.problem.status not in ("optimal", "optimal_inaccurate"):
+        if self.problem.status != "optimal":  # "optimal_inaccurate" is no answer
             return -math.inf
         return float(self.t.value)
 
@@ -113,10 +117,12 @@ class CvxpySupportLP:
     def point(self, d: np.ndarray) -> np.ndarray | None:
         self.c.value = np.asarray(d, dtype=float)
         try:
-            self.problem.solve(solver=self.cp.CLARABEL)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self.problem.solve(solver=self.cp.CLARABEL)
         except self.cp.SolverError:
             return None
-        if self.u.value is None:
+        if self.problem.status != "optimal" or self.u.value is None:
             return None
         return self.force @ self.u.value
 
@@ -199,15 +205,27 @@ def run(args: argparse.Namespace) -> int:
 
     mine = np.array([empty_margin(c) for c in ours.cases])
     base = np.array(base)
+    eps = np.array([strict_margin(vehicle.without(f)) for f in sets])
     both = np.isfinite(mine) & np.isfinite(base)
     same_inf = ~np.isfinite(mine) & ~np.isfinite(base)
     diff = np.abs(mine[both] - base[both])
     above = float(np.max(base[both] - mine[both], initial=0.0))  # search beat the exact value?
     close = int(np.sum(diff <= 1e-6)) + int(same_inf.sum())
-    verdicts = int(np.sum((mine >= 0) == (base >= 0)))
+    verdicts = int(np.sum((mine > eps) == (base > eps)))  # strictly inside H (C empty)
+    answered = sum(c.static.status in ("feasible", "infeasible") for c in ours.cases)
+    constant_sizes: dict[int, int] = {}
+    for c in ours.cases:
+        if c.static.feasible:
+            size = len(c.static.constant_set)
+            constant_sizes[size] = constant_sizes.get(size, 0) + 1
     # hoverkit's margin is exact, the sampled search a lower bound: they agree when every verdict
     # is the same and the search never finds a better hover (it may stop short of the optimum)
-    agree = bool(np.all(both | same_inf) and above <= 1e-6 and verdicts == len(sets))
+    agree = bool(
+        np.all(both | same_inf)
+        and above <= 1e-6
+        and verdicts == len(sets)
+        and answered == len(sets)
+    )
     serial_same = all(
         a.static.margin_n == b.static.margin_n
         for a, b in zip(ours.cases, ours_serial.cases, strict=True)
@@ -229,6 +247,8 @@ def run(args: argparse.Namespace) -> int:
         "agree": agree and serial_same,
         "tolerates_failures": ours.tolerates_failures,
         "hoverkit_hover_cases": int(sum(c.static.feasible for c in ours.cases)),
+        "hoverkit_exact_verdicts": int(answered),
+        "hoverkit_constant_set_sizes": {str(k): v for k, v in sorted(constant_sizes.items())},
     }
     if args.json:
         print_json(record)
@@ -253,8 +273,10 @@ def run(args: argparse.Namespace) -> int:
             f"never above hoverkit by more than {max(above, 0.0):.1e} N"
             f" -> {'AGREE' if record['agree'] else 'DISAGREE'}"
         )
+        sizes = ", ".join(f"|C| = {k}: {v}" for k, v in sorted(constant_sizes.items()))
         print(
-            f"hoverkit: {record['hoverkit_hover_cases']} of {len(sets)} cases hover "
-            f"statically; tolerates {ours.tolerates_failures} failures"
+            f"hoverkit: {answered} of {len(sets)} verdicts exact (no undetermined case, no "
+            f"solver error); {record['hoverkit_hover_cases']} cases hover statically ({sizes}); "
+            f"tolerates {ours.tolerates_failures} failures"
         )
     return 0 if record["agree"] else 1

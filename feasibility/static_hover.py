@@ -584,6 +584,9 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -
     evidence = {}
     if tried:
         evidence["constant_sets_tried"] = {str(k): v for k, v in sorted(tried.items())}
+    if not sol.complete:  # the hover is real (checked), its margin only a lower bound
+        evidence["margin_is_lower_bound"] = True
+        evidence["note"] = "the vertex walk could not try every candidate: the margin may be larger"
     if not check.passed:
         evidence["note"] = "the hover witness failed its own check; no verdict"
     return StaticHoverResult(
