@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from hoverkit.alloc import OptionError
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.direction_search import (
@@ -177,6 +178,14 @@ def baseline_margin(vehicle, samples: int) -> tuple[float, int]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.max_failures < 0 or args.max_failures > 11:
+        raise OptionError(
+            f"--max-failures {args.max_failures}: give 0..11 (the bench vehicle has 12 rotors)"
+        )
+    if args.samples < 1:
+        raise OptionError(f"--samples {args.samples}: give a positive number, e.g. --samples 64")
+    if args.jobs is not None and args.jobs < 1:
+        raise OptionError(f"--jobs {args.jobs}: give a positive number of processes")
     vehicle = parse_vehicle(BENCH_VEHICLE)
     sets = list(failure_sets(vehicle, args.max_failures))
     audit(vehicle.without(sets[-1]), max_failures=0, jobs=1, force_sets=False)  # warm-up

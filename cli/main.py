@@ -14,7 +14,7 @@ import sys
 import traceback
 from importlib import metadata
 
-from hoverkit.alloc import HoverkitError
+from hoverkit.alloc import HoverkitError, SolverError
 
 from . import (
     alloc_commands,
@@ -76,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     try:
         return int(args.run(args))
+    except SolverError as exc:  # a question left unanswered, not bad input
+        print(f"hoverkit {args.command}: solver error: {exc}", file=sys.stderr)
+        return EXIT_UNANSWERED
     except HoverkitError as exc:
         print(f"hoverkit {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

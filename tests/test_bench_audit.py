@@ -28,3 +28,30 @@ def test_bench_audit_single_failures(cli):
     d = json.loads(out)
     assert code == 0 and d["agree"] and d["cases"] == 13 and d["verdicts_agree"] == 13
     assert d["hoverkit_s"] > 0 and d["baseline_cvxpy_s"] > 0 and d["baseline_lps"] > 13
+    assert d["hoverkit_exact_verdicts"] == 13
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (("--max-failures", "-1"), "--max-failures -1"),
+        (("--max-failures", "12"), "--max-failures 12"),
+        (("--samples", "0"), "--samples 0"),
+        (("--jobs", "0"), "--jobs 0"),
+    ],
+)
+def test_bench_audit_bad_options_exit_2(cli, argv, field):
+    code, out, err = cli("bench", "audit", *argv)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and field in err
+
+
+def test_a_solver_error_reaching_the_command_line_exits_3(cli, monkeypatch):
+    from hoverkit.alloc import SolverError
+    from hoverkit.cli import bench_audit
+
+    def failing(args):
+        raise SolverError("the LP did not solve")
+
+    monkeypatch.setattr(bench_audit, "run", failing)
+    code, _, err = cli("bench", "audit")
+    assert code == 3 and "solver error: the LP did not solve" in err
