@@ -348,6 +348,12 @@ def force_set_summary(
         fs = tiltable_force_set(veh)
         odl, gap, reach, exact = fs.odl_n, fs.gap_n, fs.radius_n, fs.exact
         th = tiltable_static_hover(veh, direction=hover_direction)
+        # how far F reaches: the support points of the ODL search only bound it from below;
+        # a hover witness reaches the weight, an undetermined one may reach its upper bound
+        if th.feasible:
+            reach = max(reach, vehicle.weight)
+        elif th.status == "undetermined":
+            reach = max(reach, th.evidence.get("reach_upper_n", reach))
         d = th.direction if th.direction is not None else np.array([0.0, 0.0, 1.0])
         mm = moment_margin(veh, d)
         csh = critically_statically_hoverable(veh, hover=th).csh

@@ -4,8 +4,13 @@ With the vector allocation matrix ``A'`` (:func:`hoverkit.alloc.tilting.vector_a
 vehicle hovers statically when ``rank A'_m = 3`` and the weight fits in the zero-moment force
 set: some ``x`` with ``A'_f x = m g d``, ``A'_m x = 0``, ``x_i in C_i``
 (:func:`tiltable_static_hover`).  The witness minimises the largest unit thrust [N] (one SOCP,
-:func:`hover_witness`) and is checked against the nonlinear model (eq. 2).  Directions are in the
-body frame, attitudes roll/pitch in rad (:func:`orientation_of`, :func:`hover_direction`).
+:func:`hover_witness`) and is checked against the nonlinear model (eq. 2).  Without a given
+direction, "does not hover" needs a certificate: the zero-moment set certified empty, a
+certified upper bound on its longest force below the weight (a covering bound on the support
+function, :func:`~hoverkit.feasibility.tiltable_support.force_reach`), or every zero-moment
+force certified longer than the weight; else the answer is ``undetermined`` with the bounds.
+Directions are in the body frame, attitudes roll/pitch in rad (:func:`orientation_of`,
+:func:`hover_direction`).
 
 The force set, its support function and certified ODL
 (:mod:`hoverkit.feasibility.tiltable_support`) and the conic program
@@ -15,21 +20,32 @@ The force set, its support function and certified ODL
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from hoverkit.alloc import OptionError, SolverError, Vehicle
 from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank
+from hoverkit.alloc.qp_backends import accept_tolerance
 from hoverkit.alloc.tilting import VectorAllocation, unit_wrench, vector_allocation
 
 from .force_set import bounded_vehicle
-from .tiltable_conic import CONIC_SOLVERS, ConicData, build_conic, conic_backend
+from .static_hover import STRICT_RTOL
+from .tiltable_conic import (
+    CONIC_SOLVERS,
+    CONIC_TOLERANCE,
+    ConicData,
+    build_conic,
+    conic_backend,
+)
 from .tiltable_support import (
+    ReachBound,
     SupportOracle,
     TiltableForceSet,
     force_oracle,
+    force_reach,
     force_span_rank,
+    nearest_force,
     support_value,
     tiltable_force_set,
     unit_thrust_sum,
@@ -39,17 +55,22 @@ __all__ = [
     "CONIC_SOLVERS",
     "RANK_RTOL",
     "ConicData",
+    "ReachBound",
     "SupportOracle",
     "TiltableForceSet",
     "TiltableHoverResult",
     "build_conic",
     "conic_backend",
     "force_oracle",
+    "force_reach",
     "force_span_rank",
     "hover_direction",
     "hover_witness",
+    "nearest_force",
     "numeric_rank",
     "orientation_of",
+    "solver_pad",
+    "strict_tolerance",
     "support_value",
     "tiltable_force_set",
     "tiltable_static_hover",
@@ -83,10 +104,20 @@ class TiltableHoverResult:
     those of the nonlinear model (eq. 2) at the witness.  ``roll``/``pitch`` [rad] is an attitude
     that puts ``direction`` up.  ``max_thrust_n`` is the largest unit thrust (minimised).
 
-    ``status`` is ``"feasible"``, ``"infeasible"`` (answered: a rank condition fails or the
-    weight provably does not fit), ``"solver_error"`` (an SOCP was not answered, or a witness of
-    exact unit sets failed its check) or ``"undetermined"`` (the witness of convex-hull unit sets
-    is not realisable by the units); the last two are no verdict, ``reason`` says why.
+    ``status`` is ``"feasible"``, ``"infeasible"`` (answered, with ``certificate``: ``"rank"``
+    -- a rank condition fails, eq. 15; ``"empty"`` -- no input gives zero moment;
+    ``"reach_upper"`` -- the certified bound on the longest zero-moment force is below ``W +
+    eps``; ``"nearest_lower"`` -- every zero-moment force is longer than ``W``; along a given
+    direction ``"direction"`` -- its witness SOCP is certified infeasible -- or
+    ``"direction_boundary"`` -- the weight only touches the force set's boundary there),
+    ``"solver_error"`` (an SOCP was not answered, or a witness of exact unit sets failed its
+    check) or ``"undetermined"`` (the bounds found straddle the weight within the search's
+    budget, or the witness of convex-hull unit sets is not realisable by the units); the last
+    two are no verdict, ``reason`` says why.  ``evidence`` holds the numbers behind it [N]:
+    ``weight_n``, ``strict_tolerance_n`` (``eps``), ``solver_pad_n``, and when computed
+    ``reach_lower_n`` (the longest zero-moment force found), ``reach_upper_n`` (its certified
+    upper bound), ``nearest_n`` (the shortest found), ``climb_room_n`` / ``descent_room_n``
+    (``h(d) - W`` and ``W + h(-d)`` at the hover direction).
     """
 
     status: str
@@ -101,6 +132,8 @@ class TiltableHoverResult:
     exact: bool
     reason: str
     weight_n: float
+    certificate: str = ""
+    evidence: dict = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
@@ -130,6 +163,11 @@ class TiltableHoverResult:
             "residual_moment_nm": self.residual_moment_nm,
             "rank_moment": self.rank_moment,
             "weight_n": self.weight_n,
+            "certificate": self.certificate or None,
+            "evidence": {
+                k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                for k, v in self.evidence.items()
+            },
         }
 
 
@@ -152,6 +190,27 @@ def hover_witness(
     return status, None if z is None else z[: data.n_x]
 
 
+#: Support SOCPs the search for a hover direction solves at most before it says
+#: ``undetermined`` (with the bounds it reached).
+SEARCH_EVALUATIONS = 4000
+#: Each support value ``h(d)`` [N] is taken to be within ``PAD_FACTOR`` x the solver layer's
+#: accepted tolerance x ``(1 + sum_i max |u_i|)`` of its true value (:func:`solver_pad`).
+PAD_FACTOR = 10.0
+
+
+def strict_tolerance(vehicle: Vehicle) -> float:
+    """``eps`` [N]: ``STRICT_RTOL`` x the widest unit thrust range, the room a hover must leave
+    (as the margin of fixed rotors, :func:`hoverkit.feasibility.static_hover.strict_margin`)."""
+    widths = [r.thrust[1] - r.thrust[0] for r in vehicle.rotors]
+    return STRICT_RTOL * max(widths, default=0.0)
+
+
+def solver_pad(vehicle: Vehicle) -> float:
+    """``pad`` [N] added to every support value before it bounds anything from above:
+    ``PAD_FACTOR accept_tolerance(CONIC_TOLERANCE) (1 + sum_i max |u_i|)``."""
+    return PAD_FACTOR * accept_tolerance(CONIC_TOLERANCE) * (1.0 + unit_thrust_sum(vehicle))
+
+
 def tiltable_static_hover(
     vehicle: Vehicle,
     *,
@@ -159,16 +218,48 @@ def tiltable_static_hover(
     bounds: str = "thrust",
     solver: str = "clarabel",
     tol: float = 1e-6,
+    max_evaluations: int | None = None,
 ) -> TiltableHoverResult:
     """Static hover through A' (eq. 15-17): ``rank A'_m = 3`` and the weight in the force set.
+
+    With ``F = {A'_f x : A'_m x = 0, x_i in C_i}`` (eq. 12, convex and compact) and ``W = m g``
+    [N], the vehicle hovers at the attitude that puts body direction ``d`` up when ``W d`` is in
+    ``F`` (eq. 16) and the thrust along ``d`` can still be raised and lowered there:
+
+        h(d) >= W + eps   and   -h(-d) <= W - eps,
+
+    with ``h`` the support function of ``F`` and ``eps`` = :func:`strict_tolerance` (a hover
+    that only touches the boundary of ``F`` does not count, as for fixed rotors touching a
+    bound).  Without ``direction`` every ``d`` is a candidate; ``F`` meets the sphere ``|f| = W``
+    exactly when ``min |f| <= W <= max |f|`` over ``F`` (``F`` is convex, hence connected).
+
+    A verdict needs a witness or a certificate:
+
+    - ``feasible``: an ``x`` with ``A' x = (W d, 0)`` (the SOCP of :func:`hover_witness`),
+      checked in the nonlinear model (eq. 2), and the two support values above;
+    - ``infeasible``: ``rank A'_m < 3`` (eq. 15); along a given ``direction``, the witness SOCP
+      certified infeasible or ``h(d) + pad < W + eps``; otherwise the zero-moment set certified
+      empty, or ``max |f| <= upper < W + eps`` with ``upper`` the covering bound of
+      :func:`~hoverkit.feasibility.tiltable_support.force_reach`, or every force longer than
+      ``W`` (``u . f >= -h(-u) - pad > W`` for ``u`` towards the nearest force,
+      :func:`~hoverkit.feasibility.tiltable_support.nearest_force`);
+    - otherwise ``undetermined`` (the bounds straddle the weight after ``max_evaluations``
+      support SOCPs; ``evidence`` holds the best force found and the certified upper bound [N])
+      or ``solver_error`` (an SOCP was not answered).
+
+    Bounds on ``F`` are for the convex hull of the unit sets when a unit's set is not convex
+    (``exact`` False): an ``infeasible`` certificate holds for the units too, a witness is
+    checked against them.
 
     Parameters
     ----------
     direction : (3,), optional
-        Body-frame direction to hold up.  Default: body z if the weight fits there, else the
-        sampled direction in which the force set reaches farthest.
+        Body-frame direction to hold up.  Default: body z if it hovers there, else a direction
+        found from the support function of ``F``.
     tol : float
         Accepted residual of the witness in the nonlinear model [N, N m].
+    max_evaluations : int, optional
+        Support SOCPs the direction search may solve (default :data:`SEARCH_EVALUATIONS`).
     """
     veh = bounded_vehicle(vehicle, bounds)
     alloc = vector_allocation(veh)
@@ -191,32 +282,33 @@ def tiltable_static_hover(
         return _replace(
             empty,
             reason=f"rank(A'_m) = {rank_m} < 3 (eq. 15): the moment cannot be set about every axis",
+            certificate="rank",
         )
     if direction is not None:
-        candidates = [np.asarray(direction, dtype=float)]
-        if candidates[0].shape != (3,) or np.linalg.norm(candidates[0]) < 1e-12:
+        first = np.asarray(direction, dtype=float)
+        if first.shape != (3,) or np.linalg.norm(first) < 1e-12:
             raise OptionError(f"direction {direction!r} must be a nonzero 3-vector")
     else:
-        candidates = [np.array([0.0, 0.0, 1.0])]
+        first = np.array([0.0, 0.0, 1.0])
     try:
-        _, x, d = _find_witness(veh, alloc, candidates[0], direction is None, solver)
+        budget = SEARCH_EVALUATIONS if max_evaluations is None else int(max_evaluations)
+        found = _decide(veh, alloc, first, direction is None, solver, budget)
     except SolverError as exc:
         return _replace(
             empty,
             status="solver_error",
             reason=f"a solver did not answer, so whether the weight fits is unknown: {exc}",
         )
-    if x is None:
-        where = (
-            "along body z or any sampled direction"
-            if direction is None
-            else "along the given direction"
-        )
+    if found.x is None:
         return _replace(
             empty,
-            reason=f"the weight {vehicle.weight:.4g} N does not fit in the "
-            f"zero-moment force set {where} (eq. 16)",
+            status=found.status,
+            direction=found.direction,
+            reason=found.reason,
+            certificate=found.certificate,
+            evidence=found.evidence,
         )
+    x, d = found.x, found.direction
     thrust, angles = alloc.unit_commands(x)
     w = unit_wrench(veh, thrust, angles)
     res_f = float(np.linalg.norm(w[:3] - vehicle.weight * d))
@@ -248,6 +340,7 @@ def tiltable_static_hover(
             alloc.exact,
             reason,
             vehicle.weight,
+            evidence=found.evidence,
         )
     return TiltableHoverResult(
         "feasible",
@@ -262,47 +355,217 @@ def tiltable_static_hover(
         alloc.exact,
         "the weight fits in the zero-moment force set",
         vehicle.weight,
+        evidence=found.evidence,
     )
 
 
-def _find_witness(
-    veh: Vehicle, alloc: VectorAllocation, first: np.ndarray, search: bool, solver: str
-) -> tuple[str, np.ndarray | None, np.ndarray]:
-    """The hover witness along ``first`` (body frame) or, with ``search``, along the sampled
-    direction in which the zero-moment force set reaches farthest: ``(status, x, d)`` with ``d``
-    the unit direction tried last and ``x`` None when the weight does not fit.
+@dataclass(frozen=True)
+class _Found:
+    """What :func:`_decide` found: a witness ``x`` along ``direction`` (``status`` feasible),
+    or none with the status, reason, certificate and evidence of the verdict."""
 
-    "Does not fit" comes only from answered SOCPs: the witness problem certified infeasible,
-    the search's farthest reach below the weight [N], or a zero-moment set the layer certified
-    empty.
+    status: str
+    x: np.ndarray | None
+    direction: np.ndarray | None
+    reason: str = ""
+    certificate: str = ""
+    evidence: dict = field(default_factory=dict)
+
+
+def _room(oracle, d: np.ndarray, weight: float, eps: float, pad: float) -> tuple[str, dict]:
+    """Whether the thrust along unit ``d`` can be raised and lowered at the hover ``W d``:
+    ``"ok"`` when ``h(d) >= W + eps`` and ``-h(-d) <= W - eps``; ``"high"`` / ``"low"`` when
+    certified not (``h(d) + pad < W + eps``, ``-h(-d) - pad > W - eps``); else ``"unclear"``.
+    The evidence gives both room values [N]."""
+    up, _ = oracle(d)
+    down, _ = oracle(-d)
+    low = -down
+    evidence = {"climb_room_n": up - weight, "descent_room_n": weight - low}
+    if up >= weight + eps and low <= weight - eps:
+        return "ok", evidence
+    if up + pad < weight + eps:
+        return "high", evidence
+    if low - pad > weight - eps:
+        return "low", evidence
+    return "unclear", evidence
+
+
+def _segment_point(p: np.ndarray, q: np.ndarray, radius: float) -> np.ndarray:
+    """The point of the segment ``[p, q]`` at distance ``radius`` from the origin, for
+    ``|p| <= radius <= |q|`` (the larger root of ``|p + s (q - p)|^2 = radius^2``)."""
+    v = q - p
+    a, b, c = float(v @ v), 2.0 * float(p @ v), float(p @ p) - radius * radius
+    if a <= 0.0:
+        return q
+    s = (-b + math.sqrt(max(0.0, b * b - 4.0 * a * c))) / (2.0 * a)
+    return p + min(1.0, max(0.0, s)) * v
+
+
+def _decide(
+    veh: Vehicle,
+    alloc: VectorAllocation,
+    first: np.ndarray,
+    search: bool,
+    solver: str,
+    max_evaluations: int,
+) -> _Found:
+    """The hover witness along ``first`` (body frame) or, with ``search``, along a direction
+    found from the support function; else the certificate that none exists, or
+    ``undetermined`` with the bounds reached (see :func:`tiltable_static_hover`).
 
     Raises
     ------
     SolverError
-        A witness or support SOCP was not answered (never read as "no direction").
+        A witness, support or nearest-force SOCP was not answered (never read as "no
+        direction").
     """
-    status, x = hover_witness(veh, first, alloc=alloc, solver=solver)
-    d = first / np.linalg.norm(first)
-    if x is not None or not search:
-        return status, x, d
+    weight, eps, pad = veh.weight, strict_tolerance(veh), solver_pad(veh)
+    evidence: dict = {"weight_n": weight, "strict_tolerance_n": eps, "solver_pad_n": pad}
     oracle = SupportOracle(alloc, alloc.force_rows, alloc.moment_rows, np.zeros(3), solver=solver)
-    from .force_set import fibonacci_sphere
-
-    best, best_y = -math.inf, None
-    for dd in fibonacci_sphere(200):
-        try:
-            _, y = oracle(dd)
-        except SolverError:
-            if oracle.feasible:  # not answered: re-raise, never "no direction"
-                raise
-            return "infeasible", None, d  # the layer certified the zero-moment set empty
-        if np.linalg.norm(y) > best:
-            best, best_y = float(np.linalg.norm(y)), y
-    if best_y is None or best < veh.weight * (1 - 1e-9) or np.linalg.norm(best_y) == 0.0:
-        return "infeasible", None, d
-    d = best_y / np.linalg.norm(best_y)
-    status, x = hover_witness(veh, d, alloc=alloc, solver=solver)
-    return status, x, d
+    d = first / np.linalg.norm(first)
+    _, x = hover_witness(veh, d, alloc=alloc, solver=solver)
+    if x is not None:
+        room, numbers = _room(oracle, d, weight, eps, pad)
+        if room == "ok":
+            return _Found("feasible", x, d, evidence=evidence | numbers)
+        if not search:
+            evidence |= numbers
+            if room == "unclear":
+                return _Found(
+                    "undetermined",
+                    None,
+                    d,
+                    "along the given direction the weight sits within the solver tolerance "
+                    f"of the boundary of the zero-moment force set (climb room "
+                    f"{numbers['climb_room_n']:.3g} N, descent room "
+                    f"{numbers['descent_room_n']:.3g} N, tolerance {pad:.2g} N): whether the "
+                    "hover leaves the units room is not decided",
+                    evidence=evidence,
+                )
+            side = "raised" if room == "high" else "lowered"
+            return _Found(
+                "infeasible",
+                None,
+                d,
+                f"along the given direction the weight {weight:.4g} N is held only at the "
+                f"boundary of the zero-moment force set: the thrust could not be {side} "
+                f"(climb room {numbers['climb_room_n']:.3g} N, descent room "
+                f"{numbers['descent_room_n']:.3g} N; a hover that only touches the bounds "
+                "does not count, eq. 16)",
+                "direction_boundary",
+                evidence,
+            )
+    elif not search:
+        return _Found(
+            "infeasible",
+            None,
+            None,
+            f"the weight {weight:.4g} N does not fit in the zero-moment force set along the "
+            "given direction (its witness SOCP is certified infeasible, eq. 16)",
+            "direction",
+            evidence,
+        )
+    empty_reason = (
+        "no unit input gives zero moment: the zero-moment force set is empty (certified by "
+        "the solver layer, eq. 16)"
+    )
+    p = nearest_force(alloc, solver=solver)
+    if p is None or not oracle.feasible:
+        return _Found("infeasible", None, None, empty_reason, "empty", evidence)
+    nearest = float(np.linalg.norm(p))
+    evidence["nearest_n"] = nearest
+    if nearest > weight:  # the low side: every zero-moment force may be longer than W
+        u = p / nearest
+        down, _ = oracle(-u)
+        lower = -down - pad  # u . f >= lower for every f in F, so |f| >= lower
+        evidence["nearest_lower_n"] = lower
+        if lower > weight:
+            return _Found(
+                "infeasible",
+                None,
+                None,
+                f"every zero-moment force is longer than the weight {weight:.4g} N: its "
+                f"component along {np.round(u, 4).tolist()} is at least {lower:.4g} N "
+                f"(certified; the nearest force found is {nearest:.4g} N), so the thrust "
+                "lower bounds keep it from hovering (eq. 16)",
+                "nearest_lower",
+                evidence,
+            )
+        return _Found(
+            "undetermined",
+            None,
+            None,
+            f"the weight {weight:.4g} N lies between the certified lower bound {lower:.4g} N "
+            f"on the shortest zero-moment force and the shortest one found, {nearest:.4g} N: "
+            "whether a hover exists is not decided",
+            evidence=evidence,
+        )
+    reach = force_reach(
+        oracle,
+        radius_bound=unit_thrust_sum(veh),
+        pad=pad,
+        stop_above=weight + eps,
+        stop_below=weight + eps,
+        max_evaluations=max_evaluations,
+    )
+    evidence |= reach.to_dict()
+    if reach.upper_n < weight + eps:
+        if reach.upper_n < weight:
+            text = (
+                f"the weight {weight:.4g} N does not fit in the zero-moment force set: no "
+                f"zero-moment force is longer than {reach.upper_n:.4g} N"
+            )
+        else:
+            text = (
+                f"the weight {weight:.4g} N could at most be held at the boundary of the "
+                f"zero-moment force set (no zero-moment force is longer than "
+                f"{reach.upper_n:.6g} N < W + {eps:.2g} N), where the thrust could not be "
+                "raised: a hover that only touches the bounds does not count"
+            )
+        return _Found(
+            "infeasible",
+            None,
+            None,
+            f"{text} (certified upper bound from {reach.evaluations} support SOCPs covering "
+            f"every direction, largest force found {reach.lower_n:.4g} N, eq. 16)",
+            "reach_upper",
+            evidence,
+        )
+    if reach.lower_n >= weight + eps:
+        q = reach.point
+        candidates = [_segment_point(p, q, weight), q]
+        last = "unclear"
+        for f in candidates:
+            norm = float(np.linalg.norm(f))
+            if norm == 0.0:
+                continue
+            d = f / norm
+            _, x = hover_witness(veh, d, alloc=alloc, solver=solver)
+            if x is None:
+                continue
+            last, numbers = _room(oracle, d, weight, eps, pad)
+            if last == "ok":
+                return _Found("feasible", x, d, evidence=evidence | numbers)
+        return _Found(
+            "undetermined",
+            None,
+            None,
+            f"the zero-moment force set holds forces of {reach.lower_n:.4g} N and "
+            f"{nearest:.4g} N around the weight {weight:.4g} N, but no hover direction found "
+            f"between them passed its witness and room checks ({last}): whether a hover "
+            "exists is not decided",
+            evidence=evidence,
+        )
+    return _Found(
+        "undetermined",
+        None,
+        None,
+        f"the weight {weight:.4g} N lies between the largest zero-moment force found, "
+        f"{reach.lower_n:.6g} N, and its certified upper bound {reach.upper_n:.6g} N after "
+        f"{reach.evaluations} support SOCPs (the hover needs at least W + {eps:.2g} N): "
+        "whether a hover exists is not decided",
+        evidence=evidence,
+    )
 
 
 def _replace(result: TiltableHoverResult, **changes) -> TiltableHoverResult:

@@ -113,6 +113,22 @@ def build_conic(
     return ConicData(A, np.array(rhs, dtype=float), tuple(cones), n_var, m, tau)
 
 
+def with_norm_epigraph(data: ConicData, G: np.ndarray) -> ConicData:
+    """``data`` with one more variable ``t >= |G x|`` (a second-order cone appended last): the
+    cost ``q = e_t`` then gives the point of ``{G x}`` nearest the origin [N] (its norm is
+    ``t``).  The new variable is the last one; ``tau`` keeps its index."""
+    G = np.asarray(G, dtype=float)
+    n_var = data.n_var + 1
+    A = sp.hstack([data.A, sp.csc_matrix((data.A.shape[0], 1))])
+    block = np.zeros((1 + G.shape[0], n_var))
+    block[0, -1] = -1.0  # s = (t, G x) in the second-order cone
+    block[1:, : data.n_x] = -G
+    A = sp.vstack([A, sp.csc_matrix(block)]).tocsc()
+    b = np.concatenate([data.b, np.zeros(1 + G.shape[0])])
+    cones = (*data.cones, ("soc", 1 + G.shape[0]))
+    return ConicData(A, b, cones, n_var, data.n_x, data.tau)
+
+
 #: The backend tolerance of these SOCPs (Clarabel's gap and feasibility tolerances; the backend
 #: layer checks the answer's residuals against it): Clarabel reaches ``Solved`` at 3e-8 on the
 #: support problems, while 1e-9 often ends in ``AlmostSolved`` (not an answer).

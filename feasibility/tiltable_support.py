@@ -11,6 +11,11 @@ is then False).  Its support function ``h(d)`` [N] is one SOCP per direction
 ODL (Def. 6) is ``min_{|d|=1} h(d)`` [N], bounded from both sides by
 :func:`hoverkit.feasibility.support.radius_from_support` (:func:`tiltable_force_set`), and 0
 exactly when ``rank(A'_f B'_m) < 3`` (eq. 17, Prop. 1: :func:`force_span_rank`).
+
+How far ``F`` reaches, ``R = max {|f| : f in F} = max_{|d|=1} h(d)`` [N], is bounded from both
+sides by :func:`force_reach` (below: a force of ``F`` found; above: a covering bound of the
+sampled directions, refined where it matters), and the force of ``F`` nearest the origin is one
+SOCP (:func:`nearest_force`); the static hover through A' (eq. 16) decides with these.
 """
 
 from __future__ import annotations
@@ -25,8 +30,8 @@ from hoverkit.alloc.numerics import null_space, numeric_rank
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation
 
 from .force_set import bounded_vehicle
-from .support import RadiusBound, radius_from_support
-from .tiltable_conic import build_conic, conic_backend
+from .support import RadiusBound, fibonacci_sphere, radius_from_support
+from .tiltable_conic import build_conic, conic_backend, with_norm_epigraph
 
 
 def force_span_rank(alloc: VectorAllocation) -> int:
@@ -260,3 +265,174 @@ def tiltable_force_set(
         bound.evaluations,
         bound,
     )
+
+
+# --- how far the force set reaches, and its force nearest the origin ---------------------------
+
+
+@dataclass(frozen=True)
+class ReachBound:
+    """Certified bounds ``lower_n <= R <= upper_n`` [N] on ``R = max {|f| : f in F}``.
+
+    ``point`` (3,) [N] is the farthest force of ``F`` found (``|point| = lower_n``, a support
+    point); ``upper_n`` is the covering bound of :func:`force_reach` (at least its value for
+    the convex hull of the unit sets, so it bounds the units' own set too).  ``covering_deg`` is
+    the largest angular circumradius of the direction triangulation [deg]; ``evaluations`` the
+    support SOCPs solved; ``converged`` whether a threshold was crossed before the budget ran
+    out.
+    """
+
+    lower_n: float
+    upper_n: float
+    point: np.ndarray
+    evaluations: int
+    covering_deg: float
+    converged: bool
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary."""
+        return {
+            "reach_lower_n": self.lower_n,
+            "reach_upper_n": self.upper_n,
+            "reach_point_n": self.point.tolist(),
+            "reach_evaluations": self.evaluations,
+            "covering_deg": self.covering_deg,
+        }
+
+
+#: Ascent steps (``d <- y(d) / |y(d)|``) per round of :func:`force_reach`.
+ASCENT_STEPS = 8
+
+
+def _covering(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The triangles of unit directions (their convex hull's facets) as ``(simplices,
+    offsets)``: facet ``T`` lies in the plane ``n_T . x = o_T``, so its three vertices are at
+    angle ``acos(o_T)`` from ``n_T`` (the circumradius).  None when the hull is degenerate or
+    does not contain the origin (the directions do not cover the sphere)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(dirs)
+    except (QhullError, ValueError):
+        return None
+    offsets = -hull.equations[:, 3]
+    if np.any(offsets <= 0.0):
+        return None
+    return hull.simplices, hull.equations
+
+
+def force_reach(
+    oracle,
+    *,
+    radius_bound: float,
+    pad: float,
+    stop_above: float = math.inf,
+    stop_below: float = -math.inf,
+    initial: int = 200,
+    max_evaluations: int = 4000,
+    batch: int = 64,
+) -> ReachBound:
+    """Bound ``R = max {|f| : f in F} = max_{|d|=1} h(d)`` [N] of a compact convex ``F`` from
+    its support oracle ``oracle(d) = (h(d), y)``.
+
+    Below: ``|y_k|`` of any support point.  Above (the covering bound): let ``f*`` be a force
+    with ``|f*| = R`` and ``u* = f* / R``, and ``d_k`` the sampled direction nearest ``u*``, at
+    angle ``phi``; then ``h(d_k) >= d_k . f* = R cos(phi)``.  ``u*`` lies in the Voronoi cell of
+    ``d_k``, whose farthest points are circumcentres of the direction triangles ``T`` at
+    ``d_k`` (angle ``acos(o_T)``, :func:`_covering`), so
+
+        R <= max_T (max_{k in T} h(d_k) + pad) / o_T,
+
+    and also ``R <= radius_bound + pad``.  ``pad`` [N] covers the solver's accepted tolerance on
+    each ``h(d_k)``.  Directions: ``initial`` Fibonacci ones, then (in rounds of ``batch``) the
+    circumcentres of the triangles whose bound is highest and at least ``stop_below``, and the
+    direction ``y / |y|`` of the farthest point found (``h(y/|y|) >= |y|``: an ascent step).
+    Stops when ``lower >= stop_above``, ``upper < stop_below``, no triangle is left to refine or
+    ``max_evaluations`` support SOCPs were solved.
+
+    Raises
+    ------
+    SolverError
+        A support SOCP was not answered (from ``oracle``).
+    """
+    dirs: list[np.ndarray] = []
+    values: list[float] = []
+    points: list[np.ndarray] = []
+
+    def evaluate(d: np.ndarray) -> None:
+        h, y = oracle(d)
+        dirs.append(np.asarray(d, dtype=float))
+        values.append(float(h))
+        points.append(np.asarray(y, dtype=float))
+
+    for d in fibonacci_sphere(initial):
+        evaluate(d)
+    upper, covering, converged = math.inf, math.pi, False
+    while True:
+        # ascent: the direction of the farthest point found reaches at least as far
+        for _ in range(ASCENT_STEPS):
+            norms = np.linalg.norm(np.array(points), axis=1)
+            best = int(np.argmax(norms))
+            if norms[best] <= 0.0 or len(values) >= max_evaluations:
+                break
+            u = points[best] / norms[best]
+            if float(np.min(np.linalg.norm(np.array(dirs) - u, axis=1))) <= 1e-9:
+                break
+            evaluate(u)
+        lower = float(np.linalg.norm(np.array(points), axis=1).max())
+        cover = _covering(np.array(dirs))
+        if cover is None:  # keep the last bound (or the trivial one)
+            upper = min(upper, radius_bound + pad)
+            break
+        simplices, equations = cover
+        offsets = -equations[:, 3]
+        h_pad = np.maximum(np.array(values) + pad, 0.0)
+        bounds = h_pad[simplices].max(axis=1) / offsets
+        upper = float(min(bounds.max(), radius_bound + pad))
+        covering = float(np.arccos(min(1.0, offsets.min())))
+        if lower >= stop_above or upper < stop_below:
+            converged = True
+            break
+        if len(values) >= max_evaluations:
+            break
+        order = np.argsort(-bounds)
+        added = 0
+        for j in order[:batch]:
+            if bounds[j] < stop_below or len(values) >= max_evaluations:
+                break
+            evaluate(equations[j, :3].copy())
+            added += 1
+        if not added:
+            converged = True
+            break
+    norms = np.linalg.norm(np.array(points), axis=1)
+    best = int(np.argmax(norms))
+    return ReachBound(
+        float(norms[best]),
+        max(upper, float(norms[best])),
+        points[best].copy(),
+        len(values),
+        math.degrees(covering),
+        converged,
+    )
+
+
+def nearest_force(alloc: VectorAllocation, *, solver: str = "clarabel") -> np.ndarray | None:
+    """The zero-moment force nearest the origin, ``argmin {|A'_f x| : A'_m x = 0, x_i in C_i}``
+    [N] (one SOCP with ``t >= |A'_f x|``); None when the layer certifies the set empty.
+
+    Raises
+    ------
+    SolverError
+        The SOCP was not answered.
+    """
+    data = build_conic(alloc, alloc.moment_rows, np.zeros(3))
+    if data is None:
+        return None
+    data = with_norm_epigraph(data, alloc.force_rows)
+    q = np.zeros(data.n_var)
+    q[-1] = 1.0
+    status, z = conic_backend(data, solver).solve(q)
+    if z is None:
+        return None
+    return alloc.force_rows @ z[: data.n_x]
