@@ -900,7 +900,12 @@ class LPSolver:
             return solve_lp(problem, tolerance=self.tolerance, max_iterations=self.max_iterations)
         self._c, self._e = cost, rhs
         raw = _run("LP", "highs", lambda: self._solve(cost, rhs, c is not None, e is not None))
-        return _classify(canonical, raw, "highs", self.tolerance, None)
+        sol = _classify(canonical, raw, "highs", self.tolerance, None)
+        if sol.status == "solver_error":  # a warm start can end inaccurate: once more, cold
+            self._instance = None
+            raw = _run("LP", "highs", lambda: self._solve(cost, rhs, True, True))
+            sol = _classify(canonical, raw, "highs", self.tolerance, None)
+        return sol
 
     def _solve(self, cost: np.ndarray, rhs: np.ndarray, new_cost: bool, new_rhs: bool) -> _Raw:
         if self._instance is None:

@@ -121,14 +121,55 @@ def test_cross_check_on_random_vehicles_quick():
     assert disagreements == [] and close >= problems - 1
 
 
+def pinned_cross_check(count: int, seed: int) -> tuple[list[str], int]:
+    """The full static hover (constant sets of every size) against the reference enumeration
+    of every constant set (:mod:`hover_reference`), and its chosen set against the direction
+    search, on ``count`` vehicles whose downward rotors must be held constant.  Returns the
+    disagreements and how many vehicles needed ``|C| >= 3``."""
+    from hover_reference import pinned_rotor_vehicle, reference_static_hover
+
+    from hoverkit.feasibility.static_hover import static_hover
+
+    rng = np.random.default_rng(seed)
+    disagreements, big = [], 0
+    for k in range(count):
+        v = pinned_rotor_vehicle(rng, k)
+        r = static_hover(v)
+        ref = reference_static_hover(v)
+        if r.status not in ("feasible", "infeasible") or r.feasible != (ref is not None):
+            disagreements.append(f"pinned {k}: {r.status} against reference {ref}")
+            continue
+        if ref is None:
+            continue
+        constant = tuple(sorted(r.constant_set))
+        big += len(constant) >= 3
+        if constant != ref[0] or abs(r.margin_n - ref[1]) > 1e-7 * max(1.0, ref[1]):
+            disagreements.append(f"pinned {k}: C={constant} {r.margin_n} vs {ref}")
+        p = build_hover_problem(v, constant)
+        search = search_directions(p, samples=300, seed=k).margin
+        if search > r.margin_n + 1e-6 * max(1.0, r.margin_n):
+            disagreements.append(f"pinned {k}: the search beats the exact margin: {search}")
+    return disagreements, big
+
+
+def test_pinned_cross_check_quick():
+    disagreements, big = pinned_cross_check(8, seed=3)
+    assert disagreements == [] and big >= 1
+
+
 @pytest.mark.slow
 def test_cross_check_on_500_random_vehicles():
-    """No disagreement between the exact method and the direction search on 500 seeded random
-    vehicles (see :func:`cross_check`): the same verdicts, the search never above the exact
-    margin by more than 1e-6 N, every exact witness checked, and the margins equal to 1e-5 N
-    (relative above 1 N) in at least 99 % of the problems.  Every fifth vehicle is also
-    checked with rotor 1 held constant.
-    About 3 minutes on two cores."""
-    disagreements, close, problems = cross_check(500, seed=2026)
-    assert disagreements == [] and problems > 500
+    """No disagreement between the exact method and independent ones on 500 seeded random
+    vehicles.  250 general ones (see :func:`cross_check`): the same verdicts as the direction
+    search, the search never above the exact margin by more than 1e-6 N, every exact witness
+    checked, the margins equal to 1e-5 N (relative above 1 N) in at least 99 % of the problems
+    (every fifth vehicle also with rotor 1 held constant).  250 with rotors that must be held
+    constant (see :func:`pinned_cross_check`): the same verdict, constant set and margin as the
+    enumeration of every constant set of every size, at least 50 of the 500 (10 %) needing
+    ``|C| >= 3``.  About 5 minutes on two cores."""
+    disagreements, close, problems = cross_check(250, seed=2026)
+    assert disagreements == [] and problems > 250
     assert close >= 0.99 * problems  # a handful where the local search stops short
+    pinned, big = pinned_cross_check(250, seed=2027)
+    assert pinned == []
+    assert big >= 50
