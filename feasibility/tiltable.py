@@ -230,8 +230,9 @@ def tiltable_static_hover(
 
     with ``h`` the support function of ``F`` and ``eps`` = :func:`strict_tolerance` (a hover
     that only touches the boundary of ``F`` does not count, as for fixed rotors touching a
-    bound).  Without ``direction`` every ``d`` is a candidate; ``F`` meets the sphere ``|f| = W``
-    exactly when ``min |f| <= W <= max |f|`` over ``F`` (``F`` is convex, hence connected).
+    bound); both are checked with the solver tolerance :func:`solver_pad` against them.
+    Without ``direction`` every ``d`` is a candidate; ``F`` meets the sphere ``|f| = W`` exactly
+    when ``min |f| <= W <= max |f|`` over ``F`` (``F`` is convex, hence connected).
 
     A verdict needs a witness or a certificate:
 
@@ -374,14 +375,15 @@ class _Found:
 
 def _room(oracle, d: np.ndarray, weight: float, eps: float, pad: float) -> tuple[str, dict]:
     """Whether the thrust along unit ``d`` can be raised and lowered at the hover ``W d``:
-    ``"ok"`` when ``h(d) >= W + eps`` and ``-h(-d) <= W - eps``; ``"high"`` / ``"low"`` when
-    certified not (``h(d) + pad < W + eps``, ``-h(-d) - pad > W - eps``); else ``"unclear"``.
+    ``"ok"`` when ``h(d) - pad >= W + eps`` and ``-h(-d) + pad <= W - eps`` (either way the
+    solver's tolerance ``pad`` counts against the answer); ``"high"`` / ``"low"`` when certified
+    not (``h(d) + pad < W + eps``, ``-h(-d) - pad > W - eps``); else ``"unclear"``.
     The evidence gives both room values [N]."""
     up, _ = oracle(d)
     down, _ = oracle(-d)
     low = -down
     evidence = {"climb_room_n": up - weight, "descent_room_n": weight - low}
-    if up >= weight + eps and low <= weight - eps:
+    if up - pad >= weight + eps and low + pad <= weight - eps:
         return "ok", evidence
     if up + pad < weight + eps:
         return "high", evidence
@@ -504,7 +506,7 @@ def _decide(
         oracle,
         radius_bound=unit_thrust_sum(veh),
         pad=pad,
-        stop_above=weight + eps,
+        stop_above=weight + eps + pad,
         stop_below=weight + eps,
         max_evaluations=max_evaluations,
     )
@@ -531,7 +533,7 @@ def _decide(
             "reach_upper",
             evidence,
         )
-    if reach.lower_n >= weight + eps:
+    if reach.lower_n >= weight + eps + pad:
         q = reach.point
         candidates = [_segment_point(p, q, weight), q]
         last = "unclear"
@@ -562,7 +564,8 @@ def _decide(
         None,
         f"the weight {weight:.4g} N lies between the largest zero-moment force found, "
         f"{reach.lower_n:.6g} N, and its certified upper bound {reach.upper_n:.6g} N after "
-        f"{reach.evaluations} support SOCPs (the hover needs at least W + {eps:.2g} N): "
+        f"{reach.evaluations} support SOCPs (a hover needs a force of at least W + "
+        f"{eps + pad:.2g} N, the strict tolerance and the solver's): "
         "whether a hover exists is not decided",
         evidence=evidence,
     )

@@ -188,8 +188,9 @@ def test_level_hover_of_the_dual_tilt_trirotor_shares_the_weight():
 def test_too_heavy_to_hover():
     v = replace(load_vehicle("dual-tilt-trirotor"), mass=4.0)  # 39.2 N > 3 u_max
     res = tiltable_static_hover(v)
-    assert not res.feasible
+    assert res.status == "infeasible" and res.certificate == "reach_upper"
     assert "eq. 16" in res.reason
+    assert res.evidence["reach_upper_n"] < res.weight_n
 
 
 def test_a_single_unit_cannot_set_every_moment():
