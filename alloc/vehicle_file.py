@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+import unicodedata
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,55 @@ DEFAULT_KEYS = {
 RING_KEYS = {"count", "radius", "phase", "height", "alpha", "alpha_alternates", "beta", "spin"}
 ROTOR_KEYS = DEFAULT_KEYS | {"id", "position", "axis", "alpha", "beta"}
 SPIN_WORDS = {"cw": 1, "ccw": -1, 1: 1, -1: -1}
+
+
+# Characters refused in names and descriptions: controls (C0, DEL, C1: newline, tab, ESC ...),
+# format characters (bidirectional overrides, BOM, soft hyphen) and line/paragraph separators.
+# A name reaches PX4 scripts, report headers and terminals, where any of these could start a new
+# line or an escape sequence.  Zero-width (non-)joiners are kept: some scripts need them.
+_UNSAFE_CATEGORIES = {"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"}
+_ALLOWED_FORMAT = {"\u200c", "\u200d"}
+
+
+def _is_unsafe(ch: str) -> bool:
+    return unicodedata.category(ch) in _UNSAFE_CATEGORIES and ch not in _ALLOWED_FORMAT
+
+
+def escaped_text(text: str) -> str:
+    """``text`` with every unsafe character written as a Python escape (``\\n``, ``\\x1b``).
+
+    Letters of any script pass unchanged; the result is one printable line.
+    """
+    out = []
+    for ch in text:
+        if _is_unsafe(ch):
+            code = ord(ch)
+            out.append(
+                repr(ch)[1:-1]
+                if code < 0x100
+                else f"\\u{code:04x}"
+                if code < 0x10000
+                else f"\\U{code:08x}"
+            )
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def unsafe_text(text: str, fieldname: str) -> str | None:
+    """Why ``text`` cannot be a vehicle's ``fieldname`` (None when it can).
+
+    Names and descriptions are one printable line: no newline, tab, escape or other control
+    character, no bidirectional override; letters of any script are fine.
+    """
+    bad = sorted({ch for ch in text if _is_unsafe(ch)})
+    if not bad:
+        return None
+    shown = ", ".join(escaped_text(ch) for ch in bad)
+    return (
+        f"{fieldname} '{escaped_text(text)}' contains control characters ({shown}); "
+        f"give a {fieldname} on one line of printable characters"
+    )
 
 
 class _Reader:
@@ -379,6 +429,10 @@ def parse_vehicle(
     description = data.get("description", "")
     if not isinstance(description, str):
         raise rd.error("description", "description must be a string")
+    for fieldname, text in (("name", name), ("description", description)):
+        problem = unsafe_text(text, fieldname)
+        if problem:
+            raise rd.error(fieldname, problem)
     defaults_table = data.get("rotor_defaults", {})
     if not isinstance(defaults_table, dict):
         raise rd.error("rotor_defaults", "[rotor_defaults] must be a table")
