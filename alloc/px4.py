@@ -24,6 +24,7 @@ import numpy as np
 
 from .errors import VehicleFileError
 from .vehicle import MAX_ROTORS, Rotor, Vehicle
+from .vehicle_file import escaped_text, unsafe_text
 
 FRD_TO_FLU = np.diag([1.0, -1.0, -1.0])
 PX4_DEFAULTS = {
@@ -81,7 +82,14 @@ def vehicle_from_px4(
     name: str = "px4-vehicle",
     source: str = "<px4>",
 ) -> Vehicle:
-    """Build a vehicle from PX4 ``CA_*`` parameters (see the module docstring)."""
+    """Build a vehicle from PX4 ``CA_*`` parameters (see the module docstring).
+
+    ``name`` must be one printable line (no newline or other control character), as in a TOML
+    vehicle file.
+    """
+    problem = unsafe_text(name, "name") if isinstance(name, str) else "name must be a string"
+    if problem:
+        raise VehicleFileError(problem, source=escaped_text(source), field="name")
     if mass is None:
         raise VehicleFileError(
             "a PX4 parameter file has no vehicle mass; pass --mass KG (mass=... in Python)",
@@ -207,8 +215,15 @@ def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehi
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
-    params = read_px4_parameters(text, str(path))
     name = path.stem.split("_", 1)[-1] if path.stem[:1].isdigit() else path.stem
+    if unsafe_text(name, "name"):  # the vehicle is named after the file
+        raise VehicleFileError(
+            "the file name, which names the vehicle, contains control characters; rename the "
+            "file to one line of printable characters",
+            source=escaped_text(str(path)),
+            field="name",
+        )
+    params = read_px4_parameters(text, str(path))
     return vehicle_from_px4(params, mass=mass, inertia=inertia, name=name, source=str(path))
 
 
@@ -249,18 +264,50 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
 
 
 def format_px4_airframe(vehicle: Vehicle) -> str:
-    """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header."""
+    """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header.
+
+    The vehicle's name appears only in the first comment line, with any control character
+    escaped (``\\n`` stays two characters), so no name can add a line to the script; names
+    loaded from files never hold one.  Importing the script names the vehicle after the file.
+    """
     params = px4_parameters(vehicle)
+    lines = _header(vehicle)
+    lines.append("param set-default CA_AIRFRAME 0")
+    for key, value in params.items():
+        lines.append(f"param set-default {key} {_value_text(key, value)}")
+    return "\n".join(lines) + "\n"
+
+
+_INTEGER_PARAMS = ("CA_AIRFRAME", "CA_ROTOR_COUNT", "CA_R_REV")
+
+
+def _value_text(key: str, value: float) -> str:
+    """An integer parameter as an integer, a float as its shortest exact repr."""
+    return str(int(value)) if key in _INTEGER_PARAMS else repr(float(value))
+
+
+def _header(vehicle: Vehicle) -> list[str]:
+    """Comment lines: the name (control characters escaped), the mass, the id mapping."""
     lines = [
-        f"# {vehicle.name}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
+        f"# {escaped_text(vehicle.name)}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
         f"# mass {vehicle.mass!r} kg is not a PX4 parameter: "
         f"pass --mass {vehicle.mass!r} on import",
     ]
     if vehicle.ids != tuple(range(1, vehicle.n + 1)):
         mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
         lines.append(f"# rotor ids: {mapping}")
-    lines.append("param set-default CA_AIRFRAME 0")
+    return lines
+
+
+def format_qgc_params(vehicle: Vehicle) -> str:
+    """The parameters as a QGroundControl ``.params`` file: ``#`` comment lines (as in
+    :func:`format_px4_airframe`), then one tab-separated ``vehicle-id component-id name value
+    type`` line each (type 6: INT32, 9: REAL32; floats as their exact repr).  It reads back
+    with :func:`read_px4_file` to the same vehicle.
+    """
+    params = {"CA_AIRFRAME": 0, **px4_parameters(vehicle)}
+    lines = _header(vehicle) + ["# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
     for key, value in params.items():
-        text = str(int(value)) if key in ("CA_ROTOR_COUNT", "CA_R_REV") else repr(float(value))
-        lines.append(f"param set-default {key} {text}")
+        kind = 6 if key in _INTEGER_PARAMS else 9
+        lines.append(f"1\t1\t{key}\t{_value_text(key, value)}\t{kind}")
     return "\n".join(lines) + "\n"

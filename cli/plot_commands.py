@@ -22,7 +22,7 @@ import numpy as np
 from hoverkit.alloc import OptionError, Vehicle
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
-from .render import fmt, print_json, write_atomically
+from .render import check_plot_path, fmt, print_json, write_atomically
 
 KINDS = ("force-set", "lhi", "tilt-sweep")
 
@@ -32,7 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="force set and ODL sphere, LHI map, or tilt sweep (PNG)")
     add_vehicle_arguments(p)
     p.add_argument("--kind", choices=KINDS, default="force-set", help="what to draw")
-    p.add_argument("--out", required=True, metavar="FILE.png", help="the PNG file to write")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.png",
+        help="the PNG file to write (replaced whole; devices, FIFOs and links are refused)",
+    )
     p.add_argument(
         "--step",
         type=float,
@@ -59,10 +64,12 @@ def _figure(width: float, height: float):
 
 
 def _save(plt, fig, path: str) -> None:
+    """Write the figure as PNG to ``path`` whole (see :func:`.render.write_atomically`)."""
+    check_plot_path(path, "--out")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", bbox_inches="tight")
     plt.close(fig)
-    write_atomically(path, buf.getvalue())
+    write_atomically(path, buf.getvalue(), "--out")
 
 
 def _title(v: Vehicle) -> str:
@@ -328,8 +335,7 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    if not args.out.lower().endswith(".png"):
-        raise OptionError(f"--out {args.out!r} must name a .png file")
+    check_plot_path(args.out, "--out")  # before any work: a .png name, not a device or link
     if args.kind == "tilt-sweep":
         v = vehicle_from_args(args, apply_failed=False)
         ids = parse_ids(args.failed) if args.failed else [v.ids[0]]

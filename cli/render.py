@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Iterable, Sequence
@@ -14,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from hoverkit.alloc import OptionError
+from hoverkit.alloc.vehicle_file import escaped_text
 
 
 def jsonable(value: Any) -> Any:
@@ -90,31 +92,149 @@ def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, digi
     return "\n".join(out)
 
 
-def write_atomically(path: str | Path, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file, so nothing is left half-written.
+def printable(text: Any) -> str:
+    """``text`` as one printable line for a terminal: control characters (newline, ESC, ...)
+    and bidirectional overrides are written as escapes (``\\n``, ``\\x1b``); letters of any
+    script pass unchanged."""
+    return escaped_text(str(text))
 
-    An unwritable ``path`` (missing folder, no permission, a directory) raises
-    :class:`~hoverkit.alloc.OptionError`, which the command line reports as bad input (exit 2).
+
+def _where(path: Path, option: str | None) -> str:
+    shown = printable(path)
+    return f"{option} {shown}" if option else shown
+
+
+def _kind_of(mode: int) -> str:
+    for test, name in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_output_path(path: str | Path, option: str | None = None) -> Path:
+    """Refuse an output path that exists and is not a regular file; return it as a Path.
+
+    Call it before the work that produces the file, so that bad input costs nothing.  A
+    character device (``/dev/null``), FIFO, socket, directory or symbolic link raises
+    :class:`~hoverkit.alloc.OptionError` (exit 2), one line naming the path and the fix.
+
+    Symbolic links are refused, not written through: renaming a new file into place would
+    replace the link itself, and following it would let a link planted in a shared folder
+    (``/tmp``) send a run as root to any file.  The message names the link's target, the path
+    to give instead.
     """
     path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise OptionError(
+            f"{_where(path, option)}: cannot write there ({exc.strerror or exc}); give the path "
+            "of a file in an existing, writable folder"
+        ) from None
+    if stat.S_ISLNK(st.st_mode):
+        target = os.path.realpath(path)
+        raise OptionError(
+            f"{_where(path, option)}: cannot write there: it is a symbolic link (to "
+            f"{printable(target)}) and links are not written through; give the target's path, "
+            "or remove the link"
+        )
+    if not stat.S_ISREG(st.st_mode):
+        raise OptionError(
+            f"{_where(path, option)}: cannot write there: it is {_kind_of(st.st_mode)}, not a "
+            "regular file; give the path of a regular file to create or replace"
+        )
+    return path
+
+
+def _umask() -> int:
+    """The process's file-creation mask, read without changing it where Linux allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: read it by setting it, then put it back
+    os.umask(mask)
+    return mask
+
+
+def write_atomically(path: str | Path, data: str | bytes, option: str | None = None) -> None:
+    """Write ``data`` (text as UTF-8, or bytes) to ``path`` so that it is whole or absent.
+
+    ``data`` goes to a temporary file in the target's folder, is flushed to disk and renamed
+    into place; on any error (disk full, interrupt) the temporary file is removed and ``path``
+    keeps its old content.  A new file gets the mode ``0666`` less the umask (as ``>`` in a
+    shell); a replaced regular file keeps its mode.  An existing target that is not a regular
+    file -- a device such as ``/dev/null``, a FIFO, a directory, a symbolic link (see
+    :func:`check_output_path`) -- is refused, as is a missing or unwritable folder: each raises
+    :class:`~hoverkit.alloc.OptionError`, which the command line reports as bad input (exit
+    2).  ``option`` (e.g. ``"--out"``) names the command-line option in the message.
+    """
+    path = check_output_path(path, option)
     folder = path.parent if str(path.parent) else Path(".")
-    mode = "wb" if isinstance(data, bytes) else "w"
+    payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    try:
+        existing = os.lstat(path)
+        mode = existing.st_mode & 0o777
+    except OSError:
+        mode = 0o666 & ~_umask()
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
         raise OptionError(
-            f"cannot write {path}: {exc.strerror or exc}; give a path in an "
-            "existing, writable folder"
+            f"{_where(path, option)}: cannot write there ({exc.strerror or exc}); give the path "
+            "of a file in an existing, writable folder"
         ) from None
     try:
-        with os.fdopen(fd, mode) as handle:
-            handle.write(data)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(payload)
+            handle.flush()
+            os.fchmod(handle.fileno(), mode)
+            os.fsync(handle.fileno())
+        check_output_path(path, option)  # still not a device or link (it might have changed)
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         raise OptionError(
-            f"cannot write {path}: {exc.strerror or exc}; give a writable file path"
+            f"{_where(path, option)}: cannot write there ({exc.strerror or exc}); nothing was "
+            "written: free some space or give a writable file path"
         ) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+PLOT_SUFFIX = ".png"
+
+
+def _png_name(path: Path) -> str:
+    try:
+        return path.with_suffix(PLOT_SUFFIX).name
+    except ValueError:  # no file name at all ("", ".", "dir/")
+        return "plot.png"
+
+
+def check_plot_path(path: str | Path, option: str) -> Path:
+    """A plot's output path: a ``.png`` name (any case) that :func:`check_output_path` accepts.
+
+    Plots are written as PNG only (lossless, sharp for the thin lines and text of these
+    figures); another extension (``.jpg``, ``.svg``, none) is refused rather than given PNG
+    data under a name that promises another format.
+    """
+    path = Path(path)
+    if path.suffix.lower() != PLOT_SUFFIX:
+        raise OptionError(
+            f"{_where(path, option)} must name a .png file (plots are PNG); give e.g. "
+            f"{printable(_png_name(path))}"
+        )
+    return check_output_path(path, option)

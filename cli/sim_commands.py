@@ -12,7 +12,7 @@ from hoverkit.sim import NonIdealities, RecoveryOptions, SimulationResult, simul
 from hoverkit.sim.controller import MAPPERS
 
 from .options import add_vehicle_arguments, vehicle_from_args
-from .render import fmt, print_json, table
+from .render import check_plot_path, fmt, print_json, printable, table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -94,12 +94,13 @@ def run_simulate(args: argparse.Namespace) -> int:
             raise OptionError(f"{name} {value!r} must be a finite number of seconds")
     if args.seed < 0:
         raise OptionError(f"--seed {args.seed} must be >= 0")
-    if args.plot:
+    if args.plot:  # before the run: a .png name, not a device or link, in an existing folder
+        check_plot_path(args.plot, "--plot")
         folder = Path(args.plot).parent
         if not (folder if str(folder) else Path(".")).is_dir():
             raise OptionError(
-                f"cannot write {args.plot}: folder {folder} does not exist; give a path in an "
-                "existing, writable folder"
+                f"--plot {printable(args.plot)}: cannot write there: folder "
+                f"{printable(folder)} does not exist; give a path in an existing, writable folder"
             )
     try:
         recovery = RecoveryOptions(detection_delay_s=args.detection_delay)

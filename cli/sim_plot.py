@@ -9,7 +9,7 @@ import numpy as np
 
 from hoverkit.sim import SimulationResult
 
-from .render import write_atomically
+from .render import check_plot_path, write_atomically
 
 PHASE_COLOURS = {1: "#ffffff", 2: "#fde0dd", 3: "#fff7bc", 4: "#e5f5e0"}
 PHASE_LABELS = {1: "I hover", 2: "II K_p = 0", 3: "III hold", 4: "IV return"}
@@ -59,7 +59,12 @@ def _decimated(series, points: int = MAX_POINTS):
 
 
 def recovery_figure(result: SimulationResult, path: str) -> dict:
-    """Draw the run into ``path`` (PNG, written atomically); return what was drawn."""
+    """Draw the run into ``path`` (PNG, written atomically); return what was drawn.
+
+    ``path`` must end in ``.png`` and must not be a device, FIFO, directory or symbolic link
+    (:func:`.render.check_plot_path`); the file is whole or absent, mode from the umask.
+    """
+    check_plot_path(path, "--plot")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -183,5 +188,5 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
-    write_atomically(path, buf.getvalue())
+    write_atomically(path, buf.getvalue(), "--plot")
     return {"path": str(path), "panels": ["position", "attitude", "errors", "speeds", "bounds"]}

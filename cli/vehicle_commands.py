@@ -5,11 +5,19 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
-from hoverkit.alloc import bundled_vehicles, format_px4_airframe, load_vehicle, px4_parameters
+from hoverkit.alloc import (
+    OptionError,
+    bundled_vehicles,
+    format_px4_airframe,
+    load_vehicle,
+    px4_parameters,
+)
+from hoverkit.alloc.px4 import format_qgc_params
 
 from .options import add_vehicle_arguments, vehicle_from_args
-from .render import print_json, table, write_atomically
+from .render import check_output_path, print_json, printable, table, write_atomically
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         required=True,
         help="write PX4 airframe parameters (the only format for now)",
     )
-    p.add_argument("--out", metavar="FILE", help="write to FILE instead of stdout")
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        help="write to FILE instead of stdout: FILE.params a QGroundControl parameter file, "
+        "no extension (or .txt, .sh, .px4) an airframe script",
+    )
     p.set_defaults(run=run_export)
 
 
@@ -57,7 +70,10 @@ def run_list(args: argparse.Namespace) -> int:
             }
         )
         return 0
-    rows = [(v.name, v.n, v.mass, "yes" if v.tiltable else "no", v.description) for v in vehicles]
+    rows = [
+        (printable(v.name), v.n, v.mass, "yes" if v.tiltable else "no", printable(v.description))
+        for v in vehicles
+    ]
     print(table(["vehicle", "rotors", "mass kg", "tilt", "source"], rows))
     return 0
 
@@ -103,8 +119,9 @@ def run_show(args: argparse.Namespace) -> int:
         )
         return 0
     lines = [
-        f"{v.name}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
-        f"  from {v.source}" + (f" -- {v.description}" if v.description else ""),
+        f"{printable(v.name)}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
+        f"  from {printable(v.source)}"
+        + (f" -- {printable(v.description)}" if v.description else ""),
     ]
     if v.failed:
         lines.append(f"  failed rotors: {','.join(map(str, sorted(v.failed)))}")
@@ -151,22 +168,54 @@ def run_matrix(args: argparse.Namespace) -> int:
     names = ["fx", "fy", "fz", "mx", "my", "mz"]
     rows = [[names[k]] + [f"{x:+.5f}" for x in v.wrench_matrix[k]] for k in range(6)]
     failed = f", rotors {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
-    print(f"{v.name}{failed}: F1 (force, N per N of thrust) and F2 (moment, N m per N)\n")
+    print(
+        f"{printable(v.name)}{failed}: F1 (force, N per N of thrust) and F2 (moment, N m per N)\n"
+    )
     print(table(header, rows))
     return 0
 
 
+# --out FILE: the format follows the extension (any case); others are refused (exit 2).
+AIRFRAME_SUFFIXES = ("", ".txt", ".sh", ".px4")  # a PX4 airframe script (param set-default)
+PARAMS_SUFFIX = ".params"  # a QGroundControl parameter file (tab-separated)
+
+
+def export_format(out: str | None) -> str:
+    """``"airframe"`` or ``"params"`` for ``--out`` (``"airframe"`` on stdout).
+
+    ``.params`` is a QGroundControl parameter file; no extension (as PX4's own airframe files,
+    e.g. ``4001_quad_x``), ``.txt``, ``.sh`` or ``.px4`` an airframe script; anything else
+    (``.toml``, ``.json`` ...) is refused rather than given text in another format.
+    """
+    if not out:
+        return "airframe"
+    suffix = Path(out).suffix.lower()
+    if suffix == PARAMS_SUFFIX:
+        return "params"
+    if suffix in AIRFRAME_SUFFIXES:
+        return "airframe"
+    raise OptionError(
+        f"--out {printable(out)}: {printable(suffix)} is not a PX4 format; name the file "
+        "*.params (QGroundControl parameters) or give no extension, .txt, .sh or .px4 (an "
+        "airframe script)"
+    )
+
+
 def run_export(args: argparse.Namespace) -> int:
+    file_format = export_format(args.out)
+    if args.out:  # before any work: not a device, FIFO, directory or link
+        check_output_path(args.out, "--out")
     v = vehicle_from_args(args, apply_failed=False)
-    text = format_px4_airframe(v)
+    text = format_qgc_params(v) if file_format == "params" else format_px4_airframe(v)
     if args.out:
-        write_atomically(args.out, text)
-        print(f"wrote {args.out}", file=sys.stderr)
+        write_atomically(args.out, text, "--out")
+        print(f"wrote {printable(args.out)}", file=sys.stderr)
     if args.json:  # the parameters as one object (and the file's text when not written out)
         print_json(
             {
                 "vehicle": v.name,
                 "format": "px4",
+                "file_format": file_format,
                 "ids": list(v.ids),
                 "parameters": px4_parameters(v),
                 "out": args.out,
