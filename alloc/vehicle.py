@@ -23,6 +23,66 @@ TILT_AXES = ("radial", "tangential")
 UNLIMITED_TILT = (-math.pi, math.pi)
 MAX_ROTORS = 1000  # a file asking for more is a typo (count = 1e9), not a vehicle
 
+#: Plausible physical ranges of what a vehicle file (TOML or PX4) may say, ``key: (low, high,
+#: unit)``, bounds included; a value outside is refused at load with the field, the value and
+#: the range (the README's table of the file format lists the same numbers).  They are far
+#: wider than any real multirotor -- a 0.1 g insect robot to a 100 t heavy lifter -- and exist to
+#: turn a typo (``mass = 1e308``) into one clear message instead of overflows and solver errors.
+#: Vehicles built in Python are checked for finiteness only; :func:`check_limits` applies these.
+LIMITS: dict[str, tuple[float, float, str]] = {
+    "mass": (1e-4, 1e5, "kg"),
+    "gravity": (0.01, 100.0, "m/s^2"),
+    "inertia": (1e-9, 1e6, "kg m^2"),  # each principal moment; also J1 + J2 >= J3
+    "body_drag": (0.0, 1e3, "N m s^2/rad^2"),  # each entry's magnitude
+    "thrust": (-1e6, 1e6, "N"),  # each bound; lower < upper
+    "speed": (-1e5, 1e5, "rad/s"),  # each bound (thrust = k_f w |w|)
+    "hover_margin": (0.0, 0.5, ""),  # fraction of the thrust range, below 0.5
+    "position": (-1e3, 1e3, "m"),  # each coordinate (and ring radius, ring height)
+    "drag_to_thrust": (0.0, 1.0, "m"),  # |kappa|: PX4's |KM|
+    "k_f": (1e-12, 1e2, "N s^2/rad^2"),
+    "rotor_inertia": (1e-12, 1e3, "kg m^2"),
+    "thrust_rate": (1e-6, 1e9, "N/s"),
+    "angle": (-360.0, 360.0, "deg"),  # alpha, beta, phase; tilt_range ends
+    "tilt_rate": (1e-6, 1e5, "deg/s"),
+}
+TRIANGLE_RTOL = 1e-9  # J1 + J2 >= J3 up to this relative slack (a flat body has J1 + J2 = J3)
+
+
+def out_of_range(key: str, value: float) -> str | None:
+    """``None`` when ``value`` lies in ``LIMITS[key]``, else the message saying so and the fix."""
+    low, high, unit = LIMITS[key]
+    if low <= value <= high:
+        return None
+    unit = f" {unit}" if unit else ""
+    return (
+        f"{value!r}{unit} is outside the plausible range [{low:g}, {high:g}]{unit} for {key}; "
+        "give a value in that range (check the units)"
+    )
+
+
+def principal_moments_problem(inertia) -> str | None:
+    """``None`` for an inertia [kg m^2] whose principal moments lie in ``LIMITS["inertia"]``
+    and satisfy the triangle inequality ``J1 + J2 >= J3`` of a rigid body, else why not."""
+    arr = np.asarray(inertia, dtype=float)
+    if arr.shape == (3,):
+        arr = np.diag(arr)
+    moments = np.sort(np.linalg.eigvalsh(0.5 * (arr + arr.T)))
+    low, high, unit = LIMITS["inertia"]
+    if moments[0] < low or moments[-1] > high:
+        bad = moments[0] if moments[0] < low else moments[-1]
+        return (
+            f"principal moment {float(bad):.6g} {unit} is outside the plausible range "
+            f"[{low:g}, {high:g}] {unit}; give the inertia in kg m^2"
+        )
+    j1, j2, j3 = (float(m) for m in moments)
+    if j1 + j2 < j3 * (1 - TRIANGLE_RTOL):
+        return (
+            f"principal moments {j1:.6g}, {j2:.6g}, {j3:.6g} {unit} violate the triangle "
+            f"inequality J1 + J2 >= J3 that every rigid body satisfies; the largest may be at "
+            f"most {j1 + j2:.6g} {unit}"
+        )
+    return None
+
 
 def rot_x(angle: float) -> np.ndarray:
     """Rotation matrix about x by ``angle`` [rad]."""
@@ -242,6 +302,52 @@ class Rotor:
         if self.k_f is None:
             return None
         return tuple(math.copysign(math.sqrt(abs(u) / self.k_f), u) for u in self.thrust)
+
+
+def check_limits(vehicle: Vehicle) -> None:
+    """Raise :class:`VehicleFileError` (field in hoverkit's terms: ``mass``, ``inertia``,
+    ``rotor 3.position``, ...) for the first value of ``vehicle`` outside :data:`LIMITS`.
+
+    Vehicle files are held to these ranges when they are read; this covers what a reader
+    derives (thrust from speed bounds, ring positions) and what is overridden on load.
+    """
+    for key, value in (("mass", vehicle.mass), ("gravity", vehicle.gravity)):
+        problem = out_of_range(key, value)
+        if problem:
+            raise VehicleFileError(problem, field=key)
+    problem = principal_moments_problem(vehicle.inertia)
+    if problem:
+        raise VehicleFileError(problem, field="inertia")
+    if vehicle.body_drag is not None:
+        for value in np.ravel(vehicle.body_drag):
+            problem = out_of_range("body_drag", abs(float(value)))
+            if problem:
+                raise VehicleFileError(problem, field="body_drag")
+    for rotor in vehicle.rotors:
+        where = f"rotor {rotor.id}"
+        for value in rotor.position:
+            problem = out_of_range("position", value)
+            if problem:
+                raise VehicleFileError(problem, field=f"{where}.position")
+        for value in (*rotor.thrust, *rotor.hover):
+            problem = out_of_range("thrust", value)
+            if problem:
+                raise VehicleFileError(problem, field=f"{where}.thrust")
+        if not rotor.thrust[0] < rotor.thrust[1]:
+            raise VehicleFileError(
+                f"thrust bounds {list(rotor.thrust)} N leave no range; give lower < upper",
+                field=f"{where}.thrust",
+            )
+        checks = [("drag_to_thrust", rotor.drag_to_thrust)]
+        checks += [(k, getattr(rotor, k)) for k in ("k_f", "rotor_inertia", "thrust_rate")]
+        for key, value in checks:
+            problem = None if value is None else out_of_range(key, value)
+            if problem:
+                raise VehicleFileError(problem, field=f"{where}.{key}")
+        for rate in rotor.tilt_rate:
+            problem = None if rate is None else out_of_range("tilt_rate", math.degrees(rate))
+            if problem:
+                raise VehicleFileError(problem, field=f"{where}.tilt_rate")
 
 
 def _matrix3(value, name: str, *, symmetric_positive: bool) -> tuple[tuple[float, ...], ...]:

@@ -13,8 +13,10 @@ import unicodedata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import VehicleFileError
-from .vehicle import MAX_ROTORS, Rotor, Vehicle, tilted_axis
+from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range, tilted_axis
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -120,9 +122,18 @@ class _Reader:
                 raise self.error(f"{where}{key}", f"unknown key {key!r}; {fix}")
 
     def number(
-        self, value: Any, fieldname: str, *, positive: bool = False, nonnegative: bool = False
+        self,
+        value: Any,
+        fieldname: str,
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        limit: str | None = None,
     ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        """A finite float (numpy scalars too); ``limit`` names its range in ``LIMITS``."""
+        if isinstance(value, bool | np.bool_) or not isinstance(
+            value, int | float | np.integer | np.floating
+        ):
             raise self.error(fieldname, f"{value!r} is not a number")
         value = float(value)
         if not math.isfinite(value):
@@ -131,6 +142,9 @@ class _Reader:
             raise self.error(fieldname, f"{value!r} must be > 0")
         if nonnegative and value < 0:
             raise self.error(fieldname, f"{value!r} must be >= 0")
+        problem = out_of_range(limit, value) if limit else None
+        if problem:
+            raise self.error(fieldname, problem)
         return value
 
     def integer(self, value: Any, fieldname: str) -> int:
@@ -138,13 +152,17 @@ class _Reader:
             raise self.error(fieldname, f"{value!r} is not an integer")
         return value
 
-    def vector(self, value: Any, fieldname: str, length: int) -> tuple[float, ...]:
+    def vector(
+        self, value: Any, fieldname: str, length: int, limit: str | None = None
+    ) -> tuple[float, ...]:
+        if isinstance(value, np.ndarray | tuple):  # from Python: arrays and tuples are lists
+            value = value.tolist() if isinstance(value, np.ndarray) else list(value)
         if not isinstance(value, list) or len(value) != length:
             raise self.error(fieldname, f"{value!r} is not a list of {length} numbers")
-        return tuple(self.number(v, f"{fieldname}[{k}]") for k, v in enumerate(value))
+        return tuple(self.number(v, f"{fieldname}[{k}]", limit=limit) for k, v in enumerate(value))
 
-    def pair(self, value: Any, fieldname: str) -> tuple[float, float]:
-        lo, hi = self.vector(value, fieldname, 2)
+    def pair(self, value: Any, fieldname: str, limit: str | None = None) -> tuple[float, float]:
+        lo, hi = self.vector(value, fieldname, 2, limit)
         if lo > hi:
             raise self.error(fieldname, f"lower bound {lo} is above upper bound {hi}; swap them")
         return lo, hi
@@ -161,6 +179,9 @@ class _Reader:
         return SPIN_WORDS[key]
 
     def matrix3(self, value: Any, fieldname: str) -> Any:
+        if isinstance(value, np.ndarray | tuple):  # from Python: arrays and tuples are lists
+            value = value.tolist() if isinstance(value, np.ndarray) else list(value)
+            value = [list(v) if isinstance(v, tuple) else v for v in value]
         if isinstance(value, list) and len(value) == 3 and all(isinstance(v, list) for v in value):
             return [list(self.vector(row, f"{fieldname}[{k}]", 3)) for k, row in enumerate(value)]
         return list(self.vector(value, fieldname, 3))
@@ -179,13 +200,13 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
     if "thrust" in table and "speed" in table:
         raise rd.error(f"{where}speed", "give either thrust (N) or speed (rad/s), not both")
     if "thrust" in table:
-        out["thrust"] = rd.pair(table["thrust"], f"{where}thrust")
+        out["thrust"] = rd.pair(table["thrust"], f"{where}thrust", "thrust")
     if "speed" in table:
-        out["speed"] = rd.pair(table["speed"], f"{where}speed")
+        out["speed"] = rd.pair(table["speed"], f"{where}speed", "speed")
     if "hover" in table and "hover_margin" in table:
         raise rd.error(f"{where}hover_margin", "give either hover or hover_margin, not both")
     if "hover" in table:
-        out["hover"] = rd.pair(table["hover"], f"{where}hover")
+        out["hover"] = rd.pair(table["hover"], f"{where}hover", "thrust")
     if "hover_margin" in table:
         margin = rd.number(table["hover_margin"], f"{where}hover_margin", nonnegative=True)
         if margin >= 0.5:
@@ -196,11 +217,14 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
         out["hover_margin"] = margin
     if "drag_to_thrust" in table:
         out["drag_to_thrust"] = rd.number(
-            table["drag_to_thrust"], f"{where}drag_to_thrust", nonnegative=True
+            table["drag_to_thrust"],
+            f"{where}drag_to_thrust",
+            nonnegative=True,
+            limit="drag_to_thrust",
         )
     for key in ("k_f", "rotor_inertia", "thrust_rate"):
         if key in table:
-            out[key] = rd.number(table[key], f"{where}{key}", positive=True)
+            out[key] = rd.number(table[key], f"{where}{key}", positive=True, limit=key)
     if "reversible" in table:
         out["reversible"] = rd.boolean(table["reversible"], f"{where}reversible")
     if "spin" in table:
@@ -220,15 +244,16 @@ def _rotor_properties(rd: _Reader, table: dict, where: str) -> dict[str, Any]:
     if "tilt_range" in table:
         value = table["tilt_range"]
         if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
-            ranges = [rd.pair(v, f"{where}tilt_range[{k}]") for k, v in enumerate(value)]
+            ranges = [rd.pair(v, f"{where}tilt_range[{k}]", "angle") for k, v in enumerate(value)]
         else:
-            ranges = [rd.pair(value, f"{where}tilt_range")]
+            ranges = [rd.pair(value, f"{where}tilt_range", "angle")]
         out["tilt_range"] = [(math.radians(a), math.radians(b)) for a, b in ranges]
     if "tilt_rate" in table:
         value = table["tilt_rate"]
         rates = value if isinstance(value, list) else [value]
         out["tilt_rate"] = [
-            math.radians(rd.number(v, f"{where}tilt_rate", positive=True)) for v in rates
+            math.radians(rd.number(v, f"{where}tilt_rate", positive=True, limit="tilt_rate"))
+            for v in rates
         ]
     return out
 
@@ -324,11 +349,11 @@ def _ring_rotors(rd: _Reader, ring: dict, defaults: dict[str, Any]) -> list[Roto
         )
     if "radius" not in ring:
         raise rd.error("ring.radius", "a ring needs radius = arm length in m")
-    radius = rd.number(ring["radius"], "ring.radius", positive=True)
-    phase = math.radians(rd.number(ring.get("phase", 0.0), "ring.phase"))
-    height = rd.number(ring.get("height", 0.0), "ring.height")
-    alpha = math.radians(rd.number(ring.get("alpha", 0.0), "ring.alpha"))
-    beta = math.radians(rd.number(ring.get("beta", 0.0), "ring.beta"))
+    radius = rd.number(ring["radius"], "ring.radius", positive=True, limit="position")
+    phase = math.radians(rd.number(ring.get("phase", 0.0), "ring.phase", limit="angle"))
+    height = rd.number(ring.get("height", 0.0), "ring.height", limit="position")
+    alpha = math.radians(rd.number(ring.get("alpha", 0.0), "ring.alpha", limit="angle"))
+    beta = math.radians(rd.number(ring.get("beta", 0.0), "ring.beta", limit="angle"))
     alternates = rd.boolean(ring.get("alpha_alternates", True), "ring.alpha_alternates")
     if "spin" in ring:
         spin = ring["spin"]
@@ -373,6 +398,7 @@ def _explicit_rotor(
         rotor_id = len(ring) + k + 1
     where = f"rotor {rotor_id}."
     if "position" in table:
+        # (range checked with the built rotor: a moment column that overflows says so first)
         position = rd.vector(table["position"], f"{where}position", 3)
     elif base is not None:
         position = base.position
@@ -386,8 +412,8 @@ def _explicit_rotor(
             raise rd.error(f"{where}axis", f"axis {list(axis)} has zero length; give a direction")
     elif "alpha" in table or "beta" in table:
         gamma = math.atan2(position[1], position[0]) if math.hypot(*position[:2]) > 1e-12 else 0.0
-        alpha = math.radians(rd.number(table.get("alpha", 0.0), f"{where}alpha"))
-        beta = math.radians(rd.number(table.get("beta", 0.0), f"{where}beta"))
+        alpha = math.radians(rd.number(table.get("alpha", 0.0), f"{where}alpha", limit="angle"))
+        beta = math.radians(rd.number(table.get("beta", 0.0), f"{where}beta", limit="angle"))
         axis = tuple(tilted_axis(gamma, alpha, beta))
     elif base is not None:
         axis = base.axis
@@ -415,8 +441,8 @@ def parse_vehicle(
     data = {**data, **(overrides or {})}
     if "mass" not in data:
         raise rd.error("mass", "no mass; give mass = total mass in kg (e.g. mass = 2.0)")
-    mass = rd.number(data["mass"], "mass", positive=True)
-    gravity = rd.number(data.get("gravity", 9.81), "gravity", positive=True)
+    mass = rd.number(data["mass"], "mass", positive=True, limit="mass")
+    gravity = rd.number(data.get("gravity", 9.81), "gravity", positive=True, limit="gravity")
     if "inertia" not in data:
         raise rd.error(
             "inertia", "no inertia; give inertia = [Jxx, Jyy, Jzz] in kg m^2 or a 3x3 list"
@@ -464,7 +490,7 @@ def parse_vehicle(
     if not rotors:
         raise rd.error("ring", "the vehicle has no rotors; add a [ring] or [[rotor]] tables")
     try:
-        return Vehicle(
+        vehicle = Vehicle(
             name=name,
             mass=mass,
             inertia=inertia,
@@ -474,21 +500,35 @@ def parse_vehicle(
             description=description,
             source=source,
         )
+        check_limits(vehicle)  # what the keys above do not bound alone (speed * k_f, inertia)
     except VehicleFileError as exc:
         raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
+    return vehicle
 
 
 def read_vehicle_file(path: str | Path, overrides: dict[str, Any] | None = None) -> Vehicle:
     """Read a TOML vehicle file; raises :class:`VehicleFileError` naming file and field."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
+    except UnicodeDecodeError as exc:
+        raise VehicleFileError(
+            f"cannot read the file (UnicodeDecodeError: byte {exc.start}: {exc.reason}); "
+            "save it as UTF-8 text",
+            source=str(path),
+        ) from None
+    except OSError as exc:
         raise VehicleFileError(
             f"cannot read the file ({exc.__class__.__name__}: {exc})", source=str(path)
         ) from None
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise VehicleFileError(
+            "the TOML nests arrays or tables too deeply to read; no vehicle key needs more "
+            "than two levels (a 3x3 inertia)",
+            source=str(path),
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         at = re.search(r"at line (\d+)", str(exc))
         raise VehicleFileError(
