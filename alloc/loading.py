@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from .errors import OptionError, VehicleFileError
 from .px4 import looks_like_px4, read_px4_file
-from .vehicle import Vehicle
+from .vehicle import Vehicle, check_limits
 from .vehicle_file import read_vehicle_file
 
 OVERRIDES = ("name", "mass", "gravity", "inertia", "body_drag")
@@ -41,22 +44,29 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
     VehicleFileError
         The file is missing or malformed; the message names the file, the field and the fix.
     OptionError
-        An unknown override.
+        An unknown override, or ``path_or_name`` that is not a str or path.
     """
+    if not isinstance(path_or_name, str | os.PathLike):
+        raise OptionError(
+            f"load_vehicle takes a file path or a bundled vehicle name (str or Path), not "
+            f"{type(path_or_name).__name__} {path_or_name!r}"
+        )
     for key in overrides:
         if key not in OVERRIDES:
             raise OptionError(f"unknown override {key!r}; allowed: {', '.join(OVERRIDES)}")
     overrides = {k: v for k, v in overrides.items() if v is not None}
     path = Path(path_or_name)
-    if not path.is_file():
-        if str(path_or_name) in bundled_vehicles():
-            path = bundled_vehicle_path(str(path_or_name))
-        else:
-            raise VehicleFileError(
-                "no such file or bundled vehicle; give a path to a .toml or PX4 file, or one of: "
-                + ", ".join(bundled_vehicles()),
-                source=str(path_or_name),
-            )
+    problem = _not_a_vehicle_file(path)
+    if problem and str(path_or_name) in bundled_vehicles():
+        path = bundled_vehicle_path(str(path_or_name))
+    elif problem == "missing":
+        raise VehicleFileError(
+            "no such file or bundled vehicle; give a path to a .toml or PX4 file, or one of: "
+            + ", ".join(bundled_vehicles()),
+            source=str(path_or_name),
+        )
+    elif problem:
+        raise VehicleFileError(problem, source=str(path_or_name))
     if path.suffix.lower() != ".toml":
         try:
             head = path.read_text(encoding="utf-8", errors="replace")
@@ -71,7 +81,41 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
 
                 try:
                     vehicle = replace(vehicle, **overrides)
+                    check_limits(vehicle)
                 except VehicleFileError as exc:
                     raise VehicleFileError(exc.reason, source=str(path), field=exc.field) from None
             return vehicle
     return read_vehicle_file(path, overrides)
+
+
+def _not_a_vehicle_file(path: Path) -> str | None:
+    """``None`` for a regular file (or a symlink to one), ``"missing"`` when nothing is there,
+    else what is there instead and the fix (never opening it: a FIFO would block)."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        if os.path.islink(path):
+            target = os.readlink(path)
+            return f"the symlink points to {target!r}, which does not exist; fix the link"
+        return "missing"
+    except NotADirectoryError:
+        return "a part of the path is a file, not a folder; check the path"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "the path is a symlink loop (a link that leads back to itself); fix the link"
+        if exc.errno == errno.ENAMETOOLONG:
+            return "the path is too long; give a shorter path"
+        return f"cannot read the file ({exc.strerror or exc}); check the path and permissions"
+    except ValueError as exc:  # e.g. an embedded NUL character
+        return f"the path is not valid ({exc}); give a file path"
+    if stat.S_ISREG(mode):
+        return None
+    kinds = (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    kind = next((name for test, name in kinds if test(mode)), "not a regular file")
+    return f"this is {kind}, not a vehicle file; give a .toml or PX4 file"

@@ -414,8 +414,8 @@ class Vehicle:
     def __post_init__(self) -> None:
         mass = self.mass
         if (
-            isinstance(mass, bool)
-            or not isinstance(mass, int | float)
+            isinstance(mass, bool | np.bool_)
+            or not isinstance(mass, int | float | np.integer | np.floating)
             or not math.isfinite(mass)
             or mass <= 0
         ):
@@ -424,7 +424,12 @@ class Vehicle:
             )
         object.__setattr__(self, "mass", float(mass))
         g = self.gravity
-        if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or g <= 0:
+        if (
+            isinstance(g, bool | np.bool_)
+            or not isinstance(g, int | float | np.integer | np.floating)
+            or not math.isfinite(g)
+            or g <= 0
+        ):
             raise VehicleFileError(
                 f"gravity {g!r} must be a finite number of m/s^2 > 0", field="gravity"
             )

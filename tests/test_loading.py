@@ -165,8 +165,8 @@ def test_missing_file_error_names_the_file(tmp_path):
     with pytest.raises(VehicleFileError) as info:
         load_vehicle(tmp_path / "missing.toml")
     assert info.value.source == str(tmp_path / "missing.toml")
-    with pytest.raises(VehicleFileError, match="no such file"):
-        load_vehicle(tmp_path)  # a folder is not a vehicle
+    with pytest.raises(VehicleFileError, match="this is a folder, not a vehicle file"):
+        load_vehicle(tmp_path)  # a folder is not a vehicle, and the message says it is a folder
 
 
 def test_bad_params_file_errors_name_the_file(write_file):
