@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import VehicleFileError
-from .vehicle import MAX_ROTORS, Rotor, Vehicle
+from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range
 from .vehicle_file import escaped_text, unsafe_text
 
 FRD_TO_FLU = np.diag([1.0, -1.0, -1.0])
@@ -38,12 +38,24 @@ PX4_DEFAULTS = {
     "KM": 0.05,
 }
 _SET_LINE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s+(\S+)")
+_SET_NO_VALUE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s*$")
+_SET_WORD = re.compile(r"\bparam\s+set")
 _ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
+_ANY_ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(\w+)$")
+REV_BITS = 32  # CA_R_REV is a 32-bit integer parameter in PX4
+#: PX4 parameter -> the range (``LIMITS`` key) it is held to on import
+PX4_LIMITS = {
+    "PX": "position",
+    "PY": "position",
+    "PZ": "position",
+    "CT": "thrust",
+    "KM": "drag_to_thrust",
+}
 
 
 def looks_like_px4(text: str) -> bool:
     """Whether ``text`` is a PX4 airframe script or a QGroundControl ``.params`` file."""
-    return "CA_ROTOR" in text and ("param set" in text or "\t" in text)
+    return "CA_ROTOR" in text and (_SET_WORD.search(text) is not None or "\t" in text)
 
 
 def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
@@ -55,6 +67,13 @@ def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
         if not line.strip():
             continue
         match = _SET_LINE.match(line)
+        empty = None if match else _SET_NO_VALUE.match(line)
+        if empty and empty.group(1).startswith("CA_"):
+            raise VehicleFileError(
+                f"line {lineno}: 'param set {empty.group(1)}' has no value; give one",
+                source=source,
+                field=empty.group(1),
+            )
         if match:
             name, value = match.groups()
         elif "\t" in line:
@@ -111,22 +130,37 @@ def vehicle_from_px4(
         )
     count = int(count)
     rev = params.get("CA_R_REV", 0.0)
-    if not math.isfinite(rev) or rev != int(rev) or rev < 0:
+    if not math.isfinite(rev) or rev != int(rev) or not 0 <= rev < 2**REV_BITS:
         raise VehicleFileError(
-            f"CA_R_REV {rev!r} must be a non-negative integer bitmask",
+            f"CA_R_REV {rev!r} must be a non-negative integer bitmask below 2^{REV_BITS} "
+            "(bit n set: rotor n is reversible)",
             source=source,
             field="CA_R_REV",
         )
     rev = int(rev)
-    for key in params:
-        m = _ROTOR_KEY.match(key)
-        if m and int(m.group(1)) >= count:
-            raise VehicleFileError(
-                f"{key} names rotor {m.group(1)} but CA_ROTOR_COUNT is {count};"
-                " raise the count or remove the parameter",
-                source=source,
-                field=key,
-            )
+    warnings = _unread_parameters(params, count, rev, source)
+    given = {int(m.group(1)) for m in map(_ANY_ROTOR_KEY.match, params) if m}
+    phantom = [n for n in range(count) if n not in given]
+    if phantom and given:
+        listed = ", ".join(f"CA_ROTOR{n}" for n in phantom)
+        raise VehicleFileError(
+            f"CA_ROTOR_COUNT is {count} but {listed} {'has' if len(phantom) == 1 else 'have'} "
+            "no parameters (PX4's defaults would put a rotor at the origin); set "
+            "CA_ROTOR_COUNT to the rotors the file describes, or give their CA_ROTORn_* values",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
+    defaulted = [
+        f"CA_ROTOR{n}_{k} = {d:g}"
+        for n in range(count)
+        for k, d in PX4_DEFAULTS.items()
+        if f"CA_ROTOR{n}_{k}" not in params
+    ]
+    if defaulted:
+        shown = ", ".join(defaulted[:6]) + (", ..." if len(defaulted) > 6 else "")
+        warnings.append(
+            f"PX4's defaults used for {len(defaulted)} parameter(s) the file does not set: {shown}"
+        )
     rotors = []
     for n in range(count):
         value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
@@ -135,6 +169,13 @@ def vehicle_from_px4(
                 raise VehicleFileError(
                     f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}"
                 )
+        # CT <= 0 has its own message below; the ranges bound it above and |KM|
+        problem = out_of_range("thrust", value["CT"]) or out_of_range(
+            "drag_to_thrust", abs(value["KM"])
+        )
+        if problem:
+            k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
+            raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
         axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
         if np.linalg.norm(axis_frd) < 1e-9:
             raise VehicleFileError(
@@ -186,16 +227,68 @@ def vehicle_from_px4(
             )
         description += "; inertia estimated as the mass spread over the rotor positions"
     try:
-        return Vehicle(
+        vehicle = Vehicle(
             name=name,
             mass=mass,
             inertia=inertia,
             rotors=tuple(rotors),
             description=description,
             source=source,
+            load_warnings=tuple(warnings),
         )
+        check_limits(vehicle)
     except VehicleFileError as exc:
-        raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
+        field = exc.field or ""
+        rotor = re.match(r"rotor (\d+)\.(\w+)$", field)
+        if rotor:  # name the PX4 parameters, not hoverkit's fields
+            names = {"position": "PX/PY/PZ", "drag_to_thrust": "KM"}
+            field = f"CA_ROTOR{int(rotor.group(1)) - 1}_{names.get(rotor.group(2), 'CT')}"
+        raise VehicleFileError(exc.reason, source=source, field=field or None) from None
+    return vehicle
+
+
+def _unread_parameters(params: dict[str, float], count: int, rev: int, source: str) -> list[str]:
+    """Warnings for the ``CA_ROTOR*`` parameters that the import drops, or raise for one that
+    cannot be dropped.
+
+    A QGroundControl export lists ``CA_ROTOR0`` to ``CA_ROTOR11`` whatever the count: a rotor
+    index at or above ``CA_ROTOR_COUNT`` whose values all equal PX4's defaults is dropped with a
+    warning, one with any other value is an error (the count is probably wrong).  Parameters of
+    a rotor that hoverkit does not model (e.g. ``CA_ROTORn_TILT``) and ``CA_R_REV`` bits beyond
+    the count are dropped with a warning.
+    """
+    warnings = []
+    beyond, unknown = [], []
+    for key, value in params.items():
+        m = _ANY_ROTOR_KEY.match(key)
+        if not m:
+            continue
+        index, what = int(m.group(1)), m.group(2)
+        if what not in PX4_DEFAULTS:
+            unknown.append(key)
+        elif index >= count:
+            if value != PX4_DEFAULTS[what]:
+                raise VehicleFileError(
+                    f"{key} names rotor {index} but CA_ROTOR_COUNT is {count};"
+                    " raise the count or remove the parameter",
+                    source=source,
+                    field=key,
+                )
+            beyond.append(key)
+    if beyond:
+        warnings.append(
+            f"dropped {len(beyond)} parameter(s) of rotors at or beyond CA_ROTOR_COUNT {count} "
+            f"(all at PX4's defaults, as a QGroundControl export lists them): "
+            + ", ".join(beyond[:4])
+            + (", ..." if len(beyond) > 4 else "")
+        )
+    if unknown:
+        warnings.append("dropped parameter(s) hoverkit does not read: " + ", ".join(unknown[:6]))
+    if rev >> count:
+        warnings.append(
+            f"CA_R_REV {rev} sets bits beyond the {count} rotors; they are ignored (as in PX4)"
+        )
+    return warnings
 
 
 def point_mass_inertia(mass: float, positions) -> np.ndarray:
@@ -212,7 +305,7 @@ def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehi
     """Read a PX4 airframe or ``.params`` file into a vehicle (``mass`` is required)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
     except (OSError, UnicodeDecodeError) as exc:
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
     name = path.stem.split("_", 1)[-1] if path.stem[:1].isdigit() else path.stem

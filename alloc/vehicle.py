@@ -32,7 +32,7 @@ MAX_ROTORS = 1000  # a file asking for more is a typo (count = 1e9), not a vehic
 LIMITS: dict[str, tuple[float, float, str]] = {
     "mass": (1e-4, 1e5, "kg"),
     "gravity": (0.01, 100.0, "m/s^2"),
-    "inertia": (1e-9, 1e6, "kg m^2"),  # each principal moment; also J1 + J2 >= J3
+    "inertia": (1e-9, 1e11, "kg m^2"),  # each principal moment; also J1 + J2 >= J3
     "body_drag": (0.0, 1e3, "N m s^2/rad^2"),  # each entry's magnitude
     "thrust": (-1e6, 1e6, "N"),  # each bound; lower < upper
     "speed": (-1e5, 1e5, "rad/s"),  # each bound (thrust = k_f w |w|)
@@ -399,6 +399,10 @@ class Vehicle:
         Where the numbers come from.
     source : str
         The file the vehicle was read from (``"<vehicle>"`` when built in Python).
+    load_warnings : tuple of str
+        What the reader assumed or left out (a PX4 file's defaulted or ignored parameters);
+        the command line prints them on stderr, or under ``"warnings"`` with ``--json``.  Not
+        part of the vehicle's identity (equality ignores it).
     """
 
     name: str
@@ -410,8 +414,10 @@ class Vehicle:
     failed: frozenset[int] = field(default_factory=frozenset)
     description: str = ""
     source: str = "<vehicle>"
+    load_warnings: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "load_warnings", tuple(str(w) for w in self.load_warnings))
         mass = self.mass
         if (
             isinstance(mass, bool | np.bool_)
