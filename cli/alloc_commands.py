@@ -11,8 +11,14 @@ from hoverkit.alloc import OptionError
 from hoverkit.alloc.allocation import AXES, METHODS, AllocationResult, allocate
 from hoverkit.alloc.qp_backends import QP_SOLVERS
 
-from .options import add_vehicle_arguments, parse_floats, vehicle_from_args
+from .options import add_vehicle_arguments, check_range, parse_floats, vehicle_from_args
 from .render import fmt, print_json, table
+
+#: ``--wrench`` components: |value| <= this [N, N m]; ``--weights``: each in (0, MAX_WEIGHT];
+#: ``--regularization``: in (0, MAX_REGULARIZATION]
+MAX_WRENCH = 1e12
+MAX_WEIGHT = 1e6
+MAX_REGULARIZATION = 1.0
 
 STATUS_TEXT = {
     "ok": "the wanted wrench is produced",
@@ -46,21 +52,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--wrench",
         required=True,
         metavar="FX,FY,FZ,MX,MY,MZ",
-        help="wanted wrench in the body frame (FLU): force in N, moment in N m; or 'hover' "
-        "for (0, 0, m g, 0, 0, 0)",
+        help="wanted wrench in the body frame (FLU): force in N, moment in N m, each within "
+        "+-1e12; or 'hover' for (0, 0, m g, 0, 0, 0)",
     )
     p.add_argument("--method", default="wls", choices=METHODS, help="allocation method (wls)")
     p.add_argument(
         "--weights",
         metavar="W1,...,W6",
-        help="wls weight of each wrench axis fx..mz (default 1,1,1,1,1,1)",
+        help="wls weight of each wrench axis fx..mz, each > 0 and <= 1e6 (default 1,1,1,1,1,1)",
     )
     p.add_argument(
         "--regularization",
         type=float,
         default=None,
         metavar="EPS",
-        help="wls regularization eps toward mid-range thrust (default 1e-6)",
+        help="wls regularization eps toward mid-range thrust, > 0 and <= 1 (default 1e-6)",
     )
     p.add_argument(
         "--groups",
@@ -76,7 +82,26 @@ def parse_wrench(text: str, weight: float) -> list[float]:
     """``--wrench``: six numbers, or ``hover``."""
     if text.strip().lower() == "hover":
         return [0.0, 0.0, weight, 0.0, 0.0, 0.0]
-    return parse_floats(text, 6, "--wrench")
+    values = parse_floats(text, 6, "--wrench")
+    for axis, v in zip(AXES, values, strict=True):
+        if abs(v) > MAX_WRENCH:
+            raise OptionError(
+                f"--wrench {text!r}: {axis} {v!r} is beyond +-{MAX_WRENCH:g} N (N m); give a "
+                "wrench of a size rotors produce, e.g. --wrench 0,0,25,0,0,0"
+            )
+    return values
+
+
+def parse_weights(text: str) -> list[float]:
+    """``--weights``: six values, each in (0, :data:`MAX_WEIGHT`]."""
+    values = parse_floats(text, 6, "--weights")
+    for axis, w in zip(AXES, values, strict=True):
+        if not 0 < w <= MAX_WEIGHT:
+            raise OptionError(
+                f"--weights {text!r}: the {axis} weight {w!r} must be > 0 and <= {MAX_WEIGHT:g}; "
+                "e.g. --weights 1,1,1,10,10,10"
+            )
+    return values
 
 
 def parse_groups(text: str | None) -> list[list[str]] | None:
@@ -94,9 +119,16 @@ def run_allocate(args: argparse.Namespace) -> int:
     wrench = parse_wrench(args.wrench, vehicle.weight)
     options = {"method": args.method, "solver": args.solver}
     if args.weights:
-        options["weights"] = parse_floats(args.weights, 6, "--weights")
+        options["weights"] = parse_weights(args.weights)
     if args.regularization is not None:
-        options["regularization"] = args.regularization
+        options["regularization"] = check_range(
+            "--regularization",
+            args.regularization,
+            0.0,
+            MAX_REGULARIZATION,
+            lo_open=True,
+            hint="e.g. --regularization 1e-6",
+        )
     groups = parse_groups(args.groups)
     if groups is not None:
         if args.method != "priority":

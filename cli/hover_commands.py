@@ -7,6 +7,7 @@ import argparse
 import csv
 import io
 import math
+import os
 import sys
 import time
 
@@ -16,7 +17,7 @@ from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
 from hoverkit.feasibility.static_hover import StaticHoverResult
 
 from .hover_report import REASON_TEXT, case_extras, check_record, check_report, failed_label
-from .options import add_vehicle_arguments, vehicle_from_args
+from .options import add_vehicle_arguments, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
 # the exit codes of hoverkit.cli.main (which imports this module, so they are restated here)
@@ -41,8 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--max-failures",
         type=int,
         metavar="K",
-        help="audit every failure set of up to K rotors (default 1, or 0 for a single rotor;"
-        " at least the --require-tolerance)",
+        help="audit every failure set of up to K rotors, 0..n-1 for n rotors (default 1, or 0 "
+        "for a single rotor; at least the --require-tolerance)",
     )
     out = p.add_mutually_exclusive_group()
     out.add_argument("--csv", action="store_true", help="one CSV row per failure set")
@@ -51,10 +52,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--require-tolerance",
         type=int,
         metavar="K",
-        help="exit 1 unless every failure set of up to K rotors hovers (audits sets of up to"
-        " at least K rotors)",
+        help="exit 1 unless every failure set of up to K rotors hovers, 0..n-1 for n rotors "
+        "(audits sets of up to at least K rotors)",
     )
-    p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="worker processes, >= 1; more than the available cores runs on the cores, with a "
+        "note on stderr (default: all cores)",
+    )
     p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
     p.add_argument(
         "--no-relaxed",
@@ -256,21 +263,33 @@ def audit_sizes(args: argparse.Namespace, name: str, rotors: int) -> int:
     return k
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def run_audit(args: argparse.Namespace) -> int:
     """``hoverkit audit``: exit 0 when answered, 1 when ``--require-tolerance`` fails, 3 when
     some case could not be answered (the table or JSON is printed whole all the same)."""
     if args.max_failures is not None and args.max_failures < 0:
         raise OptionError(f"--max-failures {args.max_failures} must be >= 0")
     if args.jobs is not None and args.jobs < 1:
-        raise OptionError(f"--jobs {args.jobs} must be >= 1")
+        raise OptionError(f"--jobs {args.jobs} must be >= 1; e.g. --jobs 1 (no worker processes)")
     vehicle = vehicle_from_args(args, apply_failed=False)
     max_failures = audit_sizes(args, vehicle.name, vehicle.n)
+    jobs = args.jobs
+    if jobs is not None and jobs > available_cores():
+        note("audit", f"--jobs {jobs} capped at the {available_cores()} available cores")
+        jobs = available_cores()
     bar = _Progress()
     try:
         result = audit(
             vehicle,
             max_failures=max_failures,
-            jobs=args.jobs,
+            jobs=jobs,
             solver=args.solver,
             relaxed=not args.no_relaxed,
             force_sets=not args.no_force_sets,

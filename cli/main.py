@@ -1,16 +1,20 @@
 """``hoverkit <command>``: the command-line contract of DESIGN.md.
 
 Exit codes: 0 the question was answered (whatever the verdict); 1 a ``--require`` threshold
-failed; 2 bad input (one message on stderr, no traceback, nothing written); 3 some question could
-not be answered -- a solver error or an undetermined case (``check`` and ``audit`` still print
-their report or JSON whole) -- or an internal error (one line on stderr).
+failed; 2 bad input, usage errors included (one line on stderr, no traceback, nothing written);
+3 some question could not be answered -- a solver error or an undetermined case (``check`` and
+``audit`` still print their report or JSON whole) -- or an internal error (one line on stderr).
+Interrupted runs print one line and no partial result: 130 on SIGINT, 143 on SIGTERM (an audit's
+worker processes end with it).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 import traceback
 from importlib import metadata
 
@@ -26,6 +30,7 @@ from . import (
     sim_commands,
     vehicle_commands,
 )
+from .options import CliParser, one_line
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
 # returns the exit code.
@@ -42,6 +47,12 @@ COMMAND_MODULES = [
 
 EXIT_OK, EXIT_REQUIREMENT, EXIT_BAD_INPUT, EXIT_UNANSWERED = 0, 1, 2, 3
 EXIT_INTERNAL = EXIT_UNANSWERED  # a bug is a question left unanswered too
+EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM  # 130, 143
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread so that ``finally`` blocks (an audit's worker
+    pool) clean up; a ``BaseException`` so that no ``except Exception`` swallows it."""
 
 
 def version() -> str:
@@ -54,7 +65,7 @@ def version() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = CliParser(
         prog="hoverkit",
         description="Can a multirotor hover with every set of failed rotors, and which rotor "
         "commands produce a wanted wrench?",
@@ -67,31 +78,63 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns (and, as a console script, exits with) its exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "run", None):
-        parser.print_help(sys.stderr)
+    args, extra = parser.parse_known_args(argv)
+    names = ("hoverkit", getattr(args, "command", None), getattr(args, "bench_kind", None))
+    command = " ".join(filter(None, names))
+    if extra:  # named by the subcommand that was given them, not by the top-level parser
+        print(
+            f"{command}: error: unrecognized arguments: {one_line(' '.join(extra))}; "
+            f"see '{command} --help'",
+            file=sys.stderr,
+        )
         return EXIT_BAD_INPUT
+    if not getattr(args, "run", None):
+        print(
+            f"{command}: error: no command given; usage: {command} COMMAND ... "
+            f"(see '{command} --help' for the commands)",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return _run(args)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command's handler, its exceptions turned into exit codes and one stderr line."""
     try:
         return int(args.run(args))
     except SolverError as exc:  # a question left unanswered, not bad input
-        print(f"hoverkit {args.command}: solver error: {exc}", file=sys.stderr)
+        print(f"hoverkit {args.command}: solver error: {one_line(exc)}", file=sys.stderr)
         return EXIT_UNANSWERED
     except HoverkitError as exc:
-        print(f"hoverkit {args.command}: error: {exc}", file=sys.stderr)
+        print(f"hoverkit {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"hoverkit {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_SIGINT
+    except Terminated:
+        print(f"hoverkit {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
     except BrokenPipeError:  # e.g. `hoverkit audit ... | head`
         return EXIT_OK
     except Exception as exc:  # a bug: say so in one line, traceback only on request
         if os.environ.get("HOVERKIT_DEBUG"):
             traceback.print_exc()
         print(
-            f"hoverkit {args.command}: internal error ({exc.__class__.__name__}: {exc}); "
+            f"hoverkit {args.command}: internal error ({exc.__class__.__name__}: {one_line(exc)}); "
             "set HOVERKIT_DEBUG=1 for the traceback and please report it",
             file=sys.stderr,
         )

@@ -6,7 +6,6 @@ import argparse
 
 import numpy as np
 
-from hoverkit.alloc import OptionError
 from hoverkit.feasibility.attitude_control import STATE_NAMES
 from hoverkit.feasibility.relaxed import (
     BOUNDS_ON,
@@ -15,8 +14,12 @@ from hoverkit.feasibility.relaxed import (
     relaxed_hover,
 )
 
-from .options import add_vehicle_arguments, vehicle_from_args
+from .options import add_vehicle_arguments, check_range, vehicle_from_args
 from .render import fmt, print_json, table
+
+#: ``--starts`` cap (about 4 ms of solving per start) and ``--seed`` range (32-bit seeds)
+MAX_STARTS = 1000
+MAX_SEED = 2**32 - 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,8 +43,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="thrust",
         help="bound the produced thrust (default) or the motor speed relative to the body",
     )
-    p.add_argument("--starts", type=int, default=8, metavar="N", help="multistart size (default 8)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    p.add_argument(
+        "--starts",
+        type=int,
+        default=8,
+        metavar="N",
+        help=f"multistart size, 1..{MAX_STARTS} (default 8)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help=f"seed of the random starts, 0..{MAX_SEED} (default 0)",
+    )
     p.set_defaults(run=run_relaxed)
 
 
@@ -230,8 +244,8 @@ def report(result: RelaxedHoverResult) -> str:
 
 
 def run_relaxed(args: argparse.Namespace) -> int:
-    if args.starts < 1:
-        raise OptionError(f"--starts {args.starts} must be >= 1")
+    check_range("--starts", args.starts, 1, MAX_STARTS, hint="e.g. --starts 8")
+    check_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
     vehicle = vehicle_from_args(args)
     result = relaxed_hover(
         vehicle,

@@ -10,8 +10,9 @@ from pathlib import Path
 from hoverkit.alloc import OptionError, RotorIdError
 from hoverkit.sim import NonIdealities, RecoveryOptions, SimulationResult, simulate
 from hoverkit.sim.controller import MAPPERS
+from hoverkit.sim.scenario import MAX_DURATION_S, MAX_SEED, check_rate, check_steps
 
-from .options import add_vehicle_arguments, vehicle_from_args
+from .options import add_vehicle_arguments, check_range, vehicle_from_args
 from .render import check_plot_path, fmt, print_json, printable, table
 
 
@@ -31,10 +32,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="ID@T",
-        help="rotor ID stops at T seconds, e.g. 3@5 (repeat for more failures)",
+        help="rotor ID stops at T seconds, 0 <= T < the duration, e.g. 3@5 (repeat for more "
+        "failures)",
     )
     p.add_argument(
-        "--duration", type=float, default=20.0, metavar="S", help="simulated seconds (20)"
+        "--duration",
+        type=float,
+        default=20.0,
+        metavar="S",
+        help="simulated seconds, > 0 and <= 600, 10 to 300000 control steps at --rate (20)",
     )
     p.add_argument(
         "--controller",
@@ -46,16 +52,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--ideal", action="store_true", help="no delay, noise, motor lag or ESC quantisation"
     )
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="noise seed (0)")
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="N", help=f"noise seed, 0..{MAX_SEED} (0)"
+    )
     p.add_argument(
         "--detection-delay",
         type=float,
         default=RecoveryOptions().detection_delay_s,
         metavar="S",
-        help="seconds from the failure to the controller's switch (default %(default)s)",
+        help="seconds from the failure to the controller's switch, 0..10 (default %(default)s)",
     )
     p.add_argument(
-        "--rate", type=float, default=500.0, metavar="HZ", help="controller rate in Hz (500)"
+        "--rate",
+        type=float,
+        default=500.0,
+        metavar="HZ",
+        help="controller rate in Hz, 20..1e5 (500)",
     )
     p.add_argument("--plot", metavar="FILE.png", help="write a Fig. 5-like plot of the run")
     p.set_defaults(run=run_simulate)
@@ -86,14 +98,35 @@ def parse_failures(items: list[str]) -> list[tuple[int, float]]:
     return out
 
 
+#: ``--detection-delay`` cap [s]
+MAX_DETECTION_DELAY_S = 10.0
+
+
+def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
+    """Range checks of ``--duration``, ``--rate`` (and their steps), ``--seed``,
+    ``--detection-delay`` and the ``--fail`` times; returns the failures."""
+    failures = parse_failures(args.fail)
+    check_range(
+        "--duration", args.duration, 0.0, MAX_DURATION_S, unit="s", lo_open=True, hint="e.g. 20"
+    )
+    try:
+        check_rate(args.rate)
+    except OptionError as exc:
+        raise OptionError(f"--rate: {exc}") from None
+    check_steps(args.duration, args.rate, names=("--duration", "--rate"))
+    check_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
+    for rid, t in failures:
+        if t >= args.duration:
+            raise OptionError(
+                f"--fail '{rid}@{t:g}': failure time {t!r} s of rotor {rid} must lie in "
+                f"[0, {args.duration!r}) s (the run); give a time before the --duration"
+            )
+    return failures
+
+
 def run_simulate(args: argparse.Namespace) -> int:
     vehicle = vehicle_from_args(args, apply_failed=False)
-    failures = parse_failures(args.fail)
-    for name, value in (("--duration", args.duration), ("--detection-delay", args.detection_delay)):
-        if not math.isfinite(value):
-            raise OptionError(f"{name} {value!r} must be a finite number of seconds")
-    if args.seed < 0:
-        raise OptionError(f"--seed {args.seed} must be >= 0")
+    failures = check_run_options(args)
     if args.plot:  # before the run: a .png name, not a device or link, in an existing folder
         check_plot_path(args.plot, "--plot")
         folder = Path(args.plot).parent
@@ -106,6 +139,14 @@ def run_simulate(args: argparse.Namespace) -> int:
         recovery = RecoveryOptions(detection_delay_s=args.detection_delay)
     except OptionError as exc:
         raise OptionError(f"--detection-delay: {exc}") from None
+    check_range(
+        "--detection-delay",
+        args.detection_delay,
+        0.0,
+        MAX_DETECTION_DELAY_S,
+        unit="s",
+        hint="e.g. 0.01",
+    )
     result = simulate(
         vehicle,
         failures,

@@ -64,13 +64,21 @@ class SimulationResult:
     ----------
     status : str
         ``"recovered"`` (phase IV completed and the final position, attitude and yaw errors
-        within tolerance), ``"not_recovered"`` or ``"diverged"`` (stopped early).
+        within tolerance), ``"not_recovered"`` or ``"diverged"`` (the vehicle is lost: the run
+        stopped early, or it flies on a hover that no thrusts within the bounds produce --
+        ``hover.source == "least_squares"`` -- and ends more than the position tolerance below
+        ``p_r``: it is falling).
+    return_completed : bool
+        After a failure: phase IV reached ``p_r`` and the run did not stop early.  With no
+        failure there is no return: whether the vehicle ended within the position tolerance of
+        ``p_r`` after the whole run.
     final_position_error_m, max_position_error_m : float
         ``|p - p_r|`` at the end and its maximum [m].
     max_tilt_deg : float
         Largest angle of body z from the vertical [deg].
     altitude_loss_m : float
-        Largest drop below ``p_r``'s height after the failure [m].
+        Largest drop below ``p_r``'s height after the (first) failure, over the whole run when
+        nothing fails [m].
     saturated_fraction : float
         Fraction of the control steps from the (first) detection on with some controlled rotor's
         command on a thrust bound (the whole run when nothing fails).
@@ -268,7 +276,8 @@ def build_result(
         tilt_deg=tilt,
     )
 
-    first_fail = fail_steps[0] if schedule else stopped
+    # "after the failure": from the first failure on, the whole run when nothing fails
+    first_fail = fail_steps[0] if schedule else 0
     first_detect = min(detect_steps[0], stopped) if schedule else 0
     after_fail = slice(min(first_fail, stopped), stopped)
     settle_k = int(round(phase_times["III"] / dt)) if phase_times["III"] is not None else stopped
@@ -290,11 +299,25 @@ def build_result(
     within = bool(np.all(U >= lower - 1e-9) and np.all(U <= upper + 1e-9))
     final_err = float(err[-1])
     final_att = float(att_err[-1])
-    return_done = not schedule or phase_times["return_end"] is not None
+    final_drop = float(p_r[2] - X[-1, 2])
+    if stopped < steps:
+        return_done = False
+    elif schedule:
+        return_done = phase_times["return_end"] is not None
+    else:  # nothing to return from: whether it stayed at p_r
+        return_done = final_err < position_tolerance_m
+    falling = hover.source == "least_squares" and final_drop > position_tolerance_m
     tol = attitude_tolerance_deg
     if stopped < steps:
         status = "diverged"
         note = f"stopped at t = {stopped * dt:.2f} s: position error above {divergence_m} m"
+    elif falling:
+        status = "diverged"
+        note = (
+            f"falling: {final_drop:.3g} m below p_r at the end, sinking at "
+            f"{max(0.0, -float(X[-1, 5])):.3g} m/s; no thrusts within the bounds hover it "
+            "(the least-squares hover leaves a wrench error)"
+        )
     elif (
         return_done
         and final_err < position_tolerance_m
@@ -330,9 +353,7 @@ def build_result(
         max_tilt_deg=float(np.max(tilt)),
         altitude_loss_m=altitude_loss,
         final_attitude_error_deg=final_att,
-        max_attitude_error_deg=float(np.max(att_err[after_fail]))
-        if schedule
-        else float(np.max(att_err)),
+        max_attitude_error_deg=float(np.max(att_err[after_fail])),
         saturated_fraction=saturated_fraction,
         saturated_time_s={rid: float(BOUND[:, i].sum() * dt) for i, rid in enumerate(ids)},
         longest_saturation_s={rid: longest_run(BOUND[:, i]) * dt for i, rid in enumerate(ids)},

@@ -33,6 +33,47 @@ from .sensing import Feedback
 
 PHASES = ("I", "II", "III", "IV")
 
+#: Limits of a run: ``duration`` in (0, MAX_DURATION_S] s, ``rate_hz`` in RATE_RANGE_HZ, and
+#: ``duration * rate_hz`` between MIN_STEPS and MAX_STEPS control steps (the recorded state is
+#: about 0.4 kB per step for 8 rotors, and each step costs some 60 us); ``seed`` in [0, MAX_SEED].
+MAX_DURATION_S = 600.0
+RATE_RANGE_HZ = (20.0, 1e5)
+MIN_STEPS = 10
+MAX_STEPS = 300_000
+MAX_SEED = 2**32 - 1
+
+
+def check_rate(rate_hz: float) -> float:
+    """``rate_hz`` [Hz] if a finite number in :data:`RATE_RANGE_HZ`, else :class:`OptionError`."""
+    lo, hi = RATE_RANGE_HZ
+    if not (
+        isinstance(rate_hz, int | float)
+        and not isinstance(rate_hz, bool)
+        and math.isfinite(rate_hz)
+        and lo <= rate_hz <= hi
+    ):
+        raise OptionError(f"rate_hz {rate_hz!r} must be in [20, 1e5] Hz (default 500)")
+    return float(rate_hz)
+
+
+def check_steps(duration: float, rate_hz: float, *, names=("duration", "rate_hz")) -> int:
+    """The number of control steps of a run of ``duration`` [s] at ``rate_hz`` [Hz], if in
+    [:data:`MIN_STEPS`, :data:`MAX_STEPS`], else :class:`OptionError` naming ``names`` (the
+    duration's and the rate's, e.g. the command-line options) and the fix."""
+    steps = int(round(duration * rate_hz))
+    d, r = names
+    if steps < MIN_STEPS:
+        raise OptionError(
+            f"{d} {duration!r} s at {r} {rate_hz:g} Hz is {steps} control steps; give at least "
+            f"{MIN_STEPS} ({d} >= {MIN_STEPS / rate_hz:g} s)"
+        )
+    if steps > MAX_STEPS:
+        raise OptionError(
+            f"{d} {duration!r} s at {r} {rate_hz:g} Hz is {steps} control steps, more than "
+            f"{MAX_STEPS}; give {d} <= {MAX_STEPS / rate_hz:g} s or a lower {r}"
+        )
+    return steps
+
 
 @dataclass(frozen=True, kw_only=True)
 class RecoveryOptions:
@@ -161,16 +202,16 @@ def simulate(
     failures : {id: time_s} or (id, time_s) pairs
         Which rotors fail and when [s]; ``{}`` flies a plain hover.
     duration : float
-        Simulated time [s].
+        Simulated time [s], in (0, 600]; with ``rate_hz`` it makes 10 to 300 000 control steps.
     controller : str
         ``"mapper"`` (eq. 9-11) or ``"allocator"`` (the real-time allocator).
     nonideal : NonIdealities, optional
         Default: every effect of Sec. VI on (``NonIdealities()``); ``NonIdealities.ideal()``
         for none.
     rate_hz : float
-        Controller and integration rate [Hz] (500).
+        Controller and integration rate [Hz] (500), in [20, 1e5].
     seed : int
-        Seed of every noise source.
+        Seed of every noise source, in [0, 2**32 - 1].
     reference_position : 3 floats
         ``p_r`` [m].
     recovery : RecoveryOptions, optional
@@ -190,12 +231,21 @@ def simulate(
             f"{vehicle.name} already has failed rotors {sorted(vehicle.failed)}; give the healthy "
             "vehicle and schedule the failures"
         )
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise OptionError(f"duration {duration!r} s must be a finite number > 0")
-    if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and 20 <= rate_hz <= 1e5):
-        raise OptionError(f"rate_hz {rate_hz!r} must be in [20, 1e5] Hz (default 500)")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise OptionError(f"seed {seed!r} must be an integer >= 0")
+    if not (
+        isinstance(duration, int | float)
+        and not isinstance(duration, bool)
+        and math.isfinite(duration)
+        and 0 < duration <= MAX_DURATION_S
+    ):
+        raise OptionError(f"duration {duration!r} s must be a finite number > 0 and <= 600 s")
+    rate_hz = check_rate(rate_hz)
+    check_steps(float(duration), rate_hz)
+    if (
+        isinstance(seed, bool)
+        or not isinstance(seed, int | np.integer)
+        or not 0 <= seed <= MAX_SEED
+    ):
+        raise OptionError(f"seed {seed!r} must be an integer >= 0 and <= {MAX_SEED}")
     nonideal = NonIdealities() if nonideal is None else nonideal
     if not isinstance(nonideal, NonIdealities):
         raise OptionError(f"nonideal {nonideal!r} is not a NonIdealities")
