@@ -155,6 +155,9 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
     vehicle = load_vehicle(args.vehicle, **overrides)
     if apply_failed and getattr(args, "failed", ""):
         vehicle = vehicle.without(parse_ids(args.failed))
+    from .render import report_load_warnings
+
+    report_load_warnings(vehicle, getattr(args, "command", ""), bool(getattr(args, "json", False)))
     return vehicle
 
 

@@ -40,8 +40,26 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+#: Loader warnings of this run's vehicle (``Vehicle.load_warnings``) that the JSON object on
+#: stdout carries under ``"warnings"`` (see :func:`report_load_warnings`).
+PENDING_WARNINGS: list[str] = []
+
+
+def report_load_warnings(vehicle: Any, command: str, as_json: bool) -> None:
+    """A vehicle's loader warnings: on stderr (``hoverkit CMD: warning: ...``, one line each),
+    or, with ``--json``, inside the JSON object under ``"warnings"`` (stderr stays empty)."""
+    for text in getattr(vehicle, "load_warnings", ()):
+        if as_json:
+            PENDING_WARNINGS.append(text)
+        else:
+            print(f"hoverkit {command}: warning: {text}", file=sys.stderr)
+
+
 def print_json(obj: Any) -> None:
-    """Print exactly one JSON object on stdout."""
+    """Print exactly one JSON object on stdout (with the pending loader warnings)."""
+    if PENDING_WARNINGS and isinstance(obj, dict):
+        obj = {**obj, "warnings": [*obj.get("warnings", ()), *PENDING_WARNINGS]}
+        PENDING_WARNINGS.clear()
     sys.stdout.write(json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
