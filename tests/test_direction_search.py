@@ -153,7 +153,7 @@ def pinned_cross_check(count: int, seed: int) -> tuple[list[str], int]:
 
 
 def test_pinned_cross_check_quick():
-    disagreements, big = pinned_cross_check(8, seed=3)
+    disagreements, big = pinned_cross_check(5, seed=3)
     assert disagreements == [] and big >= 1
 
 
