@@ -258,6 +258,8 @@ def allocate(
     if not math.isfinite(rtol) or not 0 < rtol < 1:
         raise OptionError(f"rank_tolerance {rank_tolerance!r} must be in (0, 1)")
     u_pref = preferred_input(vehicle, preferred)
+    check_preferred_in_bounds(vehicle, u_pref)
+    check_wrench_magnitude(vehicle, w)
     stage_rows = priority_groups(groups, hover_direction) if method == "priority" else None
     if vehicle.tiltable:
         from .tilt_allocation import allocate_tiltable
@@ -348,6 +350,45 @@ def allocate(
         message,
         status_override,
     )
+
+
+#: A wanted wrench beyond this many times what the vehicle can produce at all is refused as bad
+#: input: forces against the sum of the rotors' largest thrust magnitudes [N], moments against
+#: that sum times the largest moment arm ``|p x z + s c z|`` [m] (N m).
+WRENCH_LIMIT_FACTOR = 1e3
+
+
+def wrench_limits(vehicle: Vehicle) -> tuple[float, float]:
+    """``(force [N], moment [N m])`` beyond which :func:`allocate` refuses a wanted wrench."""
+    thrust = float(np.sum(np.maximum(np.abs(vehicle.lower), np.abs(vehicle.upper))))
+    arm = float(np.max(np.linalg.norm(vehicle.moment_matrix, axis=0), initial=0.0))
+    return WRENCH_LIMIT_FACTOR * thrust, WRENCH_LIMIT_FACTOR * thrust * max(arm, 1e-3)
+
+
+def check_wrench_magnitude(vehicle: Vehicle, w: np.ndarray) -> None:
+    """Raise :class:`OptionError` naming the axis for a wrench component [N, N m] beyond
+    :func:`wrench_limits` (a typo such as ``1e300``, not a saturating request)."""
+    force, moment = wrench_limits(vehicle)
+    for k, (axis, value) in enumerate(zip(AXES, w, strict=True)):
+        limit, unit = (force, "N") if k < 3 else (moment, "N m")
+        if abs(value) > limit:
+            raise OptionError(
+                f"wrench {axis} = {value:g} {unit} is beyond {WRENCH_LIMIT_FACTOR:g} times what "
+                f"{vehicle.name} can produce (limit {limit:.4g} {unit}); give a wrench in its "
+                "units (N, N m) and of its size"
+            )
+
+
+def check_preferred_in_bounds(vehicle: Vehicle, u_pref: np.ndarray) -> None:
+    """Raise :class:`OptionError` for a preferred input [N] outside a rotor's thrust bounds."""
+    lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
+    slack = 1e-12 * (1.0 + np.abs(hi - lo))
+    for rid, u, a, b, e in zip(vehicle.ids, u_pref, lo, hi, slack, strict=True):
+        if not a - e <= u <= b + e:
+            raise OptionError(
+                f"preferred thrust {u:g} N of rotor {rid} lies outside its bounds [{a:g}, {b:g}] "
+                "N; give a preferred input within the bounds"
+            )
 
 
 def unanswered_result(

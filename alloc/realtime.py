@@ -46,6 +46,7 @@ import numpy as np
 
 from .allocation import (
     DEFAULT_REGULARIZATION,
+    check_preferred_in_bounds,
     check_regularization,
     preferred_input,
     wrench_vector,
@@ -119,6 +120,21 @@ def free_set_projectors(M: np.ndarray) -> np.ndarray:
     return table
 
 
+def rotor_ids(ids) -> frozenset[int]:
+    """``ids`` (an iterable of integer rotor ids; numpy integers too) as a frozenset; raises
+    :class:`RotorIdError` for a str, a number instead of a collection, or an item that is not
+    an integer (a float, a bool, a str)."""
+    if isinstance(ids, str | bytes) or not isinstance(ids, Iterable):
+        raise RotorIdError(
+            f"failed rotor ids {ids!r} must be a collection of integer ids, e.g. {{3}} or [3, 6]"
+        )
+    items = list(np.asarray(ids).ravel()) if isinstance(ids, np.ndarray) else list(ids)
+    for rid in items:
+        if isinstance(rid, bool | np.bool_) or not isinstance(rid, int | np.integer):
+            raise RotorIdError(f"rotor id {rid!r} is not an integer; give integer ids, e.g. 3")
+    return frozenset(int(i) for i in items)
+
+
 class RealtimeAllocator:
     """Exact ``wls`` allocation at kHz rates, with O(1) switching between failure sets.
 
@@ -156,6 +172,12 @@ class RealtimeAllocator:
     ``unallocated`` is zero) -- the words and meaning of ``allocate(..., method="wls")``.
     Which rotors sit at a bound is :attr:`saturated` / :attr:`saturation`.  The output is
     always within the bounds and finite.
+
+    Threads: an allocator is not thread-safe -- every call writes its one state buffer (the
+    warm start, the results, the returned array).  Use one allocator per thread (they are
+    independent; construction takes milliseconds), or at least give each thread its own
+    ``out=`` array and never share the allocator between threads that call it at the same time.
+    ``out`` must stay writable: an array made read-only is refused (:class:`OptionError`).
     """
 
     __slots__ = (
@@ -226,6 +248,7 @@ class RealtimeAllocator:
         W = wrench_weights(weights)
         eps = check_regularization(regularization)
         u_pref = preferred_input(vehicle, preferred)
+        check_preferred_in_bounds(vehicle, u_pref)
         hover = (
             np.array([0.0, 0.0, vehicle.weight, 0.0, 0.0, 0.0])
             if hover_wrench is None
@@ -408,7 +431,7 @@ class RealtimeAllocator:
                     self._bad_shape(wrench)
             self.status = status
             return self._u
-        if out is not self._out:
+        if out is not self._out or not out.flags.writeable:  # made read-only since: refused
             self._adopt(out)
         status = self._entry_into(wrench, self._address, self._out_address) if fast else -1
         if status < 0:
@@ -528,7 +551,7 @@ class RealtimeAllocator:
         the healthy rotors (an array over them, or ``{id: N}``); by default they keep theirs,
         which equals a fresh allocator on ``vehicle.without(ids)``.
         """
-        ids = frozenset(int(i) for i in ids)
+        ids = rotor_ids(ids)
         for rid in sorted(ids):
             if rid not in self.ids:
                 raise RotorIdError(
@@ -540,6 +563,7 @@ class RealtimeAllocator:
         if preferred is not None:
             healthy = self.vehicle.without(ids) if ids else self.vehicle
             u_h = preferred_input(healthy, preferred)
+            check_preferred_in_bounds(healthy, u_h)
             for rid, value in zip(healthy.ids, u_h, strict=True):
                 self._preferred[self.vehicle.index(rid)] = value
             self._put("C0", -self._eps * self._preferred)

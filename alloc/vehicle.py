@@ -494,6 +494,10 @@ class Vehicle:
         Raises :class:`RotorIdError` for an id that is not a healthy rotor, or when every rotor
         would be removed.
         """
+        if isinstance(ids, str | bytes) or not isinstance(ids, Iterable):
+            raise RotorIdError(
+                f"failed rotor ids {ids!r} must be a collection of integer ids, e.g. {{3}}"
+            )
         ids = list(ids)
         for rotor_id in ids:
             if isinstance(rotor_id, bool) or not isinstance(rotor_id, int | np.integer):
