@@ -11,6 +11,7 @@ so it does not depend on the units a matrix is written in (N vs N m vs kN).  ``R
 is about the relative precision of a vehicle's geometry as files give it: a lever arm of 1e-7 m
 on a 1 m vehicle is no lever arm, and a moment direction only reachable through it is reported as
 missing, with the singular value behind that decision (``RankDecision.deciding_value``).
+This is ``docs/design.md`` §5.
 """
 
 from __future__ import annotations

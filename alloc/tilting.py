@@ -1,9 +1,9 @@
 """Tiltable units: the vector allocation matrix A', the unit force map V(H), the Jacobian F(H).
 
 Hamandi et al. model each actuation unit ``i`` by its thrust vector ``v_i = u_i z_i(alpha_i,
-beta_i)`` with ``z_i = Rz(gamma_i) Ry(beta_i) Rx(alpha_i) e3`` (DESIGN.md; the printed right-hand
-side of Hamandi eq. 1 has sign typos, the product of rotations is the convention).  The wrench is
-linear in the stacked thrust vectors (eq. 2, 9): ``w = sum_i [v_i; M_i v_i]`` with
+beta_i)`` with ``z_i = Rz(gamma_i) Ry(beta_i) Rx(alpha_i) e3`` (docs/design.md §2; the printed
+right-hand side of Hamandi eq. 1 has sign typos, the product of rotations is the convention).  The
+wrench is linear in the stacked thrust vectors (eq. 2, 9): ``w = sum_i [v_i; M_i v_i]`` with
 ``M_i = S(p_i) + s_i c_i I``.  A unit that cannot tilt has one column ``[z_i; M_i z_i]`` (eq. 10,
 ``A'_i = A_i z_i``), a unit that tilts about one axis has two columns spanning its tilt plane
 (``A'_i = A_i W``), a unit that tilts about both axes has three (``A'_i = A_i``).  The stacked

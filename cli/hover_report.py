@@ -1,5 +1,5 @@
 """The report of one failure set: the readable text of ``hoverkit check`` and the JSON object
-that ``check`` prints and ``audit`` lists (DESIGN.md contract)."""
+that ``check`` prints and ``audit`` lists (docs/design.md §8)."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def failed_label(failed) -> str:
 
 
 def check_record(case: AuditCase) -> dict:
-    """The JSON object of one check (DESIGN.md contract).
+    """The JSON object of one check (docs/design.md §8).
 
     ``static_hover`` is the verdict: for a vehicle with tiltable units, the hover through A'
     (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).  ``status`` is the

@@ -29,7 +29,7 @@ The linearised body-rate dynamics are
                  + sum_i (m_i - w x dH/df_i) d(f_i),
 
 with ``w = omega_bar``, ``H = sum_i -s_i I_P,i w_i z_i`` and ``m_i`` the moment column
-``p_i x z_i + s_i c_i z_i`` (DESIGN.md).
+``p_i x z_i + s_i c_i z_i`` (docs/design.md §2).
 """
 
 from __future__ import annotations

@@ -9,6 +9,8 @@ Michieletto et al. Sec. III: a vehicle hovers statically when a constant set ``C
 ``F^C`` being the columns of the controlled rotors.  The attitude is free: the body turns so that
 ``F1 u`` points up.  The margin ``t`` [N] is the largest common distance of the controlled inputs
 from their ``H`` bounds over every hover attitude (computed exactly in :mod:`.hover_polytope`).
+The definitions (strictly inside ``H``, the statuses) are ``docs/design.md`` §3 and §7; how the
+verdict is computed, §4.
 """
 
 from __future__ import annotations
@@ -139,7 +141,7 @@ class StaticHoverResult:
         return self.direction_body
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``static_hover`` object of the CLI's JSON (DESIGN.md contract)."""
+        """The ``static_hover`` object of the CLI's JSON (docs/design.md §8)."""
         return {
             "feasible": self.feasible,
             "status": self.status,

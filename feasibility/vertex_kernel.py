@@ -17,6 +17,7 @@ hurt: every vertex valid at ``t`` is a point of ``P(t)``.
 
 The walk is exact for any vehicle; its cost grows as ``C(n, 3) (n - 3)^3`` rather than
 ``C(n, 3) 2^(n - 3)`` (24 rotors: about 0.2 s instead of hours).
+docs/design.md §4 (step 3) summarises this walk.
 """
 
 from __future__ import annotations

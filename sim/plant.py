@@ -6,8 +6,8 @@ rotation ``R``, the body rate ``omega`` (FLU) [rad/s] and the rotor speeds ``w``
 
     m dv/dt = -m g e3 + R F1 u,     J d(omega)/dt = -omega x J omega + F2 u,     dR/dt = R [omega]x
 
-with ``u_i = k_f w_i |w_i|`` (DESIGN.md).  The actuator chain of Sec. VI, each stage switchable
-through :class:`NonIdealities`:
+with ``u_i = k_f w_i |w_i|`` (docs/design.md §2).  The actuator chain of Sec. VI, each stage
+switchable through :class:`NonIdealities`:
 
 * ESC: the thrust command becomes a speed command ``sqrt(u / k_f)``, quantised to ``2^bits``
   levels over the rotor's speed range (10 bits over 0-120 Hz in the paper; here the range is the

@@ -271,7 +271,10 @@ def test_a_search_past_its_budget_is_undetermined(monkeypatch):
     monkeypatch.setattr(sh, "SET_BUDGET", 5)
     r = static_hover(v)
     assert r.status == "undetermined" and r.reason == "search_limit"
-    assert "not all tried (the search budget ran out)" in r.evidence["note"] and r.evidence["constant_set_sizes_not_tried"]
+    assert (
+        "not all tried (the search budget ran out)" in r.evidence["note"]
+        and r.evidence["constant_set_sizes_not_tried"]
+    )
 
 
 @pytest.mark.slow
