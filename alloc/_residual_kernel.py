@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from . import compiled  # noqa: F401  (numba cache folder, before the decorators)
+
 
 @njit(cache=True, nogil=True)
 def conic_residuals(A, b, q, P, x, z, zero, nonneg, soc_start, soc_size):  # noqa: PLR0913
