@@ -282,8 +282,14 @@ def allocate(
         )
 
     A = np.asarray(vehicle.wrench_matrix)
-    lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
     rank, null = left_null_space(A, rtol)
+    # The solvers see the problem in units of the largest thrust bound s [N]: u = s x, w = s y.
+    # Both terms of the wls objective scale by s^2, so the optimum is the same, but the solvers'
+    # tolerances (absolute) then mean the same thing for a 1 N and a 1e9 N vehicle.
+    unit = float(max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), 1e-300))
+    lo, hi = np.asarray(vehicle.lower) / unit, np.asarray(vehicle.upper) / unit
+    w_phys = w
+    w, u_pref = w / unit, u_pref / unit
     scale = None
     message = ""
     residual: float | None = None
@@ -333,11 +339,13 @@ def allocate(
                     u = u_lp
                     message = f"kept the LP vertex (the tie-break QP failed: {exc})"
     except (Unanswered, SolverError) as exc:
-        return unanswered_result(vehicle, method, w, A, null, rank, iterations, used, str(exc))
+        return unanswered_result(vehicle, method, w_phys, A, null, rank, iterations, used, str(exc))
+    u = np.clip(np.asarray(u, dtype=float) * unit, vehicle.lower, vehicle.upper)
+    residual = None if residual is None else residual * unit
     return _result(
         vehicle,
         method,
-        w,
+        w_phys,
         u,
         A,
         null,
@@ -485,6 +493,18 @@ def _result(
             )
         else:
             status = "ok" if reach else "saturated"
+            bias = float(np.max(np.abs(unallocated)))
+            if reach and bias > tol:
+                message = "; ".join(
+                    m
+                    for m in (
+                        message,
+                        f"the wanted wrench is reachable, but the regularization's pull to the "
+                        f"preferred input leaves {bias:.3g} unallocated (it scales with the "
+                        "thrust range); lower regularization or pass preferred= near the answer",
+                    )
+                    if m
+                )
     elif float(np.max(np.abs(unallocated))) > tol:
         status = "saturated"
     else:
