@@ -22,7 +22,7 @@ import numpy as np
 from hoverkit.alloc import OptionError, Vehicle
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
-from .render import check_plot_path, fmt, print_json, write_atomically
+from .render import check_plot_path, fmt, print_json, quiet_command, write_atomically
 
 KINDS = ("force-set", "lhi", "tilt-sweep")
 
@@ -334,6 +334,7 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
     }
 
 
+@quiet_command("plot")
 def run_plot(args: argparse.Namespace) -> int:
     check_plot_path(args.out, "--out")  # before any work: a .png name, not a device or link
     if args.kind == "tilt-sweep":

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import math
 import os
 import stat
 import sys
 import tempfile
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +56,54 @@ def report_load_warnings(vehicle: Any, command: str, as_json: bool) -> None:
             PENDING_WARNINGS.append(text)
         else:
             print(f"hoverkit {command}: warning: {text}", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def captured_warnings() -> Iterator[list[str]]:
+    """Record the Python warnings raised inside instead of letting them print.
+
+    numpy's ``RuntimeWarning`` on overflow, cvxpy's ``UserWarning`` and solver deprecation
+    notes would otherwise reach stderr line by line, ahead of the answer or of the one-line
+    error.  Yields a list that, when the block ends, holds each distinct warning once as one
+    printable line ``"RuntimeWarning: overflow encountered in matmul"``, for the caller to
+    report inside its result or with :func:`report_warnings`.  Python warnings only: native
+    solver output is captured per solver call by the solver layer.  Not thread-safe (the
+    warnings filters are process-wide): use it in the main thread around one command.
+    """
+    notes: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield notes
+        finally:
+            lines = (f"{w.category.__name__}: {' '.join(str(w.message).split())}" for w in caught)
+            notes.extend(printable(line) for line in dict.fromkeys(lines))
+
+
+def report_warnings(command: str, notes: Sequence[str]) -> None:
+    """One stderr line ``hoverkit COMMAND: note: ...`` for the captured warnings, if any."""
+    if notes:
+        sys.stderr.write(
+            f"hoverkit {command}: note: the numerical libraries warned: {'; '.join(notes)}\n"
+        )
+
+
+def quiet_command(command: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """Decorate a command handler: its warnings are captured (:func:`captured_warnings`) and,
+    when it returns, reported on one stderr line; when it raises, dropped, so that the error
+    stays the only line."""
+
+    def decorate(run: Callable[..., int]) -> Callable[..., int]:
+        @functools.wraps(run)
+        def wrapped(*args: Any, **kwargs: Any) -> int:
+            with captured_warnings() as notes:
+                code = run(*args, **kwargs)
+            report_warnings(command, notes)
+            return code
+
+        return wrapped
+
+    return decorate
 
 
 def print_json(obj: Any) -> None:

@@ -13,7 +13,7 @@ from hoverkit.sim.controller import MAPPERS
 from hoverkit.sim.scenario import MAX_DURATION_S, MAX_SEED, check_rate, check_steps
 
 from .options import add_vehicle_arguments, check_range, vehicle_from_args
-from .render import check_plot_path, fmt, print_json, printable, table
+from .render import check_plot_path, fmt, print_json, printable, quiet_command, table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -124,6 +124,7 @@ def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
     return failures
 
 
+@quiet_command("simulate")
 def run_simulate(args: argparse.Namespace) -> int:
     vehicle = vehicle_from_args(args, apply_failed=False)
     failures = check_run_options(args)

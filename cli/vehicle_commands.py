@@ -17,7 +17,7 @@ from hoverkit.alloc import (
 from hoverkit.alloc.px4 import format_qgc_params
 
 from .options import add_vehicle_arguments, vehicle_from_args
-from .render import check_output_path, print_json, printable, table, write_atomically
+from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_export)
 
 
+@quiet_command("list")
 def run_list(args: argparse.Namespace) -> int:
     names = bundled_vehicles()
     vehicles = [load_vehicle(name) for name in names]
@@ -100,6 +101,7 @@ def rotor_record(rotor) -> dict:
     }
 
 
+@quiet_command("show")
 def run_show(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     if args.json:
@@ -151,6 +153,7 @@ def run_show(args: argparse.Namespace) -> int:
     return 0
 
 
+@quiet_command("matrix")
 def run_matrix(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     if args.json:
@@ -201,6 +204,7 @@ def export_format(out: str | None) -> str:
     )
 
 
+@quiet_command("export")
 def run_export(args: argparse.Namespace) -> int:
     file_format = export_format(args.out)
     if args.out:  # before any work: not a device, FIFO, directory or link
