@@ -18,6 +18,9 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import signal
+import sys
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -348,10 +351,50 @@ class AuditResult:
 
 
 _SHARED: dict[str, Any] = {}  # the vehicle and options of the workers (set by _init_worker)
+_PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent ends
+WORKER_STOP_TIMEOUT_S = 5.0  # how long an interrupted audit waits for its workers to end [s]
 
 
-def _init_worker(vehicle: Vehicle, options: dict[str, Any]) -> None:
+def _init_worker(vehicle: Vehicle, options: dict[str, Any], parent: int | None = None) -> None:
+    """A worker's set-up: the shared vehicle and options, and its signals.
+
+    A forked worker inherits the parent's handlers; it gets the defaults back for SIGTERM (so
+    that terminating it ends it) and ignores SIGINT (Ctrl-C reaches the whole process group:
+    the parent ends the workers itself, see :func:`_stop_workers`).  On Linux it also asks the
+    kernel for SIGTERM when the parent process ends, however it ends (SIGKILL included), and ends
+    at once if the parent is already gone.
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl: the parent's teardown still applies
+            pass
+    if parent is not None and os.getppid() != parent:  # the parent ended before the prctl
+        os._exit(1)
     _SHARED.update(vehicle=vehicle, options=options)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """End the pool's worker processes now (SIGTERM, then SIGKILL after
+    :data:`WORKER_STOP_TIMEOUT_S`), dropping the chunks not started: the audit was interrupted
+    (KeyboardInterrupt, a SIGTERM handler's exception, ...) and its partial results are not
+    kept."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + WORKER_STOP_TIMEOUT_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(1.0)
 
 
 def _check_shared(failed: tuple[int, ...]) -> AuditCase:
@@ -456,19 +499,23 @@ def _audit_in_pool(
             max_workers=jobs,
             mp_context=context,
             initializer=_init_worker,
-            initargs=(vehicle, options),
+            initargs=(vehicle, options, os.getpid()),
         ) as pool:
-            futures = {pool.submit(_check_chunk, chunk): k for k, chunk in enumerate(chunks)}
-            for future in as_completed(futures):
-                k = futures[future]
-                try:
-                    out[k] = future.result()
-                except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
-                    message = f"the worker process failed ({_describe(exc)})"
-                    out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
-                done += len(out[k])
-                if progress:
-                    progress(done, total)
+            try:
+                futures = {pool.submit(_check_chunk, chunk): k for k, chunk in enumerate(chunks)}
+                for future in as_completed(futures):
+                    k = futures[future]
+                    try:
+                        out[k] = future.result()
+                    except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
+                        message = f"the worker process failed ({_describe(exc)})"
+                        out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
+                    done += len(out[k])
+                    if progress:
+                        progress(done, total)
+            except BaseException:  # interrupted (SIGINT, SIGTERM handler, ...): end the workers
+                _stop_workers(pool)
+                raise
     finally:
         _SHARED.clear()
     return [case for k in range(len(chunks)) for case in out[k]]
