@@ -342,6 +342,8 @@ def allocate(
         return unanswered_result(vehicle, method, w_phys, A, null, rank, iterations, used, str(exc))
     u = np.clip(np.asarray(u, dtype=float) * unit, vehicle.lower, vehicle.upper)
     residual = None if residual is None else residual * unit
+    # round-off of a solve at the vehicle's own scale is not a wrench left unallocated
+    tol = max(tol, ROUND_OFF * unit * vehicle.n)
     return _result(
         vehicle,
         method,
@@ -360,6 +362,9 @@ def allocate(
     )
 
 
+#: Relative round-off of an allocation at the scale of the largest thrust bound: a residual
+#: below it times that bound [N] counts as produced, whatever ``tolerance`` says.
+ROUND_OFF = 1e-12
 #: A wanted wrench beyond this many times what the vehicle can produce at all is refused as bad
 #: input: forces against the sum of the rotors' largest thrust magnitudes [N], moments against
 #: that sum times the largest moment arm ``|p x z + s c z|`` [m] (N m).
