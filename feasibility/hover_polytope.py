@@ -23,15 +23,28 @@ is checked at that ``t`` and, if it binds, solved as an SOCP.  The cost grows as
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from hoverkit.alloc import SolverError, Vehicle
+from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, row_space
 
-RANK_TOL = 1e-9
-FEAS_TOL = 1e-9
+FEAS_TOL = 1e-9  # N: a basic input this far outside its bound is outside (reference walk)
+
+
+#: Vertices the compiled walk may score for one question (about a minute on one core at ~60 ns
+#: a vertex); a walk estimated above it is not started (:func:`walk_estimate`).
+WALK_BUDGET = 1e9
+
+
+def walk_estimate(n: int, r: int = 3) -> float:
+    """Vertices one walk of ``n`` inputs with ``r`` equations scores, about: ``C(n, r)`` bases
+    times ``min(2^k, 8 k^2)`` bound patterns each, ``k = n - r`` (docs/design.md §4)."""
+    k = max(n - r, 0)
+    return float(math.comb(n, r)) * min(2.0**k, 8.0 * k * k + 1.0)
 
 
 @dataclass(frozen=True)
@@ -132,15 +145,6 @@ def _patterns(k: int) -> np.ndarray:
     return ((np.arange(2**k)[:, None] >> np.arange(k)) & 1).astype(bool)
 
 
-def row_space(matrix: np.ndarray, tol: float = RANK_TOL) -> np.ndarray:
-    """Orthonormal rows spanning the row space of ``matrix`` (its rank = number of rows)."""
-    if matrix.size == 0:
-        return np.zeros((0, matrix.shape[1]))
-    _, s, vt = np.linalg.svd(matrix)
-    rank = int(np.sum(s > tol * max(1.0, s[0] if len(s) else 0.0)))
-    return vt[:rank]
-
-
 @dataclass(frozen=True)
 class VertexFamily:
     """Every vertex of ``P(t)`` as ``u(t) = u0 + t u1`` for ``t`` in ``[t_from, t_to]``.
@@ -172,7 +176,9 @@ def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndar
         return np.zeros((1, 0, n)), np.zeros((1, 0), dtype=np.intp), np.arange(n)[None, :]
     basic, rest = _combinations(n, r)
     sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
-    keep = np.abs(np.linalg.det(sub)) > RANK_TOL
+    # a basis: the block is nonsingular by the one rank rule, against the scale 1 of the
+    # orthonormal rows (docs/design.md §5)
+    keep = np.linalg.svd(sub, compute_uv=False)[:, -1] > RANK_RTOL
     basic, rest, sub = basic[keep], rest[keep], sub[keep]
     rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
     return np.linalg.solve(sub, rhs), basic, rest
@@ -459,6 +465,8 @@ def polytope_vertex_candidates(
     )
     from .vertex_kernel import GRAY_MAX, walk
 
+    if walk_estimate(m, numeric_rank(E)) > WALK_BUDGET:
+        return None  # the caller's exact enumeration decides (and refuses) instead
     bases = compiled_bases(problem)
     rows = 4096
     while True:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import OptionError
+from hoverkit.alloc import SolverError
 from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, rank_threshold
 
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
@@ -160,8 +160,8 @@ def slice_vertices(
 
     Every vertex has ``n - r`` inputs at a bound (``r = rank E``) and the ``r`` others solving
     the equations with a nonsingular ``r x r`` block (rank ``r`` by the rule of
-    :mod:`hoverkit.alloc.numerics`).  Raises :class:`OptionError` when there
-    are more than ``MAX_CANDIDATES`` candidates.
+    :mod:`hoverkit.alloc.numerics`).  Raises :class:`SolverError` (no answer, not bad input)
+    when there are more than ``MAX_CANDIDATES`` candidates.
     """
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
@@ -172,8 +172,8 @@ def slice_vertices(
     Er, br = reduced
     r = Er.shape[0]
     count = math.comb(n, r) * 2 ** (n - r)
-    if count > MAX_CANDIDATES:
-        raise OptionError(
+    if count > MAX_CANDIDATES:  # a question left unanswered (exit 3), not bad input
+        raise SolverError(
             f"{count} basic solutions to enumerate ({n} inputs); too many for the "
             "exact polytope: use radius_from_support with the LP oracle"
         )

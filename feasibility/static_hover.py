@@ -33,11 +33,13 @@ from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 
 from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
 from .hover_polytope import (
+    WALK_BUDGET,
     MarginSolution,
     build_hover_problem,
     compiled_bases,
     max_margin_hover,
     min_force_at,
+    walk_estimate,
 )
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
@@ -106,8 +108,8 @@ class StaticHoverResult:
     reason : str or None
         For an infeasible verdict: one of :data:`REASONS`; ``evidence`` says why (with
         ``rotors_at_bound`` when the best hover only touches ``H``).  For ``undetermined``:
-        ``search_limit`` or ``vertex_walk_incomplete``; for ``solver_error``: ``solver_failed``
-        or ``witness_check_failed``.
+        ``search_limit``, ``too_large`` or ``vertex_walk_incomplete``; for ``solver_error``:
+        ``solver_failed`` or ``witness_check_failed``.
     """
 
     vehicle: str
@@ -268,6 +270,19 @@ def static_hover(
             },
         )
     limit = n - 4 if max_constant is None else min(n - 4, max_constant)
+    work = walk_estimate(n)
+    if work > WALK_BUDGET:
+        return _verdict(
+            base,
+            "undetermined",
+            "too_large",
+            {
+                "estimated_vertices": work,
+                "walk_budget": WALK_BUDGET,
+                "note": f"{n} rotors: the exact vertex walk would score about {work:.1e} "
+                f"vertices, more than the budget of {WALK_BUDGET:.0e}; no verdict",
+            },
+        )
     try:
         return _search(vehicle, base, solver, limit)
     except SolverError as exc:
@@ -375,6 +390,7 @@ class _ConstantSetSearch:
         self.rank_failing: list[frozenset[int]] = []
         self.tried: dict[int, int] = {}
         self.evaluated = 0
+        self.walked = 0
         self.incomplete = False
         self.budget_hit = False
 
@@ -388,7 +404,7 @@ class _ConstantSetSearch:
         members = frozenset(constant)
         if any(f <= members for f in self.rank_failing):
             return "rank", None, None
-        if self.evaluated >= SET_BUDGET:
+        if self.evaluated >= SET_BUDGET or self.walked >= WALK_BUDGET:
             raise _Budget
         self.evaluated += 1
         failing = _controlled_conditions(self.vehicle, constant)
@@ -402,6 +418,7 @@ class _ConstantSetSearch:
             build_hover_problem(self.vehicle, constant), self.bases, stop_below=eps
         )
         self.incomplete |= not sol.complete
+        self.walked += sol.vertices
         if sol.margin > eps:
             return "hover", sol.margin, sol
         if len(self.attempts) < ATTEMPTS_LISTED:

@@ -298,3 +298,16 @@ def test_bench_vehicle_agrees_with_the_reference_enumeration():
             assert r.margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9), failed
             sizes[len(ref[0])] = sizes.get(len(ref[0]), 0) + 1
     assert sizes.get(5, 0) >= 10  # the cases the old cap of 2 called "does not hover"
+
+
+def test_a_walk_beyond_the_budget_is_not_started(monkeypatch, cli):
+    """Growth has a guard: a vehicle whose walk would exceed the budget gets no verdict (exit 3),
+    never a guess; the estimate is stated."""
+    from hoverkit.feasibility import static_hover as sh
+
+    monkeypatch.setattr(sh, "WALK_BUDGET", 100.0)
+    r = static_hover(load_vehicle("tilted-hexarotor"))
+    assert r.status == "undetermined" and r.reason == "too_large"
+    assert r.evidence["estimated_vertices"] == sh.walk_estimate(6) > 100
+    code, out, _ = cli("check", "tilted-hexarotor", "--json")
+    assert code == 3 and json.loads(out)["static_hover"]["status"] == "undetermined"
