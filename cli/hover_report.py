@@ -20,6 +20,7 @@ REASON_TEXT = {
     "solver_failed": "a solver did not solve its problem",
     "search_limit": "constant sets of some sizes were not tried",
     "vertex_walk_incomplete": "the vertex walk could not try every candidate",
+    "too_large": "too many vertices for the exact walk",
 }
 
 
