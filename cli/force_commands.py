@@ -36,9 +36,17 @@ def _vec(v) -> str:
     return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"
 
 
+def _answered(s) -> bool:
+    """Whether every part of the summary was answered (a tiltable hover that is
+    ``undetermined`` or a ``solver_error`` is not: exit 3, docs/design.md §8)."""
+    th = s.tiltable_hover
+    return th is None or th.status in ("feasible", "infeasible")
+
+
 def run_odl(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     s = force_set_summary(v, bounds=args.bounds, lhi=not args.no_lhi)
+    code = 0 if _answered(s) else 3
     if args.json:
         print_json(
             {
@@ -49,7 +57,7 @@ def run_odl(args: argparse.Namespace) -> int:
                 **s.to_dict(),
             }
         )
-        return 0
+        return code
     failed = f" with rotor(s) {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
     cls = s.hover_class
     lines = [f"{v.name}{failed}: class {cls.hover_class} -- {cls.reason}"]
@@ -74,8 +82,10 @@ def run_odl(args: argparse.Namespace) -> int:
                 f" pitch {math.degrees(pitch):.1f} deg; largest unit thrust "
                 f"{fmt(th.max_thrust_n)} N"
             )
-        else:
+        elif th.status == "infeasible":
             lines.append(f"  static hover through A'     no: {th.reason}")
+        else:
+            lines.append(f"  static hover through A'     NOT ANSWERED ({th.status}): {th.reason}")
     if s.csh is not None:
         text = (
             "yes: it hovers only by tilting (servos stuck at the hover angles: no hover)"
@@ -91,4 +101,4 @@ def run_odl(args: argparse.Namespace) -> int:
     if not s.exact:
         lines.append("  note: some unit's set is not convex; the numbers are for its convex hull")
     print("\n".join(lines))
-    return 0
+    return code

@@ -54,3 +54,23 @@ def test_bench_odl_prints_both_methods_and_the_ratio(cli):
         assert c["ratio"] == pytest.approx(c["cvxpy_median_ms"] / c["hoverkit_median_ms"])
         # sampling can only overestimate the minimum of h
         assert c["cvxpy_odl_n"] >= c["hoverkit_odl_n"] - c["hoverkit_gap_n"] - 1e-6
+
+
+def test_an_unanswered_hover_through_a_prime_exits_3(cli, monkeypatch):
+    """``odl`` of a vehicle whose hover by tilting got no verdict says so and exits 3."""
+    import dataclasses
+
+    from hoverkit.cli import force_commands
+
+    real = force_commands.force_set_summary
+
+    def undetermined(*args, **kwargs):
+        s = real(*args, **kwargs)
+        th = dataclasses.replace(s.tiltable_hover, status="undetermined", reason="budget")
+        return dataclasses.replace(s, tiltable_hover=th)
+
+    monkeypatch.setattr(force_commands, "force_set_summary", undetermined)
+    code, out, _ = cli("odl", "dual-tilt-trirotor", "--no-lhi")
+    assert code == 3 and "NOT ANSWERED (undetermined)" in out
+    code, out, _ = cli("odl", "dual-tilt-trirotor", "--no-lhi", "--json")
+    assert code == 3 and json.loads(out)["vehicle"] == "dual-tilt-trirotor"
