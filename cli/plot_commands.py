@@ -22,7 +22,7 @@ import numpy as np
 from hoverkit.alloc import OptionError, Vehicle
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
-from .render import check_plot_path, fmt, print_json, quiet_command, write_atomically
+from .render import check_plot_path, fmt, print_json, printable, quiet_command, write_atomically
 
 KINDS = ("force-set", "lhi", "tilt-sweep")
 
@@ -357,5 +357,5 @@ def run_plot(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"vehicle": v.name, "failed": sorted(v.failed), **info})
     else:
-        print(f"wrote {args.out}")
+        print(f"wrote {printable(args.out)}")
     return 0

@@ -170,7 +170,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         print(report(result))
         if plot_info:
-            print(f"\nplot written to {plot_info['path']}")
+            print(f"\nplot written to {printable(plot_info['path'])}")
     return 0
 
 
