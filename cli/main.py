@@ -30,7 +30,8 @@ from . import (
     sim_commands,
     vehicle_commands,
 )
-from .options import CliParser, one_line
+from .options import DEFERRED_WARNINGS, CliParser, one_line
+from .render import PENDING_WARNINGS
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
 # returns the exit code.
@@ -105,9 +106,17 @@ def main(argv: list[str] | None = None) -> int:
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    DEFERRED_WARNINGS.clear()
+    PENDING_WARNINGS.clear()
     try:
-        return _run(args)
+        code = _run(args)
+        if code != EXIT_BAD_INPUT:  # bad input: its one error line only
+            for line in DEFERRED_WARNINGS:
+                print(line, file=sys.stderr)
+        return code
     finally:
+        DEFERRED_WARNINGS.clear()
+        PENDING_WARNINGS.clear()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

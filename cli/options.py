@@ -17,6 +17,9 @@ from hoverkit.alloc.vehicle import LIMITS
 #: (``--inertia -1,1,1``, ``--wrench -5,0,0,0,0,0``, ``--seed -1``), never an option
 NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
 
+#: the loader warnings of the text reports, printed on stderr by ``main`` after the command
+DEFERRED_WARNINGS: list[str] = []
+
 #: ``--mass`` range [kg] and ``--inertia`` range of each diagonal entry [kg m^2]: the plausible
 #: ranges of a vehicle file's fields
 MASS_RANGE_KG = LIMITS["mass"][:2]
@@ -155,9 +158,16 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
     vehicle = load_vehicle(args.vehicle, **overrides)
     if apply_failed and getattr(args, "failed", ""):
         vehicle = vehicle.without(parse_ids(args.failed))
-    from .render import report_load_warnings
+    command = getattr(args, "command", "")
+    if getattr(args, "json", False):
+        from .render import report_load_warnings
 
-    report_load_warnings(vehicle, getattr(args, "command", ""), bool(getattr(args, "json", False)))
+        report_load_warnings(vehicle, command, True)
+    else:  # printed by main once the command did not end on bad input (then one line only)
+        DEFERRED_WARNINGS.extend(
+            f"hoverkit {command}: warning: {one_line(text)}"
+            for text in getattr(vehicle, "load_warnings", ())
+        )
     return vehicle
 
 
