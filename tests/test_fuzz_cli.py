@@ -17,7 +17,7 @@ with its output files in a fresh folder.  Each case must keep the contract of th
 Output is captured at the file-descriptor level (``capfd``), so that a solver printing from C
 code is caught too, and Python warnings are shown on stderr as they would be outside pytest.
 
-The default run is derandomized (a fixed set of cases, some 20 s); the slow run draws 2100 cases
+The default run is derandomized (a fixed set of 300 cases, some 10 s); the slow run draws 4000 cases
 from a fixed seed.  Both print how many cases they ran.  A violation that belongs to a known,
 reported input pattern (:data:`KNOWN`) is counted apart instead of failing the run; each such
 pattern has a reproducer test below that is marked xfail while the violation persists.
@@ -602,10 +602,10 @@ def test_fuzz_cli(capfd):
 
 @pytest.mark.slow
 def test_fuzz_cli_long(capfd):
-    """The long run: 2100 cases drawn from a fixed seed."""
+    """The long run: 4000 cases drawn from a fixed seed (some 2.5 min)."""
 
     @seed(20240611)
-    @settings(max_examples=2100, **SETTINGS)
+    @settings(max_examples=4000, **SETTINGS)
     @given(case=cases())
     def body(tally, case):
         check_case(case, capfd, tally)
