@@ -369,6 +369,10 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--count {args.count} is too small; give at least 10 wrenches")
     if not 0 < args.saturation < 1:
         raise OptionError(f"--saturation {args.saturation} must be between 0 and 1")
+    if args.slow_count is not None and args.slow_count < 1:
+        raise OptionError(f"--slow-count {args.slow_count}: give a positive number of calls")
+    if args.seed < 0:
+        raise OptionError(f"--seed {args.seed}: give a seed >= 0")
     names = {s.strip() for s in args.peers.split(",") if s.strip()}
     unknown = sorted(names - set(PEERS))
     if unknown:

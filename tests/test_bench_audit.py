@@ -55,3 +55,12 @@ def test_a_solver_error_reaching_the_command_line_exits_3(cli, monkeypatch):
     monkeypatch.setattr(bench_audit, "run", failing)
     code, _, err = cli("bench", "audit")
     assert code == 3 and "solver error: the LP did not solve" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [(("--slow-count", "-1"), "--slow-count -1"), (("--seed", "-3"), "--seed -3")],
+)
+def test_bench_alloc_bad_options_exit_2(cli, argv, field):
+    code, out, err = cli("bench", "alloc", *argv)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and field in err
