@@ -202,7 +202,7 @@ def _largest_reach(f0, f1, weight, tmin, tmax):
 @njit(cache=True)
 def _visit_free(
     b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest, lower, upper,
-    slope, pars, st, lines, seen,
+    slope, pars, st, lines, seen, fitc, fitcen,
 ):  # fmt: skip
     """Visit a cell's vertex with every bound combination of the rotors without force gain,
     unless even the widest interval ``[tmin, tmax]`` could not improve on what is known (the
@@ -219,7 +219,11 @@ def _visit_free(
         key = (int(np.round(x / q)), int(np.round(y / q)), int(np.round(z / q)))
         if key in seen:
             return
-        fit = _free_fit(b, free, nfree, ub0, ub1, mats, d0, d1, basic, lower, upper, slope, t_at)
+        if fitc[0, 0] < 0.0:  # the zonotope of this basis, once
+            _fit_prepare(
+                b, free, nfree, mats, d0, d1, basic, lower, upper, slope, t_at, fitc, fitcen
+            )
+        fit = _fit_test(ub0, ub1, t_at, fitc, fitcen)
         if fit == 1:  # some values of the free rotors keep the basic ones in bounds
             row = 3 + int(st[5])
             if row < lines.shape[0]:
@@ -267,64 +271,67 @@ def _visit_free(
 
 
 @njit(cache=True)
-def _free_fit(b, free, nfree, ub0, ub1, mats, d0, d1, basic, lower, upper, slope, t):
-    """Whether the rotors without force gain can take values (anywhere in their bounds at
-    ``t``) that keep the basic rotors within theirs: 1 yes, 0 no, -1 undecided (flat).
+def _fit_prepare(b, free, nfree, mats, d0, d1, basic, lower, upper, slope, t, fitc, fitcen):
+    """The zonotope of basis ``b`` for :func:`_fit_test`, the same for all its cells.
 
-    With the free rotors at their lower bounds the basic ones are ``v = ub0 + t ub1``; moving
-    rotor ``j`` up by ``s_j in [0, w_j]`` changes them by ``-M_j s_j``.  So the question is
-    whether the zonotope ``{M s}`` meets the box ``[v - hi_B, v - lo_B]``, i.e. whether 0 lies
-    in the zonotope ``{M s} - box``: exactly when no facet normal (cross product of two of its
-    generators) separates them."""
+    With the free rotors (no force gain) at their lower bounds the basic ones are
+    ``v = ub0 + t ub1``; moving free rotor ``j`` up by ``s_j in [0, w_j]`` changes them by
+    ``-M_j s_j``.  Some values keep the basic rotors within their bounds iff the zonotope
+    ``{M s}`` meets the box ``[v - hi_B, v - lo_B]``, i.e. iff 0 lies in the zonotope with the
+    box's and the free rotors' half-generators and centre ``fitcen - v``.  A full-dimensional
+    zonotope contains a point iff no facet normal (cross product of two generators) separates
+    it: ``fitc[1 + q] = (n_q, reach_q)``, ``fitc[0] = (count, 1 if full-dimensional, tol)``."""
     r = basic.shape[1]
+    fitc[0, 0] = 0.0
+    fitc[0, 1] = 0.0
     if r != 3:
-        return -1
-    gens = np.zeros((nfree + 3, 3))
-    centre = np.zeros(3)
+        return
+    m = nfree + 3
+    gens = np.zeros((m, 3))
     for a in range(3):
         i = basic[b, a]
-        v = ub0[a] + t * ub1[a]
-        lo = v - (upper[i] - slope[i] * t)
-        hi = v - (lower[i] + slope[i] * t)
-        centre[a] -= 0.5 * (lo + hi)
-        gens[nfree + a, a] = 0.5 * (hi - lo)
+        gens[a, a] = 0.5 * ((upper[i] - slope[i] * t) - (lower[i] + slope[i] * t))
+        fitcen[a] = 0.5 * (upper[i] + lower[i])
     for q in range(nfree):
         j = free[q]
         w = d0[j] + t * d1[j]
         for a in range(3):
-            gens[q, a] = 0.5 * mats[b, a, j] * w
-            centre[a] += 0.5 * mats[b, a, j] * w
-    m = nfree + 3
+            gens[3 + q, a] = 0.5 * mats[b, a, j] * w
+            fitcen[a] += 0.5 * mats[b, a, j] * w
     scale = 0.0
     for g in range(m):
         for a in range(3):
             scale = max(scale, abs(gens[g, a]))
     for a in range(3):
-        scale = max(scale, abs(centre[a]))
+        scale = max(scale, abs(fitcen[a]))
     tol = 1e-10 * max(scale, 1e-300)
-    normals = 0
+    fitc[0, 2] = tol
+    count = 0
     for g in range(m):
         for h in range(g + 1, m):
             nx = gens[g, 1] * gens[h, 2] - gens[g, 2] * gens[h, 1]
             ny = gens[g, 2] * gens[h, 0] - gens[g, 0] * gens[h, 2]
             nz = gens[g, 0] * gens[h, 1] - gens[g, 1] * gens[h, 0]
             nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-            if nn <= 1e-12 * scale * scale:
+            if nn <= 1e-12 * scale * scale or 1 + count >= fitc.shape[0]:
                 continue
             nx, ny, nz = nx / nn, ny / nn, nz / nn
-            normals += 1
             reach = 0.0
             for e in range(m):
                 reach += abs(nx * gens[e, 0] + ny * gens[e, 1] + nz * gens[e, 2])
-            if abs(nx * centre[0] + ny * centre[1] + nz * centre[2]) > reach + tol:
-                return 0
-    if normals == 0:
-        return -1
-    # a full-dimensional zonotope has a facet normal among the cross products: it contains 0
-    # iff no normal separates; a flat one would need in-plane normals too
-    rank_ok = False
+            count += 1
+            fitc[count, 0] = nx
+            fitc[count, 1] = ny
+            fitc[count, 2] = nz
+            fitc[count, 3] = reach
+    fitc[0, 0] = count
+    full = gens[0, 0] > tol and gens[1, 1] > tol and gens[2, 2] > tol  # the box spans R^3
     for g in range(m):
+        if full:
+            break
         for h in range(g + 1, m):
+            if full:
+                break
             for e in range(h + 1, m):
                 det = (
                     gens[g, 0] * (gens[h, 1] * gens[e, 2] - gens[h, 2] * gens[e, 1])
@@ -332,13 +339,27 @@ def _free_fit(b, free, nfree, ub0, ub1, mats, d0, d1, basic, lower, upper, slope
                     + gens[g, 2] * (gens[h, 0] * gens[e, 1] - gens[h, 1] * gens[e, 0])
                 )
                 if abs(det) > 1e-12 * scale * scale * scale:
-                    rank_ok = True
+                    full = True
                     break
-            if rank_ok:
-                break
-        if rank_ok:
-            break
-    return 1 if rank_ok else -1
+    fitc[0, 1] = 1.0 if full else 0.0
+
+
+@njit(cache=True)
+def _fit_test(ub0, ub1, t, fitc, fitcen):
+    """Whether the free rotors can keep the basic ones within their bounds (see
+    :func:`_fit_prepare`): 1 yes, 0 no, -1 undecided (a flat zonotope, or not a 3-rotor
+    basis)."""
+    count = int(fitc[0, 0])
+    if count == 0 or fitc[0, 1] == 0.0:
+        return -1
+    tol = fitc[0, 2]
+    c0 = fitcen[0] - (ub0[0] + t * ub1[0])
+    c1 = fitcen[1] - (ub0[1] + t * ub1[1])
+    c2 = fitcen[2] - (ub0[2] + t * ub1[2])
+    for q in range(1, count + 1):
+        if abs(fitc[q, 0] * c0 + fitc[q, 1] * c1 + fitc[q, 2] * c2) > fitc[q, 3] + tol:
+            return 0
+    return 1
 
 
 @njit(cache=True)
@@ -444,6 +465,8 @@ def walk(
     quantum = 1e-9 * max(scale, 1e-300) * max(gscale, 1e-300)  # force points, when emitting
     pars = np.array([tmin, tmax, weight, t_at, 1e-10 * max(scale, 1e-300), emit, quantum])
     seen = Dict.empty(key_type=_KEY, value_type=types.int64)
+    fitc = np.zeros((1 + (MAX_FREE + 3) * (MAX_FREE + 2) // 2, 4))  # per basis: _fit_prepare
+    fitcen = np.zeros(3)
     st = np.array([-np.inf, 0.0, -np.inf, np.inf, 0.0, 0.0])
     out[5] = 0.0
     ub0 = np.zeros(r)
@@ -488,6 +511,7 @@ def walk(
         if nfree > MAX_FREE:
             out[5] = 1.0
             nfree = MAX_FREE
+        fitc[0, 0] = -1.0  # the free rotors' zonotope of this basis: not yet built
         # every non-basic rotor at its lower bound
         for a in range(r):
             s0 = 0.0
@@ -530,7 +554,7 @@ def walk(
         if nlive == 0:  # no rotor moves the force: one cell
             _visit_free(
                 b, bits, free, nfree, ub0, ub1, f0, f1, mats, gains, d0, d1, basic, rest,
-                lower, upper, slope, pars, st, lines, seen,
+                lower, upper, slope, pars, st, lines, seen, fitc, fitcen,
             )  # fmt: skip
             continue
         for x in range(nlive):
@@ -630,7 +654,7 @@ def walk(
                     if nfree:
                         _visit_free(
                             b, bits, free, nfree, v0, v1, h0, h1, mats, gains, d0, d1,
-                            basic, rest, lower, upper, slope, pars, st, lines, seen,
+                            basic, rest, lower, upper, slope, pars, st, lines, seen, fitc, fitcen,
                         )  # fmt: skip
                     else:
                         held = _visit(b, v0, v1, h0, h1, basic, lower, upper, slope, pars, st)
