@@ -1,6 +1,7 @@
 """The vehicle model: rotors (fixed or tiltable) on a rigid body, and failure sets.
 
-Conventions (DESIGN.md): body frame FLU, SI units, a rotor's input ``u_i`` is its thrust [N].
+Conventions (docs/design.md §2): body frame FLU, SI units, a rotor's input ``u_i`` is its
+thrust [N].
 Rotor ``i`` at ``p_i`` with unit axis ``z_i``, spin ``s_i`` and drag-to-thrust ratio ``c_i`` [m]
 exerts the force ``u_i z_i`` and the moment ``u_i (p_i x z_i + s_i c_i z_i)`` (Michieletto et al.
 eq. 2-4; Hamandi et al. eq. 2).  Tilt angles follow both papers:

@@ -1,6 +1,6 @@
 """Reading vehicle files (TOML) into :class:`~hoverkit.alloc.vehicle.Vehicle`.
 
-The keys are a contract that other programs write (DESIGN.md, "Vehicle files"); unknown keys are
+The keys are a contract that other programs write (README, "Vehicle files"); unknown keys are
 errors.  Angles in files are degrees, everything else SI; the returned vehicle is all SI/radians.
 """
 
@@ -435,7 +435,7 @@ def _explicit_rotor(
 def parse_vehicle(
     data: dict[str, Any], source: str = "<vehicle>", overrides: dict[str, Any] | None = None
 ) -> Vehicle:
-    """Build a vehicle from a parsed TOML document ``data`` (see DESIGN.md for the keys)."""
+    """Build a vehicle from a parsed TOML document ``data`` (the keys: README, "Vehicle files")."""
     rd = _Reader(source)
     rd.check_keys(data, TOP_KEYS, "")
     data = {**data, **(overrides or {})}

@@ -1,4 +1,4 @@
-"""``hoverkit <command>``: the command-line contract of DESIGN.md.
+"""``hoverkit <command>``: the command-line contract (docs/design.md §8).
 
 Exit codes: 0 the question was answered (whatever the verdict); 1 a ``--require`` threshold
 failed; 2 bad input, usage errors included (one line on stderr, no traceback, nothing written);

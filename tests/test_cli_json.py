@@ -1,4 +1,4 @@
-"""DESIGN.md's contract: every command takes ``--json`` and then prints exactly one JSON object."""
+"""docs/design.md §8: every command takes ``--json`` and then prints exactly one JSON object."""
 
 from __future__ import annotations
 

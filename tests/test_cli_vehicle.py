@@ -1,4 +1,4 @@
-"""``hoverkit list/show/matrix/export``: the command-line contract of DESIGN.md."""
+"""``hoverkit list/show/matrix/export``: the command-line contract (docs/design.md §8)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Vehicle files (TOML): the keys of DESIGN.md, every malformed input, and random mutations."""
+"""Vehicle files (TOML): the keys of the README, every malformed input, and random mutations."""
 
 from __future__ import annotations
 
