@@ -66,6 +66,7 @@ from functools import cached_property
 import numpy as np
 
 from .errors import OptionError, SolverError
+from .qp_exact import box_qp_active_set
 
 QP_SOLVERS = ("clarabel", "osqp", "active-set")
 LP_SOLVERS = ("highs", "clarabel")
@@ -1070,8 +1071,6 @@ def _osqp_duals(c: Canonical, y: np.ndarray, n: int) -> np.ndarray:
 
 # --- the active-set method --------------------------------------------------------------------
 def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int | None) -> _Raw:
-    from .qp_exact import box_qp_active_set
-
     if problem.m:
         raise OptionError(
             "the 'active-set' QP solver takes box constraints only; use solver='clarabel' "

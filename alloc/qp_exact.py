@@ -9,9 +9,12 @@ the KKT system of the face exactly and keeps the result only if it verifies the 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .qp_backends import QPProblem
+if TYPE_CHECKING:  # annotations only: the solver layer imports this module
+    from .qp_backends import QPProblem
 
 AT_LOWER, FREE, AT_UPPER = -1, 0, 1
 

@@ -17,14 +17,8 @@ import math
 
 import numpy as np
 
-from .allocation import (
-    AllocationResult,
-    Unanswered,
-    _result,
-    independent_rows,
-    left_null_space,
-    unanswered_result,
-)
+from .allocation_data import independent_rows, left_null_space
+from .allocation_result import AllocationResult, Unanswered, build_result, unanswered_result
 from .errors import OptionError, SolverError
 from .qp_backends import ConicProblem, solve_conic
 from .tilting import VectorAllocation, unit_wrench, vector_allocation
@@ -141,7 +135,7 @@ def conic_problem(
 def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int]:
     """The first ``n_keep`` entries of the optimum and the iterations.
 
-    Raises :class:`~hoverkit.alloc.allocation.Unanswered` unless the layer says ``optimal``
+    Raises :class:`~hoverkit.alloc.allocation_result.Unanswered` unless the layer says ``optimal``
     (a tilt allocation problem over nonempty unit sets is never infeasible).
     """
     sol = solve_conic(problem, tolerance=CONIC_TOLERANCE)
@@ -185,7 +179,7 @@ def _unit_coordinates(
     """The stacked unit coordinates ``x`` [N] that ``method`` allocates to ``w``, the SOCP
     iterations and (``direct``) the achieved fraction of ``w``.
 
-    Raises :class:`~hoverkit.alloc.allocation.Unanswered` when an SOCP is not solved.
+    Raises :class:`~hoverkit.alloc.allocation_result.Unanswered` when an SOCP is not solved.
     """
     A, m = va.matrix, va.m
     w2 = weights**2
@@ -280,7 +274,7 @@ def allocate_tiltable(
             status = "ok" if reach and residual < 1e-3 else "saturated"
     else:
         status = "saturated"
-    return _result(
+    return build_result(
         vehicle,
         method,
         w,
