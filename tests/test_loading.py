@@ -200,7 +200,12 @@ def test_wheel_contains_the_namespaced_packages_and_vehicle_files(tmp_path):
         n for n in names if n.startswith("hoverkit/alloc/vehicles/") and n.endswith(".toml")
     }
     assert vehicles == {f"hoverkit/alloc/vehicles/{name}.toml" for name in BUNDLED}
-    for module in ("hoverkit/cli/main.py", "hoverkit/alloc/vehicle.py", "hoverkit/feasibility/"):
+    for module in (
+        "hoverkit/__init__.py",
+        "hoverkit/cli/main.py",
+        "hoverkit/alloc/vehicle.py",
+        "hoverkit/feasibility/",
+    ):
         assert any(n.startswith(module) for n in names), module
     tops = {n.split("/")[0] for n in names}
     assert not tops & {"cli", "alloc", "feasibility", "tests"}

@@ -1,0 +1,70 @@
+"""hoverkit: static and relaxed hover of multirotor aerial vehicles, with every set of failed
+rotors, and the rotor commands that produce a wanted wrench.
+
+The public API, importable from here (each name is loaded on first use, so ``import hoverkit``
+stays cheap)::
+
+    import hoverkit as hk
+
+    v = hk.load_vehicle("tilted-hexarotor")
+    hk.static_hover(v.without({3}))          # verdict, witness, margin, evidence
+    hk.audit(v, max_failures=2)              # every failure set; robustness class
+    hk.force_set(v)                          # zero-moment force set and ODL
+    hk.allocate(v, [0, 0, 25, 0, 0, 0.5])    # saturated wrench allocation
+    hk.RealtimeAllocator(v)                  # the compiled real-time allocator
+    hk.relaxed_hover(hk.load_vehicle("hummingbird").without({4}))  # spinning hover
+    hk.simulate(v, {3: 5.0}, duration=8.0)   # closed-loop failure recovery
+
+The layers and what each may import are in ``docs/design.md`` §1.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
+
+try:
+    __version__ = _version("hoverkit")
+except PackageNotFoundError:  # pragma: no cover (running from a source tree)
+    __version__ = "0+unknown"
+
+#: public name -> the module that defines it
+_API = {
+    "load_vehicle": "hoverkit.alloc.loading",
+    "bundled_vehicles": "hoverkit.alloc.loading",
+    "Vehicle": "hoverkit.alloc.vehicle",
+    "Rotor": "hoverkit.alloc.vehicle",
+    "HoverkitError": "hoverkit.alloc.errors",
+    "VehicleFileError": "hoverkit.alloc.errors",
+    "OptionError": "hoverkit.alloc.errors",
+    "RotorIdError": "hoverkit.alloc.errors",
+    "SolverError": "hoverkit.alloc.errors",
+    "allocate": "hoverkit.alloc.allocation",
+    "AllocationResult": "hoverkit.alloc.allocation_result",
+    "RealtimeAllocator": "hoverkit.alloc.realtime",
+    "static_hover": "hoverkit.feasibility.static_hover",
+    "StaticHoverResult": "hoverkit.feasibility.static_hover",
+    "audit": "hoverkit.feasibility.audit",
+    "AuditResult": "hoverkit.feasibility.audit",
+    "AuditCase": "hoverkit.feasibility.audit",
+    "force_set": "hoverkit.feasibility.force_set",
+    "ForceSet": "hoverkit.feasibility.force_set",
+    "force_set_summary": "hoverkit.feasibility.hover_class",
+    "relaxed_hover": "hoverkit.feasibility.relaxed",
+    "simulate": "hoverkit.sim.scenario",
+}
+
+__all__ = ["__version__", *sorted(_API)]
+
+
+def __getattr__(name: str):
+    if name in _API:
+        value = getattr(import_module(_API[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'hoverkit' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

@@ -1,0 +1,40 @@
+"""``import hoverkit``: the version and the public API of docs/design.md §1, each name the
+object its module defines; the package docstring's example runs."""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import version
+
+import pytest
+
+import hoverkit
+
+
+def test_version_is_the_installed_one():
+    assert hoverkit.__version__ == version("hoverkit")
+
+
+@pytest.mark.parametrize("name", sorted(hoverkit._API))
+def test_every_public_name_is_its_modules_object(name):
+    module = importlib.import_module(hoverkit._API[name])
+    assert getattr(hoverkit, name) is getattr(module, name)
+    assert name in hoverkit.__all__ and name in dir(hoverkit)
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="no attribute 'static_hovr'"):
+        hoverkit.static_hovr  # noqa: B018
+
+
+def test_the_docstring_example_runs():
+    import hoverkit as hk
+
+    v = hk.load_vehicle("tilted-hexarotor")
+    assert hk.static_hover(v.without({3})).status == "feasible"
+    assert hk.audit(v, max_failures=1, jobs=1).robustness == "fully robust"
+    assert hk.force_set(v).status == "ok"
+    assert hk.allocate(v, [0, 0, 25, 0, 0, 0.5]).status == "ok"
+    assert hk.RealtimeAllocator(v).n == v.n
+    assert hk.relaxed_hover(hk.load_vehicle("hummingbird").without({4})).feasible
+    assert hk.simulate(v, {3: 5.0}, duration=8.0).failures
