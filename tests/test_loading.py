@@ -201,7 +201,7 @@ def test_wheel_contains_the_namespaced_packages_and_vehicle_files(tmp_path):
     }
     assert vehicles == {f"hoverkit/alloc/vehicles/{name}.toml" for name in BUNDLED}
     for module in (
-        "hoverkit/__init__.py",
+        "hoverkit/__init__.py",  # from api/
         "hoverkit/cli/main.py",
         "hoverkit/alloc/vehicle.py",
         "hoverkit/feasibility/",
