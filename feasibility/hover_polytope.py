@@ -263,11 +263,6 @@ def norm_range_at(family: VertexFamily, t: float) -> tuple[float, float, int, in
     )
 
 
-def vertex_input(family: VertexFamily, row: int, t: float) -> np.ndarray:
-    """The vertex ``u0 + t u1`` of row ``row`` [N]."""
-    return family.u0[row] + t * family.u1[row]
-
-
 def point_on_segment_with_norm(
     force: np.ndarray, u_low: np.ndarray, u_high: np.ndarray, weight: float
 ) -> np.ndarray:
@@ -480,12 +475,6 @@ def polytope_vertex_candidates(
         if count <= rows:
             return lines[3 : 3 + count, 0, :n].copy()
         rows = count
-
-
-def max_force_at(problem: HoverProblem, t: float, bases: tuple | None = None) -> float:
-    """``max |F1 u|`` [N] over ``P(t)`` (exact; ``-inf`` when ``P(t)`` is empty)."""
-    out, _ = _walk(problem, bases if bases is not None else compiled_bases(problem), t)
-    return float(out[2])
 
 
 def max_margin_hover(

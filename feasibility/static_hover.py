@@ -54,11 +54,6 @@ SET_BUDGET = 20_000
 ATTEMPTS_LISTED = 40
 
 
-def matrix_rank(matrix: np.ndarray) -> int:
-    """Numerical rank by the one rule of :mod:`hoverkit.alloc.numerics`."""
-    return numeric_rank(matrix)
-
-
 def ranks(force: np.ndarray, moment: np.ndarray) -> tuple[int, int]:
     """``(rank F2, rank [F1; F2])``; the second as ``rank F2 + rank(F1 ker F2)`` so that the
     different units of the rows do not bias the tolerance."""

@@ -487,27 +487,32 @@ def walk(
     group = np.zeros(k, dtype=np.int64)
     angles = np.zeros(k)
     done = np.zeros((k, k), dtype=np.bool_)
-    for b_pass in range(2 * nb):  # bases whose rotors all move the force first: they set the
-        b = b_pass % nb  # bound that lets the others be skipped (see _visit_free)
+    # the force gain of every non-basic rotor, and the bases whose rotors all move the force
+    # first: they set the bound that lets the others be skipped (see _visit_free)
+    gnorm = np.sqrt(gains[:, 0, :] ** 2 + gains[:, 1, :] ** 2 + gains[:, 2, :] ** 2)
+    moves = np.empty((nb, k), dtype=np.bool_)
+    clean = np.empty(nb, dtype=np.bool_)
+    for b in range(nb):
         gmax = 0.0
         for j in range(k):
-            gmax = max(
-                gmax, np.sqrt(gains[b, 0, j] ** 2 + gains[b, 1, j] ** 2 + gains[b, 2, j] ** 2)
-            )
+            gmax = max(gmax, gnorm[b, j])
+        clean[b] = True
+        for j in range(k):
+            moves[b, j] = gnorm[b, j] > GAIN_ZERO_RTOL * gmax and gnorm[b, j] > 0.0
+            clean[b] = clean[b] and moves[b, j]
+    order = np.concatenate((np.nonzero(clean)[0], np.nonzero(~clean)[0]))
+    for b in order:
         nlive = 0
         nfree = 0
         for j in range(k):
-            norm = np.sqrt(gains[b, 0, j] ** 2 + gains[b, 1, j] ** 2 + gains[b, 2, j] ** 2)
-            if norm > GAIN_ZERO_RTOL * gmax and norm > 0.0:
+            if moves[b, j]:
                 for c in range(3):
-                    unit[j, c] = gains[b, c, j] / norm
+                    unit[j, c] = gains[b, c, j] / gnorm[b, j]
                 live[nlive] = j
                 nlive += 1
             else:
                 free[nfree] = j
                 nfree += 1
-        if (nfree == 0) != (b_pass < nb):
-            continue
         if nfree > MAX_FREE:
             out[5] = 1.0
             nfree = MAX_FREE
