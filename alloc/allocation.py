@@ -38,8 +38,6 @@ import numpy as np
 
 from .allocation_data import (
     AXES,
-    DEFAULT_GROUPS,
-    GROUP_TOKENS,
     check_regularization,
     direct_lp,
     independent_rows,
@@ -49,12 +47,10 @@ from .allocation_data import (
     stage_problem,
     tie_break_problem,
     wls_problem,
-    wrench_reachable,
     wrench_vector,
     wrench_weights,
 )
 from .allocation_result import (
-    STATUSES,
     AllocationResult,
     Unanswered,
     build_result,
@@ -67,26 +63,9 @@ from .tilt_allocation import allocate_tiltable
 from .vehicle import Vehicle
 
 __all__ = [
-    "AXES",
-    "DEFAULT_GROUPS",
     "DEFAULT_REGULARIZATION",
-    "GROUP_TOKENS",
     "METHODS",
-    "STATUSES",
-    "AllocationResult",
     "allocate",
-    "check_regularization",
-    "direct_lp",
-    "independent_rows",
-    "left_null_space",
-    "preferred_input",
-    "priority_groups",
-    "stage_problem",
-    "tie_break_problem",
-    "wls_problem",
-    "wrench_reachable",
-    "wrench_vector",
-    "wrench_weights",
 ]
 
 METHODS = ("wls", "priority", "direct", "pinv")

@@ -16,6 +16,7 @@ This is ``docs/design.md`` §5.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,3 +138,12 @@ def left_null_space(matrix: np.ndarray) -> np.ndarray:
         return np.eye(m)
     u, s, _ = np.linalg.svd(matrix, full_matrices=True)
     return u[:, _rank_of(s) :].T
+
+
+def fibonacci_sphere(count: int) -> np.ndarray:
+    """``count`` nearly uniform unit vectors (golden-angle spiral), shape (count, 3)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])

@@ -44,14 +44,14 @@ from itertools import combinations
 
 import numpy as np
 
-from .allocation import (
-    DEFAULT_REGULARIZATION,
-    check_preferred_in_bounds,
+from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, check_preferred_in_bounds
+from hoverkit.alloc.allocation_data import (
     check_regularization,
     preferred_input,
     wrench_vector,
     wrench_weights,
 )
+
 from .allocation_data import WRENCH_TOLERANCE, wrench_null_space
 from .errors import OptionError, RotorIdError
 from .numerics import RANK_RTOL, RankDecision, row_space

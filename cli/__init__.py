@@ -1,1 +1,6 @@
-"""hoverkit.cli — the command line, reports and plots."""
+"""hoverkit.cli — the command line (``hoverkit``), its reports, plots and benchmarks.
+
+The top layer: it may import every other layer and none imports it.  :mod:`.main` builds the
+parser and runs the contract of ``docs/design.md`` §8 (one JSON object on stdout, one-line
+errors, exit codes); each ``*_commands`` module holds one family of subcommands.
+"""

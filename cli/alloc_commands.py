@@ -7,8 +7,10 @@ import math
 
 import numpy as np
 
-from hoverkit.alloc import OptionError
-from hoverkit.alloc.allocation import AXES, METHODS, AllocationResult, allocate
+from hoverkit.alloc.allocation import METHODS, allocate
+from hoverkit.alloc.allocation_data import AXES
+from hoverkit.alloc.allocation_result import AllocationResult
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import QP_SOLVERS
 
 from .options import add_vehicle_arguments, check_range, parse_floats, vehicle_from_args

@@ -25,16 +25,13 @@ import warnings
 
 import numpy as np
 
-from hoverkit.alloc import OptionError
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit, failure_sets
-from hoverkit.feasibility.direction_search import (
-    fibonacci_sphere,
-    force_subspace,
-    hover_direction_seeds,
-)
-from hoverkit.feasibility.hover_polytope import build_hover_problem
-from hoverkit.feasibility.static_hover import strict_margin
+from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem
+from hoverkit.feasibility.static.verdict import strict_margin
 
 from .render import print_json, table
 

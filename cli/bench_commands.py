@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _missing(kind: str):
     def run(args: argparse.Namespace) -> int:
-        from hoverkit.alloc import OptionError
+        from hoverkit.alloc.errors import OptionError
 
         raise OptionError(f"the {kind} benchmark is not available in this version")
 

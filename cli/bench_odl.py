@@ -15,10 +15,13 @@ import time
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle, load_vehicle
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.loading import load_vehicle
+from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tilting import vector_allocation
-from hoverkit.feasibility.force_set import fibonacci_sphere, force_set
-from hoverkit.feasibility.tiltable import tiltable_force_set
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.zero_moment import force_set
+from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 
 from .render import print_json, table
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from hoverkit.feasibility.force_set import BOUNDS
-from hoverkit.feasibility.hover_class import force_set_summary
+from hoverkit.feasibility.authority.classes import force_set_summary
+from hoverkit.feasibility.force_sets.zero_moment import BOUNDS
 
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import fmt, print_json

@@ -11,10 +11,10 @@ import os
 import sys
 import time
 
-from hoverkit.alloc import OptionError
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import LP_SOLVERS
 from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
-from hoverkit.feasibility.static_hover import StaticHoverResult
+from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .hover_report import REASON_TEXT, case_extras, check_record, check_report, failed_label
 from .options import add_vehicle_arguments, note, vehicle_from_args

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from hoverkit.feasibility.audit import AuditCase
-from hoverkit.feasibility.static_hover import StaticHoverResult
+from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .render import fmt, table
 

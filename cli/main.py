@@ -18,7 +18,7 @@ import threading
 import traceback
 from importlib import metadata
 
-from hoverkit.alloc import HoverkitError, SolverError
+from hoverkit.alloc.errors import HoverkitError, SolverError
 
 from . import (
     alloc_commands,

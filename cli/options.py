@@ -10,8 +10,9 @@ import re
 import sys
 from typing import NoReturn
 
-from hoverkit.alloc import OptionError, RotorIdError, Vehicle, load_vehicle
-from hoverkit.alloc.vehicle import LIMITS
+from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.alloc.loading import load_vehicle
+from hoverkit.alloc.vehicle import LIMITS, Vehicle
 
 #: an argument that starts with ``-`` and then a digit, ``.digit``, ``inf`` or ``nan`` is a value
 #: (``--inertia -1,1,1``, ``--wrench -5,0,0,0,0,0``, ``--seed -1``), never an option

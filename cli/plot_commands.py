@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.vehicle import Vehicle
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
 from .render import check_plot_path, fmt, print_json, printable, quiet_command, write_atomically
@@ -87,15 +88,15 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
     from scipy.spatial import ConvexHull, QhullError
 
-    from hoverkit.feasibility.hover_class import force_set_summary
+    from hoverkit.feasibility.authority.classes import force_set_summary
 
     s = force_set_summary(v, lhi=False)
     if v.tiltable:
-        from hoverkit.feasibility.tiltable import tiltable_force_set
+        from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 
         pts = tiltable_force_set(v).points
     else:
-        from hoverkit.feasibility.force_set import force_set
+        from hoverkit.feasibility.force_sets.zero_moment import force_set
 
         pts = force_set(v).polytope.vertices
     plt, fig = _figure(8.0, 7.2)
@@ -251,7 +252,7 @@ def _circle_ring(ax, radius: float, *, color: str) -> None:
 
 def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
     """Draw the LHI over (roll, pitch); return the extremes."""
-    from hoverkit.feasibility.lhi import lhi_map
+    from hoverkit.feasibility.authority.lhi import lhi_map
 
     if not (0.5 <= step_deg <= 90):
         raise OptionError(f"--step {step_deg} deg must be between 0.5 and 90")
@@ -301,7 +302,7 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
 
 def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path: str) -> dict:
     """Draw the condition number of F2 (rotor ``failed_id`` failed, its opposite off) vs beta."""
-    from hoverkit.feasibility.moment_set import moment_condition_sweep, opposite_rotor
+    from hoverkit.feasibility.authority.moment_set import moment_condition_sweep, opposite_rotor
 
     betas = np.radians(np.linspace(0.0, 45.0, 181))
     cond = moment_condition_sweep(v, failed_id, np.radians(alphas_deg), betas)

@@ -6,13 +6,10 @@ import argparse
 
 import numpy as np
 
-from hoverkit.feasibility.attitude_control import STATE_NAMES
-from hoverkit.feasibility.relaxed import (
-    BOUNDS_ON,
-    RelaxedHoverResult,
-    RelaxedSolution,
-    relaxed_hover,
-)
+from hoverkit.feasibility.relaxed.attitude import STATE_NAMES
+from hoverkit.feasibility.relaxed.hover import relaxed_hover
+from hoverkit.feasibility.relaxed.model import BOUNDS_ON
+from hoverkit.feasibility.relaxed.results import RelaxedHoverResult, RelaxedSolution
 
 from .options import add_vehicle_arguments, check_range, vehicle_from_args
 from .render import fmt, print_json, table

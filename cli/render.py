@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.vehicle_file import escaped_text
 
 

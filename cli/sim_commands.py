@@ -7,10 +7,18 @@ import argparse
 import math
 from pathlib import Path
 
-from hoverkit.alloc import OptionError, RotorIdError
-from hoverkit.sim import NonIdealities, RecoveryOptions, SimulationResult, simulate
+from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.sim.controller import MAPPERS
-from hoverkit.sim.scenario import MAX_DURATION_S, MAX_SEED, check_rate, check_steps
+from hoverkit.sim.plant import NonIdealities
+from hoverkit.sim.result import SimulationResult
+from hoverkit.sim.scenario import (
+    MAX_DURATION_S,
+    MAX_SEED,
+    RecoveryOptions,
+    check_rate,
+    check_steps,
+    simulate,
+)
 
 from .options import add_vehicle_arguments, check_range, vehicle_from_args
 from .render import check_plot_path, fmt, print_json, printable, quiet_command, table

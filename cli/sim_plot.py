@@ -7,7 +7,7 @@ import io
 
 import numpy as np
 
-from hoverkit.sim import SimulationResult
+from hoverkit.sim.result import SimulationResult
 
 from .render import check_plot_path, write_atomically
 

@@ -7,14 +7,9 @@ import math
 import sys
 from pathlib import Path
 
-from hoverkit.alloc import (
-    OptionError,
-    bundled_vehicles,
-    format_px4_airframe,
-    load_vehicle,
-    px4_parameters,
-)
-from hoverkit.alloc.px4 import format_qgc_params
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
+from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
 
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically

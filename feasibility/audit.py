@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, RotorIdError, Vehicle, VehicleFileError
-
-from .static_hover import StaticHoverResult, static_hover
+from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.static.verdict import StaticHoverResult, static_hover
 
 ROBUSTNESS = ("fully robust", "partially robust", "fully vulnerable", "undetermined")
 ANSWERED = ("feasible", "infeasible")  # hover statuses that answer the question
@@ -137,7 +137,7 @@ def _error_static(vehicle: Vehicle, solver: str, message: str) -> StaticHoverRes
     """A ``solver_error`` static result for a case whose static-hover analysis raised."""
     r2 = rw = None
     try:  # the ranks are cheap and independent of the solver; report them when they work
-        from .static_hover import ranks
+        from hoverkit.feasibility.static.verdict import ranks
 
         r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
     except Exception:  # noqa: BLE001 - the case is already an error row
@@ -199,7 +199,7 @@ def check_case(
         static = _error_static(vehicle, solver, errors[-1][1])
     tilt = summary = None
     if force_sets:
-        from .hover_class import force_set_summary
+        from hoverkit.feasibility.authority.classes import force_set_summary
 
         hover_u = None
         if static.feasible and not vehicle.tiltable:
@@ -208,7 +208,7 @@ def check_case(
         if summary is not None:
             tilt = summary.tiltable_hover
     if vehicle.tiltable and summary is None:  # no force sets (skipped or failed): A' alone
-        from .tiltable import tiltable_static_hover
+        from hoverkit.feasibility.tiltable.hover import tiltable_static_hover
 
         tilt = attempt("tiltable hover", lambda: tiltable_static_hover(vehicle))
     case = AuditCase(
@@ -221,7 +221,7 @@ def check_case(
         through_tilt=bool(vehicle.tiltable),
     )
     if relaxed and case.answered and not case.hovers:
-        from .relaxed import relaxed_hover
+        from hoverkit.feasibility.relaxed.hover import relaxed_hover
 
         case = replace(case, relaxed=attempt("relaxed hover", lambda: relaxed_hover(vehicle)))
     return replace(case, errors=tuple(errors))
@@ -433,7 +433,7 @@ def audit(
         LP backend for the certificates.
     relaxed : bool
         Where static hover fails, look for a relaxed (spinning) hover (Mueller & D'Andrea;
-        :func:`hoverkit.feasibility.relaxed.relaxed_hover`), so each case's verdict is
+        :func:`hoverkit.feasibility.relaxed.hover.relaxed_hover`), so each case's verdict is
         ``static``, ``relaxed`` or ``none``.
     force_sets : bool
         Add each case's ODL, hover class, moment margin, CSH and LHI (and, for tiltable units,

@@ -40,10 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, RealtimeAllocator, Vehicle
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import null_space
-from hoverkit.feasibility.hover_polytope import build_hover_problem, max_margin_hover
-from hoverkit.feasibility.static_hover import static_hover
+from hoverkit.alloc.realtime import RealtimeAllocator
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
+from hoverkit.feasibility.static.verdict import static_hover
 
 MAPPERS = ("mapper", "allocator")
 HOVER_SOURCES = ("static_hover", "thrust_bounds", "least_squares")
@@ -159,7 +161,7 @@ class HoverPoint:
 def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
     """The hover to fly with rotors ``failed`` of ``vehicle`` (the healthy vehicle) failed.
 
-    Uses :func:`hoverkit.feasibility.static_hover.static_hover` on ``vehicle.without(failed)``;
+    Uses :func:`hoverkit.feasibility.static.verdict.static_hover` on ``vehicle.without(failed)``;
     when it finds no static hover, the max-margin hover with every rotor within ``U`` (the rotor
     that must leave ``H`` then sits on its thrust bound), and failing that the least-squares input.
     Generic: no vehicle is special-cased.

@@ -31,7 +31,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, RotorIdError, Vehicle
+from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.alloc.vehicle import Vehicle
 
 #: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
 PAPER_MOTOR_TIME_CONSTANT_S = 0.005

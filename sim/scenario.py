@@ -24,11 +24,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, RotorIdError, Vehicle
+from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.alloc.vehicle import Vehicle
 
 from .controller import ControllerGains, HoverController, HoverPoint, hover_point
 from .plant import NonIdealities, Plant
-from .result import SimulationResult, TimeSeries, build_result
+from .result import SimulationResult, build_result
 from .sensing import Feedback
 
 PHASES = ("I", "II", "III", "IV")
@@ -391,8 +392,6 @@ def simulate(
 __all__ = [
     "PHASES",
     "RecoveryOptions",
-    "SimulationResult",
-    "TimeSeries",
     "minimum_jerk",
     "simulate",
 ]

@@ -1,5 +1,5 @@
 """An independent reference for static hover: every constant set of every size, each margin from
-the brute-force vertex enumeration of :mod:`hoverkit.feasibility.hover_polytope` (every basic
+the brute-force vertex enumeration of :mod:`hoverkit.feasibility.static.hover_polytope` (every basic
 solution, numpy) and the low-thrust SOCP; no pruning, no compiled walk."""
 
 from __future__ import annotations
@@ -8,13 +8,13 @@ import itertools
 import math
 
 from hoverkit.alloc import Vehicle
-from hoverkit.feasibility.hover_polytope import (
+from hoverkit.feasibility.static.hover_polytope import (
     build_hover_problem,
     enumerate_vertices,
     largest_margin_with_low_thrust,
     largest_margin_with_thrust,
 )
-from hoverkit.feasibility.static_hover import _controlled_conditions, strict_margin
+from hoverkit.feasibility.static.verdict import _controlled_conditions, strict_margin
 
 
 def reference_margin(vehicle: Vehicle, constant: tuple[int, ...]) -> float:

@@ -10,13 +10,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hoverkit.alloc import OptionError, RotorIdError, allocate, load_vehicle
-from hoverkit.alloc.allocation import (
-    AllocationResult,
+from hoverkit.alloc.allocation_data import (
     left_null_space,
     priority_groups,
     stage_problem,
     wls_problem,
 )
+from hoverkit.alloc.allocation_result import AllocationResult
 from hoverkit.alloc.qp_backends import solve_qp
 from hoverkit.alloc.qp_exact import box_qp_active_set, kkt_residual
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis

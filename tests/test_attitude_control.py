@@ -15,7 +15,7 @@ import pytest
 import scipy.linalg
 
 from hoverkit.alloc import OptionError, SolverError, load_vehicle
-from hoverkit.feasibility.attitude_control import (
+from hoverkit.feasibility.relaxed.attitude import (
     STATE_NAMES,
     analyze_attitude,
     build_attitude_model,

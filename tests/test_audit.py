@@ -9,7 +9,7 @@ import pytest
 from hoverkit.alloc import OptionError, load_vehicle
 from hoverkit.feasibility import audit as audit_module
 from hoverkit.feasibility.audit import AuditResult, audit, failure_sets
-from hoverkit.feasibility.static_hover import static_hover
+from hoverkit.feasibility.static.verdict import static_hover
 
 
 def test_failure_sets_are_ordered_by_size_then_ids():
@@ -205,8 +205,8 @@ def test_an_undetermined_static_hover_never_counts_as_not_hovering(monkeypatch):
 
 @pytest.mark.parametrize("step", ["force sets", "relaxed hover"])
 def test_a_later_step_that_raises_keeps_the_static_answer(monkeypatch, step):
-    import hoverkit.feasibility.hover_class as hover_class
-    import hoverkit.feasibility.relaxed as relaxed
+    import hoverkit.feasibility.authority.classes as hover_class
+    import hoverkit.feasibility.relaxed.hover as relaxed
 
     def boom(*args, **kwargs):
         raise RuntimeError("backend went away\nsecond line")
@@ -231,8 +231,8 @@ def test_a_later_step_that_raises_keeps_the_static_answer(monkeypatch, step):
 
 
 def test_a_tiltable_vehicle_whose_hover_through_a_prime_raises_is_not_answered(monkeypatch):
-    import hoverkit.feasibility.hover_class as hover_class
-    import hoverkit.feasibility.tiltable as tiltable
+    import hoverkit.feasibility.authority.classes as hover_class
+    import hoverkit.feasibility.tiltable.hover as tiltable
 
     def boom(*args, **kwargs):
         raise ValueError("no")

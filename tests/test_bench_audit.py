@@ -9,7 +9,7 @@ import pytest
 
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.cli.bench_audit import BENCH_VEHICLE, baseline_margin
-from hoverkit.feasibility.static_hover import static_hover
+from hoverkit.feasibility.static.verdict import static_hover
 
 
 @pytest.mark.parametrize("failed", [(), (1,), (1, 5, 9)])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hoverkit.feasibility.certificates import (
+from hoverkit.feasibility.static.certificates import (
     build_farkas_lp,
     check_witness,
     farkas_certificate,

@@ -148,7 +148,7 @@ def static_hover_raises(monkeypatch):
     """``static_hover_raises({(3,)})``: the audit's static hover raises ZeroDivisionError for
     those failure sets (as a zero largest zero-moment force once did)."""
     from hoverkit.feasibility import audit as audit_module
-    from hoverkit.feasibility.static_hover import static_hover
+    from hoverkit.feasibility.static.verdict import static_hover
 
     def install(failed_sets):
         def fake(vehicle, **kwargs):
@@ -283,7 +283,7 @@ def test_an_undetermined_static_hover_exits_3_and_is_never_read_as_a_verdict(cli
     import functools
 
     from hoverkit.feasibility import audit as audit_module
-    from hoverkit.feasibility.static_hover import static_hover
+    from hoverkit.feasibility.static.verdict import static_hover
 
     monkeypatch.setattr(
         audit_module, "static_hover", functools.partial(static_hover, max_constant=0)

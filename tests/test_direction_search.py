@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import Rotor, Vehicle, load_vehicle, tilted_axis
-from hoverkit.feasibility.certificates import check_witness
-from hoverkit.feasibility.direction_search import (
+from hoverkit.alloc.numerics import fibonacci_sphere
+from hoverkit.feasibility.static.certificates import check_witness
+from hoverkit.feasibility.static.direction_search import (
     DirectionalMarginLP,
-    fibonacci_sphere,
     force_subspace,
     search_directions,
 )
-from hoverkit.feasibility.hover_polytope import build_hover_problem, max_margin_hover
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
 
 
 def test_fibonacci_sphere_is_unit_and_spread():
@@ -128,7 +128,7 @@ def pinned_cross_check(count: int, seed: int) -> tuple[list[str], int]:
     disagreements and how many vehicles needed ``|C| >= 3``."""
     from hover_reference import pinned_rotor_vehicle, reference_static_hover
 
-    from hoverkit.feasibility.static_hover import static_hover
+    from hoverkit.feasibility.static.verdict import static_hover
 
     rng = np.random.default_rng(seed)
     disagreements, big = [], 0

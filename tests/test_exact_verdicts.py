@@ -21,7 +21,7 @@ from hoverkit.alloc import load_vehicle
 from hoverkit.alloc.qp_backends import inject_fault
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit
-from hoverkit.feasibility.static_hover import static_hover
+from hoverkit.feasibility.static.verdict import static_hover
 
 PX4 = Path(__file__).parent / "data" / "px4_airframes" / "init.d"
 
@@ -265,7 +265,7 @@ def test_16_rotor_ring_audit_with_two_failures():
 
 
 def test_a_search_past_its_budget_is_undetermined(monkeypatch):
-    from hoverkit.feasibility import static_hover as sh
+    from hoverkit.feasibility.static import verdict as sh
 
     v = next(v for v in pinned_vehicles(14) if len(static_hover(v).constant_set) >= 3)
     monkeypatch.setattr(sh, "SET_BUDGET", 5)
@@ -303,7 +303,7 @@ def test_bench_vehicle_agrees_with_the_reference_enumeration():
 def test_a_walk_beyond_the_budget_is_not_started(monkeypatch, cli):
     """Growth has a guard: a vehicle whose walk would exceed the budget gets no verdict (exit 3),
     never a guess; the estimate is stated."""
-    from hoverkit.feasibility import static_hover as sh
+    from hoverkit.feasibility.static import verdict as sh
 
     monkeypatch.setattr(sh, "WALK_BUDGET", 100.0)
     r = static_hover(load_vehicle("tilted-hexarotor"))

@@ -9,15 +9,16 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import OptionError, Rotor, Vehicle, load_vehicle
-from hoverkit.feasibility.force_set import (
-    build_support_lp,
+from hoverkit.alloc.numerics import fibonacci_sphere
+from hoverkit.feasibility.force_sets.polytope import polytope_from_points, slice_vertices
+from hoverkit.feasibility.force_sets.support import (
     covering_chord,
-    fibonacci_sphere,
+    radius_from_support,
+)
+from hoverkit.feasibility.force_sets.zero_moment import (
+    build_support_lp,
     force_set,
     lp_oracle,
-    polytope_from_points,
-    radius_from_support,
-    slice_vertices,
     solve_support_lp,
     support_function,
 )

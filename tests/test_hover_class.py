@@ -8,7 +8,7 @@ from dataclasses import replace
 import pytest
 
 from hoverkit.alloc import load_vehicle
-from hoverkit.feasibility.hover_class import (
+from hoverkit.feasibility.authority.classes import (
     critically_statically_hoverable,
     force_set_summary,
     hover_class,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import load_vehicle
-from hoverkit.feasibility.hover_polytope import (
+from hoverkit.feasibility.static.hover_polytope import (
     build_hover_problem,
     enumerate_vertices,
     largest_margin_with_low_thrust,

@@ -18,15 +18,16 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import OptionError, load_vehicle
+from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tilting import unit_wrench, wrench_jacobian
-from hoverkit.feasibility.force_set import fibonacci_sphere, inscribed_radius, projected_polytope
-from hoverkit.feasibility.lhi import (
+from hoverkit.feasibility.authority.lhi import (
     hover_input,
     lhi_map,
     local_hoverability,
     zonotope_inscribed_radius,
 )
-from hoverkit.feasibility.tiltable import hover_direction
+from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
+from hoverkit.feasibility.tiltable.hover import hover_direction
 
 
 def zonotope_by_polytope(G: np.ndarray) -> float:

@@ -10,14 +10,14 @@ import pytest
 from scipy.optimize import linprog
 
 from hoverkit.alloc import OptionError, load_vehicle
-from hoverkit.feasibility.force_set import radius_from_support
-from hoverkit.feasibility.moment_set import (
+from hoverkit.feasibility.authority.moment_set import (
     _tiltable_margin,
     default_hover_direction,
     moment_condition_sweep,
     moment_margin,
     opposite_rotor,
 )
+from hoverkit.feasibility.force_sets.support import radius_from_support
 
 
 def lp_margin(v, d) -> float:

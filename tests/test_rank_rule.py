@@ -16,11 +16,11 @@ from hoverkit.alloc.allocation_data import (
 from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.alloc.vehicle import Rotor, Vehicle
-from hoverkit.feasibility.attitude_control import controllability
-from hoverkit.feasibility.direction_search import force_subspace
-from hoverkit.feasibility.hover_polytope import build_hover_problem
-from hoverkit.feasibility.polytope import polytope_from_points, slice_vertices
-from hoverkit.feasibility.tiltable import force_span_rank
+from hoverkit.feasibility.force_sets.polytope import polytope_from_points, slice_vertices
+from hoverkit.feasibility.relaxed.attitude import controllability
+from hoverkit.feasibility.static.direction_search import force_subspace
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem
+from hoverkit.feasibility.tiltable.force_set import force_span_rank
 
 OFFSET = 1e-7  # m: a lever arm far below RANK_RTOL of a 1 m vehicle
 

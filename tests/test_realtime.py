@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hoverkit.alloc import OptionError, RealtimeAllocator, RotorIdError, allocate, load_vehicle
-from hoverkit.alloc.allocation import wls_problem
+from hoverkit.alloc.allocation_data import wls_problem
 from hoverkit.alloc.qp_exact import kkt_residual
 from hoverkit.alloc.realtime import (
     INVALID_INPUT,

@@ -14,13 +14,9 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import OptionError, Rotor, Vehicle, load_vehicle
-from hoverkit.feasibility.relaxed import (
-    build_relaxed_problem,
-    grid_starts,
-    hover_residual,
-    relaxed_hover,
-    solve_relaxed,
-)
+from hoverkit.feasibility.relaxed.hover import relaxed_hover
+from hoverkit.feasibility.relaxed.model import build_relaxed_problem, hover_residual
+from hoverkit.feasibility.relaxed.search import grid_starts, solve_relaxed
 
 DATA = Path(__file__).parent / "data" / "relaxed"
 KF, KTAU, IP = 6.41e-6, 1.1e-7, 1.5e-5  # Sec. 5.1

@@ -33,9 +33,9 @@ from hoverkit.alloc.qp_backends import (
 )
 from hoverkit.alloc.tilt_allocation import reachable
 from hoverkit.alloc.tilting import vector_allocation
-from hoverkit.feasibility.certificates import farkas_certificate
-from hoverkit.feasibility.force_set import support_function
-from hoverkit.feasibility.tiltable_conic import build_conic, conic_backend
+from hoverkit.feasibility.force_sets.zero_moment import support_function
+from hoverkit.feasibility.static.certificates import farkas_certificate
+from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend
 
 HEX = load_vehicle("tilted-hexarotor")
 DUAL = load_vehicle("dual-tilt-trirotor")
@@ -182,7 +182,7 @@ def test_solution_carries_status_and_residuals():
 
 
 def test_solve_conic_takes_clarabel_cone_objects():
-    """The form of ``hoverkit.feasibility.hover_polytope.low_thrust_socp``."""
+    """The form of ``hoverkit.feasibility.static.hover_polytope.low_thrust_socp``."""
     import clarabel
 
     problem = ConicProblem(q=DISK.q, A=DISK.A, b=DISK.b, cones=[clarabel.SecondOrderConeT(3)])
@@ -321,7 +321,7 @@ def test_cli_allocate_json_with_osqp_is_one_object(capfd):
 @pytest.mark.parametrize("fault", FORCED_STATUS[:1] + [pytest.param({"status": "AlmostSolved"})])
 def test_tiltable_hover_is_a_solver_error_not_infeasible(fault):
     """Every SOCP capped: the hover through A' is ``solver_error``, never "does not hover"."""
-    from hoverkit.feasibility.tiltable import tiltable_static_hover
+    from hoverkit.feasibility.tiltable.hover import tiltable_static_hover
 
     with inject_fault(**fault):
         res = tiltable_static_hover(DUAL.without((3,)))
@@ -331,7 +331,7 @@ def test_tiltable_hover_is_a_solver_error_not_infeasible(fault):
 
 def _failing_search(monkeypatch, fault):
     """Faults in the direction search only: the witness along body z is still answered."""
-    from hoverkit.feasibility import tiltable
+    from hoverkit.feasibility.tiltable import hover as tiltable
 
     class FailingOracle(tiltable.SupportOracle):
         def __call__(self, d):
@@ -345,7 +345,7 @@ def _failing_search(monkeypatch, fault):
 def test_tiltable_direction_search_failure_is_not_no_direction(monkeypatch, fault):
     """With rotor 3 failed the weight does not fit along body z (2.38 N < 9.81 N): the search
     decides, and a search that was not answered once gave "infeasible"."""
-    from hoverkit.feasibility.tiltable import tiltable_static_hover
+    from hoverkit.feasibility.tiltable.hover import tiltable_static_hover
 
     vehicle = DUAL.without((3,))
     assert tiltable_static_hover(vehicle).feasible
@@ -357,7 +357,7 @@ def test_tiltable_direction_search_failure_is_not_no_direction(monkeypatch, faul
 
 def test_tiltable_search_failure_is_unanswered_in_audit_and_check(monkeypatch, cli):
     from hoverkit.feasibility.audit import check_case
-    from hoverkit.feasibility.hover_class import critically_statically_hoverable
+    from hoverkit.feasibility.authority.classes import critically_statically_hoverable
 
     _failing_search(monkeypatch, {"max_iterations": 1})
     vehicle = DUAL.without((3,))
@@ -442,12 +442,12 @@ def test_lp_solver_faults_are_solver_errors(fault):
 @pytest.mark.parametrize("fault", FAULTS[:2])
 def test_direction_search_raises_instead_of_no_hover(fault):
     """A directional LP that was not answered once read as "no hover along d" (-inf)."""
-    from hoverkit.feasibility.direction_search import (
+    from hoverkit.feasibility.static.direction_search import (
         DirectionalMarginLP,
         SupportLP,
         search_directions,
     )
-    from hoverkit.feasibility.hover_polytope import build_hover_problem
+    from hoverkit.feasibility.static.hover_polytope import build_hover_problem
 
     problem = build_hover_problem(HEX)
     lp, support = DirectionalMarginLP(problem), SupportLP(problem)
@@ -472,8 +472,8 @@ def test_direction_search_raises_instead_of_no_hover(fault):
 
 def test_direction_search_no_hover_is_certified():
     """Sideways the hexarotor cannot hold its weight: a certified infeasible LP, -inf."""
-    from hoverkit.feasibility.direction_search import DirectionalMarginLP
-    from hoverkit.feasibility.hover_polytope import build_hover_problem
+    from hoverkit.feasibility.static.direction_search import DirectionalMarginLP
+    from hoverkit.feasibility.static.hover_polytope import build_hover_problem
 
     lp = DirectionalMarginLP(build_hover_problem(load_vehicle("hummingbird")))
     assert lp.margin(np.array([1.0, 0.0, 0.0])) == (-np.inf, None)
@@ -481,7 +481,7 @@ def test_direction_search_no_hover_is_certified():
 
 @pytest.mark.parametrize("fault", FAULTS[:2])
 def test_default_hover_direction_raises_instead_of_stopping(fault):
-    from hoverkit.feasibility.moment_set import default_hover_direction
+    from hoverkit.feasibility.authority.moment_set import default_hover_direction
 
     d = default_hover_direction(HEX)
     assert np.linalg.norm(d) == pytest.approx(1.0)

@@ -12,10 +12,10 @@ from hoverkit.alloc import OptionError, load_vehicle
 from hoverkit.alloc.numerics import null_space
 from hoverkit.alloc.numerics import numeric_rank as matrix_rank
 from hoverkit.alloc.vehicle_file import parse_vehicle
-from hoverkit.feasibility import static_hover as sh
 from hoverkit.feasibility.audit import audit
-from hoverkit.feasibility.hover_polytope import build_hover_problem, max_margin_hover
-from hoverkit.feasibility.static_hover import static_hover
+from hoverkit.feasibility.static import verdict as sh
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
+from hoverkit.feasibility.static.verdict import static_hover
 
 
 def hexarotor(

@@ -14,14 +14,13 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc import OptionError, Rotor, Vehicle, load_vehicle
+from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tilting import unit_wrench
-from hoverkit.feasibility.force_set import fibonacci_sphere, force_set
-from hoverkit.feasibility.tiltable import (
-    force_oracle,
+from hoverkit.feasibility.force_sets.zero_moment import force_set
+from hoverkit.feasibility.tiltable.force_set import force_oracle, support_value, tiltable_force_set
+from hoverkit.feasibility.tiltable.hover import (
     hover_direction,
     orientation_of,
-    support_value,
-    tiltable_force_set,
     tiltable_static_hover,
 )
 

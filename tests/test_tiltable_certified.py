@@ -21,19 +21,18 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from hoverkit.alloc import Rotor, SolverError, Vehicle, load_vehicle
+from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.qp_backends import inject_fault
 from hoverkit.alloc.tilting import unit_wrench, vector_allocation
-from hoverkit.feasibility import tiltable
-from hoverkit.feasibility.force_set import force_set
-from hoverkit.feasibility.support import fibonacci_sphere
-from hoverkit.feasibility.tiltable import (
+from hoverkit.feasibility.force_sets.zero_moment import force_set
+from hoverkit.feasibility.tiltable import hover as tiltable
+from hoverkit.feasibility.tiltable.force_set import (
     force_oracle,
     force_reach,
     nearest_force,
-    solver_pad,
-    tiltable_static_hover,
     unit_thrust_sum,
 )
+from hoverkit.feasibility.tiltable.hover import solver_pad, tiltable_static_hover
 
 DUAL = load_vehicle("dual-tilt-trirotor")
 G = 9.81

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hoverkit.alloc.vehicle_file import parse_vehicle
-from hoverkit.feasibility.hover_polytope import (
+from hoverkit.feasibility.static.hover_polytope import (
     HoverProblem,
     _walk,
     build_hover_problem,
@@ -129,8 +129,8 @@ def test_force_and_moment_polytopes_from_candidates_equal_the_slice_vertices(fai
     {F2 u : d . F1 u = W}) from the walk's candidates equal those from every slice vertex."""
     from scipy.spatial import ConvexHull
 
-    from hoverkit.feasibility.hover_polytope import polytope_vertex_candidates
-    from hoverkit.feasibility.polytope import slice_vertices
+    from hoverkit.feasibility.force_sets.polytope import slice_vertices
+    from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
     v = ring(10, 30.0, 10.0, mass=3.0).without(failed)
     lo, hi = np.array(v.lower), np.array(v.upper)

@@ -4,7 +4,7 @@
 [N], body rate [rad/s], power (7) [W] and radius (19) [m].  :class:`RelaxedHoverResult` is the
 verdict for one vehicle and failure set, with the attitude analysis (Sec. 4, 5.3).  Also here:
 the tolerances a solution is judged by, the conversion between a point of the search
-(:mod:`hoverkit.feasibility.relaxed_model`) and a solution, and the order of solutions.
+(:mod:`hoverkit.feasibility.relaxed.model`) and a solution, and the order of solutions.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .attitude_control import AttitudeAnalysis
-from .relaxed_model import (
+from hoverkit.feasibility.relaxed.attitude import AttitudeAnalysis
+from hoverkit.feasibility.relaxed.model import (
     RelaxedProblem,
     _bounded_values,
     _equalities,

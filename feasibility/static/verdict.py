@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import (
     null_space,
     numeric_rank,
@@ -30,9 +30,14 @@ from hoverkit.alloc.numerics import (
     rank_of_singular_values,
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
-
-from .certificates import WitnessCheck, check_witness, farkas_certificate, farkas_value
-from .hover_polytope import (
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.static.certificates import (
+    WitnessCheck,
+    check_witness,
+    farkas_certificate,
+    farkas_value,
+)
+from hoverkit.feasibility.static.hover_polytope import (
     WALK_BUDGET,
     MarginSolution,
     build_hover_problem,

@@ -41,8 +41,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import RANK_RTOL
+from hoverkit.alloc.vehicle import Vehicle
 
 STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")
 STATE_MEANINGS = {

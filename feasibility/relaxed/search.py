@@ -4,8 +4,8 @@ Mueller & D'Andrea's problem is solved by a multistart of SLSQP runs (scipy): th
 hover, the best points of a grid over the body rate (:func:`grid_starts`), then seeded random
 starts.  With one rotor no freedom is left and the hover is a root of (15), (17) (scipy
 ``hybr``).  :func:`least_violation` looks for the hover that exceeds its bounds least.  The
-variables are the scaled point ``x`` of :mod:`hoverkit.feasibility.relaxed_model`; solutions
-are :class:`~hoverkit.feasibility.relaxed_results.RelaxedSolution` (rad/s, N, W, m).
+variables are the scaled point ``x`` of :mod:`hoverkit.feasibility.relaxed.model`; solutions
+are :class:`~hoverkit.feasibility.relaxed.results.RelaxedSolution` (rad/s, N, W, m).
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ import warnings
 import numpy as np
 from scipy.optimize import minimize, root
 
-from hoverkit.alloc import OptionError, SolverError
-
-from .relaxed_model import (
+from hoverkit.alloc.errors import OptionError, SolverError
+from hoverkit.feasibility.relaxed.model import (
     RelaxedProblem,
     _bounded_jac,
     _bounded_values,
@@ -30,7 +29,7 @@ from .relaxed_model import (
     _scaled_bounds,
     _unpack,
 )
-from .relaxed_results import RelaxedSolution, _order, _solution, _x_of
+from hoverkit.feasibility.relaxed.results import RelaxedSolution, _order, _solution, _x_of
 
 RESIDUAL_TOL = 1e-7  # accepted scaled residual of (15) and (17)
 

@@ -8,27 +8,18 @@ A convex ``K`` in R^3 known only through an oracle ``d -> (h(d), y)``, with ``h(
 covering radius of the sampled directions (:func:`covering_chord`), starting from
 :func:`fibonacci_sphere` and refining at the inner polytope's facets nearest the origin.  The
 bounds (:class:`RadiusBound`) are in the oracle's units ([N] for force sets).  Oracles: the LP of
-fixed rotors (:func:`hoverkit.feasibility.force_set.lp_oracle`) and the SOCP of tiltable units
-(:class:`hoverkit.feasibility.tiltable_support.SupportOracle`).
+fixed rotors (:func:`~.force_sets.zero_moment.lp_oracle`) and the SOCP of tiltable units
+(:class:`hoverkit.feasibility.tiltable.force_set.SupportOracle`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-
-def fibonacci_sphere(count: int) -> np.ndarray:
-    """``count`` nearly uniform unit vectors (golden-angle spiral), shape (count, 3)."""
-    k = np.arange(count) + 0.5
-    z = 1.0 - 2.0 * k / count
-    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
-    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
-
+from hoverkit.alloc.numerics import fibonacci_sphere
 
 # --- inscribed radius of a convex set from its support oracle ----------------------------------
 

@@ -22,12 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation, wrench_jacobian
-
-from .force_set import inscribed_radius, projected_polytope
-from .tiltable import hover_direction, hover_witness
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
+from hoverkit.feasibility.tiltable.hover import hover_direction, hover_witness
 
 
 def zonotope_inscribed_radius(generators: np.ndarray) -> tuple[float, np.ndarray | None]:

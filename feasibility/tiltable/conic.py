@@ -19,11 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from hoverkit.alloc import OptionError
+from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import CONIC_SOLVERS, ConicProblem, ConicSolver
 from hoverkit.alloc.tilting import VectorAllocation
-
-from .polytope import _row_reduce
+from hoverkit.feasibility.force_sets.polytope import _row_reduce
 
 # --- the conic data: build, then solve ---------------------------------------------------------
 

@@ -7,14 +7,14 @@ set: some ``x`` with ``A'_f x = m g d``, ``A'_m x = 0``, ``x_i in C_i``
 :func:`hover_witness`) and is checked against the nonlinear model (eq. 2).  Without a given
 direction, "does not hover" needs a certificate: the zero-moment set certified empty, a
 certified upper bound on its longest force below the weight (a covering bound on the support
-function, :func:`~hoverkit.feasibility.tiltable_support.force_reach`), or every zero-moment
+function, :func:`~hoverkit.feasibility.tiltable.force_set.force_reach`), or every zero-moment
 force certified longer than the weight; else the answer is ``undetermined`` with the bounds.
 Directions are in the body frame, attitudes roll/pitch in rad (:func:`orientation_of`,
 :func:`hover_direction`).
 
 The force set, its support function and certified ODL
-(:mod:`hoverkit.feasibility.tiltable_support`) and the conic program
-(:mod:`hoverkit.feasibility.tiltable_conic`) are re-exported here.
+(:mod:`hoverkit.feasibility.tiltable.force_set`) and the conic program
+(:mod:`hoverkit.feasibility.tiltable.conic`) are re-exported here.
 """
 
 from __future__ import annotations
@@ -24,57 +24,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
-from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank
+from hoverkit.alloc.errors import OptionError, SolverError
+from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.qp_backends import accept_tolerance
 from hoverkit.alloc.tilting import VectorAllocation, unit_wrench, vector_allocation
-
-from .force_set import bounded_vehicle
-from .static_hover import STRICT_RTOL
-from .tiltable_conic import (
-    CONIC_SOLVERS,
-    CONIC_TOLERANCE,
-    ConicData,
-    build_conic,
-    conic_backend,
-)
-from .tiltable_support import (
-    ReachBound,
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle
+from hoverkit.feasibility.static.verdict import STRICT_RTOL
+from hoverkit.feasibility.tiltable.conic import CONIC_TOLERANCE, build_conic, conic_backend
+from hoverkit.feasibility.tiltable.force_set import (
     SupportOracle,
-    TiltableForceSet,
-    force_oracle,
     force_reach,
-    force_span_rank,
     nearest_force,
-    support_value,
-    tiltable_force_set,
     unit_thrust_sum,
 )
 
 __all__ = [
-    "CONIC_SOLVERS",
-    "RANK_RTOL",
-    "ConicData",
-    "ReachBound",
-    "SupportOracle",
-    "TiltableForceSet",
     "TiltableHoverResult",
-    "build_conic",
-    "conic_backend",
-    "force_oracle",
-    "force_reach",
-    "force_span_rank",
     "hover_direction",
     "hover_witness",
-    "nearest_force",
-    "numeric_rank",
     "orientation_of",
     "solver_pad",
     "strict_tolerance",
-    "support_value",
-    "tiltable_force_set",
     "tiltable_static_hover",
-    "unit_thrust_sum",
 ]
 
 
@@ -200,7 +172,7 @@ PAD_FACTOR = 10.0
 
 def strict_tolerance(vehicle: Vehicle) -> float:
     """``eps`` [N]: ``STRICT_RTOL`` x the widest unit thrust range, the room a hover must leave
-    (as the margin of fixed rotors, :func:`hoverkit.feasibility.static_hover.strict_margin`)."""
+    (as the margin of fixed rotors, :func:`hoverkit.feasibility.static.verdict.strict_margin`)."""
     widths = [r.thrust[1] - r.thrust[0] for r in vehicle.rotors]
     return STRICT_RTOL * max(widths, default=0.0)
 
@@ -241,9 +213,9 @@ def tiltable_static_hover(
     - ``infeasible``: ``rank A'_m < 3`` (eq. 15); along a given ``direction``, the witness SOCP
       certified infeasible or ``h(d) + pad < W + eps``; otherwise the zero-moment set certified
       empty, or ``max |f| <= upper < W + eps`` with ``upper`` the covering bound of
-      :func:`~hoverkit.feasibility.tiltable_support.force_reach`, or every force longer than
+      :func:`~hoverkit.feasibility.tiltable.force_set.force_reach`, or every force longer than
       ``W`` (``u . f >= -h(-u) - pad > W`` for ``u`` towards the nearest force,
-      :func:`~hoverkit.feasibility.tiltable_support.nearest_force`);
+      :func:`~hoverkit.feasibility.tiltable.force_set.nearest_force`);
     - otherwise ``undetermined`` (the bounds straddle the weight after ``max_evaluations``
       support SOCPs; ``evidence`` holds the best force found and the certified upper bound [N])
       or ``solver_error`` (an SOCP was not answered).

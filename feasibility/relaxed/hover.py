@@ -45,34 +45,28 @@ drag about the thrust axis (then the power of a spinning hover does not depend o
 is left undetermined).  Tiltable units are taken at their nominal axes.
 
 This module holds :func:`relaxed_hover`; the model (eq. 4-8, 15-17) is in
-:mod:`~hoverkit.feasibility.relaxed_model`, the results in
-:mod:`~hoverkit.feasibility.relaxed_results` and the multistart search in
-:mod:`~hoverkit.feasibility.relaxed_search`.  Their public names are importable from here.
+:mod:`~hoverkit.feasibility.relaxed.model`, the results in
+:mod:`~hoverkit.feasibility.relaxed.results` and the multistart search in
+:mod:`~hoverkit.feasibility.relaxed.search`.  Their public names are importable from here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-from hoverkit.alloc import OptionError, Vehicle
-
-from .attitude_control import (
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.relaxed.attitude import (
     DEFAULT_Q_NORMAL,
     DEFAULT_Q_RATE,
     DEFAULT_R_INPUT,
     analyze_attitude,
 )
-from .relaxed_model import (
-    BOUNDS_ON,
-    PARALLEL_TOL,
+from hoverkit.feasibility.relaxed.model import (
     RelaxedProblem,
     build_relaxed_problem,
-    hover_residual,
 )
-from .relaxed_results import (
-    BOUND_TOL,
-    STATIC_RATE,
-    STATUSES,
+from hoverkit.feasibility.relaxed.results import (
     RelaxedHoverResult,
     RelaxedSolution,
     _order,
@@ -80,24 +74,10 @@ from .relaxed_results import (
     _unique,
     _x_of,
 )
-from .relaxed_search import RESIDUAL_TOL, _run, grid_starts, least_violation, solve_relaxed
+from hoverkit.feasibility.relaxed.search import _run, least_violation, solve_relaxed
 
 __all__ = [
-    "BOUNDS_ON",
-    "BOUND_TOL",
-    "PARALLEL_TOL",
-    "RESIDUAL_TOL",
-    "STATIC_RATE",
-    "STATUSES",
-    "RelaxedHoverResult",
-    "RelaxedProblem",
-    "RelaxedSolution",
-    "build_relaxed_problem",
-    "grid_starts",
-    "hover_residual",
-    "least_violation",
     "relaxed_hover",
-    "solve_relaxed",
 ]
 
 
@@ -131,7 +111,7 @@ def relaxed_hover(
     attitude : bool
         Also analyse controllability and design the LQR (Sec. 4, 5.3) about the solution.
     q_normal, q_rate, r_input : float
-        LQR weights (:func:`~hoverkit.feasibility.attitude_control.lqr_weights`); the defaults
+        LQR weights (:func:`~hoverkit.feasibility.relaxed.attitude.lqr_weights`); the defaults
         are Sec. 5.3's (20 on the normal, 0 on the rates, identity on the inputs [N^-2]).
 
     Returns

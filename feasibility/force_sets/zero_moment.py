@@ -5,7 +5,7 @@ For fixed rotors the force set at hover (Hamandi et al. eq. 12, Michieletto et a
     F = {F1 u : F2 u = 0, lo <= u <= hi}
 
 is the image under ``F1`` of a slice of the input box, hence a polytope, enumerated exactly
-(:func:`hoverkit.feasibility.polytope.projected_polytope`).  :func:`force_set` gives it [N] with
+(:func:`~.force_sets.polytope.projected_polytope`).  :func:`force_set` gives it [N] with
 the omnidirectional lift (ODL, Hamandi Def. 6 after ref. [25]): the radius of the largest
 origin-centred ball inside ``F``, 0 when the origin is not interior (in particular when ``F`` has
 dimension < 3, e.g. when every thrust points up), with the limiting facet and the rotors
@@ -15,10 +15,7 @@ saturated on it.  ``bounds`` selects the thrust bounds U or the hover bounds H
 The support function ``h(d) = max {d . F1 u : F2 u = 0, u in U}`` [N] is an LP
 (:func:`build_support_lp` builds it, :func:`solve_support_lp` solves it with ``"highs"`` or
 ``"clarabel"``); :func:`lp_oracle` hands it to
-:func:`hoverkit.feasibility.support.radius_from_support`, which cross-checks the polytope.
-
-The polytope helpers (:mod:`hoverkit.feasibility.polytope`) and the support-oracle radius bounds
-(:mod:`hoverkit.feasibility.support`) are re-exported here.
+:func:`~.force_sets.support.radius_from_support`, which cross-checks the polytope.
 """
 
 from __future__ import annotations
@@ -28,38 +25,24 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
-
-from .polytope import (
-    MAX_CANDIDATES,
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.polytope import (
     Polytope,
     inscribed_radius,
-    polytope_from_points,
     projected_polytope,
-    slice_vertices,
 )
-from .support import RadiusBound, covering_chord, fibonacci_sphere, radius_from_support
 
 __all__ = [
     "BOUNDS",
-    "MAX_CANDIDATES",
     "ForceSet",
-    "Polytope",
-    "RadiusBound",
     "SupportLP",
     "SupportValue",
     "bounded_vehicle",
     "build_support_lp",
-    "covering_chord",
-    "fibonacci_sphere",
     "force_set",
-    "inscribed_radius",
     "lp_oracle",
-    "polytope_from_points",
-    "projected_polytope",
-    "radius_from_support",
-    "slice_vertices",
     "solve_support_lp",
     "support_function",
 ]
@@ -169,14 +152,14 @@ def force_set(vehicle: Vehicle, *, bounds: str = "thrust") -> ForceSet:
     Parameters
     ----------
     vehicle : Vehicle
-        A vehicle without tiltable units (use :mod:`hoverkit.feasibility.tiltable` for those).
+        A vehicle without tiltable units (use :mod:`hoverkit.feasibility.tiltable.hover` for those).
     bounds : {"thrust", "hover"}
         Input bounds ``U_i`` or the conservative hover bounds ``H_i``.
     """
     if vehicle.tiltable:
         raise OptionError(
             f"{vehicle.name} has tiltable units; use "
-            "hoverkit.feasibility.tiltable.tiltable_force_set"
+            "hoverkit.feasibility.tiltable.hover.tiltable_force_set"
         )
     veh = bounded_vehicle(vehicle, bounds)
     poly, inputs = projected_polytope(

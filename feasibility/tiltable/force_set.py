@@ -7,9 +7,9 @@ For a vehicle with tiltable units the zero-moment force set (eq. 12)
 is convex when every ``C_i`` is (thrust lower bound 0 and tilt ranges of at most 180 deg, or a
 full circle / sphere); otherwise the sets used are convex hulls and so is the answer (``exact``
 is then False).  Its support function ``h(d)`` [N] is one SOCP per direction
-(:class:`SupportOracle`, on the conic form of :mod:`hoverkit.feasibility.tiltable_conic`).  The
+(:class:`SupportOracle`, on the conic form of :mod:`hoverkit.feasibility.tiltable.conic`).  The
 ODL (Def. 6) is ``min_{|d|=1} h(d)`` [N], bounded from both sides by
-:func:`hoverkit.feasibility.support.radius_from_support` (:func:`tiltable_force_set`), and 0
+:func:`~.force_sets.support.radius_from_support` (:func:`tiltable_force_set`), and 0
 exactly when ``rank(A'_f B'_m) < 3`` (eq. 17, Prop. 1: :func:`force_span_rank`).
 
 How far ``F`` reaches, ``R = max {|f| : f in F} = max_{|d|=1} h(d)`` [N], is bounded from both
@@ -25,13 +25,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
-from hoverkit.alloc.numerics import null_space, numeric_rank
+from hoverkit.alloc.errors import OptionError, SolverError
+from hoverkit.alloc.numerics import fibonacci_sphere, null_space, numeric_rank
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation
-
-from .force_set import bounded_vehicle
-from .support import RadiusBound, fibonacci_sphere, radius_from_support
-from .tiltable_conic import build_conic, conic_backend, with_norm_epigraph
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.support import (
+    RadiusBound,
+    radius_from_support,
+)
+from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle
+from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend, with_norm_epigraph
 
 
 def force_span_rank(alloc: VectorAllocation) -> int:

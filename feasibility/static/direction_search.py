@@ -21,11 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc.numerics import null_space, numeric_rank
+from hoverkit.alloc.numerics import fibonacci_sphere, null_space, numeric_rank
 from hoverkit.alloc.qp_backends import LPProblem, LPSolver
-
-from .force_set import fibonacci_sphere
-from .hover_polytope import HoverProblem
+from hoverkit.feasibility.static.hover_polytope import HoverProblem
 
 
 class DirectionalMarginLP:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import SolverError
+from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, rank_threshold
 
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
@@ -224,7 +224,7 @@ def projected_polytope(
     inputs (rows) whose images are its vertices (in the order of ``Polytope.vertices``)."""
     from scipy.spatial import cKDTree
 
-    from .hover_polytope import polytope_vertex_candidates
+    from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
     G = np.asarray(G, dtype=float)
     U = None

@@ -16,7 +16,7 @@ class is ``"none"`` with the failing condition.
 
 **CSH** (Sec. 4, Lemma 1, Prop. 3): a tiltable vehicle that hovers by tilting but not with its
 servos stuck at the hover angles.  Hover with stuck servos is judged by Property 1: the moment
-set at hover (:func:`hoverkit.feasibility.moment_set.moment_margin`) has the origin inside.
+set at hover (:func:`~.authority.moment_set.moment_margin`) has the origin inside.
 """
 
 from __future__ import annotations
@@ -26,19 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import SolverError, Vehicle
+from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
-
-from .force_set import bounded_vehicle, force_set
-from .lhi import local_hoverability
-from .moment_set import default_hover_direction, moment_margin
-from .tiltable import (
-    TiltableHoverResult,
-    force_span_rank,
-    tiltable_force_set,
-    tiltable_static_hover,
-)
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.authority.lhi import local_hoverability
+from hoverkit.feasibility.authority.moment_set import default_hover_direction, moment_margin
+from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle, force_set
+from hoverkit.feasibility.tiltable.force_set import force_span_rank, tiltable_force_set
+from hoverkit.feasibility.tiltable.hover import TiltableHoverResult, tiltable_static_hover
 
 CLASSES = ("none", "UDT", "MDT", "FA", "OD")
 

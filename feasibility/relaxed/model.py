@@ -3,7 +3,7 @@
 :class:`RelaxedProblem` holds a vehicle's data in column order (``ids``) and its bounds;
 :func:`build_relaxed_problem` builds it (or says why the model does not apply).  The functions
 below evaluate the model -- the conventions (speeds, signs, bounds) are those stated in
-:mod:`hoverkit.feasibility.relaxed`:
+:mod:`hoverkit.feasibility.relaxed.hover`:
 
 * eq. (4)-(5): thrust ``f = k_f w |w|`` [N] from the air-relative speed ``w`` [rad/s], the
   propeller's angular momentum ``-s I_P w`` [kg m^2/s];
@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, Vehicle
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.vehicle import Vehicle
 
 BOUNDS_ON = ("thrust", "speed")
 PARALLEL_TOL = 1e-6  # 1 - z_i . z_B below which two rotor axes count as parallel

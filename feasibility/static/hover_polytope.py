@@ -29,8 +29,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from hoverkit.alloc import SolverError, Vehicle
+from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, row_space
+from hoverkit.alloc.vehicle import Vehicle
 
 FEAS_TOL = 1e-9  # N: a basic input this far outside its bound is outside (reference walk)
 
@@ -365,7 +366,7 @@ def _walk(
     problem: HoverProblem, bases: tuple, t_at: float, gray_max: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """One compiled walk (:func:`.vertex_kernel.walk`): its ``out`` and ``lines``."""
-    from .vertex_kernel import GRAY_MAX, walk
+    from hoverkit.feasibility.static.vertex_kernel import GRAY_MAX, walk
 
     mats, gains, basic, rest = bases
     out = np.empty(7)
@@ -458,7 +459,7 @@ def polytope_vertex_candidates(
         t_min=0.0,
         t_max=0.0,
     )
-    from .vertex_kernel import GRAY_MAX, walk
+    from hoverkit.feasibility.static.vertex_kernel import GRAY_MAX, walk
 
     if walk_estimate(m, numeric_rank(E)) > WALK_BUDGET:
         return None  # the caller's exact enumeration decides (and refuses) instead

@@ -13,7 +13,7 @@ five-rotor vehicle a flat moment set.  The moment margin is the radius of
 the largest origin-centred ball in ``M(d)`` [N m] (Property 1: static hover needs ``0`` interior);
 per body axis the authority is the support ``h_M(+e_k)``, ``h_M(-e_k)``, and an axis whose smaller
 value is 0 is flagged.  For fixed rotors ``M(d)`` is a polytope enumerated exactly
-(:func:`hoverkit.feasibility.force_set.projected_polytope`); for tiltable units the margin is
+(:func:`~.force_sets.zero_moment.projected_polytope`); for tiltable units the margin is
 bounded from its support SOCPs.
 
 The hover direction is the caller's (the static-hover module passes its max-margin hover input
@@ -27,11 +27,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc import OptionError, SolverError, Vehicle
+from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
 from hoverkit.alloc.tilting import vector_allocation
-
-from .force_set import bounded_vehicle, inscribed_radius, projected_polytope, radius_from_support
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
+from hoverkit.feasibility.force_sets.support import radius_from_support
+from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle
 
 AXES = ("x", "y", "z")
 
@@ -217,7 +219,7 @@ def moment_margin(
 
 
 def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> MomentMargin:
-    from .tiltable import SupportOracle
+    from hoverkit.feasibility.tiltable.force_set import SupportOracle
 
     alloc = vector_allocation(veh)
     oracle = SupportOracle(

@@ -1,0 +1,18 @@
+"""Vehicles with tiltable units (Hamandi et al. eq. 9): the per-unit force sets are cones or
+discs, so hover and force-set questions are second-order-cone programs.
+
+* :mod:`.conic` — the conic problem of the units' sets, built once, solved by the solver layer;
+* :mod:`.force_set` — the force set's support function, its rank test and ODL bounds;
+* :mod:`.hover` — :func:`tiltable_static_hover`: the certified static-hover verdict.
+"""
+
+from .force_set import TiltableForceSet, force_span_rank, tiltable_force_set
+from .hover import TiltableHoverResult, tiltable_static_hover
+
+__all__ = [
+    "TiltableForceSet",
+    "TiltableHoverResult",
+    "force_span_rank",
+    "tiltable_force_set",
+    "tiltable_static_hover",
+]
