@@ -36,6 +36,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import ALLOCATION_ROUND_OFF, QP_TOLERANCE
+
 from .allocation_data import (
     AXES,
     check_regularization,
@@ -70,10 +72,6 @@ __all__ = [
 
 METHODS = ("wls", "priority", "direct", "pinv")
 DEFAULT_REGULARIZATION = 1e-6
-#: The backend tolerance of the allocation QPs, per QP backend (the answer is then made exact on
-#: its face by :func:`hoverkit.alloc.qp_exact.polish`): an interior-point method reaches 1e-10
-#: reliably (tighter ends in InsufficientProgress), ADMM needs thousands of iterations for 1e-9.
-QP_TOLERANCE = {"clarabel": 1e-10, "osqp": 1e-9, "active-set": 1e-12}
 REFERENCE_TOLERANCE = QP_TOLERANCE["clarabel"]
 
 
@@ -247,7 +245,7 @@ def allocate(
     u = np.clip(np.asarray(u, dtype=float) * unit, vehicle.lower, vehicle.upper)
     residual = None if residual is None else residual * unit
     # round-off of a solve at the vehicle's own scale is not a wrench left unallocated
-    tol = max(tol, ROUND_OFF * unit * vehicle.n)
+    tol = max(tol, ALLOCATION_ROUND_OFF * unit * vehicle.n)
     return build_result(
         vehicle,
         method,
@@ -266,9 +264,6 @@ def allocate(
     )
 
 
-#: Relative round-off of an allocation at the scale of the largest thrust bound: a residual
-#: below it times that bound [N] counts as produced, whatever ``tolerance`` says.
-ROUND_OFF = 1e-12
 #: A wanted wrench beyond this many times what the vehicle can produce at all is refused as bad
 #: input: forces against the sum of the rotors' largest thrust magnitudes [N], moments against
 #: that sum times the largest moment arm ``|p x z + s c z|`` [m] (N m).

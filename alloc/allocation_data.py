@@ -12,18 +12,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hoverkit.alloc.numerics import RankDecision, rank_decision, row_space
+from hoverkit.alloc.tolerances import RANK_RTOL
+
 from .errors import OptionError, RotorIdError
-from .numerics import RANK_RTOL, RankDecision, rank_decision, row_space
 from .qp_backends import LPProblem, QPProblem, solve_lp
 from .vehicle import Vehicle
 
 AXES = ("fx", "fy", "fz", "mx", "my", "mz")
 DEFAULT_GROUPS = (("moment",), ("hover",), ("lateral",))
 GROUP_TOKENS = ("moment", "force", "hover", "lateral") + AXES
-#: Largest ``|w - A u|`` entry [N or N m] still counted as produced, and largest component of a
-#: wanted wrench outside what any thrusts make still counted as reachable (``allocate`` and the
-#: real-time allocator decide "ok" / "saturated" / "unreachable" by it).
-WRENCH_TOLERANCE = 1e-4
 
 
 # --- options ------------------------------------------------------------------------------------

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Relative rank tolerance: singular values at or below ``RANK_RTOL * s_max`` count as zero.
-RANK_RTOL = 1e-6
+from hoverkit.alloc.tolerances import RANK_RTOL
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -65,6 +65,8 @@ from functools import cached_property
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import ACCEPT_FLOOR
+
 from .errors import OptionError, SolverError
 from .qp_exact import box_qp_active_set
 
@@ -82,7 +84,6 @@ CONE_KINDS = ("zero", "nonneg", "soc")
 #: about 1e-7 relative: seen primal 9e-8 N and gap 1.2e-7 against scales of 1-8).  Garbage,
 #: e.g. a KKT residual of 12 N after one iteration, is far above this.
 ACCEPT_FACTOR = 100.0
-ACCEPT_FLOOR = 1e-6
 
 #: The backend status strings that mean "solved" and "primal infeasible", per backend.
 SOLVED_STATUS = {

@@ -48,20 +48,19 @@ from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, check_preferred_in
 from hoverkit.alloc.allocation_data import (
     check_regularization,
     preferred_input,
+    wrench_null_space,
     wrench_vector,
     wrench_weights,
 )
+from hoverkit.alloc.numerics import RankDecision, row_space
+from hoverkit.alloc.tolerances import DUAL_RTOL, RANK_RTOL, REFINE_CONDITION, WRENCH_TOLERANCE
 
-from .allocation_data import WRENCH_TOLERANCE, wrench_null_space
 from .errors import OptionError, RotorIdError
-from .numerics import RANK_RTOL, RankDecision, row_space
 from .vehicle import Vehicle
 
 MAX_ROTORS = 12
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
 STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input", "unreachable")
-REFINE_CONDITION = 1e3  # cond(H) above which each free-set solve is refined once
-DUAL_TOLERANCE = 1e-13  # relative; a held bound is released when its multiplier is below -this
 
 _KERNEL = None
 _FLOAT64 = np.dtype(np.float64)
@@ -296,7 +295,7 @@ class RealtimeAllocator:
         for name, start in layout.items():
             data[getattr(k, name)] = start
         data[k.MAXIT] = max_iterations
-        data[k.DTOL] = DUAL_TOLERANCE
+        data[k.DTOL] = DUAL_RTOL
         data[k.WTOL] = wtol
         # an ill-conditioned H (rank-deficient A: flat vehicles, cond ~ |A|^2 / eps) needs one
         # refinement step per solve for a KKT residual at round-off level

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import ALLOCATION_CONIC_TOL
+
 from .allocation_data import independent_rows, left_null_space
 from .allocation_result import AllocationResult, Unanswered, build_result, unanswered_result
 from .errors import OptionError, SolverError
@@ -24,9 +26,6 @@ from .qp_backends import ConicProblem, solve_conic
 from .tilting import VectorAllocation, unit_wrench, vector_allocation
 from .vehicle import Vehicle
 
-#: Clarabel's gap and feasibility tolerances for the SOCPs: it reaches ``Solved`` at 3e-9 on
-#: these problems, while 1e-9 often ends in ``AlmostSolved`` on the cone edges (not an answer).
-CONIC_TOLERANCE = 3e-9
 SOLVER_NAME = "clarabel (SOCP)"
 
 
@@ -138,7 +137,7 @@ def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int]:
     Raises :class:`~hoverkit.alloc.allocation_result.Unanswered` unless the layer says ``optimal``
     (a tilt allocation problem over nonempty unit sets is never infeasible).
     """
-    sol = solve_conic(problem, tolerance=CONIC_TOLERANCE)
+    sol = solve_conic(problem, tolerance=ALLOCATION_CONIC_TOL)
     if not sol.optimal:
         raise Unanswered(f"a tilt allocation SOCP was not solved: {sol.message}")
     return sol.x[:n_keep], sol.iterations
@@ -158,7 +157,7 @@ def reachable(va: VectorAllocation, wrench: np.ndarray) -> bool:
         np.zeros(va.m),
         held=(va.matrix, np.asarray(wrench, dtype=float)),
     )
-    sol = solve_conic(prob, tolerance=CONIC_TOLERANCE)
+    sol = solve_conic(prob, tolerance=ALLOCATION_CONIC_TOL)
     if sol.status == "infeasible":
         return False
     if not sol.optimal:

@@ -18,6 +18,8 @@ from functools import cached_property
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import TRIANGLE_RTOL
+
 from .errors import RotorIdError, VehicleFileError
 
 TILT_AXES = ("radial", "tangential")
@@ -46,7 +48,6 @@ LIMITS: dict[str, tuple[float, float, str]] = {
     "angle": (-360.0, 360.0, "deg"),  # alpha, beta, phase; tilt_range ends
     "tilt_rate": (1e-6, 1e5, "deg/s"),
 }
-TRIANGLE_RTOL = 1e-9  # J1 + J2 >= J3 up to this relative slack (a flat body has J1 + J2 = J3)
 
 
 def out_of_range(key: str, value: float) -> str | None:

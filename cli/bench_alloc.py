@@ -33,9 +33,10 @@ from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION
 from hoverkit.alloc.allocation_data import preferred_input, wls_problem
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import load_vehicle
-from hoverkit.alloc.numerics import RANK_RTOL, null_space
+from hoverkit.alloc.numerics import null_space
 from hoverkit.alloc.qp_backends import OSQP_POLISH, osqp_solve, solve_qp
 from hoverkit.alloc.qp_exact import kkt_residual, polish
+from hoverkit.alloc.tolerances import RANK_RTOL
 
 from .options import parse_ids
 from .render import print_json, table

@@ -18,30 +18,8 @@ from typing import Any
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.results import jsonable
 from hoverkit.alloc.vehicle_file import escaped_text
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` with numpy scalars/arrays, tuples, sets and non-finite floats made JSON-safe.
-
-    Non-finite floats become ``null``; dict keys become strings (rotor ids: ``{"3": 1.2}``).
-    """
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, set | frozenset):
-        return [jsonable(v) for v in sorted(value)]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.bool_ | bool):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating | float):
-        return float(value) if math.isfinite(value) else None
-    return value
-
 
 #: Loader warnings of this run's vehicle (``Vehicle.load_warnings``) that the JSON object on
 #: stdout carries under ``"warnings"`` (see :func:`report_load_warnings`).

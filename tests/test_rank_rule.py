@@ -13,8 +13,9 @@ from hoverkit.alloc.allocation_data import (
     left_null_space,
     wrench_null_space,
 )
-from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank
+from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import vector_allocation
+from hoverkit.alloc.tolerances import RANK_RTOL
 from hoverkit.alloc.vehicle import Rotor, Vehicle
 from hoverkit.feasibility.force_sets.polytope import polytope_from_points, slice_vertices
 from hoverkit.feasibility.relaxed.attitude import controllability

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
-from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, rank_threshold
+from hoverkit.alloc.numerics import numeric_rank, rank_threshold
+from hoverkit.alloc.tolerances import RANK_RTOL
 
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
 

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 
 from hoverkit.alloc.errors import OptionError, SolverError
-from hoverkit.alloc.numerics import RANK_RTOL
+from hoverkit.alloc.tolerances import RANK_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")

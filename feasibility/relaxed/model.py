@@ -29,10 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.tolerances import PARALLEL_TOL
 from hoverkit.alloc.vehicle import Vehicle
 
 BOUNDS_ON = ("thrust", "speed")
-PARALLEL_TOL = 1e-6  # 1 - z_i . z_B below which two rotor axes count as parallel
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import RELAXED_BOUND_RTOL
 from hoverkit.feasibility.relaxed.attitude import AttitudeAnalysis
 from hoverkit.feasibility.relaxed.model import (
     RelaxedProblem,
@@ -25,7 +26,6 @@ from hoverkit.feasibility.relaxed.model import (
 )
 
 STATUSES = ("feasible", "infeasible", "not_applicable")
-BOUND_TOL = 1e-7  # accepted bound violation, relative to the bound scale
 STATIC_RATE = 1e-6  # rad/s: a body rate below this is a static hover
 
 
@@ -218,7 +218,7 @@ def _solution(pb: RelaxedProblem, x: np.ndarray) -> RelaxedSolution:
         power_w=float(np.sum(pb.c * f * speeds)),
         radius_m=float(radius),
         total_thrust_n=float(f.sum()),
-        within_bounds=violation <= BOUND_TOL,
+        within_bounds=violation <= RELAXED_BOUND_RTOL,
         residual=residual,
         bound_violation=violation,
     )

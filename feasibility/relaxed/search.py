@@ -17,6 +17,7 @@ import numpy as np
 from scipy.optimize import minimize, root
 
 from hoverkit.alloc.errors import OptionError, SolverError
+from hoverkit.alloc.tolerances import RELAXED_RESIDUAL_TOL
 from hoverkit.feasibility.relaxed.model import (
     RelaxedProblem,
     _bounded_jac,
@@ -30,8 +31,6 @@ from hoverkit.feasibility.relaxed.model import (
     _unpack,
 )
 from hoverkit.feasibility.relaxed.results import RelaxedSolution, _order, _solution, _x_of
-
-RESIDUAL_TOL = 1e-7  # accepted scaled residual of (15) and (17)
 
 
 # --- the solver backend ---------------------------------------------------------------------
@@ -185,7 +184,7 @@ def _run(pb: RelaxedProblem, x0: np.ndarray, *, bounded: bool, minmax: bool = Fa
     )
     if pb.n == 1:  # no freedom left: the hover is a root; minmax and bounds only judge it
         x = _root(pb, x0[:4])
-        if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, x))) > RESIDUAL_TOL:
+        if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, x))) > RELAXED_RESIDUAL_TOL:
             return None
         if not pb.reversible[0] and x[0] < 0:
             return None
@@ -256,7 +255,7 @@ def _run(pb: RelaxedProblem, x0: np.ndarray, *, bounded: bool, minmax: bool = Fa
         return None
     x = np.asarray(res.x, dtype=float)
     xs = x[: pb.n + 3]
-    if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, xs))) > RESIDUAL_TOL:
+    if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, xs))) > RELAXED_RESIDUAL_TOL:
         return None
     if abs(xs[-1]) > 99.0 or max(abs(xs[-3]), abs(xs[-2])) > 19.9:  # stuck on the search box
         return None

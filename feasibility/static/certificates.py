@@ -17,11 +17,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
-
-#: Absolute tolerances of the witness check: thrust [N], moment [N m], force norm [N].
-BOUND_TOL = 1e-7
-MOMENT_TOL = 1e-7
-FORCE_TOL = 1e-7
+from hoverkit.alloc.tolerances import WITNESS_FORCE_ATOL, WITNESS_MOMENT_ATOL, WITNESS_THRUST_ATOL
 
 
 @dataclass(frozen=True)
@@ -39,7 +35,11 @@ class WitnessCheck:
             "moment_residual_nm": self.moment_residual_nm,
             "force_error_n": self.force_error_n,
             "passed": self.passed,
-            "tolerance": {"bound_n": BOUND_TOL, "moment_nm": MOMENT_TOL, "force_n": FORCE_TOL},
+            "tolerance": {
+                "bound_n": WITNESS_THRUST_ATOL,
+                "moment_nm": WITNESS_MOMENT_ATOL,
+                "force_n": WITNESS_FORCE_ATOL,
+            },
         }
 
 
@@ -55,7 +55,11 @@ def check_witness(
     violation = float(max(np.max(lower - u, initial=0.0), np.max(u - upper, initial=0.0), 0.0))
     residual = float(np.linalg.norm(moment @ u))
     error = float(abs(np.linalg.norm(force @ u) - weight))
-    passed = violation <= BOUND_TOL and residual <= MOMENT_TOL and error <= FORCE_TOL
+    passed = (
+        violation <= WITNESS_THRUST_ATOL
+        and residual <= WITNESS_MOMENT_ATOL
+        and error <= WITNESS_FORCE_ATOL
+    )
     return WitnessCheck(violation, residual, error, passed)
 
 

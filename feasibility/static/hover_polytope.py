@@ -30,11 +30,9 @@ from functools import lru_cache
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
-from hoverkit.alloc.numerics import RANK_RTOL, numeric_rank, row_space
+from hoverkit.alloc.numerics import numeric_rank, row_space
+from hoverkit.alloc.tolerances import RANK_RTOL, VERTEX_FEASIBILITY_ATOL
 from hoverkit.alloc.vehicle import Vehicle
-
-FEAS_TOL = 1e-9  # N: a basic input this far outside its bound is outside (reference walk)
-
 
 #: Vertices the compiled walk may score for one question (about a minute on one core at ~60 ns
 #: a vertex); a walk estimated above it is not started (:func:`walk_estimate`).
@@ -206,7 +204,7 @@ def enumerate_vertices(problem: HoverProblem) -> VertexFamily:
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = -alpha / beta
     pos, neg = beta > 1e-12, beta < -1e-12
-    flat_ok = np.all(np.where(pos | neg, True, alpha >= -FEAS_TOL), axis=2)
+    flat_ok = np.all(np.where(pos | neg, True, alpha >= -VERTEX_FEASIBILITY_ATOL), axis=2)
     t_from = np.maximum(t_lo_dom, np.max(np.where(pos, ratio, -np.inf), axis=2, initial=-np.inf))
     t_to = np.minimum(t_hi_dom, np.min(np.where(neg, ratio, np.inf), axis=2, initial=np.inf))
     ok = flat_ok & (t_from <= t_to + 1e-12)

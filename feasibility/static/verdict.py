@@ -30,6 +30,7 @@ from hoverkit.alloc.numerics import (
     rank_of_singular_values,
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
+from hoverkit.alloc.tolerances import STRICT_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.certificates import (
     WitnessCheck,
@@ -49,10 +50,6 @@ from hoverkit.feasibility.static.hover_polytope import (
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
 STATUSES = ("feasible", "infeasible", "undetermined", "solver_error")
-#: A controlled rotor hovers strictly inside ``H`` when the margin exceeds ``STRICT_RTOL`` times
-#: the widest controlled hover range [N]: a hover that only touches a bound does not count (the
-#: rotor could then move one way only).  Constant rotors may sit anywhere in ``U``.
-STRICT_RTOL = 1e-6
 #: Constant sets evaluated at most before the search gives up with ``undetermined``.
 SET_BUDGET = 20_000
 #: Failed constant sets listed in ``attempts`` at most (the counts per size are all kept).

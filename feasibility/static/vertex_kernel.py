@@ -27,13 +27,8 @@ from numba import njit, types
 from numba.typed import Dict
 
 from hoverkit.alloc import compiled  # noqa: F401  (numba cache folder, before the decorators)
+from hoverkit.alloc.tolerances import FORCE_RTOL, GAIN_ZERO_RTOL, PLANE_TOL
 
-#: A non-basic rotor whose force gain is below this fraction of the basis's largest moves no
-#: force: both of its bounds are tried.
-GAIN_ZERO_RTOL = 1e-12
-#: Unit vectors: ``|d . g| <= PLANE_TOL`` puts the edge ``d`` on the plane of ``g`` (the cells
-#: around it are then found in its tangent plane); ``|g_i x g_j| <= PLANE_TOL`` is one plane.
-PLANE_TOL = 1e-10
 #: Rotors without force gain tried both ways, at most per basis (``2^MAX_FREE`` patterns); more
 #: makes the walk report itself incomplete (``out[5] = 1``).
 MAX_FREE = 12
@@ -41,9 +36,6 @@ MAX_FREE = 12
 #: rotor moving per step) instead of the cells: cheaper below about ``2^k = 8 k^2``.
 GRAY_MAX = 9
 _KEY = types.UniTuple(types.int64, 3)  # a force point, quantised (emitting)
-#: Relative tolerance on ``|F1 u| >= W``: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries
-#: the weight (the witness check allows 1e-7 N).
-FORCE_RTOL = 1e-12
 
 
 @njit(cache=True, inline="always")

@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import CONIC_SOLVERS, ConicProblem, ConicSolver
 from hoverkit.alloc.tilting import VectorAllocation
+from hoverkit.alloc.tolerances import CONIC_TOLERANCE
 from hoverkit.feasibility.force_sets.polytope import _row_reduce
 
 # --- the conic data: build, then solve ---------------------------------------------------------
@@ -126,12 +127,6 @@ def with_norm_epigraph(data: ConicData, G: np.ndarray) -> ConicData:
     b = np.concatenate([data.b, np.zeros(1 + G.shape[0])])
     cones = (*data.cones, ("soc", 1 + G.shape[0]))
     return ConicData(A, b, cones, n_var, data.n_x, data.tau)
-
-
-#: The backend tolerance of these SOCPs (Clarabel's gap and feasibility tolerances; the backend
-#: layer checks the answer's residuals against it): Clarabel reaches ``Solved`` at 3e-8 on the
-#: support problems, while 1e-9 often ends in ``AlmostSolved`` (not an answer).
-CONIC_TOLERANCE = 3e-8
 
 
 class ConicBackend:

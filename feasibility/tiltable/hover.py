@@ -28,10 +28,10 @@ from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.qp_backends import accept_tolerance
 from hoverkit.alloc.tilting import VectorAllocation, unit_wrench, vector_allocation
+from hoverkit.alloc.tolerances import CONIC_TOLERANCE, STRICT_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle
-from hoverkit.feasibility.static.verdict import STRICT_RTOL
-from hoverkit.feasibility.tiltable.conic import CONIC_TOLERANCE, build_conic, conic_backend
+from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend
 from hoverkit.feasibility.tiltable.force_set import (
     SupportOracle,
     force_reach,

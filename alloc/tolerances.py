@@ -1,0 +1,156 @@
+"""Every numerical tolerance of hoverkit: its value, its unit and why it has that value.
+
+One place to read, cite and change them (python-control's ``config.defaults`` is the model, but
+these are constants: a tolerance that changes a verdict is part of the definition, so it is not
+a run-time setting).  Modules import the tolerance they use from here; an algorithm does not
+carry a bare ``1e-9`` (``tests/test_tolerances.py`` checks).  ``docs/design.md`` §5 says how the
+rank rule and the strict-hover rule use theirs.
+
+Three kinds:
+
+* **definitions** — they decide a verdict or a status, so they are part of what hoverkit means
+  by "rank", "strictly inside" or "produced";
+* **acceptance** — what a solver's answer must meet before it counts (the solver layer checks
+  the residuals against them; a miss is an error, never a verdict);
+* **round-off guards** — comparisons that only absorb floating-point noise, relative to the
+  scale of the numbers compared; they never change an answer beyond that noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# --- definitions -------------------------------------------------------------------------------
+
+#: Relative rank tolerance: singular values at or below ``RANK_RTOL * s_max`` count as zero
+#: (the one rank rule, :mod:`hoverkit.alloc.numerics`).  Far above round-off (1e-16 * n) and far
+#: below any physical asymmetry of a real airframe (1e-3 and up).
+RANK_RTOL = 1e-6
+
+#: A controlled rotor hovers strictly inside ``H`` when the margin exceeds ``STRICT_RTOL`` times
+#: the widest controlled hover range [N]: a hover that only touches a bound does not count (the
+#: rotor could then move one way only).  Constant rotors may sit anywhere in ``U``.
+STRICT_RTOL = 1e-6
+
+#: Largest ``|w - A u|`` entry [N or N m] still counted as produced, and largest component of a
+#: wanted wrench outside what any thrusts make still counted as reachable (``allocate`` and the
+#: real-time allocator decide "ok" / "saturated" / "unreachable" by it).
+WRENCH_TOLERANCE = 1e-4
+
+#: Relative round-off of an allocation at the scale of the largest thrust bound: a residual
+#: below it times that bound [N] counts as produced, whatever ``tolerance`` says.
+ALLOCATION_ROUND_OFF = 1e-12
+
+#: ``J1 + J2 >= J3`` (principal inertias) up to this relative slack: a flat body has equality.
+TRIANGLE_RTOL = 1e-9
+
+#: ``1 - z_i . z_B`` below which two rotor axes count as parallel (relaxed hover's axis
+#: classification, Mueller & D'Andrea Sec. III).
+PARALLEL_TOL = 1e-6
+
+# --- acceptance of a solver's answer -----------------------------------------------------------
+
+#: The residual floor of the solver layer (relative to the problem's scale): an answer whose
+#: scaled primal, dual or gap residual exceeds ``max(tolerance, ACCEPT_FLOOR)`` is not an answer.
+#: HiGHS applies its tolerances to its scaled model, and the unscaled residuals of its "Optimal"
+#: answers reach about 1e-7 relative (seen: primal 9e-8 N and gap 1.2e-7 against scales of 1-8).
+#: Garbage, e.g. a KKT residual of 12 N after one iteration, is far above this.
+ACCEPT_FLOOR = 1e-6
+
+#: The backend tolerance of the allocation QPs, per backend (the answer is then made exact on
+#: its face by :func:`hoverkit.alloc.qp_exact.polish`): an interior-point method reaches 1e-10
+#: reliably (tighter ends in InsufficientProgress), ADMM needs thousands of iterations for 1e-9.
+QP_TOLERANCE = {"clarabel": 1e-10, "osqp": 1e-9, "active-set": 1e-12}
+
+#: Clarabel's gap and feasibility tolerances for the tiltable allocation SOCPs: it reaches
+#: ``Solved`` at 3e-9 on these problems, while 1e-9 often ends in ``AlmostSolved`` on the cone
+#: edges (not an answer).
+ALLOCATION_CONIC_TOL = 3e-9
+
+#: The backend tolerance of the tiltable force-set and hover SOCPs (Clarabel's gap and
+#: feasibility tolerances; the solver layer checks the residuals against it): Clarabel reaches
+#: ``Solved`` at 3e-8 on the support problems, while 1e-9 often ends in ``AlmostSolved``.
+CONIC_TOLERANCE = 3e-8
+
+#: Absolute tolerances of the static-hover witness check: thrust within its bounds [N], moment
+#: ``|F2 u|`` [N m], force norm ``|F1 u| - m g`` [N].  A witness that misses them is not reported.
+WITNESS_THRUST_ATOL = 1e-7
+WITNESS_MOMENT_ATOL = 1e-7
+WITNESS_FORCE_ATOL = 1e-7
+
+#: Accepted scaled residual of the relaxed-hover equations (Mueller & D'Andrea eq. 15, 17).
+RELAXED_RESIDUAL_TOL = 1e-7
+#: Accepted bound violation of a relaxed-hover solution, relative to the bound's scale.
+RELAXED_BOUND_RTOL = 1e-7
+
+#: The real-time allocator releases a held bound when its multiplier is below ``-DUAL_RTOL``
+#: times the wrench scale (exact active-set termination up to round-off).
+DUAL_RTOL = 1e-13
+#: ``cond(H)`` above which each free-set solve of the real-time allocator is refined once.
+REFINE_CONDITION = 1e3
+
+# --- round-off guards --------------------------------------------------------------------------
+
+#: Relative round-off guard: two numbers of scale ``s`` closer than ``ROUND_OFF_RTOL * s`` are
+#: equal (a thrust onto its bound, a zero gain, a duplicate point).  About 1e4 ulps.
+ROUND_OFF_RTOL = 1e-12
+
+#: Looser round-off guard for quantities that went through a factorisation or a solver
+#: (relative): e.g. "a rotor at its bound", "a point on a facet".
+SOLVED_RTOL = 1e-9
+
+#: Vertex walk (compiled): a non-basic rotor whose force gain is below this fraction of the
+#: basis's largest moves no force, so both of its bounds are tried.
+GAIN_ZERO_RTOL = 1e-12
+#: Vertex walk, unit vectors: ``|d . g| <= PLANE_TOL`` puts the edge ``d`` on the plane of ``g``;
+#: ``|g_i x g_j| <= PLANE_TOL`` is one plane.
+PLANE_TOL = 1e-10
+#: Vertex walk: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries the weight ``W`` (the
+#: witness check then allows ``WITNESS_FORCE_ATOL``).
+FORCE_RTOL = 1e-12
+#: Reference vertex enumeration [N]: a basic input this far outside its bound is outside.
+VERTEX_FEASIBILITY_ATOL = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tolerance:
+    """One entry of :data:`TOLERANCES`: value, what it is relative to (or its unit), kind."""
+
+    name: str
+    value: float
+    unit: str
+    kind: str
+
+
+def _table() -> dict[str, Tolerance]:
+    g = globals()
+    rows = [
+        ("RANK_RTOL", "relative to the largest singular value", "definition"),
+        ("STRICT_RTOL", "relative to the widest controlled hover range", "definition"),
+        ("WRENCH_TOLERANCE", "N or N m", "definition"),
+        ("ALLOCATION_ROUND_OFF", "relative to the largest thrust bound", "definition"),
+        ("TRIANGLE_RTOL", "relative to the largest principal inertia", "definition"),
+        ("PARALLEL_TOL", "1 - cos(angle between rotor axes)", "definition"),
+        ("ACCEPT_FLOOR", "relative to the problem's scale", "acceptance"),
+        ("ALLOCATION_CONIC_TOL", "Clarabel gap and feasibility (scaled)", "acceptance"),
+        ("CONIC_TOLERANCE", "Clarabel gap and feasibility (scaled)", "acceptance"),
+        ("WITNESS_THRUST_ATOL", "N", "acceptance"),
+        ("WITNESS_MOMENT_ATOL", "N m", "acceptance"),
+        ("WITNESS_FORCE_ATOL", "N", "acceptance"),
+        ("RELAXED_RESIDUAL_TOL", "scaled residual", "acceptance"),
+        ("RELAXED_BOUND_RTOL", "relative to the bound's scale", "acceptance"),
+        ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
+        ("REFINE_CONDITION", "condition number", "acceptance"),
+        ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
+        ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
+        ("GAIN_ZERO_RTOL", "relative to the largest gain of the basis", "round-off"),
+        ("PLANE_TOL", "unit vectors", "round-off"),
+        ("FORCE_RTOL", "relative to the weight", "round-off"),
+        ("VERTEX_FEASIBILITY_ATOL", "N", "round-off"),
+    ]
+    return {n: Tolerance(name=n, value=g[n], unit=u, kind=k) for n, u, k in rows}
+
+
+#: Every tolerance above by name (``hoverkit.alloc.tolerances.TOLERANCES["RANK_RTOL"].unit``);
+#: QP_TOLERANCE, a per-backend table, is listed by its entries' names in the module only.
+TOLERANCES: dict[str, Tolerance] = {k: v for k, v in _table().items() if isinstance(v.value, float)}
