@@ -23,11 +23,11 @@ import numpy as np
 STATUS_MEANINGS: dict[str, str] = {
     # hover questions (static, tiltable, relaxed)
     "feasible": "the vehicle hovers; the result carries the witness",
-    "infeasible": "the vehicle cannot hover; the result carries the evidence",
+    "infeasible": "no input meets the question's constraints (no hover; no direct allocation)",
     "not_applicable": "the question does not apply to this vehicle (and the reason says why)",
     # wrench allocation
     "ok": "the wanted wrench is produced within the tolerance",
-    "saturated": "the rotor bounds keep the wanted wrench out of reach; the best reachable is given",
+    "saturated": "the rotor bounds keep the wanted wrench out of reach; the best reachable one",
     "unreachable": "the wanted wrench has a component no thrusts produce",
     # closed-loop recovery
     "recovered": "the vehicle came back to its reference and hovers there",
@@ -36,6 +36,8 @@ STATUS_MEANINGS: dict[str, str] = {
     # shared by every question: not answers
     "undetermined": "the method could not decide; the reason says why",
     "solver_error": "a solver's answer failed its checks; the reason says which",
+    # a real-time call that refused its input (no exception per call): nothing was computed
+    "invalid_input": "the input was refused (not finite, wrong shape, beyond the stated limits)",
 }
 STATUSES: tuple[str, ...] = tuple(STATUS_MEANINGS)
 #: The statuses that are not answers (exit code 3 on the command line).
