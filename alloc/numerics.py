@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import RANK_RTOL
+from hoverkit.alloc.tolerances import RANK_RTOL, SOLVED_RTOL
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,3 +146,19 @@ def fibonacci_sphere(count: int) -> np.ndarray:
     r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
     phi = math.pi * (3.0 - math.sqrt(5.0)) * k
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def row_reduce(E: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Full-row-rank ``(E', b')`` with the solutions of ``E u = b``; None when inconsistent.
+
+    The rank of ``E`` follows the rule of :mod:`hoverkit.alloc.numerics`.
+    """
+    E = np.atleast_2d(np.asarray(E, dtype=float))
+    b = np.asarray(b, dtype=float).reshape(-1)
+    if E.size == 0:
+        return np.zeros((0, E.shape[1])), np.zeros(0)
+    U, s, Vt = np.linalg.svd(E)
+    r = int(np.sum(s > rank_threshold(s)))
+    if np.linalg.norm(U[:, r:].T @ b) > SOLVED_RTOL * max(1.0, np.linalg.norm(b)):
+        return None
+    return s[:r, None] * Vt[:r], U[:, :r].T @ b

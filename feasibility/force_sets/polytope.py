@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
-from hoverkit.alloc.numerics import numeric_rank, rank_threshold
+from hoverkit.alloc.numerics import numeric_rank, row_reduce
 from hoverkit.alloc.tolerances import RANK_RTOL
 
 MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
@@ -138,22 +138,6 @@ def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
 # --- exact vertex enumeration of {G u : E u = b, lo <= u <= hi} -------------------------------
 
 
-def _row_reduce(E: np.ndarray, b: np.ndarray):
-    """Full-row-rank ``(E', b')`` with the solutions of ``E u = b``; None when inconsistent.
-
-    The rank of ``E`` follows the rule of :mod:`hoverkit.alloc.numerics`.
-    """
-    E = np.atleast_2d(np.asarray(E, dtype=float))
-    b = np.asarray(b, dtype=float).reshape(-1)
-    if E.size == 0:
-        return np.zeros((0, E.shape[1])), np.zeros(0)
-    U, s, Vt = np.linalg.svd(E)
-    r = int(np.sum(s > rank_threshold(s)))
-    if np.linalg.norm(U[:, r:].T @ b) > 1e-9 * max(1.0, np.linalg.norm(b)):
-        return None
-    return s[:r, None] * Vt[:r], U[:, :r].T @ b
-
-
 def slice_vertices(
     E: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, tol: float = 1e-9
 ) -> np.ndarray:
@@ -167,7 +151,7 @@ def slice_vertices(
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
     n = len(lower)
-    reduced = _row_reduce(E, b)
+    reduced = row_reduce(E, b)
     if reduced is None:
         return np.zeros((0, n))
     Er, br = reduced
@@ -229,7 +213,7 @@ def projected_polytope(
 
     G = np.asarray(G, dtype=float)
     U = None
-    if G.shape[0] == 3 and _row_reduce(E, b) is not None:
+    if G.shape[0] == 3 and row_reduce(E, b) is not None:
         # the walk's candidates, whose images include every vertex of the projection (far
         # fewer than the slice's own vertices for many rotors)
         U = polytope_vertex_candidates(G, E, lower, upper, b)

@@ -20,10 +20,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.numerics import row_reduce
 from hoverkit.alloc.qp_backends import CONIC_SOLVERS, ConicProblem, ConicSolver
 from hoverkit.alloc.tilting import VectorAllocation
 from hoverkit.alloc.tolerances import CONIC_TOLERANCE
-from hoverkit.feasibility.force_sets.polytope import _row_reduce
 
 # --- the conic data: build, then solve ---------------------------------------------------------
 
@@ -51,7 +51,7 @@ def build_conic(
     """Constraints ``E x = e``, ``x_i in C_i`` in clarabel's form; None if ``E x = e`` is
     inconsistent.  With ``minmax`` a variable ``tau >= ||x_i||`` (``|x_i|`` for fixed units) is
     appended, to minimise the largest unit thrust."""
-    reduced = _row_reduce(E, e)
+    reduced = row_reduce(E, e)
     if reduced is None:
         return None
     Er, er = reduced
