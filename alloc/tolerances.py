@@ -81,7 +81,17 @@ WITNESS_FORCE_ATOL = 1e-7
 #: Accepted scaled residual of the relaxed-hover equations (Mueller & D'Andrea eq. 15, 17).
 RELAXED_RESIDUAL_TOL = 1e-7
 #: Accepted bound violation of a relaxed-hover solution, relative to the bound's scale.
+#: That scale is ``m g`` for thrust bounds [N] and ``w_ref`` for speed bounds [rad/s].
 RELAXED_BOUND_RTOL = 1e-7
+#: SLSQP's ``ftol`` in the relaxed-hover search (the power (7) divided by its reference, about
+#: 1 at a hover): converged runs there take 20-60 evaluations; the residuals are then checked
+#: against ``RELAXED_RESIDUAL_TOL``.
+RELAXED_SLSQP_FTOL = 1e-12
+#: ``xtol`` of the one-rotor relaxed hover's root solve (scipy ``hybr``, relative step of the
+#: scaled point); the residuals are then checked against ``RELAXED_RESIDUAL_TOL``.
+RELAXED_ROOT_XTOL = 1e-13
+#: A relaxed hover whose body rate is below this [rad/s] is the static (non-rotating) hover.
+RELAXED_STATIC_RATE = 1e-6
 
 #: The real-time allocator releases a held bound when its multiplier is below ``-DUAL_RTOL``
 #: times the wrench scale (exact active-set termination up to round-off).
@@ -139,6 +149,9 @@ def _table() -> dict[str, Tolerance]:
         ("WITNESS_FORCE_ATOL", "N", "acceptance"),
         ("RELAXED_RESIDUAL_TOL", "scaled residual", "acceptance"),
         ("RELAXED_BOUND_RTOL", "relative to the bound's scale", "acceptance"),
+        ("RELAXED_SLSQP_FTOL", "SLSQP ftol (scaled power)", "acceptance"),
+        ("RELAXED_ROOT_XTOL", "hybr xtol (relative step)", "acceptance"),
+        ("RELAXED_STATIC_RATE", "rad/s", "definition"),
         ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("REFINE_CONDITION", "condition number", "acceptance"),
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
