@@ -6,7 +6,8 @@ import argparse
 
 import numpy as np
 
-from hoverkit.feasibility.relaxed.attitude import STATE_NAMES
+from hoverkit.alloc.tolerances import SOLVED_RTOL
+from hoverkit.feasibility.relaxed.attitude import STATE_NAMES, AttitudeAnalysis
 from hoverkit.feasibility.relaxed.hover import relaxed_hover
 from hoverkit.feasibility.relaxed.model import BOUNDS_ON
 from hoverkit.feasibility.relaxed.results import RelaxedHoverResult, RelaxedSolution
@@ -63,27 +64,19 @@ def _complex_pairs(values) -> list[list[float]] | None:
 
 
 def solution_record(sol: RelaxedSolution | None) -> dict | None:
-    """One hover as JSON-ready data (SI units; rotor-indexed maps by id)."""
-    if sol is None:
-        return None
-    return {
-        "speeds_rad_s": sol.speeds_rad_s,
-        "air_speeds_rad_s": sol.air_speeds_rad_s,
-        "thrust_n": sol.thrust_n,
-        "omega_body": list(sol.omega_body),
-        "axis_n": list(sol.axis_n),
-        "rotation_rate_rad_s": sol.rotation_rate_rad_s,
-        "power_w": sol.power_w,
-        "radius_m": sol.radius_m,
-        "total_thrust_n": sol.total_thrust_n,
-    }
+    """One hover as JSON-ready data (SI units; rotor-indexed maps by id), or None."""
+    return None if sol is None else sol.to_dict()
+
+
+def solution_record_keys() -> tuple[str, ...]:
+    """Keys of :func:`solution_record` (null in the JSON when there is no hover)."""
+    return RelaxedSolution._dict_fields
 
 
 def result_record(result: RelaxedHoverResult) -> dict:
     """The ``--json`` object of ``hoverkit relaxed``."""
     sol = solution_record(result.solution) or dict.fromkeys(solution_record_keys())
-    att = result.attitude
-    record = {
+    return {
         "vehicle": result.vehicle,
         "failed": sorted(result.failed),
         "status": result.status,
@@ -94,13 +87,42 @@ def result_record(result: RelaxedHoverResult) -> dict:
         "bounds": {i: list(b) for i, b in result.bounds.items()},
         "stabilizable": result.stabilizable,
         "controllable": result.controllable,
-        "attitude_status": att.status if att else None,
+        **_attitude_record(result.attitude),
+        "local_minima": [solution_record(s) for s in result.local_minima],
+        "needed_thrust_n": result.needed_thrust_n,
+        "unbounded": solution_record(result.unbounded),
+        "starts": result.starts,
+        "seed": result.seed,
+    }
+
+
+def _attitude_record(att: AttitudeAnalysis | None) -> dict:
+    """The attitude keys of :func:`result_record` (null values without an analysis)."""
+    if att is None:
+        return {
+            "attitude_status": None,
+            "states": list(STATE_NAMES),
+            **dict.fromkeys(
+                (
+                    "lqr_inputs",
+                    "lqr_balancing_rotor",
+                    "lqr_gain",
+                    "eigenvalues",
+                    "open_loop_eigenvalues",
+                    "uncontrollable_modes",
+                    "attitude_a",
+                    "attitude_b",
+                )
+            ),
+        }
+    return {
+        "attitude_status": att.verdict,
         "states": list(STATE_NAMES),
-        "lqr_inputs": list(att.model.input_ids) if att else None,
-        "lqr_balancing_rotor": att.model.balancing_id if att else None,
-        "lqr_gain": att.lqr_gain if att is not None and att.lqr_gain is not None else None,
-        "eigenvalues": _complex_pairs(att.closed_loop_eigenvalues) if att else None,
-        "open_loop_eigenvalues": _complex_pairs(att.open_loop_eigenvalues) if att else None,
+        "lqr_inputs": list(att.model.input_ids),
+        "lqr_balancing_rotor": att.model.balancing_id,
+        "lqr_gain": att.lqr_gain,
+        "eigenvalues": _complex_pairs(att.closed_loop_eigenvalues),
+        "open_loop_eigenvalues": _complex_pairs(att.open_loop_eigenvalues),
         "uncontrollable_modes": [
             {
                 "eigenvalue": [m.eigenvalue.real, m.eigenvalue.imag],
@@ -108,33 +130,10 @@ def result_record(result: RelaxedHoverResult) -> dict:
                 "stable": m.stable,
             }
             for m in att.uncontrollable_modes
-        ]
-        if att
-        else None,
-        "attitude_a": att.model.a if att else None,
-        "attitude_b": att.model.b if att else None,
-        "local_minima": [solution_record(s) for s in result.local_minima],
-        "needed_thrust_n": result.needed_thrust_n,
-        "unbounded": solution_record(result.unbounded),
-        "starts": result.starts,
-        "seed": result.seed,
+        ],
+        "attitude_a": att.model.a,
+        "attitude_b": att.model.b,
     }
-    return record
-
-
-def solution_record_keys() -> tuple[str, ...]:
-    """Keys of :func:`solution_record` (null in the JSON when there is no hover)."""
-    return (
-        "speeds_rad_s",
-        "air_speeds_rad_s",
-        "thrust_n",
-        "omega_body",
-        "axis_n",
-        "rotation_rate_rad_s",
-        "power_w",
-        "radius_m",
-        "total_thrust_n",
-    )
 
 
 def _vec(values, digits: int = 4) -> str:
@@ -145,99 +144,112 @@ def _eigs(values) -> str:
     out = []
     for z in values:
         z = complex(z)
-        out.append(fmt(z.real) if abs(z.imag) < 1e-9 else f"{fmt(z.real)}{z.imag:+.4g}j")
+        real = abs(z.imag) < SOLVED_RTOL  # an imaginary part from round-off is not shown
+        out.append(fmt(z.real) if real else f"{fmt(z.real)}{z.imag:+.4g}j")
     return ", ".join(out)
+
+
+#: The readable words of :attr:`AttitudeAnalysis.verdict`.
+VERDICT_WORDS = {
+    "controllable": "controllable",
+    "stabilizable": "stabilisable, not controllable",
+    "not_stabilizable": "NOT stabilisable",
+    "lqr_failed": "stabilisable, LQR failed",
+}
 
 
 def report(result: RelaxedHoverResult) -> str:
     """The readable report of ``hoverkit relaxed``."""
     failed = ",".join(map(str, sorted(result.failed))) or "none"
     head = f"{result.vehicle}, failed rotors: {failed}"
-    lines = []
     if result.status == "not_applicable":
         return f"{head}\nrelaxed hover: does not apply -- {result.reason}"
-    unit = "N" if result.bounds_on == "thrust" else "rad/s"
+    if result.solution is None:
+        return "\n".join([f"{head}\nrelaxed hover: NONE -- {result.reason}", *_needed(result)])
+    lines = _hover_lines(head, result)
+    if result.attitude is not None:
+        lines += _attitude_lines(result.attitude)
+    if result.local_minima:
+        lines += _minima_lines(result.local_minima)
+    return "\n".join(lines)
+
+
+def _bounds_unit(result: RelaxedHoverResult) -> str:
+    return "N" if result.bounds_on == "thrust" else "rad/s"
+
+
+def _bounds_cell(result: RelaxedHoverResult, rotor_id: int) -> str:
+    lo, hi = result.bounds[rotor_id]
+    return f"{lo:g}..{hi:g}"
+
+
+def _needed(result: RelaxedHoverResult) -> list[str]:
+    """An infeasible result: the unbounded hover and the thrusts that would be needed."""
+    free = result.unbounded
+    if free is None:
+        return []
+    needed = result.needed_thrust_n or free.thrust_n
+    rows = [
+        (i, free.speeds_rad_s[i], free.thrust_n[i], needed[i], _bounds_cell(result, i))
+        for i in result.ids
+    ]
+    headers = ["id", "speed rad/s", "thrust N", "least-excess N", f"bounds {_bounds_unit(result)}"]
+    return [
+        f"\nwithout bounds it would hover at {fmt(free.power_w)} W, spinning at "
+        f"{fmt(free.rotation_rate_rad_s)} rad/s; thrust that would be needed:\n",
+        table(headers, rows),
+    ]
+
+
+def _hover_lines(head: str, result: RelaxedHoverResult) -> list[str]:
+    """A feasible result: the hover and its rotors."""
     sol = result.solution
-    if sol is None:
-        lines.append(f"{head}\nrelaxed hover: NONE -- {result.reason}")
-        free = result.unbounded
-        if free is not None:
-            lines.append(
-                f"\nwithout bounds it would hover at {fmt(free.power_w)} W, spinning at "
-                f"{fmt(free.rotation_rate_rad_s)} rad/s; thrust that would be needed:\n"
-            )
-            needed = result.needed_thrust_n or free.thrust_n
-            rows = [
-                (
-                    i,
-                    free.speeds_rad_s[i],
-                    free.thrust_n[i],
-                    needed[i],
-                    f"{result.bounds[i][0]:g}..{result.bounds[i][1]:g}",
-                )
-                for i in result.ids
-            ]
-            lines.append(
-                table(["id", "speed rad/s", "thrust N", "least-excess N", f"bounds {unit}"], rows)
-            )
-        return "\n".join(lines)
-    kind = (
-        "static (no rotation)"
-        if sol.static
-        else (f"spinning at {fmt(sol.rotation_rate_rad_s)} rad/s")
-    )
-    lines += [
+    rate = fmt(sol.rotation_rate_rad_s)
+    kind = "static (no rotation)" if sol.static else f"spinning at {rate} rad/s"
+    rows = [
+        (i, sol.speeds_rad_s[i], sol.air_speeds_rad_s[i], sol.thrust_n[i], _bounds_cell(result, i))
+        for i in result.ids
+    ]
+    headers = ["id", "speed rad/s", "air speed rad/s", "thrust N", f"bounds {_bounds_unit(result)}"]
+    return [
         f"{head}\nrelaxed hover: feasible, {kind}",
         f"  power {fmt(sol.power_w)} W, hover radius {fmt(sol.radius_m * 1000)} mm, "
         f"total thrust {fmt(sol.total_thrust_n)} N",
         f"  body rate omega = {_vec(sol.omega_body)} rad/s, thrust axis n = {_vec(sol.axis_n)}",
         "",
+        table(headers, rows),
     ]
+
+
+def _attitude_lines(att: AttitudeAnalysis) -> list[str]:
+    """The attitude verdict, its modes and eigenvalues (eq. 27, Sec. 5.3)."""
+    states = ", ".join(STATE_NAMES)
+    lines = ["", f"attitude (eq. 27, states {states}): {VERDICT_WORDS[att.verdict]}"]
+    lines += [f"  uncontrollable: {mode.describe()}" for mode in att.uncontrollable_modes]
+    lines.append(f"  open-loop eigenvalues:   {_eigs(att.open_loop_eigenvalues)}")
+    if att.closed_loop_eigenvalues is not None:
+        lines.append(
+            f"  closed-loop eigenvalues: {_eigs(att.closed_loop_eigenvalues)}  "
+            "(LQR, Q = diag(20,20,0,0,0), R = I)"
+        )
+    if att.reason:
+        lines.append(f"  {att.reason}")
+    return lines
+
+
+def _minima_lines(minima: tuple[RelaxedSolution, ...]) -> list[str]:
+    """The other local minima, by power."""
     rows = [
         (
-            i,
-            sol.speeds_rad_s[i],
-            sol.air_speeds_rad_s[i],
-            sol.thrust_n[i],
-            f"{result.bounds[i][0]:g}..{result.bounds[i][1]:g}",
+            f"{s.power_w:.4g}",
+            s.rotation_rate_rad_s,
+            s.radius_m * 1000,
+            ", ".join(f"{v:.0f}" for v in s.speeds_rad_s.values()),
         )
-        for i in result.ids
+        for s in minima
     ]
-    lines.append(
-        table(["id", "speed rad/s", "air speed rad/s", "thrust N", f"bounds {unit}"], rows)
-    )
-    att = result.attitude
-    if att is not None:
-        verdict = {
-            "controllable": "controllable",
-            "stabilizable": "stabilisable, not controllable",
-            "not_stabilizable": "NOT stabilisable",
-            "lqr_failed": "stabilisable, LQR failed",
-        }
-        lines += ["", f"attitude (eq. 27, states {', '.join(STATE_NAMES)}): {verdict[att.status]}"]
-        for mode in att.uncontrollable_modes:
-            lines.append(f"  uncontrollable: {mode.describe()}")
-        lines.append(f"  open-loop eigenvalues:   {_eigs(att.open_loop_eigenvalues)}")
-        if att.closed_loop_eigenvalues is not None:
-            lines.append(
-                f"  closed-loop eigenvalues: {_eigs(att.closed_loop_eigenvalues)}  "
-                "(LQR, Q = diag(20,20,0,0,0), R = I)"
-            )
-        if att.reason:
-            lines.append(f"  {att.reason}")
-    if result.local_minima:
-        lines += ["", "other local minima (by power):"]
-        rows = [
-            (
-                f"{s.power_w:.4g}",
-                s.rotation_rate_rad_s,
-                s.radius_m * 1000,
-                ", ".join(f"{v:.0f}" for v in s.speeds_rad_s.values()),
-            )
-            for s in result.local_minima
-        ]
-        lines.append(table(["power W", "rate rad/s", "radius mm", "speeds rad/s"], rows))
-    return "\n".join(lines)
+    headers = ["power W", "rate rad/s", "radius mm", "speeds rad/s"]
+    return ["", "other local minima (by power):", table(headers, rows)]
 
 
 def run_relaxed(args: argparse.Namespace) -> int:

@@ -79,7 +79,7 @@ def test_two_opposing_failed_yaw_rate_uncontrollable_but_stable():
     """Sec. 5.3: stabilisable, controllable except the angular velocity about z_B."""
     v, omega, f = opposing_failed()
     res = analyze_attitude(v, omega, f)
-    assert res.status == "stabilizable" and res.stabilizable and not res.controllable
+    assert res.verdict == "stabilizable" and res.stabilizable and not res.controllable
     assert res.controllable_rank == 4
     (mode,) = res.uncontrollable_modes
     assert mode.states == ("alpha3",) and mode.stable
@@ -106,7 +106,7 @@ def test_conditions_68_69_leave_two_undamped_uncontrollable_modes():
     v, omega, f = opposing_failed(inertia=[ixx, ixx, izz], body_drag=[0.0, 0.0, kzz])
     res = analyze_attitude(v, omega, f)
     assert res.controllable_rank == 2 and not res.stabilizable
-    assert res.status == "not_stabilizable" and res.lqr_gain is None
+    assert res.verdict == "not_stabilizable" and res.lqr_gain is None
     assert "NOT stable" in res.reason
     pair = [m for m in res.uncontrollable_modes if "alpha3" not in m.states]
     assert len(pair) == 2
@@ -201,7 +201,7 @@ def test_static_hover_with_paper_weights_leaves_yaw_rate_marginal():
     v = load_vehicle("hummingbird")
     f = dict.fromkeys(v.ids, v.weight / 4)
     res = analyze_attitude(v, (0, 0, 0), f)
-    assert res.controllable and res.status == "controllable"
+    assert res.controllable and res.verdict == "controllable"
     assert np.allclose(res.model.a[2:, :], 0)
     assert res.closed_loop_stable is False and "q_rate" in res.reason
     fixed = analyze_attitude(v, (0, 0, 0), f, q_rate=1.0)

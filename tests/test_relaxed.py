@@ -316,8 +316,8 @@ def test_solve_relaxed_without_bounds_keeps_thrust_nonnegative(hummingbird):
     assert sols and all(f >= 0 for s in sols for f in s.thrust_n.values())
 
 
-def test_summary_for_the_audit(hummingbird):
-    s = relaxed_hover(hummingbird.without({4})).summary()
+def test_to_dict_for_the_audit(hummingbird):
+    s = relaxed_hover(hummingbird.without({4})).to_dict()
     assert set(s) == {
         "status",
         "feasible",
@@ -329,14 +329,14 @@ def test_summary_for_the_audit(hummingbird):
     }
     assert s["feasible"] and s["stabilizable"]
     assert s["rotation_rate_rad_s"] == pytest.approx(19.9, rel=0.01)
-    bad = relaxed_hover(hummingbird.without({1, 2})).summary()
+    bad = relaxed_hover(hummingbird.without({1, 2})).to_dict()
     assert not bad["feasible"] and bad["power_w"] is None and bad["stabilizable"] is None
 
 
 def test_non_parallel_axes_do_not_apply():
     res = relaxed_hover(load_vehicle("tilted-hexarotor"))
     assert res.status == "not_applicable" and not res.feasible
-    assert "parallel" in res.reason and res.summary()["power_w"] is None
+    assert "parallel" in res.reason and res.to_dict()["power_w"] is None
 
 
 def test_missing_k_f_does_not_apply(hummingbird):

@@ -37,13 +37,16 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.linalg
 
 from hoverkit.alloc.errors import OptionError, SolverError
-from hoverkit.alloc.tolerances import RANK_RTOL
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import RANK_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.relaxed.model import readonly, skew
 
 STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")
 STATE_MEANINGS = {
@@ -59,8 +62,8 @@ DEFAULT_Q_RATE = 0.0
 DEFAULT_R_INPUT = 1.0
 
 
-@dataclass(frozen=True, eq=False)
-class AttitudeModel:
+@dataclass(frozen=True, kw_only=True, eq=False)
+class AttitudeModel(Result):
     """The linear time-invariant system (27), ``d xi/dt = A xi + B u``.
 
     Attributes
@@ -90,20 +93,28 @@ class AttitudeModel:
     balancing_id: int | None
 
 
-@dataclass(frozen=True)
-class UncontrollableMode:
+@dataclass(frozen=True, kw_only=True)
+class UncontrollableMode(Result):
     """One mode of (27) that no input reaches.
 
     ``vector`` is its left (modal) vector over the state, scaled so that its largest entry is 1:
     the combination ``vector . xi`` evolves as ``exp(eigenvalue t)`` whatever the input (for a
     complex pair, its real and imaginary parts span the two real modes).  ``states`` names the
-    states that dominate it (weight above 10 % of the largest).
+    states that dominate it (weight above 10 % of the largest).  ``to_dict()`` gives the
+    eigenvalue as ``[re, im]`` (``eigenvalue_re_im``).
     """
+
+    _dict_fields: ClassVar[tuple[str, ...]] = ("eigenvalue_re_im", "states", "stable")
 
     eigenvalue: complex
     states: tuple[str, ...]
     vector: tuple[complex, ...]
     stable: bool
+
+    @property
+    def eigenvalue_re_im(self) -> list[float]:
+        """``[Re, Im]`` of the eigenvalue [1/s]."""
+        return [self.eigenvalue.real, self.eigenvalue.imag]
 
     def describe(self) -> str:
         """E.g. ``"alpha3 (body rate about n (the spin axis)), eigenvalue -1.32: stable"``."""
@@ -114,16 +125,15 @@ class UncontrollableMode:
         return f"{names}, eigenvalue {lam}: {'stable' if self.stable else 'NOT stable'}"
 
 
-@dataclass(frozen=True, eq=False)
-class AttitudeAnalysis:
+@dataclass(frozen=True, kw_only=True, eq=False)
+class AttitudeAnalysis(Result):
     """Controllability of (27) and an LQR design.
+
+    Part of a feasible relaxed hover (whose status is the answer); :attr:`verdict` classifies
+    the linear system, so it is not a status of the results vocabulary.
 
     Attributes
     ----------
-    status : str
-        ``"controllable"``, ``"stabilizable"`` (some modes unreachable but stable),
-        ``"not_stabilizable"``, or ``"lqr_failed"`` (stabilisable but the Riccati equation had
-        no stabilising solution for these weights, e.g. an undamped unobserved mode).
     model : AttitudeModel
     open_loop_eigenvalues : tuple of complex
         Eigenvalues of ``A`` [1/s].
@@ -145,7 +155,24 @@ class AttitudeAnalysis:
         Why there is no gain, or ``""``.
     """
 
-    status: str
+    #: The values of :attr:`verdict`.
+    VERDICTS: ClassVar[tuple[str, ...]] = (
+        "controllable",
+        "stabilizable",
+        "not_stabilizable",
+        "lqr_failed",
+    )
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "verdict",
+        "controllable",
+        "stabilizable",
+        "controllable_rank",
+        "uncontrollable_modes",
+        "lqr_gain",
+        "closed_loop_stable",
+        "reason",
+    )
+
     model: AttitudeModel
     open_loop_eigenvalues: tuple[complex, ...]
     controllable: bool
@@ -159,6 +186,17 @@ class AttitudeAnalysis:
     r: np.ndarray
     reason: str = ""
 
+    @property
+    def verdict(self) -> str:
+        """``"controllable"``, ``"stabilizable"`` (some modes unreachable but stable),
+        ``"not_stabilizable"``, or ``"lqr_failed"`` (stabilisable but the Riccati equation had
+        no stabilising solution for these weights, e.g. an undamped unobserved mode)."""
+        if not self.stabilizable:
+            return "not_stabilizable"
+        if self.lqr_gain is None:
+            return "lqr_failed"
+        return "controllable" if self.controllable else "stabilizable"
+
 
 def control_frame(n: Iterable[float]) -> np.ndarray:
     """``C^CB``: the smallest rotation taking the unit vector ``n^B`` to ``e3`` (eq. 21)."""
@@ -167,9 +205,9 @@ def control_frame(n: Iterable[float]) -> np.ndarray:
     e3 = np.array([0.0, 0.0, 1.0])
     v = np.cross(n, e3)
     s, c = np.linalg.norm(v), float(n @ e3)
-    if s < 1e-12:
+    if s < ROUND_OFF_RTOL:  # |n x e3| of unit vectors: n is +-e3
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = _skew(v / s)
+    k = skew(v / s)
     angle = math.atan2(s, c)
     return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * (k @ k)
 
@@ -206,12 +244,41 @@ def build_attitude_model(
     z = np.asarray(axis if axis is not None else vehicle.rotors[0].axis, dtype=float)
     z = z / np.linalg.norm(z)
     rate = float(np.linalg.norm(omega))
-    n = omega / rate if rate > 1e-9 else z
+    n = omega / rate if rate > SOLVED_RTOL else z  # rad/s: at rest n is the thrust axis
     if n @ z < 0:
         n = -n
     omega_n = float(n @ omega)
     c_cb = control_frame(n)
+    jac_omega, jac_f = _rate_jacobians(vehicle, omega, f)
+    mix, input_ids, last = _input_mix(vehicle, balancing_id)
+    j_inv = np.linalg.inv(vehicle.inertia_matrix)
+    a = np.zeros((5, 5))
+    a[0, 1], a[0, 3] = omega_n, -1.0
+    a[1, 0], a[1, 2] = -omega_n, 1.0
+    a[2:, 2:] = c_cb @ j_inv @ jac_omega @ c_cb.T
+    b = np.zeros((5, mix.shape[1]))
+    b[2:, :] = c_cb @ j_inv @ jac_f @ mix
+    return AttitudeModel(
+        a=readonly(a),
+        b=readonly(b),
+        omega_n=omega_n,
+        n=tuple(float(v) for v in n),
+        control_frame=tuple(tuple(float(v) for v in row) for row in c_cb),
+        input_ids=tuple(input_ids),
+        balancing_id=last,
+    )
 
+
+def _rate_jacobians(
+    vehicle: Vehicle, omega: np.ndarray, f: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The linearised body-rate dynamics (3) at ``(omega, f)``: ``J d(omega)/dt = jac_omega
+    d(omega) + jac_f d(f)`` (module docstring; body drag eq. 8, propeller momentum eq. 29).
+
+    ``omega`` [rad/s] in the body frame, ``f`` the thrusts [N] in column order.  Returns
+    ``jac_omega`` (3 x 3) [N m s/rad] and ``jac_f`` (3 x n) [N m / N = m].
+    """
+    rate = float(np.linalg.norm(omega))
     inertia = vehicle.inertia_matrix
     drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
     axes = vehicle.force_matrix
@@ -222,40 +289,33 @@ def build_attitude_model(
     h = axes @ (-spins * i_p * w)  # sum of propeller angular momenta [kg m^2/s]
 
     # d(drag)/d(omega) of -|w| K w, and the gyroscopic/Euler term of -(w x (J w + H)).
-    ddrag = drag * rate + (drag @ np.outer(omega, omega) / rate if rate > 1e-12 else 0.0)
-    jac_omega = -ddrag - _skew(omega) @ inertia + _skew(inertia @ omega + h)
-    # dH/df_i = -s_i I_P w'(f_i) z_i with w' = 1 / (2 k_f |w|); a stopped rotor contributes 0.
-    dw_df = np.divide(1.0, 2 * k_f * np.abs(w), out=np.zeros_like(w), where=np.abs(w) > 1e-9)
+    ddrag = drag * rate
+    if rate > ROUND_OFF_RTOL:  # rad/s: d|omega|/d omega is undefined at rest
+        ddrag = ddrag + drag @ np.outer(omega, omega) / rate
+    jac_omega = -ddrag - skew(omega) @ inertia + skew(inertia @ omega + h)
+    # dH/df_i = -s_i I_P w'(f_i) z_i with w' = 1 / (2 k_f |w|); a stopped rotor contributes 0
+    # (|w| at or below SOLVED_RTOL rad/s counts as stopped).
+    dw_df = np.divide(1.0, 2 * k_f * np.abs(w), out=np.zeros_like(w), where=np.abs(w) > SOLVED_RTOL)
     dh_df = axes * (-spins * i_p * dw_df)
-    jac_f = vehicle.moment_matrix - _skew(omega) @ dh_df
+    jac_f = vehicle.moment_matrix - skew(omega) @ dh_df
+    return jac_omega, jac_f
 
-    j_inv = np.linalg.inv(inertia)
+
+def _input_mix(vehicle: Vehicle, balancing_id: int | None):
+    """Eq. (25)-(26): the n x m map from the inputs ``u`` to the thrust perturbations, the
+    input rotor ids and the balancing rotor (``None`` with one rotor, whose thrust is the
+    input)."""
     ids = vehicle.ids
     if vehicle.n == 1:
-        mix, input_ids, last = np.ones((1, 1)), ids, None
-    else:
-        last = ids[-1] if balancing_id is None else balancing_id
-        k_last = vehicle.index(last)
-        input_ids = tuple(i for i in ids if i != last)
-        mix = np.zeros((vehicle.n, vehicle.n - 1))
-        for col, rid in enumerate(input_ids):
-            mix[vehicle.index(rid), col] = 1.0
-        mix[k_last, :] = -1.0
-    a = np.zeros((5, 5))
-    a[0, 1], a[0, 3] = omega_n, -1.0
-    a[1, 0], a[1, 2] = -omega_n, 1.0
-    a[2:, 2:] = c_cb @ j_inv @ jac_omega @ c_cb.T
-    b = np.zeros((5, mix.shape[1]))
-    b[2:, :] = c_cb @ j_inv @ jac_f @ mix
-    return AttitudeModel(
-        a=_readonly(a),
-        b=_readonly(b),
-        omega_n=omega_n,
-        n=tuple(float(v) for v in n),
-        control_frame=tuple(tuple(float(v) for v in row) for row in c_cb),
-        input_ids=tuple(input_ids),
-        balancing_id=last,
-    )
+        return np.ones((1, 1)), ids, None
+    last = ids[-1] if balancing_id is None else balancing_id
+    k_last = vehicle.index(last)
+    input_ids = tuple(i for i in ids if i != last)
+    mix = np.zeros((vehicle.n, vehicle.n - 1))
+    for col, rid in enumerate(input_ids):
+        mix[vehicle.index(rid), col] = 1.0
+    mix[k_last, :] = -1.0
+    return mix, input_ids, last
 
 
 def controllability(a: np.ndarray, b: np.ndarray) -> tuple[int, tuple[UncontrollableMode, ...]]:
@@ -287,7 +347,7 @@ def controllability(a: np.ndarray, b: np.ndarray) -> tuple[int, tuple[Uncontroll
     a_u = u2.T @ a @ u2
     eigvals, left = scipy.linalg.eig(a_u, left=True, right=False)
     modes = []
-    stab_tol = 1e-9 * scale
+    stab_tol = SOLVED_RTOL * scale  # relative to |A|: eigenvalues through a factorisation
     names = STATE_NAMES if size == len(STATE_NAMES) else tuple(f"x{k + 1}" for k in range(size))
     for lam, y in zip(eigvals, left.T, strict=True):
         v = u2 @ np.conj(y)  # left vector over the full state: v^H A = lam v^H on the quotient
@@ -295,7 +355,14 @@ def controllability(a: np.ndarray, b: np.ndarray) -> tuple[int, tuple[Uncontroll
         weights = np.abs(v)
         states = tuple(s for s, wt in zip(names, weights, strict=True) if wt > 0.1)
         vec = tuple(complex(x) for x in v)
-        modes.append(UncontrollableMode(complex(lam), states, vec, bool(lam.real < -stab_tol)))
+        modes.append(
+            UncontrollableMode(
+                eigenvalue=complex(lam),
+                states=states,
+                vector=vec,
+                stable=bool(lam.real < -stab_tol),
+            )
+        )
     modes.sort(key=lambda m: (m.eigenvalue.real, m.eigenvalue.imag))
     return rank, tuple(modes)
 
@@ -355,19 +422,17 @@ def analyze_attitude(
     stabilizable = all(m.stable for m in modes)
     gain, closed, reason = None, None, ""
     if not stabilizable:
-        status = "not_stabilizable"
         bad = [m.describe() for m in modes if not m.stable]
         reason = "uncontrollable and not stable: " + "; ".join(bad)
     else:
-        status = "controllable" if controllable else "stabilizable"
         try:
-            gain = _readonly(solve_lqr(model.a, model.b, q, r))
+            gain = readonly(solve_lqr(model.a, model.b, q, r))
             closed = tuple(complex(x) for x in _sorted(np.linalg.eigvals(model.a - model.b @ gain)))
         except SolverError as exc:
-            status, reason = "lqr_failed", str(exc)
+            reason = str(exc)
     stable = None
     if closed is not None:
-        stab_tol = 1e-9 * max(1.0, float(np.linalg.norm(model.a, 2)))
+        stab_tol = SOLVED_RTOL * max(1.0, float(np.linalg.norm(model.a, 2)))
         stable = all(z.real < -stab_tol for z in closed)
         if not stable:
             marginal = [_fmt_complex(z) for z in closed if z.real >= -stab_tol]
@@ -376,7 +441,6 @@ def analyze_attitude(
                 "the weights leave an undamped mode unpenalised; give q_rate > 0"
             )
     return AttitudeAnalysis(
-        status=status,
         model=model,
         open_loop_eigenvalues=open_loop,
         controllable=controllable,
@@ -386,17 +450,13 @@ def analyze_attitude(
         lqr_gain=gain,
         closed_loop_eigenvalues=closed,
         closed_loop_stable=stable,
-        q=_readonly(q),
-        r=_readonly(r),
+        q=readonly(q),
+        r=readonly(r),
         reason=reason,
     )
 
 
 # --- helpers --------------------------------------------------------------------------------
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def _orth(m: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Orthonormal columns spanning the directions of ``m`` whose singular values exceed
     ``RANK_RTOL`` times the largest singular value of ``reference`` (``m`` itself, or the
@@ -434,12 +494,7 @@ def _k_f(rotor) -> float:
 
 
 def _fmt_complex(z: complex) -> str:
-    if abs(z.imag) < 1e-9 * max(1.0, abs(z)):
+    """``z`` with 4 digits; an imaginary part below ``SOLVED_RTOL`` relative is left out."""
+    if abs(z.imag) < SOLVED_RTOL * max(1.0, abs(z)):
         return f"{z.real:.4g}"
     return f"{z.real:.4g}{z.imag:+.4g}j"
-
-
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=float)
-    arr.setflags(write=False)
-    return arr

@@ -47,7 +47,7 @@ is left undetermined).  Tiltable units are taken at their nominal axes.
 This module holds :func:`relaxed_hover`; the model (eq. 4-8, 15-17) is in
 :mod:`~hoverkit.feasibility.relaxed.model`, the results in
 :mod:`~hoverkit.feasibility.relaxed.results` and the multistart search in
-:mod:`~hoverkit.feasibility.relaxed.search`.  Their public names are importable from here.
+:mod:`~hoverkit.feasibility.relaxed.search`.
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.relaxed.attitude import (
     DEFAULT_Q_NORMAL,
@@ -62,19 +63,9 @@ from hoverkit.feasibility.relaxed.attitude import (
     DEFAULT_R_INPUT,
     analyze_attitude,
 )
-from hoverkit.feasibility.relaxed.model import (
-    RelaxedProblem,
-    build_relaxed_problem,
-)
-from hoverkit.feasibility.relaxed.results import (
-    RelaxedHoverResult,
-    RelaxedSolution,
-    _order,
-    _solution,
-    _unique,
-    _x_of,
-)
-from hoverkit.feasibility.relaxed.search import _run, least_violation, solve_relaxed
+from hoverkit.feasibility.relaxed.model import RelaxedProblem, build_relaxed_problem
+from hoverkit.feasibility.relaxed.results import RelaxedHoverResult, RelaxedSolution
+from hoverkit.feasibility.relaxed.search import least_violation, refine_in_bounds, solve_relaxed
 
 __all__ = [
     "relaxed_hover",
@@ -120,21 +111,13 @@ def relaxed_hover(
         ``infeasible`` results carry the least-power unbounded hover and the thrusts that would
         be needed; ``not_applicable`` ones say why.
     """
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise OptionError(f"starts={starts!r} must be an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise OptionError(f"seed={seed!r} must be an integer")
+    _check_multistart(starts, seed)
     pb = build_relaxed_problem(vehicle, thrust_bounds=thrust_bounds, bounds_on=bounds_on)
-    bounds = {}
-    if pb.applicable:
-        bounds = {
-            i: (float(lo), float(hi)) for i, lo, hi in zip(pb.ids, pb.lower, pb.upper, strict=True)
-        }
     common = {
         "vehicle": vehicle.name,
         "failed": vehicle.failed,
         "ids": vehicle.ids,
-        "bounds": bounds,
+        "bounds": _bounds_by_id(pb),
         "bounds_on": bounds_on,
         "starts": starts,
         "seed": seed,
@@ -148,26 +131,15 @@ def relaxed_hover(
             reason=f"no relaxed hover found from {starts} starts, even with the bounds lifted",
             **common,
         )
-    sols = [s for s in free if s.within_bounds]
-    if not free[0].within_bounds:
-        # The least-power hover breaks a bound.  The hover that breaks the bounds least decides
-        # whether any hover fits; if one does, least power is sought from it and from the
-        # out-of-bounds minima (clipped into the bounds).
-        outside = [s for s in free if not s.within_bounds][:3]
-        least = least_violation(pb, outside) or free[0]
-        if not least.within_bounds and not sols:
-            reason = _infeasible_reason(pb, least, free[0])
-            return RelaxedHoverResult(
-                status="infeasible",
-                reason=reason,
-                unbounded=free[0],
-                needed_thrust_n=least.thrust_n,
-                **common,
-            )
-        seeds = [least] + outside if least.within_bounds else outside
-        xs = [x for sol in seeds if (x := _run(pb, _x_of(pb, sol), bounded=True)) is not None]
-        found = [_solution(pb, x) for x in xs]
-        sols = _order(_unique(sols + [s for s in found if s.within_bounds]))
+    sols, least = _within_bounds(pb, free)
+    if sols is None:
+        return RelaxedHoverResult(
+            status="infeasible",
+            reason=_infeasible_reason(pb, least, free[0]),
+            unbounded=free[0],
+            needed_thrust_n=least.thrust_n,
+            **common,
+        )
     best = sols[0]
     analysis = None
     if attitude:
@@ -185,16 +157,54 @@ def relaxed_hover(
     )
 
 
+def _check_multistart(starts: int, seed: int) -> None:
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise OptionError(f"starts={starts!r} must be an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise OptionError(f"seed={seed!r} must be an integer")
+
+
+def _within_bounds(
+    pb: RelaxedProblem, free: list[RelaxedSolution]
+) -> tuple[list[RelaxedSolution] | None, RelaxedSolution | None]:
+    """The hovers within the bounds by increasing power (``None`` when there is none), and the
+    hover that breaks the bounds least (``None`` when the least-power hover ``free[0]`` of the
+    unbounded search keeps them).
+
+    When ``free[0]`` breaks a bound, the hover that breaks the bounds least decides whether any
+    hover fits; if one does, least power is sought from it and from the out-of-bounds minima
+    (clipped into the bounds).
+    """
+    sols = [s for s in free if s.within_bounds]
+    if free[0].within_bounds:
+        return sols, None
+    outside = [s for s in free if not s.within_bounds][:3]
+    least = least_violation(pb, outside) or free[0]
+    if not least.within_bounds and not sols:
+        return None, least
+    seeds = [least] + outside if least.within_bounds else outside
+    return refine_in_bounds(pb, seeds, sols), least
+
+
+def _bounds_by_id(pb: RelaxedProblem) -> dict[int, tuple[float, float]]:
+    """``{id: (lower, upper)}`` of an applicable problem (N or rad/s), ``{}`` otherwise."""
+    if not pb.applicable:
+        return {}
+    return {i: (float(lo), float(hi)) for i, lo, hi in zip(pb.ids, pb.lower, pb.upper, strict=True)}
+
+
 def _infeasible_reason(pb: RelaxedProblem, least: RelaxedSolution, free: RelaxedSolution) -> str:
+    """Which rotors the least-excess hover drives past which bound, and what the unbounded
+    least-power hover takes (a bound counts as passed beyond ``SOLVED_RTOL`` relative)."""
     unit, values = (
         ("N", least.thrust_n) if pb.bounds_on == "thrust" else ("rad/s", least.speeds_rad_s)
     )
     parts = []
     for rid, lo, hi in zip(pb.ids, pb.lower, pb.upper, strict=True):
         v = values[rid]
-        if v > hi * (1 + 1e-9) + 1e-12:
+        if v > hi * (1 + SOLVED_RTOL) + ROUND_OFF_RTOL:
             parts.append(f"rotor {rid} needs {v:.3g} {unit} > upper bound {hi:.3g} {unit}")
-        elif v < lo * (1 - 1e-9) - 1e-12:
+        elif v < lo * (1 - SOLVED_RTOL) - ROUND_OFF_RTOL:
             parts.append(f"rotor {rid} needs {v:.3g} {unit} < lower bound {lo:.3g} {unit}")
     return (
         "no relaxed hover within the bounds: at least "

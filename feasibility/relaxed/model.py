@@ -29,10 +29,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError
-from hoverkit.alloc.tolerances import PARALLEL_TOL
+from hoverkit.alloc.tolerances import PARALLEL_TOL, ROUND_OFF_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 BOUNDS_ON = ("thrust", "speed")
+#: Scale of the body rate in the search point [rad/s]: ``x[n + 2] = rate / RATE_REF``.
+RATE_REF = 10.0
+#: The search box of the attitude variables: ``|a|, |b| <= TILT_LIMIT`` (``n . z_B >=
+#: 1 / sqrt(1 + 2 TILT_LIMIT^2)``, so the thrust (15) is at most ~28 m g) and ``|rate| <=
+#: RATE_LIMIT rate_ref`` (1000 rad/s).  Dimensionless (``a``, ``b``) and in ``rate_ref``.
+TILT_LIMIT = 20.0
+RATE_LIMIT = 100.0
+#: A search point beyond this fraction of the box's half-width has stopped on the box, not at a
+#: hover of the unconstrained problem (the box is not a physical limit), so it is dropped.
+BOX_EDGE_FRACTION = 0.995
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +53,11 @@ class RelaxedProblem:
     (``bounds_on == "thrust"``) or on the body-relative speed [rad/s] (``"speed"``), with
     ``+-inf`` where lifted.  ``applicable`` is False (with ``reason``) when the model of the
     paper does not apply to the vehicle.
+
+    The methods evaluate the model at a search point ``x = (w / w_ref, a, b, rate / rate_ref)``
+    (``n + 3`` values): :meth:`unpack`, :meth:`omega` (eq. 16), :meth:`equalities` (eq. 15, 17
+    with the drag 8), :meth:`power` (eq. 7), :meth:`bounded_values`, each with its Jacobian, and
+    the search box (:meth:`search_box`, :meth:`on_box_edge`).
     """
 
     vehicle: str
@@ -66,7 +81,7 @@ class RelaxedProblem:
     upper: np.ndarray | None = None
     reversible: np.ndarray | None = None
     w_ref: float = 1.0  # rad/s, equal-thrust static hover speed
-    rate_ref: float = 10.0  # rad/s
+    rate_ref: float = RATE_REF  # rad/s
     power_ref: float = 1.0  # W
     moment_ref: float = 1.0  # N m
 
@@ -74,6 +89,126 @@ class RelaxedProblem:
     def n(self) -> int:
         """Number of rotors."""
         return len(self.ids)
+
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+        """``(w, a, b, rate)`` of the point ``x``: air-relative speeds [rad/s], the tilt ``a, b``
+        of ``n`` (eq. 16, dimensionless) and the signed body rate ``rate`` [rad/s]."""
+        n = self.n
+        w = x[:n] * self.w_ref
+        a, b, rate = x[n], x[n + 1], x[n + 2] * self.rate_ref
+        return w, a, b, rate
+
+    def omega(self, a: float, b: float, rate: float):
+        """Eq. (16): ``omega = rate n`` [rad/s] with ``n = (a e1 + b e2 + z_B) / rho``.
+
+        Returns ``(omega, n, rho, jac)``, ``jac`` the 3 x 3 Jacobian of ``omega`` w.r.t.
+        ``(a, b, rate)``; ``rho = sqrt(1 + a^2 + b^2) = |omega| / |z_B . omega|`` (eq. 15).
+        """
+        rho = math.sqrt(1.0 + a * a + b * b)
+        e1, e2, z = self.frame
+        nvec = (a * e1 + b * e2 + z) / rho
+        dn_da = (e1 - nvec * (a / rho)) / rho
+        dn_db = (e2 - nvec * (b / rho)) / rho
+        jac = np.column_stack([rate * dn_da, rate * dn_db, nvec])
+        return rate * nvec, nvec, rho, jac
+
+    def equalities(self, x: np.ndarray) -> np.ndarray:
+        """Eq. (15) [/ m g] and (17) with the drag (8) [/ moment_ref] at ``x``: 4 values, zero
+        at a relaxed hover."""
+        w, a, b, rate = self.unpack(x)
+        omega, _, rho, _ = self.omega(a, b, rate)
+        f = self.k_f * w * np.abs(w)
+        h = float(np.sum(-self.spin * self.i_p * w))
+        r15 = (f.sum() - self.weight * rho) / self.weight
+        norm = float(np.linalg.norm(omega))
+        r17 = cross3(omega, self.inertia @ omega + h * self.axis) - self.moment @ f
+        r17 = r17 + norm * (self.drag @ omega)
+        return np.concatenate([[r15], r17 / self.moment_ref])
+
+    def equalities_jac(self, x: np.ndarray) -> np.ndarray:
+        """The 4 x (n + 3) Jacobian of :meth:`equalities` w.r.t. ``x``."""
+        n = self.n
+        w, a, b, rate = self.unpack(x)
+        omega, _, rho, dom = self.omega(a, b, rate)
+        df = 2.0 * self.k_f * np.abs(w)
+        h = float(np.sum(-self.spin * self.i_p * w))
+        jac = np.zeros((4, n + 3))
+        jac[0, :n] = df * self.w_ref / self.weight
+        jac[0, n] = -a / rho
+        jac[0, n + 1] = -b / rho
+        norm = float(np.linalg.norm(omega))
+        ddrag = self.drag * norm
+        if norm > ROUND_OFF_RTOL:  # rad/s: d|omega|/d omega is undefined at rest
+            ddrag = ddrag + self.drag @ np.outer(omega, omega) / norm
+        d_omega = skew(omega) @ self.inertia - skew(self.inertia @ omega + h * self.axis) + ddrag
+        d_w = np.outer(cross3(omega, self.axis), -self.spin * self.i_p) - self.moment * df
+        jac[1:, :n] = d_w * self.w_ref / self.moment_ref
+        jac[1:, n:] = (d_omega @ dom) * np.array([1.0, 1.0, self.rate_ref]) / self.moment_ref
+        return jac
+
+    def _power_terms(self, x: np.ndarray):
+        n = self.n
+        w, a, b, rate = self.unpack(x)
+        rho = math.sqrt(1.0 + a * a + b * b)
+        sigma = rate / rho  # omega . z_B
+        speeds = w + self.spin * sigma
+        f = self.k_f * w * np.abs(w)
+        dsigma = np.array([-rate * a / rho**3, -rate * b / rho**3, self.rate_ref / rho])
+        return n, w, f, speeds, dsigma
+
+    def power(self, x: np.ndarray) -> float:
+        """Eq. (7): ``sum_i c_i f_i Omega_bar_i`` [W] at ``x``, divided by ``power_ref``."""
+        _, _, f, speeds, _ = self._power_terms(x)
+        return float(np.sum(self.c * f * speeds)) / self.power_ref
+
+    def power_grad(self, x: np.ndarray) -> np.ndarray:
+        """The gradient of :meth:`power` w.r.t. ``x``."""
+        n, w, f, speeds, dsigma = self._power_terms(x)
+        grad = np.zeros(n + 3)
+        grad[:n] = self.c * (2.0 * self.k_f * np.abs(w) * speeds + f) * self.w_ref
+        grad[n:] = float(np.sum(self.c * f * self.spin)) * dsigma
+        return grad / self.power_ref
+
+    def bounded_values(self, x: np.ndarray) -> np.ndarray:
+        """The bounded quantity at ``x``, scaled: thrust / m g, or body speed / w_ref."""
+        n, w, f, speeds, _ = self._power_terms(x)
+        return f / self.weight if self.bounds_on == "thrust" else speeds / self.w_ref
+
+    def bounded_jac(self, x: np.ndarray) -> np.ndarray:
+        """The n x (n + 3) Jacobian of :meth:`bounded_values` w.r.t. ``x``."""
+        n, w, f, speeds, dsigma = self._power_terms(x)
+        jac = np.zeros((n, n + 3))
+        if self.bounds_on == "thrust":
+            jac[:, :n] = np.diag(2.0 * self.k_f * np.abs(w) * self.w_ref / self.weight)
+        else:
+            jac[:, :n] = np.eye(n)
+            jac[:, n:] = np.outer(self.spin, dsigma) / self.w_ref
+        return jac
+
+    def scaled_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``lower``, ``upper`` in the scale of :meth:`bounded_values`."""
+        scale = self.weight if self.bounds_on == "thrust" else self.w_ref
+        return self.lower / scale, self.upper / scale
+
+    def bound_violation(self, x: np.ndarray) -> float:
+        """The largest scaled bound excess at ``x`` (<= 0 inside the bounds)."""
+        v = self.bounded_values(x)
+        lo_s, hi_s = self.scaled_bounds()
+        return float(np.max(np.concatenate([v - hi_s, lo_s - v])))
+
+    @staticmethod
+    def search_box() -> list[tuple[float, float]]:
+        """Bounds of ``(a, b, rate / rate_ref)`` in the search (:data:`TILT_LIMIT`,
+        :data:`RATE_LIMIT`)."""
+        return [(-TILT_LIMIT, TILT_LIMIT), (-TILT_LIMIT, TILT_LIMIT), (-RATE_LIMIT, RATE_LIMIT)]
+
+    def on_box_edge(self, x: np.ndarray) -> bool:
+        """Whether ``x`` lies on the edge of :meth:`search_box` (:data:`BOX_EDGE_FRACTION`)."""
+        n = self.n
+        tilt = max(abs(x[n]), abs(x[n + 1]))
+        return bool(
+            abs(x[n + 2]) > BOX_EDGE_FRACTION * RATE_LIMIT or tilt > BOX_EDGE_FRACTION * TILT_LIMIT
+        )
 
 
 # --- building the problem -------------------------------------------------------------------
@@ -97,49 +232,17 @@ def build_relaxed_problem(
     """
     if bounds_on not in BOUNDS_ON:
         raise OptionError(f"bounds_on={bounds_on!r} is unknown; use one of {BOUNDS_ON}")
-    ids = vehicle.ids
-    base = {"vehicle": vehicle.name, "failed": vehicle.failed, "ids": ids}
-    no_kf = [r.id for r in vehicle.rotors if r.k_f is None]
-    if no_kf:
-        return RelaxedProblem(
-            **base,
-            applicable=False,
-            reason=f"rotors {no_kf} have no k_f; the relaxed hover needs speeds (eq. 4-7): add "
-            "k_f [N s^2/rad^2] to the vehicle file",
-        )
-    axes = vehicle.force_matrix
-    z = axes[:, 0] / np.linalg.norm(axes[:, 0])
-    worst = float(np.max(1.0 - z @ axes))
-    if worst > PARALLEL_TOL:
-        angle = math.degrees(math.acos(max(-1.0, 1.0 - worst)))
-        return RelaxedProblem(
-            **base,
-            applicable=False,
-            reason=f"rotor axes are not parallel (up to {angle:.3g} deg apart); the relaxed hover "
-            "of Mueller & D'Andrea applies only to parallel rotor axes",
-        )
-    drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
-    if float(z @ drag @ z) <= 0.0:
-        return RelaxedProblem(
-            **base,
-            applicable=False,
-            reason="no body drag about the thrust axis (body_drag missing or K_d,zz = 0): "
-            "without the drag torque (8) the reaction torques must cancel, so a spinning hover's "
-            "rate is undetermined and its power (7) does not depend on it; add body_drag "
-            "[N m s^2/rad^2] to the vehicle file (Mueller & D'Andrea eq. 30 for a 0.5 kg "
-            "quadrotor: [0.7e-4, 0.7e-4, 1.4e-4])",
-        )
+    base = {"vehicle": vehicle.name, "failed": vehicle.failed, "ids": vehicle.ids}
+    reason = _not_applicable_reason(vehicle)
+    if reason:
+        return RelaxedProblem(**base, applicable=False, reason=reason)
+    z = _thrust_axis(vehicle)
+    drag = _body_drag(vehicle)
     lower, upper = _bounds(vehicle, thrust_bounds)
     k_f = np.array([r.k_f for r in vehicle.rotors])
     if bounds_on == "speed":
         lower = np.sign(lower) * np.sqrt(np.abs(lower) / k_f)
         upper = np.sign(upper) * np.sqrt(np.abs(upper) / k_f)
-    e1 = np.cross([0.0, 1.0, 0.0], z)
-    if np.linalg.norm(e1) < 1e-6:
-        e1 = np.cross(z, [0.0, 0.0, 1.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(z, e1)
-    spin = np.array([r.spin for r in vehicle.rotors], dtype=float)
     c = np.array([r.drag_to_thrust for r in vehicle.rotors])
     weight = vehicle.weight
     w_ref = math.sqrt(weight / (vehicle.n * float(np.mean(k_f))))
@@ -148,26 +251,74 @@ def build_relaxed_problem(
         **base,
         applicable=True,
         reason="",
-        axis=_ro(z),
-        frame=_ro(np.array([e1, e2, z])),
-        moment=_ro(vehicle.moment_matrix),
-        spin=_ro(spin),
-        c=_ro(c),
-        k_f=_ro(k_f),
-        i_p=_ro(np.array([r.rotor_inertia or 0.0 for r in vehicle.rotors])),
-        inertia=_ro(vehicle.inertia_matrix),
-        drag=_ro(drag),
+        axis=readonly(z),
+        frame=readonly(_frame(z)),
+        moment=readonly(vehicle.moment_matrix),
+        spin=readonly([r.spin for r in vehicle.rotors]),
+        c=readonly(c),
+        k_f=readonly(k_f),
+        i_p=readonly([r.rotor_inertia or 0.0 for r in vehicle.rotors]),
+        inertia=readonly(vehicle.inertia_matrix),
+        drag=readonly(drag),
         weight=weight,
         gravity=vehicle.gravity,
         bounds_on=bounds_on,
-        lower=_ro(lower),
-        upper=_ro(upper),
-        reversible=_ro(np.array([r.reversible for r in vehicle.rotors]), dtype=bool),
+        lower=readonly(lower),
+        upper=readonly(upper),
+        reversible=readonly([r.reversible for r in vehicle.rotors], dtype=bool),
         w_ref=w_ref,
-        rate_ref=10.0,
+        rate_ref=RATE_REF,
         power_ref=float(np.mean(c)) * weight * w_ref,
         moment_ref=weight * arm,
     )
+
+
+def _thrust_axis(vehicle: Vehicle) -> np.ndarray:
+    """``z_B``: the unit axis of the first rotor."""
+    axes = vehicle.force_matrix
+    return axes[:, 0] / np.linalg.norm(axes[:, 0])
+
+
+def _body_drag(vehicle: Vehicle) -> np.ndarray:
+    """``K_d`` [N m s^2/rad^2] (zero when the vehicle has none)."""
+    return np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
+
+
+def _not_applicable_reason(vehicle: Vehicle) -> str:
+    """Why the model of the paper does not apply to ``vehicle`` (``""`` when it does)."""
+    no_kf = [r.id for r in vehicle.rotors if r.k_f is None]
+    if no_kf:
+        return (
+            f"rotors {no_kf} have no k_f; the relaxed hover needs speeds (eq. 4-7): add "
+            "k_f [N s^2/rad^2] to the vehicle file"
+        )
+    z = _thrust_axis(vehicle)
+    worst = float(np.max(1.0 - z @ vehicle.force_matrix))
+    if worst > PARALLEL_TOL:
+        angle = math.degrees(math.acos(max(-1.0, 1.0 - worst)))
+        return (
+            f"rotor axes are not parallel (up to {angle:.3g} deg apart); the relaxed hover "
+            "of Mueller & D'Andrea applies only to parallel rotor axes"
+        )
+    drag = _body_drag(vehicle)
+    if float(z @ drag @ z) <= 0.0:
+        return (
+            "no body drag about the thrust axis (body_drag missing or K_d,zz = 0): "
+            "without the drag torque (8) the reaction torques must cancel, so a spinning hover's "
+            "rate is undetermined and its power (7) does not depend on it; add body_drag "
+            "[N m s^2/rad^2] to the vehicle file (Mueller & D'Andrea eq. 30 for a 0.5 kg "
+            "quadrotor: [0.7e-4, 0.7e-4, 1.4e-4])"
+        )
+    return ""
+
+
+def _frame(z: np.ndarray) -> np.ndarray:
+    """Rows ``e1, e2, z``: a right-handed orthonormal frame with ``e1 ~ y x z``."""
+    e1 = np.cross([0.0, 1.0, 0.0], z)
+    if np.linalg.norm(e1) < PARALLEL_TOL:  # z along y (|y x z| is the sine): use z x z_0
+        e1 = np.cross(z, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    return np.array([e1, np.cross(z, e1), z])
 
 
 def _bounds(vehicle: Vehicle, option) -> tuple[np.ndarray, np.ndarray]:
@@ -204,26 +355,16 @@ def _bounds(vehicle: Vehicle, option) -> tuple[np.ndarray, np.ndarray]:
 
 
 # --- the model ------------------------------------------------------------------------------
-def _skew(v: np.ndarray) -> np.ndarray:
+def skew(v: np.ndarray) -> np.ndarray:
+    """``[v]x``, the 3 x 3 matrix with ``[v]x u = v x u``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a x b`` for two 3-vectors (``np.cross`` costs ~50 us per call in its axis handling)."""
     a0, a1, a2 = a
     b0, b1, b2 = b
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def _omega(pb: RelaxedProblem, a: float, b: float, rate: float):
-    """``omega = rate (a e1 + b e2 + z) / rho`` and its Jacobian w.r.t. ``(a, b, rate)``."""
-    rho = math.sqrt(1.0 + a * a + b * b)
-    e1, e2, z = pb.frame
-    nvec = (a * e1 + b * e2 + z) / rho
-    dn_da = (e1 - nvec * (a / rho)) / rho
-    dn_db = (e2 - nvec * (b / rho)) / rho
-    jac = np.column_stack([rate * dn_da, rate * dn_db, nvec])
-    return rate * nvec, nvec, rho, jac
 
 
 def hover_residual(pb: RelaxedProblem, speeds: np.ndarray, omega: np.ndarray) -> np.ndarray:
@@ -241,96 +382,13 @@ def hover_residual(pb: RelaxedProblem, speeds: np.ndarray, omega: np.ndarray) ->
     ratio = rate / abs(sigma) if rate > 0 else 1.0
     r15 = f.sum() - pb.weight * ratio
     h = float(np.sum(-pb.spin * pb.i_p * w))
-    lhs = _cross(omega, pb.inertia @ omega + h * pb.axis)
+    lhs = cross3(omega, pb.inertia @ omega + h * pb.axis)
     r17 = lhs - pb.moment @ f + rate * (pb.drag @ omega)
     return np.concatenate([[r15], r17])
 
 
-def _unpack(pb: RelaxedProblem, x: np.ndarray):
-    n = pb.n
-    w = x[:n] * pb.w_ref
-    a, b, rate = x[n], x[n + 1], x[n + 2] * pb.rate_ref
-    return w, a, b, rate
-
-
-def _equalities(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
-    w, a, b, rate = _unpack(pb, x)
-    omega, _, rho, _ = _omega(pb, a, b, rate)
-    f = pb.k_f * w * np.abs(w)
-    h = float(np.sum(-pb.spin * pb.i_p * w))
-    r15 = (f.sum() - pb.weight * rho) / pb.weight
-    norm = float(np.linalg.norm(omega))
-    r17 = _cross(omega, pb.inertia @ omega + h * pb.axis) - pb.moment @ f
-    r17 = r17 + norm * (pb.drag @ omega)
-    return np.concatenate([[r15], r17 / pb.moment_ref])
-
-
-def _equalities_jac(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
-    n = pb.n
-    w, a, b, rate = _unpack(pb, x)
-    omega, _, rho, dom = _omega(pb, a, b, rate)
-    df = 2.0 * pb.k_f * np.abs(w)
-    h = float(np.sum(-pb.spin * pb.i_p * w))
-    jac = np.zeros((4, n + 3))
-    jac[0, :n] = df * pb.w_ref / pb.weight
-    jac[0, n] = -a / rho
-    jac[0, n + 1] = -b / rho
-    norm = float(np.linalg.norm(omega))
-    ddrag = pb.drag * norm + (pb.drag @ np.outer(omega, omega) / norm if norm > 1e-12 else 0.0)
-    d_omega = _skew(omega) @ pb.inertia - _skew(pb.inertia @ omega + h * pb.axis) + ddrag
-    d_w = np.outer(_cross(omega, pb.axis), -pb.spin * pb.i_p) - pb.moment * df
-    jac[1:, :n] = d_w * pb.w_ref / pb.moment_ref
-    jac[1:, n:] = (d_omega @ dom) * np.array([1.0, 1.0, pb.rate_ref]) / pb.moment_ref
-    return jac
-
-
-def _power_terms(pb: RelaxedProblem, x: np.ndarray):
-    n = pb.n
-    w, a, b, rate = _unpack(pb, x)
-    rho = math.sqrt(1.0 + a * a + b * b)
-    sigma = rate / rho  # omega . z_B
-    speeds = w + pb.spin * sigma
-    f = pb.k_f * w * np.abs(w)
-    dsigma = np.array([-rate * a / rho**3, -rate * b / rho**3, pb.rate_ref / rho])
-    return n, w, f, speeds, dsigma
-
-
-def _power(pb: RelaxedProblem, x: np.ndarray) -> float:
-    _, _, f, speeds, _ = _power_terms(pb, x)
-    return float(np.sum(pb.c * f * speeds)) / pb.power_ref
-
-
-def _power_grad(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
-    n, w, f, speeds, dsigma = _power_terms(pb, x)
-    grad = np.zeros(n + 3)
-    grad[:n] = pb.c * (2.0 * pb.k_f * np.abs(w) * speeds + f) * pb.w_ref
-    grad[n:] = float(np.sum(pb.c * f * pb.spin)) * dsigma
-    return grad / pb.power_ref
-
-
-def _bounded_values(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
-    """The bounded quantity, scaled: thrust / m g or body speed / w_ref."""
-    n, w, f, speeds, _ = _power_terms(pb, x)
-    return f / pb.weight if pb.bounds_on == "thrust" else speeds / pb.w_ref
-
-
-def _bounded_jac(pb: RelaxedProblem, x: np.ndarray) -> np.ndarray:
-    n, w, f, speeds, dsigma = _power_terms(pb, x)
-    jac = np.zeros((n, n + 3))
-    if pb.bounds_on == "thrust":
-        jac[:, :n] = np.diag(2.0 * pb.k_f * np.abs(w) * pb.w_ref / pb.weight)
-    else:
-        jac[:, :n] = np.eye(n)
-        jac[:, n:] = np.outer(pb.spin, dsigma) / pb.w_ref
-    return jac
-
-
-def _scaled_bounds(pb: RelaxedProblem) -> tuple[np.ndarray, np.ndarray]:
-    scale = pb.weight if pb.bounds_on == "thrust" else pb.w_ref
-    return pb.lower / scale, pb.upper / scale
-
-
-def _ro(arr: np.ndarray, dtype=float) -> np.ndarray:
+def readonly(arr, dtype=float) -> np.ndarray:
+    """A read-only copy of ``arr`` as an ndarray of ``dtype``."""
     arr = np.array(arr, dtype=dtype)
     arr.setflags(write=False)
     return arr

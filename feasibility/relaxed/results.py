@@ -2,35 +2,24 @@
 
 :class:`RelaxedSolution` is one constant body-frame hover (eq. 15-17): speeds [rad/s], thrusts
 [N], body rate [rad/s], power (7) [W] and radius (19) [m].  :class:`RelaxedHoverResult` is the
-verdict for one vehicle and failure set, with the attitude analysis (Sec. 4, 5.3).  Also here:
-the tolerances a solution is judged by, the conversion between a point of the search
-(:mod:`hoverkit.feasibility.relaxed.model`) and a solution, and the order of solutions.
+verdict for one vehicle and failure set, with the attitude analysis (Sec. 4, 5.3).  How a point
+of the search becomes a solution is in :mod:`hoverkit.feasibility.relaxed.search`.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import RELAXED_BOUND_RTOL
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import RELAXED_STATIC_RATE
 from hoverkit.feasibility.relaxed.attitude import AttitudeAnalysis
-from hoverkit.feasibility.relaxed.model import (
-    RelaxedProblem,
-    _bounded_values,
-    _equalities,
-    _omega,
-    _scaled_bounds,
-    _unpack,
-)
-
-STATUSES = ("feasible", "infeasible", "not_applicable")
-STATIC_RATE = 1e-6  # rad/s: a body rate below this is a static hover
 
 
-@dataclass(frozen=True)
-class RelaxedSolution:
+@dataclass(frozen=True, kw_only=True)
+class RelaxedSolution(Result):
     """One constant body-frame hover (eq. 15-17).
 
     Attributes
@@ -52,11 +41,28 @@ class RelaxedSolution:
     total_thrust_n : float
         ``sum f`` [N].
     within_bounds : bool
+        Whether ``bound_violation <= RELAXED_BOUND_RTOL`` (relative: the violation is scaled by
+        ``m g`` or ``w_ref``).
     residual : float
         Largest scaled residual of (15), (17) (thrust / m g, moment / reference moment).
     bound_violation : float
         Largest bound violation (thrust / m g or speed / w_ref; <= 0 inside).
+
+    ``to_dict()`` gives the hover in SI units (rotor maps keyed by id): the speeds, thrusts,
+    ``omega_body``, ``axis_n``, ``rotation_rate_rad_s``, power, radius and total thrust.
     """
+
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "speeds_rad_s",
+        "air_speeds_rad_s",
+        "thrust_n",
+        "omega_body",
+        "axis_n",
+        "rotation_rate_rad_s",
+        "power_w",
+        "radius_m",
+        "total_thrust_n",
+    )
 
     speeds_rad_s: dict[int, float]
     air_speeds_rad_s: dict[int, float]
@@ -77,12 +83,12 @@ class RelaxedSolution:
 
     @property
     def static(self) -> bool:
-        """Whether this is the conventional (non-rotating) hover."""
-        return self.rotation_rate_rad_s < STATIC_RATE
+        """Whether this is the conventional (non-rotating) hover (``RELAXED_STATIC_RATE``)."""
+        return self.rotation_rate_rad_s < RELAXED_STATIC_RATE
 
 
-@dataclass(frozen=True, eq=False)
-class RelaxedHoverResult:
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RelaxedHoverResult(Result):
     """Minimum-power relaxed hover of one vehicle (one failure set).
 
     Attributes
@@ -110,7 +116,21 @@ class RelaxedHoverResult:
         Controllability and LQR about ``solution`` (Sec. 4, 5.3).
     starts, seed : int
         The multistart used.
+
+    ``to_dict()`` gives the compact verdict of an audit row: ``status``, ``feasible``,
+    ``power_w``, ``rotation_rate_rad_s``, ``radius_m``, ``stabilizable``, ``reason``.
     """
+
+    STATUSES: ClassVar[tuple[str, ...]] = ("feasible", "infeasible", "not_applicable")
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "feasible",
+        "power_w",
+        "rotation_rate_rad_s",
+        "radius_m",
+        "stabilizable",
+        "reason",
+    )
 
     status: str
     vehicle: str
@@ -179,90 +199,3 @@ class RelaxedHoverResult:
     def controllable(self) -> bool | None:
         """Whether the attitude (27) is controllable about the solution."""
         return None if self.attitude is None else self.attitude.controllable
-
-    def summary(self) -> dict:
-        """Compact verdict for an audit row."""
-        return {
-            "status": self.status,
-            "feasible": self.feasible,
-            "power_w": self.power_w,
-            "rotation_rate_rad_s": self.rotation_rate_rad_s,
-            "radius_m": self.radius_m,
-            "stabilizable": self.stabilizable,
-            "reason": self.reason,
-        }
-
-
-def _solution(pb: RelaxedProblem, x: np.ndarray) -> RelaxedSolution:
-    w, a, b, rate = _unpack(pb, x)
-    omega, nvec, rho, _ = _omega(pb, a, b, rate)
-    sigma = float(pb.axis @ omega)
-    speeds = w + pb.spin * sigma
-    f = pb.k_f * w * np.abs(w)
-    norm = float(np.linalg.norm(omega))
-    if norm < STATIC_RATE:
-        omega, nvec, norm = np.zeros(3), np.array(pb.axis), 0.0
-    # eq. (19): g/|w|^2 sqrt((|w| / (z . w))^2 - 1) = g/|w|^2 sqrt(rho^2 - 1)
-    radius = 0.0 if norm == 0.0 else pb.gravity * math.sqrt(max(rho * rho - 1.0, 0.0)) / norm**2
-    v = _bounded_values(pb, x)
-    lo_s, hi_s = _scaled_bounds(pb)
-    violation = float(np.max(np.concatenate([v - hi_s, lo_s - v])))
-    residual = float(np.max(np.abs(_equalities(pb, x))))
-    ids = pb.ids
-    return RelaxedSolution(
-        speeds_rad_s=dict(zip(ids, map(float, speeds), strict=True)),
-        air_speeds_rad_s=dict(zip(ids, map(float, w), strict=True)),
-        thrust_n=dict(zip(ids, map(float, f), strict=True)),
-        omega_body=tuple(float(v) for v in omega),
-        axis_n=tuple(float(v) for v in nvec),
-        power_w=float(np.sum(pb.c * f * speeds)),
-        radius_m=float(radius),
-        total_thrust_n=float(f.sum()),
-        within_bounds=violation <= RELAXED_BOUND_RTOL,
-        residual=residual,
-        bound_violation=violation,
-    )
-
-
-def _unique(sols: list[RelaxedSolution]) -> list[RelaxedSolution]:
-    """Drop repeated solutions (speeds within 1e-3 rad/s and body rates within 1e-5 rad/s)."""
-    out: list[RelaxedSolution] = []
-    for sol in sols:
-        key = np.array(list(sol.speeds_rad_s.values()) + [v * 100 for v in sol.omega_body])
-        if all(
-            np.max(
-                np.abs(
-                    key - np.array(list(o.speeds_rad_s.values()) + [v * 100 for v in o.omega_body])
-                )
-            )
-            > 1e-3
-            for o in out
-        ):
-            out.append(sol)
-    return out
-
-
-def _order(sols: list[RelaxedSolution]) -> list[RelaxedSolution]:
-    """By power; ties (1e-9 relative) broken so lower ids turn faster, then by body rate."""
-
-    def key(s: RelaxedSolution):
-        p = round(s.power_w, 6)
-        return (
-            p,
-            tuple(-round(v, 3) for v in s.speeds_rad_s.values()),
-            tuple(-round(v, 3) for v in s.omega_body),
-        )
-
-    return sorted(sols, key=key)
-
-
-def _x_of(pb: RelaxedProblem, sol: RelaxedSolution) -> np.ndarray:
-    w = np.array([sol.air_speeds_rad_s[i] for i in pb.ids]) / pb.w_ref
-    omega = np.array(sol.omega_body)
-    e1, e2, z = pb.frame
-    sigma = float(z @ omega)
-    if abs(sigma) < 1e-12:
-        return np.concatenate([w, [0.0, 0.0, 0.0]])
-    a, b = float(e1 @ omega) / sigma, float(e2 @ omega) / sigma
-    rate = math.copysign(float(np.linalg.norm(omega)), sigma) / pb.rate_ref
-    return np.concatenate([w, [a, b, rate]])

@@ -5,7 +5,11 @@ hover, the best points of a grid over the body rate (:func:`grid_starts`), then 
 starts.  With one rotor no freedom is left and the hover is a root of (15), (17) (scipy
 ``hybr``).  :func:`least_violation` looks for the hover that exceeds its bounds least.  The
 variables are the scaled point ``x`` of :mod:`hoverkit.feasibility.relaxed.model`; solutions
-are :class:`~hoverkit.feasibility.relaxed.results.RelaxedSolution` (rad/s, N, W, m).
+are :class:`~hoverkit.feasibility.relaxed.results.RelaxedSolution` (rad/s, N, W, m), made from
+a point by :func:`solution_at` and ordered by :func:`by_power`.
+
+Public: :func:`solve_relaxed`, :func:`least_violation`, :func:`refine_in_bounds`,
+:func:`grid_starts`, :func:`solution_at`, :func:`point_of`, :func:`by_power`.
 """
 
 from __future__ import annotations
@@ -17,20 +21,115 @@ import numpy as np
 from scipy.optimize import minimize, root
 
 from hoverkit.alloc.errors import OptionError, SolverError
-from hoverkit.alloc.tolerances import RELAXED_RESIDUAL_TOL
-from hoverkit.feasibility.relaxed.model import (
-    RelaxedProblem,
-    _bounded_jac,
-    _bounded_values,
-    _equalities,
-    _equalities_jac,
-    _omega,
-    _power,
-    _power_grad,
-    _scaled_bounds,
-    _unpack,
+from hoverkit.alloc.tolerances import (
+    RELAXED_BOUND_RTOL,
+    RELAXED_RESIDUAL_TOL,
+    RELAXED_ROOT_XTOL,
+    RELAXED_SLSQP_FTOL,
+    RELAXED_STATIC_RATE,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
 )
-from hoverkit.feasibility.relaxed.results import RelaxedSolution, _order, _solution, _x_of
+from hoverkit.feasibility.relaxed.model import RelaxedProblem
+from hoverkit.feasibility.relaxed.results import RelaxedSolution
+
+#: Two solutions are the same hover when their speeds differ by at most this [rad/s] and their
+#: body rates by at most a hundredth of it (the body rate is weighted by 100).
+SAME_SPEED_RAD_S = 1e-3
+#: Two search points are the same when ``w / w_ref`` and ``omega / rate_ref`` differ by at most
+#: this (dimensionless).
+SAME_POINT = 1e-4
+#: Largest clip of a start's speeds (scaled) where a bound is infinite.
+_CLIP = 1e9
+
+
+# --- points and solutions -------------------------------------------------------------------
+def solution_at(pb: RelaxedProblem, x: np.ndarray) -> RelaxedSolution:
+    """The hover at the search point ``x`` (eq. 4-5 thrust, 7 power, 16 rate, 19 radius).
+
+    A body rate below ``RELAXED_STATIC_RATE`` [rad/s] is reported as exactly static.
+    """
+    w, a, b, rate = pb.unpack(x)
+    omega, nvec, rho, _ = pb.omega(a, b, rate)
+    sigma = float(pb.axis @ omega)
+    speeds = w + pb.spin * sigma
+    f = pb.k_f * w * np.abs(w)
+    norm = float(np.linalg.norm(omega))
+    if norm < RELAXED_STATIC_RATE:
+        omega, nvec, norm = np.zeros(3), np.array(pb.axis), 0.0
+    # eq. (19): g/|w|^2 sqrt((|w| / (z . w))^2 - 1) = g/|w|^2 sqrt(rho^2 - 1)
+    radius = 0.0 if norm == 0.0 else pb.gravity * math.sqrt(max(rho * rho - 1.0, 0.0)) / norm**2
+    violation = pb.bound_violation(x)
+    residual = float(np.max(np.abs(pb.equalities(x))))
+    ids = pb.ids
+    return RelaxedSolution(
+        speeds_rad_s=dict(zip(ids, map(float, speeds), strict=True)),
+        air_speeds_rad_s=dict(zip(ids, map(float, w), strict=True)),
+        thrust_n=dict(zip(ids, map(float, f), strict=True)),
+        omega_body=tuple(float(v) for v in omega),
+        axis_n=tuple(float(v) for v in nvec),
+        power_w=float(np.sum(pb.c * f * speeds)),
+        radius_m=float(radius),
+        total_thrust_n=float(f.sum()),
+        within_bounds=violation <= RELAXED_BOUND_RTOL,
+        residual=residual,
+        bound_violation=violation,
+    )
+
+
+def point_of(pb: RelaxedProblem, sol: RelaxedSolution) -> np.ndarray:
+    """The search point ``x`` of a solution (inverse of :func:`solution_at`)."""
+    w = np.array([sol.air_speeds_rad_s[i] for i in pb.ids]) / pb.w_ref
+    omega = np.array(sol.omega_body)
+    e1, e2, z = pb.frame
+    sigma = float(z @ omega)
+    if abs(sigma) < ROUND_OFF_RTOL:  # rad/s: static
+        return np.concatenate([w, [0.0, 0.0, 0.0]])
+    a, b = float(e1 @ omega) / sigma, float(e2 @ omega) / sigma
+    rate = math.copysign(float(np.linalg.norm(omega)), sigma) / pb.rate_ref
+    return np.concatenate([w, [a, b, rate]])
+
+
+def _hover_key(sol: RelaxedSolution) -> np.ndarray:
+    return np.array(list(sol.speeds_rad_s.values()) + [v * 100 for v in sol.omega_body])
+
+
+def _unique(sols: list[RelaxedSolution]) -> list[RelaxedSolution]:
+    """Drop repeated solutions (:data:`SAME_SPEED_RAD_S`)."""
+    out: list[RelaxedSolution] = []
+    for sol in sols:
+        key = _hover_key(sol)
+        if all(np.max(np.abs(key - _hover_key(o))) > SAME_SPEED_RAD_S for o in out):
+            out.append(sol)
+    return out
+
+
+def by_power(sols: list[RelaxedSolution]) -> list[RelaxedSolution]:
+    """By power (rounded to 1e-6 W); ties broken so lower ids turn faster, then by body rate."""
+
+    def key(s: RelaxedSolution):
+        p = round(s.power_w, 6)
+        return (
+            p,
+            tuple(-round(v, 3) for v in s.speeds_rad_s.values()),
+            tuple(-round(v, 3) for v in s.omega_body),
+        )
+
+    return sorted(sols, key=key)
+
+
+def _distinct(pb: RelaxedProblem, xs: list[np.ndarray]) -> list[np.ndarray]:
+    """Drop repeated points (:data:`SAME_POINT`)."""
+    out: list[np.ndarray] = []
+    keys: list[np.ndarray] = []
+    for x in xs:
+        w, a, b, rate = pb.unpack(x)
+        omega = pb.omega(a, b, rate)[0]
+        key = np.concatenate([w / pb.w_ref, omega / pb.rate_ref])
+        if all(np.max(np.abs(key - k)) > SAME_POINT for k in keys):
+            keys.append(key)
+            out.append(x)
+    return out
 
 
 # --- the solver backend ---------------------------------------------------------------------
@@ -62,7 +161,7 @@ def _slsqp(fun, jac, x0, bounds, constraints, maxiter: int = 60, max_evals: int 
                 method="SLSQP",
                 bounds=bounds,
                 constraints=constraints,
-                options={"maxiter": maxiter, "ftol": 1e-12},
+                options={"maxiter": maxiter, "ftol": RELAXED_SLSQP_FTOL},
             )
     except _Budget:
         return None
@@ -70,7 +169,25 @@ def _slsqp(fun, jac, x0, bounds, constraints, maxiter: int = 60, max_evals: int 
         raise SolverError(f"SLSQP failed: {exc}") from exc
 
 
+def _root(pb: RelaxedProblem, x0: np.ndarray):
+    """One rotor: (15), (17) are 4 equations in 4 unknowns, so Newton (scipy ``hybr``)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = root(
+                lambda x: (pb.equalities(x), pb.equalities_jac(x)),
+                x0,
+                jac=True,
+                method="hybr",
+                options={"xtol": RELAXED_ROOT_XTOL, "maxfev": 200},
+            )
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise SolverError(f"hybr failed: {exc}") from exc
+    return np.asarray(res.x, dtype=float)
+
+
 def _variable_bounds(pb: RelaxedProblem, bounded: bool):
+    """SLSQP bounds of ``x`` (speeds from the thrust bounds when ``bounded``; the search box)."""
     lo_w = np.where(pb.reversible, -np.inf, 0.0)
     hi_w = np.full(pb.n, np.inf)
     if bounded and pb.bounds_on == "thrust":
@@ -78,8 +195,7 @@ def _variable_bounds(pb: RelaxedProblem, bounded: bool):
         hi_w = np.sign(pb.upper) * np.sqrt(np.abs(pb.upper) / pb.k_f)
     lo_w, hi_w = lo_w / pb.w_ref, hi_w / pb.w_ref
     pairs = [(_none(lo), _none(hi)) for lo, hi in zip(lo_w, hi_w, strict=True)]
-    # n . z_B >= 1/sqrt(1 + 2 * 20^2): thrust at most ~28 m g; |omega| <= 100 rate_ref.
-    return pairs + [(-20.0, 20.0), (-20.0, 20.0), (-100.0, 100.0)], lo_w, hi_w
+    return pairs + pb.search_box(), lo_w, hi_w
 
 
 def _none(v: float) -> float | None:
@@ -93,6 +209,7 @@ def _spin_guess(pb: RelaxedProblem) -> float:
     return math.sqrt(yaw / drag_z) if drag_z > 0 and yaw > 0 else 2.0 * pb.rate_ref
 
 
+# --- starts ---------------------------------------------------------------------------------
 def grid_starts(pb: RelaxedProblem, count: int) -> list[np.ndarray]:
     """The ``count`` most promising starts of a grid over the body rate (deterministic).
 
@@ -158,108 +275,108 @@ def _starts(pb: RelaxedProblem, count: int, seed: int) -> list[np.ndarray]:
     return out[:count]
 
 
-def _root(pb: RelaxedProblem, x0: np.ndarray):
-    """One rotor: (15), (17) are 4 equations in 4 unknowns, so Newton (scipy ``hybr``)."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            res = root(
-                lambda x: (_equalities(pb, x), _equalities_jac(pb, x)),
-                x0,
-                jac=True,
-                method="hybr",
-                options={"xtol": 1e-13, "maxfev": 200},
-            )
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        raise SolverError(f"hybr failed: {exc}") from exc
-    return np.asarray(res.x, dtype=float)
-
-
+# --- one local solve ------------------------------------------------------------------------
 def _run(pb: RelaxedProblem, x0: np.ndarray, *, bounded: bool, minmax: bool = False):
-    """One local solve; returns the optimum ``x`` (or None when it did not converge)."""
+    """One local solve from ``x0``: the optimum ``x`` (or None when it did not converge).
+
+    ``minmax=True`` minimises the worst scaled bound excess instead of the power; the excess
+    is then appended to ``x``.
+    """
     var_bounds, lo_w, hi_w = _variable_bounds(pb, bounded)
     x0 = np.array(x0, dtype=float)
-    x0[: pb.n] = np.clip(
-        x0[: pb.n], np.nan_to_num(lo_w, neginf=-1e9), np.nan_to_num(hi_w, posinf=1e9)
-    )
-    if pb.n == 1:  # no freedom left: the hover is a root; minmax and bounds only judge it
-        x = _root(pb, x0[:4])
-        if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, x))) > RELAXED_RESIDUAL_TOL:
-            return None
-        if not pb.reversible[0] and x[0] < 0:
-            return None
-        if minmax:
-            v = _bounded_values(pb, x)
-            lo_s, hi_s = _scaled_bounds(pb)
-            return np.concatenate([x, [float(np.max([v - hi_s, lo_s - v]))]])
-        return x
+    lo_clip, hi_clip = np.nan_to_num(lo_w, neginf=-_CLIP), np.nan_to_num(hi_w, posinf=_CLIP)
+    x0[: pb.n] = np.clip(x0[: pb.n], lo_clip, hi_clip)
+    if pb.n == 1:
+        return _run_one_rotor(pb, x0, minmax=minmax)
     cons = [
         {
             "type": "eq",
-            "fun": lambda x: _equalities(pb, x[: pb.n + 3]),
-            "jac": lambda x: _pad(_equalities_jac(pb, x[: pb.n + 3]), x.size),
+            "fun": lambda x: pb.equalities(x[: pb.n + 3]),
+            "jac": lambda x: _pad(pb.equalities_jac(x[: pb.n + 3]), x.size),
         },
     ]
-    lo_s, hi_s = _scaled_bounds(pb)
     if minmax:
-        fin_lo, fin_hi = np.isfinite(lo_s), np.isfinite(hi_s)
-
-        def viol(x):
-            v = _bounded_values(pb, x[:-1])
-            return np.concatenate([x[-1] - (v - hi_s)[fin_hi], x[-1] - (lo_s - v)[fin_lo]])
-
-        def viol_jac(x):
-            jv = _bounded_jac(pb, x[:-1])
-            rows = np.vstack([-jv[fin_hi], jv[fin_lo]])
-            return np.hstack([rows, np.ones((rows.shape[0], 1))])
-
-        cons.append({"type": "ineq", "fun": viol, "jac": viol_jac})
-        v0 = _bounded_values(pb, x0)
-        t0 = float(np.max(np.concatenate([(v0 - hi_s)[fin_hi], (lo_s - v0)[fin_lo], [0.0]])))
-        x0 = np.concatenate([x0, [t0]])
+        cons.append(_excess_constraint(pb))
+        x0 = np.concatenate([x0, [_initial_excess(pb, x0)]])
         var_bounds = var_bounds + [(None, None)]
-
-        def fun(x):
-            return float(x[-1])
-
-        def jac(x):
-            g = np.zeros(x.size)
-            g[-1] = 1.0
-            return g
+        fun, jac = _last_value, _last_value_grad
     else:
         if bounded and pb.bounds_on == "speed":
-            fin_lo, fin_hi = np.isfinite(lo_s), np.isfinite(hi_s)
-            cons.append(
-                {
-                    "type": "ineq",
-                    "fun": lambda x: np.concatenate(
-                        [
-                            (hi_s - _bounded_values(pb, x))[fin_hi],
-                            (_bounded_values(pb, x) - lo_s)[fin_lo],
-                        ]
-                    ),
-                    "jac": lambda x: np.vstack(
-                        [-_bounded_jac(pb, x)[fin_hi], _bounded_jac(pb, x)[fin_lo]]
-                    ),
-                }
-            )
-
-        def fun(x):
-            return _power(pb, x)
-
-        def jac(x):
-            return _power_grad(pb, x)
-
+            cons.append(_speed_constraint(pb))
+        fun, jac = pb.power, pb.power_grad
     res = _slsqp(fun, jac, x0, var_bounds, cons)
     if res is None:
         return None
     x = np.asarray(res.x, dtype=float)
     xs = x[: pb.n + 3]
-    if not np.all(np.isfinite(x)) or np.max(np.abs(_equalities(pb, xs))) > RELAXED_RESIDUAL_TOL:
+    if not np.all(np.isfinite(x)) or np.max(np.abs(pb.equalities(xs))) > RELAXED_RESIDUAL_TOL:
         return None
-    if abs(xs[-1]) > 99.0 or max(abs(xs[-3]), abs(xs[-2])) > 19.9:  # stuck on the search box
+    if pb.on_box_edge(xs):  # stuck on the search box
         return None
     return x
+
+
+def _run_one_rotor(pb: RelaxedProblem, x0: np.ndarray, *, minmax: bool):
+    """No freedom left: the hover is a root of (15), (17); ``minmax`` and the bounds only
+    judge it."""
+    x = _root(pb, x0[:4])
+    if not np.all(np.isfinite(x)) or np.max(np.abs(pb.equalities(x))) > RELAXED_RESIDUAL_TOL:
+        return None
+    if not pb.reversible[0] and x[0] < 0:
+        return None
+    if minmax:
+        return np.concatenate([x, [pb.bound_violation(x)]])
+    return x
+
+
+def _finite_bounds(pb: RelaxedProblem):
+    lo_s, hi_s = pb.scaled_bounds()
+    return lo_s, hi_s, np.isfinite(lo_s), np.isfinite(hi_s)
+
+
+def _excess_constraint(pb: RelaxedProblem) -> dict:
+    """``t >= v - hi`` and ``t >= lo - v`` for the finite bounds, ``t = x[-1]`` (minmax)."""
+    lo_s, hi_s, fin_lo, fin_hi = _finite_bounds(pb)
+
+    def viol(x):
+        v = pb.bounded_values(x[:-1])
+        return np.concatenate([x[-1] - (v - hi_s)[fin_hi], x[-1] - (lo_s - v)[fin_lo]])
+
+    def viol_jac(x):
+        jv = pb.bounded_jac(x[:-1])
+        rows = np.vstack([-jv[fin_hi], jv[fin_lo]])
+        return np.hstack([rows, np.ones((rows.shape[0], 1))])
+
+    return {"type": "ineq", "fun": viol, "jac": viol_jac}
+
+
+def _initial_excess(pb: RelaxedProblem, x0: np.ndarray) -> float:
+    """The start's worst excess over the finite bounds (0 when inside)."""
+    lo_s, hi_s, fin_lo, fin_hi = _finite_bounds(pb)
+    v0 = pb.bounded_values(x0)
+    return float(np.max(np.concatenate([(v0 - hi_s)[fin_hi], (lo_s - v0)[fin_lo], [0.0]])))
+
+
+def _speed_constraint(pb: RelaxedProblem) -> dict:
+    """``lo <= body speed <= hi`` (scaled) for the finite speed bounds."""
+    lo_s, hi_s, fin_lo, fin_hi = _finite_bounds(pb)
+    return {
+        "type": "ineq",
+        "fun": lambda x: np.concatenate(
+            [(hi_s - pb.bounded_values(x))[fin_hi], (pb.bounded_values(x) - lo_s)[fin_lo]]
+        ),
+        "jac": lambda x: np.vstack([-pb.bounded_jac(x)[fin_hi], pb.bounded_jac(x)[fin_lo]]),
+    }
+
+
+def _last_value(x: np.ndarray) -> float:
+    return float(x[-1])
+
+
+def _last_value_grad(x: np.ndarray) -> np.ndarray:
+    g = np.zeros(x.size)
+    g[-1] = 1.0
+    return g
 
 
 def _pad(jac: np.ndarray, size: int) -> np.ndarray:
@@ -268,20 +385,7 @@ def _pad(jac: np.ndarray, size: int) -> np.ndarray:
     return np.hstack([jac, np.zeros((jac.shape[0], size - jac.shape[1]))])
 
 
-def _distinct(pb: RelaxedProblem, xs: list[np.ndarray]) -> list[np.ndarray]:
-    """Drop repeats (same speeds within 1e-4 w_ref and body rate within 1e-4 rate_ref)."""
-    out: list[np.ndarray] = []
-    keys: list[np.ndarray] = []
-    for x in xs:
-        w, a, b, rate = _unpack(pb, x)
-        omega = _omega(pb, a, b, rate)[0]
-        key = np.concatenate([w / pb.w_ref, omega / pb.rate_ref])
-        if all(np.max(np.abs(key - k)) > 1e-4 for k in keys):
-            keys.append(key)
-            out.append(x)
-    return out
-
-
+# --- the searches ---------------------------------------------------------------------------
 def solve_relaxed(
     pb: RelaxedProblem, *, bounded: bool = True, starts: int = 8, seed: int = 0
 ) -> list[RelaxedSolution]:
@@ -293,21 +397,30 @@ def solve_relaxed(
     if not pb.applicable:
         raise OptionError(f"the relaxed hover does not apply to {pb.vehicle}: {pb.reason}")
     xs = [x for x0 in _starts(pb, starts, seed) if (x := _run(pb, x0, bounded=bounded)) is not None]
-    sols = [_solution(pb, x) for x in _distinct(pb, xs)]
+    sols = [solution_at(pb, x) for x in _distinct(pb, xs)]
     if bounded:
         sols = [s for s in sols if s.within_bounds]
-    return _order(sols)
+    return by_power(sols)
 
 
 def least_violation(pb: RelaxedProblem, starts: list[RelaxedSolution]) -> RelaxedSolution | None:
     """The hover that exceeds its bounds least (min over hovers of the worst scaled excess)."""
     best = None
     for sol in starts:
-        x0 = _x_of(pb, sol)
-        x = _run(pb, x0, bounded=False, minmax=True)
+        x = _run(pb, point_of(pb, sol), bounded=False, minmax=True)
         if x is None:
             continue
-        cand = _solution(pb, x[: pb.n + 3])
-        if best is None or cand.bound_violation < best.bound_violation - 1e-9:
+        cand = solution_at(pb, x[: pb.n + 3])
+        if best is None or cand.bound_violation < best.bound_violation - SOLVED_RTOL:
             best = cand
     return best
+
+
+def refine_in_bounds(
+    pb: RelaxedProblem, seeds: list[RelaxedSolution], found: list[RelaxedSolution]
+) -> list[RelaxedSolution]:
+    """Least-power hovers within the bounds sought from ``seeds`` (clipped into the bounds),
+    merged with the hovers already ``found`` within them; distinct, by increasing power."""
+    xs = [x for sol in seeds if (x := _run(pb, point_of(pb, sol), bounded=True)) is not None]
+    refined = [solution_at(pb, x) for x in xs]
+    return by_power(_unique(found + [s for s in refined if s.within_bounds]))
