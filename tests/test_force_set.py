@@ -7,10 +7,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hover_reference import slice_vertices
 
 from hoverkit.alloc import OptionError, Rotor, Vehicle, load_vehicle
 from hoverkit.alloc.numerics import fibonacci_sphere
-from hoverkit.feasibility.force_sets.polytope import polytope_from_points, slice_vertices
+from hoverkit.feasibility.force_sets.polytope import polytope_from_points
 from hoverkit.feasibility.force_sets.support import (
     covering_chord,
     radius_from_support,

@@ -6,16 +6,14 @@ import itertools
 
 import numpy as np
 import pytest
+from hover_reference import enumerate_vertices, largest_margin_with_thrust, norm_range_at
 
 from hoverkit.alloc import load_vehicle
 from hoverkit.feasibility.static.hover_polytope import (
     build_hover_problem,
-    enumerate_vertices,
     largest_margin_with_low_thrust,
-    largest_margin_with_thrust,
     low_thrust_socp,
     max_margin_hover,
-    norm_range_at,
     point_on_segment_with_norm,
 )
 

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hover_reference import slice_vertices
 
 from hoverkit.alloc import RealtimeAllocator, allocate, load_vehicle
 from hoverkit.alloc.allocation_data import (
@@ -17,7 +18,7 @@ from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.alloc.tolerances import RANK_RTOL
 from hoverkit.alloc.vehicle import Rotor, Vehicle
-from hoverkit.feasibility.force_sets.polytope import polytope_from_points, slice_vertices
+from hoverkit.feasibility.force_sets.polytope import polytope_from_points
 from hoverkit.feasibility.relaxed.attitude import controllability
 from hoverkit.feasibility.static.direction_search import force_subspace
 from hoverkit.feasibility.static.hover_polytope import build_hover_problem

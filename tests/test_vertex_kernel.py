@@ -2,8 +2,8 @@
 
 The walk scores only the bound patterns of the cells of each basis's plane arrangement (or
 every pattern, in Gray-code order, for bases with few non-basic rotors); the reference,
-:func:`enumerate_vertices`, builds every basic solution.  Both must give the same largest margin
-with ``|F1 u| >= W`` and the same largest force at any ``t``.
+:func:`hover_reference.enumerate_vertices`, builds every basic solution.  Both must give the
+same largest margin with ``|F1 u| >= W`` and the same largest force at any ``t``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from hover_reference import enumerate_vertices, largest_margin_with_thrust, norm_range_at
 
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.static.hover_polytope import (
@@ -19,9 +20,6 @@ from hoverkit.feasibility.static.hover_polytope import (
     _walk,
     build_hover_problem,
     compiled_bases,
-    enumerate_vertices,
-    largest_margin_with_thrust,
-    norm_range_at,
 )
 
 
@@ -123,13 +121,27 @@ def test_walk_is_output_sensitive_on_a_24_rotor_ring():
     assert out[2] / 24 == pytest.approx(ref[2] / 12, rel=1e-9)
 
 
-@pytest.mark.parametrize("failed", [(), (1,), (2, 5)])
-def test_force_and_moment_polytopes_from_candidates_equal_the_slice_vertices(failed):
-    """The projections the force sets use ({F1 u : F2 u = 0} and the moment set at hover
-    {F2 u : d . F1 u = W}) from the walk's candidates equal those from every slice vertex."""
+def same_projection(ours: np.ndarray, ref: np.ndarray, G: np.ndarray, E, b) -> None:
+    """``ours`` (the walk's candidates) are points of the slice whose images span the same
+    polytope as the images of every slice vertex ``ref``: same support function, same volume."""
     from scipy.spatial import ConvexHull
 
-    from hoverkit.feasibility.force_sets.polytope import slice_vertices
+    assert ours is not None
+    assert np.allclose(ours @ np.atleast_2d(E).T, b, atol=1e-9)
+    dirs = np.random.default_rng(0).normal(size=(300, 3))
+    assert np.allclose((ours @ G.T @ dirs.T).max(0), (ref @ G.T @ dirs.T).max(0), atol=1e-9)
+    a, r = ConvexHull(ours @ G.T), ConvexHull(ref @ G.T)
+    assert a.volume == pytest.approx(r.volume, rel=1e-9)
+
+
+@pytest.mark.parametrize("gray_max", [-1, None])  # the cells alone; the default mix
+@pytest.mark.parametrize("failed", [(), (1,), (2, 5)])
+def test_force_and_moment_polytopes_from_candidates_equal_the_slice_vertices(failed, gray_max):
+    """The projections the force sets use ({F1 u : F2 u = 0} and the moment set at hover
+    {F2 u : d . F1 u = W}) from the walk's candidates (emitting mode) equal those from every
+    slice vertex."""
+    from hover_reference import slice_vertices
+
     from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
     v = ring(10, 30.0, 10.0, mass=3.0).without(failed)
@@ -139,11 +151,49 @@ def test_force_and_moment_polytopes_from_candidates_equal_the_slice_vertices(fai
         (v.force_matrix, v.moment_matrix, np.zeros(3)),
         (v.moment_matrix, (d @ v.force_matrix)[None, :], np.array([v.weight])),
     ):
-        ours = polytope_vertex_candidates(G, E, lo, hi, b, gray_max=-1)  # the cells alone
-        ref = slice_vertices(E, b, lo, hi)
-        assert ours is not None
-        assert np.allclose(ours @ np.atleast_2d(E).T, b, atol=1e-9)
-        a, r = ConvexHull(ours @ G.T), ConvexHull(ref @ G.T)
-        assert a.volume == pytest.approx(r.volume, rel=1e-9)
-        dirs = np.random.default_rng(0).normal(size=(300, 3))  # the same support function
-        assert np.allclose((ours @ G.T @ dirs.T).max(0), (ref @ G.T @ dirs.T).max(0), atol=1e-9)
+        ours = polytope_vertex_candidates(G, E, lo, hi, b, gray_max=gray_max)
+        same_projection(ours, slice_vertices(E, b, lo, hi), G, E, b)
+
+
+@pytest.mark.parametrize("gray_max", [-1, None])
+def test_candidates_match_brute_force_on_random_problems(gray_max):
+    """Emitting mode on the random problems: the candidates' force images span the polytope of
+    every slice vertex's images (the zero-moment force set of each random vehicle)."""
+    from hover_reference import slice_vertices
+
+    from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
+
+    rng = np.random.default_rng(5)
+    checked = 0
+    for trial in range(80):
+        p = random_problem(rng, trial)
+        lo, hi = np.zeros(p.n), p.upper  # from 0: never empty
+        ref = slice_vertices(p.moment, np.zeros(3), lo, hi)
+        if len(ref) == 0 or np.linalg.matrix_rank(ref @ p.force.T - ref[0] @ p.force.T) < 3:
+            continue  # a flat force set (e.g. only u = 0 makes no moment): no volume to compare
+        ours = polytope_vertex_candidates(p.force, p.moment, lo, hi, gray_max=gray_max)
+        same_projection(ours, ref, p.force, p.moment, np.zeros(3))
+        checked += 1
+    assert checked >= 30
+
+
+@pytest.mark.parametrize(("alpha", "beta"), [(30.0, 10.0), (0.0, 0.0), (20.0, 0.0)])
+def test_symmetric_rings_candidates_equal_the_slice_vertices(alpha, beta):
+    """Emitting mode on the degenerate symmetric rings (planes through one edge, rotors without
+    force gain): the cells give the force set every slice vertex gives."""
+    from hover_reference import slice_vertices
+
+    from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
+
+    v = ring(9, alpha, beta, mass=2.0)
+    lo, hi = np.array(v.lower), np.array(v.upper)
+    G, E = v.force_matrix, v.moment_matrix
+    ref = slice_vertices(E, np.zeros(3), lo, hi)
+    for gray_max in (-1, None):
+        ours = polytope_vertex_candidates(G, E, lo, hi, gray_max=gray_max)
+        if np.linalg.matrix_rank(ref @ G.T - ref[0] @ G.T) < 3:
+            # a flat force set (collinear rotors): the same support function is all there is
+            dirs = np.random.default_rng(1).normal(size=(300, 3))
+            assert np.allclose((ours @ G.T @ dirs.T).max(0), (ref @ G.T @ dirs.T).max(0), atol=1e-9)
+        else:
+            same_projection(ours, ref, G, E, np.zeros(3))

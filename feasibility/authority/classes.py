@@ -23,11 +23,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.authority.lhi import local_hoverability
@@ -39,8 +41,8 @@ from hoverkit.feasibility.tiltable.hover import TiltableHoverResult, tiltable_st
 CLASSES = ("none", "UDT", "MDT", "FA", "OD")
 
 
-@dataclass(frozen=True)
-class HoverClass:
+@dataclass(frozen=True, kw_only=True)
+class HoverClass(Result):
     """A vehicle's hover class with the ranks behind it.
 
     ``hover_class`` is one of ``CLASSES``; ``reason`` says which condition decided it.
@@ -56,19 +58,22 @@ class HoverClass:
     reaches_weight: bool
     reason: str
 
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "hover_class",
+        "rank_force",
+        "rank_moment",
+        "rank_full",
+        "force_span",
+        "odl_n",
+        "weight_n",
+        "reaches_weight",
+        "reason",
+    )
+
     def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "class": self.hover_class,
-            "rank_force": self.rank_force,
-            "rank_moment": self.rank_moment,
-            "rank_full": self.rank_full,
-            "force_span": self.force_span,
-            "odl_n": self.odl_n,
-            "weight_n": self.weight_n,
-            "reaches_weight": self.reaches_weight,
-            "reason": self.reason,
-        }
+        """The base's JSON summary with ``hover_class`` under its JSON key ``"class"``."""
+        out = super().to_dict()
+        return {"class": out.pop("hover_class"), **out}
 
 
 def classify(
@@ -87,7 +92,17 @@ def classify(
     reaches = max_force_n >= mg * (1 - 1e-9)
 
     def result(name: str, reason: str) -> HoverClass:
-        return HoverClass(name, rf, rm, r, k, odl_n, mg, reaches, reason)
+        return HoverClass(
+            hover_class=name,
+            rank_force=rf,
+            rank_moment=rm,
+            rank_full=r,
+            force_span=k,
+            odl_n=odl_n,
+            weight_n=mg,
+            reaches_weight=reaches,
+            reason=reason,
+        )
 
     if rm < 3:
         return result("none", f"rank(A'_m) = {rm} < 3 (eq. 15): no moment about every axis")
@@ -134,8 +149,8 @@ def hover_class(vehicle: Vehicle, *, bounds: str = "thrust") -> HoverClass:
 # --- CSH and stuck servos ----------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class StuckServoResult:
+@dataclass(frozen=True, kw_only=True)
+class StuckServoResult(Result):
     """Hover with the servos of ``ids`` stuck at ``angles`` [rad] (Hamandi Sec. 3.2).
 
     ``hoverable`` says whether the vehicle still hovers (Property 1: positive moment margin);
@@ -149,17 +164,25 @@ class StuckServoResult:
     angles: dict[int, tuple[float, float]]
     reason: str
 
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "hoverable": self.hoverable,
-            "moment_margin_nm": self.moment_margin_nm,
-            "direction": self.direction.tolist(),
-            "ids": list(self.ids),
-            "alpha_deg": {str(k): math.degrees(a) for k, (a, _) in self.angles.items()},
-            "beta_deg": {str(k): math.degrees(b) for k, (_, b) in self.angles.items()},
-            "reason": self.reason,
-        }
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "hoverable",
+        "moment_margin_nm",
+        "direction",
+        "ids",
+        "alpha_deg",
+        "beta_deg",
+        "reason",
+    )
+
+    @property
+    def alpha_deg(self) -> dict[int, float]:
+        """The stuck tilt angles ``alpha`` [deg] per unit id."""
+        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
+
+    @property
+    def beta_deg(self) -> dict[int, float]:
+        """The stuck tilt angles ``beta`` [deg] per unit id."""
+        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
 
 
 def servo_stuck(
@@ -198,12 +221,12 @@ def servo_stuck(
             raise SolverError(f"the hover angles are unknown ({hover.status}): {hover.reason}")
         if hover is None or not hover.feasible:
             return StuckServoResult(
-                False,
-                0.0,
-                d,
-                tuple(vehicle.ids if ids is None else ids),
-                {},
-                "the vehicle cannot hover even with its servos",
+                hoverable=False,
+                moment_margin_nm=0.0,
+                direction=d,
+                ids=tuple(vehicle.ids if ids is None else ids),
+                angles={},
+                reason="the vehicle cannot hover even with its servos",
             )
         angles = hover.angles
     stuck_ids = tuple(sorted(vehicle.ids if ids is None else ids))
@@ -221,11 +244,18 @@ def servo_stuck(
         else "with the servos stuck the moment set at hover has the origin on its "
         f"boundary or outside (margin {margin.moment_margin_nm:.3g} N m, Property 1)"
     )
-    return StuckServoResult(ok, margin.moment_margin_nm, d, stuck_ids, used, reason)
+    return StuckServoResult(
+        hoverable=ok,
+        moment_margin_nm=margin.moment_margin_nm,
+        direction=d,
+        ids=stuck_ids,
+        angles=used,
+        reason=reason,
+    )
 
 
-@dataclass(frozen=True)
-class CSHResult:
+@dataclass(frozen=True, kw_only=True)
+class CSHResult(Result):
     """Critically statically hoverable (Hamandi Sec. 4): hovers by tilting, not with stuck
     servos.  ``csh`` is None for a vehicle without tiltable units, and when the hover by tilting
     was not answered (its status ``solver_error`` / ``undetermined``, named in ``reason``)."""
@@ -236,15 +266,13 @@ class CSHResult:
     stuck: StuckServoResult | None
     reason: str
 
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "csh": self.csh,
-            "hoverable_tilting": self.hoverable_tilting,
-            "hoverable_stuck": self.hoverable_stuck,
-            "reason": self.reason,
-            "stuck": None if self.stuck is None else self.stuck.to_dict(),
-        }
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "csh",
+        "hoverable_tilting",
+        "hoverable_stuck",
+        "reason",
+        "stuck",
+    )
 
 
 def critically_statically_hoverable(
@@ -252,26 +280,40 @@ def critically_statically_hoverable(
 ) -> CSHResult:
     """CSH test (Lemma 1, Prop. 3) at the hover ``hover`` (default: tiltable_static_hover)."""
     if not vehicle.tiltable:
-        return CSHResult(None, False, False, None, "no tiltable unit")
+        return _csh(None, False, False, None, "no tiltable unit")
     hover = hover or tiltable_static_hover(vehicle)
     if hover.status not in ("feasible", "infeasible"):  # not answered: no CSH verdict either
         reason = f"hover by tilting {hover.status}: {hover.reason}"
-        return CSHResult(None, False, False, None, reason)
+        return _csh(None, False, False, None, reason)
     if not hover.feasible:
-        return CSHResult(False, False, False, None, "cannot hover even by tilting: " + hover.reason)
+        return _csh(False, False, False, None, "cannot hover even by tilting: " + hover.reason)
     stuck = servo_stuck(vehicle, hover.angles, direction=hover.direction)
     if stuck.hoverable:
-        return CSHResult(
-            False, True, True, stuck, "hovers with the servos stuck too: " + stuck.reason
-        )
-    return CSHResult(True, True, False, stuck, "hovers by tilting only: " + stuck.reason)
+        return _csh(False, True, True, stuck, "hovers with the servos stuck too: " + stuck.reason)
+    return _csh(True, True, False, stuck, "hovers by tilting only: " + stuck.reason)
+
+
+def _csh(
+    csh: bool | None,
+    tilting: bool,
+    stuck_hovers: bool,
+    stuck: StuckServoResult | None,
+    reason: str,
+) -> CSHResult:
+    return CSHResult(
+        csh=csh,
+        hoverable_tilting=tilting,
+        hoverable_stuck=stuck_hovers,
+        stuck=stuck,
+        reason=reason,
+    )
 
 
 # --- the summary the check/audit commands fold in ---------------------------------------------
 
 
-@dataclass(frozen=True)
-class ForceSetSummary:
+@dataclass(frozen=True, kw_only=True)
+class ForceSetSummary(Result):
     """ODL, class, moment authority, CSH and LHI of one vehicle (one failure set).
 
     ``lhi_nm_s`` is None when the vehicle gives no rate limits (fixed rotors without
@@ -297,21 +339,39 @@ class ForceSetSummary:
         """``ODL / (m g)``."""
         return self.odl_n / self.weight_n
 
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "odl_n",
+        "odl_over_weight",
+        "odl_gap_n",
+        "hover_class_name",
+        "class_reason",
+        "moment_margin_nm",
+        "moment_zero_axes",
+        "hover_direction",
+        "csh",
+        "lhi",
+        "exact",
+    )
+
+    @property
+    def hover_class_name(self) -> str:
+        """The hover class (one of ``CLASSES``); JSON key ``"class"``."""
+        return self.hover_class.hover_class
+
+    @property
+    def class_reason(self) -> str:
+        """The condition that decided the class."""
+        return self.hover_class.reason
+
+    @property
+    def lhi(self) -> float | None:
+        """``lhi_nm_s`` under its JSON key."""
+        return self.lhi_nm_s
+
     def to_dict(self) -> dict:
-        """JSON-ready summary: the keys ``check``/``audit`` gain."""
-        out = {
-            "odl_n": self.odl_n,
-            "odl_over_weight": self.odl_over_weight,
-            "odl_gap_n": self.odl_gap_n,
-            "class": self.hover_class.hover_class,
-            "class_reason": self.hover_class.reason,
-            "moment_margin_nm": self.moment_margin_nm,
-            "moment_zero_axes": list(self.moment_zero_axes),
-            "hover_direction": self.hover_direction.tolist(),
-            "csh": self.csh,
-            "lhi": self.lhi_nm_s,
-            "exact": self.exact,
-        }
+        """JSON-ready summary: the keys ``check``/``audit`` gain (the class under ``"class"``,
+        ``tiltable_hover`` only for tiltable units)."""
+        out = {("class" if k == "hover_class_name" else k): v for k, v in super().to_dict().items()}
         if self.tiltable_hover is not None:
             out["tiltable_hover"] = self.tiltable_hover.to_dict()
         return out
@@ -373,17 +433,17 @@ def force_set_summary(
                 res = local_hoverability(veh, direction=d)
             lhi_value = res.lhi_nm_s if res.status == "ok" else None
     return ForceSetSummary(
-        vehicle.name,
-        tuple(sorted(vehicle.failed)),
-        odl,
-        gap,
-        vehicle.weight,
-        cls,
-        mm.moment_margin_nm,
-        mm.zero_axes,
-        d,
-        csh,
-        lhi_value,
-        exact,
-        th,
+        vehicle=vehicle.name,
+        failed=tuple(sorted(vehicle.failed)),
+        odl_n=odl,
+        odl_gap_n=gap,
+        weight_n=vehicle.weight,
+        hover_class=cls,
+        moment_margin_nm=mm.moment_margin_nm,
+        moment_zero_axes=mm.zero_axes,
+        hover_direction=d,
+        csh=csh,
+        lhi_nm_s=lhi_value,
+        exact=exact,
+        tiltable_hover=th,
     )

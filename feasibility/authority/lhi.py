@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import numeric_rank
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation, wrench_jacobian
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
@@ -46,8 +48,8 @@ def zonotope_inscribed_radius(generators: np.ndarray) -> tuple[float, np.ndarray
     return float(values[k]), normals[k]
 
 
-@dataclass(frozen=True)
-class LHIResult:
+@dataclass(frozen=True, kw_only=True)
+class LHIResult(Result):
     """The LHI at one hover input (Hamandi eq. 32).
 
     ``lhi_nm_s`` is the radius of the largest ball of moment rates in ``M0`` [N m/s];
@@ -62,20 +64,32 @@ class LHIResult:
     angles: dict[int, tuple[float, float]]
     hold_force: bool
 
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "status": self.status,
-            "lhi_nm_s": self.lhi_nm_s,
-            "hold_force": self.hold_force,
-            "limiting_direction": None
-            if self.limiting_direction is None
-            else self.limiting_direction.tolist(),
-            "direction": None if self.direction is None else self.direction.tolist(),
-            "thrust_n": {str(k): v for k, v in self.thrust.items()},
-            "alpha_deg": {str(k): math.degrees(a) for k, (a, _) in self.angles.items()},
-            "beta_deg": {str(k): math.degrees(b) for k, (_, b) in self.angles.items()},
-        }
+    STATUSES: ClassVar[tuple[str, ...]] = ("ok", "infeasible")
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "lhi_nm_s",
+        "hold_force",
+        "limiting_direction",
+        "direction",
+        "thrust_n",
+        "alpha_deg",
+        "beta_deg",
+    )
+
+    @property
+    def thrust_n(self) -> dict[int, float]:
+        """The hover thrusts [N] per unit id."""
+        return self.thrust
+
+    @property
+    def alpha_deg(self) -> dict[int, float]:
+        """The hover tilt angles ``alpha`` [deg] per unit id."""
+        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
+
+    @property
+    def beta_deg(self) -> dict[int, float]:
+        """The hover tilt angles ``beta`` [deg] per unit id."""
+        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
 
 
 def _rates(vehicle: Vehicle, jac, thrust_rate, tilt_rate) -> np.ndarray:
@@ -145,7 +159,15 @@ def local_hoverability(
         d = np.array([0.0, 0.0, 1.0]) if direction is None else np.asarray(direction, float)
         h0 = hover_input(vehicle, d)
         if h0 is None:
-            return LHIResult("infeasible", 0.0, None, d, {}, {}, hold_force)
+            return LHIResult(
+                status="infeasible",
+                lhi_nm_s=0.0,
+                limiting_direction=None,
+                direction=d,
+                thrust={},
+                angles={},
+                hold_force=hold_force,
+            )
         thrust, angles = h0
     jac = wrench_jacobian(vehicle, thrust, angles)
     rates = _rates(vehicle, jac, thrust_rate, tilt_rate)
@@ -157,11 +179,19 @@ def local_hoverability(
         normal = None if j is None else poly.normals[j].copy()
     else:
         r, normal = zonotope_inscribed_radius(scaled[3:])
-    return LHIResult("ok", r, normal, d, dict(thrust), dict(angles or {}), hold_force)
+    return LHIResult(
+        status="ok",
+        lhi_nm_s=r,
+        limiting_direction=normal,
+        direction=d,
+        thrust=dict(thrust),
+        angles=dict(angles or {}),
+        hold_force=hold_force,
+    )
 
 
-@dataclass(frozen=True)
-class LHIMap:
+@dataclass(frozen=True, kw_only=True)
+class LHIMap(Result):
     """LHI over a grid of hover orientations (Hamandi Fig. 4).
 
     ``values[i, j]`` [N m/s] is the LHI at pitch ``pitch[i]``, roll ``roll[j]`` [rad] (ZYX, yaw
@@ -184,30 +214,48 @@ class LHIMap:
             out[name] = (float(self.values[i, j]), float(self.roll[j]), float(self.pitch[i]))
         return out
 
-    def to_dict(self) -> dict:
-        """JSON-ready map (angles in degrees)."""
-        ext = self.extremes()
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "roll_deg",
+        "pitch_deg",
+        "lhi_nm_s",
+        "hold_force",
+        "min",
+        "max",
+    )
+
+    @property
+    def roll_deg(self) -> np.ndarray:
+        """The roll grid [deg]."""
+        return np.degrees(self.roll)
+
+    @property
+    def pitch_deg(self) -> np.ndarray:
+        """The pitch grid [deg]."""
+        return np.degrees(self.pitch)
+
+    @property
+    def lhi_nm_s(self) -> np.ndarray:
+        """``values`` [N m/s] (NaN, in JSON ``null``, where no hover)."""
+        return self.values
+
+    @property
+    def min(self) -> dict[str, float] | None:
+        """The smallest finite LHI [N m/s] and its roll, pitch [deg]."""
+        return self._extreme("min")
+
+    @property
+    def max(self) -> dict[str, float] | None:
+        """The largest finite LHI [N m/s] and its roll, pitch [deg]."""
+        return self._extreme("max")
+
+    def _extreme(self, name: str) -> dict[str, float] | None:
+        ext = self.extremes()[name]
+        if ext is None:
+            return None
         return {
-            "roll_deg": np.degrees(self.roll).tolist(),
-            "pitch_deg": np.degrees(self.pitch).tolist(),
-            "lhi_nm_s": [
-                [None if not math.isfinite(v) else float(v) for v in row] for row in self.values
-            ],
-            "hold_force": self.hold_force,
-            "min": None
-            if ext["min"] is None
-            else {
-                "lhi_nm_s": ext["min"][0],
-                "roll_deg": math.degrees(ext["min"][1]),
-                "pitch_deg": math.degrees(ext["min"][2]),
-            },
-            "max": None
-            if ext["max"] is None
-            else {
-                "lhi_nm_s": ext["max"][0],
-                "roll_deg": math.degrees(ext["max"][1]),
-                "pitch_deg": math.degrees(ext["max"][2]),
-            },
+            "lhi_nm_s": ext[0],
+            "roll_deg": math.degrees(ext[1]),
+            "pitch_deg": math.degrees(ext[2]),
         }
 
 
@@ -235,4 +283,4 @@ def lhi_map(
                 vehicle, *h0, hold_force=hold_force, thrust_rate=thrust_rate, tilt_rate=tilt_rate
             )
             values[i, j] = res.lhi_nm_s
-    return LHIMap(roll, pitch, values, hold_force)
+    return LHIMap(roll=roll, pitch=pitch, values=values, hold_force=hold_force)

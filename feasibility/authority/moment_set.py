@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
@@ -93,8 +95,8 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
     return d
 
 
-@dataclass(frozen=True)
-class MomentMargin:
+@dataclass(frozen=True, kw_only=True)
+class MomentMargin(Result):
     """Moment authority at hover (Hamandi eq. 13 with the force held at the weight).
 
     Attributes
@@ -133,26 +135,23 @@ class MomentMargin:
     gap_nm: float
     weight_n: float
 
+    STATUSES: ClassVar[tuple[str, ...]] = ("ok", "infeasible")
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "moment_margin_nm",
+        "direction",
+        "zero_axes",
+        "limiting_direction",
+        "axis_authority_nm",
+        "dimension",
+        "exact",
+        "gap_nm",
+    )
+
     @property
     def flagged(self) -> bool:
         """Whether some axis has zero moment authority at hover."""
         return bool(self.zero_axes) or self.moment_margin_nm <= 0
-
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "status": self.status,
-            "moment_margin_nm": self.moment_margin_nm,
-            "direction": self.direction.tolist(),
-            "zero_axes": list(self.zero_axes),
-            "limiting_direction": None
-            if self.limiting_direction is None
-            else self.limiting_direction.tolist(),
-            "axis_authority_nm": {k: list(v) for k, v in self.axis_authority_nm.items()},
-            "dimension": self.dimension,
-            "exact": self.exact,
-            "gap_nm": self.gap_nm,
-        }
 
 
 def _direction_from(vehicle: Vehicle, direction, hover_u) -> np.ndarray:
@@ -208,14 +207,41 @@ def moment_margin(
         veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([weight]), veh.lower, veh.upper
     )
     if poly.dimension < 0:
-        return MomentMargin("infeasible", 0.0, d, None, {}, AXES, -1, True, 0.0, weight)
+        return _no_hover_margin(d, weight, exact=True)
     radius, j = inscribed_radius(poly)
     axis = {
         name: (poly.support(-e), poly.support(e)) for name, e in zip(AXES, np.eye(3), strict=True)
     }
     zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= tol)
     limiting = None if j is None else poly.normals[j].copy()
-    return MomentMargin("ok", radius, d, limiting, axis, zero, poly.dimension, True, 0.0, weight)
+    return MomentMargin(
+        status="ok",
+        moment_margin_nm=radius,
+        direction=d,
+        limiting_direction=limiting,
+        axis_authority_nm=axis,
+        zero_axes=zero,
+        dimension=poly.dimension,
+        exact=True,
+        gap_nm=0.0,
+        weight_n=weight,
+    )
+
+
+def _no_hover_margin(d: np.ndarray, weight: float, *, exact: bool) -> MomentMargin:
+    """The weight cannot be produced along ``d``: no moment set at hover."""
+    return MomentMargin(
+        status="infeasible",
+        moment_margin_nm=0.0,
+        direction=d,
+        limiting_direction=None,
+        axis_authority_nm={},
+        zero_axes=AXES,
+        dimension=-1,
+        exact=exact,
+        gap_nm=0.0,
+        weight_n=weight,
+    )
 
 
 def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> MomentMargin:
@@ -232,7 +258,7 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
     except SolverError:
         if oracle.feasible:
             raise
-        return MomentMargin("infeasible", 0.0, d, None, {}, AXES, -1, alloc.exact, 0.0, weight)
+        return _no_hover_margin(d, weight, exact=alloc.exact)
     arm = max(float(np.linalg.norm(u.moment_arm, 2)) for u in alloc.units)
     radius_bound = arm * sum(max(abs(u.thrust[0]), abs(u.thrust[1])) for u in alloc.units)
     bound = radius_from_support(
@@ -244,16 +270,16 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
     zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= max(tol, bound.gap))
     margin = bound.value if dim == 3 and not math.isclose(bound.value, 0.0, abs_tol=tol) else 0.0
     return MomentMargin(
-        "ok",
-        margin,
-        d,
-        bound.direction,
-        axis,
-        zero,
-        dim,
-        alloc.exact,
-        bound.gap if dim == 3 else 0.0,
-        weight,
+        status="ok",
+        moment_margin_nm=margin,
+        direction=d,
+        limiting_direction=bound.direction,
+        axis_authority_nm=axis,
+        zero_axes=zero,
+        dimension=dim,
+        exact=alloc.exact,
+        gap_nm=bound.gap if dim == 3 else 0.0,
+        weight_n=weight,
     )
 
 

@@ -6,16 +6,16 @@ offsets[j]``, from Qhull (:class:`scipy.spatial.ConvexHull`) with coplanar trian
 origin-centred ball inside: the smallest facet offset, 0 when the origin is not interior (for the
 zero-moment force set, the ODL of Hamandi et al. Def. 6).
 
-The vertices of a slice ``{u : E u = b, lower <= u <= upper}`` are its basic solutions (``n -
-rank E`` inputs at a bound, the rest solving ``E u = b``), enumerated exactly by
-:func:`slice_vertices`; :func:`projected_polytope` maps them through ``G`` (3 x n) and takes the
-hull, e.g. the force set ``{F1 u : F2 u = 0, lo <= u <= hi}`` (Hamandi eq. 12) or a moment set.
+:func:`projected_polytope` is the image ``{G u : E u = b, lower <= u <= upper}`` (``G`` 3 x n):
+the hull of the images of the candidate vertices of the compiled walk
+(:func:`~.static.hover_polytope.polytope_vertex_candidates`, the library's one vertex
+enumeration), e.g. the force set ``{F1 u : F2 u = 0, lo <= u <= hi}`` (Hamandi eq. 12) or a
+moment set.
 Values are in the units of the data (N for forces, N m for moments).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -23,16 +23,13 @@ import numpy as np
 
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank, row_reduce
-from hoverkit.alloc.tolerances import RANK_RTOL
-
-MAX_CANDIDATES = 2_000_000  # basic solutions to enumerate before falling back to the LP scheme
-
+from hoverkit.alloc.results import Result
 
 # --- polytopes in R^3 --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class Polytope:
+@dataclass(frozen=True, kw_only=True)
+class Polytope(Result):
     """A convex polytope in R^3 given by its vertices and (for dimension 3) its facets.
 
     ``normals[j] . y <= offsets[j]`` for every point ``y``; ``facet_vertices[j]`` indexes the
@@ -69,16 +66,16 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
 
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(pts) == 0:
-        return Polytope(pts, np.zeros((0, 3)), np.zeros(0), (), -1)
+        return _without_facets(pts, -1)
     scale = scale or max(1.0, float(np.abs(pts).max()))
     pts = _dedupe(pts, 1e-10 * scale)
     dim = _affine_dimension(pts)
     if dim < 3:
-        return Polytope(_flat_hull(pts, dim), np.zeros((0, 3)), np.zeros(0), (), dim)
+        return _without_facets(_flat_hull(pts, dim), dim)
     try:
         hull = ConvexHull(pts)
     except QhullError:  # numerically flat after all
-        return Polytope(pts, np.zeros((0, 3)), np.zeros(0), (), 2)
+        return _without_facets(pts, 2)
     verts = pts[hull.vertices]
     eq = hull.equations
     normals, offsets = eq[:, :3], -eq[:, 3]
@@ -88,7 +85,20 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
     tol = 1e-8 * scale
     on = np.abs(verts @ normals.T - offsets) <= tol
     facets = tuple(tuple(int(i) for i in np.flatnonzero(on[:, j])) for j in range(len(offsets)))
-    return Polytope(verts, normals, offsets, facets, 3)
+    return Polytope(
+        vertices=verts, normals=normals, offsets=offsets, facet_vertices=facets, dimension=3
+    )
+
+
+def _without_facets(vertices: np.ndarray, dimension: int) -> Polytope:
+    """A point set of affine dimension < 3 (-1: empty) as a polytope without facets."""
+    return Polytope(
+        vertices=vertices,
+        normals=np.zeros((0, 3)),
+        offsets=np.zeros(0),
+        facet_vertices=(),
+        dimension=dimension,
+    )
 
 
 def _flat_hull(pts: np.ndarray, dim: int) -> np.ndarray:
@@ -135,92 +145,38 @@ def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
     return max(0.0, float(poly.offsets[j])), j
 
 
-# --- exact vertex enumeration of {G u : E u = b, lo <= u <= hi} -------------------------------
-
-
-def slice_vertices(
-    E: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray, *, tol: float = 1e-9
-) -> np.ndarray:
-    """The vertices of ``{u : E u = b, lower <= u <= upper}`` (rows), by basic solutions.
-
-    Every vertex has ``n - r`` inputs at a bound (``r = rank E``) and the ``r`` others solving
-    the equations with a nonsingular ``r x r`` block (rank ``r`` by the rule of
-    :mod:`hoverkit.alloc.numerics`).  Raises :class:`SolverError` (no answer, not bad input)
-    when there are more than ``MAX_CANDIDATES`` candidates.
-    """
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
-    n = len(lower)
-    reduced = row_reduce(E, b)
-    if reduced is None:
-        return np.zeros((0, n))
-    Er, br = reduced
-    r = Er.shape[0]
-    count = math.comb(n, r) * 2 ** (n - r)
-    if count > MAX_CANDIDATES:  # a question left unanswered (exit 3), not bad input
-        raise SolverError(
-            f"{count} basic solutions to enumerate ({n} inputs); too many for the "
-            "exact polytope: use radius_from_support with the LP oracle"
-        )
-    patterns = np.array(list(itertools.product((0, 1), repeat=n - r)), dtype=bool).reshape(
-        2 ** (n - r), n - r
-    )
-    width = np.maximum(upper - lower, 1.0)
-    basic = list(itertools.combinations(range(n), r))
-    combos = np.array(basic, dtype=int).reshape(len(basic), r)
-    others = np.array([[k for k in range(n) if k not in c] for c in basic], dtype=int).reshape(
-        len(basic), n - r
-    )
-    if r:
-        EB = np.transpose(Er[:, combos], (1, 0, 2))  # (C, r, r)
-        sv = np.linalg.svd(EB, compute_uv=False)  # a basis: rank r by the one rank rule
-        good = sv[:, -1] > RANK_RTOL * sv[:, 0]
-        combos, others, EB = combos[good], others[good], EB[good]
-    out = []
-    chunk = max(1, 200_000 // len(patterns))
-    for c0 in range(0, len(combos), chunk):
-        B, N = combos[c0 : c0 + chunk], others[c0 : c0 + chunk]
-        uN = np.where(patterns[None, :, :], upper[N][:, None, :], lower[N][:, None, :])
-        if r:
-            EN = np.transpose(Er[:, N], (1, 0, 2))  # (c, r, n - r)
-            rhs = br[None, None, :] - np.einsum("cpk,crk->cpr", uN, EN)
-            uB = np.einsum("crs,cps->cpr", np.linalg.inv(EB[c0 : c0 + chunk]), rhs)
-        else:
-            uB = np.zeros(uN.shape[:2] + (0,))
-        lo_B, hi_B, w_B = lower[B][:, None, :], upper[B][:, None, :], width[B][:, None, :]
-        ok = np.all((uB >= lo_B - tol * w_B) & (uB <= hi_B + tol * w_B), axis=2)
-        if not ok.any():
-            continue
-        u = np.empty(uN.shape[:2] + (n,))
-        np.put_along_axis(
-            u, np.broadcast_to(B[:, None, :], uB.shape), np.clip(uB, lo_B, hi_B), axis=2
-        )
-        np.put_along_axis(u, np.broadcast_to(N[:, None, :], uN.shape), uN, axis=2)
-        out.append(u[ok])
-    if not out:
-        return np.zeros((0, n))
-    return np.vstack(out)
+# --- the image {G u : E u = b, lo <= u <= hi} --------------------------------------------------
 
 
 def projected_polytope(
     G: np.ndarray, E: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray
 ) -> tuple[Polytope, np.ndarray]:
     """``{G u : E u = b, lower <= u <= upper}`` as a :class:`Polytope` (G is 3 x n), and the
-    inputs (rows) whose images are its vertices (in the order of ``Polytope.vertices``)."""
+    inputs (rows) whose images are its vertices (in the order of ``Polytope.vertices``).
+
+    Raises :class:`SolverError` (no answer, not bad input) when the compiled walk cannot list
+    the candidates: estimated above its budget, or a basis with more than
+    :data:`~.static.vertex_kernel.MAX_FREE` inputs without gain.
+    """
     from scipy.spatial import cKDTree
 
     from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
     G = np.asarray(G, dtype=float)
-    U = None
-    if G.shape[0] == 3 and row_reduce(E, b) is not None:
+    n = len(np.asarray(lower))
+    if row_reduce(E, b) is None:  # E u = b has no solution: the empty set
+        U = np.zeros((0, n))
+    else:
         # the walk's candidates, whose images include every vertex of the projection (far
         # fewer than the slice's own vertices for many rotors)
         U = polytope_vertex_candidates(G, E, lower, upper, b)
-    if U is None:
-        U = slice_vertices(E, b, lower, upper)
+    if U is None:  # a question left unanswered (exit 3), not bad input
+        raise SolverError(
+            f"{n} inputs: the vertex walk is over its budget or could not try every candidate "
+            "(too many inputs without gain); use radius_from_support with the LP oracle"
+        )
     if len(U) == 0:
-        return Polytope(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), (), -1), U
+        return _without_facets(np.zeros((0, 3)), -1), U
     Y = U @ G.T
     scale = max(1.0, float(np.abs(upper).max() + np.abs(lower).max())) * max(
         1.0, float(np.abs(G).max())

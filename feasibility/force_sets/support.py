@@ -20,12 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.numerics import fibonacci_sphere
+from hoverkit.alloc.results import Result
 
 # --- inscribed radius of a convex set from its support oracle ----------------------------------
 
 
-@dataclass(frozen=True)
-class RadiusBound:
+@dataclass(frozen=True, kw_only=True)
+class RadiusBound(Result):
     """Certified bounds on the inscribed radius of a convex set ``K`` around the origin.
 
     ``lower <= r <= upper``: ``upper = min_k h(d_k)`` over the evaluated directions; ``lower`` is
@@ -145,14 +146,14 @@ def radius_from_support(
     lipschitz = max(0.0, upper - radius_bound * covering_chord(arr_dirs))
     lower = min(max(lower_inner, lipschitz), upper)
     return RadiusBound(
-        lower,
-        upper,
-        lower_inner,
-        lipschitz,
-        best_dir,
-        np.array(points),
-        arr_dirs,
-        np.array(values),
-        len(values),
-        converged,
+        lower=lower,
+        upper=upper,
+        lower_inner=lower_inner,
+        lower_lipschitz=lipschitz,
+        direction=best_dir,
+        points=np.array(points),
+        directions=arr_dirs,
+        values=np.array(values),
+        evaluations=len(values),
+        converged=converged,
     )

@@ -22,11 +22,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import (
     Polytope,
@@ -71,8 +73,8 @@ def bounded_vehicle(vehicle: Vehicle, bounds: str) -> Vehicle:
 # --- the zero-moment force set -----------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class ForceSet:
+@dataclass(frozen=True, kw_only=True)
+class ForceSet(Result):
     """The zero-moment force set of a fixed-rotor vehicle and its inscribed sphere.
 
     Attributes
@@ -114,6 +116,22 @@ class ForceSet:
     bounds: str = "thrust"
     ids: tuple[int, ...] = ()
 
+    #: The JSON summary (SI units); ``"empty"`` is not yet in the shared status vocabulary, so
+    #: no ``STATUSES`` subset is declared here.
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "bounds",
+        "dimension",
+        "odl_n",
+        "weight_n",
+        "odl_over_weight",
+        "max_force_n",
+        "limiting_direction",
+        "saturated",
+        "vertices_n",
+        "facets",
+    )
+
     @property
     def odl_over_weight(self) -> float:
         """``ODL / (m g)``: above 1 the vehicle is omnidirectional (Hamandi Def. 6)."""
@@ -124,26 +142,18 @@ class ForceSet:
         """Affine dimension of ``F`` (-1 empty, 0 a point, 1 a segment, 2 flat, 3 solid)."""
         return self.polytope.dimension
 
-    def to_dict(self) -> dict:
-        """JSON-ready summary (SI units)."""
-        return {
-            "status": self.status,
-            "bounds": self.bounds,
-            "dimension": self.dimension,
-            "odl_n": self.odl_n,
-            "weight_n": self.weight_n,
-            "odl_over_weight": self.odl_over_weight,
-            "max_force_n": self.max_force_n,
-            "limiting_direction": None
-            if self.limiting_direction is None
-            else self.limiting_direction.tolist(),
-            "saturated": {str(k): v for k, v in self.saturated.items()},
-            "vertices_n": self.polytope.vertices.tolist(),
-            "facets": [
-                {"normal": n.tolist(), "offset_n": float(o)}
-                for n, o in zip(self.polytope.normals, self.polytope.offsets, strict=True)
-            ],
-        }
+    @property
+    def vertices_n(self) -> np.ndarray:
+        """The vertices of ``F`` [N] (rows)."""
+        return self.polytope.vertices
+
+    @property
+    def facets(self) -> list[dict[str, Any]]:
+        """Each facet of ``F`` as ``{"normal": unit outward normal, "offset_n": [N]}``."""
+        return [
+            {"normal": n, "offset_n": float(o)}
+            for n, o in zip(self.polytope.normals, self.polytope.offsets, strict=True)
+        ]
 
 
 def force_set(vehicle: Vehicle, *, bounds: str = "thrust") -> ForceSet:
@@ -167,7 +177,15 @@ def force_set(vehicle: Vehicle, *, bounds: str = "thrust") -> ForceSet:
     )
     if poly.dimension < 0:
         return ForceSet(
-            "empty", poly, inputs, 0.0, vehicle.weight, None, None, {}, 0.0, bounds, vehicle.ids
+            status="empty",
+            polytope=poly,
+            vertex_inputs=inputs,
+            odl_n=0.0,
+            weight_n=vehicle.weight,
+            limiting_direction=None,
+            limiting_facet=None,
+            bounds=bounds,
+            ids=vehicle.ids,
         )
     odl, j = inscribed_radius(poly)
     saturated: dict[int, str] = {}
@@ -185,24 +203,24 @@ def force_set(vehicle: Vehicle, *, bounds: str = "thrust") -> ForceSet:
                 saturated[rid] = "lower"
     max_force = float(np.linalg.norm(poly.vertices, axis=1).max())
     return ForceSet(
-        "ok",
-        poly,
-        inputs,
-        odl,
-        vehicle.weight,
-        direction,
-        j,
-        saturated,
-        max_force,
-        bounds,
-        vehicle.ids,
+        status="ok",
+        polytope=poly,
+        vertex_inputs=inputs,
+        odl_n=odl,
+        weight_n=vehicle.weight,
+        limiting_direction=direction,
+        limiting_facet=j,
+        saturated=saturated,
+        max_force_n=max_force,
+        bounds=bounds,
+        ids=vehicle.ids,
     )
 
 
 # --- the support function as an LP: build, then solve ------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SupportLP:
     """``max c . u  s.t.  A_eq u = b_eq, lower <= u <= upper`` with ``c = G^T d``."""
 
@@ -214,8 +232,8 @@ class SupportLP:
     G: np.ndarray
 
 
-@dataclass(frozen=True)
-class SupportValue:
+@dataclass(frozen=True, kw_only=True)
+class SupportValue(Result):
     """The LP's answer: ``value = h(d)`` [N], the maximiser ``u`` and the point ``G u``."""
 
     status: str
@@ -231,12 +249,12 @@ def build_support_lp(vehicle: Vehicle, direction, *, bounds: str = "thrust") -> 
     veh = bounded_vehicle(vehicle, bounds)
     G = np.array(veh.force_matrix)
     return SupportLP(
-        G.T @ d,
-        np.array(veh.moment_matrix),
-        np.zeros(3),
-        np.array(veh.lower),
-        np.array(veh.upper),
-        G,
+        c=G.T @ d,
+        A_eq=np.array(veh.moment_matrix),
+        b_eq=np.zeros(3),
+        lower=np.array(veh.lower),
+        upper=np.array(veh.upper),
+        G=G,
     )
 
 
@@ -259,11 +277,11 @@ def solve_support_lp(lp: SupportLP, *, solver: str = "highs") -> SupportValue:
         solver=solver,
     )
     if sol.status == "infeasible":
-        return SupportValue("infeasible", -math.inf, None, None, solver)
+        return SupportValue(status="infeasible", value=-math.inf, u=None, point=None, solver=solver)
     if not sol.optimal:
         raise sol.error("the support-function LP of the zero-moment force set")
     u = sol.x
-    return SupportValue("optimal", float(lp.c @ u), u, lp.G @ u, solver)
+    return SupportValue(status="optimal", value=float(lp.c @ u), u=u, point=lp.G @ u, solver=solver)
 
 
 def support_function(

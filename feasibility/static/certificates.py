@@ -12,16 +12,18 @@ zero-moment input polytope carries a Farkas certificate ``y`` that is checked he
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import WITNESS_FORCE_ATOL, WITNESS_MOMENT_ATOL, WITNESS_THRUST_ATOL
 
 
-@dataclass(frozen=True)
-class WitnessCheck:
+@dataclass(frozen=True, kw_only=True)
+class WitnessCheck(Result):
     """Residuals of a hover witness; ``passed`` when all are within the stated tolerances."""
 
     bound_violation_n: float
@@ -29,17 +31,21 @@ class WitnessCheck:
     force_error_n: float
     passed: bool
 
-    def to_dict(self) -> dict:
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "bound_violation_n",
+        "moment_residual_nm",
+        "force_error_n",
+        "passed",
+        "tolerance",
+    )
+
+    @property
+    def tolerance(self) -> dict[str, float]:
+        """The tolerances the residuals are checked against: bound [N], moment [N m], force [N]."""
         return {
-            "bound_violation_n": self.bound_violation_n,
-            "moment_residual_nm": self.moment_residual_nm,
-            "force_error_n": self.force_error_n,
-            "passed": self.passed,
-            "tolerance": {
-                "bound_n": WITNESS_THRUST_ATOL,
-                "moment_nm": WITNESS_MOMENT_ATOL,
-                "force_n": WITNESS_FORCE_ATOL,
-            },
+            "bound_n": WITNESS_THRUST_ATOL,
+            "moment_nm": WITNESS_MOMENT_ATOL,
+            "force_n": WITNESS_FORCE_ATOL,
         }
 
 
@@ -60,7 +66,12 @@ def check_witness(
         and residual <= WITNESS_MOMENT_ATOL
         and error <= WITNESS_FORCE_ATOL
     )
-    return WitnessCheck(violation, residual, error, passed)
+    return WitnessCheck(
+        bound_violation_n=violation,
+        moment_residual_nm=residual,
+        force_error_n=error,
+        passed=passed,
+    )
 
 
 def build_farkas_lp(moment: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> LPProblem:

@@ -23,6 +23,7 @@ import numpy as np
 
 from hoverkit.alloc.numerics import fibonacci_sphere, null_space, numeric_rank
 from hoverkit.alloc.qp_backends import LPProblem, LPSolver
+from hoverkit.alloc.results import Result
 from hoverkit.feasibility.static.hover_polytope import HoverProblem
 
 
@@ -98,7 +99,7 @@ class DirectionalMarginLP:
         return float(x[n]), x[:n]
 
 
-class SupportLP:
+class SupportPointLP:
     """``f(d) = F1 u*`` [N] with ``u* = argmax d^T F1 u`` over ``P(t_min)``: support points of
     the zero-moment force set, one HiGHS instance through the solver layer
     (:class:`~hoverkit.alloc.qp_backends.LPSolver`).
@@ -130,8 +131,8 @@ def hover_direction_seeds(
     found without the vertex method: support points ``f_k`` of the force set, a low-norm point
     ``g`` of the set by Frank-Wolfe on ``|f|^2``, and where the segment ``g -> f_k`` crosses the
     sphere of radius ``m g``.  Needed when only a small cap of directions can hover.
-    ``support`` is any object with ``point(d)`` (default: :class:`SupportLP`)."""
-    support = support or SupportLP(problem)
+    ``support`` is any object with ``point(d)`` (default: :class:`SupportPointLP`)."""
+    support = support or SupportPointLP(problem)
     points = [f for f in (support.point(d) for d in directions) if f is not None]
     if not points:
         return []
@@ -181,8 +182,8 @@ def _zoom(hovering: np.ndarray, basis: np.ndarray, samples: int) -> np.ndarray:
     return out
 
 
-@dataclass(frozen=True)
-class DirectionSearchResult:
+@dataclass(frozen=True, kw_only=True)
+class DirectionSearchResult(Result):
     """Best margin [N] found over hover directions, the direction and its input."""
 
     margin: float
@@ -218,7 +219,7 @@ def search_directions(
     dim = basis.shape[1]
     rng = np.random.default_rng(seed)
     if dim == 0:
-        return DirectionSearchResult(-math.inf, None, None, 0)
+        return DirectionSearchResult(margin=-math.inf, direction=None, u=None, evaluations=0)
     if dim == 1:
         local = np.array([[1.0], [-1.0]])
     elif dim == 2:
@@ -294,6 +295,6 @@ def search_directions(
         if value > best_value:
             best_value, best_dir = value, d_best
     if best_dir is None:
-        return DirectionSearchResult(-math.inf, None, None, count)
+        return DirectionSearchResult(margin=-math.inf, direction=None, u=None, evaluations=count)
     value, u = lp.margin(best_dir)
-    return DirectionSearchResult(value, best_dir, u, count + 1)
+    return DirectionSearchResult(margin=value, direction=best_dir, u=u, evaluations=count + 1)

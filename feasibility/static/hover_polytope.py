@@ -17,7 +17,8 @@ affine in ``t``, ``u(t) = u0 + t u1``, valid on an interval of ``t``.  Enumerati
 bound pattern therefore gives the largest ``t`` with ``max |F1 u| >= m g`` exactly: per vertex a
 scalar quadratic in ``t``.  The ``min`` side (all feasible thrust too large, e.g. high lower bounds)
 is checked at that ``t`` and, if it binds, solved as an SOCP.  The cost grows as
-``C(n, 3) 2^(n-3)`` vertices (112 640 for 12 rotors), which is why it is vectorised.
+``C(n, 3) 2^(n-3)`` vertices (112 640 for 12 rotors); the compiled walk of :mod:`.vertex_kernel`
+scores only the candidates that can carry the largest force (the tests hold the brute force).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ import numpy as np
 
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank, row_space
-from hoverkit.alloc.tolerances import RANK_RTOL, VERTEX_FEASIBILITY_ATOL
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import RANK_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 #: Vertices the compiled walk may score for one question (about a minute on one core at ~60 ns
@@ -139,32 +141,6 @@ def _combinations(n: int, r: int) -> tuple[np.ndarray, np.ndarray]:
     return basic, rest
 
 
-@lru_cache(maxsize=64)
-def _patterns(k: int) -> np.ndarray:
-    return ((np.arange(2**k)[:, None] >> np.arange(k)) & 1).astype(bool)
-
-
-@dataclass(frozen=True)
-class VertexFamily:
-    """Every vertex of ``P(t)`` as ``u(t) = u0 + t u1`` for ``t`` in ``[t_from, t_to]``.
-
-    Rows are vertices (with repeats at degenerate vertices); ``f0 = F1 u0`` and ``f1 = F1 u1``.
-    """
-
-    u0: np.ndarray
-    u1: np.ndarray
-    f0: np.ndarray
-    f1: np.ndarray
-    t_from: np.ndarray
-    t_to: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t_from)
-
-    def valid_at(self, t: float) -> np.ndarray:
-        return (self.t_from <= t + 1e-12) & (t <= self.t_to + 1e-12)
-
-
 def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The bases of ``P(t)``: ``(M, B, N)`` with ``u_B = -M u_N`` for every ``r``-subset ``B``
     (``r = rank F2``) whose reduced moment block is invertible, ``N`` the other rotors."""
@@ -181,85 +157,6 @@ def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndar
     basic, rest, sub = basic[keep], rest[keep], sub[keep]
     rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
     return np.linalg.solve(sub, rhs), basic, rest
-
-
-def enumerate_vertices(problem: HoverProblem) -> VertexFamily:
-    """All basic solutions of ``P(t)`` with their ``t``-intervals (vectorised over bases and
-    bound patterns; the compiled :mod:`.vertex_kernel` scans the same set without storing it)."""
-    n = problem.n
-    t_lo_dom, t_hi_dom = problem.t_min, problem.t_max
-    mats, basic, rest = vertex_bases(problem)
-    r = basic.shape[1]
-    k = n - r
-    pats = _patterns(k)  # (P, k)
-    lo_n, hi_n, s_n = problem.lower[rest], problem.upper[rest], problem.slope[rest]
-    base_n = np.where(pats[:, None, :], hi_n[None], lo_n[None])  # (P, nb, k)
-    slope_n = np.where(pats[:, None, :], -s_n[None], s_n[None])
-    ub0 = -np.einsum("bik,pbk->pbi", mats, base_n)
-    ub1 = -np.einsum("bik,pbk->pbi", mats, slope_n)
-    lo_b, hi_b, s_b = problem.lower[basic], problem.upper[basic], problem.slope[basic]
-    # alpha + beta t >= 0 for each basic variable's two bounds
-    alpha = np.concatenate([ub0 - lo_b[None], hi_b[None] - ub0], axis=2)
-    beta = np.concatenate([ub1 - s_b[None], -s_b[None] - ub1], axis=2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = -alpha / beta
-    pos, neg = beta > 1e-12, beta < -1e-12
-    flat_ok = np.all(np.where(pos | neg, True, alpha >= -VERTEX_FEASIBILITY_ATOL), axis=2)
-    t_from = np.maximum(t_lo_dom, np.max(np.where(pos, ratio, -np.inf), axis=2, initial=-np.inf))
-    t_to = np.minimum(t_hi_dom, np.min(np.where(neg, ratio, np.inf), axis=2, initial=np.inf))
-    ok = flat_ok & (t_from <= t_to + 1e-12)
-    p_idx, b_idx = np.nonzero(ok)
-    m = len(p_idx)
-    u0 = np.empty((m, n))
-    u1 = np.empty((m, n))
-    rows = np.arange(m)[:, None]
-    u0[rows, basic[b_idx]] = ub0[p_idx, b_idx]
-    u1[rows, basic[b_idx]] = ub1[p_idx, b_idx]
-    u0[rows, rest[b_idx]] = base_n[p_idx, b_idx]
-    u1[rows, rest[b_idx]] = slope_n[p_idx, b_idx]
-    return VertexFamily(
-        u0=u0,
-        u1=u1,
-        f0=u0 @ problem.force.T,
-        f1=u1 @ problem.force.T,
-        t_from=t_from[ok],
-        t_to=t_to[ok],
-    )
-
-
-def largest_margin_with_thrust(family: VertexFamily, weight: float) -> tuple[float, int]:
-    """``max t`` such that a vertex of ``P(t)`` has ``|F1 u| >= weight``; ``(-inf, -1)`` if none.
-
-    Per vertex, ``q(t) = |f0 + t f1|^2 - W^2`` is a convex quadratic: the answer is ``t_to`` when
-    ``q(t_to) >= 0``, else its smaller root when that lies in ``[t_from, t_to]``.
-    """
-    if len(family) == 0:
-        return -np.inf, -1
-    a = np.einsum("ij,ij->i", family.f1, family.f1)
-    b = 2 * np.einsum("ij,ij->i", family.f0, family.f1)
-    c = np.einsum("ij,ij->i", family.f0, family.f0) - weight**2
-    t_to, t_from = family.t_to, family.t_from
-    q_end = (a * t_to + b) * t_to + c
-    disc = np.maximum(b * b - 4 * a * c, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.where(a > 0, (-b - np.sqrt(disc)) / (2 * a), -np.inf)
-    best = np.where(q_end >= 0, t_to, np.where(root >= t_from - 1e-12, root, -np.inf))
-    k = int(np.argmax(best))
-    return float(best[k]), k if np.isfinite(best[k]) else -1
-
-
-def norm_range_at(family: VertexFamily, t: float) -> tuple[float, float, int, int]:
-    """``(min, max)`` of ``|F1 u|`` over the vertices of ``P(t)`` and their row indices."""
-    valid = np.nonzero(family.valid_at(t))[0]
-    if len(valid) == 0:
-        return np.inf, -np.inf, -1, -1
-    norms = np.linalg.norm(family.f0[valid] + t * family.f1[valid], axis=1)
-    return (
-        float(norms.min()),
-        float(norms.max()),
-        int(valid[np.argmin(norms)]),
-        int(valid[np.argmax(norms)]),
-    )
 
 
 def point_on_segment_with_norm(
@@ -343,7 +240,7 @@ def compiled_bases(problem: HoverProblem) -> tuple[np.ndarray, ...]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class MarginSolution:
+class MarginSolution(Result):
     """The max-margin hover of one :class:`HoverProblem`.
 
     ``margin`` [N] is ``-inf`` when no hover exists even at ``t_min``; ``u`` is a hover input at
@@ -430,8 +327,9 @@ def polytope_vertex_candidates(
     """Inputs (rows) of ``{u : E u = b, lower <= u <= upper}`` (``E = moment``, ``b = rhs``,
     default 0) whose images include every vertex of the polytope ``{G u}`` (``G = force``,
     3 rows): the candidates of the compiled walk (:mod:`.vertex_kernel`), far fewer than the
-    slice's own vertices for many rotors.  ``None`` when the walk could not be complete (then
-    enumerate the slice's vertices instead).
+    slice's own vertices for many rotors.  ``None`` when the walk could not be complete or is
+    estimated above :data:`WALK_BUDGET` (the question is then left unanswered).  This is the
+    library's one vertex enumeration of such slices (the brute force lives in the tests).
 
     ``gray_max`` as in :func:`.vertex_kernel.walk`.  A right-hand side ``b`` is folded in as
     one more input fixed at 1 with column ``-b``.
@@ -460,7 +358,7 @@ def polytope_vertex_candidates(
     from hoverkit.feasibility.static.vertex_kernel import GRAY_MAX, walk
 
     if walk_estimate(m, numeric_rank(E)) > WALK_BUDGET:
-        return None  # the caller's exact enumeration decides (and refuses) instead
+        return None  # too large to answer exactly
     bases = compiled_bases(problem)
     rows = 4096
     while True:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from hoverkit.alloc.numerics import (
     rank_of_singular_values,
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import STRICT_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.certificates import (
@@ -76,8 +77,8 @@ def strict_margin(vehicle: Vehicle, constant: tuple[int, ...] = ()) -> float:
     return STRICT_RTOL * max(widths, default=0.0)
 
 
-@dataclass(frozen=True)
-class StaticHoverResult:
+@dataclass(frozen=True, kw_only=True)
+class StaticHoverResult(Result):
     """Static hover verdict of one vehicle with its evidence.
 
     Attributes
@@ -130,6 +131,24 @@ class StaticHoverResult:
     nominal_tilt: bool = False
     solver: str = "highs"
 
+    STATUSES: ClassVar[tuple[str, ...]] = STATUSES
+    #: The ``static_hover`` object of the CLI's JSON (docs/design.md §8).
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "feasible",
+        "status",
+        "reason",
+        "u",
+        "direction_body",
+        "tilt_deg",
+        "margin_n",
+        "margin_fraction",
+        "constant_set",
+        "evidence",
+        "check",
+        "attempts",
+        "nominal_tilt",
+    )
+
     @property
     def feasible(self) -> bool:
         return self.status == "feasible"
@@ -138,24 +157,6 @@ class StaticHoverResult:
     def preferential_direction(self) -> tuple[float, float, float] | None:
         """``d*`` (Michieletto et al. Sec. IV): the witness's force direction."""
         return self.direction_body
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``static_hover`` object of the CLI's JSON (docs/design.md §8)."""
-        return {
-            "feasible": self.feasible,
-            "status": self.status,
-            "reason": self.reason,
-            "u": self.u,
-            "direction_body": self.direction_body,
-            "tilt_deg": self.tilt_deg,
-            "margin_n": self.margin_n,
-            "margin_fraction": self.margin_fraction,
-            "constant_set": self.constant_set,
-            "evidence": self.evidence,
-            "check": self.check.to_dict() if self.check else None,
-            "attempts": list(self.attempts),
-            "nominal_tilt": self.nominal_tilt,
-        }
 
 
 def _snap_to_bounds(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
