@@ -35,7 +35,7 @@ from hoverkit.alloc.tilt_allocation import reachable
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.feasibility.force_sets.zero_moment import support_function
 from hoverkit.feasibility.static.certificates import farkas_certificate
-from hoverkit.feasibility.tiltable.conic import unit_set_problem
+from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend
 
 HEX = load_vehicle("tilted-hexarotor")
 DUAL = load_vehicle("dual-tilt-trirotor")
@@ -279,16 +279,16 @@ def test_support_function_raises_instead_of_an_empty_set(fault, solver):
 
 @pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("solver", CONIC_SOLVERS)
-def test_tiltable_unit_set_socp_raises_instead_of_infeasible(fault, solver):
+def test_tiltable_conic_backend_raises_instead_of_infeasible(fault, solver):
     va = vector_allocation(DUAL)
-    problem = unit_set_problem(va, va.moment_rows, np.zeros(3))
-    q = np.zeros(problem.n)
-    q[: va.m] = -(va.force_rows.T @ np.array([0.0, 0.0, 1.0]))
-    conic = ConicSolver(problem, solver=solver)
-    z = conic.solve(q).answer("a tiltable-unit SOCP")
-    assert z is not None and z.shape == (problem.n,)
-    with inject_fault(**fault), pytest.raises(SolverError, match="tiltable-unit SOCP"):
-        conic.solve(q).answer("a tiltable-unit SOCP")
+    data = build_conic(va, va.moment_rows, np.zeros(3))
+    q = np.zeros(data.n_var)
+    q[: data.n_x] = -(va.force_rows.T @ np.array([0.0, 0.0, 1.0]))
+    backend = conic_backend(data, solver)
+    status, z = backend.solve(q)
+    assert status == "optimal" and z is not None
+    with inject_fault(**fault), pytest.raises(SolverError, match="SOCP"):
+        backend.solve(q)
 
 
 # --- the command line ----------------------------------------------------------------------------
