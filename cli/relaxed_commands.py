@@ -10,7 +10,11 @@ from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.feasibility.relaxed.attitude import STATE_NAMES, AttitudeAnalysis
 from hoverkit.feasibility.relaxed.hover import relaxed_hover
 from hoverkit.feasibility.relaxed.model import BOUNDS_ON
-from hoverkit.feasibility.relaxed.results import RelaxedHoverResult, RelaxedSolution
+from hoverkit.feasibility.relaxed.results import (
+    SOLUTION_KEYS,
+    RelaxedHoverResult,
+    RelaxedSolution,
+)
 
 from .options import add_vehicle_arguments, check_range, vehicle_from_args
 from .render import fmt, print_json, table
@@ -70,7 +74,7 @@ def solution_record(sol: RelaxedSolution | None) -> dict | None:
 
 def solution_record_keys() -> tuple[str, ...]:
     """Keys of :func:`solution_record` (null in the JSON when there is no hover)."""
-    return RelaxedSolution._dict_fields
+    return SOLUTION_KEYS
 
 
 def result_record(result: RelaxedHoverResult) -> dict:

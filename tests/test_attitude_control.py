@@ -6,6 +6,7 @@ two opposing propellers failed (eq. 59-61) and the bispinner's pure spin about z
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -241,3 +242,29 @@ def test_errors(call, match):
     v = load_vehicle("hummingbird").without({2, 4})
     with pytest.raises(OptionError, match=match):
         call(v)
+
+
+def test_a_failed_riccati_solve_is_the_lqr_failed_verdict(monkeypatch):
+    """Stabilisable, but no gain: the verdict says the LQR failed and the reason why."""
+    import hoverkit.feasibility.relaxed.attitude as attitude
+
+    def no_solution(*args):
+        raise SolverError("Riccati equation has no stabilising solution: test")
+
+    monkeypatch.setattr(attitude, "solve_lqr", no_solution)
+    v, omega, f = opposing_failed()
+    res = analyze_attitude(v, omega, f)
+    assert res.stabilizable and res.lqr_gain is None and res.closed_loop_eigenvalues is None
+    assert res.verdict == "lqr_failed" and "Riccati" in res.reason
+
+
+def test_analysis_to_dict_is_strict_json():
+    v, omega, f = opposing_failed()
+    data = analyze_attitude(v, omega, f).to_dict()
+    text = json.dumps(data, allow_nan=False)
+    assert data["verdict"] == "stabilizable" and data["controllable_rank"] == 4
+    (mode,) = data["uncontrollable_modes"]
+    assert mode["states"] == ["alpha3"] and mode["stable"] is True
+    re, im = mode["eigenvalue_re_im"]
+    assert re < 0 and im == 0.0
+    assert len(data["lqr_gain"]) == 1 and len(data["lqr_gain"][0]) == 5 and "nan" not in text

@@ -15,8 +15,14 @@ import pytest
 
 from hoverkit.alloc import OptionError, Rotor, Vehicle, load_vehicle
 from hoverkit.feasibility.relaxed.hover import relaxed_hover
-from hoverkit.feasibility.relaxed.model import build_relaxed_problem, hover_residual
-from hoverkit.feasibility.relaxed.search import grid_starts, solve_relaxed
+from hoverkit.feasibility.relaxed.model import (
+    RATE_LIMIT,
+    TILT_LIMIT,
+    build_relaxed_problem,
+    hover_residual,
+)
+from hoverkit.feasibility.relaxed.results import SOLUTION_KEYS
+from hoverkit.feasibility.relaxed.search import grid_starts, point_of, solution_at, solve_relaxed
 
 DATA = Path(__file__).parent / "data" / "relaxed"
 KF, KTAU, IP = 6.41e-6, 1.1e-7, 1.5e-5  # Sec. 5.1
@@ -427,3 +433,58 @@ def test_solve_relaxed_refuses_a_problem_that_does_not_apply():
     assert not pb.applicable
     with pytest.raises(OptionError, match="does not apply"):
         solve_relaxed(pb)
+
+
+def _finite_difference(fun, x, step=1e-7):
+    cols = []
+    for k in range(x.size):
+        dx = np.zeros(x.size)
+        dx[k] = step
+        cols.append((np.asarray(fun(x + dx)) - np.asarray(fun(x - dx))) / (2 * step))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.mark.parametrize("bounds_on", ["thrust", "speed"])
+def test_problem_jacobians_match_finite_differences(hummingbird, bounds_on):
+    """The search's derivatives of (15), (17), (7) and the bounded values are those of the
+    functions (a wrong one would leave SLSQP at a point that is no optimum)."""
+    pb = build_relaxed_problem(hummingbird.without({4}), bounds_on=bounds_on)
+    x = np.array([1.1, 0.8, 1.2, 0.3, -0.2, 1.7])
+    for fun, jac in (
+        (pb.equalities, pb.equalities_jac),
+        (pb.power, pb.power_grad),
+        (pb.bounded_values, pb.bounded_jac),
+    ):
+        assert np.allclose(jac(x), _finite_difference(fun, x), rtol=1e-5, atol=1e-6)
+
+
+def test_search_point_round_trips_through_a_solution(hummingbird):
+    pb = build_relaxed_problem(hummingbird.without({4}))
+    sol = relaxed_hover(hummingbird.without({4}), attitude=False).solution
+    x = point_of(pb, sol)
+    back = solution_at(pb, x)
+    assert back.power_w == pytest.approx(sol.power_w, rel=1e-12)
+    assert np.allclose(back.omega_body, sol.omega_body, rtol=1e-12)
+    assert back.within_bounds and back.residual < 1e-7
+
+
+def test_the_search_box_edge_is_derived_from_the_box(hummingbird):
+    pb = build_relaxed_problem(hummingbird.without({4}))
+    (a_lo, a_hi), (b_lo, b_hi), (r_lo, r_hi) = pb.search_box()
+    assert (a_hi, b_hi, r_hi) == (TILT_LIMIT, TILT_LIMIT, RATE_LIMIT) and a_lo == -a_hi
+    inside = np.array([1.0, 1.0, 1.0, 0.9 * TILT_LIMIT, 0.0, -0.9 * RATE_LIMIT])
+    assert not pb.on_box_edge(inside)
+    for k, limit in ((3, TILT_LIMIT), (4, -TILT_LIMIT), (5, RATE_LIMIT)):
+        edge = inside.copy()
+        edge[k] = limit
+        assert pb.on_box_edge(edge)
+
+
+def test_solution_to_dict_is_the_cli_hover_record(hummingbird):
+    sol = relaxed_hover(hummingbird.without({4}), attitude=False).solution
+    d = sol.to_dict()
+    assert tuple(d) == SOLUTION_KEYS
+    assert d["speeds_rad_s"] == {str(k): v for k, v in sol.speeds_rad_s.items()}
+    assert d["rotation_rate_rad_s"] == sol.rotation_rate_rad_s and d["omega_body"] == list(
+        sol.omega_body
+    )

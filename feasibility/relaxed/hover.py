@@ -141,17 +141,12 @@ def relaxed_hover(
             **common,
         )
     best = sols[0]
-    analysis = None
-    if attitude:
-        analysis = analyze_attitude(
-            vehicle,
-            best.omega_body,
-            best.thrust_n,
-            axis=pb.axis,
-            q_normal=q_normal,
-            q_rate=q_rate,
-            r_input=r_input,
-        )
+    weights = {"q_normal": q_normal, "q_rate": q_rate, "r_input": r_input}
+    analysis = (
+        analyze_attitude(vehicle, best.omega_body, best.thrust_n, axis=pb.axis, **weights)
+        if attitude
+        else None
+    )
     return RelaxedHoverResult(
         status="feasible", solution=best, local_minima=tuple(sols[1:]), attitude=analysis, **common
     )

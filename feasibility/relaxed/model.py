@@ -1,23 +1,27 @@
 """The model of the relaxed (spinning) hover (Mueller & D'Andrea, Sec. 2-3): data and equations.
 
 :class:`RelaxedProblem` holds a vehicle's data in column order (``ids``) and its bounds;
-:func:`build_relaxed_problem` builds it (or says why the model does not apply).  The functions
-below evaluate the model -- the conventions (speeds, signs, bounds) are those stated in
+:func:`build_relaxed_problem` builds it (or says why the model does not apply).  Its methods
+evaluate the model -- the conventions (speeds, signs, bounds) are those stated in
 :mod:`hoverkit.feasibility.relaxed.hover`:
 
 * eq. (4)-(5): thrust ``f = k_f w |w|`` [N] from the air-relative speed ``w`` [rad/s], the
   propeller's angular momentum ``-s I_P w`` [kg m^2/s];
 * eq. (15), (17) with the body drag (8): :func:`hover_residual` [N, N m], and the scaled
-  equalities of the search with their Jacobian;
+  equalities of the search with their Jacobian (:meth:`RelaxedProblem.equalities`,
+  :meth:`~RelaxedProblem.equalities_jac`);
 * eq. (16): the body rate ``omega = rate n`` [rad/s] along ``n = (a e1 + b e2 + z_B) / rho``
   (``omega`` parallel to gravity, so ``n`` fixes the attitude; then ``|omega| / |z_B . omega|``
-  of eq. 15 is ``rho``);
-* eq. (7): the mechanical power [W] and its gradient;
-* the bounded quantity (thrust [N] or body-relative speed [rad/s]) and its Jacobian.
+  of eq. 15 is ``rho``) (:meth:`~RelaxedProblem.omega`);
+* eq. (7): the mechanical power [W] and its gradient (:meth:`~RelaxedProblem.power`);
+* the bounded quantity (thrust [N] or body-relative speed [rad/s]) and its Jacobian
+  (:meth:`~RelaxedProblem.bounded_values`, :meth:`~RelaxedProblem.bound_violation`);
+* the search box of the attitude variables (:data:`TILT_LIMIT`, :data:`RATE_LIMIT`).
 
-A point of the search is ``x = (w / w_ref, a, b, rate / rate_ref)``; the equalities are scaled
-by ``m g`` and ``moment_ref``, the power by ``power_ref``, the bounded values by ``m g`` (thrust)
-or ``w_ref`` (speed).
+A point of the search is ``x = (w / w_ref, a, b, rate / rate_ref)``
+(:meth:`~RelaxedProblem.unpack`); the equalities are scaled by ``m g`` and ``moment_ref``, the
+power by ``power_ref``, the bounded values by ``m g`` (thrust) or ``w_ref`` (speed).  Also here
+the 3-vector helpers :func:`skew` and :func:`cross3`, and :func:`readonly`.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ RATE_LIMIT = 100.0
 BOX_EDGE_FRACTION = 0.995
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, kw_only=True, eq=False)
 class RelaxedProblem:
     """The data of the relaxed-hover problem, built by :func:`build_relaxed_problem`.
 

@@ -17,6 +17,19 @@ from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import RELAXED_STATIC_RATE
 from hoverkit.feasibility.relaxed.attitude import AttitudeAnalysis
 
+#: The keys of :meth:`RelaxedSolution.to_dict`, in order (also the hover keys of the CLI's JSON).
+SOLUTION_KEYS = (
+    "speeds_rad_s",
+    "air_speeds_rad_s",
+    "thrust_n",
+    "omega_body",
+    "axis_n",
+    "rotation_rate_rad_s",
+    "power_w",
+    "radius_m",
+    "total_thrust_n",
+)
+
 
 @dataclass(frozen=True, kw_only=True)
 class RelaxedSolution(Result):
@@ -52,17 +65,7 @@ class RelaxedSolution(Result):
     ``omega_body``, ``axis_n``, ``rotation_rate_rad_s``, power, radius and total thrust.
     """
 
-    _dict_fields: ClassVar[tuple[str, ...]] = (
-        "speeds_rad_s",
-        "air_speeds_rad_s",
-        "thrust_n",
-        "omega_body",
-        "axis_n",
-        "rotation_rate_rad_s",
-        "power_w",
-        "radius_m",
-        "total_thrust_n",
-    )
+    _dict_fields: ClassVar[tuple[str, ...]] = SOLUTION_KEYS
 
     speeds_rad_s: dict[int, float]
     air_speeds_rad_s: dict[int, float]
