@@ -46,7 +46,7 @@ from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import RANK_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
-from hoverkit.feasibility.relaxed.model import readonly, skew
+from hoverkit.feasibility.relaxed.model import body_drag_matrix, readonly, skew
 
 STATE_NAMES = ("eta1", "eta2", "alpha1", "alpha2", "alpha3")
 STATE_MEANINGS = {
@@ -280,7 +280,7 @@ def _rate_jacobians(
     """
     rate = float(np.linalg.norm(omega))
     inertia = vehicle.inertia_matrix
-    drag = np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
+    drag = body_drag_matrix(vehicle)
     axes = vehicle.force_matrix
     spins = np.array([r.spin for r in vehicle.rotors], dtype=float)
     i_p = np.array([r.rotor_inertia or 0.0 for r in vehicle.rotors])

@@ -241,7 +241,7 @@ def build_relaxed_problem(
     if reason:
         return RelaxedProblem(**base, applicable=False, reason=reason)
     z = _thrust_axis(vehicle)
-    drag = _body_drag(vehicle)
+    drag = body_drag_matrix(vehicle)
     lower, upper = _bounds(vehicle, thrust_bounds)
     k_f = np.array([r.k_f for r in vehicle.rotors])
     if bounds_on == "speed":
@@ -283,8 +283,9 @@ def _thrust_axis(vehicle: Vehicle) -> np.ndarray:
     return axes[:, 0] / np.linalg.norm(axes[:, 0])
 
 
-def _body_drag(vehicle: Vehicle) -> np.ndarray:
-    """``K_d`` [N m s^2/rad^2] (zero when the vehicle has none)."""
+def body_drag_matrix(vehicle: Vehicle) -> np.ndarray:
+    """``K_d`` of the body drag torque ``-|omega| K_d omega`` (eq. 8) [N m s^2/rad^2], zero
+    when the vehicle has none."""
     return np.array(vehicle.body_drag) if vehicle.body_drag is not None else np.zeros((3, 3))
 
 
@@ -304,7 +305,7 @@ def _not_applicable_reason(vehicle: Vehicle) -> str:
             f"rotor axes are not parallel (up to {angle:.3g} deg apart); the relaxed hover "
             "of Mueller & D'Andrea applies only to parallel rotor axes"
         )
-    drag = _body_drag(vehicle)
+    drag = body_drag_matrix(vehicle)
     if float(z @ drag @ z) <= 0.0:
         return (
             "no body drag about the thrust axis (body_drag missing or K_d,zz = 0): "

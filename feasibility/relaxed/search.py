@@ -8,6 +8,13 @@ variables are the scaled point ``x`` of :mod:`hoverkit.feasibility.relaxed.model
 are :class:`~hoverkit.feasibility.relaxed.results.RelaxedSolution` (rad/s, N, W, m), made from
 a point by :func:`solution_at` and ordered by :func:`by_power`.
 
+A local solve counts when its scaled residuals -- (15) / m g and (17) / moment_ref -- are within
+``RELAXED_RESIDUAL_TOL`` (relative) and it has not stopped on the search box of the model; a
+solution keeps its bounds when its worst excess, thrust / m g or speed / w_ref, is within
+``RELAXED_BOUND_RTOL`` (relative; the static hover's witness check uses the absolute
+``WITNESS_*_ATOL`` [N, N m] instead).  A body rate below ``RELAXED_STATIC_RATE`` [rad/s,
+absolute] is the static hover.
+
 Public: :func:`solve_relaxed`, :func:`least_violation`, :func:`refine_in_bounds`,
 :func:`grid_starts`, :func:`solution_at`, :func:`point_of`, :func:`by_power`.
 """
