@@ -47,6 +47,9 @@ TRIANGLE_RTOL = 1e-9
 #: ``1 - z_i . z_B`` below which two rotor axes count as parallel (relaxed hover's axis
 #: classification, Mueller & D'Andrea Sec. III).
 PARALLEL_TOL = 1e-6
+#: The simulation's saturation count [N]: a rotor command within this of a thrust bound is
+#: on the bound (``at_bound`` of the wrench mapper, ``saturated_fraction`` of a run).
+SATURATION_ATOL = 1e-6
 
 # --- acceptance of a solver's answer -----------------------------------------------------------
 
@@ -108,6 +111,9 @@ ROUND_OFF_RTOL = 1e-12
 #: Looser round-off guard for quantities that went through a factorisation or a solver
 #: (relative): e.g. "a rotor at its bound", "a point on a facet".
 SOLVED_RTOL = 1e-9
+#: The wrench mapper's bound scaling [N]: a rotor whose share of a moment direction's step
+#: is below this does not limit the step (round-off: 1e-16 of a 10 N thrust bound).
+MAPPER_STEP_ATOL = 1e-15
 
 #: Vertex walk (compiled): a non-basic rotor whose force gain is below this fraction of the
 #: basis's largest moves no force, so both of its bounds are tried.
@@ -141,6 +147,7 @@ def _table() -> dict[str, Tolerance]:
         ("ALLOCATION_ROUND_OFF", "relative to the largest thrust bound", "definition"),
         ("TRIANGLE_RTOL", "relative to the largest principal inertia", "definition"),
         ("PARALLEL_TOL", "1 - cos(angle between rotor axes)", "definition"),
+        ("SATURATION_ATOL", "N", "definition"),
         ("ACCEPT_FLOOR", "relative to the problem's scale", "acceptance"),
         ("ALLOCATION_CONIC_TOL", "Clarabel gap and feasibility (scaled)", "acceptance"),
         ("CONIC_TOLERANCE", "Clarabel gap and feasibility (scaled)", "acceptance"),
@@ -156,6 +163,7 @@ def _table() -> dict[str, Tolerance]:
         ("REFINE_CONDITION", "condition number", "acceptance"),
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
         ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
+        ("MAPPER_STEP_ATOL", "N", "round-off"),
         ("GAIN_ZERO_RTOL", "relative to the largest gain of the basis", "round-off"),
         ("PLANE_TOL", "unit vectors", "round-off"),
         ("FORCE_RTOL", "relative to the weight", "round-off"),

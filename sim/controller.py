@@ -43,13 +43,19 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import null_space
 from hoverkit.alloc.realtime import RealtimeAllocator
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import (
+    MAPPER_STEP_ATOL,
+    ROUND_OFF_RTOL,
+    SATURATION_ATOL,
+    SOLVED_RTOL,
+)
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
 from hoverkit.feasibility.static.verdict import static_hover
 
 MAPPERS = ("mapper", "allocator")
 HOVER_SOURCES = ("static_hover", "thrust_bounds", "least_squares")
-AT_BOUND_N = 1e-6  # a command within this of a thrust bound counts as saturated
 WEAK_DIRECTION = 0.1  # a moment direction below this share of the strongest is "weak"
 
 
@@ -114,9 +120,9 @@ class ControllerGains:
         }
 
 
-@dataclass(frozen=True)
-class HoverPoint:
-    """The hover the controller flies for one failure set.
+@dataclass(frozen=True, kw_only=True)
+class HoverPoint(Result):
+    """The hover the controller flies for one failure set (its JSON: every field).
 
     Attributes
     ----------
@@ -145,17 +151,6 @@ class HoverPoint:
     constant_set: dict[int, float]
     source: str
     static_hover: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {
-            "failed": list(self.failed),
-            "u": self.u,
-            "direction_body": self.direction_body,
-            "constant_set": self.constant_set,
-            "source": self.source,
-            "static_hover": self.static_hover,
-        }
 
 
 def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
@@ -209,7 +204,7 @@ def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
     u = np.clip(u, reduced.lower, reduced.upper)
     f = reduced.force_matrix @ u
     norm = float(np.linalg.norm(f))
-    d = f / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
+    d = f / norm if norm > SOLVED_RTOL else np.array([0.0, 0.0, 1.0])  # [N]: no force
     return HoverPoint(
         failed=failed,
         u=reduced.by_id(u),
@@ -226,7 +221,7 @@ def smallest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=float) / np.linalg.norm(b)
     k = np.cross(a, b)
     s, c = float(np.linalg.norm(k)), float(a @ b)
-    if s < 1e-12:
+    if s < ROUND_OFF_RTOL:  # parallel or opposite unit vectors
         if c > 0:
             return np.eye(3)
         helper = np.eye(3)[int(np.argmin(np.abs(a)))]  # half turn about any normal of a
@@ -294,7 +289,7 @@ class WrenchMapper:
         u_c = np.array([point.u.get(rid, 0.0) for rid, c in zip(ids, ctrl, strict=True) if c])
         kernel = null_space(F2c)
         k = kernel @ (kernel.T @ u_c) if kernel.size else np.zeros_like(u_c)
-        if np.linalg.norm(F1c @ k) < 1e-9:  # no zero-moment thrust: best effort along u_c
+        if np.linalg.norm(F1c @ k) < SOLVED_RTOL:  # [N] no zero-moment thrust: best effort
             k = u_c
         self.b2 = k / np.linalg.norm(k)
         f = F1c @ self.b2
@@ -326,7 +321,7 @@ class WrenchMapper:
         raw[self.controlled] = u_c
         np.clip(raw, self.lower, self.upper, out=out)
         self.at_bound = self.controlled & (
-            (out <= self.lower + AT_BOUND_N) | (out >= self.upper - AT_BOUND_N)
+            (out <= self.lower + SATURATION_ATOL) | (out >= self.upper - SATURATION_ATOL)
         )
 
     def _within_bounds(self, c0: float, t: np.ndarray) -> np.ndarray:
@@ -335,7 +330,7 @@ class WrenchMapper:
         u = np.clip(self.b2 * c0, lo, hi)
         for i in range(len(t)):
             step = self.W[:, i] * t[i]
-            up, down = step > 1e-15, step < -1e-15
+            up, down = step > MAPPER_STEP_ATOL, step < -MAPPER_STEP_ATOL
             s = 1.0
             if up.any():
                 s = min(s, float(np.min((hi[up] - u[up]) / step[up])))
@@ -349,7 +344,7 @@ class WrenchMapper:
 def _reach(u: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """The largest ``s >= 0`` with ``lo <= u + s v <= hi``."""
     s = np.inf
-    up, down = v > 1e-12, v < -1e-12
+    up, down = v > ROUND_OFF_RTOL, v < -ROUND_OFF_RTOL  # v: a unit singular vector
     if up.any():
         s = min(s, float(np.min((hi[up] - u[up]) / v[up])))
     if down.any():
@@ -466,7 +461,7 @@ class HoverController:
         self._mg = np.array([0.0, 0.0, vehicle.weight])
         self.J = vehicle.inertia_matrix
         R_r = np.eye(3) if reference_rotation is None else np.asarray(reference_rotation, float)
-        if R_r.shape != (3, 3) or not np.allclose(R_r.T @ R_r, np.eye(3), atol=1e-9):
+        if R_r.shape != (3, 3) or not np.allclose(R_r.T @ R_r, np.eye(3), atol=SOLVED_RTOL):
             raise OptionError("reference_rotation must be a 3x3 rotation matrix")
         self.r1 = R_r[:, 0].copy()
         self._allocator = (

@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.vehicle import Vehicle
 
 #: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
@@ -41,8 +42,9 @@ PAPER_SPEED_RANGE_HZ = 120.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class NonIdealities:
-    """The real-world effects of Michieletto et al. Sec. VI; each one switchable.
+class NonIdealities(Result):
+    """The real-world effects of Michieletto et al. Sec. VI; each one switchable (its JSON:
+    every field).
 
     Parameters
     ----------
@@ -74,6 +76,7 @@ class NonIdealities:
     esc_bits: int | None = 10
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         for f in fields(self):
             value = getattr(self, f.name)
             if value is None and f.name in (
@@ -116,10 +119,6 @@ class NonIdealities:
     def is_ideal(self) -> bool:
         """Whether every effect is off."""
         return self == NonIdealities.ideal()
-
-    def to_dict(self) -> dict:
-        """The settings as a JSON-ready dict."""
-        return asdict(self)
 
 
 def rotor_thrust_coefficients(vehicle: Vehicle) -> np.ndarray:

@@ -4,24 +4,30 @@ Attitude errors compare the true attitude ``R`` with the controller's desired ``
 attitude error is the angle of ``R_d^T R``; the yaw error the component about the world vertical
 of the rotation vector of ``R R_d^T`` (at hover ``R_d d*`` is vertical, so this is the rotation
 about the thrust that the hover leaves free); the tilt the angle of body z from the vertical.
+
+:func:`build_result` turns what :func:`hoverkit.sim.scenario.simulate` asked for
+(:class:`RunSettings`) and what its control loop recorded (:class:`FlightLog`) into a
+:class:`SimulationResult`; each metric is a small function of the :class:`TimeSeries`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
+
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import SOLVED_RTOL
+from hoverkit.alloc.vehicle import Vehicle
 
 from .controller import HoverPoint
 from .plant import NonIdealities
 
-STATUSES = ("recovered", "not_recovered", "diverged")
 
-
-@dataclass(frozen=True)
-class TimeSeries:
+@dataclass(frozen=True, kw_only=True)
+class TimeSeries(Result):
     """The run sampled at every control step (read-only arrays; ``N`` samples).
 
     ``t`` [s]; ``position``, ``reference`` [m] (N x 3, world); ``velocity`` [m/s];
@@ -50,14 +56,15 @@ class TimeSeries:
     tilt_deg: np.ndarray
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
 
 
-@dataclass(frozen=True)
-class SimulationResult:
+@dataclass(frozen=True, kw_only=True)
+class SimulationResult(Result):
     """A failure-recovery run: the verdict, its numbers and the time series.
 
     Attributes
@@ -78,7 +85,7 @@ class SimulationResult:
         Largest angle of body z from the vertical [deg].
     altitude_loss_m : float
         Largest drop below ``p_r``'s height after the (first) failure, over the whole run when
-        nothing fails [m].
+        nothing fails (or the run stopped before the failure) [m].
     saturated_fraction : float
         Fraction of the control steps from the (first) detection on with some controlled rotor's
         command on a thrust bound (the whole run when nothing fails).
@@ -99,6 +106,43 @@ class SimulationResult:
     wall_time_s, loop_wall_time_s : float
         Wall-clock time of the whole call and of the control loop alone [s].
     """
+
+    STATUSES: ClassVar[tuple[str, ...]] = ("recovered", "not_recovered", "diverged")
+    #: the JSON object of ``hoverkit simulate --json`` (no time series); JSON names that differ
+    #: from a field's are properties below
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "vehicle",
+        "controller",
+        "status",
+        "recovered",
+        "failures",
+        "detections_s",
+        "duration_s",
+        "rate_hz",
+        "seed",
+        "ideal",
+        "nonideal",
+        "reference_position_m",
+        "phase_times_s",
+        "return_completed",
+        "final_position_error_m",
+        "max_position_error_m",
+        "max_tilt_deg",
+        "altitude_loss_m",
+        "final_attitude_error_deg",
+        "max_attitude_error_deg",
+        "saturated_fraction",
+        "saturated_time_s",
+        "longest_saturation_s",
+        "commands_within_bounds",
+        "max_command_excess_n",
+        "yaw_error_deg",
+        "hover",
+        "gains",
+        "wall_time_s",
+        "loop_wall_time_s",
+        "note",
+    )
 
     status: str
     vehicle: str
@@ -135,41 +179,102 @@ class SimulationResult:
     def recovered(self) -> bool:
         return self.status == "recovered"
 
+    @property
+    def detections_s(self) -> tuple[float, ...]:
+        """When the controller switched to each failure set [s]."""
+        return self.detections
+
+    @property
+    def ideal(self) -> bool:
+        """Whether every non-ideality was off."""
+        return self.nonideal.is_ideal
+
+    @property
+    def reference_position_m(self) -> tuple[float, float, float]:
+        """``p_r`` [m]."""
+        return self.reference_position
+
+    @property
+    def phase_times_s(self) -> dict[str, float | None]:
+        """:attr:`phase_times` [s]."""
+        return self.phase_times
+
+    @property
+    def yaw_error_deg(self) -> dict[str, float]:
+        """:attr:`yaw` [deg]."""
+        return self.yaw
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON object of ``hoverkit simulate --json`` (no time series)."""
-        return {
-            "vehicle": self.vehicle,
-            "controller": self.controller,
-            "status": self.status,
-            "recovered": self.recovered,
-            "failures": [{"id": rid, "time_s": t} for rid, t in self.failures],
-            "detections_s": list(self.detections),
-            "duration_s": self.duration_s,
-            "rate_hz": self.rate_hz,
-            "seed": self.seed,
-            "ideal": self.nonideal.is_ideal,
-            "nonideal": self.nonideal.to_dict(),
-            "reference_position_m": list(self.reference_position),
-            "phase_times_s": self.phase_times,
-            "return_completed": self.return_completed,
-            "final_position_error_m": self.final_position_error_m,
-            "max_position_error_m": self.max_position_error_m,
-            "max_tilt_deg": self.max_tilt_deg,
-            "altitude_loss_m": self.altitude_loss_m,
-            "final_attitude_error_deg": self.final_attitude_error_deg,
-            "max_attitude_error_deg": self.max_attitude_error_deg,
-            "saturated_fraction": self.saturated_fraction,
-            "saturated_time_s": self.saturated_time_s,
-            "longest_saturation_s": self.longest_saturation_s,
-            "commands_within_bounds": self.commands_within_bounds,
-            "max_command_excess_n": self.max_command_excess_n,
-            "yaw_error_deg": self.yaw,
-            "hover": self.hover.to_dict() if self.hover else None,
-            "gains": self.gains,
-            "wall_time_s": self.wall_time_s,
-            "loop_wall_time_s": self.loop_wall_time_s,
-            "note": self.note,
-        }
+        """The base's JSON object, with each failure as ``{"id", "time_s"}`` (the field holds
+        ``(id, time_s)`` pairs)."""
+        record = super().to_dict()
+        record["failures"] = [{"id": rid, "time_s": t} for rid, t in self.failures]
+        return record
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSettings:
+    """What a run was asked to fly (checked by :func:`~hoverkit.sim.scenario.simulate`).
+
+    ``failures``: ``(id, time_s)`` sorted by time; ``reference_position``: ``p_r`` [m];
+    ``position_tolerance_m``, ``attitude_tolerance_deg`` and ``divergence_m``: the verdict's
+    thresholds (:class:`~hoverkit.sim.scenario.RecoveryOptions`).
+    """
+
+    vehicle: Vehicle
+    controller: str
+    failures: tuple[tuple[int, float], ...]
+    duration_s: float
+    rate_hz: float
+    seed: int
+    nonideal: NonIdealities
+    reference_position: np.ndarray
+    position_tolerance_m: float
+    attitude_tolerance_deg: float
+    divergence_m: float
+
+    @property
+    def dt(self) -> float:
+        """The control (and integration) step [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def steps(self) -> int:
+        """Control steps of the whole run."""
+        return int(round(self.duration_s * self.rate_hz))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FlightLog:
+    """What the control loop recorded: one row per step flown (fewer than
+    :attr:`RunSettings.steps` when the run stopped early).
+
+    ``state``: the plant state ``(p, v, q, omega, w)`` at the start of the step; ``command``
+    [N]; ``desired_rotation`` (``R_d``, N x 3 x 3); ``reference`` (``p_ref`` [m]); ``phase``
+    (1-4); ``at_bound`` (controlled rotors' commands on a thrust bound).  ``failure_steps`` and
+    ``detection_steps``: the step of each failure and of its detection; ``detections`` [s];
+    ``phase_times`` [s] (as in :class:`SimulationResult`); ``max_command_excess_n`` [N];
+    ``hover``: the hover flown at the end; ``gains``: the diagonals of the controller's
+    ``K_p``, ``K_v``, ``K_R``, ``K_w`` (:meth:`~hoverkit.sim.controller.ControllerGains.matrices`).
+    """
+
+    state: np.ndarray
+    command: np.ndarray
+    desired_rotation: np.ndarray
+    reference: np.ndarray
+    phase: np.ndarray
+    at_bound: np.ndarray
+    failure_steps: tuple[int, ...]
+    detection_steps: tuple[int, ...]
+    detections: tuple[float, ...]
+    phase_times: dict[str, float | None]
+    max_command_excess_n: float
+    hover: HoverPoint
+    gains: dict[str, list[float]]
+
+    @property
+    def steps_flown(self) -> int:
+        return len(self.state)
 
 
 def quaternions_to_rotations(q: np.ndarray) -> np.ndarray:
@@ -202,7 +307,7 @@ def rotation_vectors(E: np.ndarray) -> np.ndarray:
     angle = np.arccos(cos)
     v = np.column_stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]])
     s = np.sin(angle)
-    scale = np.where(s > 1e-9, angle / np.where(s > 1e-9, 2 * s, 1.0), 0.5)
+    scale = np.where(s > SOLVED_RTOL, angle / np.where(s > SOLVED_RTOL, 2 * s, 1.0), 0.5)
     return v * scale[:, None]
 
 
@@ -215,155 +320,235 @@ def longest_run(mask: np.ndarray) -> int:
     return int(np.max(edges[1::2] - edges[0::2]))
 
 
-def build_result(
-    *,
-    vehicle: str,
-    controller: str,
-    schedule: list[tuple[int, float]],
-    detections: list[float],
-    duration: float,
-    rate_hz: float,
-    seed: int,
-    nonideal: NonIdealities,
-    p_r: np.ndarray,
-    phase_times: dict[str, float | None],
-    fail_steps: list[int],
-    detect_steps: list[int],
-    steps: int,
-    stopped: int,
-    ids: tuple[int, ...],
-    lower: np.ndarray,
-    upper: np.ndarray,
-    record: dict[str, np.ndarray],
-    excess: float,
-    hover: HoverPoint,
-    position_tolerance_m: float,
-    attitude_tolerance_deg: float,
-    divergence_m: float,
-    wall_time_s: float,
-    loop_wall_time_s: float,
-    gains: dict[str, list[float]],
-) -> SimulationResult:
-    """The result of a run from what the loop recorded (``record``: per step ``X`` the plant
-    state, ``U`` the commands, ``RD`` the desired attitudes, ``REF`` the position references,
-    ``PH`` the phases, ``BOUND`` the commands on a bound)."""
-    dt = 1.0 / rate_hz
-    X, U, RD, REF, PH, BOUND = (record[k][:stopped] for k in ("X", "U", "RD", "REF", "PH", "BOUND"))
-    T = np.arange(stopped) * dt
+# --- the metrics ---------------------------------------------------------------------------------
+def time_series(settings: RunSettings, log: FlightLog) -> TimeSeries:
+    """The recorded rows with the attitudes, errors and rotor speeds derived from them."""
+    X, RD = log.state, log.desired_rotation
     R_true = quaternions_to_rotations(X[:, 6:10])
-    err = np.linalg.norm(X[:, 0:3] - p_r, axis=1)
     E_body = np.einsum("kji,kjl->kil", RD, R_true)  # R_d^T R
     att_err = np.degrees(np.arccos(np.clip((np.trace(E_body, axis1=1, axis2=2) - 1) / 2, -1, 1)))
     E_world = np.einsum("kij,klj->kil", R_true, RD)  # R R_d^T
-    yaw_err = np.degrees(rotation_vectors(E_world)[:, 2])
-    tilt = np.degrees(np.arccos(np.clip(R_true[:, 2, 2], -1.0, 1.0)))
-    speed_hz = X[:, 13:] / (2 * math.pi)
-    series = TimeSeries(
-        ids=ids,
-        t=T,
+    return TimeSeries(
+        ids=settings.vehicle.ids,
+        t=np.arange(log.steps_flown) * settings.dt,
         position=X[:, 0:3].copy(),
-        reference=REF,
+        reference=log.reference,
         velocity=X[:, 3:6].copy(),
         attitude_deg=euler_zyx_deg(R_true),
         desired_deg=euler_zyx_deg(RD),
         rate=X[:, 10:13].copy(),
-        command=U,
-        speed_hz=speed_hz,
-        at_bound=BOUND,
-        phase=PH,
+        command=log.command,
+        speed_hz=X[:, 13:] / (2 * math.pi),
+        at_bound=log.at_bound,
+        phase=log.phase,
         attitude_error_deg=att_err,
-        yaw_error_deg=yaw_err,
-        tilt_deg=tilt,
+        yaw_error_deg=np.degrees(rotation_vectors(E_world)[:, 2]),
+        tilt_deg=np.degrees(np.arccos(np.clip(R_true[:, 2, 2], -1.0, 1.0))),
     )
 
-    # "after the failure": from the first failure on, the whole run when nothing fails
-    first_fail = fail_steps[0] if schedule else 0
-    first_detect = min(detect_steps[0], stopped) if schedule else 0
-    after_fail = slice(min(first_fail, stopped), stopped)
-    settle_k = int(round(phase_times["III"] / dt)) if phase_times["III"] is not None else stopped
-    sat_window = BOUND[first_detect:]
-    saturated_fraction = float(np.mean(sat_window.any(axis=1))) if len(sat_window) else 0.0
-    yaw_after = yaw_err[after_fail]
-    yaw_settled = yaw_err[settle_k:]
-    tail = max(2, stopped // 4)
-    drift = float(np.polyfit(T[-tail:], yaw_err[-tail:], 1)[0]) if stopped >= 4 else float("nan")
-    yaw = {
-        "max_abs_after_failure": float(np.max(np.abs(yaw_after))) if len(yaw_after) else 0.0,
-        "max_abs_after_settle": float(np.max(np.abs(yaw_settled))) if len(yaw_settled) else None,
-        "rms_after_settle": float(np.sqrt(np.mean(yaw_settled**2))) if len(yaw_settled) else None,
-        "final": float(yaw_err[-1]),
+
+def after_failure(log: FlightLog) -> slice:
+    """The steps from the first failure on; the whole run when nothing fails, or when the run
+    stopped before the first failure (then everything it flew was lost before it)."""
+    flown = log.steps_flown
+    first = log.failure_steps[0] if log.failure_steps else 0
+    return slice(first if first < flown else 0, flown)
+
+
+def settled_from(log: FlightLog, dt: float) -> int:
+    """The step phase III (settled) started at; the end of the run if it never did."""
+    start = log.phase_times["III"]
+    return int(round(start / dt)) if start is not None else log.steps_flown
+
+
+def position_errors_m(series: TimeSeries, p_r: np.ndarray) -> np.ndarray:
+    """``|p - p_r|`` [m] per step."""
+    return np.linalg.norm(series.position - p_r, axis=1)
+
+
+def altitude_loss_m(series: TimeSeries, p_r: np.ndarray, window: slice) -> float:
+    """The largest drop below ``p_r``'s height over ``window`` [m]; 0 if it never drops."""
+    z = series.position[window, 2]
+    return float(max(0.0, np.max(p_r[2] - z))) if len(z) else 0.0
+
+
+def max_tilt_deg(series: TimeSeries) -> float:
+    """The largest angle of body z from the vertical [deg]."""
+    return float(np.max(series.tilt_deg))
+
+
+def max_attitude_error_deg(series: TimeSeries, window: slice) -> float:
+    """The largest angle of ``R_d^T R`` over ``window`` [deg]."""
+    return float(np.max(series.attitude_error_deg[window]))
+
+
+def yaw_statistics(series: TimeSeries, window: slice, settled: int) -> dict[str, float | None]:
+    """Yaw error [deg]: largest over ``window``, largest and rms from step ``settled`` on
+    (``None`` if phase III never started), final, and the drift [deg/s]: the least-squares slope
+    over the last quarter of the run (NaN for fewer than 4 steps)."""
+    yaw, t = series.yaw_error_deg, series.t
+    after, settled_yaw = yaw[window], yaw[settled:]
+    tail = max(2, len(t) // 4)
+    drift = float(np.polyfit(t[-tail:], yaw[-tail:], 1)[0]) if len(t) >= 4 else float("nan")
+    return {
+        "max_abs_after_failure": float(np.max(np.abs(after))) if len(after) else 0.0,
+        "max_abs_after_settle": float(np.max(np.abs(settled_yaw))) if len(settled_yaw) else None,
+        "rms_after_settle": float(np.sqrt(np.mean(settled_yaw**2))) if len(settled_yaw) else None,
+        "final": float(yaw[-1]),
         "drift_deg_per_s": drift,
     }
-    z_after = X[after_fail, 2]
-    altitude_loss = float(max(0.0, np.max(p_r[2] - z_after))) if len(z_after) else 0.0
-    within = bool(np.all(U >= lower - 1e-9) and np.all(U <= upper + 1e-9))
-    final_err = float(err[-1])
-    final_att = float(att_err[-1])
-    final_drop = float(p_r[2] - X[-1, 2])
-    if stopped < steps:
-        return_done = False
-    elif schedule:
-        return_done = phase_times["return_end"] is not None
-    else:  # nothing to return from: whether it stayed at p_r
-        return_done = final_err < position_tolerance_m
-    falling = hover.source == "least_squares" and final_drop > position_tolerance_m
-    tol = attitude_tolerance_deg
-    if stopped < steps:
-        status = "diverged"
-        note = f"stopped at t = {stopped * dt:.2f} s: position error above {divergence_m} m"
-    elif falling:
-        status = "diverged"
-        note = (
-            f"falling: {final_drop:.3g} m below p_r at the end, sinking at "
-            f"{max(0.0, -float(X[-1, 5])):.3g} m/s; no thrusts within the bounds hover it "
-            "(the least-squares hover leaves a wrench error)"
+
+
+def saturated_fraction(series: TimeSeries, log: FlightLog) -> float:
+    """The share of the steps from the first detection on (the whole run when nothing fails)
+    with some controlled rotor's command on a thrust bound."""
+    first = min(log.detection_steps[0], log.steps_flown) if log.detection_steps else 0
+    window = series.at_bound[first:]
+    return float(np.mean(window.any(axis=1))) if len(window) else 0.0
+
+
+def saturated_time_s(series: TimeSeries, dt: float) -> dict[int, float]:
+    """Per rotor id: the time [s] its command spent on a thrust bound."""
+    return {rid: float(series.at_bound[:, i].sum() * dt) for i, rid in enumerate(series.ids)}
+
+
+def longest_saturation_s(series: TimeSeries, dt: float) -> dict[int, float]:
+    """Per rotor id: the longest stretch [s] with its command on a thrust bound."""
+    return {rid: longest_run(series.at_bound[:, i]) * dt for i, rid in enumerate(series.ids)}
+
+
+def commands_within_bounds(series: TimeSeries, vehicle: Vehicle) -> bool:
+    """Whether every command sent lay within the thrust bounds (up to round-off) [N]."""
+    U = series.command
+    lower, upper = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
+    return bool(np.all(U >= lower - SOLVED_RTOL) and np.all(U <= upper + SOLVED_RTOL))
+
+
+def stopped_early(settings: RunSettings, log: FlightLog) -> bool:
+    """Whether the run stopped before its duration (the vehicle left ``divergence_m``)."""
+    return log.steps_flown < settings.steps
+
+
+def final_drop_m(settings: RunSettings, series: TimeSeries) -> float:
+    """How far below ``p_r``'s height the vehicle ended [m] (negative: above)."""
+    return float(settings.reference_position[2] - series.position[-1, 2])
+
+
+def falling(settings: RunSettings, log: FlightLog, series: TimeSeries) -> bool:
+    """Whether the vehicle is falling: it flies the least-squares hover (no thrusts within the
+    bounds hover it, :func:`~hoverkit.sim.controller.hover_point`) and ended more than the
+    position tolerance below ``p_r``."""
+    below = final_drop_m(settings, series) > settings.position_tolerance_m
+    return log.hover.source == "least_squares" and below
+
+
+def return_completed(
+    settings: RunSettings, log: FlightLog, series: TimeSeries, final_error_m: float
+) -> bool:
+    """After a failure: phase IV reached ``p_r``, the run did not stop early and the vehicle is
+    not falling.  With no failure (nothing to return from): whether the vehicle ended within the
+    position tolerance of ``p_r``."""
+    if stopped_early(settings, log) or falling(settings, log, series):
+        return False
+    if settings.failures:
+        return log.phase_times["return_end"] is not None
+    return final_error_m < settings.position_tolerance_m
+
+
+def verdict(
+    settings: RunSettings,
+    log: FlightLog,
+    series: TimeSeries,
+    *,
+    returned: bool,
+    final_error_m: float,
+    final_attitude_deg: float,
+    final_yaw_deg: float,
+) -> tuple[str, str]:
+    """``(status, note)``: ``"diverged"`` when the run stopped early or the vehicle is falling
+    (on the least-squares hover, more than the position tolerance below ``p_r`` at the end),
+    ``"recovered"`` when it returned and the final errors are within tolerance, else
+    ``"not_recovered"``; the note says why."""
+    if stopped_early(settings, log):
+        stop_s = log.steps_flown * settings.dt
+        return (
+            "diverged",
+            f"stopped at t = {stop_s:.2f} s: position error above {settings.divergence_m} m",
         )
-    elif (
-        return_done
-        and final_err < position_tolerance_m
-        and final_att < tol
-        and abs(yaw["final"]) < tol
-    ):
-        status, note = "recovered", ""
-    else:
-        status = "not_recovered"
-        why = []
-        if not return_done:
-            why.append("the return (phase IV) did not complete within the run")
-        if final_err >= position_tolerance_m:
-            why.append(f"final position error {final_err:.3g} m")
-        if final_att >= tol or abs(yaw["final"]) >= tol:
-            why.append(f"final attitude error {final_att:.3g} deg, yaw {yaw['final']:.3g} deg")
-        note = "; ".join(why)
+    position_tol, attitude_tol = settings.position_tolerance_m, settings.attitude_tolerance_deg
+    if falling(settings, log, series):
+        final_drop = final_drop_m(settings, series)
+        sinking = max(0.0, -float(series.velocity[-1, 2]))
+        return "diverged", (
+            f"falling: {final_drop:.3g} m below p_r at the end, sinking at {sinking:.3g} m/s; "
+            "no thrusts within the bounds hover it (the least-squares hover leaves a wrench error)"
+        )
+    attitude_held = final_attitude_deg < attitude_tol and abs(final_yaw_deg) < attitude_tol
+    if returned and final_error_m < position_tol and attitude_held:
+        return "recovered", ""
+    why = []
+    if not returned:
+        why.append("the return (phase IV) did not complete within the run")
+    if final_error_m >= position_tol:
+        why.append(f"final position error {final_error_m:.3g} m")
+    if not attitude_held:
+        why.append(
+            f"final attitude error {final_attitude_deg:.3g} deg, yaw {final_yaw_deg:.3g} deg"
+        )
+    return "not_recovered", "; ".join(why)
+
+
+def build_result(
+    *, settings: RunSettings, log: FlightLog, wall_time_s: float, loop_wall_time_s: float
+) -> SimulationResult:
+    """The result of a run from what it was asked (``settings``) and what its control loop
+    recorded (``log``); ``wall_time_s`` and ``loop_wall_time_s`` [s] are reported as given."""
+    series = time_series(settings, log)
+    p_r, dt = settings.reference_position, settings.dt
+    window = after_failure(log)
+    errors = position_errors_m(series, p_r)
+    final_error = float(errors[-1])
+    final_attitude = float(series.attitude_error_deg[-1])
+    yaw = yaw_statistics(series, window, settled_from(log, dt))
+    returned = return_completed(settings, log, series, final_error)
+    status, note = verdict(
+        settings,
+        log,
+        series,
+        returned=returned,
+        final_error_m=final_error,
+        final_attitude_deg=final_attitude,
+        final_yaw_deg=yaw["final"],
+    )
     return SimulationResult(
         status=status,
-        vehicle=vehicle,
-        controller=controller,
-        failures=tuple(schedule),
-        detections=tuple(detections),
-        duration_s=float(duration),
-        rate_hz=float(rate_hz),
-        seed=int(seed),
-        nonideal=nonideal,
+        vehicle=settings.vehicle.name,
+        controller=settings.controller,
+        failures=tuple(settings.failures),
+        detections=tuple(log.detections),
+        duration_s=float(settings.duration_s),
+        rate_hz=float(settings.rate_hz),
+        seed=int(settings.seed),
+        nonideal=settings.nonideal,
         reference_position=tuple(float(v) for v in p_r),
-        phase_times=phase_times,
-        return_completed=return_done,
-        final_position_error_m=final_err,
-        max_position_error_m=float(np.max(err)),
-        max_tilt_deg=float(np.max(tilt)),
-        altitude_loss_m=altitude_loss,
-        final_attitude_error_deg=final_att,
-        max_attitude_error_deg=float(np.max(att_err[after_fail])),
-        saturated_fraction=saturated_fraction,
-        saturated_time_s={rid: float(BOUND[:, i].sum() * dt) for i, rid in enumerate(ids)},
-        longest_saturation_s={rid: longest_run(BOUND[:, i]) * dt for i, rid in enumerate(ids)},
-        commands_within_bounds=within,
-        max_command_excess_n=float(excess),
+        phase_times=log.phase_times,
+        return_completed=returned,
+        final_position_error_m=final_error,
+        max_position_error_m=float(np.max(errors)),
+        max_tilt_deg=max_tilt_deg(series),
+        altitude_loss_m=altitude_loss_m(series, p_r, window),
+        final_attitude_error_deg=final_attitude,
+        max_attitude_error_deg=max_attitude_error_deg(series, window),
+        saturated_fraction=saturated_fraction(series, log),
+        saturated_time_s=saturated_time_s(series, dt),
+        longest_saturation_s=longest_saturation_s(series, dt),
+        commands_within_bounds=commands_within_bounds(series, settings.vehicle),
+        max_command_excess_n=float(log.max_command_excess_n),
         yaw=yaw,
-        hover=hover,
+        hover=log.hover,
         wall_time_s=wall_time_s,
         loop_wall_time_s=loop_wall_time_s,
-        gains=gains,
+        gains=log.gains,
         series=series,
         note=note,
     )

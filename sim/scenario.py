@@ -20,19 +20,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 from .controller import ControllerGains, HoverController, HoverPoint, hover_point
 from .plant import NonIdealities, Plant
-from .result import SimulationResult, build_result
+from .result import FlightLog, RunSettings, SimulationResult, build_result
 from .sensing import Feedback
-
-PHASES = ("I", "II", "III", "IV")
 
 #: Limits of a run: ``duration`` in (0, MAX_DURATION_S] s, ``rate_hz`` in RATE_RANGE_HZ, and
 #: ``duration * rate_hz`` between MIN_STEPS and MAX_STEPS control steps (the recorded state is
@@ -42,6 +42,9 @@ RATE_RANGE_HZ = (20.0, 1e5)
 MIN_STEPS = 10
 MAX_STEPS = 300_000
 MAX_SEED = 2**32 - 1
+#: Peak speed of the minimum-jerk path over its mean speed: the largest of ``30 s^2 (1 - s)^2``
+#: (at ``s = 1/2``); a return of length ``L`` at peak speed ``v`` takes ``1.875 L / v``.
+MINIMUM_JERK_PEAK_RATIO = 1.875
 
 
 def check_rate(rate_hz: float) -> float:
@@ -181,50 +184,339 @@ def minimum_jerk(start: np.ndarray, end: np.ndarray, duration: float, t: float):
     return start + pos * delta, vel * delta, acc * delta
 
 
-def simulate(
-    vehicle: Vehicle,
-    failures: Mapping[int, float] | Iterable[tuple[int, float]],
-    *,
-    duration: float = 20.0,
-    controller: str = "mapper",
-    nonideal: NonIdealities | None = None,
-    rate_hz: float = 500.0,
-    seed: int = 0,
-    reference_position: Iterable[float] = (0.0, 0.0, 0.0),
-    recovery: RecoveryOptions | None = None,
-    gains: ControllerGains | None = None,
-) -> SimulationResult:
-    """Fly the failure scenario of Sec. VI and measure the recovery.
+# --- the phases ----------------------------------------------------------------------------------
+@dataclass(kw_only=True)
+class Phase:
+    """One phase of the scenario (Sec. VI).
 
-    Parameters
-    ----------
-    vehicle : Vehicle
-        The healthy vehicle (fixed rotors).
-    failures : {id: time_s} or (id, time_s) pairs
-        Which rotors fail and when [s]; ``{}`` flies a plain hover.
-    duration : float
-        Simulated time [s], in (0, 600]; with ``rate_hz`` it makes 10 to 300 000 control steps.
-    controller : str
-        ``"mapper"`` (eq. 9-11) or ``"allocator"`` (the real-time allocator).
-    nonideal : NonIdealities, optional
-        Default: every effect of Sec. VI on (``NonIdealities()``); ``NonIdealities.ideal()``
-        for none.
-    rate_hz : float
-        Controller and integration rate [Hz] (500), in [20, 1e5].
-    seed : int
-        Seed of every noise source, in [0, 2**32 - 1].
-    reference_position : 3 floats
-        ``p_r`` [m].
-    recovery : RecoveryOptions, optional
-        Scenario thresholds.
-    gains : ControllerGains, optional
-        Controller gains.
-
-    Returns
-    -------
-    SimulationResult
+    It starts at ``start_s`` [s] (:meth:`Flight.enter`, which calls :meth:`begin`); it flies the
+    controller (mapper or allocator, chosen for the run) on ``hover``, the hover point of its
+    failure set, with ``K_p`` on unless :attr:`position_gain` is false; :meth:`track` sets the
+    position reference of each step; :meth:`successor` says when the phase ends and which
+    phase follows.  A detected failure ends any phase (:class:`SettleAttitude` follows).
     """
-    t_start = time.perf_counter()
+
+    #: 1-4 as recorded in the time series; the key of ``phase_times``
+    number: ClassVar[int]
+    name: ClassVar[str]
+    position_gain: ClassVar[bool] = True
+
+    start_s: float
+    hover: HoverPoint
+
+    def begin(self, flight: Flight) -> None:
+        """Set up at the start: nothing by default."""
+
+    def track(self, flight: Flight, t: float) -> None:
+        """Set the reference for the step at ``t`` [s]: by default keep the one it has."""
+
+    def successor(self, flight: Flight, t: float) -> Phase | None:
+        """The phase that follows if this one ends at ``t`` [s]; ``None`` while it goes on."""
+        return None
+
+
+@dataclass(kw_only=True)
+class NominalFlight(Phase):
+    """Phase I: hover at ``p_r`` on the healthy vehicle's hover point.  Only a detected
+    failure ends it."""
+
+    number: ClassVar[int] = 1
+    name: ClassVar[str] = "I"
+
+    def begin(self, flight: Flight) -> None:
+        zero = np.zeros(3)
+        flight.set_reference(flight.target.copy(), zero, zero)
+
+
+@dataclass(kw_only=True)
+class SettleAttitude(Phase):
+    """Phase II: from a detection on, the controller flies the failure set's ``hover`` (new
+    ``d*``, ``b2``, constant set) with ``K_p = 0``, until the attitude has settled.
+
+    It ends once it has lasted ``settle_min_s`` and the attitude error (angle of ``R_d^T R``,
+    measured) is below ``settle_attitude_deg`` and the measured body rate below
+    ``settle_rate_rad_s``, or once it has lasted ``settle_max_s``; :class:`HoldPosition`
+    follows.  The reference stays what the previous phase left (its velocity and acceleration
+    are still fed forward): ``p_r`` after phase I, the last point of the return when a further
+    failure comes during phase IV.  Starting it resets the later phase times: they describe
+    the recovery from the latest failure.
+    """
+
+    number: ClassVar[int] = 2
+    name: ClassVar[str] = "II"
+    position_gain: ClassVar[bool] = False
+
+    def begin(self, flight: Flight) -> None:
+        flight.controller.configure(self.hover)
+        flight.detections.append(self.start_s)
+        flight.phase_times.update(III=None, IV=None, return_end=None)
+
+    def successor(self, flight: Flight, t: float) -> Phase | None:
+        elapsed = t - self.start_s
+        if elapsed < flight.recovery.settle_min_s:
+            return None
+        if self.settled(flight) or elapsed >= flight.recovery.settle_max_s:
+            position = flight.feedback.position.copy()
+            return HoldPosition(start_s=t, hover=self.hover, position=position)
+        return None
+
+    @staticmethod
+    def settled(flight: Flight) -> bool:
+        """Measured attitude error and body rate below the settling thresholds."""
+        E = flight.controller.R_d.T @ flight.feedback.rotation
+        rate = flight.feedback.rate
+        cos_error = (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0
+        return cos_error >= flight.settle_cos and float(rate @ rate) <= flight.settle_rate_sq
+
+
+@dataclass(kw_only=True)
+class HoldPosition(Phase):
+    """Phase III: ``K_p`` back on, holding ``position`` (measured when phase II ended) [m].
+
+    It ends once it has lasted ``hold_min_s`` and the measured speed is below
+    ``speed_threshold_m_s``; :class:`ReturnToReference` follows, over a duration
+    ``max(return_min_s, 1.875 L / return_speed_m_s)`` for a distance ``L`` to ``p_r`` (the
+    minimum-jerk path's peak speed is 1.875 times its mean).
+    """
+
+    number: ClassVar[int] = 3
+    name: ClassVar[str] = "III"
+
+    position: np.ndarray
+
+    def begin(self, flight: Flight) -> None:
+        zero = np.zeros(3)
+        flight.set_reference(self.position, zero, zero)
+
+    def successor(self, flight: Flight, t: float) -> Phase | None:
+        recovery = flight.recovery
+        v = flight.feedback.velocity
+        if t - self.start_s < recovery.hold_min_s or not float(v @ v) <= flight.speed_sq:
+            return None
+        distance = float(np.linalg.norm(flight.target - self.position))
+        duration = max(
+            recovery.return_min_s, MINIMUM_JERK_PEAK_RATIO * distance / recovery.return_speed_m_s
+        )
+        return ReturnToReference(
+            start_s=t, hover=self.hover, origin=self.position, duration_s=duration
+        )
+
+
+@dataclass(kw_only=True)
+class ReturnToReference(Phase):
+    """Phase IV: from ``origin`` [m] back to ``p_r`` along the minimum-jerk path of
+    ``duration_s`` [s] (:func:`minimum_jerk`; its velocity and acceleration fed forward), then
+    hovering there.  ``phase_times["return_end"]`` marks the arrival; only a further failure
+    ends the phase."""
+
+    number: ClassVar[int] = 4
+    name: ClassVar[str] = "IV"
+
+    origin: np.ndarray
+    duration_s: float
+
+    def track(self, flight: Flight, t: float) -> None:
+        elapsed = t - self.start_s
+        flight.set_reference(*minimum_jerk(self.origin, flight.target, self.duration_s, elapsed))
+        if flight.phase_times["return_end"] is None and elapsed >= self.duration_s:
+            flight.phase_times["return_end"] = t
+
+
+PHASES = tuple(p.name for p in (NominalFlight, SettleAttitude, HoldPosition, ReturnToReference))
+
+
+@dataclass(kw_only=True)
+class Flight:
+    """The scenario in flight: the phase flown, the reference it gives the controller
+    (``reference_position`` [m], ``reference_velocity`` [m/s], ``reference_acceleration``
+    [m/s^2], world frame), the start of each phase [s] and the detection times [s]."""
+
+    target: np.ndarray
+    recovery: RecoveryOptions
+    controller: HoverController
+    feedback: Feedback
+    phase: Phase | None = None
+    reference_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    reference_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    reference_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    phase_times: dict[str, float | None] = field(
+        default_factory=lambda: dict.fromkeys((*PHASES, "return_end"))
+    )
+    detections: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        recovery = self.recovery
+        self.settle_cos = math.cos(math.radians(recovery.settle_attitude_deg))
+        self.settle_rate_sq = recovery.settle_rate_rad_s**2
+        self.speed_sq = recovery.speed_threshold_m_s**2
+
+    def set_reference(self, position: np.ndarray, velocity: np.ndarray, acceleration) -> None:
+        self.reference_position = position
+        self.reference_velocity = velocity
+        self.reference_acceleration = acceleration
+
+    def enter(self, phase: Phase) -> None:
+        """Start ``phase`` (at its ``start_s``)."""
+        self.phase = phase
+        self.phase_times[phase.name] = phase.start_s
+        phase.begin(self)
+
+    def advance(self, t: float) -> None:
+        """The step at ``t`` [s], after the feedback: end the phase if it is over, then let the
+        phase flown set the reference."""
+        following = self.phase.successor(self, t)
+        if following is not None:
+            self.enter(following)
+        self.phase.track(self, t)
+
+    def command(self) -> np.ndarray:
+        """The rotor commands [N] for the latest measurement and the reference."""
+        fb = self.feedback
+        return self.controller.command(
+            fb.position,
+            fb.velocity,
+            fb.rotation,
+            fb.rate,
+            self.reference_position,
+            self.reference_velocity,
+            self.reference_acceleration,
+            position_gain=self.phase.position_gain,
+        )
+
+
+# --- failures, the record and the loop ------------------------------------------------------------
+@dataclass(frozen=True, kw_only=True)
+class FailureEvent:
+    """Rotor ``rotor`` stops at ``time_s`` [s] (control step ``failure_step``); the controller
+    learns of it at ``detection_step`` and flies ``hover``, the hover of every rotor failed so
+    far."""
+
+    rotor: int
+    time_s: float
+    failure_step: int
+    detection_step: int
+    hover: HoverPoint
+
+
+def failure_events(
+    vehicle: Vehicle, schedule: Iterable[tuple[int, float]], dt: float, detection_delay_s: float
+) -> tuple[FailureEvent, ...]:
+    """The events of a checked, time-sorted schedule, with the hover of every failure set to
+    come computed before flight (as a vehicle would).  A failure at ``t`` falls on the first
+    step at or after ``t``; its detection ``round(detection_delay_s / dt)`` steps later."""
+    delay_steps = int(round(detection_delay_s / dt))
+    failed: list[int] = []
+    events = []
+    for rid, t in schedule:
+        failed.append(rid)
+        step = int(math.ceil(t / dt - SOLVED_RTOL))
+        events.append(
+            FailureEvent(
+                rotor=rid,
+                time_s=t,
+                failure_step=step,
+                detection_step=step + delay_steps,
+                hover=hover_point(vehicle, failed),
+            )
+        )
+    return tuple(events)
+
+
+class FlightRecorder:
+    """What the loop records at every step, preallocated for the whole run (:class:`FlightLog`
+    names the arrays)."""
+
+    def __init__(self, steps: int, n: int) -> None:
+        self.state = np.empty((steps, 13 + n))
+        self.command = np.empty((steps, n))
+        self.desired_rotation = np.empty((steps, 3, 3))
+        self.reference = np.empty((steps, 3))
+        self.phase = np.empty(steps, dtype=np.int8)
+        self.at_bound = np.zeros((steps, n), dtype=bool)
+        self.max_command_excess_n = 0.0
+
+    def record(self, k: int, x: np.ndarray, u: np.ndarray, flight: Flight) -> None:
+        """Step ``k``: the plant state ``x`` before it, the commands ``u`` and the controller."""
+        ctrl = flight.controller
+        self.state[k] = x
+        self.command[k] = u
+        self.desired_rotation[k] = ctrl.R_d
+        self.reference[k] = flight.reference_position
+        self.phase[k] = flight.phase.number
+        self.at_bound[k] = ctrl.mapper.at_bound
+        if ctrl.mapper.excess > self.max_command_excess_n:
+            self.max_command_excess_n = ctrl.mapper.excess
+
+    def log(
+        self, flown: int, flight: Flight, events: tuple[FailureEvent, ...], nominal: HoverPoint
+    ) -> FlightLog:
+        """The first ``flown`` steps as a :class:`FlightLog`."""
+        ctrl = flight.controller
+        return FlightLog(
+            state=self.state[:flown],
+            command=self.command[:flown],
+            desired_rotation=self.desired_rotation[:flown],
+            reference=self.reference[:flown],
+            phase=self.phase[:flown],
+            at_bound=self.at_bound[:flown],
+            failure_steps=tuple(e.failure_step for e in events),
+            detection_steps=tuple(e.detection_step for e in events),
+            detections=tuple(flight.detections),
+            phase_times=flight.phase_times,
+            max_command_excess_n=self.max_command_excess_n,
+            hover=events[-1].hover if events else nominal,
+            gains={name: m.tolist() for name, m in ctrl.gains.matrices(ctrl.vehicle).items()},
+        )
+
+
+def fly(
+    settings: RunSettings,
+    flight: Flight,
+    plant: Plant,
+    events: tuple[FailureEvent, ...],
+    recorder: FlightRecorder,
+) -> int:
+    """The control loop: per step the failures and detections due, the feedback, the phase,
+    the commands and one plant step.  Returns the steps flown: all of them, or up to the one
+    that left ``divergence_m`` of ``p_r`` (or made the state non-finite)."""
+    dt, p_r = settings.dt, settings.reference_position
+    diverge_sq = flight.recovery.divergence_m**2
+    next_failure = next_detection = 0
+    x = plant.x  # updated in place by plant.step
+    for k in range(settings.steps):
+        t = k * dt
+        while next_failure < len(events) and events[next_failure].failure_step == k:
+            plant.fail([events[next_failure].rotor])
+            next_failure += 1
+        while next_detection < len(events) and events[next_detection].detection_step == k:
+            flight.enter(SettleAttitude(start_s=t, hover=events[next_detection].hover))
+            next_detection += 1
+        flight.feedback.update(k, x[0:3], x[3:6], plant.rotation, x[10:13])
+        flight.advance(t)
+        u = flight.command()
+        recorder.record(k, x, u, flight)
+        plant.step(u)
+        e = x[0:3] - p_r
+        if not float(e @ e) <= diverge_sq:  # also catches NaN
+            return k + 1
+    return settings.steps
+
+
+# --- the run -------------------------------------------------------------------------------------
+def _checked_settings(
+    vehicle: Vehicle,
+    failures,
+    *,
+    duration,
+    controller: str,
+    nonideal,
+    rate_hz,
+    seed,
+    reference_position,
+    recovery,
+) -> tuple[RunSettings, RecoveryOptions]:
+    """The arguments of :func:`simulate` checked (:class:`OptionError`, :class:`RotorIdError`
+    naming the argument and the fix), defaults filled in."""
     if not isinstance(vehicle, Vehicle):
         raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
     if vehicle.failed:
@@ -256,136 +548,126 @@ def simulate(
     p_r = np.array(tuple(reference_position), dtype=float)
     if p_r.shape != (3,) or not np.all(np.isfinite(p_r)):
         raise OptionError(f"reference_position {reference_position!r} must be 3 finite numbers")
-    schedule = _failure_schedule(vehicle, failures, float(duration))
-
-    dt = 1.0 / float(rate_hz)
-    steps = int(round(duration * rate_hz))
-    rng = np.random.default_rng(int(seed))
-    nominal = hover_point(vehicle)
-    # the hover of every failure set to come, computed before flight (as a vehicle would)
-    points: list[HoverPoint] = []
-    failed_so_far: list[int] = []
-    for rid, _ in schedule:
-        failed_so_far.append(rid)
-        points.append(hover_point(vehicle, failed_so_far))
-    fail_steps = [int(math.ceil(t / dt - 1e-9)) for _, t in schedule]
-    delay_steps = int(round(recovery.detection_delay_s / dt))
-    detect_steps = [k + delay_steps for k in fail_steps]
-    ids = vehicle.ids
-    u_hover = np.array([nominal.u[rid] for rid in ids])
-
-    plant = Plant(vehicle, dt=dt, nonideal=nonideal, rng=rng, position=p_r, thrust=u_hover)
-    feedback = Feedback(nonideal, dt=dt, rng=rng)
-    feedback.reset(plant.position, plant.velocity, plant.rotation, plant.rate)
-    ctrl = HoverController(vehicle, nominal, gains=gains, mapper=controller)
-    n = vehicle.n
-    lower, upper = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
-
-    X = np.empty((steps, 13 + n))
-    U = np.empty((steps, n))
-    RD = np.empty((steps, 3, 3))
-    REF = np.empty((steps, 3))
-    PH = np.empty(steps, dtype=np.int8)
-    BOUND = np.zeros((steps, n), dtype=bool)
-    excess = 0.0
-
-    phase = 1
-    phase_times: dict[str, float | None] = {"I": 0.0, "II": None, "III": None, "IV": None}
-    phase_times["return_end"] = None
-    t_phase = 0.0
-    p_hold = p_r.copy()
-    ret_start = ret_T = t_ret = None
-    zero3 = np.zeros(3)
-    p_ref, v_ref, a_ref = p_r.copy(), zero3, zero3
-    settle_cos = math.cos(math.radians(recovery.settle_attitude_deg))
-    settle_rate2 = recovery.settle_rate_rad_s**2
-    speed2 = recovery.speed_threshold_m_s**2
-    diverge2 = recovery.divergence_m**2
-    next_fail = 0
-    next_detect = 0
-    detections: list[float] = []
-    stopped = steps
-    loop_start = time.perf_counter()
-    x = plant.x
-    for k in range(steps):
-        t = k * dt
-        while next_fail < len(schedule) and fail_steps[next_fail] == k:
-            plant.fail([schedule[next_fail][0]])
-            next_fail += 1
-        while next_detect < len(schedule) and detect_steps[next_detect] == k:
-            ctrl.configure(points[next_detect])
-            next_detect += 1
-            detections.append(t)
-            phase, t_phase = 2, t
-            # the phase times describe the recovery from the latest failure
-            phase_times.update(II=t, III=None, IV=None, return_end=None)
-        R = plant.rotation
-        feedback.update(k, x[0:3], x[3:6], R, x[10:13])
-        pm, vm, Rm, wm = feedback.position, feedback.velocity, feedback.rotation, feedback.rate
-        if phase == 2 and t - t_phase >= recovery.settle_min_s:
-            E = ctrl.R_d.T @ Rm
-            settled = (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0 >= settle_cos and float(
-                wm @ wm
-            ) <= settle_rate2
-            if settled or t - t_phase >= recovery.settle_max_s:
-                phase, t_phase = 3, t
-                p_hold = pm.copy()
-                p_ref, v_ref, a_ref = p_hold, zero3, zero3
-                phase_times["III"] = t
-        elif phase == 3 and t - t_phase >= recovery.hold_min_s and float(vm @ vm) <= speed2:
-            phase, t_phase = 4, t
-            ret_start = p_hold
-            dist = float(np.linalg.norm(p_r - p_hold))
-            ret_T = max(recovery.return_min_s, 1.875 * dist / recovery.return_speed_m_s)
-            t_ret = t
-            phase_times["IV"] = t
-        if phase == 4:
-            p_ref, v_ref, a_ref = minimum_jerk(ret_start, p_r, ret_T, t - t_ret)
-            if phase_times["return_end"] is None and t - t_ret >= ret_T:
-                phase_times["return_end"] = t
-        u = ctrl.command(pm, vm, Rm, wm, p_ref, v_ref, a_ref, position_gain=phase != 2)
-        X[k] = x
-        U[k] = u
-        RD[k] = ctrl.R_d
-        REF[k] = p_ref
-        PH[k] = phase
-        BOUND[k] = ctrl.mapper.at_bound
-        if ctrl.mapper.excess > excess:
-            excess = ctrl.mapper.excess
-        plant.step(u)
-        e = x[0:3] - p_r
-        if not float(e @ e) <= diverge2:  # also catches NaN
-            stopped = k + 1
-            break
-    loop_time = time.perf_counter() - loop_start
-
-    return build_result(
-        vehicle=vehicle.name,
+    settings = RunSettings(
+        vehicle=vehicle,
         controller=controller,
-        schedule=schedule,
-        detections=detections,
-        duration=float(duration),
-        rate_hz=float(rate_hz),
+        failures=tuple(_failure_schedule(vehicle, failures, float(duration))),
+        duration_s=float(duration),
+        rate_hz=rate_hz,
         seed=int(seed),
         nonideal=nonideal,
-        p_r=p_r,
-        phase_times=phase_times,
-        fail_steps=fail_steps,
-        detect_steps=detect_steps,
-        steps=steps,
-        stopped=stopped,
-        ids=ids,
-        lower=lower,
-        upper=upper,
-        record={"X": X, "U": U, "RD": RD, "REF": REF, "PH": PH, "BOUND": BOUND},
-        excess=excess,
-        hover=points[-1] if points else nominal,
+        reference_position=p_r,
         position_tolerance_m=recovery.position_tolerance_m,
         attitude_tolerance_deg=recovery.attitude_tolerance_deg,
         divergence_m=recovery.divergence_m,
+    )
+    return settings, recovery
+
+
+def _set_up(
+    settings: RunSettings,
+    recovery: RecoveryOptions,
+    nominal: HoverPoint,
+    gains: ControllerGains | None,
+) -> tuple[Plant, Flight]:
+    """The vehicle at rest in its nominal hover at ``p_r``, its exact state fed back, and the
+    controller in phase I."""
+    vehicle, dt = settings.vehicle, settings.dt
+    rng = np.random.default_rng(settings.seed)  # every noise source draws from it
+    u_hover = np.array([nominal.u[rid] for rid in vehicle.ids])
+    plant = Plant(
+        vehicle,
+        dt=dt,
+        nonideal=settings.nonideal,
+        rng=rng,
+        position=settings.reference_position,
+        thrust=u_hover,
+    )
+    feedback = Feedback(settings.nonideal, dt=dt, rng=rng)
+    feedback.reset(plant.position, plant.velocity, plant.rotation, plant.rate)
+    controller = HoverController(vehicle, nominal, gains=gains, mapper=settings.controller)
+    flight = Flight(
+        target=settings.reference_position,
+        recovery=recovery,
+        controller=controller,
+        feedback=feedback,
+    )
+    flight.enter(NominalFlight(start_s=0.0, hover=nominal))
+    return plant, flight
+
+
+def simulate(
+    vehicle: Vehicle,
+    failures: Mapping[int, float] | Iterable[tuple[int, float]],
+    *,
+    duration: float = 20.0,
+    controller: str = "mapper",
+    nonideal: NonIdealities | None = None,
+    rate_hz: float = 500.0,
+    seed: int = 0,
+    reference_position: Iterable[float] = (0.0, 0.0, 0.0),
+    recovery: RecoveryOptions | None = None,
+    gains: ControllerGains | None = None,
+) -> SimulationResult:
+    """Fly the failure scenario of Sec. VI and measure the recovery.
+
+    Set-up (the vehicle hovering at ``p_r``, the hover of every failure set computed before
+    flight), the phases (:class:`NominalFlight`, :class:`SettleAttitude`, :class:`HoldPosition`,
+    :class:`ReturnToReference`) flown step by step (:func:`fly`), then the report
+    (:func:`~hoverkit.sim.result.build_result`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The healthy vehicle (fixed rotors).
+    failures : {id: time_s} or (id, time_s) pairs
+        Which rotors fail and when [s]; ``{}`` flies a plain hover.
+    duration : float
+        Simulated time [s], in (0, 600]; with ``rate_hz`` it makes 10 to 300 000 control steps.
+    controller : str
+        ``"mapper"`` (eq. 9-11) or ``"allocator"`` (the real-time allocator).
+    nonideal : NonIdealities, optional
+        Default: every effect of Sec. VI on (``NonIdealities()``); ``NonIdealities.ideal()``
+        for none.
+    rate_hz : float
+        Controller and integration rate [Hz] (500), in [20, 1e5].
+    seed : int
+        Seed of every noise source, in [0, 2**32 - 1].
+    reference_position : 3 floats
+        ``p_r`` [m].
+    recovery : RecoveryOptions, optional
+        Scenario thresholds.
+    gains : ControllerGains, optional
+        Controller gains.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    t_start = time.perf_counter()
+    settings, recovery = _checked_settings(
+        vehicle,
+        failures,
+        duration=duration,
+        controller=controller,
+        nonideal=nonideal,
+        rate_hz=rate_hz,
+        seed=seed,
+        reference_position=reference_position,
+        recovery=recovery,
+    )
+    nominal = hover_point(vehicle)
+    events = failure_events(vehicle, settings.failures, settings.dt, recovery.detection_delay_s)
+    plant, flight = _set_up(settings, recovery, nominal, gains)
+    recorder = FlightRecorder(settings.steps, vehicle.n)
+    loop_start = time.perf_counter()
+    flown = fly(settings, flight, plant, events, recorder)
+    loop_time = time.perf_counter() - loop_start
+    return build_result(
+        settings=settings,
+        log=recorder.log(flown, flight, events, nominal),
         wall_time_s=time.perf_counter() - t_start,
         loop_wall_time_s=loop_time,
-        gains={name: m.tolist() for name, m in ctrl.gains.matrices(vehicle).items()},
     )
 
 

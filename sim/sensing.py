@@ -16,13 +16,15 @@ from collections import deque
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL
+
 from .plant import NonIdealities
 
 
 def rotation_exp(phi: np.ndarray) -> np.ndarray:
     """``exp([phi]x)``: the rotation by ``|phi|`` [rad] about ``phi`` (Rodrigues)."""
     angle = math.sqrt(float(phi @ phi))
-    if angle < 1e-12:
+    if angle < ROUND_OFF_RTOL:
         return np.eye(3)
     k = phi / angle
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])

@@ -2,21 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from hoverkit.alloc import load_vehicle
 from hoverkit.alloc.vehicle import rot_x, rot_y, rot_z
 from hoverkit.sim import NonIdealities, hover_point
 from hoverkit.sim.plant import rotation_to_quaternion
 from hoverkit.sim.result import (
+    FlightLog,
+    RunSettings,
     build_result,
     euler_zyx_deg,
     longest_run,
     quaternions_to_rotations,
     rotation_vectors,
 )
+
+TILTED = load_vehicle("tilted-hexarotor")
 
 
 def test_rotation_helpers_agree_with_the_closed_forms():
@@ -41,53 +47,49 @@ def record(steps: int, n: int = 6, *, offset=(0.0, 0.0, 0.0), yaw=0.0, bound_rot
     X = np.zeros((steps, 13 + n))
     X[:, 0:3] = offset
     X[:, 6:10] = rotation_to_quaternion(rot_z(yaw))
-    RD = np.tile(np.eye(3), (steps, 1, 1))
     BOUND = np.zeros((steps, n), dtype=bool)
     if bound_rotor is not None:
         BOUND[steps // 2 :, bound_rotor] = True
     return {
-        "X": X,
-        "U": np.full((steps, n), 3.0),
-        "RD": RD,
-        "REF": np.zeros((steps, 3)),
-        "PH": np.full(steps, 4, dtype=np.int8),
-        "BOUND": BOUND,
+        "state": X,
+        "command": np.full((steps, n), 3.0),
+        "desired_rotation": np.tile(np.eye(3), (steps, 1, 1)),
+        "reference": np.zeros((steps, 3)),
+        "phase": np.full(steps, 4, dtype=np.int8),
+        "at_bound": BOUND,
     }
 
 
-def result(rec, *, stopped=None, return_end=1.5):
-    from hoverkit.alloc import load_vehicle
-
-    v = load_vehicle("tilted-hexarotor")
-    steps = len(rec["X"])
-    return build_result(
-        vehicle=v.name,
+def result(rec, *, stopped=None, return_end=1.5, failure_step=250, hover=None):
+    """The result of ``rec``: rotor 3 of the tilted hexarotor fails at ``failure_step`` (0.5 s),
+    detected 5 steps later; the run was to last ``len(rec["state"])`` steps, ``stopped`` flown."""
+    v = TILTED
+    steps = len(rec["state"])
+    flown = steps if stopped is None else stopped
+    settings = RunSettings(
+        vehicle=v,
         controller="mapper",
-        schedule=[(3, 0.5)],
-        detections=[0.51],
-        duration=steps / 500,
+        failures=((3, failure_step / 500),),
+        duration_s=steps / 500,
         rate_hz=500.0,
         seed=0,
         nonideal=NonIdealities(),
-        p_r=np.zeros(3),
-        phase_times={"I": 0.0, "II": 0.51, "III": 0.8, "IV": 1.0, "return_end": return_end},
-        fail_steps=[250],
-        detect_steps=[255],
-        steps=steps,
-        stopped=steps if stopped is None else stopped,
-        ids=v.ids,
-        lower=np.asarray(v.lower),
-        upper=np.asarray(v.upper),
-        record=rec,
-        excess=0.0,
-        hover=hover_point(v, [3]),
+        reference_position=np.zeros(3),
         position_tolerance_m=0.1,
         attitude_tolerance_deg=5.0,
         divergence_m=50.0,
-        wall_time_s=0.0,
-        loop_wall_time_s=0.0,
+    )
+    log = FlightLog(
+        **{name: array[:flown] for name, array in rec.items()},
+        failure_steps=(failure_step,),
+        detection_steps=(failure_step + 5,),
+        detections=(failure_step / 500 + 0.01,),
+        phase_times={"I": 0.0, "II": 0.51, "III": 0.8, "IV": 1.0, "return_end": return_end},
+        max_command_excess_n=0.0,
+        hover=hover_point(v, [3]) if hover is None else hover,
         gains={},
     )
+    return build_result(settings=settings, log=log, wall_time_s=0.0, loop_wall_time_s=0.0)
 
 
 def test_a_still_run_on_the_reference_is_recovered():
@@ -119,3 +121,26 @@ def test_an_unfinished_return_and_an_early_stop():
     stopped = result(record(1000), stopped=600)
     assert stopped.status == "diverged" and len(stopped.series.t) == 600
     assert "stopped at t = 1.20 s" in stopped.note
+
+
+def test_a_falling_vehicle_is_lost_and_has_not_returned():
+    """On the least-squares hover and 2 m below p_r at the end: falling, whatever phase IV's
+    clock says."""
+    falling = dataclasses.replace(hover_point(TILTED, [3]), source="least_squares")
+    r = result(record(1000, offset=(0.0, 0.0, -2.0)), hover=falling)
+    assert r.status == "diverged" and not r.recovered
+    assert r.note.startswith("falling: 2 m below p_r")
+    assert r.altitude_loss_m == pytest.approx(2.0)
+    assert r.final_position_error_m == pytest.approx(2.0)
+    assert r.return_completed is False
+
+
+def test_a_run_lost_before_its_failure_measures_the_whole_run():
+    """Stopped (flew off) at step 200, before the failure scheduled at step 600: the metrics
+    "after the failure" cover everything flown."""
+    r = result(record(1000, offset=(0.0, 0.0, -3.0)), stopped=200, failure_step=600)
+    assert r.status == "diverged" and "stopped at t = 0.40 s" in r.note
+    assert r.altitude_loss_m == pytest.approx(3.0)
+    assert r.return_completed is False
+    assert r.max_attitude_error_deg == pytest.approx(0.0, abs=1e-6)
+    assert r.saturated_fraction == 0.0
