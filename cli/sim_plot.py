@@ -71,7 +71,6 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     import matplotlib.pyplot as plt
 
     s = _decimated(result.series)
-    t = s.t
     fig, axes = plt.subplots(
         5,
         1,
@@ -80,10 +79,26 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
         sharex=True,
         gridspec_kw={"height_ratios": [3, 3, 2.2, 3, 1.4]},
     )
-    spans = _phase_spans(result)
-    failed_ids = [rid for rid, _ in result.failures]
-    constant = set(result.hover.constant_set) if result.hover else set()
+    _phase_background(axes, result)
+    _phase_legend(fig, axes, result)
+    cmap = plt.get_cmap("tab10")
+    _position_panel(axes[0], s, result)
+    _attitude_panel(axes[1], s)
+    _error_panel(axes[2], s)
+    _speed_panel(axes[3], s, result, cmap)
+    _bound_panel(axes[4], s, cmap)
+    _title(fig, result)
+    fig.tight_layout(rect=(0, 0, 1, 0.945))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    write_atomically(path, buf.getvalue(), "--plot")
+    return {"path": str(path), "panels": ["position", "attitude", "errors", "speeds", "bounds"]}
 
+
+def _phase_background(axes, result: SimulationResult) -> None:
+    """Every panel: the phases after I shaded, a black line at each failure, a grid."""
+    spans = _phase_spans(result)
     for ax in axes:
         for phase, a, b in spans:
             if phase != 1:
@@ -92,6 +107,10 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
             ax.axvline(tf, color="black", lw=1.0, ls="-", zorder=1)
         ax.grid(True, lw=0.4, alpha=0.6)
 
+
+def _phase_legend(fig, axes, result: SimulationResult) -> None:
+    """The figure's legend of the phases and failures, and (on every panel) a dotted line at the
+    arrival back at ``p_r``."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -132,22 +151,29 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
             frameon=False,
         )
 
+
+def _position_panel(ax, s, result: SimulationResult) -> None:
+    """Position and its reference relative to ``p_r`` [m]."""
     p_r = np.array(result.reference_position)
-    ax = axes[0]
     for i, name in enumerate("xyz"):
-        ax.plot(t, s.position[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=1.3, label=name)
-        ax.plot(t, s.reference[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
+        ax.plot(s.t, s.position[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=1.3, label=name)
+        ax.plot(s.t, s.reference[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
     ax.set_ylabel("position - p_r [m]")
     ax.legend(loc="upper right", fontsize=8, ncol=3, title="dashed: reference", title_fontsize=8)
 
-    ax = axes[1]
+
+def _attitude_panel(ax, s) -> None:
+    """Roll, pitch, yaw of ``R`` and of ``R_d`` [deg]."""
     for i, name in enumerate(("roll", "pitch", "yaw")):
-        ax.plot(t, s.attitude_deg[:, i], color=AXIS_COLOURS[i], lw=1.3, label=name)
-        ax.plot(t, s.desired_deg[:, i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
+        ax.plot(s.t, s.attitude_deg[:, i], color=AXIS_COLOURS[i], lw=1.3, label=name)
+        ax.plot(s.t, s.desired_deg[:, i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
     ax.set_ylabel("attitude [deg]")
     ax.legend(loc="upper right", fontsize=8, ncol=3, title="dashed: desired R_d", title_fontsize=8)
 
-    ax = axes[2]
+
+def _error_panel(ax, s) -> None:
+    """Attitude error and yaw error [deg], on a symmetric scale of at least 5 deg."""
+    t = s.t
     ax.plot(t, s.attitude_error_deg, color="tab:purple", lw=1.2, label="attitude error |R_d^T R|")
     ax.plot(t, s.yaw_error_deg, color="tab:orange", lw=1.2, label="yaw error (about vertical)")
     ax.axhline(0.0, color="grey", lw=0.6)
@@ -157,24 +183,32 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     lim = max(lim, float(np.nanmax(s.attitude_error_deg)) if len(t) else 5.0)
     ax.set_ylim(-1.08 * lim, 1.08 * lim)
 
-    ax = axes[3]
-    cmap = plt.get_cmap("tab10")
+
+def _speed_panel(ax, s, result: SimulationResult, cmap) -> None:
+    """Rotor speeds [Hz], the failed and the held rotors tagged."""
+    failed_ids = [rid for rid, _ in result.failures]
+    constant = set(result.hover.constant_set) if result.hover else set()
     for i, rid in enumerate(s.ids):
         tag = " (failed)" if rid in failed_ids else " (held)" if rid in constant else ""
-        ax.plot(t, s.speed_hz[:, i], color=cmap(i % 10), lw=1.1, label=f"rotor {rid}{tag}")
+        ax.plot(s.t, s.speed_hz[:, i], color=cmap(i % 10), lw=1.1, label=f"rotor {rid}{tag}")
     ax.set_ylabel("rotor speed [Hz]")
     ax.legend(loc="upper right", fontsize=8, ncol=min(3, len(s.ids)))
 
-    ax = axes[4]
+
+def _bound_panel(ax, s, cmap) -> None:
+    """One band per rotor, filled where its command is on a thrust bound."""
     for i in range(len(s.ids)):
         sat = s.at_bound[:, i]
         if sat.any():
-            ax.fill_between(t, i - 0.4, i + 0.4, where=sat, color=cmap(i % 10), step="mid", lw=0)
+            ax.fill_between(s.t, i - 0.4, i + 0.4, where=sat, color=cmap(i % 10), step="mid", lw=0)
     ax.set_yticks(range(len(s.ids)), [str(rid) for rid in s.ids])
     ax.set_ylim(-0.7, len(s.ids) - 0.3)
     ax.set_ylabel("rotor on a bound")
     ax.set_xlabel("time [s]")
 
+
+def _title(fig, result: SimulationResult) -> None:
+    """The run and its verdict, in two lines."""
     fails = ", ".join(f"rotor {rid} fails at {tf:g} s" for rid, tf in result.failures) or "hover"
     verdict = {"recovered": "recovered", "not_recovered": "NOT recovered", "diverged": "LOST"}
     effects = "ideal" if result.nonideal.is_ideal else "non-ideal (Sec. VI)"
@@ -184,9 +218,3 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
         f"max {result.max_position_error_m:.2f} m, yaw error {result.yaw['final']:.2f} deg",
         fontsize=11,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.945))
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    write_atomically(path, buf.getvalue(), "--plot")
-    return {"path": str(path), "panels": ["position", "attitude", "errors", "speeds", "bounds"]}
