@@ -16,13 +16,10 @@ from hoverkit.alloc.qp_backends import LP_SOLVERS
 from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
-from .hover_report import REASON_TEXT, case_extras, check_record, check_report, failed_label
+from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED, exit_code_for
+from .hover_report import REASON_TEXT, case_extras, check_report, failed_label
 from .options import add_vehicle_arguments, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
-
-# the exit codes of hoverkit.cli.main (which imports this module, so they are restated here)
-EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED = 0, 1, 3
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``check`` and ``audit``."""
@@ -81,9 +78,9 @@ def run_check(args: argparse.Namespace) -> int:
     error or an undetermined hover; the report is printed whole all the same)."""
     vehicle = vehicle_from_args(args)
     case = check_case(vehicle, solver=args.solver, relaxed=not args.no_relaxed)
-    code = EXIT_OK if case.complete else EXIT_UNANSWERED
+    code = exit_code_for(case.status)
     if args.json:
-        print_json(check_record(case))
+        print_json(case.to_dict())
     else:
         extra = case_extras(case)
         if case.through_tilt:  # the verdict is the tilting one; the fixed-servo one after
@@ -205,42 +202,6 @@ HEADER = [
 ]
 
 
-def audit_record(result: AuditResult) -> dict:
-    """The JSON object of ``hoverkit audit``.
-
-    ``status`` is ``"answered"`` or ``"not_answered"`` (some case is a ``solver_error`` or
-    ``undetermined``: ``unanswered_cases`` lists their failure sets); ``tolerates_failures``
-    is exact only when ``tolerates_failures_exact`` (else a lower bound, checked up to
-    ``checked_up_to`` failures); ``worst_case`` is the worst answered case (``null`` when none
-    was), ``worst_case_exact`` false when an unanswered case could be worse.
-    """
-    worst = result.worst_case
-    unanswered = result.unanswered
-    return {
-        "vehicle": result.vehicle,
-        "max_failures": result.max_failures,
-        "checked_up_to": result.checked_up_to,
-        "status": "not_answered" if unanswered else "answered",
-        "cases": [check_record(c) for c in result.cases],
-        "robustness": result.robustness,
-        "tolerates_failures": result.tolerates_failures,
-        "tolerates_failures_exact": result.tolerates_failures_exact,
-        "worst_case": None
-        if worst is None
-        else {
-            "failed": list(worst.failed),
-            "feasible": worst.hovers,
-            "margin_n": worst.static.margin_n,
-            "reason": worst.static.reason,
-        },
-        "worst_case_exact": result.worst_case_exact,
-        "counts": result.counts(),
-        "unanswered_cases": [
-            {"failed": list(c.failed), "status": c.status, "message": c.message} for c in unanswered
-        ],
-    }
-
-
 def audit_sizes(args: argparse.Namespace, name: str, rotors: int) -> int:
     """The largest failure set to audit: ``--max-failures`` (default 1, 0 for a single rotor),
     raised to ``--require-tolerance`` so that the requirement is checked, not assumed."""
@@ -298,7 +259,7 @@ def run_audit(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     if args.json:
-        print_json(audit_record(result))
+        print_json(result.to_dict())
     elif args.csv:
         buf = io.StringIO()
         writer = csv.writer(buf)

@@ -29,66 +29,8 @@ def failed_label(failed) -> str:
 
 
 def check_record(case: AuditCase) -> dict:
-    """The JSON object of one check (docs/design.md §8).
-
-    ``static_hover`` is the verdict: for a vehicle with tiltable units, the hover through A'
-    (its fixed-servo analysis is kept as ``static_hover.fixed_servos``).  ``status`` is the
-    case's: ``feasible``/``infeasible`` when answered, else ``solver_error``/``undetermined``
-    with ``message`` saying what could not be answered and why.
-    """
-    r = case.static
-    static = r.to_dict()
-    if case.through_tilt and case.tiltable is None:  # the hover through A' raised
-        static = {
-            "feasible": False,
-            "status": "solver_error",
-            "reason": "analysis_error",
-            "u": None,
-            "direction_body": None,
-            "margin_n": None,
-            "margin_fraction": None,
-            "constant_set": {},
-            "through": "vector allocation matrix A'",
-            "fixed_servos": static,
-        }
-    elif case.tiltable is not None:
-        t = case.tiltable.to_dict()
-        static = {
-            "feasible": case.tiltable.feasible,
-            "status": t["status"],
-            "reason": t["reason"] or None,
-            "u": t["thrust_n"],
-            "alpha_deg": t["alpha_deg"],
-            "beta_deg": t["beta_deg"],
-            "direction_body": t["direction"],
-            "roll_deg": t["roll_deg"],
-            "pitch_deg": t["pitch_deg"],
-            "margin_n": None,
-            "margin_fraction": None,
-            "constant_set": {},
-            "through": "vector allocation matrix A'",
-            "check": {
-                "residual_force_n": t["residual_force_n"],
-                "residual_moment_nm": t["residual_moment_nm"],
-            },
-            "fixed_servos": static,
-        }
-    record = {
-        "vehicle": r.vehicle,
-        "failed": list(r.failed),
-        "status": case.status,
-        "message": case.message or None,
-        "static_hover": static,
-        "ranks": {"moment": r.moment_rank, "wrench": r.wrench_rank},
-        "thrust_to_weight": r.thrust_to_weight,
-        "preferential_direction": r.preferential_direction,
-        "weight_n": r.weight_n,
-        "verdict": case.verdict,
-        "relaxed_hover": case.relaxed.summary() if case.relaxed is not None else None,
-    }
-    if case.force_sets is not None:
-        record |= case.force_sets.to_dict()
-    return record
+    """The JSON object of one check: :meth:`AuditCase.to_dict` (docs/design.md §8)."""
+    return case.to_dict()
 
 
 def case_extras(case: AuditCase) -> str:

@@ -1,11 +1,7 @@
 """``hoverkit <command>``: the command-line contract (docs/design.md §8).
 
-Exit codes: 0 the question was answered (whatever the verdict); 1 a ``--require`` threshold
-failed; 2 bad input, usage errors included (one line on stderr, no traceback, nothing written);
-3 some question could not be answered -- a solver error or an undetermined case (``check`` and
-``audit`` still print their report or JSON whole) -- or an internal error (one line on stderr).
-Interrupted runs print one line and no partial result: 130 on SIGINT, 143 on SIGTERM (an audit's
-worker processes end with it).
+Exit codes: :mod:`.exit_codes` (0 answered, 1 a ``--require`` threshold failed, 2 bad input,
+3 not answered or an internal error, 130 SIGINT, 143 SIGTERM).
 """
 
 from __future__ import annotations
@@ -30,6 +26,14 @@ from . import (
     sim_commands,
     vehicle_commands,
 )
+from .exit_codes import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_SIGINT,
+    EXIT_SIGTERM,
+    EXIT_UNANSWERED,
+)
 from .options import DEFERRED_WARNINGS, CliParser, one_line
 from .render import PENDING_WARNINGS
 
@@ -45,11 +49,6 @@ COMMAND_MODULES = [
     sim_commands,
     bench_commands,
 ]
-
-EXIT_OK, EXIT_REQUIREMENT, EXIT_BAD_INPUT, EXIT_UNANSWERED = 0, 1, 2, 3
-EXIT_INTERNAL = EXIT_UNANSWERED  # a bug is a question left unanswered too
-EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM  # 130, 143
-
 
 class Terminated(BaseException):
     """SIGTERM arrived: raised in the main thread so that ``finally`` blocks (an audit's worker

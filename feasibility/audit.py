@@ -17,20 +17,29 @@ from __future__ import annotations
 
 import itertools
 import math
+import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
-from typing import Any
+from multiprocessing.context import BaseContext
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
+from hoverkit.alloc.results import UNANSWERED, Result, jsonable
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.verdict import StaticHoverResult, static_hover
+
+if TYPE_CHECKING:
+    from hoverkit.feasibility.authority.classes import ForceSetSummary
+    from hoverkit.feasibility.relaxed.results import RelaxedHoverResult
+    from hoverkit.feasibility.tiltable.hover import TiltableHoverResult
 
 ROBUSTNESS = ("fully robust", "partially robust", "fully vulnerable", "undetermined")
 ANSWERED = ("feasible", "infeasible")  # hover statuses that answer the question
@@ -46,8 +55,8 @@ def failure_sets(vehicle: Vehicle, max_failures: int) -> Iterator[tuple[int, ...
         yield from itertools.combinations(vehicle.ids, size)
 
 
-@dataclass(frozen=True)
-class AuditCase:
+@dataclass(frozen=True, kw_only=True)
+class AuditCase(Result):
     """Everything hoverkit says about one failure set.
 
     ``static`` is the fixed-rotor static hover (tiltable units at their nominal axes);
@@ -56,13 +65,31 @@ class AuditCase:
     margin, CSH and LHI; ``relaxed`` the spinning hover looked for where static hover fails.
     ``errors`` lists ``(step, message)`` for every analysis that raised (its result is then
     missing); ``through_tilt`` says that the verdict is the hover through A'.
+
+    ``to_dict()`` is the JSON object of ``hoverkit check`` (one per case in ``hoverkit audit``,
+    docs/design.md §8): the keys of :attr:`_dict_fields`, then those of the force-set summary.
     """
+
+    STATUSES: ClassVar[tuple[str, ...]] = ("feasible", "infeasible", *sorted(UNANSWERED))
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "vehicle",
+        "failed",
+        "status",
+        "message",
+        "static_hover",
+        "ranks",
+        "thrust_to_weight",
+        "preferential_direction",
+        "weight_n",
+        "verdict",
+        "relaxed_hover",
+    )
 
     failed: tuple[int, ...]
     static: StaticHoverResult
-    relaxed: Any = None
-    tiltable: Any = None
-    force_sets: Any = None
+    relaxed: RelaxedHoverResult | None = None
+    tiltable: TiltableHoverResult | None = None
+    force_sets: ForceSetSummary | None = None
     errors: tuple[tuple[str, str], ...] = ()
     through_tilt: bool = False
 
@@ -121,11 +148,94 @@ class AuditCase:
             return self.hover_status if self.hover_status in VERDICTS else "solver_error"
         if self.hovers:
             return "static"
-        if self.relaxed is not None and getattr(self.relaxed, "feasible", False):
+        if self.relaxed is not None and self.relaxed.feasible:
             return "relaxed"
         if any(step == "relaxed hover" for step, _ in self.errors):
             return "solver_error"  # static hover fails; whether a spinning one exists is unknown
         return "none"
+
+    # --- the JSON object's entries (docs/design.md §8) ---------------------------------------
+
+    @property
+    def vehicle(self) -> str:
+        """The vehicle's name."""
+        return self.static.vehicle
+
+    @property
+    def ranks(self) -> dict[str, int | None]:
+        """``rank F2`` (``"moment"``) and ``rank [F1; F2]`` (``"wrench"``)."""
+        return {"moment": self.static.moment_rank, "wrench": self.static.wrench_rank}
+
+    @property
+    def thrust_to_weight(self) -> float | None:
+        """Largest thrust with every rotor within H over the weight (static analysis)."""
+        return self.static.thrust_to_weight
+
+    @property
+    def preferential_direction(self) -> tuple[float, float, float] | None:
+        """The static analysis's preferential direction (body frame)."""
+        return self.static.preferential_direction
+
+    @property
+    def weight_n(self) -> float:
+        """``m g`` [N]."""
+        return self.static.weight_n
+
+    @property
+    def relaxed_hover(self) -> RelaxedHoverResult | None:
+        """The relaxed hover looked for (``None`` when not looked for)."""
+        return self.relaxed
+
+    @property
+    def static_hover(self) -> dict[str, Any]:
+        """The verdict's JSON object: the fixed-rotor static hover, or, for a vehicle with
+        tiltable units, the hover through A' (the fixed-servo analysis kept under
+        ``fixed_servos``)."""
+        static = self.static.to_dict()
+        if self.through_tilt and self.tiltable is None:  # the hover through A' raised
+            return {
+                "feasible": False,
+                "status": "solver_error",
+                "reason": "analysis_error",
+                "u": None,
+                "direction_body": None,
+                "margin_n": None,
+                "margin_fraction": None,
+                "constant_set": {},
+                "through": "vector allocation matrix A'",
+                "fixed_servos": static,
+            }
+        if self.tiltable is None:
+            return static
+        t = self.tiltable.to_dict()
+        return {
+            "feasible": self.tiltable.feasible,
+            "status": t["status"],
+            "reason": t["reason"] or None,
+            "u": t["thrust_n"],
+            "alpha_deg": t["alpha_deg"],
+            "beta_deg": t["beta_deg"],
+            "direction_body": t["direction"],
+            "roll_deg": t["roll_deg"],
+            "pitch_deg": t["pitch_deg"],
+            "margin_n": None,
+            "margin_fraction": None,
+            "constant_set": {},
+            "through": "vector allocation matrix A'",
+            "check": {
+                "residual_force_n": t["residual_force_n"],
+                "residual_moment_nm": t["residual_moment_nm"],
+            },
+            "fixed_servos": static,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The base's object (``message`` ``null`` when empty), then the force-set keys."""
+        record = super().to_dict()
+        record["message"] = record["message"] or None
+        if self.force_sets is not None:
+            record |= jsonable(self.force_sets.to_dict())
+        return record
 
 
 def _describe(exc: BaseException) -> str:
@@ -212,12 +322,10 @@ def check_case(
 
         tilt = attempt("tiltable hover", lambda: tiltable_static_hover(vehicle))
     case = AuditCase(
-        tuple(sorted(vehicle.failed)),
-        static,
-        None,
-        tilt,
-        summary,
-        errors=(),
+        failed=tuple(sorted(vehicle.failed)),
+        static=static,
+        tiltable=tilt,
+        force_sets=summary,
         through_tilt=bool(vehicle.tiltable),
     )
     if relaxed and case.answered and not case.hovers:
@@ -232,15 +340,15 @@ def error_case(vehicle: Vehicle, failed: tuple[int, ...], step: str, message: st
     ended): status ``"solver_error"`` with ``message``."""
     failed_vehicle = vehicle.without(failed)
     return AuditCase(
-        tuple(sorted(failed)),
-        _error_static(failed_vehicle, "-", message),
+        failed=tuple(sorted(failed)),
+        static=_error_static(failed_vehicle, "-", message),
         errors=((step, message),),
         through_tilt=bool(vehicle.tiltable),
     )
 
 
-@dataclass(frozen=True)
-class AuditResult:
+@dataclass(frozen=True, kw_only=True)
+class AuditResult(Result):
     """Every case of an audit and its summary.
 
     Cases that could not be answered (``status`` ``solver_error`` / ``undetermined``) never count
@@ -256,12 +364,33 @@ class AuditResult:
     - ``worst_case`` is the worst *answered* case (``worst_case_exact`` false when an unanswered
       one could be worse);
     - ``counts()`` counts the unanswered cases apart.
+
+    ``status`` is ``"answered"`` (every case is) or ``"not_answered"``: a summary of the cases'
+    statuses, not a status of one question (so no ``STATUSES`` of the vocabulary).
+    ``to_dict()`` is the JSON object of ``hoverkit audit`` (docs/design.md §8): the keys of
+    :attr:`_dict_fields`, then the worst case, the counts and the unanswered cases.
     """
+
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "vehicle",
+        "max_failures",
+        "checked_up_to",
+        "status",
+        "cases",
+        "robustness",
+        "tolerates_failures",
+        "tolerates_failures_exact",
+    )
 
     vehicle: str
     max_failures: int
     cases: tuple[AuditCase, ...]
     rotors: int = 0
+
+    @property
+    def status(self) -> str:
+        """``"answered"`` when every case is, else ``"not_answered"`` (see :attr:`unanswered`)."""
+        return "not_answered" if self.unanswered else "answered"
 
     @property
     def checked_up_to(self) -> int:
@@ -349,20 +478,91 @@ class AuditResult:
             out[case.verdict] += 1
         return out
 
+    def to_dict(self) -> dict[str, Any]:
+        """The base's object, then ``worst_case`` (its failure set, whether it hovers, margin
+        and reason; ``null`` when no case was answered), ``worst_case_exact``, ``counts`` and
+        ``unanswered_cases`` (failure set, status and message of each)."""
+        record = super().to_dict()
+        worst = self.worst_case
+        summary = {
+            "worst_case": None
+            if worst is None
+            else {
+                "failed": worst.failed,
+                "feasible": worst.hovers,
+                "margin_n": worst.static.margin_n,
+                "reason": worst.static.reason,
+            },
+            "worst_case_exact": self.worst_case_exact,
+            "counts": self.counts(),
+            "unanswered_cases": [
+                {"failed": c.failed, "status": c.status, "message": c.message}
+                for c in self.unanswered
+            ],
+        }
+        record |= jsonable(summary)
+        return record
 
-_SHARED: dict[str, Any] = {}  # the vehicle and options of the workers (set by _init_worker)
+
 _PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent ends
 WORKER_STOP_TIMEOUT_S = 5.0  # how long an interrupted audit waits for its workers to end [s]
+#: The start methods an audit's worker processes may use (``start_method`` of :func:`audit`).
+START_METHODS = ("fork", "forkserver", "spawn")
+#: The fewest cases (besides the healthy vehicle) worth a pool, by start method: with the
+#: relaxed hover, without it (cheaper cases).  A forked pool costs ~0.1 s to start; a
+#: forkserver or spawned one some 4-7 s on two cores (each worker imports hoverkit and loads
+#: its compiled kernels), which a long audit only repays.
+POOL_MIN_CASES: dict[str, tuple[int, int]] = {
+    "fork": (8, 32),
+    "forkserver": (256, 1024),
+    "spawn": (256, 1024),
+}
 
 
-def _init_worker(vehicle: Vehicle, options: dict[str, Any], parent: int | None = None) -> None:
-    """A worker's set-up: the shared vehicle and options, and its signals.
+def worker_context(start_method: str | None = None) -> BaseContext:
+    """The multiprocessing context of an audit's worker processes.
+
+    By default ``"fork"`` on Linux when this process runs no other Python thread: the workers
+    inherit the imported modules and the loaded kernels, so a pool costs little.  Measured on
+    ``hoverkit audit tilted-hexarotor --max-failures 2 --jobs 2`` (21 cases in the pool, two
+    shared cores, in a process that had already run an audit): fork 0.5-0.7 s, forkserver
+    (hoverkit preloaded in the server) about 4 s, spawn 6.5-8.5 s, one process 0.3-0.6 s --
+    a forkserver or spawned worker loads the compiled kernels again.  With other Python
+    threads running (forking them is unsafe: a lock one of them holds stays held in the child)
+    ``"forkserver"``; elsewhere (macOS, Windows: fork is unsafe or missing) ``"spawn"``; see
+    :data:`POOL_MIN_CASES` for when a pool is worth its start.  Every method gets the same
+    answers: the workers receive the vehicle and the options as arguments, never through
+    inherited state.
+    """
+    if start_method is None:
+        if sys.platform.startswith("linux"):
+            start_method = "fork" if threading.active_count() == 1 else "forkserver"
+        else:
+            start_method = "spawn"
+    if start_method not in START_METHODS:
+        raise OptionError(
+            f"start_method {start_method!r} must be one of {', '.join(START_METHODS)} (or None)"
+        )
+    if start_method not in multiprocessing.get_all_start_methods():
+        raise OptionError(
+            f"start_method {start_method!r} is not available on {sys.platform}; use 'spawn'"
+        )
+    context = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":  # the server imports hoverkit once, for every worker
+        context.set_forkserver_preload([__name__])
+    return context
+
+
+def _init_worker(parent: int | None = None) -> None:
+    """A worker's set-up: its signals.
 
     A forked worker inherits the parent's handlers; it gets the defaults back for SIGTERM (so
     that terminating it ends it) and ignores SIGINT (Ctrl-C reaches the whole process group:
     the parent ends the workers itself, see :func:`_stop_workers`).  On Linux it also asks the
-    kernel for SIGTERM when the parent process ends, however it ends (SIGKILL included), and ends
-    at once if the parent is already gone.
+    kernel for SIGTERM when its parent process ends, however it ends (SIGKILL included), and
+    ends at once if ``parent`` (the audit's process, when it is the worker's parent: fork and
+    spawn; a forkserver worker's parent is the server, which ends with the audit's process) is
+    already gone.
     """
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -376,7 +576,6 @@ def _init_worker(vehicle: Vehicle, options: dict[str, Any], parent: int | None =
             pass
     if parent is not None and os.getppid() != parent:  # the parent ended before the prctl
         os._exit(1)
-    _SHARED.update(vehicle=vehicle, options=options)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
@@ -397,16 +596,17 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
             process.join(1.0)
 
 
-def _check_shared(failed: tuple[int, ...]) -> AuditCase:
-    vehicle = _SHARED["vehicle"]
-    try:
-        return check_case(vehicle.without(failed), **_SHARED["options"])
-    except Exception as exc:  # noqa: BLE001 - even bad input is one row here, not a dead pool
-        return error_case(vehicle, failed, "analysis", _describe(exc))
-
-
-def _check_chunk(sets: list[tuple[int, ...]]) -> list[AuditCase]:
-    return [_check_shared(failed) for failed in sets]
+def _check_chunk(
+    vehicle: Vehicle, options: dict[str, Any], sets: list[tuple[int, ...]]
+) -> list[AuditCase]:
+    """The cases of ``sets`` (a worker's task: everything it needs comes as arguments)."""
+    out = []
+    for failed in sets:
+        try:
+            out.append(check_case(vehicle.without(failed), **options))
+        except Exception as exc:  # noqa: BLE001 - even bad input is one row here, not a dead pool
+            out.append(error_case(vehicle, failed, "analysis", _describe(exc)))
+    return out
 
 
 def audit(
@@ -418,6 +618,7 @@ def audit(
     relaxed: bool = True,
     force_sets: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    start_method: str | None = None,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
 
@@ -440,6 +641,9 @@ def audit(
         the static hover through A').
     progress : callable, optional
         ``progress(done, total)`` after each case (the CLI draws its bar with it).
+    start_method : str, optional
+        How worker processes start: ``"fork"``, ``"forkserver"`` or ``"spawn"`` (default: see
+        :func:`worker_context`).  The answers do not depend on it.
 
     Returns
     -------
@@ -452,23 +656,35 @@ def audit(
         raise OptionError(f"max_failures {max_failures!r} must be an integer >= 0")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise OptionError(f"jobs {jobs!r} must be an integer >= 1")
+    context = worker_context(start_method)  # a bad start method raises before any work
     sets = list(failure_sets(vehicle, max_failures))
     options = {"solver": solver, "relaxed": relaxed, "force_sets": force_sets}
     jobs = jobs or os.cpu_count() or 1
     total = len(sets)
-    # the healthy vehicle first, in this process: it also loads the compiled kernels that the
+    # the healthy vehicle first, in this process: it also loads the compiled kernels that
     # forked workers then inherit (bad options raise here, before any pool starts)
     results = [check_case(vehicle.without(sets[0]), **options)]
     if progress:
         progress(1, total)
     rest = sets[1:]
-    if jobs == 1 or len(rest) < (8 if relaxed else 32):  # a pool costs ~0.1 s to start
+    if jobs == 1 or len(rest) < POOL_MIN_CASES[context.get_start_method()][not relaxed]:
         for failed in rest:
             results.append(check_case(vehicle.without(failed), **options))
             if progress:
                 progress(len(results), total)
     else:
-        results.extend(_audit_in_pool(vehicle, options, rest, jobs, len(results), total, progress))
+        results.extend(
+            _audit_in_pool(
+                vehicle,
+                options,
+                rest,
+                context=context,
+                jobs=jobs,
+                done=len(results),
+                total=total,
+                progress=progress,
+            )
+        )
     return AuditResult(
         vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results), rotors=vehicle.n
     )
@@ -478,44 +694,41 @@ def _audit_in_pool(
     vehicle: Vehicle,
     options: dict[str, Any],
     sets: list[tuple[int, ...]],
+    *,
+    context: BaseContext,
     jobs: int,
     done: int,
     total: int,
     progress: Callable[[int, int], None] | None,
 ) -> list[AuditCase]:
-    """The cases of ``sets`` in worker processes, in order.  A chunk whose worker fails (the
-    process ended, a result that does not pickle) becomes ``solver_error`` rows."""
-    import multiprocessing
-    from concurrent.futures import as_completed
-
-    # fork: the workers inherit the compiled kernels; elsewhere the initializer sends the vehicle
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else None)
+    """The cases of ``sets`` in ``jobs`` worker processes of ``context``, in order (``done``
+    of ``total`` cases were audited before).  A chunk whose worker fails (the process ended, a
+    result that does not pickle) becomes ``solver_error`` rows; an interruption (SIGINT, a
+    SIGTERM handler's exception) ends the workers and propagates."""
     size = max(1, len(sets) // (jobs * 4))
     chunks = [sets[i : i + size] for i in range(0, len(sets), size)]
     out: dict[int, list[AuditCase]] = {}
-    try:
-        with ProcessPoolExecutor(
-            max_workers=jobs,
-            mp_context=context,
-            initializer=_init_worker,
-            initargs=(vehicle, options, os.getpid()),
-        ) as pool:
-            try:
-                futures = {pool.submit(_check_chunk, chunk): k for k, chunk in enumerate(chunks)}
-                for future in as_completed(futures):
-                    k = futures[future]
-                    try:
-                        out[k] = future.result()
-                    except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
-                        message = f"the worker process failed ({_describe(exc)})"
-                        out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
-                    done += len(out[k])
-                    if progress:
-                        progress(done, total)
-            except BaseException:  # interrupted (SIGINT, SIGTERM handler, ...): end the workers
-                _stop_workers(pool)
-                raise
-    finally:
-        _SHARED.clear()
+    # fork and spawn workers are this process's children; forkserver ones the server's
+    parent = None if context.get_start_method() == "forkserver" else os.getpid()
+    with ProcessPoolExecutor(
+        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(parent,)
+    ) as pool:
+        try:
+            futures = {
+                pool.submit(_check_chunk, vehicle, options, chunk): k
+                for k, chunk in enumerate(chunks)
+            }
+            for future in as_completed(futures):
+                k = futures[future]
+                try:
+                    out[k] = future.result()
+                except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
+                    message = f"the worker process failed ({_describe(exc)})"
+                    out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
+                done += len(out[k])
+                if progress:
+                    progress(done, total)
+        except BaseException:  # interrupted (SIGINT, SIGTERM handler, ...): end the workers
+            _stop_workers(pool)
+            raise
     return [case for k in range(len(chunks)) for case in out[k]]

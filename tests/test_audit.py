@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import sys
 
 import pytest
 
 from hoverkit.alloc import OptionError, load_vehicle
+from hoverkit.alloc.results import jsonable
 from hoverkit.feasibility import audit as audit_module
 from hoverkit.feasibility.audit import AuditResult, audit, failure_sets
 from hoverkit.feasibility.static.verdict import static_hover
@@ -89,6 +92,87 @@ def test_parallel_audit_equals_serial():
             if a.static.margin_n is not None
             else b.static.margin_n is None
         )
+
+
+def _pool_spy(monkeypatch, method):
+    """Let ``method``'s pool run even a short audit and record each pool's start method."""
+    monkeypatch.setitem(audit_module.POOL_MIN_CASES, method, (1, 1))
+    real, used = audit_module._audit_in_pool, []
+
+    def spy(*args, **kwargs):
+        used.append(kwargs["context"].get_start_method())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(audit_module, "_audit_in_pool", spy)
+    return used
+
+
+@pytest.mark.parametrize("method", ["spawn", pytest.param("forkserver", marks=pytest.mark.slow)])
+def test_workers_started_without_fork_give_the_same_answer(monkeypatch, method):
+    """The workers get the vehicle and the options as arguments: a spawned worker (the default
+    on macOS and Windows) inherits nothing and still gives every case's answer."""
+    v = load_vehicle("tilted-hexarotor")
+    serial = audit(v, max_failures=1, jobs=1)
+    used = _pool_spy(monkeypatch, method)
+    pooled = audit(v, max_failures=1, jobs=2, start_method=method)
+    assert used == [method]
+    assert pooled.to_dict() == serial.to_dict()
+    assert [c.status for c in pooled.cases] == ["feasible"] * 7
+
+
+def test_the_default_start_method(monkeypatch):
+    import threading
+
+    expected = "fork" if sys.platform.startswith("linux") else "spawn"
+    assert audit_module.worker_context().get_start_method() == expected
+    if sys.platform.startswith("linux"):  # another thread runs: no fork
+        monkeypatch.setattr(threading, "active_count", lambda: 2)
+        assert audit_module.worker_context().get_start_method() == "forkserver"
+    with pytest.raises(OptionError, match="start_method 'thread'"):
+        audit(load_vehicle("quadrotor-x"), start_method="thread")
+
+
+def test_a_spawned_pool_waits_for_a_long_audit():
+    """A spawned worker loads hoverkit again (seconds): short audits stay in this process."""
+    assert audit_module.POOL_MIN_CASES["spawn"][0] > 10 * audit_module.POOL_MIN_CASES["fork"][0]
+
+
+def test_the_json_objects():
+    result = audit(load_vehicle("tilted-hexarotor"), max_failures=1, jobs=1)
+    d = result.to_dict()
+    assert list(d) == [
+        "vehicle",
+        "max_failures",
+        "checked_up_to",
+        "status",
+        "cases",
+        "robustness",
+        "tolerates_failures",
+        "tolerates_failures_exact",
+        "worst_case",
+        "worst_case_exact",
+        "counts",
+        "unanswered_cases",
+    ]
+    assert d["status"] == "answered" and d["robustness"] == "fully robust"
+    assert d["worst_case"]["failed"] == list(result.worst_case.failed)
+    case = d["cases"][1]
+    assert list(case)[:11] == [
+        "vehicle",
+        "failed",
+        "status",
+        "message",
+        "static_hover",
+        "ranks",
+        "thrust_to_weight",
+        "preferential_direction",
+        "weight_n",
+        "verdict",
+        "relaxed_hover",
+    ]
+    assert case["message"] is None and case["failed"] == [1] and "odl_n" in case
+    assert case["static_hover"] == jsonable(result.cases[1].static.to_dict())
+    json.dumps(d, allow_nan=False)
 
 
 def test_progress_is_reported():
@@ -183,7 +267,7 @@ def test_what_an_unanswered_case_can_and_cannot_change(monkeypatch):
         for c in cases[2:6]
     ]
     fake.append(dataclasses.replace(cases[6], static=_unknown(cases[6].static)))
-    mixed = AuditResult("mixed", 1, tuple(fake), rotors=6)
+    mixed = AuditResult(vehicle="mixed", max_failures=1, cases=tuple(fake), rotors=6)
     assert mixed.robustness == "partially robust"
 
 
