@@ -21,6 +21,7 @@ from .hover_report import REASON_TEXT, case_extras, check_report, failed_label
 from .options import add_vehicle_arguments, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``check`` and ``audit``."""
     p = sub.add_parser("check", help="one failure set: static hover verdict, witness, margins")

@@ -50,6 +50,7 @@ COMMAND_MODULES = [
     bench_commands,
 ]
 
+
 class Terminated(BaseException):
     """SIGTERM arrived: raised in the main thread so that ``finally`` blocks (an audit's worker
     pool) clean up; a ``BaseException`` so that no ``except Exception`` swallows it."""
