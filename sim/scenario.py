@@ -13,6 +13,11 @@
 
 Another failure restarts phase II with the larger failure set.  The run stops early if the
 vehicle flies off (``divergence_m``) or the state stops being finite.
+
+Each phase is a :class:`Phase` (:class:`NominalFlight`, :class:`SettleAttitude`,
+:class:`HoldPosition`, :class:`ReturnToReference`): when it starts, the hover it flies and when it
+ends.  :func:`simulate` checks its arguments, sets the vehicle up, flies the phases step by step
+(:func:`fly`) and reports (:func:`~hoverkit.sim.result.build_result`).
 """
 
 from __future__ import annotations

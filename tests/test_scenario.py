@@ -9,7 +9,16 @@ import pytest
 
 from hoverkit.alloc import OptionError, RotorIdError, load_vehicle
 from hoverkit.sim import NonIdealities, RecoveryOptions, simulate
-from hoverkit.sim.scenario import minimum_jerk
+from hoverkit.sim.controller import HoverController, hover_point
+from hoverkit.sim.scenario import (
+    Flight,
+    HoldPosition,
+    NominalFlight,
+    ReturnToReference,
+    SettleAttitude,
+    minimum_jerk,
+)
+from hoverkit.sim.sensing import Feedback
 
 TILTED = load_vehicle("tilted-hexarotor")
 COLLINEAR = load_vehicle("collinear-hexarotor")
@@ -193,3 +202,46 @@ def test_a_second_failure_restarts_the_recovery():
     assert r.phase_times["II"] == pytest.approx(3.01)  # the recovery from the latest failure
     assert r.hover.failed == (1, 5)
     assert r.recovered, r.note
+
+
+def test_the_phases_hand_over_as_sec_vi_says():
+    """Phase by phase, without flying: what ends each one and what the next one flies."""
+    nominal, failed = hover_point(TILTED), hover_point(TILTED, [3])
+    ctrl = HoverController(TILTED, nominal)
+    feedback = Feedback(NonIdealities.ideal(), dt=0.002, rng=np.random.default_rng(0))
+    feedback.reset(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
+    flight = Flight(
+        target=np.zeros(3), recovery=RecoveryOptions(), controller=ctrl, feedback=feedback
+    )
+    flight.enter(NominalFlight(start_s=0.0, hover=nominal))
+    assert flight.phase.successor(flight, 100.0) is None  # only a detection ends phase I
+
+    flight.enter(SettleAttitude(start_s=1.0, hover=failed))  # a detection
+    assert ctrl.point is failed and flight.detections == [1.0]
+    assert flight.phase.position_gain is False
+    assert flight.phase_times == {"I": 0.0, "II": 1.0, "III": None, "IV": None, "return_end": None}
+    feedback.rate = np.array([0.0, 0.0, 1.0])  # spinning: not settled until settle_max_s
+    assert flight.phase.successor(flight, 3.9) is None
+    feedback.rate = np.zeros(3)
+    assert flight.phase.successor(flight, 1.4) is None  # settled, but before settle_min_s
+    feedback.position = np.array([0.0, 1.0, 0.0])
+    flight.advance(1.5)
+    hold = flight.phase
+    assert isinstance(hold, HoldPosition) and hold.position.tolist() == [0.0, 1.0, 0.0]
+    assert flight.reference_position is hold.position and flight.phase_times["III"] == 1.5
+
+    feedback.velocity = np.array([0.1, 0.0, 0.0])  # above the speed threshold
+    assert flight.phase.successor(flight, 5.0) is None
+    feedback.velocity = np.zeros(3)
+    flight.advance(2.0)
+    back = flight.phase
+    assert isinstance(back, ReturnToReference)
+    assert back.duration_s == pytest.approx(1.875 * 1.0 / 0.5)  # 1 m at 0.5 m/s peak
+    flight.advance(2.0 + back.duration_s / 2)
+    assert flight.reference_position == pytest.approx([0.0, 0.5, 0.0])
+    assert flight.phase_times["return_end"] is None
+    flight.advance(2.0 + back.duration_s)
+    assert flight.phase_times["return_end"] == pytest.approx(2.0 + back.duration_s)
+
+    flight.enter(SettleAttitude(start_s=9.0, hover=hover_point(TILTED, [3, 6])))  # another one
+    assert flight.phase_times == {"I": 0.0, "II": 9.0, "III": None, "IV": None, "return_end": None}
