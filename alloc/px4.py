@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import VehicleFileError
+from .tolerances import POINT_MASS_INERTIA_FLOOR, ZERO_LENGTH_ATOL
 from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range
 from .vehicle_file import escaped_text, unsafe_text
 
@@ -115,116 +116,14 @@ def vehicle_from_px4(
             source=source,
             field="mass",
         )
-    if "CA_ROTOR_COUNT" not in params:
-        raise VehicleFileError(
-            "no CA_ROTOR_COUNT; the file must set the number of rotors",
-            source=source,
-            field="CA_ROTOR_COUNT",
-        )
-    count = params["CA_ROTOR_COUNT"]
-    if not math.isfinite(count) or count != int(count) or not 1 <= count <= MAX_ROTORS:
-        raise VehicleFileError(
-            f"CA_ROTOR_COUNT {count!r} must be an integer from 1 to {MAX_ROTORS}",
-            source=source,
-            field="CA_ROTOR_COUNT",
-        )
-    count = int(count)
-    rev = params.get("CA_R_REV", 0.0)
-    if not math.isfinite(rev) or rev != int(rev) or not 0 <= rev < 2**REV_BITS:
-        raise VehicleFileError(
-            f"CA_R_REV {rev!r} must be a non-negative integer bitmask below 2^{REV_BITS} "
-            "(bit n set: rotor n is reversible)",
-            source=source,
-            field="CA_R_REV",
-        )
-    rev = int(rev)
+    count = _rotor_count(params, source)
+    rev = _reversible_bits(params, source)
     warnings = _unread_parameters(params, count, rev, source)
-    given = {int(m.group(1)) for m in map(_ANY_ROTOR_KEY.match, params) if m}
-    phantom = [n for n in range(count) if n not in given]
-    if phantom and given:
-        listed = ", ".join(f"CA_ROTOR{n}" for n in phantom)
-        raise VehicleFileError(
-            f"CA_ROTOR_COUNT is {count} but {listed} {'has' if len(phantom) == 1 else 'have'} "
-            "no parameters (PX4's defaults would put a rotor at the origin); set "
-            "CA_ROTOR_COUNT to the rotors the file describes, or give their CA_ROTORn_* values",
-            source=source,
-            field="CA_ROTOR_COUNT",
-        )
-    defaulted = [
-        f"CA_ROTOR{n}_{k} = {d:g}"
-        for n in range(count)
-        for k, d in PX4_DEFAULTS.items()
-        if f"CA_ROTOR{n}_{k}" not in params
-    ]
-    if defaulted:
-        shown = ", ".join(defaulted[:6]) + (", ..." if len(defaulted) > 6 else "")
-        warnings.append(
-            f"PX4's defaults used for {len(defaulted)} parameter(s) the file does not set: {shown}"
-        )
-    rotors = []
-    for n in range(count):
-        value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
-        for k, v in value.items():
-            if not math.isfinite(v):
-                raise VehicleFileError(
-                    f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}"
-                )
-        # CT <= 0 has its own message below; the ranges bound it above and |KM|
-        problem = out_of_range("thrust", value["CT"]) or out_of_range(
-            "drag_to_thrust", abs(value["KM"])
-        )
-        if problem:
-            k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
-            raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
-        axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
-        if np.linalg.norm(axis_frd) < 1e-9:
-            raise VehicleFileError(
-                "the thrust axis has zero length; give a direction",
-                source=source,
-                field=f"CA_ROTOR{n}_AX/AY/AZ",
-            )
-        axis_frd = axis_frd / np.linalg.norm(axis_frd)
-        ct, km = value["CT"], value["KM"]
-        if ct <= 0:
-            raise VehicleFileError(
-                f"CT {ct!r} must be > 0 (thrust at full command, N)",
-                source=source,
-                field=f"CA_ROTOR{n}_CT",
-            )
-        reversible = bool(rev >> n & 1)
-        bounds = (-ct, ct) if reversible else (0.0, ct)
-        position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
-        try:
-            rotor = Rotor(
-                id=n + 1,
-                position=tuple(position),
-                axis=tuple(FRD_TO_FLU @ axis_frd),
-                spin=-1 if km > 0 else 1,
-                drag_to_thrust=abs(km),
-                thrust=bounds,
-                hover=bounds,
-                reversible=reversible,
-            )
-        except VehicleFileError as exc:  # name the PX4 parameters, not hoverkit's fields
-            key = (exc.field or "").rpartition(".")[2]
-            names = {"position": "PX/PY/PZ", "axis": "AX/AY/AZ", "drag_to_thrust": "KM"}
-            raise VehicleFileError(
-                exc.reason, source=source, field=f"CA_ROTOR{n}_{names.get(key, 'CT')}"
-            ) from None
-        rotors.append(rotor)
+    warnings += _defaulted_parameters(params, count, source)
+    rotors = [_px4_rotor(params, n, rev, source) for n in range(count)]
     description = "imported from PX4 CA_ROTOR parameters"
     if inertia is None:
-        positions = np.array([r.position for r in rotors])
-        inertia = point_mass_inertia(mass, positions)
-        with np.errstate(over="ignore"):
-            too_large = not np.isfinite(np.sum(positions * positions))
-        if too_large:  # (a bad mass is reported by Vehicle below)
-            raise VehicleFileError(
-                "the rotor positions are too large to estimate an inertia from; give the "
-                "inertia (--inertia JXX,JYY,JZZ) or realistic CA_ROTORn_P* values",
-                source=source,
-                field="inertia",
-            )
+        inertia = _estimated_inertia(mass, rotors, source)
         description += "; inertia estimated as the mass spread over the rotor positions"
     try:
         vehicle = Vehicle(
@@ -245,6 +144,131 @@ def vehicle_from_px4(
             field = f"CA_ROTOR{int(rotor.group(1)) - 1}_{names.get(rotor.group(2), 'CT')}"
         raise VehicleFileError(exc.reason, source=source, field=field or None) from None
     return vehicle
+
+
+def _rotor_count(params: dict[str, float], source: str) -> int:
+    """``CA_ROTOR_COUNT``, an integer from 1 to :data:`MAX_ROTORS` (else the error)."""
+    if "CA_ROTOR_COUNT" not in params:
+        raise VehicleFileError(
+            "no CA_ROTOR_COUNT; the file must set the number of rotors",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
+    count = params["CA_ROTOR_COUNT"]
+    if not math.isfinite(count) or count != int(count) or not 1 <= count <= MAX_ROTORS:
+        raise VehicleFileError(
+            f"CA_ROTOR_COUNT {count!r} must be an integer from 1 to {MAX_ROTORS}",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
+    return int(count)
+
+
+def _reversible_bits(params: dict[str, float], source: str) -> int:
+    """``CA_R_REV`` (default 0), a bitmask below ``2**REV_BITS`` (else the error)."""
+    rev = params.get("CA_R_REV", 0.0)
+    if not math.isfinite(rev) or rev != int(rev) or not 0 <= rev < 2**REV_BITS:
+        raise VehicleFileError(
+            f"CA_R_REV {rev!r} must be a non-negative integer bitmask below 2^{REV_BITS} "
+            "(bit n set: rotor n is reversible)",
+            source=source,
+            field="CA_R_REV",
+        )
+    return int(rev)
+
+
+def _defaulted_parameters(params: dict[str, float], count: int, source: str) -> list[str]:
+    """The warning for the ``CA_ROTORn_*`` values PX4's defaults fill in; an error for a rotor
+    below the count with no parameter at all (when the file describes any rotor)."""
+    given = {int(m.group(1)) for m in map(_ANY_ROTOR_KEY.match, params) if m}
+    phantom = [n for n in range(count) if n not in given]
+    if phantom and given:
+        listed = ", ".join(f"CA_ROTOR{n}" for n in phantom)
+        raise VehicleFileError(
+            f"CA_ROTOR_COUNT is {count} but {listed} {'has' if len(phantom) == 1 else 'have'} "
+            "no parameters (PX4's defaults would put a rotor at the origin); set "
+            "CA_ROTOR_COUNT to the rotors the file describes, or give their CA_ROTORn_* values",
+            source=source,
+            field="CA_ROTOR_COUNT",
+        )
+    defaulted = [
+        f"CA_ROTOR{n}_{k} = {d:g}"
+        for n in range(count)
+        for k, d in PX4_DEFAULTS.items()
+        if f"CA_ROTOR{n}_{k}" not in params
+    ]
+    if not defaulted:
+        return []
+    shown = ", ".join(defaulted[:6]) + (", ..." if len(defaulted) > 6 else "")
+    return [f"PX4's defaults used for {len(defaulted)} parameter(s) the file does not set: {shown}"]
+
+
+def _px4_rotor(params: dict[str, float], n: int, rev: int, source: str) -> Rotor:
+    """Rotor ``n`` (0-based; id ``n + 1``) from its ``CA_ROTORn_*`` values, FRD -> FLU; an
+    error names the PX4 parameter."""
+    value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
+    for k, v in value.items():
+        if not math.isfinite(v):
+            raise VehicleFileError(f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}")
+    # CT <= 0 has its own message below; the ranges bound it above and |KM|
+    problem = out_of_range("thrust", value["CT"]) or out_of_range(
+        "drag_to_thrust", abs(value["KM"])
+    )
+    if problem:
+        k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
+        raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
+    axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
+    if np.linalg.norm(axis_frd) < ZERO_LENGTH_ATOL:
+        raise VehicleFileError(
+            "the thrust axis has zero length; give a direction",
+            source=source,
+            field=f"CA_ROTOR{n}_AX/AY/AZ",
+        )
+    axis_frd = axis_frd / np.linalg.norm(axis_frd)
+    ct, km = value["CT"], value["KM"]
+    if ct <= 0:
+        raise VehicleFileError(
+            f"CT {ct!r} must be > 0 (thrust at full command, N)",
+            source=source,
+            field=f"CA_ROTOR{n}_CT",
+        )
+    reversible = bool(rev >> n & 1)
+    bounds = (-ct, ct) if reversible else (0.0, ct)
+    position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
+    try:
+        return Rotor(
+            id=n + 1,
+            position=tuple(position),
+            axis=tuple(FRD_TO_FLU @ axis_frd),
+            spin=-1 if km > 0 else 1,
+            drag_to_thrust=abs(km),
+            thrust=bounds,
+            hover=bounds,
+            reversible=reversible,
+        )
+    except VehicleFileError as exc:  # name the PX4 parameters, not hoverkit's fields
+        key = (exc.field or "").rpartition(".")[2]
+        names = {"position": "PX/PY/PZ", "axis": "AX/AY/AZ", "drag_to_thrust": "KM"}
+        raise VehicleFileError(
+            exc.reason, source=source, field=f"CA_ROTOR{n}_{names.get(key, 'CT')}"
+        ) from None
+
+
+def _estimated_inertia(mass: float, rotors: list[Rotor], source: str) -> np.ndarray:
+    """:func:`point_mass_inertia` over the rotor positions (an error when they are too large
+    to give a finite one; a bad mass is reported by :class:`Vehicle`)."""
+    positions = np.array([r.position for r in rotors])
+    inertia = point_mass_inertia(mass, positions)
+    with np.errstate(over="ignore"):
+        too_large = not np.isfinite(np.sum(positions * positions))
+    if too_large:
+        raise VehicleFileError(
+            "the rotor positions are too large to estimate an inertia from; give the "
+            "inertia (--inertia JXX,JYY,JZZ) or realistic CA_ROTORn_P* values",
+            source=source,
+            field="inertia",
+        )
+    return inertia
 
 
 def _unread_parameters(params: dict[str, float], count: int, rev: int, source: str) -> list[str]:
@@ -293,12 +317,13 @@ def _unread_parameters(params: dict[str, float], count: int, rev: int, source: s
 
 def point_mass_inertia(mass: float, positions) -> np.ndarray:
     """Inertia [kg m^2] of ``mass`` split evenly over point masses at ``positions`` [m],
-    ``J = sum m_i (|p_i|^2 I - p_i p_i^T)``, floored at 1e-6 per axis to stay positive."""
+    ``J = sum m_i (|p_i|^2 I - p_i p_i^T)``, raised by :data:`POINT_MASS_INERTIA_FLOOR` per axis
+    to stay positive definite."""
     p = np.asarray(positions, dtype=float)
     m = mass / len(p)
     with np.errstate(over="ignore", invalid="ignore"):  # absurd positions: caught by the caller
         inertia = m * (np.sum(p * p) * np.eye(3) - p.T @ p)
-    return inertia + 1e-6 * np.eye(3)
+    return inertia + POINT_MASS_INERTIA_FLOOR * np.eye(3)
 
 
 def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehicle:

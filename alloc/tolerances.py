@@ -128,6 +128,32 @@ FORCE_RTOL = 1e-12
 VERTEX_FEASIBILITY_ATOL = 1e-9
 
 
+# --- vehicle model and files ---------------------------------------------------------------
+
+#: A direction given with a norm below this has zero length (a rotor axis in a vehicle file, a
+#: PX4 ``CA_ROTORn_A*`` triple) [units of the vector given]: refused with the fix.
+ZERO_LENGTH_ATOL = 1e-9
+#: A point this close to the body z axis has no arm azimuth (it is taken as 0) [m].
+ON_AXIS_ATOL = 1e-12
+#: A unit axis whose x and z components (in the arm frame) are both below this points along the
+#: arm's y axis: its beta angle is taken as 0 [unit vector].
+AXIS_ANGLE_ATOL = 1e-15
+#: The inertia a PX4 import spreads over the rotor positions is raised by this on each axis,
+#: so that it stays positive definite (rotors on one line) [kg m^2].
+POINT_MASS_INERTIA_FLOOR = 1e-6
+#: The smallest value a vehicle file may give (``hoverkit.alloc.vehicle.LIMITS``, the README's
+#: table): a floor against division by zero and typos, not a model of any vehicle.  Inertia
+#: [kg m^2] (each principal moment), ``k_f`` [N s^2/rad^2], rotor inertia [kg m^2], thrust
+#: rate [N/s], tilt rate [deg/s].
+INPUT_FLOORS: dict[str, float] = {
+    "inertia": 1e-9,
+    "k_f": 1e-12,
+    "rotor_inertia": 1e-12,
+    "thrust_rate": 1e-6,
+    "tilt_rate": 1e-6,
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Tolerance:
     """One entry of :data:`TOLERANCES`: value, what it is relative to (or its unit), kind."""
@@ -168,6 +194,10 @@ def _table() -> dict[str, Tolerance]:
         ("PLANE_TOL", "unit vectors", "round-off"),
         ("FORCE_RTOL", "relative to the weight", "round-off"),
         ("VERTEX_FEASIBILITY_ATOL", "N", "round-off"),
+        ("ZERO_LENGTH_ATOL", "units of the vector", "definition"),
+        ("ON_AXIS_ATOL", "m", "round-off"),
+        ("AXIS_ANGLE_ATOL", "unit vectors", "round-off"),
+        ("POINT_MASS_INERTIA_FLOOR", "kg m^2", "definition"),
     ]
     return {n: Tolerance(name=n, value=g[n], unit=u, kind=k) for n, u, k in rows}
 

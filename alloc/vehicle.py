@@ -18,7 +18,14 @@ from functools import cached_property
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import TRIANGLE_RTOL
+from hoverkit.alloc.tolerances import (
+    AXIS_ANGLE_ATOL,
+    INPUT_FLOORS,
+    ON_AXIS_ATOL,
+    ROUND_OFF_RTOL,
+    TRIANGLE_RTOL,
+    ZERO_LENGTH_ATOL,
+)
 
 from .errors import RotorIdError, VehicleFileError
 
@@ -35,18 +42,19 @@ MAX_ROTORS = 1000  # a file asking for more is a typo (count = 1e9), not a vehic
 LIMITS: dict[str, tuple[float, float, str]] = {
     "mass": (1e-4, 1e5, "kg"),
     "gravity": (0.01, 100.0, "m/s^2"),
-    "inertia": (1e-9, 1e11, "kg m^2"),  # each principal moment; also J1 + J2 >= J3
+    # each principal moment; also J1 + J2 >= J3
+    "inertia": (INPUT_FLOORS["inertia"], 1e11, "kg m^2"),
     "body_drag": (0.0, 1e3, "N m s^2/rad^2"),  # each entry's magnitude
     "thrust": (-1e6, 1e6, "N"),  # each bound; lower < upper
     "speed": (-1e5, 1e5, "rad/s"),  # each bound (thrust = k_f w |w|)
     "hover_margin": (0.0, 0.5, ""),  # fraction of the thrust range, below 0.5
     "position": (-1e3, 1e3, "m"),  # each coordinate (and ring radius, ring height)
     "drag_to_thrust": (0.0, 1.0, "m"),  # |kappa|: PX4's |KM|
-    "k_f": (1e-12, 1e2, "N s^2/rad^2"),
-    "rotor_inertia": (1e-12, 1e3, "kg m^2"),
-    "thrust_rate": (1e-6, 1e9, "N/s"),
+    "k_f": (INPUT_FLOORS["k_f"], 1e2, "N s^2/rad^2"),
+    "rotor_inertia": (INPUT_FLOORS["rotor_inertia"], 1e3, "kg m^2"),
+    "thrust_rate": (INPUT_FLOORS["thrust_rate"], 1e9, "N/s"),
     "angle": (-360.0, 360.0, "deg"),  # alpha, beta, phase; tilt_range ends
-    "tilt_rate": (1e-6, 1e5, "deg/s"),
+    "tilt_rate": (INPUT_FLOORS["tilt_rate"], 1e5, "deg/s"),
 }
 
 
@@ -117,7 +125,8 @@ def tilt_angles(azimuth: float, axis: Iterable[float]) -> tuple[float, float]:
     """
     local = rot_z(-azimuth) @ np.asarray(axis, dtype=float)
     alpha = math.asin(max(-1.0, min(1.0, -local[1])))
-    beta = math.atan2(local[0], local[2]) if math.hypot(local[0], local[2]) > 1e-15 else 0.0
+    along_y = math.hypot(local[0], local[2]) <= AXIS_ANGLE_ATOL
+    beta = 0.0 if along_y else math.atan2(local[0], local[2])
     return alpha, beta
 
 
@@ -190,7 +199,7 @@ class Rotor:
                 raise bad(name, f"{name} {vec!r} is not 3 finite numbers; give [x, y, z]")
             object.__setattr__(self, name, vec)
         norm = math.hypot(*self.axis)  # no overflow for huge components
-        if norm < 1e-9:
+        if norm < ZERO_LENGTH_ATOL:
             raise bad("axis", f"axis {self.axis!r} has zero length; give a nonzero direction")
         object.__setattr__(self, "axis", tuple(v / norm for v in self.axis))
         if self.spin not in (1, -1):
@@ -224,7 +233,8 @@ class Rotor:
                 f"thrust lower bound {lo} N is negative for a uni-directional rotor; "
                 "set it >= 0 or declare reversible = true",
             )
-        if not (lo - 1e-12 <= self.hover[0] and self.hover[1] <= hi + 1e-12):
+        room = ROUND_OFF_RTOL * max(1.0, abs(lo), abs(hi))  # round-off of the hover margin
+        if not (lo - room <= self.hover[0] and self.hover[1] <= hi + room):
             raise bad(
                 "hover",
                 f"hover bounds {list(self.hover)} N lie outside thrust bounds "
@@ -254,7 +264,7 @@ class Rotor:
         if len(ranges) != len(axes) or len(rates) != len(axes):
             raise bad("tilt_range", "give one tilt range and one tilt rate per tilt axis")
         for lo, hi in ranges:
-            if not _finite((lo, hi)) or lo > hi or hi - lo > 2 * math.pi + 1e-12:
+            if not _finite((lo, hi)) or lo > hi or hi - lo > 2 * math.pi * (1 + ROUND_OFF_RTOL):
                 raise bad(
                     "tilt_range", f"tilt range [{lo}, {hi}] rad is not a range within 360 deg"
                 )
@@ -270,7 +280,7 @@ class Rotor:
     def azimuth(self) -> float:
         """Arm azimuth ``gamma_i = atan2(p_y, p_x)`` [rad] (0 for a rotor on the z axis)."""
         x, y, _ = self.position
-        return math.atan2(y, x) if math.hypot(x, y) > 1e-12 else 0.0
+        return math.atan2(y, x) if math.hypot(x, y) > ON_AXIS_ATOL else 0.0
 
     @property
     def alpha(self) -> float:
@@ -363,7 +373,7 @@ def _matrix3(value, name: str, *, symmetric_positive: bool) -> tuple[tuple[float
             field=name,
         )
     if symmetric_positive:
-        if not np.allclose(arr, arr.T, atol=1e-12):
+        if not np.allclose(arr, arr.T, atol=ROUND_OFF_RTOL * max(1.0, float(np.abs(arr).max()))):
             raise VehicleFileError(f"{name} is not symmetric; give a symmetric matrix", field=name)
         if np.linalg.eigvalsh(arr).min() <= 0:
             raise VehicleFileError(

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from .errors import VehicleFileError
+from .tolerances import ON_AXIS_ATOL, ZERO_LENGTH_ATOL
 from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range, tilted_axis
 
 if sys.version_info >= (3, 11):
@@ -408,10 +409,11 @@ def _explicit_rotor(
         raise rd.error(f"{where}axis", "give either axis or alpha/beta, not both")
     if "axis" in table:
         axis = rd.vector(table["axis"], f"{where}axis", 3)
-        if math.hypot(*axis) < 1e-9:
+        if math.hypot(*axis) < ZERO_LENGTH_ATOL:
             raise rd.error(f"{where}axis", f"axis {list(axis)} has zero length; give a direction")
     elif "alpha" in table or "beta" in table:
-        gamma = math.atan2(position[1], position[0]) if math.hypot(*position[:2]) > 1e-12 else 0.0
+        on_axis = math.hypot(*position[:2]) <= ON_AXIS_ATOL
+        gamma = 0.0 if on_axis else math.atan2(position[1], position[0])
         alpha = math.radians(rd.number(table.get("alpha", 0.0), f"{where}alpha", limit="angle"))
         beta = math.radians(rd.number(table.get("beta", 0.0), f"{where}beta", limit="angle"))
         axis = tuple(tilted_axis(gamma, alpha, beta))

@@ -17,7 +17,7 @@ from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED, exit_code_for
-from .hover_report import REASON_TEXT, case_extras, check_report, failed_label
+from .hover_report import REASON_TEXT, case_extras, check_report, failed_label, is_one_value
 from .options import add_vehicle_arguments, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
@@ -180,7 +180,7 @@ def _reason_cell(s: StaticHoverResult) -> str:
             + ": "
             + ", ".join(
                 f"rotor {i} forced to {fmt(v[0])}"
-                + ("" if abs(v[1] - v[0]) < 1e-9 else f"..{fmt(v[1])}")
+                + ("" if is_one_value(v[0], v[1]) else f"..{fmt(v[1])}")
                 + " N"
                 for i, v in forced.items()
             )

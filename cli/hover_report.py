@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.feasibility.audit import AuditCase
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
@@ -26,6 +27,12 @@ REASON_TEXT = {
 
 def failed_label(failed) -> str:
     return ",".join(map(str, failed)) if failed else "none"
+
+
+def is_one_value(lo: float, hi: float) -> bool:
+    """Whether a thrust range ``[lo, hi]`` [N] is printed as one value: its ends agree within
+    the round-off of a solved quantity (``SOLVED_RTOL``, relative to ``max(1 N, |lo|, |hi|)``)."""
+    return abs(hi - lo) < SOLVED_RTOL * max(1.0, abs(lo), abs(hi))
 
 
 def check_record(case: AuditCase) -> dict:
@@ -103,101 +110,119 @@ def case_extras(case: AuditCase) -> str:
 
 
 def check_report(r: StaticHoverResult, vehicle) -> str:
-    """The readable report of one check."""
+    """The readable report of one check: the verdict and its evidence, the ranks and the
+    witness (its check and the rotor table)."""
     failed = (
         f", rotor{'s' if len(r.failed) > 1 else ''} {failed_label(r.failed)} failed"
         if r.failed
         else ""
     )
-    lines = []
+    if r.status == "infeasible":
+        lines = [
+            f"{r.vehicle}{failed}: does NOT hover statically: "
+            f"{REASON_TEXT.get(r.reason, r.reason)} ({r.reason})",
+            *_infeasible_evidence(r, vehicle),
+        ]
+    else:
+        lines = _answer_lines(r, failed)
+    lines += _witness_lines(r, vehicle)
+    return "\n".join(lines)
+
+
+def _answer_lines(r: StaticHoverResult, failed: str) -> list[str]:
+    """The verdict of a check that hovers, or that was not answered (solver error,
+    undetermined)."""
     if r.feasible:
-        lines.append(f"{r.vehicle}{failed}: hovers statically")
         held = ", ".join(f"rotor {i} held at {fmt(v)} N" for i, v in r.constant_set.items())
-        lines.append(
+        d = r.direction_body
+        return [
+            f"{r.vehicle}{failed}: hovers statically",
             f"  margin {fmt(r.margin_n)} N ({fmt(100 * r.margin_fraction, 3)} % of the "
             "narrowest hover range)"
-            + (f"; {held} (constant set C)" if held else "; every rotor takes part in control")
-        )
-        d = r.direction_body
-        lines.append(
+            + (f"; {held} (constant set C)" if held else "; every rotor takes part in control"),
             f"  hover force direction (body) [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}], "
-            f"{fmt(r.tilt_deg, 3)} deg from body z"
-        )
-    elif r.status == "solver_error" and r.reason == "analysis_error":
-        lines.append(
+            f"{fmt(r.tilt_deg, 3)} deg from body z",
+        ]
+    if r.status == "solver_error" and r.reason == "analysis_error":
+        return [
             f"{r.vehicle}{failed}: SOLVER ERROR - the static-hover analysis raised "
             f"{r.evidence.get('error', 'an error')}"
-        )
-    elif r.status == "solver_error" and r.reason == "witness_check_failed":
-        lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - the witness failed its check")
-    elif r.status == "solver_error":
+        ]
+    if r.status == "solver_error" and r.reason == "witness_check_failed":
+        return [f"{r.vehicle}{failed}: SOLVER ERROR - the witness failed its check"]
+    if r.status == "solver_error":
         detail = r.evidence.get("message") or REASON_TEXT.get(r.reason, r.reason or "")
-        lines.append(f"{r.vehicle}{failed}: SOLVER ERROR - {detail}")
-    elif r.status != "infeasible":
+        return [f"{r.vehicle}{failed}: SOLVER ERROR - {detail}"]
+    lines = [
+        f"{r.vehicle}{failed}: static hover {r.status.upper()}"
+        + (f": {REASON_TEXT.get(r.reason, r.reason)} ({r.reason})" if r.reason else "")
+    ]
+    note = r.evidence.get("note")
+    if note:
+        lines.append(f"  evidence: {note}")
+    return lines
+
+
+def _infeasible_evidence(r: StaticHoverResult, vehicle) -> list[str]:
+    """Why a check does not hover: the certificate, the forced rotors, the bounds touched, the
+    thrust that would be needed and the constant sets tried."""
+    lines = []
+    ev = r.evidence
+    if "farkas_certificate" in ev:
         lines.append(
-            f"{r.vehicle}{failed}: static hover {r.status.upper()}"
-            + (f": {REASON_TEXT.get(r.reason, r.reason)} ({r.reason})" if r.reason else "")
+            "  evidence: no zero-moment input lies within the hover bounds H "
+            f"(Farkas certificate y = {[round(x, 4) for x in ev['farkas_certificate']['y']]})"
         )
-        note = r.evidence.get("note")
-        if note:
-            lines.append(f"  evidence: {note}")
-    else:
+    for rid, (lo, hi) in ev.get("forced_rotors", {}).items():
+        span = f"{fmt(lo)} N" if is_one_value(lo, hi) else f"{fmt(lo)}..{fmt(hi)} N"
         lines.append(
-            f"{r.vehicle}{failed}: does NOT hover statically: "
-            f"{REASON_TEXT.get(r.reason, r.reason)} ({r.reason})"
+            f"  rotor {rid} is forced to {span} by zero moment, outside its hover "
+            f"bounds {fmt(vehicle.rotor(rid).hover[0])}..{fmt(vehicle.rotor(rid).hover[1])} N"
         )
-        ev = r.evidence
-        if "farkas_certificate" in ev:
-            lines.append(
-                "  evidence: no zero-moment input lies within the hover bounds H "
-                f"(Farkas certificate y = {[round(x, 4) for x in ev['farkas_certificate']['y']]})"
+    at_bound = ev.get("rotors_at_bound") or {}
+    if at_bound:
+        where = ", ".join(
+            f"rotor {rid} would sit at its bound {fmt(x)} N" for rid, x in at_bound.items()
+        )
+        lines.append(
+            f"  the best hover only touches the hover bounds: {where} "
+            "(a controlled rotor must stay strictly inside H to move both ways)"
+        )
+    elif "outside_hover_bounds_n" in ev:
+        lines.append(
+            f"  a hover would need rotors {fmt(ev['outside_hover_bounds_n'])} N "
+            "outside their hover bounds H"
+        )
+    if "thrust_needed_factor" in ev:
+        lines.append(
+            f"  the largest zero-moment force is {fmt(ev['max_zero_moment_force_n'])} N"
+            f" for a weight of {fmt(ev['weight_n'])} N: "
+            f"{fmt(ev['thrust_needed_factor'], 3)}x the thrust would be needed"
+        )
+    if r.reason in ("moment_rank", "no_zero_moment_thrust", "too_few_rotors"):
+        lines.append(f"  evidence: {ev.get('note', '')}")
+    tried = [a for a in r.attempts if a["constant_set"]]
+    if tried:
+        why: dict[str, list[str]] = {}
+        for a in tried:
+            why.setdefault(a["reason"], []).append(
+                "{" + ",".join(map(str, a["constant_set"])) + "}"
             )
-        for rid, (lo, hi) in ev.get("forced_rotors", {}).items():
-            span = f"{fmt(lo)} N" if abs(hi - lo) < 1e-9 else f"{fmt(lo)}..{fmt(hi)} N"
-            lines.append(
-                f"  rotor {rid} is forced to {span} by zero moment, outside its hover "
-                f"bounds {fmt(vehicle.rotor(rid).hover[0])}..{fmt(vehicle.rotor(rid).hover[1])} N"
+        lines.append(
+            "  holding rotors constant does not help: "
+            + "; ".join(
+                f"C = {' '.join(v[:6])}{' ...' if len(v) > 6 else ''}: {k}" for k, v in why.items()
             )
-        at_bound = ev.get("rotors_at_bound") or {}
-        if at_bound:
-            where = ", ".join(
-                f"rotor {rid} would sit at its bound {fmt(x)} N" for rid, x in at_bound.items()
-            )
-            lines.append(
-                f"  the best hover only touches the hover bounds: {where} "
-                "(a controlled rotor must stay strictly inside H to move both ways)"
-            )
-        elif "outside_hover_bounds_n" in ev:
-            lines.append(
-                f"  a hover would need rotors {fmt(ev['outside_hover_bounds_n'])} N "
-                "outside their hover bounds H"
-            )
-        if "thrust_needed_factor" in ev:
-            lines.append(
-                f"  the largest zero-moment force is {fmt(ev['max_zero_moment_force_n'])} N"
-                f" for a weight of {fmt(ev['weight_n'])} N: "
-                f"{fmt(ev['thrust_needed_factor'], 3)}x the thrust would be needed"
-            )
-        if r.reason in ("moment_rank", "no_zero_moment_thrust", "too_few_rotors"):
-            lines.append(f"  evidence: {ev.get('note', '')}")
-        tried = [a for a in r.attempts if a["constant_set"]]
-        if tried:
-            why = {}
-            for a in tried:
-                why.setdefault(a["reason"], []).append(
-                    "{" + ",".join(map(str, a["constant_set"])) + "}"
-                )
-            lines.append(
-                "  holding rotors constant does not help: "
-                + "; ".join(
-                    f"C = {' '.join(v[:6])}{' ...' if len(v) > 6 else ''}: {k}"
-                    for k, v in why.items()
-                )
-            )
-    lines.append(
+        )
+    return lines
+
+
+def _witness_lines(r: StaticHoverResult, vehicle) -> list[str]:
+    """Thrust-to-weight and ranks, the witness check and the rotor table of the witness."""
+    lines = [
         f"  thrust-to-weight (every rotor within H): {fmt(r.thrust_to_weight, 3)}; "
         f"ranks: moment {r.moment_rank}, wrench {r.wrench_rank}"
-    )
+    ]
     if r.nominal_tilt:
         lines.append("  tiltable units taken at their nominal axes (servos fixed)")
     if r.check is not None:
@@ -219,4 +244,4 @@ def check_report(r: StaticHoverResult, vehicle) -> str:
             rows.append((rid, u, f"{lo:g}..{hi:g}", min(u - lo, hi - u), speed, role))
         lines.append("")
         lines.append(table(["id", "thrust N", "bounds N", "room N", "speed rad/s", "role"], rows))
-    return "\n".join(lines)
+    return lines

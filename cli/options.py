@@ -12,6 +12,7 @@ from typing import NoReturn
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.alloc.loading import load_vehicle
+from hoverkit.alloc.tolerances import TRIANGLE_RTOL
 from hoverkit.alloc.vehicle import LIMITS, Vehicle
 
 #: an argument that starts with ``-`` and then a digit, ``.digit``, ``inf`` or ``nan`` is a value
@@ -186,7 +187,7 @@ def parse_inertia(text: str) -> list[float]:
             )
     total = sum(values)
     for axis, j in zip(("JXX", "JYY", "JZZ"), values, strict=True):
-        if j > (total - j) * (1 + 1e-9):
+        if j > (total - j) * (1 + TRIANGLE_RTOL):
             raise OptionError(
                 f"--inertia {text!r}: {axis} {j!r} exceeds the sum of the other two, which no "
                 "rigid body has; give principal moments with each <= the sum of the others"
