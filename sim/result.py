@@ -274,6 +274,7 @@ class FlightLog:
 
     @property
     def steps_flown(self) -> int:
+        """The rows recorded: the control steps flown."""
         return len(self.state)
 
 
