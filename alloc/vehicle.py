@@ -134,7 +134,7 @@ def _finite(values: Iterable[float]) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Rotor:
     """One rotor (or tiltable actuation unit).
 

@@ -22,6 +22,76 @@ def test_every_public_name_is_its_modules_object(name):
     assert name in hoverkit.__all__ and name in dir(hoverkit)
 
 
+#: What a user needs from ``import hoverkit`` (docs/design.md §1): the functions, the vehicle
+#: model, the result types and the errors.
+NEEDED = {
+    "functions": (
+        "load_vehicle",
+        "bundled_vehicles",
+        "static_hover",
+        "audit",
+        "force_set",
+        "force_set_summary",
+        "allocate",
+        "RealtimeAllocator",
+        "relaxed_hover",
+        "simulate",
+    ),
+    "model": ("Vehicle", "Rotor"),
+    "results": (
+        "StaticHoverResult",
+        "AuditResult",
+        "AuditCase",
+        "ForceSet",
+        "AllocationResult",
+        "ForceSetSummary",
+        "TiltableHoverResult",
+        "RelaxedHoverResult",
+        "SimulationResult",
+    ),
+    "errors": ("HoverkitError", "VehicleFileError", "OptionError", "RotorIdError", "SolverError"),
+}
+#: Needed names that api/__init__.py does not export yet (each test is expected to fail until
+#: it does; strict, so that exporting it turns the mark into a failure to remove).
+NOT_EXPORTED_YET = {
+    "ForceSetSummary",
+    "TiltableHoverResult",
+    "RelaxedHoverResult",
+    "SimulationResult",
+}
+
+
+def _needed(kind):
+    return [
+        pytest.param(
+            name,
+            marks=pytest.mark.xfail(strict=True, reason="not exported by api/__init__.py yet"),
+        )
+        if name in NOT_EXPORTED_YET
+        else name
+        for name in NEEDED[kind]
+    ]
+
+
+@pytest.mark.parametrize("name", [n for kind in NEEDED for n in _needed(kind)])
+def test_the_names_users_need_are_exported(name):
+    assert name in hoverkit.__all__
+    assert getattr(hoverkit, name) is not None
+
+
+@pytest.mark.parametrize("name", _needed("results"))
+def test_the_result_types_are_results(name):
+    from hoverkit.alloc.results import Result
+
+    assert issubclass(getattr(hoverkit, name), Result)
+
+
+@pytest.mark.parametrize("name", NEEDED["errors"])
+def test_the_errors_share_one_base(name):
+    assert issubclass(getattr(hoverkit, name), hoverkit.HoverkitError)
+    assert issubclass(hoverkit.HoverkitError, Exception)
+
+
 def test_an_unknown_name_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'static_hovr'"):
         hoverkit.static_hovr  # noqa: B018
