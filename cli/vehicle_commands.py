@@ -11,6 +11,7 @@ from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
 
+from .exit_codes import EXIT_OK
 from .options import add_vehicle_arguments, vehicle_from_args
 from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically
 
@@ -65,13 +66,13 @@ def run_list(args: argparse.Namespace) -> int:
                 ]
             }
         )
-        return 0
+        return EXIT_OK
     rows = [
         (printable(v.name), v.n, v.mass, "yes" if v.tiltable else "no", printable(v.description))
         for v in vehicles
     ]
     print(table(["vehicle", "rotors", "mass kg", "tilt", "source"], rows))
-    return 0
+    return EXIT_OK
 
 
 def rotor_record(rotor) -> dict:
@@ -114,7 +115,7 @@ def run_show(args: argparse.Namespace) -> int:
                 "rotors": [rotor_record(r) for r in v.rotors],
             }
         )
-        return 0
+        return EXIT_OK
     lines = [
         f"{printable(v.name)}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",
         f"  from {printable(v.source)}"
@@ -145,7 +146,7 @@ def run_show(args: argparse.Namespace) -> int:
             rows,
         )
     )
-    return 0
+    return EXIT_OK
 
 
 @quiet_command("matrix")
@@ -161,7 +162,7 @@ def run_matrix(args: argparse.Namespace) -> int:
                 "moment": v.moment_matrix,
             }
         )
-        return 0
+        return EXIT_OK
     header = ["row"] + [f"id {i}" for i in v.ids]
     names = ["fx", "fy", "fz", "mx", "my", "mz"]
     rows = [[names[k]] + [f"{x:+.5f}" for x in v.wrench_matrix[k]] for k in range(6)]
@@ -170,7 +171,7 @@ def run_matrix(args: argparse.Namespace) -> int:
         f"{printable(v.name)}{failed}: F1 (force, N per N of thrust) and F2 (moment, N m per N)\n"
     )
     print(table(header, rows))
-    return 0
+    return EXIT_OK
 
 
 # --out FILE: the format follows the extension (any case); others are refused (exit 2).
@@ -223,4 +224,4 @@ def run_export(args: argparse.Namespace) -> int:
         )
     elif not args.out:
         sys.stdout.write(text)
-    return 0
+    return EXIT_OK

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import ast
 import json
+from pathlib import Path
 
 import pytest
 
@@ -33,3 +35,27 @@ def test_export_json_carries_the_parameters(cli):
     d = json.loads(cli("export", "omnicopter", "--px4", "--json")[1])
     assert d["parameters"]["CA_ROTOR_COUNT"] == 8 and d["parameters"]["CA_R_REV"] == 255
     assert d["text"].startswith("# omnicopter")
+
+
+def test_the_exit_codes_are_defined_once():
+    """docs/design.md §8: 0 answered, 1 a requirement failed, 2 bad input, 3 not answered (a
+    status in UNANSWERED) or an internal error, 130/143 the signals; the commands use them."""
+    from hoverkit.alloc.results import STATUSES, UNANSWERED
+    from hoverkit.cli import exit_codes, hover_commands, main, vehicle_commands
+
+    assert (exit_codes.EXIT_OK, exit_codes.EXIT_REQUIREMENT, exit_codes.EXIT_BAD_INPUT) == (0, 1, 2)
+    assert (exit_codes.EXIT_UNANSWERED, exit_codes.EXIT_INTERNAL) == (3, 3)
+    assert (exit_codes.EXIT_SIGINT, exit_codes.EXIT_SIGTERM) == (130, 143)
+    for status in STATUSES:
+        assert exit_codes.exit_code_for(status) == (3 if status in UNANSWERED else 0)
+    for module in (main, hover_commands, vehicle_commands):  # they import them, never restate
+        tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+        assigned = [
+            t.id
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Assign | ast.AnnAssign)
+            for t in (node.targets if isinstance(node, ast.Assign) else [node.target])
+            for t in ast.walk(t)
+            if isinstance(t, ast.Name) and t.id.startswith("EXIT_")
+        ]
+        assert assigned == [], f"{module.__name__} defines {assigned}"
