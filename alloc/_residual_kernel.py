@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from . import compiled  # noqa: F401  (numba cache folder, before the decorators)
+from .tolerances import NORM_FLOOR
 
 
 @njit(cache=True, nogil=True)
@@ -26,6 +27,9 @@ def conic_residuals(A, b, q, P, x, z, zero, nonneg, soc_start, soc_size):  # noq
     ``A`` (m x n, C order), ``P`` (n x n, or 0 x 0 for a linear cost); ``zero`` and ``nonneg``
     the row indices of those cones; second-order block ``k`` is rows ``soc_start[k] ..
     soc_start[k] + soc_size[k] - 1`` with ``(t, u)`` its first row and the rest.
+
+    One function on purpose: it runs after every solve, and the single pass over ``A`` (the
+    residual, the projections and the scales together) is what makes it take microseconds.
     """
     m, n = A.shape
     r = np.empty(m)
@@ -65,7 +69,7 @@ def conic_residuals(A, b, q, P, x, z, zero, nonneg, soc_start, soc_size):  # noq
         cone_dual = max(cone_dual, max(0.5 * (n_z - t_z), -t_z))
         # the projection of the slack: (s_t, beta u)
         s_t = max(max(t_r, 0.5 * (t_r + n_r)), 0.0)
-        beta = min(s_t / max(n_r, 1e-300), 1.0)
+        beta = min(s_t / max(n_r, NORM_FLOOR), 1.0)
         gap += abs(s_t * t_z + beta * uz)
     grad_max = 0.0
     q_max = 0.0

@@ -179,7 +179,9 @@ def wls_problem(
     n = A.shape[1]
     H = A.T @ (w2[:, None] * A) + regularization * np.eye(n)
     f = -(A.T @ (w2 * wrench) + regularization * preferred)
-    return QPProblem(H, f, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+    return QPProblem(
+        P=H, q=f, lower=np.asarray(lower, dtype=float), upper=np.asarray(upper, dtype=float)
+    )
 
 
 def stage_problem(
@@ -198,7 +200,7 @@ def stage_problem(
     M = rows * np.asarray(weights, dtype=float)[None, :]
     MA = M @ A
     E, e = held if held is not None else (None, None)
-    return QPProblem(MA.T @ MA, -(MA.T @ (M @ wrench)), lower, upper, E, e)
+    return QPProblem(P=MA.T @ MA, q=-(MA.T @ (M @ wrench)), lower=lower, upper=upper, E=E, e=e)
 
 
 def tie_break_problem(
@@ -210,7 +212,8 @@ def tie_break_problem(
     """``min ||u - u_pref||^2`` s.t. the box and ``E u = e``: one input among the optimal ones."""
     n = len(preferred)
     E, e = held if held is not None else (None, None)
-    return QPProblem(np.eye(n), -np.asarray(preferred, dtype=float), lower, upper, E, e)
+    q = -np.asarray(preferred, dtype=float)
+    return QPProblem(P=np.eye(n), q=q, lower=lower, upper=upper, E=E, e=e)
 
 
 def direct_lp(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.ndarray) -> LPProblem:
@@ -220,7 +223,8 @@ def direct_lp(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, wrench: np.nd
     c = np.zeros(n + 1)
     c[-1] = -1.0
     E = np.hstack([A, -np.asarray(wrench, dtype=float).reshape(6, 1)])
-    return LPProblem(c, np.append(lower, 0.0), np.append(upper, 1.0), E, np.zeros(6))
+    lower, upper = np.append(lower, 0.0), np.append(upper, 1.0)
+    return LPProblem(c=c, lower=lower, upper=upper, E=E, e=np.zeros(6))
 
 
 def independent_rows(E: np.ndarray, point: np.ndarray) -> tuple | None:
@@ -302,7 +306,8 @@ def wrench_reachable(
     SolverError
         The LP was not answered (the layer's ``solver_error``): never read as "unreachable".
     """
-    lp = LPProblem(np.zeros(A.shape[1]), lower, upper, A, np.asarray(wrench, dtype=float))
+    wrench = np.asarray(wrench, dtype=float)
+    lp = LPProblem(c=np.zeros(A.shape[1]), lower=lower, upper=upper, E=A, e=wrench)
     sol = solve_lp(lp, solver=solver)
     if sol.status == "infeasible":
         return False

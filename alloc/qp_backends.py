@@ -5,7 +5,10 @@ Problems
     :class:`QPProblem` ``min 1/2 x^T P x + q^T x  s.t.  E x = e,  lower <= x <= upper``;
     :class:`LPProblem` ``min c^T x  s.t.  E x = e,  A_ub x <= b_ub,  lower <= x <= upper``;
     :class:`ConicProblem` ``min 1/2 x^T P x + q^T x  s.t.  A x + s = b,  s in K`` with ``K`` a
-    product of zero, nonnegative and second-order cones.
+    product of zero, nonnegative and second-order cones -- hoverkit's one conic problem type
+    (the tiltable allocation QPs, :mod:`hoverkit.alloc.tilt_allocation`, and the tiltable
+    force-set and hover SOCPs, :mod:`hoverkit.feasibility.tiltable.conic`, are built as one).
+    :class:`Canonical` is the layer's internal form of all three (with row bookkeeping).
 Solvers
     :func:`solve_qp` (``"clarabel"``, ``"osqp"``, ``"active-set"``), :func:`solve_lp`
     (``"highs"``, ``"clarabel"``), :func:`solve_conic` (``"clarabel"``, ``"cvxpy"``) and
@@ -25,7 +28,7 @@ The rule
        ``dual_residual = max(|P x + q + A^T z|_inf, |dist(z, K*)|_inf)
        <= a (1 + max(|q|_inf, |P x|_inf, |A^T z|_inf))`` and the complementarity
        ``gap = sum_k |s_k . z_k| <= a (1 + max(|x^T P x|, |q^T x|, |b^T z|))``, with
-       ``a = accept_tolerance(tolerance) = max(100 tolerance, 1e-9)``.
+       ``a = accept_tolerance(tolerance) = max(100 tolerance, ACCEPT_FLOOR)``.
 
     Then :attr:`Solution.status` is ``"optimal"``.  It is ``"infeasible"`` only when the backend
     reports primal infeasibility (Clarabel ``PrimalInfeasible``, HiGHS ``Infeasible``, OSQP
@@ -40,6 +43,21 @@ The rule
 
 A backend that raises, or is not installed, is re-raised as
 :class:`~hoverkit.alloc.errors.SolverError` with the original chained.
+
+Status words
+    ``"optimal"``, ``"infeasible"`` and ``"solver_error"`` (:data:`STATUSES`) are this layer's
+    own: they say what a backend's answer to one problem is worth, and :class:`Solution` is not
+    a :class:`~hoverkit.alloc.results.Result`.  They are not result statuses: a caller turns
+    them into its answer (``Solution.answer`` gives ``x``, ``None`` for a certified infeasible
+    problem, or raises for a solver error) and its result carries a status of the shared
+    vocabulary (:data:`hoverkit.alloc.results.STATUS_MEANINGS`; ``solver_error`` is there
+    too, meaning the same).  The problems and :class:`Solution` are keyword-only frozen
+    dataclasses.
+
+Iterations
+    ``max_iterations`` is the caller's: it reaches the backend unchanged (``None``: the
+    backend's own default -- Clarabel 200, OSQP 4000, the active set ``10 n + 10``, HiGHS no
+    simplex limit).
 
 Fault injection (tests only)
     ``with inject_fault(max_iterations=1):`` / ``inject_fault(status="AlmostSolved")`` /
@@ -65,7 +83,14 @@ from functools import cached_property
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import ACCEPT_FLOOR
+from hoverkit.alloc.tolerances import (
+    ACCEPT_FLOOR,
+    CLARABEL_TOLERANCE_FLOOR,
+    CONIC_DEFAULT_TOLERANCE,
+    HIGHS_TOLERANCE_FLOOR,
+    NORM_FLOOR,
+    QP_DEFAULT_TOLERANCE,
+)
 
 from .errors import OptionError, SolverError
 from .qp_exact import box_qp_active_set
@@ -108,7 +133,7 @@ def accept_tolerance(tolerance: float) -> float:
 
 
 # --- the problems -----------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Canonical:
     """A problem in the conic form ``min 1/2 x^T P x + q^T x  s.t.  A x + s = b,  s in K``.
 
@@ -157,7 +182,7 @@ class Canonical:
         return _amax(self.b)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class _Rows:
     """``A`` dense (and its transpose), and the row indices of the zero and nonnegative blocks
     and the ``(start, stop)`` of each second-order block (and, per block size, the rows of all
@@ -197,7 +222,17 @@ class _Rows:
         starts = np.array([a for a, _ in soc], dtype=np.int64)
         sizes = np.array([b - a for a, b in soc], dtype=np.int64)
         AT = np.ascontiguousarray(dense.T)
-        return _Rows(dense, index[0], index[1], tuple(soc), groups, AT, pairs, starts, sizes)
+        return _Rows(
+            A=dense,
+            zero=index[0],
+            nonneg=index[1],
+            soc=tuple(soc),
+            soc_groups=groups,
+            AT=AT,
+            soc_pairs=pairs,
+            soc_start=starts,
+            soc_size=sizes,
+        )
 
 
 def _stacked(n, E, e, lower, upper, A_ub=None, b_ub=None) -> tuple:
@@ -222,7 +257,7 @@ def _stacked(n, E, e, lower, upper, A_ub=None, b_ub=None) -> tuple:
     return np.vstack(rows), np.concatenate(rhs), cones, m_eq, m_ub, up, lo
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class QPProblem:
     """``min 1/2 x^T P x + q^T x`` subject to ``E x = e`` and ``lower <= x <= upper``.
 
@@ -257,10 +292,20 @@ class QPProblem:
         A, b, cones, m_eq, m_ub, up, lo = _stacked(self.n, self.E, self.e, self.lower, self.upper)
         P = np.asarray(self.P, dtype=float)
         q = np.asarray(self.q, dtype=float)
-        return Canonical(0.5 * (P + P.T), q, A, b, cones, m_eq, m_ub, up, lo)
+        return Canonical(
+            P=0.5 * (P + P.T),
+            q=q,
+            A=A,
+            b=b,
+            cones=cones,
+            m_eq=m_eq,
+            m_ub=m_ub,
+            upper_rows=up,
+            lower_rows=lo,
+        )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LPProblem:
     """``min c^T x`` subject to ``E x = e``, ``A_ub x <= b_ub`` and ``lower <= x <= upper``
     (bounds may be infinite; ``E``/``A_ub`` may be ``None``)."""
@@ -285,7 +330,9 @@ class LPProblem:
             self.n, self.E, self.e, self.lower, self.upper, self.A_ub, self.b_ub
         )
         q = np.asarray(self.c, dtype=float)
-        return Canonical(None, q, A, b, cones, m_eq, m_ub, up, lo)
+        return Canonical(
+            P=None, q=q, A=A, b=b, cones=cones, m_eq=m_eq, m_ub=m_ub, upper_rows=up, lower_rows=lo
+        )
 
 
 def _cone_block(cone) -> tuple[str, int]:
@@ -300,7 +347,7 @@ def _cone_block(cone) -> tuple[str, int]:
     return str(kind), int(rows)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ConicProblem:
     """``min 1/2 x^T P x + q^T x`` subject to ``A x + s = b``, ``s in K`` (Clarabel's form).
 
@@ -348,11 +395,12 @@ class ConicProblem:
     def canonical(self) -> Canonical:
         """The problem itself, as a :class:`Canonical`."""
         P = None if self.P is None else np.asarray(self.P, dtype=float)
-        return Canonical(None if P is None else 0.5 * (P + P.T), self.q, self.A, self.b, self.cones)
+        P = None if P is None else 0.5 * (P + P.T)
+        return Canonical(P=P, q=self.q, A=self.A, b=self.b, cones=self.cones)
 
 
 # --- the answer -------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Solution:
     """The layer's answer to one problem.
 
@@ -396,8 +444,17 @@ class Solution:
         """A :class:`SolverError` saying that ``what`` could not be solved, and why."""
         return SolverError(f"{what}: {self.message}")
 
+    def answer(self, what: str) -> np.ndarray | None:
+        """``x`` when ``optimal``, ``None`` when ``infeasible`` (certified); otherwise raises the
+        :class:`SolverError` of :meth:`error` (a solver error is never read as a verdict)."""
+        if self.status == "infeasible":
+            return None
+        if not self.optimal:
+            raise self.error(what)
+        return self.x
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, kw_only=True)
 class Residuals:
     """The layer's check of a point ``x`` with duals ``z`` (module docstring).
 
@@ -411,6 +468,18 @@ class Residuals:
     primal_scale: float
     dual_scale: float
     gap_scale: float
+
+    @staticmethod
+    def of(primal, dual, gap, primal_scale, dual_scale, gap_scale) -> Residuals:  # noqa: PLR0913
+        """The six numbers in this order (as the compiled check returns them)."""
+        return Residuals(
+            primal=primal,
+            dual=dual,
+            gap=gap,
+            primal_scale=primal_scale,
+            dual_scale=dual_scale,
+            gap_scale=gap_scale,
+        )
 
     def passes(self, accept: float) -> bool:
         """Whether every residual is at most ``accept`` times its scale."""
@@ -506,7 +575,7 @@ def _canonical_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> R
         z = _fitted_duals(c, x, _project(r, rows, dual=False), ACCEPT_FLOOR)
     z = np.ascontiguousarray(z, dtype=float)
     P = _NO_P if c.P is None else c.P
-    return Residuals(
+    return Residuals.of(
         *kernel(rows.A, c.b, c.q, P, x, z, rows.zero, rows.nonneg, rows.soc_start, rows.soc_size)
     )
 
@@ -561,12 +630,12 @@ def _numpy_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> Resid
             primal, cone_dual = max(primal, float(far[0])), max(cone_dual, float(far[1]))
             t_r, n_r = t[0], norm[0]
             s_t = np.maximum(np.maximum(t_r, 0.5 * (t_r + n_r)), 0.0)
-            beta = np.minimum(s_t / np.maximum(n_r, 1e-300), 1.0)
+            beta = np.minimum(s_t / np.maximum(n_r, NORM_FLOOR), 1.0)
             uz = np.einsum("ij,ij->i", U[0], U[1])
             gap += float(np.abs(s_t * t[1] + beta * uz).sum())
     Atz = rows.AT @ z
     if not len(x):
-        return Residuals(max(primal, 0.0), max(cone_dual, 0.0), gap, 1.0, 1.0, 1.0)
+        return Residuals.of(max(primal, 0.0), max(cone_dual, 0.0), gap, 1.0, 1.0, 1.0)
     if c.P is not None:
         Px = c.P @ x
         # |P x + q + A^T z|, |q|, |A^T z|, |P x| in one reduction
@@ -576,7 +645,7 @@ def _numpy_residuals(c: Canonical, x: np.ndarray, z: np.ndarray | None) -> Resid
         top = np.abs(np.concatenate((c.q + Atz, c.q, Atz))).reshape(3, -1).max(axis=1)
         xPx = 0.0
     top = top.tolist()
-    return Residuals(
+    return Residuals.of(
         max(primal, 0.0),
         max(top[0], cone_dual, 0.0),
         gap,
@@ -613,7 +682,7 @@ def certifies_infeasible(problem_or_canonical, z: np.ndarray | None, accept: flo
 
 
 # --- fault injection (tests) ------------------------------------------------------------------
-@dataclass
+@dataclass(kw_only=True)
 class Fault:
     """What :func:`inject_fault` does to every solve; ``solves`` counts the solves it reached."""
 
@@ -649,7 +718,7 @@ def inject_fault(
     Yields the :class:`Fault`, whose ``solves`` counts the solves it reached.  The fault is a
     context variable: it follows the current thread (and asyncio task), not worker processes.
     """
-    fault = Fault(max_iterations, status, perturb)
+    fault = Fault(max_iterations=max_iterations, status=status, perturb=perturb)
     token = _FAULT.set(fault)
     try:
         yield fault
@@ -658,7 +727,7 @@ def inject_fault(
 
 
 # --- dispatch and classification --------------------------------------------------------------
-@dataclass
+@dataclass(kw_only=True)
 class _Raw:
     """What a backend returned: its status string, its point, its duals in the canonical row
     order (``None`` if it gives none) and candidate infeasibility certificates."""
@@ -697,25 +766,27 @@ def _classify(
     }
     if raw.status in SOLVED_STATUS.get(solver, ()) and res is not None:
         if res.passes(accept):
-            return Solution("optimal", x, message=f"{said}; {numbers}", **common)
+            return Solution(status="optimal", x=x, message=f"{said}; {numbers}", **common)
         failing = ", ".join(res.failing(accept))
         return Solution(
-            "solver_error",
-            None,
+            status="solver_error",
+            x=None,
             message=f"{said}, but the answer fails the residual check ({failing}); {numbers}",
             **common,
         )
     if raw.status in INFEASIBLE_STATUS.get(solver, ()):
         trusted = solver == "cvxpy" and not raw.certificates
         if trusted or any(certifies_infeasible(c, cert, accept) for cert in raw.certificates):
-            return Solution("infeasible", None, message=f"{said}; certificate checked", **common)
+            return Solution(
+                status="infeasible", x=None, message=f"{said}; certificate checked", **common
+            )
         return Solution(
-            "solver_error",
-            None,
+            status="solver_error",
+            x=None,
             message=f"{said}, but its infeasibility certificate does not check; {numbers}",
             **common,
         )
-    return Solution("solver_error", None, message=f"{said}; {numbers}", **common)
+    return Solution(status="solver_error", x=None, message=f"{said}; {numbers}", **common)
 
 
 def _residual_text(res: Residuals | None) -> str:
@@ -755,7 +826,7 @@ def solve_qp(
     problem: QPProblem,
     *,
     solver: str = "clarabel",
-    tolerance: float = 1e-10,
+    tolerance: float = QP_DEFAULT_TOLERANCE,
     max_iterations: int | None = None,
 ) -> Solution:
     """Solve ``problem`` with ``solver`` (one of :data:`QP_SOLVERS`).
@@ -772,7 +843,7 @@ def solve_lp(
     problem: LPProblem,
     *,
     solver: str = "highs",
-    tolerance: float = 1e-10,
+    tolerance: float = QP_DEFAULT_TOLERANCE,
     max_iterations: int | None = None,
 ) -> Solution:
     """Solve ``problem`` with ``solver`` (one of :data:`LP_SOLVERS`); ``tolerance`` and
@@ -784,7 +855,7 @@ def solve_conic(
     problem: ConicProblem,
     *,
     solver: str = "clarabel",
-    tolerance: float = 1e-9,
+    tolerance: float = CONIC_DEFAULT_TOLERANCE,
     max_iterations: int | None = None,
 ) -> Solution:
     """Solve ``problem`` (``min 1/2 x^T P x + q^T x  s.t.  A x + s = b, s in K``) with
@@ -815,7 +886,7 @@ class ConicSolver:
         problem: ConicProblem,
         *,
         solver: str = "clarabel",
-        tolerance: float = 1e-9,
+        tolerance: float = CONIC_DEFAULT_TOLERANCE,
         max_iterations: int | None = None,
     ):
         if solver not in CONIC_SOLVERS:
@@ -870,7 +941,11 @@ class LPSolver:
     """
 
     def __init__(
-        self, problem: LPProblem, *, tolerance: float = 1e-10, max_iterations: int | None = None
+        self,
+        problem: LPProblem,
+        *,
+        tolerance: float = QP_DEFAULT_TOLERANCE,
+        max_iterations: int | None = None,
     ):
         self.problem = problem
         self.tolerance = float(tolerance)
@@ -937,9 +1012,9 @@ def _clarabel_settings(tolerance: float, max_iterations: int | None, presolve: b
         settings.max_iter = int(max_iterations)
     for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
         setattr(settings, name, tolerance)
-    settings.tol_infeas_abs = settings.tol_infeas_rel = max(tolerance, 1e-12)
+    settings.tol_infeas_abs = settings.tol_infeas_rel = max(tolerance, CLARABEL_TOLERANCE_FLOOR)
     for name in ("reduced_tol_gap_abs", "reduced_tol_gap_rel", "reduced_tol_feas"):
-        setattr(settings, name, max(tolerance, 1e-12) * 100)
+        setattr(settings, name, max(tolerance, CLARABEL_TOLERANCE_FLOOR) * 100)
     return settings
 
 
@@ -967,7 +1042,8 @@ def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool =
 def _clarabel_raw(sol) -> _Raw:
     status = str(sol.status).rsplit(".", 1)[-1]
     z = np.array(sol.z, dtype=float)
-    return _Raw(status, np.array(sol.x, dtype=float), z, int(sol.iterations), (z,))
+    x = np.array(sol.x, dtype=float)
+    return _Raw(status=status, x=x, z=z, iterations=int(sol.iterations), certificates=(z,))
 
 
 def _clarabel(problem, tolerance: float, max_iterations: int | None) -> _Raw:
@@ -1059,7 +1135,8 @@ def _qp_osqp(problem: QPProblem, tolerance: float, max_iterations: int | None) -
     z = None if res.y is None else _osqp_duals(c, np.array(res.y, dtype=float), n)
     cert = getattr(res, "prim_inf_cert", None)
     certs = () if cert is None else (_osqp_duals(c, np.array(cert, dtype=float), n),)
-    return _Raw(str(res.info.status).lower(), x, z, int(res.info.iter), certs)
+    status = str(res.info.status).lower()
+    return _Raw(status=status, x=x, z=z, iterations=int(res.info.iter), certificates=certs)
 
 
 def _osqp_duals(c: Canonical, y: np.ndarray, n: int) -> np.ndarray:
@@ -1080,7 +1157,7 @@ def _qp_active_set(problem: QPProblem, tolerance: float, max_iterations: int | N
     x, status, iterations = box_qp_active_set(
         problem.P, problem.q, problem.lower, problem.upper, max_iterations=max_iterations
     )
-    return _Raw(status, x, None, iterations)
+    return _Raw(status=status, x=x, z=None, iterations=iterations)
 
 
 # --- HiGHS ------------------------------------------------------------------------------------
@@ -1126,8 +1203,8 @@ def _highs_model(problem: LPProblem, tolerance: float, max_iterations: int | Non
     n = problem.n
     inf = highspy.kHighsInf
     h = quiet_highs()
-    h.setOptionValue("primal_feasibility_tolerance", max(tolerance, 1e-10))
-    h.setOptionValue("dual_feasibility_tolerance", max(tolerance, 1e-10))
+    h.setOptionValue("primal_feasibility_tolerance", max(tolerance, HIGHS_TOLERANCE_FLOOR))
+    h.setOptionValue("dual_feasibility_tolerance", max(tolerance, HIGHS_TOLERANCE_FLOOR))
     if max_iterations is not None:
         h.setOptionValue("simplex_iteration_limit", int(max_iterations))
         fault = _FAULT.get()
@@ -1158,13 +1235,13 @@ def _highs_raw(h, c: Canonical, R: np.ndarray) -> _Raw:
         certs = ()
         if has_ray:
             certs = tuple(_highs_duals(c, R, sign * ray, None) for sign in (1.0, -1.0))
-        return _Raw(name, None, None, iterations, certs)
+        return _Raw(status=name, x=None, z=None, iterations=iterations, certificates=certs)
     sol = h.getSolution()
     x = np.array(sol.col_value, dtype=float) if len(sol.col_value) == n else None
     z = None
     if x is not None and sol.dual_valid:
         z = _highs_duals(c, R, -np.array(sol.row_dual, dtype=float), np.array(sol.col_dual))
-    return _Raw(name, x, z, iterations)
+    return _Raw(status=name, x=x, z=z, iterations=iterations)
 
 
 def _highs_rows(problem: LPProblem) -> list[tuple[np.ndarray, float, float]]:
@@ -1257,7 +1334,7 @@ class _CvxpyConic:
         stats = self._problem.solver_stats
         iterations = int(getattr(stats, "num_iters", 0) or 0)
         x = None if self._x.value is None else np.array(self._x.value, dtype=float)
-        return _Raw(str(self._problem.status), x, self._duals(), iterations)
+        return _Raw(status=str(self._problem.status), x=x, z=self._duals(), iterations=iterations)
 
     def _duals(self) -> np.ndarray | None:
         """The constraints' dual values in canonical sign (``q + A^T z = 0``, ``z in K*``)."""

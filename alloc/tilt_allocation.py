@@ -14,10 +14,11 @@ Each unit's thrust and tilt angles then follow from its ``x_i`` (``VectorAllocat
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import ALLOCATION_CONIC_TOL
+from hoverkit.alloc.tolerances import ALLOCATION_CONIC_TOL, ANGLE_AT_LIMIT_TOL, ANGLE_TOL
 
 from .allocation_data import independent_rows, left_null_space
 from .allocation_result import AllocationResult, Unanswered, build_result, unanswered_result
@@ -29,53 +30,99 @@ from .vehicle import Vehicle
 SOLVER_NAME = "clarabel (SOCP)"
 
 
-def unit_set_rows(va: VectorAllocation, offset_lam: int, width: int) -> dict:
-    """The rows of ``x in C`` over ``z = [x; ...; lam]`` (``lam`` from ``offset_lam``).
+@dataclass(frozen=True, kw_only=True)
+class ConeRows:
+    """Rows of ``A z + s = b`` over ``width`` variables ``z``, grouped by cone: the zero rows
+    (``A z = b``), the nonnegative rows (``A z <= b``) and each second-order block
+    (``|s_1..| <= s_0``), each as ``(A, b)`` [units of the rows].
 
-    Returns ``{"zero": (A, b), "nonneg": (A, b), "soc": [(A, b), ...], "lam": p}``: ``x_i =
-    P_i^T lam_i, 1^T lam_i = 1, lam_i >= 0`` for a hull unit, ``G_i x_i <= h_i`` for the linear
-    limits and ``||x_i|| <= u_max`` for a norm-bounded unit.
+    :meth:`with_rows` appends rows; :meth:`problem` stacks them (zero, nonnegative, then the
+    second-order blocks in order) into the solver layer's
+    :class:`~hoverkit.alloc.qp_backends.ConicProblem`.
     """
-    zero_A, zero_b, nn_A, nn_b, socs = [], [], [], [], []
-    lam = offset_lam
+
+    width: int
+    zero: tuple[np.ndarray, np.ndarray]
+    nonneg: tuple[np.ndarray, np.ndarray]
+    soc: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+
+    def with_rows(
+        self,
+        *,
+        zero: tuple[np.ndarray, np.ndarray] | None = None,
+        nonneg: tuple[np.ndarray, np.ndarray] | None = None,
+        soc: tuple[tuple[np.ndarray, np.ndarray], ...] = (),
+    ) -> ConeRows:
+        """These rows with ``zero`` and ``nonneg`` rows and ``soc`` blocks appended."""
+        return replace(
+            self,
+            zero=self.zero if zero is None else _stack([self.zero, zero], self.width),
+            nonneg=self.nonneg if nonneg is None else _stack([self.nonneg, nonneg], self.width),
+            soc=self.soc + tuple(soc),
+        )
+
+    def problem(self, q: np.ndarray, P: np.ndarray | None = None) -> ConicProblem:
+        """``min 1/2 z^T P z + q . z`` over these rows (``P`` None: a linear cost)."""
+        blocks = [self.zero, self.nonneg, *self.soc]
+        cones = (("zero", len(self.zero[0])), ("nonneg", len(self.nonneg[0]))) + tuple(
+            ("soc", len(A)) for A, _ in self.soc
+        )
+        return ConicProblem(
+            q=q,
+            A=np.vstack([A for A, _ in blocks]),
+            b=np.concatenate([b for _, b in blocks]),
+            cones=cones,
+            P=P,
+        )
+
+
+def _stack(blocks, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, b)`` blocks stacked (``(0 x width, 0)`` when there are none)."""
+    if not blocks:
+        return np.zeros((0, width)), np.zeros(0)
+    return (
+        np.vstack([np.asarray(A, dtype=float).reshape(-1, width) for A, _ in blocks]),
+        np.concatenate([np.asarray(b, dtype=float).reshape(-1) for _, b in blocks]),
+    )
+
+
+def unit_set_rows(va: VectorAllocation, *, width: int, hull_offset: int) -> ConeRows:
+    """The rows of ``x_i in C_i`` for every unit over ``z = [x; ...]`` of length ``width``, the
+    hull weights ``lam`` from index ``hull_offset`` on (:func:`hull_size` of them).
+
+    ``x_i = P_i^T lam_i, 1^T lam_i = 1, lam_i >= 0`` for a hull unit (``points``), ``G_i x_i <=
+    h_i`` for the linear limits and ``||x_i|| <= u_max`` [N] for a norm-bounded unit (Hamandi et
+    al. eq. 9-10, the unit sets of :mod:`hoverkit.alloc.tilting`).  The one encoding of the unit
+    sets: the allocation QPs here and the force-set and hover SOCPs of
+    :mod:`hoverkit.feasibility.tiltable.conic` build on it.
+    """
+    zero, nonneg, socs = [], [], []
+    lam = hull_offset
     for unit, sl in zip(va.units, va.slices, strict=True):
         k = unit.width
         if unit.points is not None:
-            pts = unit.points  # (p, k)
-            p = len(pts)
+            p = len(unit.points)  # (p, k) extreme points
             rows = np.zeros((k + 1, width))
             rows[:k, sl] = np.eye(k)
-            rows[:k, lam : lam + p] = -pts.T
+            rows[:k, lam : lam + p] = -unit.points.T
             rows[k, lam : lam + p] = 1.0
-            zero_A.append(rows)
-            zero_b.append(np.append(np.zeros(k), 1.0))
+            zero.append((rows, np.append(np.zeros(k), 1.0)))
             neg = np.zeros((p, width))
             neg[:, lam : lam + p] = -np.eye(p)
-            nn_A.append(neg)
-            nn_b.append(np.zeros(p))
+            nonneg.append((neg, np.zeros(p)))
             lam += p
         G, h = unit.inequalities
         if G.size:
             rows = np.zeros((len(G), width))
             rows[:, sl] = G
-            nn_A.append(rows)
-            nn_b.append(np.asarray(h, dtype=float))
+            nonneg.append((rows, np.asarray(h, dtype=float)))
         if unit.norm_bound is not None:
             rows = np.zeros((k + 1, width))
             rows[1:, sl] = -np.eye(k)
             socs.append((rows, np.append(unit.norm_bound, np.zeros(k))))
-
-    def stack(blocks, rhs):
-        if not blocks:
-            return np.zeros((0, width)), np.zeros(0)
-        return np.vstack(blocks), np.concatenate(rhs)
-
-    return {
-        "zero": stack(zero_A, zero_b),
-        "nonneg": stack(nn_A, nn_b),
-        "soc": socs,
-        "lam": lam - offset_lam,
-    }
+    return ConeRows(
+        width=width, zero=_stack(zero, width), nonneg=_stack(nonneg, width), soc=tuple(socs)
+    )
 
 
 def hull_size(va: VectorAllocation) -> int:
@@ -98,37 +145,25 @@ def conic_problem(
     """
     m = va.m
     extra = 1 if scale_of is not None else 0
-    p = hull_size(va)
-    width = m + extra + p
-    sets = unit_set_rows(va, m + extra, width)
-    zero_A, zero_b = [sets["zero"][0]], [sets["zero"][1]]
-    nn_A, nn_b = [sets["nonneg"][0]], [sets["nonneg"][1]]
+    width = m + extra + hull_size(va)
+    rows = unit_set_rows(va, width=width, hull_offset=m + extra)
     if held is not None:
         E, e = held
-        rows = np.zeros((len(E), width))
-        rows[:, :m] = E
-        zero_A.append(rows)
-        zero_b.append(e)
+        A = np.zeros((len(E), width))
+        A[:, :m] = E
+        rows = rows.with_rows(zero=(A, e))
     if scale_of is not None:
-        rows = np.zeros((6, width))
-        rows[:, :m] = va.matrix
-        rows[:, m] = -np.asarray(scale_of, dtype=float)
-        zero_A.append(rows)
-        zero_b.append(np.zeros(6))
+        A = np.zeros((6, width))
+        A[:, :m] = va.matrix
+        A[:, m] = -np.asarray(scale_of, dtype=float)
         box = np.zeros((2, width))
         box[0, m], box[1, m] = -1.0, 1.0
-        nn_A.append(box)
-        nn_b.append(np.array([0.0, 1.0]))
-    blocks = [np.vstack(zero_A), np.vstack(nn_A)] + [A for A, _ in sets["soc"]]
-    rhs = [np.concatenate(zero_b), np.concatenate(nn_b)] + [b for _, b in sets["soc"]]
-    cones = (("zero", len(blocks[0])), ("nonneg", len(blocks[1]))) + tuple(
-        ("soc", len(A)) for A, _ in sets["soc"]
-    )
+        rows = rows.with_rows(zero=(A, np.zeros(6)), nonneg=(box, np.array([0.0, 1.0])))
     P = np.zeros((width, width))
     P[: len(P_x), : len(P_x)] = P_x
     q = np.zeros(width)
     q[: len(q_x)] = q_x
-    return ConicProblem(q=q, A=np.vstack(blocks), b=np.concatenate(rhs), cones=cones, P=P)
+    return rows.problem(q, P)
 
 
 def _solve(problem: ConicProblem, n_keep: int) -> tuple[np.ndarray, int]:
@@ -298,10 +333,10 @@ def _angle_limited(vehicle: Vehicle, angles: dict[int, tuple[float, float]]) -> 
     for r in vehicle.rotors:
         a, b = angles[r.id]
         for name, (lo, hi) in zip(r.tilt_axes, r.tilt_range, strict=True):
-            if hi - lo >= 2 * math.pi - 1e-9:
+            if hi - lo >= 2 * math.pi - ANGLE_TOL:
                 continue
             value = a if name == "radial" else b
-            if min(abs(value - lo), abs(value - hi)) < 1e-7:
+            if min(abs(value - lo), abs(value - hi)) < ANGLE_AT_LIMIT_TOL:
                 out.append(r.id)
                 break
     return out

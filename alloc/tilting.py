@@ -31,10 +31,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .errors import OptionError
+from .tolerances import ANGLE_TOL, ROUND_OFF_RTOL, TILT_CONE_RTOL, UNIT_SET_ATOL
 from .vehicle import Rotor, Vehicle, rot_y, rot_z, tilt_angles, tilted_axis
 
 TWO_PI = 2.0 * math.pi
-_FULL = TWO_PI - 1e-9
+_FULL = TWO_PI - ANGLE_TOL
 SAMPLES_PER_AXIS = 17  # angle samples per tilt axis of a ``points`` unit (inner hull)
 
 
@@ -54,7 +55,7 @@ def wrap_to_range(angle: float, bounds: tuple[float, float]) -> float | None:
     k = round((mid - angle) / TWO_PI)
     for shift in (k, k - 1, k + 1):
         a = angle + shift * TWO_PI
-        if lo - 1e-9 <= a <= hi + 1e-9:
+        if lo - ANGLE_TOL <= a <= hi + ANGLE_TOL:
             return min(max(a, lo), hi)
     return None
 
@@ -71,7 +72,7 @@ def _clip_angle(angle: float, bounds: tuple[float, float]) -> float:
     return min(bounds, key=dist)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TiltUnit:
     """One actuation unit's columns of A' and its set ``C_i`` of coordinates.
 
@@ -108,12 +109,12 @@ class TiltUnit:
     moment_arm: np.ndarray
     thrust: tuple[float, float]
     set_kind: str
-    norm_bound: float | None
     inequalities: tuple[np.ndarray, np.ndarray]
-    points: np.ndarray | None
     exact: bool
-    angle_range: tuple[float, float] | None
     rotor: Rotor
+    norm_bound: float | None = None
+    points: np.ndarray | None = None
+    angle_range: tuple[float, float] | None = None
 
     @property
     def width(self) -> int:
@@ -140,7 +141,7 @@ class TiltUnit:
             best = max(c[0] * math.cos(t) + c[1] * math.sin(t) for t in (t_lo, t_hi))
         return float(hi * best if best >= 0 else lo * best)
 
-    def contains(self, x: np.ndarray, tol: float = 1e-7) -> bool:
+    def contains(self, x: np.ndarray, tol: float = UNIT_SET_ATOL) -> bool:
         """Whether ``x`` lies in ``C_i`` within ``tol`` [N].
 
         Segments, disks, wedges and balls are tested in closed form.  For a ``points`` unit the
@@ -174,15 +175,15 @@ class TiltUnit:
         lo, hi = self.thrust
         if self.kind == "fixed":
             u = float(x[0])
-            ok = lo - 1e-7 <= u <= hi + 1e-7
+            ok = lo - UNIT_SET_ATOL <= u <= hi + UNIT_SET_ATOL
             return (min(max(u, lo), hi) if clip else u), alpha0, beta0, ok
         v = self.basis @ x
         u = float(np.linalg.norm(v))
-        if u < 1e-12:
-            ok = lo <= 1e-7
+        if u < ROUND_OFF_RTOL:  # no thrust vector: any angles, zero thrust
+            ok = lo <= UNIT_SET_ATOL
             return (max(lo, 0.0) if clip else 0.0), alpha0, beta0, ok
         ranges = dict(zip(r.tilt_axes, r.tilt_range, strict=True))
-        ok = lo - 1e-7 <= u <= hi + 1e-7
+        ok = lo - UNIT_SET_ATOL <= u <= hi + UNIT_SET_ATOL
         if self.kind in ("radial", "tangential"):
             t = math.atan2(x[1], x[0])
             name = self.kind
@@ -192,7 +193,7 @@ class TiltUnit:
                 t_in = _clip_angle(t, ranges[name]) if clip else t
             alpha, beta = (t_in, beta0) if name == "radial" else (alpha0, t_in)
             if self.set_kind == "points":  # tangential on a cone: the radial tilt is fixed
-                ok = ok and abs(x[2] - u * math.sin(alpha0)) <= 1e-6 * max(1.0, u)
+                ok = ok and abs(x[2] - u * math.sin(alpha0)) <= TILT_CONE_RTOL * max(1.0, u)
         else:  # dual: two representations (a, b) and (pi - a, b + pi) of one direction
             a, b = tilt_angles(r.azimuth, v / u)
             best = None
@@ -211,7 +212,7 @@ class TiltUnit:
         return min(max(u, lo), hi), alpha, beta, ok
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class VectorAllocation:
     """The vector allocation matrix A' of a vehicle (Hamandi et al. eq. 9-10).
 
@@ -282,102 +283,100 @@ class VectorAllocation:
 
 
 def _unit(rotor: Rotor) -> TiltUnit:
-    gamma, alpha0, beta0 = rotor.azimuth, rotor.alpha, rotor.beta
-    lo, hi = rotor.thrust
+    """The unit of ``rotor``: its columns of A' and its set ``C_i`` (module docstring)."""
     arm = unit_moment_arm(rotor)
-    ranges = dict(zip(rotor.tilt_axes, rotor.tilt_range, strict=True))
-    none = (np.zeros((0, 1)), np.zeros(0))
     if not rotor.tiltable:
-        basis = np.array(rotor.axis).reshape(3, 1)
-        ineq = (np.array([[1.0], [-1.0]]), np.array([hi, -lo]))
+        lo, hi = rotor.thrust
+        G = np.array([[1.0], [-1.0]])
         return TiltUnit(
-            rotor.id, "fixed", basis, arm, (lo, hi), "segment", None, ineq, None, True, None, rotor
+            **_unit_common(rotor, arm),
+            kind="fixed",
+            basis=np.array(rotor.axis).reshape(3, 1),
+            set_kind="segment",
+            inequalities=(G, np.array([hi, -lo])),
+            exact=True,
         )
-    rz = rot_z(gamma)
+    rz = rot_z(rotor.azimuth)
     if rotor.tilt_axes == ("radial",) or (
-        rotor.tilt_axes == ("tangential",) and abs(alpha0) < 1e-12
+        rotor.tilt_axes == ("tangential",) and abs(rotor.alpha) < ROUND_OFF_RTOL
     ):
         kind = rotor.tilt_axes[0]
         if kind == "radial":  # v = u Rz Ry(b0) (0, -sin a, cos a) = u (cos a, sin a) . basis
-            frame = rz @ rot_y(beta0)
+            frame = rz @ rot_y(rotor.beta)
             basis = np.column_stack([frame[:, 2], -frame[:, 1]])
         else:  # v = u Rz (sin b, 0, cos b)
             basis = np.column_stack([rz[:, 2], rz[:, 0]])
-        t_lo, t_hi = ranges[kind]
-        width = t_hi - t_lo
-        if not rotor.reversible:
-            mid = 0.5 * (t_lo + t_hi)
-            n_mid = np.array([math.cos(mid), math.sin(mid)])
-            if width >= _FULL:
-                return TiltUnit(
-                    rotor.id,
-                    kind,
-                    basis,
-                    arm,
-                    (lo, hi),
-                    "disk",
-                    hi,
-                    (np.zeros((0, 2)), np.zeros(0)),
-                    None,
-                    lo <= 0.0,
-                    (t_lo, t_hi),
-                    rotor,
-                )
-            rows, rhs = [], []
-            if width <= math.pi + 1e-12:
-                rows += [[math.sin(t_lo), -math.cos(t_lo)], [-math.sin(t_hi), math.cos(t_hi)]]
-                rhs += [0.0, 0.0]
-                if lo > 0:
-                    rows.append(list(-n_mid))
-                    rhs.append(-lo * math.cos(width / 2))
-                exact = lo <= 0.0
-            else:  # reflex sector: its hull is the disk cut by the chord of the outer arc
-                rows.append(list(-n_mid))
-                rhs.append(-hi * math.cos(width / 2))
-                exact = False
-            return TiltUnit(
-                rotor.id,
-                kind,
-                basis,
-                arm,
-                (lo, hi),
-                "wedge",
-                hi,
-                (np.array(rows), np.array(rhs)),
-                None,
-                exact,
-                (t_lo, t_hi),
-                rotor,
-            )
-        return _points_unit(rotor, kind, basis, arm)
+        if rotor.reversible:
+            return _points_unit(rotor, kind, basis, arm)
+        return _planar_unit(rotor, kind, basis, arm)
     if rotor.tilt_axes == ("tangential",):  # axis sweeps a cone: 3 coordinates
         basis = np.column_stack([rz[:, 2], rz[:, 0], -rz[:, 1]])
         return _points_unit(rotor, "tangential", basis, arm)
-    a_lo, a_hi = ranges["radial"]
-    b_lo, b_hi = ranges["tangential"]
-
-    def covers_poles(lo_: float, hi_: float) -> bool:
-        return all(wrap_to_range(p, (lo_, hi_)) is not None for p in (-math.pi / 2, math.pi / 2))
-
-    whole_sphere = (a_hi - a_lo >= _FULL and b_hi - b_lo >= math.pi - 1e-12) or (
-        b_hi - b_lo >= _FULL and covers_poles(a_lo, a_hi)
-    )
-    if whole_sphere and not rotor.reversible:
+    if _reaches_every_direction(rotor) and not rotor.reversible:
         return TiltUnit(
-            rotor.id,
-            "dual",
-            np.eye(3),
-            arm,
-            (lo, hi),
-            "ball",
-            hi,
-            none,
-            None,
-            lo <= 0.0,
-            None,
-            rotor,
+            **_unit_common(rotor, arm),
+            kind="dual",
+            basis=np.eye(3),
+            set_kind="ball",
+            norm_bound=rotor.thrust[1],
+            inequalities=(np.zeros((0, 1)), np.zeros(0)),
+            exact=rotor.thrust[0] <= 0.0,
         )
     return _points_unit(rotor, "dual", np.eye(3), arm)
+
+
+def _unit_common(rotor: Rotor, arm: np.ndarray) -> dict:
+    """The fields every unit of ``rotor`` shares (id, moment arm, thrust bounds, the rotor)."""
+    return {"id": rotor.id, "moment_arm": arm, "thrust": tuple(rotor.thrust), "rotor": rotor}
+
+
+def _reaches_every_direction(rotor: Rotor) -> bool:
+    """Whether a two-axis unit's angle ranges reach every direction of its thrust axis: a full
+    radial turn and a tangential half turn, or a full tangential turn and radial angles that
+    cover both poles (+-90 deg)."""
+    ranges = dict(zip(rotor.tilt_axes, rotor.tilt_range, strict=True))
+    a_lo, a_hi = ranges["radial"]
+    b_lo, b_hi = ranges["tangential"]
+    if a_hi - a_lo >= _FULL and b_hi - b_lo >= math.pi - ROUND_OFF_RTOL:
+        return True
+    poles = (-math.pi / 2, math.pi / 2)
+    return b_hi - b_lo >= _FULL and all(wrap_to_range(p, (a_lo, a_hi)) is not None for p in poles)
+
+
+def _planar_unit(rotor: Rotor, kind: str, basis: np.ndarray, arm: np.ndarray) -> TiltUnit:
+    """A one-axis unit that is not reversible: ``x = u (cos t, sin t)`` with ``u <= hi`` -- a
+    disk for a full turn, else a wedge (the half-planes of the tilt range, and the chord of a
+    thrust lower bound) or, for a reflex range, the disk cut by the chord of its outer arc."""
+    lo, hi = rotor.thrust
+    t_lo, t_hi = dict(zip(rotor.tilt_axes, rotor.tilt_range, strict=True))[kind]
+    width = t_hi - t_lo
+    common = {**_unit_common(rotor, arm), "kind": kind, "basis": basis, "norm_bound": hi}
+    common["angle_range"] = (t_lo, t_hi)
+    if width >= _FULL:
+        return TiltUnit(
+            **common,
+            set_kind="disk",
+            inequalities=(np.zeros((0, 2)), np.zeros(0)),
+            exact=lo <= 0.0,
+        )
+    mid = 0.5 * (t_lo + t_hi)
+    minus_mid = [-math.cos(mid), -math.sin(mid)]  # -(cos mid, sin mid)
+    if width <= math.pi + ROUND_OFF_RTOL:
+        rows = [[math.sin(t_lo), -math.cos(t_lo)], [-math.sin(t_hi), math.cos(t_hi)]]
+        rhs = [0.0, 0.0]
+        if lo > 0:
+            rows.append(minus_mid)
+            rhs.append(-lo * math.cos(width / 2))
+        exact = lo <= 0.0
+    else:  # reflex sector: its hull is the disk cut by the chord of the outer arc
+        rows, rhs = [minus_mid], [-hi * math.cos(width / 2)]
+        exact = False
+    return TiltUnit(
+        **common,
+        set_kind="wedge",
+        inequalities=(np.array(rows), np.array(rhs)),
+        exact=exact,
+    )
 
 
 def _points_unit(rotor: Rotor, kind: str, basis: np.ndarray, arm: np.ndarray) -> TiltUnit:
@@ -398,18 +397,13 @@ def _points_unit(rotor: Rotor, kind: str, basis: np.ndarray, arm: np.ndarray) ->
     except (QhullError, ValueError):  # flat point set: keep them all (deduplicated)
         pts = np.unique(np.round(pts, 12), axis=0)
     return TiltUnit(
-        rotor.id,
-        kind,
-        basis,
-        arm,
-        (lo, hi),
-        "points",
-        None,
-        (np.zeros((0, basis.shape[1])), np.zeros(0)),
-        pts,
-        False,
-        None,
-        rotor,
+        **_unit_common(rotor, arm),
+        kind=kind,
+        basis=basis,
+        set_kind="points",
+        inequalities=(np.zeros((0, basis.shape[1])), np.zeros(0)),
+        points=pts,
+        exact=False,
     )
 
 
@@ -431,7 +425,8 @@ def hull_distance(points: np.ndarray, x: np.ndarray) -> float:
     A_ub = np.block([[P.T, -np.ones((k, 1))], [-P.T, -np.ones((k, 1))]])
     b_ub = np.concatenate([x, -x])
     E = np.append(np.ones(p), 0.0).reshape(1, -1)
-    lp = LPProblem(c, np.zeros(p + 1), np.full(p + 1, np.inf), E, np.ones(1), A_ub, b_ub)
+    lower, upper = np.zeros(p + 1), np.full(p + 1, np.inf)
+    lp = LPProblem(c=c, lower=lower, upper=upper, E=E, e=np.ones(1), A_ub=A_ub, b_ub=b_ub)
     sol = solve_lp(lp)
     if not sol.optimal:
         raise sol.error("the distance of a thrust vector to a unit's sampled hull (LP)")
@@ -454,7 +449,9 @@ def vector_allocation(vehicle: Vehicle) -> VectorAllocation:
         start += unit.width
     matrix = np.hstack(blocks) if blocks else np.zeros((6, 0))
     matrix.setflags(write=False)
-    return VectorAllocation(matrix, tuple(col_ids), units, tuple(slices))
+    return VectorAllocation(
+        matrix=matrix, column_unit=tuple(col_ids), units=units, slices=tuple(slices)
+    )
 
 
 # --- the nonlinear map H -> V -> w and its Jacobian F(H) (Hamandi eq. 2, 8, 33) ----------------
@@ -491,7 +488,7 @@ def unit_wrench(
     return np.concatenate([v.sum(axis=0), moment])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class WrenchJacobian:
     """``F(H) = [dw/du, dw/dOmega]`` at one input (Hamandi eq. 8, 33).
 
@@ -532,7 +529,9 @@ def wrench_jacobian(
             cols.append(np.concatenate([dv, arm @ dv]))
             names.append(("beta", r.id))
             rates.append(np.nan if tilt_rates["tangential"] is None else tilt_rates["tangential"])
-    return WrenchJacobian(np.column_stack(cols), tuple(names), np.array(rates, dtype=float))
+    return WrenchJacobian(
+        matrix=np.column_stack(cols), columns=tuple(names), rates=np.array(rates, dtype=float)
+    )
 
 
 def freeze_tilt(

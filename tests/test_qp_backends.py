@@ -17,12 +17,16 @@ from hoverkit.alloc.qp_backends import (
 
 # min 1/2 |x - c|^2 over the box [0, 1]^4: the answer is clip(c)
 C = np.array([-0.5, 0.25, 0.75, 2.0])
-PROJECTION = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))
+PROJECTION = QPProblem(P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4))
 # ... and with x1 + x2 + x3 + x4 = 1.3: x = clip(c - t) with t chosen for the sum (t = 0.45)
-SIMPLEX = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+SIMPLEX = QPProblem(
+    P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4), E=np.ones((1, 4)), e=np.array([1.3])
+)
 SIMPLEX_X = np.clip(C - 0.45, 0, 1)
 # max x1 + 2 x2 s.t. x1 + x2 = 1, 0 <= x <= 1: x = (0, 1)
-LP = LPProblem(np.array([-1.0, -2.0]), np.zeros(2), np.ones(2), np.ones((1, 2)), np.ones(1))
+LP = LPProblem(
+    c=np.array([-1.0, -2.0]), lower=np.zeros(2), upper=np.ones(2), E=np.ones((1, 2)), e=np.ones(1)
+)
 
 
 @pytest.mark.parametrize("solver", QP_SOLVERS)
@@ -49,13 +53,20 @@ def test_lp(solver):
 
 @pytest.mark.parametrize("solver", LP_SOLVERS)
 def test_infeasible_lp(solver):
-    lp = LPProblem(np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0]))
+    lp = LPProblem(
+        c=np.zeros(2), lower=np.zeros(2), upper=np.ones(2), E=np.ones((1, 2)), e=np.array([3.0])
+    )
     assert solve_lp(lp, solver=solver).status == "infeasible"
 
 
 def test_infeasible_qp():
     qp = QPProblem(
-        np.eye(2), np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0])
+        P=np.eye(2),
+        q=np.zeros(2),
+        lower=np.zeros(2),
+        upper=np.ones(2),
+        E=np.ones((1, 2)),
+        e=np.array([3.0]),
     )
     sol = solve_qp(qp, solver="clarabel")
     assert sol.status == "infeasible" and sol.x is None
@@ -63,7 +74,10 @@ def test_infeasible_qp():
 
 def test_infinite_bounds_are_dropped():
     qp = QPProblem(
-        np.eye(2), np.array([-3.0, 1.0]), np.array([-np.inf, 0.0]), np.array([1.0, np.inf])
+        P=np.eye(2),
+        q=np.array([-3.0, 1.0]),
+        lower=np.array([-np.inf, 0.0]),
+        upper=np.array([1.0, np.inf]),
     )
     np.testing.assert_allclose(solve_qp(qp).x, [1.0, 0.0], atol=1e-8)
 
@@ -110,17 +124,68 @@ def test_problem_helpers():
 def test_lp_with_inequality_rows(solver):
     """min -x0 - x1  s.t.  x0 + 2 x1 <= 2,  x0 - x1 = 0,  0 <= x <= 5  ->  x = (2/3, 2/3)."""
     lp = LPProblem(
-        np.array([-1.0, -1.0]),
-        np.zeros(2),
-        np.full(2, 5.0),
-        np.array([[1.0, -1.0]]),
-        np.zeros(1),
+        c=np.array([-1.0, -1.0]),
+        lower=np.zeros(2),
+        upper=np.full(2, 5.0),
+        E=np.array([[1.0, -1.0]]),
+        e=np.zeros(1),
         A_ub=np.array([[1.0, 2.0]]),
         b_ub=np.array([2.0]),
     )
     sol = solve_lp(lp, solver=solver)
     assert sol.status == "optimal" and np.allclose(sol.x, [2 / 3, 2 / 3], atol=1e-8)
     infeasible = LPProblem(
-        np.zeros(2), np.zeros(2), np.ones(2), A_ub=-np.ones((1, 2)), b_ub=np.array([-3.0])
+        c=np.zeros(2),
+        lower=np.zeros(2),
+        upper=np.ones(2),
+        A_ub=-np.ones((1, 2)),
+        b_ub=np.array([-3.0]),
     )
     assert solve_lp(infeasible, solver=solver).status == "infeasible"
+
+
+# --- the caller's iteration cap reaches the backend (no floor overrides it) ----------------------
+_RNG = np.random.default_rng(3)
+_M = _RNG.normal(size=(12, 12))
+_P, _Q = _M.T @ _M + np.eye(12), 10.0 * _RNG.normal(size=12)
+BOX12 = QPProblem(P=_P, q=_Q, lower=-np.ones(12), upper=np.ones(12))
+EQ12 = QPProblem(
+    P=_P, q=_Q, lower=-np.ones(12), upper=np.ones(12), E=_RNG.normal(size=(2, 12)), e=np.zeros(2)
+)
+LP12 = LPProblem(
+    c=_RNG.normal(size=12),
+    lower=np.full(12, -5.0),
+    upper=np.full(12, 5.0),
+    A_ub=_RNG.normal(size=(20, 12)),
+    b_ub=_RNG.uniform(1.0, 2.0, size=20),
+)
+DISK = qp_backends.ConicProblem(
+    q=np.array([-1.0, -1.0]),
+    A=np.vstack([np.zeros((1, 2)), -np.eye(2)]),
+    b=np.array([1.0, 0.0, 0.0]),
+    cones=[("soc", 3)],
+)
+CAPPED = [
+    pytest.param(lambda **kw: solve_qp(EQ12, solver="clarabel", **kw), id="qp-clarabel"),
+    pytest.param(lambda **kw: solve_qp(EQ12, solver="osqp", **kw), id="qp-osqp"),
+    pytest.param(lambda **kw: solve_qp(BOX12, solver="active-set", **kw), id="qp-active-set"),
+    pytest.param(lambda **kw: solve_lp(LP12, solver="highs", **kw), id="lp-highs"),
+    pytest.param(lambda **kw: solve_lp(LP12, solver="clarabel", **kw), id="lp-clarabel"),
+    pytest.param(lambda **kw: qp_backends.LPSolver(LP12, **kw).solve(), id="lp-solver"),
+    pytest.param(lambda **kw: qp_backends.solve_conic(DISK, **kw), id="conic-clarabel"),
+    pytest.param(
+        lambda **kw: qp_backends.solve_conic(DISK, solver="cvxpy", **kw), id="conic-cvxpy"
+    ),
+    pytest.param(lambda **kw: qp_backends.ConicSolver(DISK, **kw).solve(), id="conic-solver"),
+]
+
+
+@pytest.mark.parametrize("solve", CAPPED)
+def test_the_callers_iteration_cap_reaches_the_backend(solve):
+    """``max_iterations`` is the caller's: a backend stops there (OSQP once had a floor of 4000
+    iterations under any cap), and without a cap it runs past it to the optimum."""
+    free = solve()
+    assert free.status == "optimal" and free.iterations > 2
+    capped = solve(max_iterations=2)
+    assert capped.iterations <= 2
+    assert capped.status == "solver_error" and capped.x is None

@@ -19,8 +19,10 @@ from hoverkit.alloc.qp_exact import (
 )
 
 C = np.array([-0.5, 0.25, 0.75, 2.0])
-PROJECTION = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))
-SIMPLEX = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+PROJECTION = QPProblem(P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4))
+SIMPLEX = QPProblem(
+    P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4), E=np.ones((1, 4)), e=np.array([1.3])
+)
 SIMPLEX_X = np.array([0.0, 0.0, 0.3, 1.0])  # clip(c - 0.45)
 
 
@@ -31,7 +33,8 @@ def random_qp(seed: int, n: int, m: int = 0, rank: int | None = None) -> QPProbl
     q = 3 * rng.standard_normal(n)
     E = rng.standard_normal((m, n)) if m else None
     inside = rng.uniform(-0.5, 0.5, n)
-    return QPProblem(P, q, -np.ones(n), np.ones(n), E, None if E is None else E @ inside)
+    e = None if E is None else E @ inside
+    return QPProblem(P=P, q=q, lower=-np.ones(n), upper=np.ones(n), E=E, e=e)
 
 
 def test_box_active_set_known_answer():

@@ -35,7 +35,7 @@ from hoverkit.alloc.tilt_allocation import reachable
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.feasibility.force_sets.zero_moment import support_function
 from hoverkit.feasibility.static.certificates import farkas_certificate
-from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend
+from hoverkit.feasibility.tiltable.conic import unit_set_problem
 
 HEX = load_vehicle("tilted-hexarotor")
 DUAL = load_vehicle("dual-tilt-trirotor")
@@ -52,16 +52,18 @@ FORCED_STATUS = [
 
 # --- problems with known answers ---------------------------------------------------------------
 C = np.array([-0.5, 0.25, 0.75, 2.0])
-BOX_QP = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4))  # x = clip(C, 0, 1)
-SIMPLEX_QP = QPProblem(np.eye(4), -C, np.zeros(4), np.ones(4), np.ones((1, 4)), np.array([1.3]))
+BOX_QP = QPProblem(P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4))  # x = clip(C, 0, 1)
+SIMPLEX_QP = QPProblem(
+    P=np.eye(4), q=-C, lower=np.zeros(4), upper=np.ones(4), E=np.ones((1, 4)), e=np.array([1.3])
+)
 SIMPLEX_X = np.clip(C - 0.45, 0, 1)
 # max x0 + x1  s.t.  x0 + 2 x1 <= 2,  x0 = x1,  0 <= x <= 5   ->   x = (2/3, 2/3)
 LP = LPProblem(
-    np.array([-1.0, -1.0]),
-    np.zeros(2),
-    np.full(2, 5.0),
-    np.array([[1.0, -1.0]]),
-    np.zeros(1),
+    c=np.array([-1.0, -1.0]),
+    lower=np.zeros(2),
+    upper=np.full(2, 5.0),
+    E=np.array([[1.0, -1.0]]),
+    e=np.zeros(1),
     A_ub=np.array([[1.0, 2.0]]),
     b_ub=np.array([2.0]),
 )
@@ -113,7 +115,9 @@ def test_the_residual_check_accepts_the_optimum_and_rejects_a_wrong_x(problem, x
 )
 def test_infeasibility_certificates_are_checked(z, certifies):
     """``x0 + x1 = 3`` in the unit box is empty; only a true Farkas vector certifies it."""
-    lp = LPProblem(np.zeros(2), np.zeros(2), np.ones(2), np.ones((1, 2)), np.array([3.0]))
+    lp = LPProblem(
+        c=np.zeros(2), lower=np.zeros(2), upper=np.ones(2), E=np.ones((1, 2)), e=np.array([3.0])
+    )
     assert certifies_infeasible(lp, z, 1e-8) is certifies
 
 
@@ -279,16 +283,16 @@ def test_support_function_raises_instead_of_an_empty_set(fault, solver):
 
 @pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("solver", CONIC_SOLVERS)
-def test_tiltable_conic_backend_raises_instead_of_infeasible(fault, solver):
+def test_tiltable_unit_set_socp_raises_instead_of_infeasible(fault, solver):
     va = vector_allocation(DUAL)
-    data = build_conic(va, va.moment_rows, np.zeros(3))
-    q = np.zeros(data.n_var)
-    q[: data.n_x] = -(va.force_rows.T @ np.array([0.0, 0.0, 1.0]))
-    backend = conic_backend(data, solver)
-    status, z = backend.solve(q)
-    assert status == "optimal" and z is not None
-    with inject_fault(**fault), pytest.raises(SolverError, match="SOCP"):
-        backend.solve(q)
+    problem = unit_set_problem(va, va.moment_rows, np.zeros(3))
+    q = np.zeros(problem.n)
+    q[: va.m] = -(va.force_rows.T @ np.array([0.0, 0.0, 1.0]))
+    conic = ConicSolver(problem, solver=solver)
+    z = conic.solve(q).answer("a tiltable-unit SOCP")
+    assert z is not None and z.shape == (problem.n,)
+    with inject_fault(**fault), pytest.raises(SolverError, match="tiltable-unit SOCP"):
+        conic.solve(q).answer("a tiltable-unit SOCP")
 
 
 # --- the command line ----------------------------------------------------------------------------
@@ -507,7 +511,7 @@ def test_compiled_residuals_equal_the_projection_form():
             b = A @ x + qb.project(rng.normal(size=m), cones)
         L = rng.normal(size=(n, n))
         P = L @ L.T if rng.uniform() < 0.5 else None
-        c = qb.Canonical(P, rng.normal(size=n), A, b, cones)
+        c = qb.Canonical(P=P, q=rng.normal(size=n), A=A, b=b, cones=cones)
         r = b - A @ x
         s = qb.project(r, cones)
         grad = c.q + A.T @ z + (P @ x if P is not None else 0.0)

@@ -333,7 +333,7 @@ def test_every_solve_capped_is_a_solver_error():
     for vehicle in (replace(DUAL, mass=4.0), DUAL.without((3,))):
         with inject_fault(max_iterations=1):
             res = tiltable_static_hover(vehicle)
-        assert res.status == "solver_error" and res.certificate == ""
+        assert res.status == "solver_error" and res.certificate is None
 
 
 def test_force_reach_raises_when_not_answered():

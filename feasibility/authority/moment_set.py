@@ -83,7 +83,9 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
         )
         b_ub = np.concatenate([-vehicle.lower, vehicle.upper, [-vehicle.weight]])
         A_eq = np.hstack([F2, np.zeros((3, 1))])
-        sol = solve_lp(LPProblem(c, np.full(n + 1, -np.inf), free, A_eq, np.zeros(3), A_ub, b_ub))
+        lower = np.full(n + 1, -np.inf)
+        lp = LPProblem(c=c, lower=lower, upper=free, E=A_eq, e=np.zeros(3), A_ub=A_ub, b_ub=b_ub)
+        sol = solve_lp(lp)
         if sol.status == "infeasible":  # certified: no input within U holds the weight along d
             break
         if not sol.optimal:

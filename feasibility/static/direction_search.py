@@ -66,7 +66,7 @@ class DirectionalMarginLP:
             ]
         )
         b_ub = np.concatenate([problem.upper, -np.asarray(problem.lower, dtype=float)])
-        lp = LPProblem(cost, lower, upper, E, np.zeros(6), A_ub, b_ub)
+        lp = LPProblem(c=cost, lower=lower, upper=upper, E=E, e=np.zeros(6), A_ub=A_ub, b_ub=b_ub)
         self._solver = LPSolver(lp)
         self._rhs = np.zeros(6)
 
@@ -112,7 +112,8 @@ class SupportPointLP:
         self._force = np.asarray(problem.force, dtype=float)
         lo, hi = problem.bounds_at(problem.t_min)
         n = problem.n
-        lp = LPProblem(np.zeros(n), lo, hi, np.asarray(problem.moment, dtype=float), np.zeros(3))
+        moment = np.asarray(problem.moment, dtype=float)
+        lp = LPProblem(c=np.zeros(n), lower=lo, upper=hi, E=moment, e=np.zeros(3))
         self._solver = LPSolver(lp)
 
     def point(self, direction: np.ndarray) -> np.ndarray | None:

@@ -22,19 +22,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import fibonacci_sphere, null_space, numeric_rank
+from hoverkit.alloc.qp_backends import ConicSolver
+from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation
+from hoverkit.alloc.tolerances import CONIC_TOLERANCE, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.support import (
     RadiusBound,
     radius_from_support,
 )
 from hoverkit.feasibility.force_sets.zero_moment import bounded_vehicle
-from hoverkit.feasibility.tiltable.conic import build_conic, conic_backend, with_norm_epigraph
+from hoverkit.feasibility.tiltable.conic import unit_set_problem
 
 
 def force_span_rank(alloc: VectorAllocation) -> int:
@@ -71,23 +75,26 @@ class SupportOracle:
     ):
         self.alloc = alloc
         self.G = np.asarray(G, dtype=float)
-        self.data = build_conic(alloc, E, e)
-        self.feasible = self.data is not None
-        self._backend = conic_backend(self.data, solver) if self.feasible else None
+        problem = unit_set_problem(alloc, E, e)
+        self.feasible = problem is not None
+        self._solver = None
+        if problem is not None:
+            self._solver = ConicSolver(problem, solver=solver, tolerance=CONIC_TOLERANCE)
         self.last_x: np.ndarray | None = None
         self.calls = 0
 
     def __call__(self, d: np.ndarray) -> tuple[float, np.ndarray]:
         if not self.feasible:
             raise SolverError("the constraints E x = e are inconsistent")
-        q = np.zeros(self.data.n_var)
-        q[: self.data.n_x] = -(self.G.T @ np.asarray(d, dtype=float))
-        status, z = self._backend.solve(q)
+        m = self.alloc.m
+        q = np.zeros(self._solver.problem.n)
+        q[:m] = -(self.G.T @ np.asarray(d, dtype=float))
+        z = self._solver.solve(q).answer("a support SOCP of the tiltable units' force set")
         self.calls += 1
         if z is None:
             self.feasible = False
             raise SolverError("the set is empty (no input satisfies the constraints)")
-        x = z[: self.data.n_x]
+        x = z[:m]
         self.last_x = x
         y = self.G @ x
         return float(np.asarray(d, dtype=float) @ y), y
@@ -111,8 +118,8 @@ def support_value(
 # --- the force set and its ODL -----------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class TiltableForceSet:
+@dataclass(frozen=True, kw_only=True)
+class TiltableForceSet(Result):
     """The zero-moment force set of a vehicle through A', with certified ODL bounds.
 
     Attributes
@@ -131,9 +138,30 @@ class TiltableForceSet:
         Support points of ``F`` (an inner polytope; for plots) [N].
     radius_n : float
         ``max |f|`` over the support points (how far ``F`` reaches) [N].
+    weight_n : float
+        ``m g`` [N].
     evaluations : int
         Support-function SOCPs solved.
+    bound : RadiusBound or None
+        The support search's bound (directions, values), when one ran.
     """
+
+    #: The JSON summary; ``"empty"`` is not yet in the shared status vocabulary (as for the
+    #: fixed-rotor :class:`~hoverkit.feasibility.force_sets.zero_moment.ForceSet`), so no
+    #: ``STATUSES`` subset is declared here.
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "odl_n",
+        "odl_lower_n",
+        "odl_upper_n",
+        "odl_gap_n",
+        "odl_over_weight",
+        "weight_n",
+        "direction",
+        "exact",
+        "max_force_n",
+        "evaluations",
+    )
 
     status: str
     odl_n: float
@@ -153,21 +181,26 @@ class TiltableForceSet:
         """``ODL / (m g)``."""
         return self.odl_n / self.weight_n
 
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "status": self.status,
-            "odl_n": self.odl_n,
-            "odl_lower_n": self.lower_n,
-            "odl_upper_n": self.upper_n,
-            "odl_gap_n": self.gap_n,
-            "odl_over_weight": self.odl_over_weight,
-            "weight_n": self.weight_n,
-            "direction": self.direction.tolist(),
-            "exact": self.exact,
-            "max_force_n": self.radius_n,
-            "evaluations": self.evaluations,
-        }
+    @property
+    def odl_lower_n(self) -> float:
+        """The certified lower bound on the ODL [N] (JSON key of :attr:`lower_n`)."""
+        return self.lower_n
+
+    @property
+    def odl_upper_n(self) -> float:
+        """The certified upper bound on the ODL [N] (JSON key of :attr:`upper_n`)."""
+        return self.upper_n
+
+    @property
+    def odl_gap_n(self) -> float:
+        """``upper - lower`` [N] (JSON key of :attr:`gap_n`)."""
+        return self.gap_n
+
+    @property
+    def max_force_n(self) -> float:
+        """How far ``F`` reaches over the support points [N] (JSON key of :attr:`radius_n`;
+        the name :class:`~hoverkit.feasibility.force_sets.zero_moment.ForceSet` uses)."""
+        return self.radius_n
 
 
 def unit_thrust_sum(vehicle: Vehicle) -> float:
@@ -178,17 +211,17 @@ def unit_thrust_sum(vehicle: Vehicle) -> float:
 def _empty_force_set(exact: bool, weight: float, calls: int) -> TiltableForceSet:
     """The result for a vehicle with no zero-moment force at all (status ``"empty"``)."""
     return TiltableForceSet(
-        "empty",
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        np.array([0.0, 0.0, 1.0]),
-        exact,
-        np.zeros((0, 3)),
-        0.0,
-        weight,
-        calls,
+        status="empty",
+        odl_n=0.0,
+        lower_n=0.0,
+        upper_n=0.0,
+        gap_n=0.0,
+        direction=np.array([0.0, 0.0, 1.0]),
+        exact=exact,
+        points=np.zeros((0, 3)),
+        radius_n=0.0,
+        weight_n=weight,
+        evaluations=calls,
     )
 
 
@@ -238,43 +271,28 @@ def tiltable_force_set(
         if oracle.feasible:
             raise
         return _empty_force_set(exact, vehicle.weight, oracle.calls)
-    radius = float(np.linalg.norm(bound.points, axis=1).max())
-    if flat:
-        return TiltableForceSet(
-            "ok",
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            bound.direction,
-            exact,
-            bound.points,
-            radius,
-            vehicle.weight,
-            bound.evaluations,
-            bound,
-        )
+    odl = (0.0, 0.0, 0.0, 0.0) if flat else (bound.value, bound.lower, bound.upper, bound.gap)
     return TiltableForceSet(
-        "ok",
-        bound.value,
-        bound.lower,
-        bound.upper,
-        bound.gap,
-        bound.direction,
-        exact,
-        bound.points,
-        radius,
-        vehicle.weight,
-        bound.evaluations,
-        bound,
+        status="ok",
+        odl_n=odl[0],
+        lower_n=odl[1],
+        upper_n=odl[2],
+        gap_n=odl[3],
+        direction=bound.direction,
+        exact=exact,
+        points=bound.points,
+        radius_n=float(np.linalg.norm(bound.points, axis=1).max()),
+        weight_n=vehicle.weight,
+        evaluations=bound.evaluations,
+        bound=bound,
     )
 
 
 # --- how far the force set reaches, and its force nearest the origin ---------------------------
 
 
-@dataclass(frozen=True)
-class ReachBound:
+@dataclass(frozen=True, kw_only=True)
+class ReachBound(Result):
     """Certified bounds ``lower_n <= R <= upper_n`` [N] on ``R = max {|f| : f in F}``.
 
     ``point`` (3,) [N] is the farthest force of ``F`` found (``|point| = lower_n``, a support
@@ -291,16 +309,6 @@ class ReachBound:
     evaluations: int
     covering_deg: float
     converged: bool
-
-    def to_dict(self) -> dict:
-        """JSON-ready summary."""
-        return {
-            "reach_lower_n": self.lower_n,
-            "reach_upper_n": self.upper_n,
-            "reach_point_n": self.point.tolist(),
-            "reach_evaluations": self.evaluations,
-            "covering_deg": self.covering_deg,
-        }
 
 
 #: Ascent steps (``d <- y(d) / |y(d)|``) per round of :func:`force_reach`.
@@ -358,66 +366,88 @@ def force_reach(
     SolverError
         A support SOCP was not answered (from ``oracle``).
     """
-    dirs: list[np.ndarray] = []
-    values: list[float] = []
-    points: list[np.ndarray] = []
-
-    def evaluate(d: np.ndarray) -> None:
-        h, y = oracle(d)
-        dirs.append(np.asarray(d, dtype=float))
-        values.append(float(h))
-        points.append(np.asarray(y, dtype=float))
-
+    samples = _Samples(oracle)
     for d in fibonacci_sphere(initial):
-        evaluate(d)
+        samples.evaluate(d)
     upper, covering, converged = math.inf, math.pi, False
     while True:
-        # ascent: the direction of the farthest point found reaches at least as far
-        for _ in range(ASCENT_STEPS):
-            norms = np.linalg.norm(np.array(points), axis=1)
-            best = int(np.argmax(norms))
-            if norms[best] <= 0.0 or len(values) >= max_evaluations:
-                break
-            u = points[best] / norms[best]
-            if float(np.min(np.linalg.norm(np.array(dirs) - u, axis=1))) <= 1e-9:
-                break
-            evaluate(u)
-        lower = float(np.linalg.norm(np.array(points), axis=1).max())
-        cover = _covering(np.array(dirs))
+        samples.ascend(max_evaluations)
+        lower = samples.farthest()[0]
+        cover = _covering(np.array(samples.dirs))
         if cover is None:  # keep the last bound (or the trivial one)
             upper = min(upper, radius_bound + pad)
             break
         simplices, equations = cover
         offsets = -equations[:, 3]
-        h_pad = np.maximum(np.array(values) + pad, 0.0)
+        h_pad = np.maximum(np.array(samples.values) + pad, 0.0)
         bounds = h_pad[simplices].max(axis=1) / offsets
         upper = float(min(bounds.max(), radius_bound + pad))
         covering = float(np.arccos(min(1.0, offsets.min())))
         if lower >= stop_above or upper < stop_below:
             converged = True
             break
-        if len(values) >= max_evaluations:
+        if samples.count >= max_evaluations:
             break
-        order = np.argsort(-bounds)
         added = 0
-        for j in order[:batch]:
-            if bounds[j] < stop_below or len(values) >= max_evaluations:
+        for j in np.argsort(-bounds)[:batch]:
+            if bounds[j] < stop_below or samples.count >= max_evaluations:
                 break
-            evaluate(equations[j, :3].copy())
+            samples.evaluate(equations[j, :3].copy())
             added += 1
         if not added:
             converged = True
             break
-    norms = np.linalg.norm(np.array(points), axis=1)
-    best = int(np.argmax(norms))
+    radius, point = samples.farthest()
     return ReachBound(
-        float(norms[best]),
-        max(upper, float(norms[best])),
-        points[best].copy(),
-        len(values),
-        math.degrees(covering),
-        converged,
+        lower_n=radius,
+        upper_n=max(upper, radius),
+        point=point.copy(),
+        evaluations=samples.count,
+        covering_deg=math.degrees(covering),
+        converged=converged,
     )
+
+
+class _Samples:
+    """The support values ``h(d)`` [N] and points ``y(d)`` of the directions ``d`` evaluated
+    so far by :func:`force_reach`."""
+
+    def __init__(self, oracle):
+        self.oracle = oracle
+        self.dirs: list[np.ndarray] = []
+        self.values: list[float] = []
+        self.points: list[np.ndarray] = []
+
+    @property
+    def count(self) -> int:
+        """Support SOCPs solved."""
+        return len(self.values)
+
+    def evaluate(self, d: np.ndarray) -> None:
+        """Solve the support SOCP at ``d`` and keep its value and point."""
+        h, y = self.oracle(d)
+        self.dirs.append(np.asarray(d, dtype=float))
+        self.values.append(float(h))
+        self.points.append(np.asarray(y, dtype=float))
+
+    def farthest(self) -> tuple[float, np.ndarray]:
+        """``(|y|, y)`` of the support point farthest from the origin [N]."""
+        norms = np.linalg.norm(np.array(self.points), axis=1)
+        best = int(np.argmax(norms))
+        return float(norms[best]), self.points[best]
+
+    def ascend(self, max_evaluations: int) -> None:
+        """Up to :data:`ASCENT_STEPS` steps ``d <- y / |y|`` from the farthest point ``y``
+        (``h(y / |y|) >= |y|``: the direction of a far point reaches at least as far), until
+        that direction was already sampled or the budget is spent."""
+        for _ in range(ASCENT_STEPS):
+            radius, point = self.farthest()
+            if radius <= 0.0 or self.count >= max_evaluations:
+                return
+            u = point / radius
+            if float(np.min(np.linalg.norm(np.array(self.dirs) - u, axis=1))) <= SOLVED_RTOL:
+                return
+            self.evaluate(u)
 
 
 def nearest_force(alloc: VectorAllocation, *, solver: str = "clarabel") -> np.ndarray | None:
@@ -429,13 +459,11 @@ def nearest_force(alloc: VectorAllocation, *, solver: str = "clarabel") -> np.nd
     SolverError
         The SOCP was not answered.
     """
-    data = build_conic(alloc, alloc.moment_rows, np.zeros(3))
-    if data is None:
+    problem = unit_set_problem(alloc, alloc.moment_rows, np.zeros(3), norm_of=alloc.force_rows)
+    if problem is None:
         return None
-    data = with_norm_epigraph(data, alloc.force_rows)
-    q = np.zeros(data.n_var)
-    q[-1] = 1.0
-    status, z = conic_backend(data, solver).solve(q)
-    if z is None:
-        return None
-    return alloc.force_rows @ z[: data.n_x]
+    q = np.zeros(problem.n)
+    q[-1] = 1.0  # min t, t >= |A'_f x|
+    sol = ConicSolver(problem, solver=solver, tolerance=CONIC_TOLERANCE).solve(q)
+    z = sol.answer("the zero-moment force nearest the origin (SOCP)")
+    return None if z is None else alloc.force_rows @ z[: alloc.m]
