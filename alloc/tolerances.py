@@ -102,29 +102,6 @@ DUAL_RTOL = 1e-13
 #: ``cond(H)`` above which each free-set solve of the real-time allocator is refined once.
 REFINE_CONDITION = 1e3
 
-#: Default backend tolerance of the solver layer's QPs and LPs (``solve_qp``, ``solve_lp``,
-#: ``LPSolver``) and of its conic problems (``solve_conic``, ``ConicSolver``), for a caller that
-#: names none; the layer then checks the residuals against ``accept_tolerance`` of it.
-QP_DEFAULT_TOLERANCE = 1e-10
-CONIC_DEFAULT_TOLERANCE = 1e-9
-#: Tightest tolerance the solver layer hands Clarabel for its infeasibility checks (and, times
-#: 100, its reduced tolerances), and HiGHS for its primal and dual feasibility: tighter requests
-#: are raised to these (HiGHS refuses feasibility tolerances below 1e-10).
-CLARABEL_TOLERANCE_FLOOR = 1e-12
-HIGHS_TOLERANCE_FLOOR = 1e-10
-
-#: Tiltable units [N]: an allocated thrust vector within this of its unit's set (thrust
-#: bounds, sampled hull) is reachable by the unit -- the accuracy of the allocation SOCPs.
-UNIT_SET_ATOL = 1e-7
-#: Tiltable units: a tangential unit on a cone (fixed radial tilt) realises ``x`` when its
-#: out-of-plane component is within this times ``max(1, |x|)`` of the cone's [N].
-TILT_CONE_RTOL = 1e-6
-#: A tilt angle within this of a limit of its range [rad] is reported at that limit.
-ANGLE_AT_LIMIT_TOL = 1e-7
-#: Accepted residual of a tiltable hover witness in the nonlinear model (Hamandi eq. 2),
-#: relative to ``max(1, m g)`` [N, N m]: the witness SOCP is solved to about 1e-8.
-TILT_WITNESS_RTOL = 1e-6
-
 # --- round-off guards --------------------------------------------------------------------------
 
 #: Relative round-off guard: two numbers of scale ``s`` closer than ``ROUND_OFF_RTOL * s`` are
@@ -144,16 +121,53 @@ GAIN_ZERO_RTOL = 1e-12
 #: Vertex walk, unit vectors: ``|d . g| <= PLANE_TOL`` puts the edge ``d`` on the plane of ``g``;
 #: ``|g_i x g_j| <= PLANE_TOL`` is one plane.
 PLANE_TOL = 1e-10
-#: Angles [rad]: an angle this far outside a range is wrapped into it, and a range this short
-#: of 2 pi is a full turn (the floating-point noise of sums of pi).
-ANGLE_TOL = 1e-9
-#: A norm below this is zero in a division (``a / max(n, NORM_FLOOR)``): guards 0 / 0 only.
-NORM_FLOOR = 1e-300
 #: Vertex walk: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries the weight ``W`` (the
 #: witness check then allows ``WITNESS_FORCE_ATOL``).
 FORCE_RTOL = 1e-12
 #: Reference vertex enumeration [N]: a basic input this far outside its bound is outside.
 VERTEX_FEASIBILITY_ATOL = 1e-9
+#: Vertex walk: a basic input outside its bound by less than this times the largest bound
+#: [N] is inside (and the free rotors' zonotope test allows it relative to its own scale).
+WALK_FEASIBILITY_RTOL = 1e-10
+#: Vertex walk, emitting: force points are quantised to this times (largest bound x largest
+#: gain) [N], so that one input per distinct force point is listed.
+WALK_QUANTUM_RTOL = 1e-9
+#: Polytopes from points: points closer than this times the set's scale are one point.
+HULL_DEDUPE_RTOL = 1e-10
+#: Polytopes from points: a vertex within this times the set's scale of a facet's plane lies
+#: on that facet (Qhull's own round-off is about 1e-13 relative).
+HULL_FACET_RTOL = 1e-8
+#: Moment authority [N m] below which an axis (or a margin) counts as zero (Hamandi
+#: Property 1 needs a positive margin).
+MOMENT_AUTHORITY_ATOL = 1e-9
+#: Tiltable moment set: its certified radius is resolved to this times the bound on the radius
+#: (the support SOCPs are solved to about 3e-8, :data:`CONIC_TOLERANCE`).
+MOMENT_RADIUS_RTOL = 1e-5
+#: LHI: the hover input's wrench residual, relative to ``max(1, m g)`` [N, N m], up to which it
+#: produces the weight with zero moment (the witness SOCP reaches about 1e-9).
+LHI_HOVER_RTOL = 1e-8
+#: Direction search (Nelder-Mead in the tangent plane, a bounded line search on a circle):
+#: step tolerance [rad-like tangent units] and margin tolerance [N]; far below any margin a
+#: report prints (4 digits), since the search's value is only a lower bound anyway.
+DIRECTION_SEARCH_XATOL = 1e-10
+DIRECTION_SEARCH_FATOL = 1e-12
+DIRECTION_LINE_XATOL = 1e-12
+#: ``hoverkit bench audit``: the cvxpy baseline's Nelder-Mead step [tangent units] and margin
+#: [N] tolerances, and the margin difference [N] within which the two methods agree.
+BENCH_SEARCH_XATOL = 1e-9
+BENCH_SEARCH_FATOL = 1e-10
+BENCH_MARGIN_ATOL = 1e-6
+#: Backend tolerance of the static-hover SOCPs (the low-thrust margin and the smallest
+#: zero-moment force, :mod:`hoverkit.feasibility.static.hover_polytope`): Clarabel reaches it.
+STATIC_SOCP_TOLERANCE = 1e-9
+#: Vertex walk: the floor of its bound and gain scales (an all-zero problem), so that its
+#: relative tolerances stay positive.
+WALK_SCALE_FLOOR = 1e-300
+#: Plots: two hull triangles whose normals' cosine is above ``1 - PLOT_COPLANAR_TOL`` lie on
+#: one facet (their shared edge is not drawn).
+PLOT_COPLANAR_TOL = 1e-6
+#: Angle grids [deg or rad]: added to the end of ``arange`` so that the end point is included.
+GRID_END_TOL = 1e-9
 
 
 # --- vehicle model and files ---------------------------------------------------------------
@@ -215,14 +229,6 @@ def _table() -> dict[str, Tolerance]:
         ("RELAXED_STATIC_RATE", "rad/s", "definition"),
         ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("REFINE_CONDITION", "condition number", "acceptance"),
-        ("QP_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
-        ("CONIC_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
-        ("CLARABEL_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),
-        ("HIGHS_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),
-        ("UNIT_SET_ATOL", "N", "acceptance"),
-        ("TILT_CONE_RTOL", "relative to max(1, |x|) [N]", "acceptance"),
-        ("ANGLE_AT_LIMIT_TOL", "rad", "definition"),
-        ("TILT_WITNESS_RTOL", "relative to max(1, m g)", "acceptance"),
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
         ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
         ("MAPPER_STEP_ATOL", "N", "round-off"),
@@ -230,8 +236,23 @@ def _table() -> dict[str, Tolerance]:
         ("PLANE_TOL", "unit vectors", "round-off"),
         ("FORCE_RTOL", "relative to the weight", "round-off"),
         ("VERTEX_FEASIBILITY_ATOL", "N", "round-off"),
-        ("ANGLE_TOL", "rad", "round-off"),
-        ("NORM_FLOOR", "units of the norm", "round-off"),
+        ("WALK_FEASIBILITY_RTOL", "relative to the largest input bound", "round-off"),
+        ("WALK_QUANTUM_RTOL", "relative to largest bound x largest gain", "round-off"),
+        ("HULL_DEDUPE_RTOL", "relative to the point set's scale", "round-off"),
+        ("HULL_FACET_RTOL", "relative to the point set's scale", "round-off"),
+        ("MOMENT_AUTHORITY_ATOL", "N m", "definition"),
+        ("MOMENT_RADIUS_RTOL", "relative to the bound on the radius", "acceptance"),
+        ("LHI_HOVER_RTOL", "relative to max(1, m g)", "acceptance"),
+        ("DIRECTION_SEARCH_XATOL", "Nelder-Mead xatol (tangent units)", "acceptance"),
+        ("DIRECTION_SEARCH_FATOL", "N", "acceptance"),
+        ("DIRECTION_LINE_XATOL", "rad", "acceptance"),
+        ("BENCH_SEARCH_XATOL", "Nelder-Mead xatol (tangent units)", "acceptance"),
+        ("BENCH_SEARCH_FATOL", "N", "acceptance"),
+        ("BENCH_MARGIN_ATOL", "N", "acceptance"),
+        ("STATIC_SOCP_TOLERANCE", "Clarabel gap and feasibility (scaled)", "acceptance"),
+        ("WALK_SCALE_FLOOR", "N, or N x gain", "round-off"),
+        ("PLOT_COPLANAR_TOL", "1 - cos(angle between facet normals)", "definition"),
+        ("GRID_END_TOL", "deg or rad (the grid's unit)", "round-off"),
         ("ZERO_LENGTH_ATOL", "units of the vector", "definition"),
         ("ON_AXIS_ATOL", "m", "round-off"),
         ("AXIS_ANGLE_ATOL", "unit vectors", "round-off"),

@@ -19,7 +19,9 @@ conservative.  Both C-empty margins are compared case by case.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
+import sys
 import time
 import warnings
 
@@ -27,6 +29,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import fibonacci_sphere
+from hoverkit.alloc.tolerances import BENCH_MARGIN_ATOL, BENCH_SEARCH_FATOL, BENCH_SEARCH_XATOL
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
@@ -165,8 +168,8 @@ def baseline_margin(vehicle, samples: int) -> tuple[float, int]:
         x0,
         method="Nelder-Mead",
         options={
-            "xatol": 1e-9,
-            "fatol": 1e-10,
+            "xatol": BENCH_SEARCH_XATOL,
+            "fatol": BENCH_SEARCH_FATOL,
             "maxiter": 120,
             "initial_simplex": np.vstack([x0, x0 + 0.01 * np.eye(len(x0))]),
         },
@@ -174,7 +177,21 @@ def baseline_margin(vehicle, samples: int) -> tuple[float, int]:
     return max(values[k], -res.fun), lp.solves
 
 
-def run(args: argparse.Namespace) -> int:
+def peer_available(module: str, peer: str) -> bool:
+    """Whether the optional ``module`` a peer needs imports; if not, a one-line note on stderr
+    says that ``peer`` is skipped (cvxpy comes with the ``bench`` extra)."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        print(
+            f"note: {module} is not installed: {peer} skipped (install the bench extra)",
+            file=sys.stderr,
+        )
+        return False
+    return True
+
+
+def _check_options(args: argparse.Namespace) -> None:
     if args.max_failures < 0 or args.max_failures > 11:
         raise OptionError(
             f"--max-failures {args.max_failures}: give 0..11 (the bench vehicle has 12 rotors)"
@@ -183,55 +200,34 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError(f"--samples {args.samples}: give a positive number, e.g. --samples 64")
     if args.jobs is not None and args.jobs < 1:
         raise OptionError(f"--jobs {args.jobs}: give a positive number of processes")
-    vehicle = parse_vehicle(BENCH_VEHICLE)
-    sets = list(failure_sets(vehicle, args.max_failures))
-    audit(vehicle.without(sets[-1]), max_failures=0, jobs=1, force_sets=False)  # warm-up
 
+
+def _empty_margin(case) -> float:
+    """hoverkit's margin [N] of one case with every rotor controlled (C empty)."""
+    s = case.static
+    if s.constant_set == {} and s.margin_n is not None:
+        return s.margin_n
+    for attempt in s.attempts:
+        if attempt["constant_set"] == []:
+            return -math.inf if attempt["margin_n"] is None else attempt["margin_n"]
+    return -math.inf if s.margin_n is None else s.margin_n
+
+
+def _hoverkit_record(vehicle, sets, args: argparse.Namespace) -> tuple[dict, object]:
+    """Time hoverkit's audit (all cores, then one process); its figures and the audit."""
+    audit(vehicle.without(sets[-1]), max_failures=0, jobs=1, force_sets=False)  # warm-up
     t0 = time.perf_counter()
     ours = audit(vehicle, max_failures=args.max_failures, jobs=args.jobs, force_sets=False)
     t_ours = time.perf_counter() - t0
     t0 = time.perf_counter()
     ours_serial = audit(vehicle, max_failures=args.max_failures, jobs=1, force_sets=False)
     t_serial = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    runs = [baseline_margin(vehicle.without(f), args.samples) for f in sets]
-    t_base = time.perf_counter() - t0
-    base = [m for m, _ in runs]
-    solves = sum(n for _, n in runs)
-
-    def empty_margin(case) -> float:
-        s = case.static
-        if s.constant_set == {} and s.margin_n is not None:
-            return s.margin_n
-        for attempt in s.attempts:
-            if attempt["constant_set"] == []:
-                return -math.inf if attempt["margin_n"] is None else attempt["margin_n"]
-        return -math.inf if s.margin_n is None else s.margin_n
-
-    mine = np.array([empty_margin(c) for c in ours.cases])
-    base = np.array(base)
-    eps = np.array([strict_margin(vehicle.without(f)) for f in sets])
-    both = np.isfinite(mine) & np.isfinite(base)
-    same_inf = ~np.isfinite(mine) & ~np.isfinite(base)
-    diff = np.abs(mine[both] - base[both])
-    above = float(np.max(base[both] - mine[both], initial=0.0))  # search beat the exact value?
-    close = int(np.sum(diff <= 1e-6)) + int(same_inf.sum())
-    verdicts = int(np.sum((mine > eps) == (base > eps)))  # strictly inside H (C empty)
     answered = sum(c.static.status in ("feasible", "infeasible") for c in ours.cases)
     constant_sizes: dict[int, int] = {}
     for c in ours.cases:
         if c.static.feasible:
             size = len(c.static.constant_set)
             constant_sizes[size] = constant_sizes.get(size, 0) + 1
-    # hoverkit's margin is exact, the sampled search a lower bound: they agree when every verdict
-    # is the same and the search never finds a better hover (it may stop short of the optimum)
-    agree = bool(
-        np.all(both | same_inf)
-        and above <= 1e-6
-        and verdicts == len(sets)
-        and answered == len(sets)
-    )
     serial_same = all(
         a.static.margin_n == b.static.margin_n
         for a, b in zip(ours.cases, ours_serial.cases, strict=True)
@@ -242,47 +238,117 @@ def run(args: argparse.Namespace) -> int:
         "max_failures": args.max_failures,
         "hoverkit_s": t_ours,
         "hoverkit_serial_s": t_serial,
-        "baseline_cvxpy_s": t_base,
-        "ratio": t_base / t_ours,
-        "ratio_serial": t_base / t_serial,
-        "verdicts_agree": verdicts,
-        "baseline_lps": solves,
-        "max_margin_difference_n": float(diff.max(initial=0.0)),
-        "baseline_above_hoverkit_n": above,
-        "cases_within_1e-6_n": close,
-        "agree": agree and serial_same,
+        "serial_same": serial_same,
         "tolerates_failures": ours.tolerates_failures,
         "hoverkit_hover_cases": int(sum(c.static.feasible for c in ours.cases)),
         "hoverkit_exact_verdicts": int(answered),
         "hoverkit_constant_set_sizes": {str(k): v for k, v in sorted(constant_sizes.items())},
     }
-    if args.json:
-        print_json(record)
-    else:
-        print(
-            f"audit of {vehicle.name} ({vehicle.n} rotors), every failure set of up to "
-            f"{args.max_failures}: {len(sets)} cases\n"
-        )
-        rows = [
-            ("hoverkit audit (all cores)", t_ours, 1.0),
-            ("hoverkit audit (1 process)", t_serial, t_serial / t_ours),
-            ("cvxpy direction search (C empty only)", t_base, t_base / t_ours),
-        ]
-        print(table(["method", "wall s", "x hoverkit"], rows))
+    return record, ours
+
+
+def _baseline_record(vehicle, sets, ours, samples: int) -> dict:
+    """Time the cvxpy direction search over every case and compare its C-empty margins with
+    hoverkit's (exact): they agree when every verdict is the same and the search never finds a
+    better hover (it may stop short of the optimum)."""
+    t0 = time.perf_counter()
+    runs = [baseline_margin(vehicle.without(f), samples) for f in sets]
+    t_base = time.perf_counter() - t0
+    mine = np.array([_empty_margin(c) for c in ours.cases])
+    base = np.array([m for m, _ in runs])
+    eps = np.array([strict_margin(vehicle.without(f)) for f in sets])
+    both = np.isfinite(mine) & np.isfinite(base)
+    same_inf = ~np.isfinite(mine) & ~np.isfinite(base)
+    diff = np.abs(mine[both] - base[both])
+    above = float(np.max(base[both] - mine[both], initial=0.0))  # search beat the exact value?
+    verdicts = int(np.sum((mine > eps) == (base > eps)))  # strictly inside H (C empty)
+    agree = bool(np.all(both | same_inf) and above <= BENCH_MARGIN_ATOL and verdicts == len(sets))
+    return {
+        "baseline_cvxpy_s": t_base,
+        "verdicts_agree": verdicts,
+        "baseline_lps": sum(n for _, n in runs),
+        "max_margin_difference_n": float(diff.max(initial=0.0)),
+        "baseline_above_hoverkit_n": above,
+        "cases_within_1e-6_n": int(np.sum(diff <= BENCH_MARGIN_ATOL)) + int(same_inf.sum()),
+        "baseline_agrees": agree,
+    }
+
+
+def _print_report(record: dict) -> None:
+    n, t_ours, t_serial = record["cases"], record["hoverkit_s"], record["hoverkit_serial_s"]
+    print(
+        f"audit of {record['vehicle']} ({BENCH_VEHICLE['ring']['count']} rotors), every "
+        f"failure set of up to {record['max_failures']}: {n} cases\n"
+    )
+    rows = [
+        ("hoverkit audit (all cores)", t_ours, 1.0),
+        ("hoverkit audit (1 process)", t_serial, t_serial / t_ours),
+    ]
+    t_base = record.get("baseline_cvxpy_s")
+    if t_base is not None:
+        rows.append(("cvxpy direction search (C empty only)", t_base, t_base / t_ours))
+    print(table(["method", "wall s", "x hoverkit"], rows))
+    if t_base is not None:
+        diff, above = record["max_margin_difference_n"], record["baseline_above_hoverkit_n"]
         print(
             f"\nbaseline / hoverkit: {t_base / t_ours:.1f}x (all cores), "
             f"{t_base / t_serial:.1f}x (1 process)"
         )
         print(
-            f"C-empty verdicts agree in {verdicts}/{len(sets)} cases; margins within 1e-6 N in "
-            f"{close}; the search stops short by up to {diff.max(initial=0.0):.2e} N and is "
-            f"never above hoverkit by more than {max(above, 0.0):.1e} N"
+            f"C-empty verdicts agree in {record['verdicts_agree']}/{n} cases; margins within "
+            f"1e-6 N in {record['cases_within_1e-6_n']}; the search stops short by up to "
+            f"{diff:.2e} N and is never above hoverkit by more than {max(above, 0.0):.1e} N"
             f" -> {'AGREE' if record['agree'] else 'DISAGREE'}"
         )
-        sizes = ", ".join(f"|C| = {k}: {v}" for k, v in sorted(constant_sizes.items()))
-        print(
-            f"hoverkit: {answered} of {len(sets)} verdicts exact (no undetermined case, no "
-            f"solver error); {record['hoverkit_hover_cases']} cases hover statically ({sizes}); "
-            f"tolerates {ours.tolerates_failures} failures"
-        )
+    sizes = ", ".join(f"|C| = {k}: {v}" for k, v in record["hoverkit_constant_set_sizes"].items())
+    print(
+        f"hoverkit: {record['hoverkit_exact_verdicts']} of {n} verdicts exact (no undetermined "
+        f"case, no solver error); {record['hoverkit_hover_cases']} cases hover statically "
+        f"({sizes}); tolerates {record['tolerates_failures']} failures"
+    )
+
+
+#: JSON keys in the order the record has always printed them.
+_RECORD_ORDER = (
+    "vehicle",
+    "cases",
+    "max_failures",
+    "hoverkit_s",
+    "hoverkit_serial_s",
+    "baseline_cvxpy_s",
+    "ratio",
+    "ratio_serial",
+    "verdicts_agree",
+    "baseline_lps",
+    "max_margin_difference_n",
+    "baseline_above_hoverkit_n",
+    "cases_within_1e-6_n",
+    "agree",
+    "tolerates_failures",
+    "hoverkit_hover_cases",
+    "hoverkit_exact_verdicts",
+    "hoverkit_constant_set_sizes",
+)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Time hoverkit's audit and, when cvxpy is installed, the cvxpy peer; exit 1 when they
+    disagree (or hoverkit left a case unanswered, or its serial run differs)."""
+    _check_options(args)
+    vehicle = parse_vehicle(BENCH_VEHICLE)
+    sets = list(failure_sets(vehicle, args.max_failures))
+    record, ours = _hoverkit_record(vehicle, sets, args)
+    agree = record.pop("serial_same") and record["hoverkit_exact_verdicts"] == len(sets)
+    if peer_available("cvxpy", "the cvxpy direction-search baseline"):
+        base = _baseline_record(vehicle, sets, ours, args.samples)
+        agree = agree and base.pop("baseline_agrees")
+        record.update(base)
+        record["ratio"] = base["baseline_cvxpy_s"] / record["hoverkit_s"]
+        record["ratio_serial"] = base["baseline_cvxpy_s"] / record["hoverkit_serial_s"]
+    record["agree"] = bool(agree)
+    record = {k: record[k] for k in _RECORD_ORDER if k in record}
+    if args.json:
+        print_json(record)
+    else:
+        _print_report(record)
     return 0 if record["agree"] else 1

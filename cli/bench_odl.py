@@ -23,6 +23,7 @@ from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.zero_moment import force_set
 from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 
+from .bench_audit import peer_available
 from .render import print_json, table
 
 CASES = (
@@ -103,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
         raise OptionError("--repeat must be >= 1 and --directions >= 4")
     rows, records = [], []
     dirs = fibonacci_sphere(args.directions)
+    with_peer = peer_available("cvxpy", "the cvxpy sampling peer")
     for name, what in CASES:
         v = load_vehicle(name)
         u_max = max(max(abs(a), abs(b)) for a, b in (r.thrust for r in v.rotors))
@@ -117,13 +119,14 @@ def run(args: argparse.Namespace) -> int:
 
         res, t_ours = _time(ours, args.repeat)
         gap = getattr(res, "gap_n", 0.0)
-        peer = cvxpy_sampler(v)
-        peer_value, t_peer = _time(lambda peer=peer: peer(dirs), max(1, min(args.repeat, 3)))
-        med_o, med_p = float(np.median(t_ours)) / 1e6, float(np.median(t_peer)) / 1e6
-        p99_o, p99_p = (float(np.percentile(t, 99)) / 1e6 for t in (t_ours, t_peer))
-        rows.append(
-            (name, what, res.odl_n, gap, med_o, p99_o, peer_value, med_p, p99_p, med_p / med_o)
-        )
+        med_o, p99_o = float(np.median(t_ours)) / 1e6, float(np.percentile(t_ours, 99)) / 1e6
+        peer_value = med_p = p99_p = ratio = None
+        if with_peer:
+            peer = cvxpy_sampler(v)
+            peer_value, t_peer = _time(lambda peer=peer: peer(dirs), max(1, min(args.repeat, 3)))
+            med_p, p99_p = float(np.median(t_peer)) / 1e6, float(np.percentile(t_peer, 99)) / 1e6
+            ratio = med_p / med_o
+        rows.append((name, what, res.odl_n, gap, med_o, p99_o, peer_value, med_p, p99_p, ratio))
         records.append(
             {
                 "vehicle": name,
@@ -136,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                 "cvxpy_directions": args.directions,
                 "cvxpy_median_ms": med_p,
                 "cvxpy_p99_ms": p99_p,
-                "ratio": med_p / med_o,
+                "ratio": ratio,
             }
         )
     if args.json:

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.tolerances import GRID_END_TOL, PLOT_COPLANAR_TOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
@@ -85,9 +86,6 @@ def _title(v: Vehicle) -> str:
 
 def force_set_figure(v: Vehicle, path: str) -> dict:
     """Draw the zero-moment force set, its ODL sphere and the hover force; return the numbers."""
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
-    from scipy.spatial import ConvexHull, QhullError
-
     from hoverkit.feasibility.authority.classes import force_set_summary
 
     s = force_set_summary(v, lhi=False)
@@ -105,6 +103,35 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
     mg = v.weight
     hover_point = mg * s.hover_direction
     extent = max(mg, float(np.abs(pts).max()) if len(pts) else mg) * 1.1
+    drawn = _draw_force_set(ax, pts, polytope=not v.tiltable)
+    _draw_sphere_and_weight(ax, s.odl_n, mg, hover_point, s.hover_direction)
+    for set_lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+        set_lim(-extent, extent)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("force along body x (forward) [N]")
+    ax.set_ylabel("force along body y (left) [N]")
+    ax.set_zlabel("force along body z (up) [N]")
+    cls = s.hover_class.hover_class
+    ax.set_title(_force_set_title(v, s.odl_n, s.odl_over_weight, mg, cls), fontsize=10)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    _save(plt, fig, path)
+    return {
+        "kind": "force-set",
+        "out": path,
+        "odl_n": s.odl_n,
+        "weight_n": mg,
+        "class": cls,
+        "hover_direction": s.hover_direction.tolist(),
+        "drawn": drawn,
+    }
+
+
+def _draw_force_set(ax, pts: np.ndarray, *, polytope: bool) -> str:
+    """The set's hull (with its face edges for a polytope), or its outline when flat; returns
+    what was drawn: ``solid``, ``flat``, ``point`` or ``empty``."""
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+    from scipy.spatial import ConvexHull, QhullError
+
     drawn = "empty"
     try:
         hull = ConvexHull(pts)
@@ -112,7 +139,7 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
         ax.add_collection3d(
             Poly3DCollection(tris, facecolor="tab:blue", alpha=0.18, edgecolor="none")
         )
-        if not v.tiltable:  # a polytope: draw the edges between its faces
+        if polytope:  # draw the edges between its faces
             edges = _hull_edges(hull)
             ax.add_collection3d(
                 Line3DCollection(edges, colors="tab:blue", linewidths=0.5, alpha=0.6)
@@ -126,24 +153,17 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
         elif len(pts) == 1:
             ax.scatter(*pts.T, color="tab:blue", s=30)
             drawn = "point"
-    ax.plot(
-        [],
-        [],
-        color="tab:blue",
-        lw=6,
-        alpha=0.4,
-        label="zero-moment force set (forces with no moment)",
-    )
-    if s.odl_n > 0:
-        _sphere(ax, s.odl_n, color="tab:green", alpha=0.22)
-        ax.plot(
-            [],
-            [],
-            color="tab:green",
-            lw=6,
-            alpha=0.5,
-            label=f"inscribed sphere: ODL = {fmt(s.odl_n)} N",
-        )
+    label = "zero-moment force set (forces with no moment)"
+    ax.plot([], [], color="tab:blue", lw=6, alpha=0.4, label=label)
+    return drawn
+
+
+def _draw_sphere_and_weight(ax, odl_n: float, mg: float, hover_point, hover_direction) -> None:
+    """The ODL sphere [N], the weight rings and the hover force ``m g d``."""
+    if odl_n > 0:
+        _sphere(ax, odl_n, color="tab:green", alpha=0.22)
+        label = f"inscribed sphere: ODL = {fmt(odl_n)} N"
+        ax.plot([], [], color="tab:green", lw=6, alpha=0.5, label=label)
     _circle_ring(ax, mg, color="tab:red")
     ax.plot([], [], color="tab:red", ls="--", lw=1, label=f"weight m g = {fmt(mg)} N (rings)")
     ax.quiver(0, 0, 0, *hover_point, color="tab:red", lw=2.5, arrow_length_ratio=0.08, zorder=10)
@@ -152,23 +172,18 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
         color="black",
         s=40,
         zorder=11,
-        label=f"hover point: m g along body {_vec(s.hover_direction)}",
+        label=f"hover point: m g along body {_vec(hover_direction)}",
     )
     ax.scatter(0, 0, 0, color="black", marker="+", s=60)
-    ax.set_xlim(-extent, extent)
-    ax.set_ylim(-extent, extent)
-    ax.set_zlim(-extent, extent)
-    ax.set_box_aspect((1, 1, 1))
-    ax.set_xlabel("force along body x (forward) [N]")
-    ax.set_ylabel("force along body y (left) [N]")
-    ax.set_zlabel("force along body z (up) [N]")
-    if s.odl_n > mg:
+
+
+def _force_set_title(v: Vehicle, odl_n: float, odl_over_weight: float, mg: float, cls: str) -> str:
+    if odl_n > mg:
         note = "the weight rings lie inside the green sphere: it holds its weight at any attitude"
-    elif s.odl_n > 0:
+    elif odl_n > 0:
         note = "the weight rings poke out of the green sphere: some attitudes cannot be held"
     else:
         note = "no sphere fits: the set touches the origin (e.g. every thrust points up)"
-    cls = s.hover_class.hover_class
     verdict = {
         "OD": "can hover in every orientation",
         "FA": "hovers in a range of orientations",
@@ -176,23 +191,11 @@ def force_set_figure(v: Vehicle, path: str) -> dict:
         "UDT": "hovers in one orientation only",
         "none": "cannot hover statically",
     }[cls]
-    ax.set_title(
+    return (
         f"{_title(v)}: forces it can push with zero moment\n"
-        f"ODL {fmt(s.odl_n)} N = {fmt(s.odl_over_weight, 3)} x weight; class {cls} "
-        f"({verdict})\n{note}",
-        fontsize=10,
+        f"ODL {fmt(odl_n)} N = {fmt(odl_over_weight, 3)} x weight; class {cls} "
+        f"({verdict})\n{note}"
     )
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    _save(plt, fig, path)
-    return {
-        "kind": "force-set",
-        "out": path,
-        "odl_n": s.odl_n,
-        "weight_n": mg,
-        "class": cls,
-        "hover_direction": s.hover_direction.tolist(),
-        "drawn": drawn,
-    }
 
 
 def _vec(v) -> str:
@@ -210,7 +213,7 @@ def _hull_edges(hull) -> np.ndarray:
     keep = [
         key
         for key, fs in edges.items()
-        if len(fs) == 2 and np.dot(eq[fs[0], :3], eq[fs[1], :3]) < 1 - 1e-6
+        if len(fs) == 2 and np.dot(eq[fs[0], :3], eq[fs[1], :3]) < 1 - PLOT_COPLANAR_TOL
     ]
     pts = hull.points
     return np.array([[pts[a], pts[b]] for a, b in keep]).reshape(-1, 2, 3)
@@ -220,7 +223,7 @@ def _flat_outline(pts: np.ndarray) -> np.ndarray:
     centre = pts.mean(axis=0)
     _, s, Vt = np.linalg.svd(pts - centre)
     coords = (pts - centre) @ Vt[:2].T
-    if len(s) < 2 or s[1] < 1e-9 * max(1.0, s[0]):
+    if len(s) < 2 or s[1] < SOLVED_RTOL * max(1.0, s[0]):
         i, j = np.argmin(coords[:, 0]), np.argmax(coords[:, 0])
         return pts[[i, j]]
     ang = np.arctan2(coords[:, 1], coords[:, 0])
@@ -256,7 +259,7 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
 
     if not (0.5 <= step_deg <= 90):
         raise OptionError(f"--step {step_deg} deg must be between 0.5 and 90")
-    grid = np.radians(np.arange(-180.0, 180.0 + 1e-9, step_deg))
+    grid = np.radians(np.arange(-180.0, 180.0 + GRID_END_TOL, step_deg))
     m = lhi_map(v, roll=grid, pitch=grid)
     plt, fig = _figure(8.0, 6.4)
     ax = fig.add_subplot(111)

@@ -4,6 +4,7 @@ figures (timings are not asserted: they are the benchmark's output, not a test).
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 
@@ -64,3 +65,25 @@ def test_a_solver_error_reaching_the_command_line_exits_3(cli, monkeypatch):
 def test_bench_alloc_bad_options_exit_2(cli, argv, field):
     code, out, err = cli("bench", "alloc", *argv)
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and field in err
+
+
+def test_without_cvxpy_the_audit_baseline_is_skipped_with_one_note(cli, monkeypatch):
+    """cvxpy is an optional extra: without it the benchmark times hoverkit alone, says so in
+    one line on stderr and leaves the baseline's figures out of the JSON."""
+    monkeypatch.setitem(sys.modules, "cvxpy", None)  # import cvxpy now raises ImportError
+    code, out, err = cli("bench", "audit", "--max-failures", "0", "--json")
+    d = json.loads(out)
+    notes = [line for line in err.strip().splitlines() if "cvxpy" in line]
+    assert code == 0 and len(notes) == 1 and "skipped" in notes[0]
+    assert d["cases"] == 1 and d["agree"] and d["hoverkit_exact_verdicts"] == 1
+    assert "baseline_cvxpy_s" not in d and "ratio" not in d
+
+
+def test_without_cvxpy_the_odl_peer_is_skipped_with_one_note(cli, monkeypatch):
+    monkeypatch.setitem(sys.modules, "cvxpy", None)
+    code, out, err = cli("bench", "odl", "--repeat", "1", "--json")
+    d = json.loads(out)
+    notes = [line for line in err.strip().splitlines() if "cvxpy" in line]
+    assert code == 0 and len(notes) == 1 and "skipped" in notes[0]
+    assert all(c["cvxpy_odl_n"] is None and c["ratio"] is None for c in d["cases"])
+    assert all(c["hoverkit_odl_n"] >= 0 for c in d["cases"])

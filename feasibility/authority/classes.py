@@ -31,6 +31,7 @@ from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
+from hoverkit.alloc.tolerances import MOMENT_AUTHORITY_ATOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.authority.lhi import local_hoverability
 from hoverkit.feasibility.authority.moment_set import default_hover_direction, moment_margin
@@ -89,7 +90,7 @@ def classify(
     rf, rm = numeric_rank(alloc.force_rows), numeric_rank(alloc.moment_rows)
     r, k = numeric_rank(alloc.matrix), force_span_rank(alloc)
     mg = vehicle.weight
-    reaches = max_force_n >= mg * (1 - 1e-9)
+    reaches = max_force_n >= mg * (1 - SOLVED_RTOL)
 
     def result(name: str, reason: str) -> HoverClass:
         return HoverClass(
@@ -111,7 +112,7 @@ def classify(
             "none",
             f"the zero-moment force set reaches {max_force_n:.4g} N < m g = {mg:.4g} N (eq. 16)",
         )
-    if moment_margin_nm is not None and moment_margin_nm <= 1e-9:
+    if moment_margin_nm is not None and moment_margin_nm <= MOMENT_AUTHORITY_ATOL:
         return result(
             "none",
             "at hover the moment set has the origin on its boundary (moment "
@@ -236,7 +237,7 @@ def servo_stuck(
         margin = moment_margin(frozen, again.direction if again.feasible else d)
     else:
         margin = moment_margin(frozen, d)
-    ok = margin.status == "ok" and margin.moment_margin_nm > 1e-9
+    ok = margin.status == "ok" and margin.moment_margin_nm > MOMENT_AUTHORITY_ATOL
     used = {k: v for k, v in angles.items() if k in stuck_ids}
     reason = (
         f"moment margin {margin.moment_margin_nm:.4g} N m with the servos stuck"

@@ -27,6 +27,7 @@ from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import VectorAllocation, vector_allocation, wrench_jacobian
+from hoverkit.alloc.tolerances import GRID_END_TOL, LHI_HOVER_RTOL, ROUND_OFF_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
 from hoverkit.feasibility.tiltable.hover import hover_direction, hover_witness
@@ -41,7 +42,7 @@ def zonotope_inscribed_radius(generators: np.ndarray) -> tuple[float, np.ndarray
     i, j = np.triu_indices(G.shape[1], k=1)
     normals = np.cross(G[:, i].T, G[:, j].T)
     norms = np.linalg.norm(normals, axis=1)
-    keep = norms > 1e-12 * max(1.0, float(np.abs(G).max())) ** 2
+    keep = norms > ROUND_OFF_RTOL * max(1.0, float(np.abs(G).max())) ** 2
     normals = normals[keep] / norms[keep, None]
     values = np.abs(normals @ G).sum(axis=1)
     k = int(np.argmin(values))
@@ -120,7 +121,7 @@ def hover_input(
     d = d / np.linalg.norm(d)
     w = np.concatenate([vehicle.weight * d, np.zeros(3)])
     x = np.linalg.pinv(alloc.matrix) @ w
-    ok = np.allclose(alloc.matrix @ x, w, atol=1e-8 * max(1.0, vehicle.weight)) and all(
+    ok = np.allclose(alloc.matrix @ x, w, atol=LHI_HOVER_RTOL * max(1.0, vehicle.weight)) and all(
         u.set_kind != "points" and u.contains(x[sl])
         for u, sl in zip(alloc.units, alloc.slices, strict=True)
     )
@@ -269,7 +270,7 @@ def lhi_map(
     tilt_rate: float | None = None,
 ) -> LHIMap:
     """LHI at every (roll, pitch) of a grid [rad] (default -180..180 deg every 10 deg)."""
-    grid = np.radians(np.arange(-180.0, 180.0 + 1e-9, 10.0))
+    grid = np.radians(np.arange(-180.0, 180.0 + GRID_END_TOL, 10.0))
     roll = grid if roll is None else np.asarray(roll, dtype=float)
     pitch = grid if pitch is None else np.asarray(pitch, dtype=float)
     alloc = vector_allocation(vehicle)

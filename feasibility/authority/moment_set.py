@@ -32,6 +32,12 @@ from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import vector_allocation
+from hoverkit.alloc.tolerances import (
+    MOMENT_AUTHORITY_ATOL,
+    MOMENT_RADIUS_RTOL,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
+)
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
 from hoverkit.feasibility.force_sets.support import radius_from_support
@@ -65,7 +71,7 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
     if basis.size:
         mid = 0.5 * (vehicle.lower + vehicle.upper)
         f = F1 @ (basis @ (basis.T @ mid))
-        if np.linalg.norm(f) > 1e-9 * max(1.0, float(np.abs(vehicle.upper).max())):
+        if np.linalg.norm(f) > SOLVED_RTOL * max(1.0, float(np.abs(vehicle.upper).max())):
             d = f / np.linalg.norm(f)
     n = vehicle.n
     w = vehicle.upper - vehicle.lower
@@ -91,7 +97,7 @@ def default_hover_direction(vehicle: Vehicle, *, iterations: int = 3) -> np.ndar
         if not sol.optimal:
             raise sol.error("the most centred hover input (LP)")
         f = F1 @ sol.x[:n]
-        if np.linalg.norm(f) < 1e-12:
+        if np.linalg.norm(f) < ROUND_OFF_RTOL:
             break
         d = f / np.linalg.norm(f)
     return d
@@ -173,19 +179,24 @@ def _direction_from(vehicle: Vehicle, direction, hover_u) -> np.ndarray:
                 f"hover_u has {u.size} values; give one thrust per rotor ({vehicle.n})"
             )
         f = vehicle.force_matrix @ u
-        if np.linalg.norm(f) < 1e-12:
+        if np.linalg.norm(f) < ROUND_OFF_RTOL:
             raise OptionError("hover_u produces no force; give a hover input")
         return f / np.linalg.norm(f)
     if direction is None:
         return default_hover_direction(vehicle)
     d = np.asarray(direction, dtype=float).reshape(-1)
-    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < ROUND_OFF_RTOL:
         raise OptionError(f"direction {direction!r} must be a finite nonzero 3-vector")
     return d / np.linalg.norm(d)
 
 
 def moment_margin(
-    vehicle: Vehicle, direction=None, *, hover_u=None, bounds: str = "thrust", tol: float = 1e-9
+    vehicle: Vehicle,
+    direction=None,
+    *,
+    hover_u=None,
+    bounds: str = "thrust",
+    tol: float = MOMENT_AUTHORITY_ATOL,
 ) -> MomentMargin:
     """Moment authority at hover along body ``direction`` (or that of ``hover_u`` [N]).
 
@@ -264,7 +275,10 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
     arm = max(float(np.linalg.norm(u.moment_arm, 2)) for u in alloc.units)
     radius_bound = arm * sum(max(abs(u.thrust[0]), abs(u.thrust[1])) for u in alloc.units)
     bound = radius_from_support(
-        oracle, radius_bound=radius_bound, tol=max(tol, 1e-5 * radius_bound), max_evaluations=1500
+        oracle,
+        radius_bound=radius_bound,
+        tol=max(tol, MOMENT_RADIUS_RTOL * radius_bound),
+        max_evaluations=1500,
     )
     basis = null_space((d @ alloc.force_rows)[None, :])
     reference = float(np.linalg.norm(alloc.moment_rows, 2))  # s_max of A'_m, not the product's
@@ -293,7 +307,7 @@ def opposite_rotor(vehicle: Vehicle, rotor_id: int) -> int:
         if r.id == rotor_id:
             continue
         q = np.array(r.position)
-        c = float(p @ q) / max(1e-12, float(np.linalg.norm(p) * np.linalg.norm(q)))
+        c = float(p @ q) / max(ROUND_OFF_RTOL, float(np.linalg.norm(p) * np.linalg.norm(q)))
         if c < best_cos:
             best, best_cos = r.id, c
     if best is None:

@@ -24,6 +24,7 @@ import numpy as np
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank, row_reduce
 from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import HULL_DEDUPE_RTOL, HULL_FACET_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 
 # --- polytopes in R^3 --------------------------------------------------------------------------
 
@@ -50,7 +51,7 @@ class Polytope(Result):
             else -math.inf
         )
 
-    def contains(self, y: np.ndarray, tol: float = 1e-9) -> bool:
+    def contains(self, y: np.ndarray, tol: float = SOLVED_RTOL) -> bool:
         """Whether ``y`` is in the polytope (dimension 3 only; tolerance in the set's units)."""
         if self.dimension < 3:
             return False
@@ -68,7 +69,7 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
     if len(pts) == 0:
         return _without_facets(pts, -1)
     scale = scale or max(1.0, float(np.abs(pts).max()))
-    pts = _dedupe(pts, 1e-10 * scale)
+    pts = _dedupe(pts, HULL_DEDUPE_RTOL * scale)
     dim = _affine_dimension(pts)
     if dim < 3:
         return _without_facets(_flat_hull(pts, dim), dim)
@@ -82,7 +83,7 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
     key = np.round(np.column_stack([normals, offsets / scale]), 7)
     _, first = np.unique(key, axis=0, return_index=True)
     normals, offsets = normals[np.sort(first)], offsets[np.sort(first)]
-    tol = 1e-8 * scale
+    tol = HULL_FACET_RTOL * scale
     on = np.abs(verts @ normals.T - offsets) <= tol
     facets = tuple(tuple(int(i) for i in np.flatnonzero(on[:, j])) for j in range(len(offsets)))
     return Polytope(
@@ -181,7 +182,7 @@ def projected_polytope(
     scale = max(1.0, float(np.abs(upper).max() + np.abs(lower).max())) * max(
         1.0, float(np.abs(G).max())
     )
-    _, first = np.unique(np.round(Y / (1e-12 * scale)), axis=0, return_index=True)
+    _, first = np.unique(np.round(Y / (ROUND_OFF_RTOL * scale)), axis=0, return_index=True)
     first = np.sort(first)  # one input per distinct image, in enumeration order
     U, Y = U[first], Y[first]
     poly = polytope_from_points(Y, scale=scale)

@@ -121,25 +121,43 @@ def radius_from_support(
             break
         if len(values) >= max_evaluations:
             break
-        added = 0
-        for j in order:
-            if added >= batch or offsets[j] > upper - tol:
-                break
-            n = hull.equations[j, :3]
-            key = tuple(np.round(n, 9))
-            if key in faces:
-                continue
-            faces.add(key)
-            h, y = oracle(n)
-            dirs.append(n.copy())
-            values.append(h)
-            points.append(y)
-            added += 1
-        if not added:
+        evaluations = (dirs, values, points)
+        if not _evaluate_near_facets(oracle, hull, order, upper - tol, batch, faces, evaluations):
             converged = True
             break
     if hull is not None:
         hull.close()
+    return _radius_bound(dirs, values, points, lower_inner, converged, radius_bound)
+
+
+def _evaluate_near_facets(oracle, hull, order, below: float, batch: int, faces: set, evaluations):
+    """Evaluate ``oracle`` at the normals of up to ``batch`` facets of the inner polytope, nearest
+    the origin first (``order``), whose offset is at most ``below`` and whose normal (rounded)
+    is not in ``faces``; append to ``evaluations = (dirs, values, points)``.  Returns how many."""
+    dirs, values, points = evaluations
+    offsets = -hull.equations[:, 3]
+    added = 0
+    for j in order:
+        if added >= batch or offsets[j] > below:
+            break
+        n = hull.equations[j, :3]
+        key = tuple(np.round(n, 9))
+        if key in faces:
+            continue
+        faces.add(key)
+        h, y = oracle(n)
+        dirs.append(n.copy())
+        values.append(h)
+        points.append(y)
+        added += 1
+    return added
+
+
+def _radius_bound(
+    dirs: list, values: list, points: list, lower_inner: float, converged: bool, radius_bound
+) -> RadiusBound:
+    """The :class:`RadiusBound` of the evaluations: the upper bound ``min h``, the lower bound
+    the better of the inner polytope's radius and the Lipschitz bound."""
     arr_dirs = np.array(dirs)
     best_dir = arr_dirs[int(np.argmin(values))]
     upper = max(0.0, float(min(values)))  # a negative h: the origin is outside K, radius 0

@@ -29,6 +29,7 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import (
     Polytope,
@@ -193,9 +194,9 @@ def force_set(vehicle: Vehicle, *, bounds: str = "thrust") -> ForceSet:
     if j is not None:
         direction = poly.normals[j].copy()
         on = list(poly.facet_vertices[j])
-        width = np.maximum(veh.upper - veh.lower, 1e-12)
-        at_hi = np.all(np.abs(inputs[on] - veh.upper) <= 1e-9 * width, axis=0)
-        at_lo = np.all(np.abs(inputs[on] - veh.lower) <= 1e-9 * width, axis=0)
+        width = np.maximum(veh.upper - veh.lower, ROUND_OFF_RTOL)
+        at_hi = np.all(np.abs(inputs[on] - veh.upper) <= SOLVED_RTOL * width, axis=0)
+        at_lo = np.all(np.abs(inputs[on] - veh.lower) <= SOLVED_RTOL * width, axis=0)
         for k, rid in enumerate(veh.ids):
             if at_hi[k]:
                 saturated[rid] = "upper"

@@ -19,7 +19,12 @@ import numpy as np
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tolerances import WITNESS_FORCE_ATOL, WITNESS_MOMENT_ATOL, WITNESS_THRUST_ATOL
+from hoverkit.alloc.tolerances import (
+    SOLVED_RTOL,
+    WITNESS_FORCE_ATOL,
+    WITNESS_MOMENT_ATOL,
+    WITNESS_THRUST_ATOL,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,4 +118,4 @@ def farkas_certificate(
         raise SolverError(f"the Farkas certificate LP was not solved: {sol.message}")
     y = sol.x[: moment.shape[0]]
     scale = max(1.0, float(np.max(np.abs(lower))), float(np.max(np.abs(upper))))
-    return y if farkas_value(y, moment, lower, upper) > 1e-9 * scale else None
+    return y if farkas_value(y, moment, lower, upper) > SOLVED_RTOL * scale else None

@@ -24,6 +24,12 @@ import numpy as np
 from hoverkit.alloc.numerics import fibonacci_sphere, null_space, numeric_rank
 from hoverkit.alloc.qp_backends import LPProblem, LPSolver
 from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import (
+    DIRECTION_LINE_XATOL,
+    DIRECTION_SEARCH_FATOL,
+    DIRECTION_SEARCH_XATOL,
+    SOLVED_RTOL,
+)
 from hoverkit.feasibility.static.hover_polytope import HoverProblem
 
 
@@ -94,7 +100,7 @@ class DirectionalMarginLP:
         """``phi(d)`` [N] and its input ``u`` [N]; ``(-inf, None)`` when no hover along ``d``."""
         x = self._solve(direction)
         n = self._n
-        if x is None or np.sum(x[n + 1 :]) > 1e-9 * max(1.0, self.problem.weight):
+        if x is None or np.sum(x[n + 1 :]) > SOLVED_RTOL * max(1.0, self.problem.weight):
             return -math.inf, None
         return float(x[n]), x[:n]
 
@@ -213,23 +219,12 @@ def search_directions(
     """``max_d phi(d)`` over unit ``d`` in :func:`force_subspace`: dense sampling, then local
     refinement of the best ``refine`` samples (Brent on the circle of a 2-D subspace,
     Nelder-Mead on the sphere of a 3-D one).  Deterministic for a given ``seed``."""
-    from scipy.optimize import minimize, minimize_scalar
-
     lp = DirectionalMarginLP(problem)
     basis = force_subspace(problem)
     dim = basis.shape[1]
-    rng = np.random.default_rng(seed)
     if dim == 0:
         return DirectionSearchResult(margin=-math.inf, direction=None, u=None, evaluations=0)
-    if dim == 1:
-        local = np.array([[1.0], [-1.0]])
-    elif dim == 2:
-        angles = (np.arange(samples) + rng.uniform()) * 2 * math.pi / samples
-        local = np.column_stack([np.cos(angles), np.sin(angles)])
-    else:
-        local = fibonacci_sphere(samples)
-        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-        local = local @ q.T
+    local = _sample_directions(dim, samples, np.random.default_rng(seed))
     dirs = local @ basis.T
     if dim > 1:
         seeds = hover_direction_seeds(problem, dirs[:: max(1, len(dirs) // 60)])
@@ -250,46 +245,9 @@ def search_directions(
         if not np.isfinite(values[k]):
             break
         value, d_best = values[k], dirs[k]
-        if dim == 2:
-            a0 = math.atan2(local[k, 1], local[k, 0])
-            step = 2 * math.pi / samples
-
-            def along(a):
-                v = lp.penalized(basis @ np.array([math.cos(a), math.sin(a)]))
-                return -v if np.isfinite(v) else 1e9
-
-            res = minimize_scalar(
-                along,
-                bounds=(a0 - step, a0 + step),
-                method="bounded",
-                options={"xatol": 1e-12, "maxiter": 200},
-            )
-            candidate = basis @ np.array([math.cos(res.x), math.sin(res.x)])
-        elif dim == 3:
-            e1 = np.cross(dirs[k], [1.0, 0, 0] if abs(dirs[k][0]) < 0.9 else [0, 1.0, 0])
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(dirs[k], e1)
-
-            def tangent(x, d0=dirs[k], e1=e1, e2=e2):
-                v = lp.penalized(d0 + x[0] * e1 + x[1] * e2)
-                return -v if np.isfinite(v) else 1e9
-
-            res = minimize(
-                tangent,
-                np.zeros(2),
-                method="Nelder-Mead",
-                options={
-                    "xatol": 1e-10,
-                    "fatol": 1e-12,
-                    "maxiter": 400,
-                    "initial_simplex": [[0, 0], [0.02, 0], [0, 0.02]],
-                },
-            )
-            candidate = dirs[k] + res.x[0] * e1 + res.x[1] * e2
-        else:
-            res, candidate = None, dirs[k]
-        if res is not None:
-            count += res.nfev
+        candidate, evaluations = _refine(lp, basis, dirs[k], local[k], samples)
+        if candidate is not None:
+            count += evaluations
             v = lp.margin(candidate)[0]
             if v > value:
                 value, d_best = v, candidate / np.linalg.norm(candidate)
@@ -299,3 +257,64 @@ def search_directions(
         return DirectionSearchResult(margin=-math.inf, direction=None, u=None, evaluations=count)
     value, u = lp.margin(best_dir)
     return DirectionSearchResult(margin=value, direction=best_dir, u=u, evaluations=count + 1)
+
+
+def _sample_directions(dim: int, samples: int, rng: np.random.Generator) -> np.ndarray:
+    """Unit directions in the coordinates of a ``dim``-dimensional force subspace (rows): both
+    signs of a line, ``samples`` evenly spaced (randomly phased) on a circle, or a randomly
+    rotated Fibonacci sphere."""
+    if dim == 1:
+        return np.array([[1.0], [-1.0]])
+    if dim == 2:
+        angles = (np.arange(samples) + rng.uniform()) * 2 * math.pi / samples
+        return np.column_stack([np.cos(angles), np.sin(angles)])
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return fibonacci_sphere(samples) @ q.T
+
+
+def _refine(
+    lp: DirectionalMarginLP, basis: np.ndarray, d: np.ndarray, local: np.ndarray, samples: int
+) -> tuple[np.ndarray | None, int]:
+    """A local maximum of the penalised margin near the sample ``d`` (``local``: its subspace
+    coordinates): Brent on the circle within one sample spacing (2-D) or Nelder-Mead in the
+    tangent plane (3-D); ``(None, 0)`` for a line.  Returns the direction and the LPs used."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    dim = basis.shape[1]
+    if dim == 2:
+        a0 = math.atan2(local[1], local[0])
+        step = 2 * math.pi / samples
+
+        def along(a):
+            v = lp.penalized(basis @ np.array([math.cos(a), math.sin(a)]))
+            return -v if np.isfinite(v) else 1e9
+
+        res = minimize_scalar(
+            along,
+            bounds=(a0 - step, a0 + step),
+            method="bounded",
+            options={"xatol": DIRECTION_LINE_XATOL, "maxiter": 200},
+        )
+        return basis @ np.array([math.cos(res.x), math.sin(res.x)]), res.nfev
+    if dim == 3:
+        e1 = np.cross(d, [1.0, 0, 0] if abs(d[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(d, e1)
+
+        def tangent(x):
+            v = lp.penalized(d + x[0] * e1 + x[1] * e2)
+            return -v if np.isfinite(v) else 1e9
+
+        res = minimize(
+            tangent,
+            np.zeros(2),
+            method="Nelder-Mead",
+            options={
+                "xatol": DIRECTION_SEARCH_XATOL,
+                "fatol": DIRECTION_SEARCH_FATOL,
+                "maxiter": 400,
+                "initial_simplex": [[0, 0], [0.02, 0], [0, 0.02]],
+            },
+        )
+        return d + res.x[0] * e1 + res.x[1] * e2, res.nfev
+    return None, 0

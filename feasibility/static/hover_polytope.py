@@ -33,7 +33,7 @@ import numpy as np
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank, row_space
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tolerances import RANK_RTOL
+from hoverkit.alloc.tolerances import RANK_RTOL, STATIC_SOCP_TOLERANCE
 from hoverkit.alloc.vehicle import Vehicle
 
 #: Vertices the compiled walk may score for one question (about a minute on one core at ~60 ns
@@ -216,7 +216,7 @@ def largest_margin_with_low_thrust(problem: HoverProblem) -> tuple[float, np.nda
     q, A, cones, b = low_thrust_socp(problem)
     n1 = len(q)
     problem_data = ConicProblem(P=np.zeros((n1, n1)), q=q, A=A, b=b, cones=cones)
-    sol = solve_conic(problem_data, tolerance=1e-9)
+    sol = solve_conic(problem_data, tolerance=STATIC_SOCP_TOLERANCE)
     if sol.status == "infeasible":
         return -np.inf, None
     if sol.status != "optimal":
@@ -306,7 +306,8 @@ def min_force_at(problem: HoverProblem, t: float) -> float | None:
     b = np.concatenate([np.zeros(3), hi, -lo, np.zeros(4)])
     cones = (("zero", 3), ("nonneg", 2 * n), ("soc", 4))
     sol = solve_conic(
-        ConicProblem(P=np.zeros((n + 1, n + 1)), q=q, A=A, b=b, cones=cones), tolerance=1e-9
+        ConicProblem(P=np.zeros((n + 1, n + 1)), q=q, A=A, b=b, cones=cones),
+        tolerance=STATIC_SOCP_TOLERANCE,
     )
     if sol.status == "infeasible":
         return None

@@ -31,7 +31,7 @@ from hoverkit.alloc.numerics import (
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tolerances import STRICT_RTOL
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.certificates import (
     WitnessCheck,
@@ -162,8 +162,8 @@ class StaticHoverResult(Result):
 def _snap_to_bounds(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Round inputs within 1e-12 N of a thrust bound onto it (``1e-15`` -> ``0`` for a rotor
     switched off)."""
-    u = np.where(np.abs(u - lower) < 1e-12, lower, u)
-    return np.where(np.abs(u - upper) < 1e-12, upper, u)
+    u = np.where(np.abs(u - lower) < ROUND_OFF_RTOL, lower, u)
+    return np.where(np.abs(u - upper) < ROUND_OFF_RTOL, upper, u)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -212,16 +212,8 @@ def static_hover(
         ``infeasible``: no constant set can work, with the reason and checked evidence.
         ``undetermined`` / ``solver_error``: no verdict, with the reason (never read as one).
     """
-    if solver not in LP_SOLVERS:
-        raise OptionError(f"unknown solver {solver!r}; choose one of {', '.join(LP_SOLVERS)}")
-    if max_constant is not None and (
-        isinstance(max_constant, bool)
-        or not isinstance(max_constant, int | np.integer)
-        or max_constant < 0
-    ):
-        raise OptionError(f"max_constant {max_constant!r} must be an integer >= 0")
+    _check_options(solver, max_constant)
     n = vehicle.n
-    moment_rank = rank_decision(vehicle.moment_matrix)
     r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
     base = dict(
         vehicle=vehicle.name,
@@ -234,6 +226,44 @@ def static_hover(
         solver=solver,
         thrust_to_weight=None,
     )
+    failing = _rank_verdict(vehicle, base, r2, rw)
+    if failing is not None:
+        return failing
+    limit = n - 4 if max_constant is None else min(n - 4, max_constant)
+    work = walk_estimate(n)
+    if work > WALK_BUDGET:
+        return _verdict(
+            base,
+            "undetermined",
+            "too_large",
+            {
+                "estimated_vertices": work,
+                "walk_budget": WALK_BUDGET,
+                "note": f"{n} rotors: the exact vertex walk would score about {work:.1e} "
+                f"vertices, more than the budget of {WALK_BUDGET:.0e}; no verdict",
+            },
+        )
+    try:
+        return _search(vehicle, base, solver, limit)
+    except SolverError as exc:
+        return _verdict(base, "solver_error", "solver_failed", {"message": str(exc)})
+
+
+def _check_options(solver: str, max_constant: int | None) -> None:
+    if solver not in LP_SOLVERS:
+        raise OptionError(f"unknown solver {solver!r}; choose one of {', '.join(LP_SOLVERS)}")
+    if max_constant is not None and (
+        isinstance(max_constant, bool)
+        or not isinstance(max_constant, int | np.integer)
+        or max_constant < 0
+    ):
+        raise OptionError(f"max_constant {max_constant!r} must be an integer >= 0")
+
+
+def _rank_verdict(vehicle: Vehicle, base: dict, r2: int, rw: int) -> StaticHoverResult | None:
+    """The infeasible verdict when a condition of Michieletto et al. Prop. 1 fails with every
+    rotor controlled (``n >= 4``, ``rank F2 = 3``, ``rank [F1; F2] >= 4``), else None."""
+    n = vehicle.n
     if n < 4:
         return _verdict(
             base,
@@ -242,6 +272,7 @@ def static_hover(
             {"rotors": n, "needed": 4, "note": "static hover needs n - |C| >= 4 (Prop. 1)"},
         )
     if r2 < 3:
+        moment_rank = rank_decision(vehicle.moment_matrix)
         return _verdict(
             base,
             "infeasible",
@@ -267,24 +298,7 @@ def static_hover(
                 "note": "every zero-moment input produces zero force",
             },
         )
-    limit = n - 4 if max_constant is None else min(n - 4, max_constant)
-    work = walk_estimate(n)
-    if work > WALK_BUDGET:
-        return _verdict(
-            base,
-            "undetermined",
-            "too_large",
-            {
-                "estimated_vertices": work,
-                "walk_budget": WALK_BUDGET,
-                "note": f"{n} rotors: the exact vertex walk would score about {work:.1e} "
-                f"vertices, more than the budget of {WALK_BUDGET:.0e}; no verdict",
-            },
-        )
-    try:
-        return _search(vehicle, base, solver, limit)
-    except SolverError as exc:
-        return _verdict(base, "solver_error", "solver_failed", {"message": str(exc)})
+    return None
 
 
 def _verdict(base: dict, status: str, reason: str, evidence: dict, **fields) -> StaticHoverResult:
@@ -481,7 +495,7 @@ class _Budget(Exception):
 def _best_of(hovers: list) -> tuple:
     """The largest margin; ties (to 1e-9 relative) to the lowest ids."""
     top = max(m for m, _, _ in hovers)
-    close = [h for h in hovers if h[0] >= top - 1e-9 * max(1.0, abs(top))]
+    close = [h for h in hovers if h[0] >= top - SOLVED_RTOL * max(1.0, abs(top))]
     return min(close, key=lambda h: h[1])
 
 
@@ -506,7 +520,9 @@ def _bounds_evidence(
     if empty.u is not None and abs(empty.margin) <= eps:
         lo, hi = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
         room = np.minimum(empty.u - lo, hi - empty.u)
-        at = np.nonzero(room <= eps + abs(empty.margin) + 1e-12 * max(1.0, float(hi.max())))[0]
+        at = np.nonzero(
+            room <= eps + abs(empty.margin) + ROUND_OFF_RTOL * max(1.0, float(hi.max()))
+        )[0]
         pinned = [i for i in at if _pinned_by_zero_moment(vehicle, i, eps, solver)]
         evidence["rotors_at_bound"] = {
             vehicle.ids[i]: float(lo[i] if empty.u[i] - lo[i] <= hi[i] - empty.u[i] else hi[i])
@@ -581,8 +597,11 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
         if lo.status != "optimal" or hi.status != "optimal":
             continue  # evidence only: a rotor without a solved range is not listed
         span = [float(lo.x[k]), float(hi.x[k])]
-        span = [0.0 if abs(x) < 1e-9 * scale else x for x in span]
-        if span[1] < rotor.hover[0] - 1e-9 * scale or span[0] > rotor.hover[1] + 1e-9 * scale:
+        span = [0.0 if abs(x) < SOLVED_RTOL * scale else x for x in span]
+        if (
+            span[1] < rotor.hover[0] - SOLVED_RTOL * scale
+            or span[0] > rotor.hover[1] + SOLVED_RTOL * scale
+        ):
             out[rotor.id] = span
     return out
 

@@ -27,7 +27,16 @@ from numba import njit, types
 from numba.typed import Dict
 
 from hoverkit.alloc import compiled  # noqa: F401  (numba cache folder, before the decorators)
-from hoverkit.alloc.tolerances import FORCE_RTOL, GAIN_ZERO_RTOL, PLANE_TOL
+from hoverkit.alloc.tolerances import (
+    FORCE_RTOL,
+    GAIN_ZERO_RTOL,
+    PLANE_TOL,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
+    WALK_FEASIBILITY_RTOL,
+    WALK_QUANTUM_RTOL,
+    WALK_SCALE_FLOOR,
+)
 
 #: Rotors without force gain tried both ways, at most per basis (``2^MAX_FREE`` patterns); more
 #: makes the walk report itself incomplete (``out[5] = 1``).
@@ -89,26 +98,26 @@ def _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st):
         # alpha + beta t >= 0 for the lower, then the upper bound of basic rotor i
         alpha = ub0[a] - lower[i]
         beta = ub1[a] - slope[i]
-        if beta > 1e-12:
+        if beta > ROUND_OFF_RTOL:
             t_from = max(t_from, -alpha / beta)
-        elif beta < -1e-12:
+        elif beta < -ROUND_OFF_RTOL:
             t_to = min(t_to, -alpha / beta)
         elif alpha < -feas_tol:
             return 0
         alpha = upper[i] - ub0[a]
         beta = -slope[i] - ub1[a]
-        if beta > 1e-12:
+        if beta > ROUND_OFF_RTOL:
             t_from = max(t_from, -alpha / beta)
-        elif beta < -1e-12:
+        elif beta < -ROUND_OFF_RTOL:
             t_to = min(t_to, -alpha / beta)
         elif alpha < -feas_tol:
             return 0
-    if t_from > t_to + 1e-12:
+    if t_from > t_to + ROUND_OFF_RTOL:
         return 0
     if t_from > t_to:
         t_to = t_from
     held = 0
-    at = t_from - 1e-12 <= t_at and t_at <= t_to + 1e-12
+    at = t_from - ROUND_OFF_RTOL <= t_at and t_at <= t_to + ROUND_OFF_RTOL
     if t_to < st[0] and not at:
         return 0  # can improve neither the margin nor the force range at t_at
     if at:
@@ -188,7 +197,7 @@ def _largest_reach(f0, f1, weight, tmin, tmax):
     den = -big_b + np.sqrt(disc)
     if den <= 0.0:
         return tmax
-    return min(tmin + 2.0 * max(g_min, 0.0) / den * (1.0 + 1e-9) + 1e-12, tmax)
+    return min(tmin + 2.0 * max(g_min, 0.0) / den * (1.0 + SOLVED_RTOL) + ROUND_OFF_RTOL, tmax)
 
 
 @njit(cache=True)
@@ -296,7 +305,7 @@ def _fit_prepare(b, free, nfree, mats, d0, d1, basic, lower, upper, slope, t, fi
             scale = max(scale, abs(gens[g, a]))
     for a in range(3):
         scale = max(scale, abs(fitcen[a]))
-    tol = 1e-10 * max(scale, 1e-300)
+    tol = WALK_FEASIBILITY_RTOL * max(scale, WALK_SCALE_FLOOR)
     fitc[0, 2] = tol
     count = 0
     for g in range(m):
@@ -305,7 +314,7 @@ def _fit_prepare(b, free, nfree, mats, d0, d1, basic, lower, upper, slope, t, fi
             ny = gens[g, 2] * gens[h, 0] - gens[g, 0] * gens[h, 2]
             nz = gens[g, 0] * gens[h, 1] - gens[g, 1] * gens[h, 0]
             nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-            if nn <= 1e-12 * scale * scale or 1 + count >= fitc.shape[0]:
+            if nn <= ROUND_OFF_RTOL * scale * scale or 1 + count >= fitc.shape[0]:
                 continue
             nx, ny, nz = nx / nn, ny / nn, nz / nn
             reach = 0.0
@@ -330,7 +339,7 @@ def _fit_prepare(b, free, nfree, mats, d0, d1, basic, lower, upper, slope, t, fi
                     - gens[g, 1] * (gens[h, 0] * gens[e, 2] - gens[h, 2] * gens[e, 0])
                     + gens[g, 2] * (gens[h, 0] * gens[e, 1] - gens[h, 1] * gens[e, 0])
                 )
-                if abs(det) > 1e-12 * scale * scale * scale:
+                if abs(det) > ROUND_OFF_RTOL * scale * scale * scale:
                     full = True
                     break
     fitc[0, 1] = 1.0 if full else 0.0
@@ -398,11 +407,11 @@ def _edge_patterns(dx, dy, dz, nlive, live, unit, on_edge, angles, group, done):
         on_edge[f + 1] = x
     groups = 0
     for e in range(m):
-        if e > 0 and angles[e] - angles[e - 1] > 1e-12:
+        if e > 0 and angles[e] - angles[e - 1] > ROUND_OFF_RTOL:
             groups += 1
         group[e] = groups
     groups = groups + 1 if m else 0
-    if m and groups > 1 and angles[m - 1] - angles[0] > np.pi - 1e-12:
+    if m and groups > 1 and angles[m - 1] - angles[0] > np.pi - ROUND_OFF_RTOL:
         for e in range(m):  # the last angle is the first one, across pi
             if group[e] == groups - 1:
                 group[e] = 0
@@ -415,9 +424,129 @@ def _edge_patterns(dx, dy, dz, nlive, live, unit, on_edge, angles, group, done):
             cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
             cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
             cn = np.sqrt(cx * cx + cy * cy + cz * cz)
-            if cn > PLANE_TOL and abs(cx * dx + cy * dy + cz * dz) >= cn * (1.0 - 1e-12):
+            if cn > PLANE_TOL and abs(cx * dx + cy * dy + cz * dz) >= cn * (1.0 - ROUND_OFF_RTOL):
                 done[min(on_edge[e], on_edge[f]), max(on_edge[e], on_edge[f])] = True
     return m, groups, t1x, t1y, t1z, t2x, t2y, t2z
+
+
+@njit(cache=True)
+def _scales(lower, upper, gains):
+    """The largest input bound [N] and the largest force gain of any basis."""
+    scale = 0.0
+    for i in range(lower.shape[0]):
+        scale = max(scale, abs(lower[i]), abs(upper[i]))
+    gscale = 0.0
+    for b in range(gains.shape[0]):
+        for c in range(3):
+            for j in range(gains.shape[2]):
+                gscale = max(gscale, abs(gains[b, c, j]))
+    return scale, gscale
+
+
+@njit(cache=True)
+def _basis_order(gains):
+    """The force gain ``|g_j|`` of every non-basic rotor, which of them move the force, and the
+    order of the bases: those whose rotors all move the force first (they set the bound that
+    lets the others be skipped, see :func:`_visit_free`)."""
+    nb = gains.shape[0]
+    k = gains.shape[2]
+    gnorm = np.sqrt(gains[:, 0, :] ** 2 + gains[:, 1, :] ** 2 + gains[:, 2, :] ** 2)
+    moves = np.empty((nb, k), dtype=np.bool_)
+    clean = np.empty(nb, dtype=np.bool_)
+    for b in range(nb):
+        gmax = 0.0
+        for j in range(k):
+            gmax = max(gmax, gnorm[b, j])
+        clean[b] = True
+        for j in range(k):
+            moves[b, j] = gnorm[b, j] > GAIN_ZERO_RTOL * gmax and gnorm[b, j] > 0.0
+            clean[b] = clean[b] and moves[b, j]
+    order = np.concatenate((np.nonzero(clean)[0], np.nonzero(~clean)[0]))
+    return gnorm, moves, order
+
+
+@njit(cache=True)
+def _start_basis(
+    b, mats, gains, rest, lower, upper, slope, gnorm, moves, unit, live, free, ub0, ub1, f0, f1,
+    d0, d1, bits,
+):  # fmt: skip
+    """Basis ``b`` with every non-basic rotor at its lower bound: the basic inputs ``ub0, ub1``,
+    the force ``f0, f1``, each rotor's move to its upper bound ``d0, d1``, the unit gains of the
+    rotors that move the force (``live``) and the others (``free``).  Returns their counts."""
+    r = ub0.shape[0]
+    k = rest.shape[1]
+    nlive = 0
+    nfree = 0
+    for j in range(k):
+        if moves[b, j]:
+            for c in range(3):
+                unit[j, c] = gains[b, c, j] / gnorm[b, j]
+            live[nlive] = j
+            nlive += 1
+        else:
+            free[nfree] = j
+            nfree += 1
+    for a in range(r):
+        s0 = 0.0
+        s1 = 0.0
+        for j in range(k):
+            i = rest[b, j]
+            s0 -= mats[b, a, j] * lower[i]
+            s1 -= mats[b, a, j] * slope[i]
+        ub0[a] = s0
+        ub1[a] = s1
+    for c in range(3):
+        s0 = 0.0
+        s1 = 0.0
+        for j in range(k):
+            i = rest[b, j]
+            s0 += gains[b, c, j] * lower[i]
+            s1 += gains[b, c, j] * slope[i]
+        f0[c] = s0
+        f1[c] = s1
+    for j in range(k):
+        i = rest[b, j]
+        d0[j] = upper[i] - lower[i]
+        d1[j] = -2.0 * slope[i]
+        bits[j] = 0
+    return nlive, nfree
+
+
+@njit(cache=True)
+def _walk_every_pattern(
+    b, mats, gains, d0, d1, ub0, ub1, f0, f1, bits, basic, rest, lower, upper, slope, pars, st,
+    lines,
+):  # fmt: skip
+    """Every bound pattern of basis ``b``, in Gray-code order (one rotor moves per step)."""
+    k = rest.shape[1]
+    for g in range(1 << k):
+        if g > 0:
+            q = 0
+            while not (g >> q) & 1:
+                q += 1
+            sign = 1.0 if bits[q] == 0 else -1.0
+            bits[q] = 1 - bits[q]
+            _add(b, q, sign, mats, gains, d0, d1, ub0, ub1, f0, f1)
+        held = _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st)
+        if held:
+            _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines, st)
+    for q in range(k):
+        bits[q] = 0
+
+
+@njit(cache=True)
+def _one_plane(nlive, live, unit):
+    """Whether the live rotors' planes ``d . g_j = 0`` are all one plane (no edge)."""
+    for x in range(nlive):
+        for y in range(x + 1, nlive):
+            p = live[x]
+            q = live[y]
+            cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
+            cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
+            cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
+            if np.sqrt(cx * cx + cy * cy + cz * cz) > PLANE_TOL:
+                return False
+    return True
 
 
 @njit(cache=True)
@@ -441,34 +570,26 @@ def walk(
 
     Around an edge the cells are walked in angular order, so that one step crosses one line
     (one group of planes): one rotor (or a few) moves per vertex, as in a Gray code.
+
+    The per-basis setup and the Gray-code walk are helpers; the loop over the edges and cells
+    stays in this one function: moved into compiled helpers (with their ~45 work arrays passed
+    as tuples, since Python packs calls of more than 30 arguments) it ran 10-15 % slower on
+    the cell walk (``process_time`` of 12- and 18-rotor rings, best of 15).
     """
-    nb = basic.shape[0]
     r = basic.shape[1]
     k = rest.shape[1]
-    scale = 0.0
-    for i in range(lower.shape[0]):
-        scale = max(scale, abs(lower[i]), abs(upper[i]))
+    scale, gscale = _scales(lower, upper, gains)
+    scale = max(scale, WALK_SCALE_FLOOR)
     emit = 1.0 if lines.shape[0] > 3 else 0.0
-    gscale = 0.0
-    for b in range(nb):
-        for c in range(3):
-            for j in range(k):
-                gscale = max(gscale, abs(gains[b, c, j]))
-    quantum = 1e-9 * max(scale, 1e-300) * max(gscale, 1e-300)  # force points, when emitting
-    pars = np.array([tmin, tmax, weight, t_at, 1e-10 * max(scale, 1e-300), emit, quantum])
+    quantum = WALK_QUANTUM_RTOL * scale * max(gscale, WALK_SCALE_FLOOR)  # force points (emitting)
+    pars = np.array([tmin, tmax, weight, t_at, WALK_FEASIBILITY_RTOL * scale, emit, quantum])
     seen = Dict.empty(key_type=_KEY, value_type=types.int64)
     fitc = np.zeros((1 + (MAX_FREE + 3) * (MAX_FREE + 2) // 2, 4))  # per basis: _fit_prepare
     fitcen = np.zeros(3)
     st = np.array([-np.inf, 0.0, -np.inf, np.inf, 0.0, 0.0])
     out[5] = 0.0
-    ub0 = np.zeros(r)
-    ub1 = np.zeros(r)
-    f0 = np.zeros(3)
-    f1 = np.zeros(3)
-    v0 = np.zeros(r)
-    v1 = np.zeros(r)
-    h0 = np.zeros(3)
-    h1 = np.zeros(3)
+    ub0, ub1, v0, v1 = np.zeros(r), np.zeros(r), np.zeros(r), np.zeros(r)
+    f0, f1, h0, h1 = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     d0 = np.zeros(k)
     d1 = np.zeros(k)
     unit = np.zeros((k, 3))
@@ -479,74 +600,21 @@ def walk(
     group = np.zeros(k, dtype=np.int64)
     angles = np.zeros(k)
     done = np.zeros((k, k), dtype=np.bool_)
-    # the force gain of every non-basic rotor, and the bases whose rotors all move the force
-    # first: they set the bound that lets the others be skipped (see _visit_free)
-    gnorm = np.sqrt(gains[:, 0, :] ** 2 + gains[:, 1, :] ** 2 + gains[:, 2, :] ** 2)
-    moves = np.empty((nb, k), dtype=np.bool_)
-    clean = np.empty(nb, dtype=np.bool_)
-    for b in range(nb):
-        gmax = 0.0
-        for j in range(k):
-            gmax = max(gmax, gnorm[b, j])
-        clean[b] = True
-        for j in range(k):
-            moves[b, j] = gnorm[b, j] > GAIN_ZERO_RTOL * gmax and gnorm[b, j] > 0.0
-            clean[b] = clean[b] and moves[b, j]
-    order = np.concatenate((np.nonzero(clean)[0], np.nonzero(~clean)[0]))
+    gnorm, moves, order = _basis_order(gains)
     for b in order:
-        nlive = 0
-        nfree = 0
-        for j in range(k):
-            if moves[b, j]:
-                for c in range(3):
-                    unit[j, c] = gains[b, c, j] / gnorm[b, j]
-                live[nlive] = j
-                nlive += 1
-            else:
-                free[nfree] = j
-                nfree += 1
+        nlive, nfree = _start_basis(
+            b, mats, gains, rest, lower, upper, slope, gnorm, moves, unit, live, free, ub0, ub1,
+            f0, f1, d0, d1, bits,
+        )  # fmt: skip
         if nfree > MAX_FREE:
             out[5] = 1.0
             nfree = MAX_FREE
         fitc[0, 0] = -1.0  # the free rotors' zonotope of this basis: not yet built
-        # every non-basic rotor at its lower bound
-        for a in range(r):
-            s0 = 0.0
-            s1 = 0.0
-            for j in range(k):
-                i = rest[b, j]
-                s0 -= mats[b, a, j] * lower[i]
-                s1 -= mats[b, a, j] * slope[i]
-            ub0[a] = s0
-            ub1[a] = s1
-        for c in range(3):
-            s0 = 0.0
-            s1 = 0.0
-            for j in range(k):
-                i = rest[b, j]
-                s0 += gains[b, c, j] * lower[i]
-                s1 += gains[b, c, j] * slope[i]
-            f0[c] = s0
-            f1[c] = s1
-        for j in range(k):
-            i = rest[b, j]
-            d0[j] = upper[i] - lower[i]
-            d1[j] = -2.0 * slope[i]
-            bits[j] = 0
         if k <= gray_max:  # few non-basic rotors: every bound pattern, in Gray-code order
-            for g in range(1 << k):
-                if g > 0:
-                    q = 0
-                    while not (g >> q) & 1:
-                        q += 1
-                    sign = 1.0 if bits[q] == 0 else -1.0
-                    bits[q] = 1 - bits[q]
-                    _add(b, q, sign, mats, gains, d0, d1, ub0, ub1, f0, f1)
-                held = _visit(b, ub0, ub1, f0, f1, basic, lower, upper, slope, pars, st)
-                if held:
-                    _record(held, b, bits, mats, basic, rest, lower, upper, slope, lines, st)
-            for q in range(k):
-                bits[q] = 0
+            _walk_every_pattern(
+                b, mats, gains, d0, d1, ub0, ub1, f0, f1, bits, basic, rest, lower, upper, slope,
+                pars, st, lines,
+            )  # fmt: skip
             continue
         if nlive == 0:  # no rotor moves the force: one cell
             _visit_free(
@@ -554,25 +622,13 @@ def walk(
                 lower, upper, slope, pars, st, lines, seen, fitc, fitcen,
             )  # fmt: skip
             continue
+        # the cells, edge by edge (kept in this function: see the docstring)
         for x in range(nlive):
             for y in range(nlive):
                 done[x, y] = False
         # edges d = +-(g_p x g_q) of the arrangement; a single plane has none: then its two
         # sides are the cells (one pass with d = g_p, whose one group is that plane)
-        single = True
-        for x in range(nlive):
-            for y in range(x + 1, nlive):
-                p = live[x]
-                q = live[y]
-                cx = unit[p, 1] * unit[q, 2] - unit[p, 2] * unit[q, 1]
-                cy = unit[p, 2] * unit[q, 0] - unit[p, 0] * unit[q, 2]
-                cz = unit[p, 0] * unit[q, 1] - unit[p, 1] * unit[q, 0]
-                cn = np.sqrt(cx * cx + cy * cy + cz * cz)
-                if cn > PLANE_TOL:
-                    single = False
-                    break
-            if not single:
-                break
+        single = _one_plane(nlive, live, unit)
         x = 0
         y = 0
         while True:
