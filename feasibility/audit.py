@@ -15,6 +15,7 @@ what the answered cases decide and flag what the others could change (see
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import multiprocessing
@@ -507,16 +508,12 @@ class AuditResult(Result):
 _PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent ends
 WORKER_STOP_TIMEOUT_S = 5.0  # how long an interrupted audit waits for its workers to end [s]
 #: The start methods an audit's worker processes may use (``start_method`` of :func:`audit`).
-START_METHODS = ("fork", "forkserver", "spawn")
+START_METHODS = ("fork", "spawn")
 #: The fewest cases (besides the healthy vehicle) worth a pool, by start method: with the
 #: relaxed hover, without it (cheaper cases).  A forked pool costs ~0.1 s to start; a
-#: forkserver or spawned one some 4-7 s on two cores (each worker imports hoverkit and loads
-#: its compiled kernels), which a long audit only repays.
-POOL_MIN_CASES: dict[str, tuple[int, int]] = {
-    "fork": (8, 32),
-    "forkserver": (256, 1024),
-    "spawn": (256, 1024),
-}
+#: spawned one some 6-8 s on two cores (each worker imports hoverkit and loads its compiled
+#: kernels), which a long audit only repays.
+POOL_MIN_CASES: dict[str, tuple[int, int]] = {"fork": (8, 32), "spawn": (256, 1024)}
 
 
 def worker_context(start_method: str | None = None) -> BaseContext:
@@ -527,16 +524,17 @@ def worker_context(start_method: str | None = None) -> BaseContext:
     ``hoverkit audit tilted-hexarotor --max-failures 2 --jobs 2`` (21 cases in the pool, two
     shared cores, in a process that had already run an audit): fork 0.5-0.7 s, forkserver
     (hoverkit preloaded in the server) about 4 s, spawn 6.5-8.5 s, one process 0.3-0.6 s --
-    a forkserver or spawned worker loads the compiled kernels again.  With other Python
-    threads running (forking them is unsafe: a lock one of them holds stays held in the child)
-    ``"forkserver"``; elsewhere (macOS, Windows: fork is unsafe or missing) ``"spawn"``; see
-    :data:`POOL_MIN_CASES` for when a pool is worth its start.  Every method gets the same
-    answers: the workers receive the vehicle and the options as arguments, never through
-    inherited state.
+    a forkserver or spawned worker loads the compiled kernels again.  Otherwise ``"spawn"``:
+    with other Python threads running (forking them is unsafe: a lock one of them holds stays
+    held in the child) and on macOS and Windows (fork is unsafe or missing); see
+    :data:`POOL_MIN_CASES` for when such a pool is worth its start.  Not ``"forkserver"``: its
+    workers hold the server's lifeline open, so the server and they outlive a killed parent.
+    Every method gets the same answers: the workers receive the vehicle and the options as
+    arguments, never through inherited state.
     """
     if start_method is None:
         if sys.platform.startswith("linux"):
-            start_method = "fork" if threading.active_count() == 1 else "forkserver"
+            start_method = "fork" if threading.active_count() == 1 else "spawn"
         else:
             start_method = "spawn"
     if start_method not in START_METHODS:
@@ -547,10 +545,7 @@ def worker_context(start_method: str | None = None) -> BaseContext:
         raise OptionError(
             f"start_method {start_method!r} is not available on {sys.platform}; use 'spawn'"
         )
-    context = multiprocessing.get_context(start_method)
-    if start_method == "forkserver":  # the server imports hoverkit once, for every worker
-        context.set_forkserver_preload([__name__])
-    return context
+    return multiprocessing.get_context(start_method)
 
 
 def _init_worker(parent: int | None = None) -> None:
@@ -560,9 +555,7 @@ def _init_worker(parent: int | None = None) -> None:
     that terminating it ends it) and ignores SIGINT (Ctrl-C reaches the whole process group:
     the parent ends the workers itself, see :func:`_stop_workers`).  On Linux it also asks the
     kernel for SIGTERM when its parent process ends, however it ends (SIGKILL included), and
-    ends at once if ``parent`` (the audit's process, when it is the worker's parent: fork and
-    spawn; a forkserver worker's parent is the server, which ends with the audit's process) is
-    already gone.
+    ends at once if ``parent`` (the audit's process) is already gone.
     """
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -594,6 +587,23 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
         if process.is_alive():
             process.kill()
             process.join(1.0)
+
+
+@contextlib.contextmanager
+def _sigint_held() -> Iterator[None]:
+    """SIGINT blocked in this thread while the pool starts its workers: they start with it
+    blocked (a signal mask is inherited through fork and exec), so a Ctrl-C to the process
+    group while a spawned worker spends seconds on its imports, before :func:`_init_worker`,
+    does not print its traceback; this process gets the signal when the block ends.  Windows
+    has no signal masks (and no process-group Ctrl-C of this kind): nothing to do there."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _check_chunk(
@@ -642,7 +652,7 @@ def audit(
     progress : callable, optional
         ``progress(done, total)`` after each case (the CLI draws its bar with it).
     start_method : str, optional
-        How worker processes start: ``"fork"``, ``"forkserver"`` or ``"spawn"`` (default: see
+        How worker processes start: ``"fork"`` or ``"spawn"`` (default: see
         :func:`worker_context`).  The answers do not depend on it.
 
     Returns
@@ -708,16 +718,15 @@ def _audit_in_pool(
     size = max(1, len(sets) // (jobs * 4))
     chunks = [sets[i : i + size] for i in range(0, len(sets), size)]
     out: dict[int, list[AuditCase]] = {}
-    # fork and spawn workers are this process's children; forkserver ones the server's
-    parent = None if context.get_start_method() == "forkserver" else os.getpid()
     with ProcessPoolExecutor(
-        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(parent,)
+        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(os.getpid(),)
     ) as pool:
         try:
-            futures = {
-                pool.submit(_check_chunk, vehicle, options, chunk): k
-                for k, chunk in enumerate(chunks)
-            }
+            with _sigint_held():  # the workers start during the first submits
+                futures = {
+                    pool.submit(_check_chunk, vehicle, options, chunk): k
+                    for k, chunk in enumerate(chunks)
+                }
             for future in as_completed(futures):
                 k = futures[future]
                 try:

@@ -107,15 +107,14 @@ def _pool_spy(monkeypatch, method):
     return used
 
 
-@pytest.mark.parametrize("method", ["spawn", pytest.param("forkserver", marks=pytest.mark.slow)])
-def test_workers_started_without_fork_give_the_same_answer(monkeypatch, method):
+def test_spawned_workers_give_the_same_answer(monkeypatch):
     """The workers get the vehicle and the options as arguments: a spawned worker (the default
     on macOS and Windows) inherits nothing and still gives every case's answer."""
     v = load_vehicle("tilted-hexarotor")
     serial = audit(v, max_failures=1, jobs=1)
-    used = _pool_spy(monkeypatch, method)
-    pooled = audit(v, max_failures=1, jobs=2, start_method=method)
-    assert used == [method]
+    used = _pool_spy(monkeypatch, "spawn")
+    pooled = audit(v, max_failures=1, jobs=2, start_method="spawn")
+    assert used == ["spawn"]
     assert pooled.to_dict() == serial.to_dict()
     assert [c.status for c in pooled.cases] == ["feasible"] * 7
 
@@ -125,11 +124,11 @@ def test_the_default_start_method(monkeypatch):
 
     expected = "fork" if sys.platform.startswith("linux") else "spawn"
     assert audit_module.worker_context().get_start_method() == expected
-    if sys.platform.startswith("linux"):  # another thread runs: no fork
-        monkeypatch.setattr(threading, "active_count", lambda: 2)
-        assert audit_module.worker_context().get_start_method() == "forkserver"
-    with pytest.raises(OptionError, match="start_method 'thread'"):
-        audit(load_vehicle("quadrotor-x"), start_method="thread")
+    monkeypatch.setattr(threading, "active_count", lambda: 2)  # another thread runs: no fork
+    assert audit_module.worker_context().get_start_method() == "spawn"
+    for method in ("thread", "forkserver"):  # forkserver workers outlive a killed parent
+        with pytest.raises(OptionError, match=f"start_method '{method}'"):
+            audit(load_vehicle("quadrotor-x"), start_method=method)
 
 
 def test_a_spawned_pool_waits_for_a_long_audit():

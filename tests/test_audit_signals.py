@@ -142,3 +142,56 @@ def test_sigterm_to_an_api_caller_ends_the_workers():
     proc.send_signal(signal.SIGTERM)
     rc, _, _ = assert_group_ends(proc)
     assert rc == -signal.SIGTERM
+
+
+SPAWNED_CLI = (
+    "import sys\n"
+    "import hoverkit.feasibility.audit as A\n"
+    "A.POOL_MIN_CASES['spawn'] = (1, 1)\n"
+    "context = A.worker_context\n"
+    "A.worker_context = lambda start_method=None: context('spawn')\n"
+    "from hoverkit.cli.main import main\n"
+    f"sys.exit(main({AUDIT!r}))\n"
+)
+
+
+def start_spawned(code: str) -> subprocess.Popen:
+    """``code`` in its own process group, once it has started a worker process (spawned:
+    the worker is still importing hoverkit)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while len([p for p, _ in group_members(proc.pid) if p != proc.pid]) < 2:
+        assert time.monotonic() < deadline and proc.poll() is None, "no workers started"
+        time.sleep(0.05)
+    time.sleep(0.3)
+    return proc
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_spawned_workers_start_is_clean():
+    """Spawned workers (macOS, Windows, a caller with threads) start with SIGINT blocked: a
+    Ctrl-C during their imports gives the one line, no worker traceback."""
+    proc = start_spawned(SPAWNED_CLI)
+    os.killpg(proc.pid, signal.SIGINT)
+    code, out, err = assert_group_ends(proc)
+    assert (code, out, err) == (130, "", "hoverkit audit: interrupted\n")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["term", "kill"])
+def test_spawned_workers_end_with_an_api_caller(sig):
+    code = (
+        "import hoverkit.feasibility.audit as A\n"
+        "from hoverkit.alloc.loading import load_vehicle\n"
+        "A.POOL_MIN_CASES['spawn'] = (1, 1)\n"
+        "A.audit(load_vehicle('octorotor-x'), max_failures=4, jobs=2, start_method='spawn')\n"
+    )
+    proc = start_spawned(code)
+    proc.send_signal(sig)
+    rc, _, _ = assert_group_ends(proc)
+    assert rc == -sig
