@@ -102,6 +102,29 @@ DUAL_RTOL = 1e-13
 #: ``cond(H)`` above which each free-set solve of the real-time allocator is refined once.
 REFINE_CONDITION = 1e3
 
+#: Default backend tolerance of the solver layer's QPs and LPs (``solve_qp``, ``solve_lp``,
+#: ``LPSolver``) and of its conic problems (``solve_conic``, ``ConicSolver``), for a caller that
+#: names none; the layer then checks the residuals against ``accept_tolerance`` of it.
+QP_DEFAULT_TOLERANCE = 1e-10
+CONIC_DEFAULT_TOLERANCE = 1e-9
+#: Tightest tolerance the solver layer hands Clarabel for its infeasibility checks (and, times
+#: 100, its reduced tolerances), and HiGHS for its primal and dual feasibility: tighter requests
+#: are raised to these (HiGHS refuses feasibility tolerances below 1e-10).
+CLARABEL_TOLERANCE_FLOOR = 1e-12
+HIGHS_TOLERANCE_FLOOR = 1e-10
+
+#: Tiltable units [N]: an allocated thrust vector within this of its unit's set (thrust
+#: bounds, sampled hull) is reachable by the unit -- the accuracy of the allocation SOCPs.
+UNIT_SET_ATOL = 1e-7
+#: Tiltable units: a tangential unit on a cone (fixed radial tilt) realises ``x`` when its
+#: out-of-plane component is within this times ``max(1, |x|)`` of the cone's [N].
+TILT_CONE_RTOL = 1e-6
+#: A tilt angle within this of a limit of its range [rad] is reported at that limit.
+ANGLE_AT_LIMIT_TOL = 1e-7
+#: Accepted residual of a tiltable hover witness in the nonlinear model (Hamandi eq. 2),
+#: relative to ``max(1, m g)`` [N, N m]: the witness SOCP is solved to about 1e-8.
+TILT_WITNESS_RTOL = 1e-6
+
 # --- round-off guards --------------------------------------------------------------------------
 
 #: Relative round-off guard: two numbers of scale ``s`` closer than ``ROUND_OFF_RTOL * s`` are
@@ -121,6 +144,11 @@ GAIN_ZERO_RTOL = 1e-12
 #: Vertex walk, unit vectors: ``|d . g| <= PLANE_TOL`` puts the edge ``d`` on the plane of ``g``;
 #: ``|g_i x g_j| <= PLANE_TOL`` is one plane.
 PLANE_TOL = 1e-10
+#: Angles [rad]: an angle this far outside a range is wrapped into it, and a range this short
+#: of 2 pi is a full turn (the floating-point noise of sums of pi).
+ANGLE_TOL = 1e-9
+#: A norm below this is zero in a division (``a / max(n, NORM_FLOOR)``): guards 0 / 0 only.
+NORM_FLOOR = 1e-300
 #: Vertex walk: a vertex with ``|F1 u| >= W (1 - FORCE_RTOL)`` carries the weight ``W`` (the
 #: witness check then allows ``WITNESS_FORCE_ATOL``).
 FORCE_RTOL = 1e-12
@@ -229,6 +257,14 @@ def _table() -> dict[str, Tolerance]:
         ("RELAXED_STATIC_RATE", "rad/s", "definition"),
         ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("REFINE_CONDITION", "condition number", "acceptance"),
+        ("QP_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
+        ("CONIC_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
+        ("CLARABEL_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),
+        ("HIGHS_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),
+        ("UNIT_SET_ATOL", "N", "acceptance"),
+        ("TILT_CONE_RTOL", "relative to max(1, |x|) [N]", "acceptance"),
+        ("ANGLE_AT_LIMIT_TOL", "rad", "definition"),
+        ("TILT_WITNESS_RTOL", "relative to max(1, m g)", "acceptance"),
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
         ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
         ("MAPPER_STEP_ATOL", "N", "round-off"),
@@ -253,6 +289,8 @@ def _table() -> dict[str, Tolerance]:
         ("WALK_SCALE_FLOOR", "N, or N x gain", "round-off"),
         ("PLOT_COPLANAR_TOL", "1 - cos(angle between facet normals)", "definition"),
         ("GRID_END_TOL", "deg or rad (the grid's unit)", "round-off"),
+        ("ANGLE_TOL", "rad", "round-off"),
+        ("NORM_FLOOR", "units of the norm", "round-off"),
         ("ZERO_LENGTH_ATOL", "units of the vector", "definition"),
         ("ON_AXIS_ATOL", "m", "round-off"),
         ("AXIS_ANGLE_ATOL", "unit vectors", "round-off"),
