@@ -201,3 +201,28 @@ def test_covering_chord_shrinks_with_more_directions():
 def test_errors(call, match):
     with pytest.raises(OptionError, match=match):
         call()
+
+
+def test_a_force_set_the_walk_cannot_list_is_left_unanswered(monkeypatch):
+    """The compiled walk is the one vertex enumeration: when it would exceed its budget the
+    force set is a SolverError (no answer, exit 3), never an empty or partial set."""
+    from hoverkit.alloc import SolverError
+    from hoverkit.feasibility.static import hover_polytope
+
+    v = load_vehicle("omnicopter")
+    assert force_set(v).odl_n > 0
+    monkeypatch.setattr(hover_polytope, "WALK_BUDGET", 0.0)
+    with pytest.raises(SolverError, match="vertex walk"):
+        force_set(v)
+
+
+def test_the_force_set_vertices_equal_the_brute_force_ones():
+    """Every vertex of the force set is the image of a slice vertex, and every slice vertex's
+    image lies in the set (the walk's candidates miss no vertex)."""
+    for name in ("omnicopter", "tilted-hexarotor"):
+        v = load_vehicle(name)
+        fs = force_set(v)
+        ref = slice_vertices(v.moment_matrix, np.zeros(3), v.lower, v.upper) @ v.force_matrix.T
+        for y in fs.polytope.vertices:
+            assert np.min(np.linalg.norm(ref - y, axis=1)) <= 1e-9 * max(1.0, np.abs(ref).max())
+        assert all(fs.polytope.contains(y, tol=1e-7) for y in ref)
