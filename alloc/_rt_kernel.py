@@ -18,9 +18,24 @@ At the optimum the status says what the command achieves, with the words and the
 above the tolerance ``WTOL`` [N or N m] in the left null space of ``A`` (``NK`` orthonormal rows
 ``NL``, from the one rank rule), else ``SATURATED`` when the bounds keep the wrench out of reach
 (the residual ``w - A u`` has a part above ``WTOL`` that the free rotors cannot make), else
-``OK`` (:func:`_classify`).  It costs nothing when ``A`` has full rank and every movable rotor
-is free (the all-free set ``FULLM`` spans the range of ``A``), else ``6 NK`` multiply-adds, plus
-one 6 x 6 product with a precomputed projector when the residual exceeds ``WTOL``.
+``OK`` (:func:`_classify`).  It costs six comparisons when every entry of ``w - A u`` is within
+``WTOL`` and ``A`` has full rank with every movable rotor free (the all-free set ``FULLM`` spans
+the range of ``A``), else ``6 NK`` multiply-adds, plus one 6 x 6 product with a precomputed
+projector when the residual exceeds ``WTOL``.
+
+The regularization only selects among inputs; it never costs wrench beyond ``WTOL``.  The
+``eps ||u - u_pref||^2`` term leaves a bias ``w - A u`` of order ``eps`` times the thrust range
+in the range of ``W A_F`` (``F`` the free set); for rotors of 1e9 N that is hundreds of N.  When
+that part exceeds ``WTOL`` (:func:`_bias_exceeds`), the command becomes the ``eps -> 0`` limit on
+the same face, ``u_F += pinv(W A_F) W r`` (precomputed per free set, ``PI``): the regularized
+step lies in the row space of ``W A_F``, so this is exactly the limit solution for that free
+set (:func:`_limit_step`).  It is kept when it stays within the bounds and the held bounds'
+least-squares multipliers keep their sign; otherwise the limit has another active set, the
+eps-optimum stays, and the status is the honest one: ``SATURATED`` (``|w - A u| > WTOL``).
+
+A wanted wrench with a force entry above ``FLIM`` [N] or a moment entry above ``MLIM`` [N m]
+(:func:`hoverkit.alloc.allocation.wrench_limits`), or not finite, is ``INVALID_INPUT``: the
+previous command is kept and every output stays finite.
 """
 
 from __future__ import annotations
@@ -40,66 +55,171 @@ FASTM, KF, K0, FIXNZ = 26, 27, 28, 29  # the all-free shortcut; inputs held at a
 NL, NK, WTOL = 30, 31, 32  # left null space of A (offset, rows), wrench tolerance [N, N m]
 PA, WV, PF = 33, 34, 35  # projector onto range(W A), weights W, projectors onto range(W A_F)
 FULLM = 36  # the all-free set when its rotors span the range of A (then OK needs no test), or -1
-HEADER = 40
+PI, FLIM, MLIM = 37, 38, 39  # pinv(W A_F) per free set; wanted force [N] and moment [N m] limits
+RS = 40  # scratch: the residual of a limit candidate
+HEADER = 48
 
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
 BAD_SHAPE = -1
 
 
 @njit(cache=True)
-def _classify(d, free, r0, r1, r2, r3, r4, r5):
-    """``OK``, ``SATURATED`` or ``UNREACHABLE`` for the optimum with free set ``free`` and
-    residual ``r = w - A u`` (module docstring).
-
-    ``UNREACHABLE``: ``|N w| = |N r|`` above ``WTOL`` (``N`` the left null space of ``A``).  Else a
-    residual within ``WTOL`` is ``OK``; a larger one is either the regularization's bias, which
-    the free rotors can absorb (``W r`` in the range of ``W A_F``), or the bounds' doing: the
-    part of ``W r`` in the range of ``W A`` but outside that of ``W A_F``, above ``WTOL``
-    (unweighted), is ``SATURATED``.  At ``eps -> 0`` that part is the exact shortfall, since
-    stationarity makes ``W r`` orthogonal to the range of ``W A_F``.
-    """
-    wtol = d[WTOL]
+def _unreachable(d):
+    """Whether the residual ``r`` (in ``UN``) has ``|N r| = |N w|`` above ``WTOL`` (``N`` the
+    left null space of ``A``; ``N w = N r`` as ``N A = 0``, to rounding: 1e-16 of ``|A u|``)."""
     nk = int(d[NK])
-    if nk:
-        onl = int(d[NL])
-        for j in range(nk):
-            b = onl + 6 * j
-            # N w = N r, as N A = 0 (to rounding: 1e-16 of |A u|)
-            q = d[b] * r0 + d[b + 1] * r1 + d[b + 2] * r2 + d[b + 3] * r3 + d[b + 4] * r4
-            if abs(q + d[b + 5] * r5) > wtol:
-                return UNREACHABLE
-    if (
-        abs(r0) <= wtol
-        and abs(r1) <= wtol
-        and abs(r2) <= wtol
-        and abs(r3) <= wtol
-        and abs(r4) <= wtol
-        and abs(r5) <= wtol
-    ):
+    if nk == 0:
+        return False
+    wtol = d[WTOL]
+    onl = int(d[NL])
+    oun = int(d[UN])
+    for j in range(nk):
+        b = onl + 6 * j
+        q = 0.0
+        for r in range(6):
+            q += d[b + r] * d[oun + r]
+        if abs(q) > wtol:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _classify(d, free):
+    """``OK``, ``SATURATED`` or ``UNREACHABLE`` for the optimum with free set ``free`` and
+    residual ``r = w - A u`` (in ``UN``; module docstring).
+
+    ``UNREACHABLE``: ``|N w| = |N r|`` above ``WTOL``.  Else a residual within ``WTOL`` is
+    ``OK``; a larger one is either the regularization's bias, which the free rotors can absorb
+    (``W r`` in the range of ``W A_F``; below ``WTOL`` here, see :func:`_bias_exceeds`), or the
+    bounds' doing: the part of ``W r`` in the range of ``W A`` but outside that of ``W A_F``,
+    above ``WTOL`` (unweighted), is ``SATURATED``.  At ``eps -> 0`` that part is the exact
+    shortfall, since stationarity makes ``W r`` orthogonal to the range of ``W A_F``.
+    """
+    if _unreachable(d):
+        return UNREACHABLE
+    wtol = d[WTOL]
+    oun = int(d[UN])
+    small = True
+    for r in range(6):
+        if abs(d[oun + r]) > wtol:
+            small = False
+    if small:
         return OK
     ow = int(d[WV])
-    s0 = d[ow] * r0
-    s1 = d[ow + 1] * r1
-    s2 = d[ow + 2] * r2
-    s3 = d[ow + 3] * r3
-    s4 = d[ow + 4] * r4
-    s5 = d[ow + 5] * r5
     opa = int(d[PA])
     opf = int(d[PF]) + 36 * free
     for i in range(6):
         a = opa + 6 * i
         b = opf + 6 * i
-        t = (
-            (d[a] - d[b]) * s0
-            + (d[a + 1] - d[b + 1]) * s1
-            + (d[a + 2] - d[b + 2]) * s2
-            + (d[a + 3] - d[b + 3]) * s3
-            + (d[a + 4] - d[b + 4]) * s4
-            + (d[a + 5] - d[b + 5]) * s5
-        )
+        t = 0.0
+        for r in range(6):
+            t += (d[a + r] - d[b + r]) * d[ow + r] * d[oun + r]
         if abs(t) > wtol * d[ow + i]:
             return SATURATED
     return OK
+
+
+@njit(cache=True)
+def _bias_exceeds(d, free):
+    """Whether the part of the residual that the free rotors can make, ``W^-1 P_F W r``
+    (``P_F`` the projector onto the range of ``W A_F``), has an entry above ``WTOL``.
+
+    With ``A`` of full rank and every movable rotor free, ``P_F = I``: the whole residual, which
+    the caller found above ``WTOL``."""
+    if d[NK] == 0.0 and free == int(d[FULLM]):
+        return True
+    wtol = d[WTOL]
+    ow = int(d[WV])
+    oun = int(d[UN])
+    opf = int(d[PF]) + 36 * free
+    for i in range(6):
+        b = opf + 6 * i
+        t = 0.0
+        for r in range(6):
+            t += d[b + r] * d[ow + r] * d[oun + r]
+        if abs(t) > wtol * d[ow + i]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _limit_step(d, n, w, free, low, up):
+    """The ``eps -> 0`` limit on the face of ``free``: ``u_F += pinv(W A_F) W r`` (module
+    docstring).  Written to ``U``, ``ACH`` and ``UN`` and True when it stays within the bounds
+    and every held bound's least-squares multiplier ``-(A^T W^2 r)_i`` keeps its sign (within
+    ``DTOL`` of the gradient scale); else nothing is written and False."""
+    ou = int(d[U])
+    ox = int(d[X])
+    olo = int(d[LO])
+    ohi = int(d[HI])
+    ow = int(d[WV])
+    oun = int(d[UN])
+    opi = int(d[PI]) + 6 * n * free  # rows in increasing rotor order, stride 6 n per free set
+    a = 0
+    for i in range(n):
+        if free >> i & 1:
+            b = opi + 6 * a
+            x = d[ou + i]
+            for r in range(6):
+                x += d[b + r] * d[ow + r] * d[oun + r]
+            if not (d[olo + i] <= x <= d[ohi + i]):
+                return False
+            d[ox + a] = x
+            a += 1
+    # the residual of the candidate, w - A u' (A stored rotor-major: A[r, i] at oa + 6 i + r)
+    oa = int(d[AM])
+    res = int(d[RS])
+    for r in range(6):
+        d[res + r] = w[r]
+    a = 0
+    for i in range(n):
+        ui = d[ou + i]
+        if free >> i & 1:
+            ui = d[ox + a]
+            a += 1
+        for r in range(6):
+            d[res + r] -= d[oa + 6 * i + r] * ui
+    held = low | up
+    if held:
+        og = int(d[G])  # A^T W^2, rotor-major: row i at og + 6 i
+        scale = d[HSCALE]
+        for i in range(n):
+            s = 0.0
+            for r in range(6):
+                s += d[og + 6 * i + r] * w[r]
+            scale = max(scale, abs(s))
+        tol = d[DTOL] * scale
+        for i in range(n):
+            if held >> i & 1:
+                g = 0.0  # the least-squares gradient (A^T W^2 (A u - w))_i
+                for r in range(6):
+                    g -= d[og + 6 * i + r] * d[res + r]
+                lam = g if low >> i & 1 else -g
+                if lam < -tol:
+                    return False
+    a = 0
+    for i in range(n):
+        if free >> i & 1:
+            d[ou + i] = d[ox + a]
+            a += 1
+    och = int(d[ACH])
+    for r in range(6):
+        d[oun + r] = d[res + r]
+        d[och + r] = w[r] - d[res + r]
+    return True
+
+
+@njit(cache=True)
+def _settle(d, n, w, free, low, up):
+    """The status of an optimum whose residual (in ``UN``) has an entry above ``WTOL``; when
+    the regularization's bias is what exceeds it, the command is first moved to the limit on
+    its face (module docstring)."""
+    if _bias_exceeds(d, free):
+        if _limit_step(d, n, w, free, low, up):
+            return _classify(d, free)
+        # the limit leaves this face: the command is the eps-optimum, which misses the wrench
+        return UNREACHABLE if _unreachable(d) else SATURATED
+    return _classify(d, free)
 
 
 @njit(cache=True)
@@ -157,10 +277,19 @@ def _finish(d, n, w, status, iterations, valid, free, low, up):
         d[oun + 3] = r3
         d[oun + 4] = r4
         d[oun + 5] = r5
-        # nothing to test when A has full rank and the free rotors span its range: then the
-        # optimum produces the wrench up to the regularization's bias
-        if status == OK and (d[NK] != 0.0 or free != int(d[FULLM])):
-            status = _classify(d, free, r0, r1, r2, r3, r4, r5)
+        if status == OK:
+            wtol = d[WTOL]
+            if not (
+                abs(r0) <= wtol
+                and abs(r1) <= wtol
+                and abs(r2) <= wtol
+                and abs(r3) <= wtol
+                and abs(r4) <= wtol
+                and abs(r5) <= wtol
+            ):
+                status = _settle(d, n, w, free, low, up)
+            elif d[NK] != 0.0 and _unreachable(d):
+                status = UNREACHABLE
     else:
         for r in range(6):
             d[oun + r] = 0.0
@@ -174,6 +303,13 @@ def _finish(d, n, w, status, iterations, valid, free, low, up):
 
 @njit(cache=True)
 def _core(w, d):
+    """One allocation of wrench ``w`` with state ``d`` (module docstring); returns the status.
+
+    The shortcut, the linear term ``f = c0 - G w`` and the active-set loop stay one function:
+    the loop carries the working set as bit masks and the wrench as six scalars in registers
+    across its iterations, which helper calls returning several values would spill every step.
+    The rare paths (status, limit step) are helpers.
+    """
     if w.shape[0] != 6 or w.strides[0] != 8:
         return BAD_SHAPE
     n = int(d[N])
@@ -186,7 +322,17 @@ def _core(w, d):
     w3 = w[3]
     w4 = w[4]
     w5 = w[5]
-    if not np.isfinite(w0 + w1 + w2 + w3 + w4 + w5):
+    fl = d[FLIM]
+    ml = d[MLIM]
+    # beyond the stated limits, or not finite (NaN fails every comparison): refused
+    if not (
+        abs(w0) <= fl
+        and abs(w1) <= fl
+        and abs(w2) <= fl
+        and abs(w3) <= ml
+        and abs(w4) <= ml
+        and abs(w5) <= ml
+    ):
         return _finish(d, n, w, INVALID_INPUT, 0, False, free, low, up)
     ox = int(d[X])
     refine = d[REFINE] != 0.0

@@ -8,7 +8,14 @@ reach is a result (status ``"saturated"`` or ``"unreachable"``), not an exceptio
     to ``lower <= u <= upper``, with ``A = [F1; F2]`` (Michieletto et al. eq. 3-4).  The Hessian is
     positive definite, so the optimum is unique; it is solved by Clarabel at tight tolerance and
     then made exact on its face of the box (:func:`hoverkit.alloc.qp_exact.polish`, checked by
-    the KKT residual carried in the result).
+    the KKT residual carried in the result).  The regularization only selects among inputs; it
+    never costs wrench beyond the tolerance: its pull to ``u_pref`` leaves a bias ``w - A u``
+    of order ``eps`` x the thrust range (about 5e-6 N on ordinary vehicles, hundreds of N for
+    rotors of 1e9 N), and when the part of it that the free rotors ``F`` can make exceeds the
+    tolerance the answer is the ``eps -> 0`` limit instead: ``u_F += pinv(W A_F) W r`` on the
+    same face (exactly the limit for that free set, since the regularized step lies in the row
+    space of ``W A_F``) when it stays in the box and verifies, else the limit problem solved
+    exactly (``min ||W (A u - w)||^2`` over the box, then ``min ||u - u_pref||^2`` holding it).
 ``priority``
     Strict lexicographic allocation, torque first as in Michieletto et al.'s wrench mapper
     (eq. 9-11): stage ``k`` minimises ``||S_k W (A u - w)||^2`` over the box while every earlier
@@ -33,10 +40,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import ALLOCATION_ROUND_OFF, QP_TOLERANCE
+from hoverkit.alloc.tolerances import (
+    ALLOCATION_ROUND_OFF,
+    KKT_ACCEPT_RTOL,
+    QP_TOLERANCE,
+    RANK_RTOL,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
+    WLS_REGULARIZATION,
+    WRENCH_TOLERANCE,
+)
 
 from .allocation_data import (
     AXES,
@@ -49,13 +66,15 @@ from .allocation_data import (
     stage_problem,
     tie_break_problem,
     wls_problem,
+    wrench_reachable,
     wrench_vector,
     wrench_weights,
 )
 from .allocation_result import (
     AllocationResult,
     Unanswered,
-    build_result,
+    at_bound,
+    make_result,
     unanswered_result,
 )
 from .errors import OptionError, SolverError
@@ -68,33 +87,109 @@ __all__ = [
     "DEFAULT_REGULARIZATION",
     "METHODS",
     "allocate",
+    "wrench_limits",
 ]
 
 METHODS = ("wls", "priority", "direct", "pinv")
-DEFAULT_REGULARIZATION = 1e-6
+#: ``eps`` of the wls objective (:data:`~hoverkit.alloc.tolerances.WLS_REGULARIZATION`).
+DEFAULT_REGULARIZATION = WLS_REGULARIZATION
 REFERENCE_TOLERANCE = QP_TOLERANCE["clarabel"]
 
 
-# --- solving -----------------------------------------------------------------------------------
-def _solve_exact(problem: QPProblem, solver: str) -> tuple[np.ndarray, int, str, float]:
-    """Solve a QP and refine it on its face; returns ``(x, iterations, solver, kkt_residual)``.
+@dataclass(frozen=True, kw_only=True)
+class AllocationProblem:
+    """One allocation, checked and built, in the solvers' units: thrusts and wrenches divided
+    by ``unit``, the largest thrust bound [N].  Both terms of the wls objective scale by
+    ``unit^2``, so the optimum is the same, but the solvers' absolute tolerances then mean the
+    same thing for a 1 N and a 1e9 N vehicle.
 
-    Raises :class:`Unanswered` unless the backend layer returns ``"optimal"``.
+    ``A`` (6 x n) maps thrusts to wrenches; ``lower``, ``upper``, ``wrench`` (``y = w / unit``)
+    and ``preferred`` are scaled; ``wanted`` is ``w`` [N, N m]; ``tolerance`` [N, N m] is
+    ``allocate``'s, raised to the round-off floor ``ALLOCATION_ROUND_OFF * unit * n``.
     """
-    sol = solve_qp(problem, solver=solver, tolerance=QP_TOLERANCE.get(solver, 1e-10))
-    if sol.status == "infeasible":
-        raise Unanswered(
-            f"an allocation QP was reported infeasible, which its bounds exclude ({sol.message})"
+
+    vehicle: Vehicle
+    method: str
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    wrench: np.ndarray
+    wanted: np.ndarray
+    weights: np.ndarray
+    regularization: float
+    preferred: np.ndarray
+    unit: float
+    tolerance: float
+    rank_tolerance: float
+    rank: int
+    null: np.ndarray
+    stage_rows: list[np.ndarray] | None
+    solver: str
+    lp_solver: str
+
+
+@dataclass(kw_only=True)
+class AllocationSolution:
+    """What a method's solve gives: ``x`` (scaled thrusts), its iterations and backend(s), the
+    KKT residual of its last QP (scaled; ``None`` for pinv), ``scale`` (direct's lambda), a
+    message, and a status that the residual alone does not decide (else ``None``)."""
+
+    x: np.ndarray
+    iterations: int = 0
+    solver: str = ""
+    residual: float | None = None
+    scale: float | None = None
+    message: str = ""
+    status: str | None = None
+
+
+# --- building the problem ----------------------------------------------------------------------
+def _check_options(method: str, groups, solver: str, tolerance, rank_tolerance) -> tuple:
+    """``(tolerance, rank_tolerance)`` as floats; :class:`OptionError` for a bad option."""
+    if method not in METHODS:
+        raise OptionError(
+            f"unknown allocation method {method!r}; choose one of {', '.join(METHODS)}"
         )
-    if not sol.optimal:
-        raise Unanswered(f"an allocation QP was not solved: {sol.message}")
-    x = np.clip(sol.x, problem.lower, problem.upper)
-    refined = polish(problem, x) if solver != "active-set" else None
-    if refined is not None:
-        x, residual = refined
-    else:
-        residual = kkt_residual(problem, x)
-    return x, sol.iterations, sol.solver, residual
+    if method != "priority" and groups is not None:
+        raise OptionError("groups applies to method='priority' only; drop it or use priority")
+    if solver not in QP_SOLVERS:
+        raise OptionError(f"unknown QP solver {solver!r}; choose one of {', '.join(QP_SOLVERS)}")
+    if solver == "active-set" and method not in ("wls", "pinv"):
+        raise OptionError(f"solver 'active-set' solves box QPs only (method wls); not {method!r}")
+    tol = float(tolerance)
+    if not math.isfinite(tol) or tol <= 0:
+        raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N)")
+    rtol = float(rank_tolerance)
+    if not math.isfinite(rtol) or not 0 < rtol < 1:
+        raise OptionError(f"rank_tolerance {rank_tolerance!r} must be in (0, 1)")
+    return tol, rtol
+
+
+def build_problem(
+    vehicle: Vehicle, w: np.ndarray, u_pref: np.ndarray, **options
+) -> AllocationProblem:
+    """The :class:`AllocationProblem` of a fixed-rotor vehicle (options checked by the caller)."""
+    A = np.asarray(vehicle.wrench_matrix)
+    rank, null = left_null_space(A, options["rank_tolerance"])
+    unit = float(
+        max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), np.finfo(float).tiny)
+    )
+    # round-off of a solve at the vehicle's own scale is not a wrench left unallocated
+    tol = max(options.pop("tolerance"), ALLOCATION_ROUND_OFF * unit * vehicle.n)
+    return AllocationProblem(
+        vehicle=vehicle,
+        A=A,
+        lower=np.asarray(vehicle.lower) / unit,
+        upper=np.asarray(vehicle.upper) / unit,
+        wrench=w / unit,
+        wanted=w,
+        preferred=u_pref / unit,
+        unit=unit,
+        tolerance=tol,
+        rank=rank,
+        null=null,
+        **options,
+    )
 
 
 def allocate(
@@ -109,8 +204,8 @@ def allocate(
     hover_direction: Sequence[float] = (0.0, 0.0, 1.0),
     solver: str = "clarabel",
     lp_solver: str = "highs",
-    tolerance: float = 1e-4,
-    rank_tolerance: float = 1e-6,
+    tolerance: float = WRENCH_TOLERANCE,
+    rank_tolerance: float = RANK_RTOL,
 ) -> AllocationResult:
     """Rotor thrusts for ``wrench`` on ``vehicle`` (with its failures), by ``method``.
 
@@ -134,7 +229,8 @@ def allocate(
         QP backend (:data:`~hoverkit.alloc.qp_backends.QP_SOLVERS`); ``lp_solver`` the LP
         backend of ``direct``.
     tolerance : float
-        Largest ``|w - A u|`` entry [N or N m] still counted as produced (status ``ok``).
+        Largest ``|w - A u|`` entry [N or N m] still counted as produced (status ``ok``); at
+        least ``ALLOCATION_ROUND_OFF`` x the largest thrust bound x the rotor count.
     rank_tolerance : float
         Relative singular-value cut for ``rank``/``unreachable`` and for ``pinv``.
 
@@ -142,139 +238,291 @@ def allocate(
     -------
     AllocationResult
     """
-    if method not in METHODS:
-        raise OptionError(
-            f"unknown allocation method {method!r}; choose one of {', '.join(METHODS)}"
-        )
-    if method != "priority" and groups is not None:
-        raise OptionError("groups applies to method='priority' only; drop it or use priority")
-    if solver not in QP_SOLVERS:
-        raise OptionError(f"unknown QP solver {solver!r}; choose one of {', '.join(QP_SOLVERS)}")
-    if solver == "active-set" and method not in ("wls", "pinv"):
-        raise OptionError(f"solver 'active-set' solves box QPs only (method wls); not {method!r}")
+    tol, rtol = _check_options(method, groups, solver, tolerance, rank_tolerance)
     w = wrench_vector(wrench)
     W = wrench_weights(weights)
     eps = check_regularization(regularization)
-    tol = float(tolerance)
-    if not math.isfinite(tol) or tol <= 0:
-        raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N)")
-    rtol = float(rank_tolerance)
-    if not math.isfinite(rtol) or not 0 < rtol < 1:
-        raise OptionError(f"rank_tolerance {rank_tolerance!r} must be in (0, 1)")
     u_pref = preferred_input(vehicle, preferred)
     check_preferred_in_bounds(vehicle, u_pref)
     check_wrench_magnitude(vehicle, w)
     stage_rows = priority_groups(groups, hover_direction) if method == "priority" else None
+    options = dict(method=method, weights=W, regularization=eps, tolerance=tol)
+    options |= dict(rank_tolerance=rtol, stage_rows=stage_rows)
     if vehicle.tiltable:
-        if solver != "clarabel":
-            raise OptionError(
-                f"{vehicle.name} has tiltable units: its allocation is a second-order-cone QP "
-                f"that clarabel solves; drop solver={solver!r}"
-            )
-        return allocate_tiltable(
-            vehicle,
-            w,
-            method=method,
-            preferred=u_pref,
-            weights=W,
-            regularization=eps,
-            groups=stage_rows,
-            tolerance=tol,
-            rank_tolerance=rtol,
-        )
-
-    A = np.asarray(vehicle.wrench_matrix)
-    rank, null = left_null_space(A, rtol)
-    # The solvers see the problem in units of the largest thrust bound s [N]: u = s x, w = s y.
-    # Both terms of the wls objective scale by s^2, so the optimum is the same, but the solvers'
-    # tolerances (absolute) then mean the same thing for a 1 N and a 1e9 N vehicle.
-    unit = float(max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), 1e-300))
-    lo, hi = np.asarray(vehicle.lower) / unit, np.asarray(vehicle.upper) / unit
-    w_phys = w
-    w, u_pref = w / unit, u_pref / unit
-    scale = None
-    message = ""
-    residual: float | None = None
-    used = solver
-    iterations = 0
-    status_override = None
+        return _allocate_tiltable(vehicle, w, u_pref, solver, **options)
+    p = build_problem(vehicle, w, u_pref, solver=solver, lp_solver=lp_solver, **options)
     try:
-        if method == "wls":
-            prob = wls_problem(A, lo, hi, w, weights=W, regularization=eps, preferred=u_pref)
-            u, iterations, used, residual = _solve_exact(prob, solver)
-        elif method == "pinv":
-            pinv = np.linalg.pinv(A, rcond=rtol)
-            u = np.clip(pinv @ w, lo, hi)
-            used = "numpy"
-        elif method == "priority":
-            held = None
-            u = np.clip(u_pref, lo, hi)
-            for rows in stage_rows:
-                prob = stage_problem(A, lo, hi, w, rows, W, held)
-                u, its, used, residual = _solve_exact(prob, solver)
-                iterations += its
-                stacked = rows @ A if held is None else np.vstack([held[0], rows @ A])
-                held = independent_rows(stacked, u)
-            u, its, used, residual = _solve_exact(tie_break_problem(lo, hi, u_pref, held), solver)
-            iterations += its
-        else:  # direct
-            lp = solve_lp(direct_lp(A, lo, hi, w), solver=lp_solver)
-            iterations += lp.iterations
-            used = lp.solver
-            if lp.status == "infeasible":
-                status_override = "infeasible"
-                u = np.clip(u_pref, lo, hi)
-                message = f"direct allocation LP: {lp.message}"
-            elif not lp.optimal:
-                raise Unanswered(f"the direct allocation LP was not solved: {lp.message}")
-            else:
-                scale = float(min(max(lp.x[-1], 0.0), 1.0))
-                u_lp = np.clip(lp.x[:-1], lo, hi)
-                held = independent_rows(A, u_lp)
-                try:
-                    u, its, qp_solver, residual = _solve_exact(
-                        tie_break_problem(lo, hi, u_pref, held), solver
-                    )
-                    iterations += its
-                    used = f"{lp.solver}+{qp_solver}"
-                except (Unanswered, SolverError) as exc:  # the LP's vertex is an answer too
-                    u = u_lp
-                    message = f"kept the LP vertex (the tie-break QP failed: {exc})"
-    except (Unanswered, SolverError) as exc:
-        return unanswered_result(vehicle, method, w_phys, A, null, rank, iterations, used, str(exc))
-    u = np.clip(np.asarray(u, dtype=float) * unit, vehicle.lower, vehicle.upper)
-    residual = None if residual is None else residual * unit
-    # round-off of a solve at the vehicle's own scale is not a wrench left unallocated
-    tol = max(tol, ALLOCATION_ROUND_OFF * unit * vehicle.n)
-    return build_result(
+        sol = SOLVE[method](p)
+    except _NotAnswered as exc:
+        return unanswered_result(
+            vehicle, method, w, p.A, p.null, p.rank, exc.iterations, exc.solver, str(exc)
+        )
+    return report(p, sol)
+
+
+def _allocate_tiltable(vehicle, w, u_pref, solver, **options) -> AllocationResult:
+    """:func:`~hoverkit.alloc.tilt_allocation.allocate_tiltable` with the checked options."""
+    if solver != "clarabel":
+        raise OptionError(
+            f"{vehicle.name} has tiltable units: its allocation is a second-order-cone QP "
+            f"that clarabel solves; drop solver={solver!r}"
+        )
+    return allocate_tiltable(
         vehicle,
-        method,
-        w_phys,
-        u,
-        A,
-        null,
-        rank,
-        tol,
-        iterations,
-        used,
-        residual,
-        scale,
-        message,
-        status_override,
+        w,
+        method=options["method"],
+        preferred=u_pref,
+        weights=options["weights"],
+        regularization=options["regularization"],
+        groups=options["stage_rows"],
+        tolerance=options["tolerance"],
+        rank_tolerance=options["rank_tolerance"],
     )
+
+
+def report(p: AllocationProblem, sol: AllocationSolution) -> AllocationResult:
+    """The :class:`AllocationResult` of a solved problem, in N and N m."""
+    u = np.clip(np.asarray(sol.x, dtype=float) * p.unit, p.vehicle.lower, p.vehicle.upper)
+    return make_result(
+        vehicle=p.vehicle,
+        method=p.method,
+        wanted=p.wanted,
+        thrust=u,
+        A=p.A,
+        null=p.null,
+        rank=p.rank,
+        tolerance=p.tolerance,
+        iterations=sol.iterations,
+        solver=sol.solver,
+        kkt_residual=None if sol.residual is None else sol.residual * p.unit,
+        scale=sol.scale,
+        message=sol.message,
+        status=sol.status,
+    )
+
+
+# --- solving, one function per method -----------------------------------------------------------
+class _NotAnswered(Exception):
+    """An :class:`Unanswered` or :class:`SolverError` with the iterations and backend so far."""
+
+    def __init__(self, exc: Exception, iterations: int, solver: str) -> None:
+        super().__init__(str(exc))
+        self.iterations, self.solver = iterations, solver
+
+
+def _solve_exact(problem: QPProblem, solver: str) -> tuple[np.ndarray, int, str, float]:
+    """Solve a QP and refine it on its face; returns ``(x, iterations, solver, kkt_residual)``.
+
+    Raises :class:`Unanswered` unless the backend layer returns ``"optimal"``.
+    """
+    sol = solve_qp(problem, solver=solver, tolerance=QP_TOLERANCE.get(solver, KKT_ACCEPT_RTOL))
+    if sol.status == "infeasible":
+        raise Unanswered(
+            f"an allocation QP was reported infeasible, which its bounds exclude ({sol.message})"
+        )
+    if not sol.optimal:
+        raise Unanswered(f"an allocation QP was not solved: {sol.message}")
+    x = np.clip(sol.x, problem.lower, problem.upper)
+    refined = polish(problem, x) if solver != "active-set" else None
+    if refined is not None:
+        x, residual = refined
+    else:
+        residual = kkt_residual(problem, x)
+    return x, sol.iterations, sol.solver, residual
+
+
+def _lexicographic(
+    p: AllocationProblem, stages: list[np.ndarray], solver: str
+) -> AllocationSolution:
+    """Stage ``k`` minimises ``||S_k W (A u - w)||^2`` over the box holding every earlier
+    stage's optimum exactly, then ``||u - u_pref||^2`` picks one input among the optimal ones
+    (Michieletto et al. eq. 9-11)."""
+    A, lo, hi, y = p.A, p.lower, p.upper, p.wrench
+    held, iterations, used = None, 0, solver
+    try:
+        for rows in stages:
+            stage = stage_problem(A, lo, hi, y, rows, p.weights, held)
+            x, its, used, _ = _solve_exact(stage, solver)
+            iterations += its
+            stacked = rows @ A if held is None else np.vstack([held[0], rows @ A])
+            held = independent_rows(stacked, x)
+        tie = tie_break_problem(lo, hi, p.preferred, held)
+        x, its, used, residual = _solve_exact(tie, solver)
+    except (Unanswered, SolverError) as exc:
+        raise _NotAnswered(exc, iterations, used) from exc
+    return AllocationSolution(x=x, iterations=iterations + its, solver=used, residual=residual)
+
+
+def _solve_priority(p: AllocationProblem) -> AllocationSolution:
+    return _lexicographic(p, p.stage_rows, p.solver)
+
+
+def _solve_pinv(p: AllocationProblem) -> AllocationSolution:
+    pinv = np.linalg.pinv(p.A, rcond=p.rank_tolerance)
+    return AllocationSolution(x=np.clip(pinv @ p.wrench, p.lower, p.upper), solver="numpy")
+
+
+def _solve_direct(p: AllocationProblem) -> AllocationSolution:
+    """The largest ``lambda <= 1`` with ``A u = lambda w`` in the box (LP), then the input
+    nearest ``u_pref`` holding that ``A u``."""
+    lp = solve_lp(direct_lp(p.A, p.lower, p.upper, p.wrench), solver=p.lp_solver)
+    if lp.status == "infeasible":
+        return AllocationSolution(
+            x=np.clip(p.preferred, p.lower, p.upper),
+            iterations=lp.iterations,
+            solver=lp.solver,
+            message=f"direct allocation LP: {lp.message}",
+            status="infeasible",
+        )
+    if not lp.optimal:
+        exc = Unanswered(f"the direct allocation LP was not solved: {lp.message}")
+        raise _NotAnswered(exc, lp.iterations, lp.solver)
+    scale = float(min(max(lp.x[-1], 0.0), 1.0))
+    x_lp = np.clip(lp.x[:-1], p.lower, p.upper)
+    tie = tie_break_problem(p.lower, p.upper, p.preferred, independent_rows(p.A, x_lp))
+    try:
+        x, its, qp_solver, residual = _solve_exact(tie, p.solver)
+    except (Unanswered, SolverError) as exc:  # the LP's vertex is an answer too
+        return AllocationSolution(
+            x=x_lp,
+            iterations=lp.iterations,
+            solver=lp.solver,
+            scale=scale,
+            message=f"kept the LP vertex (the tie-break QP failed: {exc})",
+        )
+    return AllocationSolution(
+        x=x,
+        iterations=lp.iterations + its,
+        solver=f"{lp.solver}+{qp_solver}",
+        residual=residual,
+        scale=scale,
+    )
+
+
+def _solve_wls(p: AllocationProblem) -> AllocationSolution:
+    """The wls optimum, without the regularization's bias beyond the tolerance.
+
+    The regularization only selects among inputs; it never costs wrench beyond the tolerance.
+    When the part of ``r = w - A u`` that the free rotors ``F`` can make exceeds the tolerance
+    (the bias, order ``eps`` x the thrust range), the answer is the ``eps -> 0`` limit:
+    ``u_F += pinv(W A_F) W r`` on the same face when it verifies (:func:`_limit_on_face`), else
+    the limit problem solved exactly (:func:`_limit`).  When the bias is within the tolerance
+    but the residual is not, an LP decides whether the bounds bind (:func:`_wls_reach`).
+    """
+    prob = wls_problem(
+        p.A,
+        p.lower,
+        p.upper,
+        p.wrench,
+        weights=p.weights,
+        regularization=p.regularization,
+        preferred=p.preferred,
+    )
+    try:
+        x, iterations, used, residual = _solve_exact(prob, p.solver)
+    except (Unanswered, SolverError) as exc:
+        raise _NotAnswered(exc, 0, p.solver) from exc
+    sol = AllocationSolution(x=x, iterations=iterations, solver=used, residual=residual)
+    u = np.clip(x * p.unit, p.vehicle.lower, p.vehicle.upper)
+    r = p.wanted - p.A @ u
+    if float(np.max(np.abs(r))) <= p.tolerance:
+        return _wls_reach(p, sol, r)
+    free = ~at_bound(u, p.vehicle.lower, p.vehicle.upper)
+    step = np.zeros_like(x)
+    step[free] = np.linalg.pinv(p.weights[:, None] * p.A[:, free], rcond=RANK_RTOL) @ (
+        p.weights * (p.wrench - p.A @ x)
+    )
+    if float(np.max(np.abs(p.A @ step))) * p.unit <= p.tolerance:
+        return _wls_reach(p, sol, r)
+    limit = _limit_on_face(p, x + step)
+    if limit is not None:
+        sol.x, sol.residual = limit
+        return sol
+    exact = _limit(p)
+    exact.iterations += iterations
+    return exact
+
+
+def _wls_reach(p: AllocationProblem, sol: AllocationSolution, r: np.ndarray) -> AllocationSolution:
+    """The status of a wls optimum whose bias is within the tolerance: beyond round-off of the
+    wanted wrench, whether the bounds bind is decided exactly by an LP (is ``w`` in ``A(box)``?);
+    a reachable wrench that the optimum misses by more than the tolerance gets the exact limit."""
+    outside = float(np.max(np.abs(p.null @ p.wanted), initial=0.0)) if len(p.null) else 0.0
+    residual = float(np.max(np.abs(r)))
+    if outside > p.tolerance or residual <= SOLVED_RTOL * (1 + np.abs(p.wanted).max()):
+        return sol
+    lo, hi = np.asarray(p.vehicle.lower), np.asarray(p.vehicle.upper)
+    try:
+        reach = wrench_reachable(p.A, lo, hi, p.wanted - p.null.T @ (p.null @ p.wanted))
+    except SolverError as exc:
+        sol.status = "solver_error"
+        sol.message = (
+            "the thrusts are the wls optimum, but whether the wanted wrench is reachable was "
+            f"not decided: {exc}"
+        )
+        return sol
+    if not reach:
+        sol.status = "saturated"
+        return sol
+    if residual <= p.tolerance:
+        sol.status = "ok"
+        return sol
+    exact = _limit(p)
+    exact.iterations += sol.iterations
+    return exact
+
+
+def _limit_on_face(p: AllocationProblem, x: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``(x, kkt_residual)`` when the face's limit candidate ``x`` lies in the box and is the
+    limit solution: optimal for ``min ||W (A u - w)||^2`` over the box and, holding that ``A u``,
+    for ``min ||u - u_pref||^2`` (both KKT residuals within ``KKT_ACCEPT_RTOL``); else None."""
+    slack = ROUND_OFF_RTOL * (1.0 + p.upper - p.lower)
+    if np.any(x < p.lower - slack) or np.any(x > p.upper + slack):
+        return None
+    x = np.clip(x, p.lower, p.upper)
+    accept = KKT_ACCEPT_RTOL * (1.0 + float(np.max(np.abs(x))))
+    stage = stage_problem(p.A, p.lower, p.upper, p.wrench, np.eye(6), p.weights, None)
+    if kkt_residual(stage, x) > accept:
+        return None
+    tie = tie_break_problem(p.lower, p.upper, p.preferred, independent_rows(p.A, x))
+    residual = kkt_residual(tie, x)
+    return (x, residual) if residual <= accept else None
+
+
+def _limit(p: AllocationProblem) -> AllocationSolution:
+    """The ``eps -> 0`` limit of the wls problem, exactly: ``min ||W (A u - w)||^2`` over the
+    box, then ``min ||u - u_pref||^2`` holding that optimum (one priority stage of all axes;
+    the box-only active-set solver takes neither, so ``solver="active-set"`` uses clarabel)."""
+    return _lexicographic(p, [np.eye(6)], "clarabel" if p.solver == "active-set" else p.solver)
+
+
+SOLVE = {
+    "wls": _solve_wls,
+    "priority": _solve_priority,
+    "direct": _solve_direct,
+    "pinv": _solve_pinv,
+}
 
 
 #: A wanted wrench beyond this many times what the vehicle can produce at all is refused as bad
 #: input: forces against the sum of the rotors' largest thrust magnitudes [N], moments against
 #: that sum times the largest moment arm ``|p x z + s c z|`` [m] (N m).
 WRENCH_LIMIT_FACTOR = 1e3
+#: The smallest moment arm [m] of :func:`wrench_limits` (a vehicle whose rotors all sit on its
+#: centre still takes moments of that size).
+MIN_MOMENT_ARM = 1e-3
 
 
 def wrench_limits(vehicle: Vehicle) -> tuple[float, float]:
     """``(force [N], moment [N m])`` beyond which :func:`allocate` refuses a wanted wrench."""
-    thrust = float(np.sum(np.maximum(np.abs(vehicle.lower), np.abs(vehicle.upper))))
-    arm = float(np.max(np.linalg.norm(vehicle.moment_matrix, axis=0), initial=0.0))
-    return WRENCH_LIMIT_FACTOR * thrust, WRENCH_LIMIT_FACTOR * thrust * max(arm, 1e-3)
+    return wrench_limits_of(vehicle.lower, vehicle.upper, vehicle.moment_matrix)
+
+
+def wrench_limits_of(lower, upper, moment_matrix) -> tuple[float, float]:
+    """:func:`wrench_limits` from the rotors' thrust bounds [N] and moment matrix (3 x n, m)."""
+    thrust = float(np.sum(np.maximum(np.abs(lower), np.abs(upper))))
+    arm = float(np.max(np.linalg.norm(moment_matrix, axis=0), initial=0.0))
+    return WRENCH_LIMIT_FACTOR * thrust, WRENCH_LIMIT_FACTOR * thrust * max(arm, MIN_MOMENT_ARM)
 
 
 def check_wrench_magnitude(vehicle: Vehicle, w: np.ndarray) -> None:
@@ -294,7 +542,7 @@ def check_wrench_magnitude(vehicle: Vehicle, w: np.ndarray) -> None:
 def check_preferred_in_bounds(vehicle: Vehicle, u_pref: np.ndarray) -> None:
     """Raise :class:`OptionError` for a preferred input [N] outside a rotor's thrust bounds."""
     lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
-    slack = 1e-12 * (1.0 + np.abs(hi - lo))
+    slack = ROUND_OFF_RTOL * (1.0 + np.abs(hi - lo))
     for rid, u, a, b, e in zip(vehicle.ids, u_pref, lo, hi, slack, strict=True):
         if not a - e <= u <= b + e:
             raise OptionError(

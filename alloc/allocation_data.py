@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from hoverkit.alloc.numerics import RankDecision, rank_decision, row_space
-from hoverkit.alloc.tolerances import RANK_RTOL
+from hoverkit.alloc.tolerances import RANK_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 
 from .errors import OptionError, RotorIdError
 from .qp_backends import LPProblem, QPProblem, solve_lp
@@ -117,7 +117,7 @@ def priority_groups(
     moment, then the force along the hover direction, then the rest of the force.
     """
     d = np.array(hover_direction, dtype=float).reshape(-1)
-    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-12:
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < ROUND_OFF_RTOL:
         raise OptionError(
             f"hover_direction {list(np.atleast_1d(hover_direction))!r} must be a nonzero 3-vector"
         )
@@ -284,7 +284,9 @@ def _left_null_basis(A: np.ndarray, rank: int) -> np.ndarray:
         return basis.reshape(0, m)
     # prefer coordinate axes (fx, fy of a flat vehicle) where the null space contains them
     # (a geometric test on a unit vector, not a rank decision)
-    axes = [np.eye(m)[k] for k in range(m) if np.linalg.norm(basis @ np.eye(m)[k]) > 1 - 1e-9]
+    axes = [
+        np.eye(m)[k] for k in range(m) if np.linalg.norm(basis @ np.eye(m)[k]) > 1 - SOLVED_RTOL
+    ]
     if not axes:
         return basis
     C = np.array(axes)

@@ -5,30 +5,38 @@ wanted wrench was produced (docs/design.md §7)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from .allocation_data import wrench_reachable
-from .errors import SolverError
+from hoverkit.alloc.results import STATUS_MEANINGS, Result
+from hoverkit.alloc.tolerances import SOLVED_RTOL
+
 from .vehicle import Vehicle
 
-STATUSES = ("ok", "saturated", "unreachable", "infeasible", "solver_error")
+#: The statuses of an allocation, in the words of the one vocabulary
+#: (:data:`hoverkit.alloc.results.STATUS_MEANINGS`).
+STATUSES = tuple(
+    s
+    for s in STATUS_MEANINGS
+    if s in {"ok", "saturated", "unreachable", "infeasible", "solver_error"}
+)
 
 
-@dataclass(frozen=True)
-class AllocationResult:
+@dataclass(frozen=True, kw_only=True)
+class AllocationResult(Result):
     """Rotor thrusts for a wanted wrench, and what they achieve.
 
     Attributes
     ----------
     method, status : str
-        The method and one of :data:`STATUSES`: ``ok`` (the wanted wrench lies within reach
-        and is produced: within ``tolerance``, or for ``wls`` up to the regularization's small
-        bias, since whether the bounds bind is decided exactly by an LP), ``saturated`` (the
-        bounds keep it out of reach: ``achieved`` is the best reachable by the method's
-        criterion), ``unreachable`` (it has a component no input can produce, see
-        ``unreachable``), ``infeasible`` (``direct`` only: not even ``lambda = 0`` fits the
-        bounds), ``solver_error``.
+        The method and one of :data:`STATUSES`: ``ok`` (the wanted wrench is produced: every
+        ``|w - A u|`` entry within ``tolerance``; for ``wls`` the regularization never costs
+        more, see :mod:`hoverkit.alloc.allocation`), ``saturated`` (the bounds keep it out of
+        reach: ``achieved`` is the best reachable by the method's criterion; for ``wls``
+        decided exactly by an LP when the residual exceeds round-off), ``unreachable`` (it has
+        a component no input can produce, see ``unreachable``), ``infeasible`` (``direct``
+        only: not even ``lambda = 0`` fits the bounds), ``solver_error``.
     vehicle : str
         The vehicle's name; ``failed`` its failed rotor ids.
     ids : tuple of int
@@ -55,6 +63,30 @@ class AllocationResult:
     message : str
         Anything a reader should know (a fallback taken, a hull approximation).
     """
+
+    STATUSES: ClassVar[tuple[str, ...]] = STATUSES
+    #: the JSON object of ``hoverkit allocate --json`` (the CLI adds ``fraction_of_range`` and
+    #: ``tilt_deg``)
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "vehicle",
+        "failed",
+        "method",
+        "status",
+        "u",
+        "wanted",
+        "achieved",
+        "unallocated",
+        "saturated",
+        "at_lower",
+        "at_upper",
+        "iterations",
+        "rank",
+        "unreachable",
+        "scale",
+        "solver",
+        "kkt_residual",
+        "message",
+    )
 
     method: str
     status: str
@@ -94,6 +126,11 @@ class Unanswered(Exception):
     residuals.  :func:`allocate` turns it into a result with status ``solver_error``."""
 
 
+def _frozen(*arrays: np.ndarray) -> None:
+    for arr in arrays:
+        arr.setflags(write=False)
+
+
 def unanswered_result(
     vehicle: Vehicle,
     method: str,
@@ -110,8 +147,7 @@ def unanswered_result(
     (``thrust``, ``achieved`` and ``unallocated`` are NaN; no rotor is reported at a bound)."""
     nan6 = np.full(6, np.nan)
     thrust = np.full(vehicle.n, np.nan)
-    for arr in (thrust, w, nan6):
-        arr.setflags(write=False)
+    _frozen(thrust, w, nan6)
     return AllocationResult(
         method=method,
         status="solver_error",
@@ -131,7 +167,86 @@ def unanswered_result(
         scale=None,
         solver=solver,
         kkt_residual=None,
-        tilt=None,
+        message=message,
+    )
+
+
+def at_bound(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Per rotor, whether thrust ``u`` [N] sits at a bound: within ``SOLVED_RTOL`` x
+    ``(1 + range)`` of it (the rule of ``at_lower``/``at_upper``)."""
+    return _at_lower(u, lower, upper) | _at_upper(u, lower, upper)
+
+
+def _gap(lower, upper) -> np.ndarray:
+    return SOLVED_RTOL * (1.0 + np.abs(np.asarray(upper) - np.asarray(lower)))
+
+
+def _at_lower(u, lower, upper) -> np.ndarray:
+    return np.asarray(u) - np.asarray(lower) <= _gap(lower, upper)
+
+
+def _at_upper(u, lower, upper) -> np.ndarray:
+    return (np.asarray(upper) - np.asarray(u) <= _gap(lower, upper)) & ~_at_lower(u, lower, upper)
+
+
+def make_result(
+    *,
+    vehicle: Vehicle,
+    method: str,
+    wanted: np.ndarray,
+    thrust: np.ndarray,
+    A: np.ndarray,
+    null: np.ndarray,
+    rank: int,
+    tolerance: float,
+    iterations: int,
+    solver: str,
+    kkt_residual: float | None = None,
+    scale: float | None = None,
+    message: str = "",
+    status: str | None = None,
+    achieved: np.ndarray | None = None,
+    tilt: dict[int, tuple[float, float]] | None = None,
+) -> AllocationResult:
+    """The :class:`AllocationResult` of thrusts ``thrust`` [N] for ``wanted`` [N, N m].
+
+    ``status`` when the method decided it; else ``unreachable`` when ``|N w|`` (``N = null``)
+    exceeds ``tolerance`` [N, N m], ``saturated`` when an entry of ``w - A u`` does, else
+    ``ok``.  ``achieved`` defaults to ``A u``.
+    """
+    u = np.asarray(thrust, dtype=float)
+    achieved = A @ u if achieved is None else achieved
+    unallocated = wanted - achieved
+    lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
+    low = tuple(np.asarray(vehicle.ids)[_at_lower(u, lo, hi)].tolist())
+    high = tuple(np.asarray(vehicle.ids)[_at_upper(u, lo, hi)].tolist())
+    if status is None:
+        outside = float(np.max(np.abs(null @ wanted), initial=0.0)) if len(null) else 0.0
+        residual = float(np.max(np.abs(unallocated)))
+        status = (
+            "unreachable" if outside > tolerance else "saturated" if residual > tolerance else "ok"
+        )
+    _frozen(u, wanted, achieved, unallocated)
+    return AllocationResult(
+        method=method,
+        status=status,
+        vehicle=vehicle.name,
+        failed=tuple(sorted(vehicle.failed)),
+        ids=vehicle.ids,
+        thrust=u,
+        wanted=wanted,
+        achieved=achieved,
+        unallocated=unallocated,
+        saturated=tuple(sorted(low + high)),
+        at_lower=low,
+        at_upper=high,
+        iterations=int(iterations),
+        rank=rank,
+        unreachable=tuple(tuple(float(v) for v in row) for row in null),
+        scale=scale,
+        solver=solver,
+        kkt_residual=kkt_residual,
+        tilt=tilt,
         message=message,
     )
 
@@ -154,77 +269,23 @@ def build_result(
     achieved=None,
     tilt=None,
 ) -> AllocationResult:
-    lo, hi = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
-    u = np.asarray(u, dtype=float)
-    achieved = A @ u if achieved is None else achieved
-    unallocated = w - achieved
-    gap = 1e-9 * (1.0 + np.abs(hi - lo))
-    low = tuple(rid for rid, x, b, g in zip(vehicle.ids, u, lo, gap, strict=True) if x - b <= g)
-    high = tuple(
-        rid
-        for rid, x, b, g in zip(vehicle.ids, u, hi, gap, strict=True)
-        if b - x <= g and rid not in low
-    )
-    outside = float(np.max(np.abs(null @ w), initial=0.0)) if len(null) else 0.0
-    if status_override is not None:
-        status = status_override
-    elif outside > tol:
-        status = "unreachable"
-    elif method == "wls" and float(np.max(np.abs(unallocated))) > 1e-9 * (1 + np.abs(w).max()):
-        # the wls residual mixes the bounds' effect with the regularization's small bias
-        # (~eps); whether the bounds bind is decided exactly: is w in A(box)?
-        try:
-            reach = wrench_reachable(A, lo, hi, w - null.T @ (null @ w))
-        except SolverError as exc:
-            status = "solver_error"
-            message = "; ".join(
-                m
-                for m in (
-                    message,
-                    f"the thrusts are the wls optimum, but whether the wanted "
-                    f"wrench is reachable was not decided: {exc}",
-                )
-                if m
-            )
-        else:
-            status = "ok" if reach else "saturated"
-            bias = float(np.max(np.abs(unallocated)))
-            if reach and bias > tol:
-                message = "; ".join(
-                    m
-                    for m in (
-                        message,
-                        f"the wanted wrench is reachable, but the regularization's pull to the "
-                        f"preferred input leaves {bias:.3g} unallocated (it scales with the "
-                        "thrust range); lower regularization or pass preferred= near the answer",
-                    )
-                    if m
-                )
-    elif float(np.max(np.abs(unallocated))) > tol:
-        status = "saturated"
-    else:
-        status = "ok"
-    for arr in (u, w, achieved, unallocated):
-        arr.setflags(write=False)
-    return AllocationResult(
+    """:func:`make_result` by position, for :func:`hoverkit.alloc.tilt_allocation.
+    allocate_tiltable` (which passes its own status) until it passes keywords."""
+    return make_result(
+        vehicle=vehicle,
         method=method,
-        status=status,
-        vehicle=vehicle.name,
-        failed=tuple(sorted(vehicle.failed)),
-        ids=vehicle.ids,
-        thrust=u,
         wanted=w,
-        achieved=achieved,
-        unallocated=unallocated,
-        saturated=tuple(sorted(low + high)),
-        at_lower=low,
-        at_upper=high,
-        iterations=int(iterations),
+        thrust=u,
+        A=A,
+        null=null,
         rank=rank,
-        unreachable=tuple(tuple(float(v) for v in row) for row in null),
-        scale=scale,
+        tolerance=tol,
+        iterations=iterations,
         solver=solver,
         kkt_residual=residual,
-        tilt=tilt,
+        scale=scale,
         message=message,
+        status=status_override,
+        achieved=achieved,
+        tilt=tilt,
     )

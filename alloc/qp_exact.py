@@ -13,6 +13,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hoverkit.alloc.tolerances import (
+    DUAL_RTOL,
+    FACE_GUESS_RTOL,
+    KKT_ACCEPT_RTOL,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
+)
+
 if TYPE_CHECKING:  # annotations only: the solver layer imports this module
     from .qp_backends import QPProblem
 
@@ -52,7 +60,7 @@ def box_qp_active_set(
     *,
     x0: np.ndarray | None = None,
     max_iterations: int | None = None,
-    dual_tolerance: float = 1e-13,
+    dual_tolerance: float = DUAL_RTOL,
 ) -> tuple[np.ndarray, str, int]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lower <= x <= upper`` by a primal active-set method.
 
@@ -134,7 +142,7 @@ def _equality_multipliers(problem: QPProblem, x: np.ndarray, free: np.ndarray) -
     return res.x[:m]
 
 
-def kkt_residual(problem: QPProblem, x: np.ndarray, *, bound_gap: float = 1e-9) -> float:
+def kkt_residual(problem: QPProblem, x: np.ndarray, *, bound_gap: float = SOLVED_RTOL) -> float:
     """The largest violation of the KKT conditions of ``problem`` at ``x``, in units of ``x``.
 
     ``max(bound violation, |E x - e|, |x - clip(x - z, lower, upper)|)`` with ``z = P x + q +
@@ -184,7 +192,7 @@ def face_solution(problem: QPProblem, state: np.ndarray) -> tuple[np.ndarray, np
         return x, np.zeros(0)
     try:
         sol = np.linalg.solve(K, rhs)
-        if not np.all(np.isfinite(sol)) or np.linalg.norm(K @ sol - rhs) > 1e-12 * (
+        if not np.all(np.isfinite(sol)) or np.linalg.norm(K @ sol - rhs) > ROUND_OFF_RTOL * (
             1 + np.linalg.norm(rhs) + np.linalg.norm(K) * np.linalg.norm(sol)
         ):
             raise np.linalg.LinAlgError
@@ -194,16 +202,11 @@ def face_solution(problem: QPProblem, state: np.ndarray) -> tuple[np.ndarray, np
     return x, sol[nf:]
 
 
-def solve_on_face(problem: QPProblem, state: np.ndarray) -> np.ndarray:
-    """The ``x`` of :func:`face_solution`."""
-    return face_solution(problem, state)[0]
-
-
 def polish(
     problem: QPProblem,
     x0: np.ndarray,
     *,
-    tolerance: float = 1e-10,
+    tolerance: float = KKT_ACCEPT_RTOL,
     max_iterations: int | None = None,
 ) -> tuple[np.ndarray, float] | None:
     """Refine an approximate solution ``x0`` (e.g. Clarabel's) to the exact optimum.
@@ -219,7 +222,7 @@ def polish(
     n = problem.n
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    gap = 1e-7 * (1.0 + span)
+    gap = FACE_GUESS_RTOL * (1.0 + span)
     state = np.where(
         lo == hi,
         AT_LOWER,
@@ -246,7 +249,7 @@ def polish(
             lam = np.where(state == AT_LOWER, z, np.where(state == AT_UPPER, -z, np.inf))
             lam = np.where(movable, lam, np.inf)
             j = int(np.argmin(lam))
-            if lam[j] >= -1e-13 * _scale(problem.P, problem.q, x):
+            if lam[j] >= -DUAL_RTOL * _scale(problem.P, problem.q, x):
                 break
             state = state.copy()
             state[j] = FREE

@@ -16,13 +16,23 @@ failed inputs as held at 0 and recomputes the all-free shortcut and the left nul
 healthy rotors' ``A`` (one 6 x n SVD).
 
 The status of a call uses the words, the meaning and the tolerance
-(:data:`~hoverkit.alloc.allocation_data.WRENCH_TOLERANCE`) of
+(:data:`~hoverkit.alloc.tolerances.WRENCH_TOLERANCE`, raised to the round-off floor
+``ALLOCATION_ROUND_OFF`` x the largest thrust bound x the rotor count, as ``allocate`` does) of
 :func:`~hoverkit.alloc.allocation.allocate`: ``"ok"`` (the wanted wrench is produced, rotors at a
 bound or not), ``"saturated"`` (the rotor bounds keep it out of reach: the command is the wls
 optimum within the bounds, ``unallocated`` the part lost) or ``"unreachable"`` (it has a
-component that no thrusts produce, in :attr:`RealtimeAllocator.unreachable`).  The kernel
-decides it from the residual ``w - A u`` it computes anyway; which rotors sit at a bound is
-:attr:`RealtimeAllocator.saturated`.
+component that no thrusts produce, in :attr:`RealtimeAllocator.unreachable`); ``"solver_error"``
+(the iteration cap was reached: the best feasible iterate) and ``"invalid_input"`` (a wrench
+not finite or beyond :func:`~hoverkit.alloc.allocation.wrench_limits`) are no answers.  The
+kernel decides it from the residual ``w - A u`` it computes anyway; which rotors sit at a bound
+is :attr:`RealtimeAllocator.saturated`.
+
+The regularization only selects among inputs; it never costs wrench beyond the tolerance.  Its
+bias, ``w - A u`` of order ``eps`` x the thrust range (hundreds of N for rotors of 1e9 N), is
+removed when it exceeds the tolerance: the command becomes the ``eps -> 0`` limit on the same
+face, ``u_F += pinv(W A_F) W r``, with ``pinv(W A_F)`` precomputed for every free set ``F`` (as
+:func:`~hoverkit.alloc.allocation.allocate` does; it also solves the limit exactly when it has
+another active set, where this allocator keeps the eps-optimum and reports ``"saturated"``).
 
 When the previous call left every input free, the call first tries the unconstrained optimum
 ``x = K w + k0`` (precomputed ``K = inv(H) A^T W^2``); inside the box it is the answer.  For an
@@ -44,7 +54,11 @@ from itertools import combinations
 
 import numpy as np
 
-from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION, check_preferred_in_bounds
+from hoverkit.alloc.allocation import (
+    DEFAULT_REGULARIZATION,
+    check_preferred_in_bounds,
+    wrench_limits_of,
+)
 from hoverkit.alloc.allocation_data import (
     check_regularization,
     preferred_input,
@@ -53,14 +67,32 @@ from hoverkit.alloc.allocation_data import (
     wrench_weights,
 )
 from hoverkit.alloc.numerics import RankDecision, row_space
-from hoverkit.alloc.tolerances import DUAL_RTOL, RANK_RTOL, REFINE_CONDITION, WRENCH_TOLERANCE
+from hoverkit.alloc.tolerances import (
+    ALLOCATION_ROUND_OFF,
+    DUAL_RTOL,
+    RANK_RTOL,
+    REFINE_CONDITION,
+    WRENCH_TOLERANCE,
+)
 
 from .errors import OptionError, RotorIdError
 from .vehicle import Vehicle
 
 MAX_ROTORS = 12
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
-STATUS_NAMES = ("ok", "saturated", "iteration_limit", "invalid_input", "unreachable")
+#: The name of each status code, from the one vocabulary (:data:`hoverkit.alloc.results.
+#: STATUS_MEANINGS`): ``ITERATION_LIMIT`` is a ``"solver_error"`` (its reason:
+#: :data:`STATUS_REASONS`).
+STATUS_NAMES = ("ok", "saturated", "solver_error", "invalid_input", "unreachable")
+#: Why a call gave no answer, per status code ("" for the answers).
+STATUS_REASONS = (
+    "",
+    "",
+    "the active-set iteration cap (max_iterations) was reached: the command is the best "
+    "feasible iterate",
+    "the wrench was not finite or beyond the stated limits: the previous command is kept",
+    "",
+)
 
 _KERNEL = None
 _FLOAT64 = np.dtype(np.float64)
@@ -100,23 +132,30 @@ def free_set_inverses(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return offsets, table
 
 
-def free_set_projectors(M: np.ndarray) -> np.ndarray:
-    """``(2^n, 36)``: row ``mask`` is the orthogonal projector (6 x 6, row-major) onto the range
-    of ``M[:, F]`` for the subset ``F`` of columns with bit mask ``mask`` (``M`` is 6 x n).
+def free_set_ranges(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(projectors, pseudo_inverses)`` of ``M[:, F]`` (``M`` is 6 x n) for every subset ``F``
+    of its columns, by bit mask.
 
-    The range is that of the one rank rule (:func:`hoverkit.alloc.numerics.row_space`): the left
-    singular vectors whose singular values exceed ``RANK_RTOL`` times the largest.
+    Row ``mask`` of ``projectors`` (``2^n x 36``) is the orthogonal projector (6 x 6, row-major)
+    onto the range of ``M[:, F]``; row ``mask`` of ``pseudo_inverses`` (``2^n x 6 n``) holds
+    ``pinv(M[:, F])`` (``|F| x 6``, rows in increasing column order, row-major, zero-padded).
+    Both use the one rank rule (:func:`hoverkit.alloc.numerics.row_space`): the singular values
+    above ``RANK_RTOL`` times the largest.
     """
     m, n = M.shape
-    table = np.zeros((1 << n, m * m))
+    projectors = np.zeros((1 << n, m * m))
+    inverses = np.zeros((1 << n, m * n))
     for k in range(1, n + 1):
         masks = [sum(1 << i for i in c) for c in combinations(range(n), k)]
         idx = np.array([[i for i in range(n) if mk >> i & 1] for mk in masks])
-        U, sv, _ = np.linalg.svd(M[:, idx].transpose(1, 0, 2), full_matrices=False)
+        U, sv, Vt = np.linalg.svd(M[:, idx].transpose(1, 0, 2), full_matrices=False)
         keep = sv > RANK_RTOL * sv[:, :1]  # (count, min(m, k)); rank 0 where sv[0] == 0
         Uk = U * keep[:, None, :]
-        table[masks] = (Uk @ Uk.transpose(0, 2, 1)).reshape(len(masks), m * m)
-    return table
+        projectors[masks] = (Uk @ Uk.transpose(0, 2, 1)).reshape(len(masks), m * m)
+        inv_sv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+        pinv = Vt.transpose(0, 2, 1) @ (inv_sv[:, :, None] * U.transpose(0, 2, 1))  # k x m
+        inverses[masks, : k * m] = pinv.reshape(len(masks), k * m)
+    return projectors, inverses
 
 
 def rotor_ids(ids) -> frozenset[int]:
@@ -134,6 +173,34 @@ def rotor_ids(ids) -> frozenset[int]:
     return frozenset(int(i) for i in items)
 
 
+def _checked_options(vehicle: Vehicle, max_iterations: int, tolerance: float) -> float:
+    """Raise :class:`OptionError` for a vehicle or option the allocator cannot take; returns
+    ``tolerance`` [N, N m] as a float."""
+    if not isinstance(vehicle, Vehicle):
+        raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
+    if vehicle.tiltable:
+        raise OptionError(
+            f"{vehicle.name} has tiltable units; the real-time allocator is for fixed rotors "
+            "only -- use allocate(vehicle, wrench) (the vector allocation A') instead"
+        )
+    if vehicle.n > MAX_ROTORS:
+        raise OptionError(
+            f"{vehicle.name} has {vehicle.n} rotors; the real-time allocator takes at most "
+            f"{MAX_ROTORS} (it tabulates all 2^n free sets) -- use allocate() instead"
+        )
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int):
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    if max_iterations < 1:
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    try:
+        wtol = float(tolerance)
+    except (TypeError, ValueError):
+        wtol = math.nan
+    if not math.isfinite(wtol) or wtol <= 0:
+        raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N, N m)")
+    return wtol
+
+
 class RealtimeAllocator:
     """Exact ``wls`` allocation at kHz rates, with O(1) switching between failure sets.
 
@@ -148,11 +215,14 @@ class RealtimeAllocator:
     preferred : array or {id: N}, optional
         ``u_pref`` [N] (default mid-range).
     max_iterations : int
-        Active-set iterations per call before giving up with status ``iteration_limit``.
+        Active-set iterations per call before giving up with :data:`ITERATION_LIMIT` (named
+        ``"solver_error"``).
     tolerance : float
         Largest ``|w - A u|`` entry [N or N m] still counted as produced, and largest component
         of ``w`` outside the range of ``A`` still counted as reachable (default
-        :data:`~hoverkit.alloc.allocation_data.WRENCH_TOLERANCE`, as ``allocate``).
+        :data:`~hoverkit.alloc.tolerances.WRENCH_TOLERANCE`; at least
+        ``ALLOCATION_ROUND_OFF`` x the largest healthy thrust bound x the healthy rotor count,
+        as ``allocate``).
     hover_wrench : 6 numbers, optional
         The wrench whose allocation is the initial command (default ``(0, 0, m g, 0, 0, 0)``);
         it is what an invalid first wrench falls back to.
@@ -166,9 +236,13 @@ class RealtimeAllocator:
     at a bound or not), :data:`SATURATED` (the bounds keep the wrench out of reach: ``u`` is
     the optimum within them and ``unallocated`` tells how much of the wrench was lost),
     :data:`UNREACHABLE` (the wrench has a component above ``tolerance`` that no thrusts produce,
-    along :attr:`unreachable`), :data:`ITERATION_LIMIT` (the best feasible iterate) or
-    :data:`INVALID_INPUT` (NaN/inf in the wrench: the previous command is kept, and
-    ``unallocated`` is zero) -- the words and meaning of ``allocate(..., method="wls")``.
+    along :attr:`unreachable`), :data:`ITERATION_LIMIT` (``"solver_error"``: the best feasible
+    iterate) or :data:`INVALID_INPUT` (NaN/inf in the wrench, or an entry beyond
+    :func:`~hoverkit.alloc.allocation.wrench_limits` of the healthy rotors: the previous command
+    is kept, and ``unallocated`` is zero) -- the words and meaning of
+    ``allocate(..., method="wls")`` (:attr:`status_name`, :attr:`status_reason`).  When the
+    regularization's bias exceeds ``tolerance`` the command is the ``eps -> 0`` limit on its
+    face, as ``allocate`` gives (module docstring).
     Which rotors sit at a bound is :attr:`saturated` / :attr:`saturation`.  The output is
     always within the bounds and finite.
 
@@ -203,6 +277,7 @@ class RealtimeAllocator:
         "_out_address",
         "_H",
         "_G",
+        "_tolerance",
         "_A",
         "_rank",
         "_null",
@@ -220,30 +295,7 @@ class RealtimeAllocator:
         tolerance: float = WRENCH_TOLERANCE,
         hover_wrench: Sequence[float] | None = None,
     ) -> None:
-        if not isinstance(vehicle, Vehicle):
-            raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
-        if vehicle.tiltable:
-            raise OptionError(
-                f"{vehicle.name} has tiltable units; the real-time allocator is for fixed rotors "
-                "only -- use allocate(vehicle, wrench) (the vector allocation A') instead"
-            )
-        if vehicle.n > MAX_ROTORS:
-            raise OptionError(
-                f"{vehicle.name} has {vehicle.n} rotors; the real-time allocator takes at most "
-                f"{MAX_ROTORS} (it tabulates all 2^n free sets) -- use allocate() instead"
-            )
-        if (
-            isinstance(max_iterations, bool)
-            or not isinstance(max_iterations, int)
-            or max_iterations < 1
-        ):
-            raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
-        try:
-            wtol = float(tolerance)
-        except (TypeError, ValueError):
-            wtol = math.nan
-        if not math.isfinite(wtol) or wtol <= 0:
-            raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N, N m)")
+        self._tolerance = _checked_options(vehicle, max_iterations, tolerance)
         W = wrench_weights(weights)
         eps = check_regularization(regularization)
         u_pref = preferred_input(vehicle, preferred)
@@ -255,98 +307,77 @@ class RealtimeAllocator:
         )
         n = vehicle.n
         A = np.asarray(vehicle.wrench_matrix, dtype=float)
-        w2 = W**2
-        H = A.T @ (w2[:, None] * A) + eps * np.eye(n)
-        Gm = A.T * w2[None, :]  # n x 6
+        H = A.T @ ((W**2)[:, None] * A) + eps * np.eye(n)
+        self._H, self._G, self._A = H, A.T * (W**2)[None, :], A  # G = A^T W^2 (n x 6)
+        self.vehicle, self.ids, self.n = vehicle, vehicle.ids, n
+        self._lower = np.asarray(vehicle.lower, dtype=float)
+        self._upper = np.asarray(vehicle.upper, dtype=float)
+        self._eps, self._preferred = eps, u_pref
+        self._failed: frozenset[int] = frozenset()
+        self._fill_state(W, max_iterations)
+        self._bind_entry_points()
+        self.status = OK
+        self._hover_wrench = hover
+        self._start_from(np.clip(u_pref, self._lower, self._upper))
+        self._refresh_shortcut()
+        self._refresh_null_space()
+        self.allocate(hover)
+
+    # --- buffer helpers ---------------------------------------------------------------------
+    def _fill_state(self, W: np.ndarray, max_iterations: int) -> None:
+        """Lay out the state buffer (header, blocks, free-set tables) and fill what does not
+        depend on the failure set."""
+        k, n, H, A = _kernel(), self.n, self._H, self._A
         offsets, table = free_set_inverses(H)
-        k = _kernel()
-        sizes = {
-            "G": 6 * n,
-            "C0": n,
-            "HM": n * n,
-            "LO": n,
-            "HI": n,
-            "AM": 6 * n,
-            "INV": len(offsets),
-            "WS": n,
-            "U": n,
-            "X": n,
-            "R": n,
-            "F": n,
-            "ACH": 6,
-            "UN": 6,
-            "IDX": n,
-            "KF": 6 * n,
-            "K0": n,
-            "NL": 36,
-            "PA": 36,
-            "WV": 6,
-            "PF": 36 << n,
-        }
-        layout = {}
-        pos = k.HEADER
+        projectors, pseudo_inverses = free_set_ranges(W[:, None] * A)
+        sizes = {"G": 6 * n, "C0": n, "HM": n * n, "LO": n, "HI": n, "AM": 6 * n}
+        sizes |= {"INV": len(offsets), "WS": n, "U": n, "X": n, "R": n, "F": n, "ACH": 6}
+        sizes |= {"UN": 6, "IDX": n, "KF": 6 * n, "K0": n, "NL": 36, "PA": 36, "WV": 6}
+        sizes |= {"PF": projectors.size, "PI": pseudo_inverses.size, "RS": 6}
+        layout, pos = {}, k.HEADER
         for name, size in sizes.items():
-            layout[name] = pos
-            pos += size
-        table_start = pos
+            layout[name], pos = pos, pos + size
         data = np.zeros(pos + len(table))
-        data[k.N] = n
-        data[k.SIZE] = len(data)
+        data[k.N], data[k.SIZE] = n, len(data)
         for name, start in layout.items():
             data[getattr(k, name)] = start
-        data[k.MAXIT] = max_iterations
-        data[k.DTOL] = DUAL_RTOL
-        data[k.WTOL] = wtol
+        data[k.MAXIT], data[k.DTOL] = max_iterations, DUAL_RTOL
         # an ill-conditioned H (rank-deficient A: flat vehicles, cond ~ |A|^2 / eps) needs one
         # refinement step per solve for a KKT residual at round-off level
         data[k.REFINE] = 1.0 if np.linalg.cond(H) > REFINE_CONDITION else 0.0
-        lo = np.asarray(vehicle.lower, dtype=float)
-        hi = np.asarray(vehicle.upper, dtype=float)
-        data[k.HSCALE] = float(
-            np.max(np.abs(H).sum(axis=1)) * max(np.abs(lo).max(), np.abs(hi).max())
-        )
-        self._layout = layout
-        self._data = data
-        self._put("G", Gm.ravel())
-        self._put("C0", -eps * u_pref)
-        self._put("HM", H.ravel())
-        self._put("LO", lo)
-        self._put("HI", hi)
-        self._put("AM", A.T.ravel())  # rotor-major: A[r, i] at 6 i + r
-        self._put("INV", offsets + table_start)
-        self._put("WV", W)
-        self._put("PF", free_set_projectors(W[:, None] * A).ravel())
-        data[table_start:] = table
-        self.vehicle = vehicle
-        self.ids = vehicle.ids
-        self.n = n
-        self._lower, self._upper = lo, hi
-        self._eps = eps
-        self._preferred = u_pref
-        self._failed: frozenset[int] = frozenset()
-        self._u = self._view("U", n)
-        self._achieved = self._view("ACH", 6)
-        self._unallocated = self._view("UN", 6)
-        self._ws = self._view("WS", n)
-        # The hot path calls the compiled function without numba's type dispatch (about
-        # 0.15 us less per call) and passes the state by address (no per-call record for it);
-        # allocate() checks the wrench's rank and dtype first, the kernel its length and stride.
+        bound = max(np.abs(self._lower).max(), np.abs(self._upper).max())
+        data[k.HSCALE] = float(np.max(np.abs(H).sum(axis=1)) * bound)
+        self._layout, self._data = layout, data
+        for name, values in (
+            ("G", self._G.ravel()),
+            ("C0", -self._eps * self._preferred),
+            ("HM", H.ravel()),
+            ("LO", self._lower),
+            ("HI", self._upper),
+            ("AM", A.T.ravel()),  # rotor-major: A[r, i] at 6 i + r
+            ("INV", offsets + pos),
+            ("WV", W),
+            ("PF", projectors.ravel()),
+            ("PI", pseudo_inverses.ravel()),
+        ):
+            self._put(name, values)
+        data[pos:] = table
+        self._u, self._achieved = self._view("U", n), self._view("ACH", 6)
+        self._unallocated, self._ws = self._view("UN", 6), self._view("WS", n)
+
+    def _bind_entry_points(self) -> None:
+        """The compiled functions without numba's type dispatch (about 0.15 us less per call);
+        the state goes by address (no per-call record for it).  :meth:`allocate` checks the
+        wrench's rank and dtype first, the kernel its length and stride."""
+        k = _kernel()
         overload = getattr(k.solve_at, "overloads", {}).get(k.solve_at.signatures[0])
         self._entry = getattr(overload, "entry_point", None) or k.solve_at
         overload = getattr(k.solve_into, "overloads", {}).get(k.solve_into.signatures[0])
         self._entry_into = getattr(overload, "entry_point", None) or k.solve_into
         self._out = None
         self._out_address = 0
-        self._address = int(data.ctypes.data)
-        self.status = OK
-        self._hover_wrench = hover
-        self._H, self._G, self._A = H, Gm, A
-        self._start_from(np.clip(u_pref, lo, hi))
-        self._refresh_shortcut()
-        self._refresh_null_space()
-        self.allocate(hover)
+        self._address = int(self._data.ctypes.data)
 
-    # --- buffer helpers ---------------------------------------------------------------------
     def _put(self, name: str, values: np.ndarray) -> None:
         start = self._layout[name]
         self._data[start : start + len(values)] = values
@@ -389,11 +420,16 @@ class RealtimeAllocator:
         self._data[k.FIXNZ] = float(sum(1 << i for i in range(self.n) if fixed[i] and lo[i] != 0.0))
 
     def _refresh_null_space(self) -> None:
-        """The rank and left null space of the healthy rotors' ``A`` (the one rank rule),
-        written for the kernel's status."""
+        """The rank and left null space of the healthy rotors' ``A`` (the one rank rule), the
+        wrench tolerance and the wrench limits, written for the kernel's status."""
         k = _kernel()
         healthy = [i for i, rid in enumerate(self.ids) if rid not in self._failed]
         A = self._A[:, healthy]
+        lo, hi = self._lower[healthy], self._upper[healthy]
+        # the tolerance and the wrench limits of allocate(vehicle.without(failed), ...)
+        unit = max(float(np.max(np.abs(lo))), float(np.max(np.abs(hi))))
+        self._data[k.WTOL] = max(self._tolerance, ALLOCATION_ROUND_OFF * unit * len(healthy))
+        self._data[k.FLIM], self._data[k.MLIM] = wrench_limits_of(lo, hi, A[3:])
         decision, null = wrench_null_space(A)
         self._rank, self._null = decision, null
         null.setflags(write=False)
@@ -498,9 +534,14 @@ class RealtimeAllocator:
 
     @property
     def status_name(self) -> str:
-        """``"ok"``, ``"saturated"``, ``"unreachable"`` (as ``allocate``), ``"iteration_limit"``
-        or ``"invalid_input"``."""
+        """``"ok"``, ``"saturated"``, ``"unreachable"`` (as ``allocate``), ``"solver_error"``
+        (the iteration cap) or ``"invalid_input"``: :data:`STATUS_NAMES`."""
         return STATUS_NAMES[self.status]
+
+    @property
+    def status_reason(self) -> str:
+        """Why the last call gave no answer (``""`` after an answer): :data:`STATUS_REASONS`."""
+        return STATUS_REASONS[self.status]
 
     @property
     def rank(self) -> int:
@@ -573,13 +614,6 @@ class RealtimeAllocator:
         self._refresh_shortcut()
         self._failed = ids
         self._refresh_null_space()
-
-    def hover_command(self) -> np.ndarray:
-        """Allocate the hover wrench now (for the current failure set) and return a copy of ``u``.
-
-        Also makes it the command an invalid wrench falls back to.
-        """
-        return self.allocate(self._hover_wrench).copy()
 
     def __repr__(self) -> str:
         failed = f", failed={sorted(self._failed)}" if self._failed else ""

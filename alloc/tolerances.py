@@ -37,6 +37,11 @@ STRICT_RTOL = 1e-6
 #: real-time allocator decide "ok" / "saturated" / "unreachable" by it).
 WRENCH_TOLERANCE = 1e-4
 
+#: ``eps`` of the wls allocation objective ``||W (A u - w)||^2 + eps ||u - u_pref||^2``
+#: (dimensionless: both terms are N^2).  It only selects among inputs: its bias, of order
+#: ``eps`` x the thrust range, is removed when it exceeds the wrench tolerance.
+WLS_REGULARIZATION = 1e-6
+
 #: Relative round-off of an allocation at the scale of the largest thrust bound: a residual
 #: below it times that bound [N] counts as produced, whatever ``tolerance`` says.
 ALLOCATION_ROUND_OFF = 1e-12
@@ -96,6 +101,16 @@ RELAXED_ROOT_XTOL = 1e-13
 #: A relaxed hover whose body rate is below this [rad/s] is the static (non-rotating) hover.
 RELAXED_STATIC_RATE = 1e-6
 
+#: A refined QP answer (:func:`hoverkit.alloc.qp_exact.polish`, the wls limit on a face) counts
+#: as the optimum when its KKT residual is at most this times ``1 + max |x|`` (in the solver's
+#: units, thrusts scaled to the largest bound): about 1e6 ulps, far below any physical effect.
+KKT_ACCEPT_RTOL = 1e-10
+#: ``hoverkit bench alloc``: the tight setting of its reference (Clarabel, then refined on its
+#: face) and of the daqp peer's ``primal_tol`` variant; OSQP's ``eps_abs``/``eps_rel`` (ADMM
+#: needs thousands of iterations beyond it).
+BENCH_TIGHT_TOL = 1e-12
+BENCH_OSQP_EPS = 1e-10
+
 #: The real-time allocator releases a held bound when its multiplier is below ``-DUAL_RTOL``
 #: times the wrench scale (exact active-set termination up to round-off).
 DUAL_RTOL = 1e-13
@@ -130,6 +145,12 @@ TILT_WITNESS_RTOL = 1e-6
 #: Relative round-off guard: two numbers of scale ``s`` closer than ``ROUND_OFF_RTOL * s`` are
 #: equal (a thrust onto its bound, a zero gain, a duplicate point).  About 1e4 ulps.
 ROUND_OFF_RTOL = 1e-12
+
+#: :func:`hoverkit.alloc.qp_exact.polish` starts with the inputs within this times
+#: ``1 + range`` of a bound held there (a starting guess only: its active-set steps correct it).
+FACE_GUESS_RTOL = 1e-7
+#: ``hoverkit allocate`` prints a wrench entry below this [N, N m] as 0 (display only).
+DISPLAY_ZERO_ATOL = 5e-7
 
 #: Looser round-off guard for quantities that went through a factorisation or a solver
 #: (relative): e.g. "a rotor at its bound", "a point on a facet".
@@ -255,6 +276,12 @@ def _table() -> dict[str, Tolerance]:
         ("RELAXED_SLSQP_FTOL", "SLSQP ftol (scaled power)", "acceptance"),
         ("RELAXED_ROOT_XTOL", "hybr xtol (relative step)", "acceptance"),
         ("RELAXED_STATIC_RATE", "rad/s", "definition"),
+        ("WLS_REGULARIZATION", "dimensionless (N^2 per N^2)", "definition"),
+        ("KKT_ACCEPT_RTOL", "relative to 1 + max |x| (scaled thrusts)", "acceptance"),
+        ("BENCH_TIGHT_TOL", "backend tolerance (scaled)", "acceptance"),
+        ("BENCH_OSQP_EPS", "OSQP eps_abs / eps_rel", "acceptance"),
+        ("FACE_GUESS_RTOL", "relative to 1 + the input's range", "round-off"),
+        ("DISPLAY_ZERO_ATOL", "N or N m", "round-off"),
         ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("REFINE_CONDITION", "condition number", "acceptance"),
         ("QP_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
@@ -272,6 +299,8 @@ def _table() -> dict[str, Tolerance]:
         ("PLANE_TOL", "unit vectors", "round-off"),
         ("FORCE_RTOL", "relative to the weight", "round-off"),
         ("VERTEX_FEASIBILITY_ATOL", "N", "round-off"),
+        ("ANGLE_TOL", "rad", "round-off"),
+        ("NORM_FLOOR", "units of the norm", "round-off"),
         ("WALK_FEASIBILITY_RTOL", "relative to the largest input bound", "round-off"),
         ("WALK_QUANTUM_RTOL", "relative to largest bound x largest gain", "round-off"),
         ("HULL_DEDUPE_RTOL", "relative to the point set's scale", "round-off"),
@@ -289,8 +318,6 @@ def _table() -> dict[str, Tolerance]:
         ("WALK_SCALE_FLOOR", "N, or N x gain", "round-off"),
         ("PLOT_COPLANAR_TOL", "1 - cos(angle between facet normals)", "definition"),
         ("GRID_END_TOL", "deg or rad (the grid's unit)", "round-off"),
-        ("ANGLE_TOL", "rad", "round-off"),
-        ("NORM_FLOOR", "units of the norm", "round-off"),
         ("ZERO_LENGTH_ATOL", "units of the vector", "definition"),
         ("ON_AXIS_ATOL", "m", "round-off"),
         ("AXIS_ANGLE_ATOL", "unit vectors", "round-off"),

@@ -12,6 +12,7 @@ from hoverkit.alloc.allocation_data import AXES
 from hoverkit.alloc.allocation_result import AllocationResult
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import QP_SOLVERS
+from hoverkit.alloc.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
 
 from .options import add_vehicle_arguments, check_range, parse_floats, vehicle_from_args
 from .render import fmt, print_json, table
@@ -146,31 +147,20 @@ def run_allocate(args: argparse.Namespace) -> int:
 
 
 def result_record(result: AllocationResult, vehicle) -> dict:
-    """The JSON object of ``hoverkit allocate --json``."""
-    record = {
-        "vehicle": result.vehicle,
-        "failed": list(result.failed),
-        "method": result.method,
-        "status": result.status,
-        "u": result.u,
-        "wanted": result.wanted,
-        "achieved": result.achieved,
-        "unallocated": result.unallocated,
-        "saturated": list(result.saturated),
-        "at_lower": list(result.at_lower),
-        "at_upper": list(result.at_upper),
-        "fraction_of_range": {r.id: _fraction(result.u[r.id], *r.thrust) for r in vehicle.rotors},
-        "iterations": result.iterations,
-        "rank": result.rank,
-        "unreachable": [list(v) for v in result.unreachable],
-        "scale": result.scale,
-        "solver": result.solver,
-        "kkt_residual": result.kkt_residual,
-        "message": result.message,
-    }
+    """The JSON object of ``hoverkit allocate --json``: the result's own
+    :meth:`~hoverkit.alloc.results.Result.to_dict`, with each rotor's fraction of its range
+    (after ``at_upper``) and, for tiltable units, their angles in degrees."""
+    base = result.to_dict()
+    record = {}
+    for key, value in base.items():
+        record[key] = value
+        if key == "at_upper":
+            record["fraction_of_range"] = {
+                str(r.id): _fraction(result.u[r.id], *r.thrust) for r in vehicle.rotors
+            }
     if result.tilt is not None:
         record["tilt_deg"] = {
-            rid: [math.degrees(a), math.degrees(b)] for rid, (a, b) in result.tilt.items()
+            str(rid): [math.degrees(a), math.degrees(b)] for rid, (a, b) in result.tilt.items()
         }
     return record
 
@@ -183,7 +173,7 @@ def _direction(vec) -> str:
     """A wrench direction as text: an axis name, or its nonzero components."""
     v = np.asarray(vec)
     k = int(np.argmax(np.abs(v)))
-    if abs(abs(v[k]) - 1) < 1e-9:
+    if abs(abs(v[k]) - 1) < SOLVED_RTOL:
         return ("-" if v[k] < 0 else "") + AXES[k]
     parts = [f"{c:+.3f} {AXES[i]}" for i, c in enumerate(v) if abs(c) > 5e-4]
     return "(" + " ".join(parts) + ")"
@@ -259,4 +249,4 @@ def report(result: AllocationResult, vehicle) -> str:
 
 
 def _tidy(x: float) -> float:
-    return 0.0 if abs(x) < 5e-7 else float(x)
+    return 0.0 if abs(x) < DISPLAY_ZERO_ATOL else float(x)

@@ -11,8 +11,9 @@ tolerance 1e-12, then refined exactly on its face of the box and checked by its 
 Peers: hoverkit's :class:`~hoverkit.alloc.realtime.RealtimeAllocator`; ``daqp.Model`` (set up
 once; per call ``f = f0 - G w``, ``update(f=f)``, ``solve()``); ``quadprog.solve_qp``; OSQP's
 native API (set up once, warm-started, ``eps = 1e-10``, polished); every ``qpsolvers`` backend
-installed (``qpsolvers.solve_qp``, set up per call); and ``pinv`` + clipping.  Missing peers are
-skipped and named.
+installed (``qpsolvers.solve_qp``, set up per call; qpsolvers is optional, and when it is not
+importable the peer is skipped with a note on stderr); and ``pinv`` + clipping.  Missing peers
+are skipped and named.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from hoverkit.alloc.loading import load_vehicle
 from hoverkit.alloc.numerics import null_space
 from hoverkit.alloc.qp_backends import OSQP_POLISH, osqp_solve, solve_qp
 from hoverkit.alloc.qp_exact import kkt_residual, polish
-from hoverkit.alloc.tolerances import RANK_RTOL
+from hoverkit.alloc.tolerances import BENCH_OSQP_EPS, BENCH_TIGHT_TOL, RANK_RTOL, SOLVED_RTOL
 
 from .options import parse_ids
 from .render import print_json, table
@@ -96,7 +97,7 @@ def hover_center(vehicle) -> np.ndarray:
     u0 = kernel @ (kernel.T @ mid)
     force = F1 @ u0
     norm = float(np.linalg.norm(force))
-    d = force / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
+    d = force / norm if norm > SOLVED_RTOL else np.array([0.0, 0.0, 1.0])
     return np.concatenate([vehicle.weight * d, np.zeros(3)])
 
 
@@ -144,7 +145,7 @@ def reference(vehicle, wrenches: np.ndarray, eps: float):
     W = np.ones(6)
     for k, w in enumerate(wrenches):
         prob = wls_problem(A, lo, hi, w, weights=W, regularization=eps, preferred=u_pref)
-        sol = solve_qp(prob, solver="clarabel", tolerance=1e-12)
+        sol = solve_qp(prob, solver="clarabel", tolerance=BENCH_TIGHT_TOL)
         x = np.clip(sol.x, lo, hi)
         better = polish(prob, x)
         if better is not None:
@@ -185,7 +186,8 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
         else:
             import daqp
 
-            for label, settings in (("", None), (", primal_tol 1e-12", {"primal_tol": 1e-12})):
+            tight = {"primal_tol": BENCH_TIGHT_TOL}
+            for label, settings in (("", None), (f", primal_tol {BENCH_TIGHT_TOL:g}", tight)):
                 model = daqp.Model()
                 model.setup(H, f0.copy(), np.zeros((0, n)), hi, lo, np.zeros(n, dtype=np.int32))
                 if settings:
@@ -222,8 +224,8 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
             sparse.csc_matrix(np.eye(n)),
             lo,
             hi,
-            eps_abs=1e-10,
-            eps_rel=1e-10,
+            eps_abs=BENCH_OSQP_EPS,
+            eps_rel=BENCH_OSQP_EPS,
             warm_starting=True,
             verbose=False,
             max_iter=20000,
@@ -236,18 +238,15 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
 
         peers.append(("osqp (native, warm)", osqp_call, False, None))
     if "qpsolvers" in names:
-        if importlib.util.find_spec("qpsolvers") is None:
-            skipped.append("qpsolvers")
-        else:
-            import qpsolvers
+        import qpsolvers  # importable: run() drops the peer otherwise
 
-            for backend in qpsolvers.available_solvers:
+        for backend in qpsolvers.available_solvers:
 
-                def qps_call(w, backend=backend, f0=f0, G=G, H=H, lo=lo, hi=hi):
-                    x = qpsolvers.solve_qp(H, f0 - G @ w, lb=lo, ub=hi, solver=backend)
-                    return np.full(len(lo), np.nan) if x is None else x
+            def qps_call(w, backend=backend, f0=f0, G=G, H=H, lo=lo, hi=hi):
+                x = qpsolvers.solve_qp(H, f0 - G @ w, lb=lo, ub=hi, solver=backend)
+                return np.full(len(lo), np.nan) if x is None else x
 
-                peers.append((f"qpsolvers:{backend}", qps_call, True, None))
+            peers.append((f"qpsolvers:{backend}", qps_call, True, None))
     if "daqp" in names or "osqp" in names or "qpsolvers" in names:
 
         def linear_term(w, f0=f0, G=G):
@@ -380,6 +379,13 @@ def run(args: argparse.Namespace) -> int:
     unknown = sorted(names - set(PEERS))
     if unknown:
         raise OptionError(f"--peers: unknown peer(s) {unknown}; choose from {', '.join(PEERS)}")
+    if "qpsolvers" in names and not _importable("qpsolvers"):
+        print(
+            "hoverkit bench alloc: peer qpsolvers skipped (not importable; it comes with the "
+            "bench extra: pip install 'hoverkit[bench]')",
+            file=sys.stderr,
+        )
+        names.discard("qpsolvers")
     full = load_vehicle(args.vehicle)
     if full.tiltable:
         raise OptionError(
@@ -445,6 +451,15 @@ def run(args: argparse.Namespace) -> int:
         if case["skipped"]:
             print(f"skipped (not installed): {', '.join(case['skipped'])}")
     return 0
+
+
+def _importable(module: str) -> bool:
+    """Whether ``import module`` works (installed and loadable, not only found)."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
 
 
 def _err(x: float | None) -> str:

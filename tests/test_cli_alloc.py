@@ -190,3 +190,27 @@ def test_tiltable_vehicle_reports_angles(cli):
     data = json.loads(out)
     assert set(data["tilt_deg"]) == {"1", "2", "3"}
     assert data["achieved"][0] == pytest.approx(3.0, abs=1e-4)
+
+
+def test_bench_alloc_skips_qpsolvers_when_it_cannot_be_imported(cli, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "qpsolvers", None)  # import qpsolvers -> ImportError
+    code, out, err = cli(
+        "bench", "alloc", "--count", "10", "--peers", "pinv,qpsolvers", "--failed", ""
+    )
+    assert code == 0, err
+    notes = [line for line in err.splitlines() if "qpsolvers" in line]
+    assert len(notes) == 1 and "skipped" in notes[0] and "not importable" in notes[0]
+    assert "qpsolvers:" not in out and "pinv + clip" in out
+
+
+def test_allocate_json_is_the_results_own_dict(cli):
+    code, out, _ = cli("allocate", "quadrotor-x", "--wrench", "0,0,20,0,0,0", "--json")
+    assert code == 0
+    data = json.loads(out)
+    v = load_vehicle("quadrotor-x")
+    own = allocate(v, [0, 0, 20, 0, 0, 0]).to_dict()
+    assert [k for k in data if k != "fraction_of_range"] == list(own)
+    assert list(data).index("fraction_of_range") == list(data).index("at_upper") + 1
+    assert data["u"] == pytest.approx(own["u"]) and data["status"] == own["status"] == "ok"

@@ -23,6 +23,7 @@ from hoverkit.alloc.realtime import (
     UNREACHABLE,
     free_set_inverses,
 )
+from hoverkit.alloc.results import STATUS_MEANINGS
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis
 
 HEX = load_vehicle("tilted-hexarotor")
@@ -146,8 +147,16 @@ def test_random_vehicles_match_allocate_wls(case):
         )
         assert ra.status in (OK, SATURATED, UNREACHABLE)
         assert np.all(u >= vehicle.lower) and np.all(u <= vehicle.upper)
+        ref = allocate(vehicle, w, method="wls")
+        if np.allclose(u, ref.thrust, rtol=0, atol=exactness(prob, u)):
+            continue
+        # they differ only where the eps-optimum misses the wrench by more than the tolerance
+        # and allocate solved the eps -> 0 limit exactly (another active set); the real-time
+        # allocator then keeps the eps-optimum and says it misses the wrench
         assert kkt_residual(prob, u) < 1e-11 * (1 + np.abs(u).max())
-        np.testing.assert_allclose(u, reference(vehicle, w), rtol=0, atol=exactness(prob, u))
+        missed = float(np.abs(ra.unallocated).max())
+        assert ra.status in (SATURATED, UNREACHABLE) and missed > 1e-4
+        assert float(np.abs(ref.unallocated).max()) < missed
 
 
 @PROPS
@@ -406,15 +415,30 @@ def test_too_many_rotors():
         RealtimeAllocator(vehicle)
 
 
-def test_status_names():
+def test_status_names_are_words_of_the_one_vocabulary():
     codes = (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE)
+    assert (OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE) == (0, 1, 2, 3, 4)
     assert [STATUS_NAMES[s] for s in codes] == [
         "ok",
         "saturated",
-        "iteration_limit",
+        "solver_error",
         "invalid_input",
         "unreachable",
     ]
+    assert set(STATUS_NAMES) <= set(STATUS_MEANINGS)
+
+
+def test_an_iteration_limit_is_a_solver_error_with_its_reason():
+    ra = RealtimeAllocator(HEX, max_iterations=1)
+    for w in wrenches(40, seed=9, scale=2.0):
+        ra.allocate(w)
+        if ra.status == ITERATION_LIMIT:
+            assert ra.status_name == "solver_error" and "iteration cap" in ra.status_reason
+            break
+    else:
+        pytest.fail("no call reached the iteration cap")
+    fresh = RealtimeAllocator(HEX)  # has allocated the hover wrench: an answer
+    assert fresh.status == OK and fresh.status_reason == ""
 
 
 def test_a_rotor_fixed_at_a_nonzero_thrust():
