@@ -662,10 +662,7 @@ def audit(
         is a ``solver_error`` row with its message, never an exception (bad options still
         raise :class:`~hoverkit.alloc.OptionError`).
     """
-    if isinstance(max_failures, bool) or not isinstance(max_failures, int) or max_failures < 0:
-        raise OptionError(f"max_failures {max_failures!r} must be an integer >= 0")
-    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
-        raise OptionError(f"jobs {jobs!r} must be an integer >= 1")
+    _check_counts(max_failures, jobs)
     context = worker_context(start_method)  # a bad start method raises before any work
     sets = list(failure_sets(vehicle, max_failures))
     options = {"solver": solver, "relaxed": relaxed, "force_sets": force_sets}
@@ -698,6 +695,15 @@ def audit(
     return AuditResult(
         vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results), rotors=vehicle.n
     )
+
+
+def _check_counts(max_failures: int, jobs: int | None) -> None:
+    """:class:`~hoverkit.alloc.OptionError` unless ``max_failures >= 0`` and ``jobs`` (if
+    given) ``>= 1`` are integers."""
+    if isinstance(max_failures, bool) or not isinstance(max_failures, int) or max_failures < 0:
+        raise OptionError(f"max_failures {max_failures!r} must be an integer >= 0")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise OptionError(f"jobs {jobs!r} must be an integer >= 1")
 
 
 def _audit_in_pool(
