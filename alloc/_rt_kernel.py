@@ -57,10 +57,24 @@ PA, WV, PF = 33, 34, 35  # projector onto range(W A), weights W, projectors onto
 FULLM = 36  # the all-free set when its rotors span the range of A (then OK needs no test), or -1
 PI, FLIM, MLIM = 37, 38, 39  # pinv(W A_F) per free set; wanted force [N] and moment [N m] limits
 RS = 40  # scratch: the residual of a limit candidate
+EPS, PN, WMIN = 41, 42, 43  # eps; |pinv(W A_F)|_2 per free set (offset); min W
 HEADER = 48
 
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4
 BAD_SHAPE = -1
+
+
+@njit(cache=True)
+def _outside(d, r0, r1, r2, r3, r4, r5):
+    """:func:`_unreachable` for the residual given as six scalars (the common path)."""
+    wtol = d[WTOL]
+    onl = int(d[NL])
+    for j in range(int(d[NK])):
+        b = onl + 6 * j
+        q = d[b] * r0 + d[b + 1] * r1 + d[b + 2] * r2 + d[b + 3] * r3 + d[b + 4] * r4
+        if abs(q + d[b + 5] * r5) > wtol:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -84,9 +98,9 @@ def _unreachable(d):
 
 
 @njit(cache=True)
-def _classify(d, free):
+def _classify(d, free, r0, r1, r2, r3, r4, r5):
     """``OK``, ``SATURATED`` or ``UNREACHABLE`` for the optimum with free set ``free`` and
-    residual ``r = w - A u`` (in ``UN``; module docstring).
+    residual ``r = w - A u`` (module docstring).
 
     ``UNREACHABLE``: ``|N w| = |N r|`` above ``WTOL``.  Else a residual within ``WTOL`` is
     ``OK``; a larger one is either the regularization's bias, which the free rotors can absorb
@@ -95,25 +109,38 @@ def _classify(d, free):
     above ``WTOL`` (unweighted), is ``SATURATED``.  At ``eps -> 0`` that part is the exact
     shortfall, since stationarity makes ``W r`` orthogonal to the range of ``W A_F``.
     """
-    if _unreachable(d):
+    if d[NK] != 0.0 and _outside(d, r0, r1, r2, r3, r4, r5):
         return UNREACHABLE
     wtol = d[WTOL]
-    oun = int(d[UN])
-    small = True
-    for r in range(6):
-        if abs(d[oun + r]) > wtol:
-            small = False
-    if small:
+    if (
+        abs(r0) <= wtol
+        and abs(r1) <= wtol
+        and abs(r2) <= wtol
+        and abs(r3) <= wtol
+        and abs(r4) <= wtol
+        and abs(r5) <= wtol
+    ):
         return OK
     ow = int(d[WV])
+    s0 = d[ow] * r0
+    s1 = d[ow + 1] * r1
+    s2 = d[ow + 2] * r2
+    s3 = d[ow + 3] * r3
+    s4 = d[ow + 4] * r4
+    s5 = d[ow + 5] * r5
     opa = int(d[PA])
     opf = int(d[PF]) + 36 * free
     for i in range(6):
         a = opa + 6 * i
         b = opf + 6 * i
-        t = 0.0
-        for r in range(6):
-            t += (d[a + r] - d[b + r]) * d[ow + r] * d[oun + r]
+        t = (
+            (d[a] - d[b]) * s0
+            + (d[a + 1] - d[b + 1]) * s1
+            + (d[a + 2] - d[b + 2]) * s2
+            + (d[a + 3] - d[b + 3]) * s3
+            + (d[a + 4] - d[b + 4]) * s4
+            + (d[a + 5] - d[b + 5]) * s5
+        )
         if abs(t) > wtol * d[ow + i]:
             return SATURATED
     return OK
@@ -128,7 +155,19 @@ def _bias_exceeds(d, free):
     the caller found above ``WTOL``."""
     if d[NK] == 0.0 and free == int(d[FULLM]):
         return True
+    # first a bound that needs no projection: stationarity on F makes (W A_F)^T W r =
+    # eps (u_F - u_pref_F), so |P_F W r| <= |pinv(W A_F)|_2 eps |u_F - u_pref_F| (C0 = -eps u_pref)
     wtol = d[WTOL]
+    ou = int(d[U])
+    oc = int(d[C0])
+    eps = d[EPS]
+    s2 = 0.0
+    for i in range(int(d[N])):
+        if free >> i & 1:
+            g = eps * d[ou + i] + d[oc + i]
+            s2 += g * g
+    if np.sqrt(s2) * d[int(d[PN]) + free] <= 0.5 * wtol * d[WMIN]:
+        return False
     ow = int(d[WV])
     oun = int(d[UN])
     opf = int(d[PF]) + 36 * free
@@ -210,16 +249,17 @@ def _limit_step(d, n, w, free, low, up):
 
 
 @njit(cache=True)
-def _settle(d, n, w, free, low, up):
-    """The status of an optimum whose residual (in ``UN``) has an entry above ``WTOL``; when
-    the regularization's bias is what exceeds it, the command is first moved to the limit on
-    its face (module docstring)."""
-    if _bias_exceeds(d, free):
-        if _limit_step(d, n, w, free, low, up):
-            return _classify(d, free)
+def _settle(d, n, w, free, low, up, r0, r1, r2, r3, r4, r5):
+    """The status of an optimum whose residual ``r`` has an entry above ``WTOL``; when the
+    regularization's bias is what exceeds it, the command is first moved to the limit on its
+    face (module docstring)."""
+    if not _bias_exceeds(d, free):
+        return _classify(d, free, r0, r1, r2, r3, r4, r5)
+    if not _limit_step(d, n, w, free, low, up):
         # the limit leaves this face: the command is the eps-optimum, which misses the wrench
         return UNREACHABLE if _unreachable(d) else SATURATED
-    return _classify(d, free)
+    o = int(d[UN])
+    return _classify(d, free, d[o], d[o + 1], d[o + 2], d[o + 3], d[o + 4], d[o + 5])
 
 
 @njit(cache=True)
@@ -287,8 +327,8 @@ def _finish(d, n, w, status, iterations, valid, free, low, up):
                 and abs(r4) <= wtol
                 and abs(r5) <= wtol
             ):
-                status = _settle(d, n, w, free, low, up)
-            elif d[NK] != 0.0 and _unreachable(d):
+                status = _settle(d, n, w, free, low, up, r0, r1, r2, r3, r4, r5)
+            elif d[NK] != 0.0 and _outside(d, r0, r1, r2, r3, r4, r5):
                 status = UNREACHABLE
     else:
         for r in range(6):

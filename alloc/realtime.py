@@ -132,19 +132,21 @@ def free_set_inverses(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return offsets, table
 
 
-def free_set_ranges(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(projectors, pseudo_inverses)`` of ``M[:, F]`` (``M`` is 6 x n) for every subset ``F``
-    of its columns, by bit mask.
+def free_set_ranges(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(projectors, pseudo_inverses, norms)`` of ``M[:, F]`` (``M`` is 6 x n) for every
+    subset ``F`` of its columns, by bit mask.
 
     Row ``mask`` of ``projectors`` (``2^n x 36``) is the orthogonal projector (6 x 6, row-major)
     onto the range of ``M[:, F]``; row ``mask`` of ``pseudo_inverses`` (``2^n x 6 n``) holds
     ``pinv(M[:, F])`` (``|F| x 6``, rows in increasing column order, row-major, zero-padded).
     Both use the one rank rule (:func:`hoverkit.alloc.numerics.row_space`): the singular values
-    above ``RANK_RTOL`` times the largest.
+    above ``RANK_RTOL`` times the largest.  ``norms[mask]`` is ``|pinv(M[:, F])|_2`` (1 over
+    the smallest kept singular value; 0 for rank 0).
     """
     m, n = M.shape
     projectors = np.zeros((1 << n, m * m))
     inverses = np.zeros((1 << n, m * n))
+    norms = np.zeros(1 << n)
     for k in range(1, n + 1):
         masks = [sum(1 << i for i in c) for c in combinations(range(n), k)]
         idx = np.array([[i for i in range(n) if mk >> i & 1] for mk in masks])
@@ -155,7 +157,8 @@ def free_set_ranges(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         inv_sv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
         pinv = Vt.transpose(0, 2, 1) @ (inv_sv[:, :, None] * U.transpose(0, 2, 1))  # k x m
         inverses[masks, : k * m] = pinv.reshape(len(masks), k * m)
-    return projectors, inverses
+        norms[masks] = np.max(inv_sv, axis=1, initial=0.0)
+    return projectors, inverses, norms
 
 
 def rotor_ids(ids) -> frozenset[int]:
@@ -329,19 +332,24 @@ class RealtimeAllocator:
         depend on the failure set."""
         k, n, H, A = _kernel(), self.n, self._H, self._A
         offsets, table = free_set_inverses(H)
-        projectors, pseudo_inverses = free_set_ranges(W[:, None] * A)
+        projectors, pseudo_inverses, norms = free_set_ranges(W[:, None] * A)
         sizes = {"G": 6 * n, "C0": n, "HM": n * n, "LO": n, "HI": n, "AM": 6 * n}
         sizes |= {"INV": len(offsets), "WS": n, "U": n, "X": n, "R": n, "F": n, "ACH": 6}
         sizes |= {"UN": 6, "IDX": n, "KF": 6 * n, "K0": n, "NL": 36, "PA": 36, "WV": 6}
-        sizes |= {"PF": projectors.size, "PI": pseudo_inverses.size, "RS": 6}
+        sizes |= {"PF": projectors.size}
         layout, pos = {}, k.HEADER
         for name, size in sizes.items():
             layout[name], pos = pos, pos + size
-        data = np.zeros(pos + len(table))
+        # the blocks of the rare limit step after the inverses (the hot data stays together)
+        layout["RS"] = pos + len(table)
+        layout["PI"] = layout["RS"] + 6
+        layout["PN"] = layout["PI"] + pseudo_inverses.size
+        data = np.zeros(layout["PN"] + norms.size)
         data[k.N], data[k.SIZE] = n, len(data)
         for name, start in layout.items():
             data[getattr(k, name)] = start
         data[k.MAXIT], data[k.DTOL] = max_iterations, DUAL_RTOL
+        data[k.EPS], data[k.WMIN] = self._eps, float(np.min(W))
         # an ill-conditioned H (rank-deficient A: flat vehicles, cond ~ |A|^2 / eps) needs one
         # refinement step per solve for a KKT residual at round-off level
         data[k.REFINE] = 1.0 if np.linalg.cond(H) > REFINE_CONDITION else 0.0
@@ -359,9 +367,10 @@ class RealtimeAllocator:
             ("WV", W),
             ("PF", projectors.ravel()),
             ("PI", pseudo_inverses.ravel()),
+            ("PN", norms),
         ):
             self._put(name, values)
-        data[pos:] = table
+        data[pos : pos + len(table)] = table
         self._u, self._achieved = self._view("U", n), self._view("ACH", 6)
         self._unallocated, self._ws = self._view("UN", 6), self._view("WS", n)
 
