@@ -168,6 +168,34 @@ def _qp_data(vehicle, eps):
     return H, G, f0, np.asarray(vehicle.lower).copy(), np.asarray(vehicle.upper).copy()
 
 
+def _osqp_call(H, G, f0, lo, hi):
+    """OSQP set up once (warm-started, polished, ``eps = BENCH_OSQP_EPS``): ``call(w) -> u``."""
+    import osqp
+    from scipy import sparse
+
+    n = len(lo)
+    solver = osqp.OSQP()
+    solver.setup(
+        sparse.csc_matrix(np.triu(H)),
+        f0.copy(),
+        sparse.csc_matrix(np.eye(n)),
+        lo,
+        hi,
+        eps_abs=BENCH_OSQP_EPS,
+        eps_rel=BENCH_OSQP_EPS,
+        warm_starting=True,
+        verbose=False,
+        max_iter=20000,
+        **OSQP_POLISH,
+    )
+
+    def osqp_call(w, f0=f0, G=G, solver=solver):
+        solver.update(q=f0 - G @ w)
+        return osqp_solve(solver).x
+
+    return osqp_call
+
+
 def make_peers(names, full_vehicle, vehicle, failed, eps):
     """``[(name, call(w) -> u, slow, note)]`` for the case ``vehicle`` (= full minus failed)."""
     H, G, f0, lo, hi = _qp_data(vehicle, eps)
@@ -214,29 +242,7 @@ def make_peers(names, full_vehicle, vehicle, failed, eps):
 
             peers.append(("quadprog.solve_qp", quadprog_call, True, None))
     if "osqp" in names:
-        import osqp
-        from scipy import sparse
-
-        solver = osqp.OSQP()
-        solver.setup(
-            sparse.csc_matrix(np.triu(H)),
-            f0.copy(),
-            sparse.csc_matrix(np.eye(n)),
-            lo,
-            hi,
-            eps_abs=BENCH_OSQP_EPS,
-            eps_rel=BENCH_OSQP_EPS,
-            warm_starting=True,
-            verbose=False,
-            max_iter=20000,
-            **OSQP_POLISH,
-        )
-
-        def osqp_call(w, f0=f0, G=G, solver=solver):
-            solver.update(q=f0 - G @ w)
-            return osqp_solve(solver).x
-
-        peers.append(("osqp (native, warm)", osqp_call, False, None))
+        peers.append(("osqp (native, warm)", _osqp_call(H, G, f0, lo, hi), False, None))
     if "qpsolvers" in names:
         import qpsolvers  # importable: run() drops the peer otherwise
 
@@ -412,11 +418,18 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
         return 0
+    print_table(report)
+    return 0
+
+
+def print_table(report: dict) -> None:
+    """The readable form of ``report`` (what ``--json`` prints)."""
     print(
-        f"hoverkit bench alloc: {full.name}, wls QP (eps = {eps:g}), seed {args.seed}; "
-        f"per-call latency in us (timer floor {floor:.0f} ns included)"
+        f"hoverkit bench alloc: {report['vehicle']}, wls QP (eps = {report['regularization']:g}), "
+        f"seed {report['seed']}; per-call latency in us (timer floor "
+        f"{report['timer_floor_ns']:.0f} ns included)"
     )
-    for case in results:
+    for case in report["cases"]:
         label = (
             f"rotor(s) {','.join(map(str, case['failed']))} failed" if case["failed"] else "intact"
         )
@@ -438,11 +451,8 @@ def run(args: argparse.Namespace) -> int:
             )
             for r in case["rows"]
         ]
-        print(
-            table(
-                ["peer", "calls", "median", "p99", "max", "max error N", "hoverkit faster by"], body
-            )
-        )
+        header = ["peer", "calls", "median", "p99", "max", "max error N", "hoverkit faster by"]
+        print(table(header, body))
         if case["hoverkit_vs_daqp_median"]:
             print(
                 f"hoverkit vs daqp.Model: {case['hoverkit_vs_daqp_median']:.2f}x (median), "
@@ -450,7 +460,6 @@ def run(args: argparse.Namespace) -> int:
             )
         if case["skipped"]:
             print(f"skipped (not installed): {', '.join(case['skipped'])}")
-    return 0
 
 
 def _importable(module: str) -> bool:
