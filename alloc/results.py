@@ -25,10 +25,16 @@ STATUS_MEANINGS: dict[str, str] = {
     "feasible": "the vehicle hovers; the result carries the witness",
     "infeasible": "no input meets the question's constraints (no hover; no direct allocation)",
     "not_applicable": "the question does not apply to this vehicle (and the reason says why)",
-    # wrench allocation
-    "ok": "the wanted wrench is produced within the tolerance",
+    # wrench allocation; force sets
+    "ok": "answered: the wanted wrench is produced within the tolerance; a force set is not empty",
     "saturated": "the rotor bounds keep the wanted wrench out of reach; the best reachable one",
     "unreachable": "the wanted wrench has a component no thrusts produce",
+    "empty": "the force set has no point: no input within the bounds gives zero moment",
+    # an audit, over its cases
+    "answered": "every case of the audit was answered",
+    "not_answered": "some case of the audit was not answered (undetermined or solver_error)",
+    # a solver's answer (the solver layer, and values read straight off one LP)
+    "optimal": "the solver's answer passed the layer's residual and certificate checks",
     # closed-loop recovery
     "recovered": "the vehicle came back to its reference and hovers there",
     "not_recovered": "the vehicle stayed up but did not come back within the duration",

@@ -387,7 +387,7 @@ def _matrix3(value, name: str, *, symmetric_positive: bool) -> tuple[tuple[float
     return tuple(tuple(float(v) for v in row) for row in arr)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Vehicle:
     """A multirotor vehicle, possibly with failed rotors removed.
 

@@ -51,8 +51,13 @@ _API = {
     "force_set": "hoverkit.feasibility.force_sets.zero_moment",
     "ForceSet": "hoverkit.feasibility.force_sets.zero_moment",
     "force_set_summary": "hoverkit.feasibility.authority.classes",
+    "ForceSetSummary": "hoverkit.feasibility.authority.classes",
+    "tiltable_static_hover": "hoverkit.feasibility.tiltable.hover",
+    "TiltableHoverResult": "hoverkit.feasibility.tiltable.hover",
     "relaxed_hover": "hoverkit.feasibility.relaxed.hover",
+    "RelaxedHoverResult": "hoverkit.feasibility.relaxed.results",
     "simulate": "hoverkit.sim.scenario",
+    "SimulationResult": "hoverkit.sim.result",
 }
 
 __all__ = ["__version__", *sorted(_API)]

@@ -31,6 +31,7 @@ from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tolerances import BENCH_MARGIN_ATOL, BENCH_SEARCH_FATOL, BENCH_SEARCH_XATOL
 from hoverkit.alloc.vehicle_file import parse_vehicle
+from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
 from hoverkit.feasibility.static.hover_polytope import build_hover_problem
@@ -351,4 +352,4 @@ def run(args: argparse.Namespace) -> int:
         print_json(record)
     else:
         _print_report(record)
-    return 0 if record["agree"] else 1
+    return EXIT_OK if record["agree"] else EXIT_REQUIREMENT

@@ -20,6 +20,7 @@ from hoverkit.alloc.loading import load_vehicle
 from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.feasibility.force_sets.zero_moment import force_set
 from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 
@@ -144,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.json:
         print_json({"benchmark": "odl", "repeat": args.repeat, "cases": records})
-        return 0
+        return EXIT_OK
     print(
         f"ODL: hoverkit (exact polytope / certified SOCP bound, gap <= 1e-3 u_max) vs cvxpy "
         f"sampling {args.directions} directions (no error bound); times in ms, "
@@ -167,4 +168,4 @@ def run(args: argparse.Namespace) -> int:
             rows,
         )
     )
-    return 0
+    return EXIT_OK

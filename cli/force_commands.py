@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from hoverkit.cli.exit_codes import EXIT_OK, exit_code_for
 from hoverkit.feasibility.authority.classes import force_set_summary
 from hoverkit.feasibility.force_sets.zero_moment import BOUNDS
 
@@ -36,17 +37,17 @@ def _vec(v) -> str:
     return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"
 
 
-def _answered(s) -> bool:
-    """Whether every part of the summary was answered (a tiltable hover that is
-    ``undetermined`` or a ``solver_error`` is not: exit 3, docs/design.md §8)."""
+def _exit_code(s) -> int:
+    """3 when a part of the summary was not answered (a tiltable hover that is
+    ``undetermined`` or a ``solver_error``), else 0 (docs/design.md §8)."""
     th = s.tiltable_hover
-    return th is None or th.status in ("feasible", "infeasible")
+    return EXIT_OK if th is None else exit_code_for(th.status)
 
 
 def run_odl(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     s = force_set_summary(v, bounds=args.bounds, lhi=not args.no_lhi)
-    code = 0 if _answered(s) else 3
+    code = _exit_code(s)
     if args.json:
         print_json(
             {

@@ -35,11 +35,6 @@ def is_one_value(lo: float, hi: float) -> bool:
     return abs(hi - lo) < SOLVED_RTOL * max(1.0, abs(lo), abs(hi))
 
 
-def check_record(case: AuditCase) -> dict:
-    """The JSON object of one check: :meth:`AuditCase.to_dict` (docs/design.md §8)."""
-    return case.to_dict()
-
-
 def case_extras(case: AuditCase) -> str:
     """The report lines on tilting, force sets and relaxed hover."""
     lines = []

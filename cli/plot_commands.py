@@ -22,6 +22,7 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.tolerances import GRID_END_TOL, PLOT_COPLANAR_TOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.cli.exit_codes import EXIT_OK
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
 from .render import check_plot_path, fmt, print_json, printable, quiet_command, write_atomically
@@ -362,4 +363,4 @@ def run_plot(args: argparse.Namespace) -> int:
         print_json({"vehicle": v.name, "failed": sorted(v.failed), **info})
     else:
         print(f"wrote {printable(args.out)}")
-    return 0
+    return EXIT_OK

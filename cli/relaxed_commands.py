@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 
 from hoverkit.alloc.tolerances import SOLVED_RTOL
+from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.feasibility.relaxed.attitude import STATE_NAMES, AttitudeAnalysis
 from hoverkit.feasibility.relaxed.hover import relaxed_hover
 from hoverkit.feasibility.relaxed.model import BOUNDS_ON
@@ -271,4 +272,4 @@ def run_relaxed(args: argparse.Namespace) -> int:
         print_json(result_record(result))
     else:
         print(report(result))
-    return 0
+    return EXIT_OK

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
+from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.sim.controller import MAPPERS
 from hoverkit.sim.plant import NonIdealities
 from hoverkit.sim.result import SimulationResult
@@ -179,7 +180,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(report(result))
         if plot_info:
             print(f"\nplot written to {printable(plot_info['path'])}")
-    return 0
+    return EXIT_OK
 
 
 VERDICT = {

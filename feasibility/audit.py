@@ -367,11 +367,12 @@ class AuditResult(Result):
     - ``counts()`` counts the unanswered cases apart.
 
     ``status`` is ``"answered"`` (every case is) or ``"not_answered"``: a summary of the cases'
-    statuses, not a status of one question (so no ``STATUSES`` of the vocabulary).
+    statuses, not a status of one question.
     ``to_dict()`` is the JSON object of ``hoverkit audit`` (docs/design.md §8): the keys of
     :attr:`_dict_fields`, then the worst case, the counts and the unanswered cases.
     """
 
+    STATUSES: ClassVar[tuple[str, ...]] = ("answered", "not_answered")
     _dict_fields: ClassVar[tuple[str, ...]] = (
         "vehicle",
         "max_failures",

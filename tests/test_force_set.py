@@ -47,7 +47,9 @@ def random_vehicle(seed: int, n: int, *, reversible: bool = True) -> Vehicle:
                 reversible=reversible,
             )
         )
-    return Vehicle(f"random-{seed}", 1.0, (0.01, 0.01, 0.01), tuple(rotors))
+    return Vehicle(
+        name=f"random-{seed}", mass=1.0, inertia=(0.01, 0.01, 0.01), rotors=tuple(rotors)
+    )
 
 
 @pytest.mark.parametrize(

@@ -51,35 +51,15 @@ NEEDED = {
     ),
     "errors": ("HoverkitError", "VehicleFileError", "OptionError", "RotorIdError", "SolverError"),
 }
-#: Needed names that api/__init__.py does not export yet (each test is expected to fail until
-#: it does; strict, so that exporting it turns the mark into a failure to remove).
-NOT_EXPORTED_YET = {
-    "ForceSetSummary",
-    "TiltableHoverResult",
-    "RelaxedHoverResult",
-    "SimulationResult",
-}
 
 
-def _needed(kind):
-    return [
-        pytest.param(
-            name,
-            marks=pytest.mark.xfail(strict=True, reason="not exported by api/__init__.py yet"),
-        )
-        if name in NOT_EXPORTED_YET
-        else name
-        for name in NEEDED[kind]
-    ]
-
-
-@pytest.mark.parametrize("name", [n for kind in NEEDED for n in _needed(kind)])
+@pytest.mark.parametrize("name", [n for kind in NEEDED for n in NEEDED[kind]])
 def test_the_names_users_need_are_exported(name):
     assert name in hoverkit.__all__
     assert getattr(hoverkit, name) is not None
 
 
-@pytest.mark.parametrize("name", _needed("results"))
+@pytest.mark.parametrize("name", NEEDED["results"])
 def test_the_result_types_are_results(name):
     from hoverkit.alloc.results import Result
 

@@ -392,7 +392,9 @@ def _hull_unit():
         tilt_axes=("radial", "tangential"),
         tilt_range=((-0.5, 0.5), (-0.5, 0.5)),
     )
-    unit = vector_allocation(Vehicle("unit", 1.0, (0.01, 0.01, 0.01), (rotor,))).units[0]
+    unit = vector_allocation(
+        Vehicle(name="unit", mass=1.0, inertia=(0.01, 0.01, 0.01), rotors=(rotor,))
+    ).units[0]
     assert unit.set_kind == "points"
     return unit
 

@@ -203,7 +203,9 @@ def test_a_single_unit_cannot_set_every_moment():
         hover=(0.0, 10.0),
         tilt_axes=("radial",),
     )
-    res = tiltable_static_hover(Vehicle("one", 0.5, (0.01, 0.01, 0.01), (r,)))
+    res = tiltable_static_hover(
+        Vehicle(name="one", mass=0.5, inertia=(0.01, 0.01, 0.01), rotors=(r,))
+    )
     assert not res.feasible and res.rank_moment < 3 and "eq. 15" in res.reason
 
 

@@ -94,7 +94,7 @@ def cap_vehicle() -> tuple[Vehicle, np.ndarray]:
                 tilt_axes=("radial", "tangential"),
             )
         )
-    return Vehicle("cap", 1.0, (0.01, 0.01, 0.01), tuple(rotors)), a
+    return Vehicle(name="cap", mass=1.0, inertia=(0.01, 0.01, 0.01), rotors=tuple(rotors)), a
 
 
 CAP, CAP_AXIS = cap_vehicle()
@@ -269,7 +269,7 @@ def test_a_small_cap_with_too_small_a_budget_is_undetermined():
 
 
 def test_undetermined_is_unanswered_in_the_audit_and_the_report(monkeypatch):
-    from hoverkit.cli.hover_report import case_extras, check_record
+    from hoverkit.cli.hover_report import case_extras
     from hoverkit.feasibility.audit import check_case
 
     _, weight = cap_weight()
@@ -281,7 +281,7 @@ def test_undetermined_is_unanswered_in_the_audit_and_the_report(monkeypatch):
     assert case.status == "undetermined" and case.verdict == "undetermined"
     assert "not decided" in case.message
     assert "< m g" not in case.force_sets.hover_class.reason  # not "does not reach m g"
-    record = check_record(case)
+    record = case.to_dict()
     assert record["status"] == "undetermined"
     assert record["static_hover"]["status"] == "undetermined"
     assert "NOT ANSWERED" in case_extras(case)

@@ -34,7 +34,7 @@ def unit_vehicle(**rotor) -> Vehicle:
         hover=(0.0, 5.0),
     )
     base.update(rotor)
-    return Vehicle("unit", 1.0, (0.01, 0.01, 0.01), (Rotor(**base),))
+    return Vehicle(name="unit", mass=1.0, inertia=(0.01, 0.01, 0.01), rotors=(Rotor(**base),))
 
 
 def random_input(v: Vehicle, rng) -> tuple[dict, dict]:

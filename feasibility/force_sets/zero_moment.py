@@ -117,8 +117,8 @@ class ForceSet(Result):
     bounds: str = "thrust"
     ids: tuple[int, ...] = ()
 
-    #: The JSON summary (SI units); ``"empty"`` is not yet in the shared status vocabulary, so
-    #: no ``STATUSES`` subset is declared here.
+    STATUSES: ClassVar[tuple[str, ...]] = ("ok", "empty")
+    #: The JSON summary (SI units).
     _dict_fields: ClassVar[tuple[str, ...]] = (
         "status",
         "bounds",
@@ -237,6 +237,7 @@ class SupportLP:
 class SupportValue(Result):
     """The LP's answer: ``value = h(d)`` [N], the maximiser ``u`` and the point ``G u``."""
 
+    STATUSES: ClassVar[tuple[str, ...]] = ("optimal", "infeasible")
     status: str
     value: float
     u: np.ndarray | None

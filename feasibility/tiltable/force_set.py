@@ -146,9 +146,9 @@ class TiltableForceSet(Result):
         The support search's bound (directions, values), when one ran.
     """
 
-    #: The JSON summary; ``"empty"`` is not yet in the shared status vocabulary (as for the
-    #: fixed-rotor :class:`~hoverkit.feasibility.force_sets.zero_moment.ForceSet`), so no
-    #: ``STATUSES`` subset is declared here.
+    STATUSES: ClassVar[tuple[str, ...]] = ("ok", "empty")
+    #: The JSON summary (as for the fixed-rotor
+    #: :class:`~hoverkit.feasibility.force_sets.zero_moment.ForceSet`).
     _dict_fields: ClassVar[tuple[str, ...]] = (
         "status",
         "odl_n",
