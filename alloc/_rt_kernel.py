@@ -166,7 +166,9 @@ def _bias_exceeds(d, free):
         if free >> i & 1:
             g = eps * d[ou + i] + d[oc + i]
             s2 += g * g
-    if np.sqrt(s2) * d[int(d[PN]) + free] <= 0.5 * wtol * d[WMIN]:
+    pn = d[int(d[PN]) + free]
+    limit = 0.5 * wtol * d[WMIN]
+    if s2 * pn * pn <= limit * limit:
         return False
     ow = int(d[WV])
     oun = int(d[UN])

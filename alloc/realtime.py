@@ -336,15 +336,14 @@ class RealtimeAllocator:
         sizes = {"G": 6 * n, "C0": n, "HM": n * n, "LO": n, "HI": n, "AM": 6 * n}
         sizes |= {"INV": len(offsets), "WS": n, "U": n, "X": n, "R": n, "F": n, "ACH": 6}
         sizes |= {"UN": 6, "IDX": n, "KF": 6 * n, "K0": n, "NL": 36, "PA": 36, "WV": 6}
-        sizes |= {"PF": projectors.size}
+        sizes |= {"PN": norms.size, "PF": projectors.size}
         layout, pos = {}, k.HEADER
         for name, size in sizes.items():
             layout[name], pos = pos, pos + size
         # the blocks of the rare limit step after the inverses (the hot data stays together)
         layout["RS"] = pos + len(table)
         layout["PI"] = layout["RS"] + 6
-        layout["PN"] = layout["PI"] + pseudo_inverses.size
-        data = np.zeros(layout["PN"] + norms.size)
+        data = np.zeros(layout["PI"] + pseudo_inverses.size)
         data[k.N], data[k.SIZE] = n, len(data)
         for name, start in layout.items():
             data[getattr(k, name)] = start
