@@ -801,8 +801,11 @@ def _run(kind: str, solver: str, call):
         return call()
     except (SolverError, OptionError):
         raise
-    except ImportError as exc:
-        raise SolverError(f"{kind} solver {solver!r} is not installed ({exc})") from exc
+    except ImportError as exc:  # an optional backend (cvxpy: the bench extra) chosen by the caller
+        raise OptionError(
+            f"{kind} solver {solver!r} needs {exc.name or 'a module'} (not installed); install "
+            "the optional backends with pip install 'hoverkit[bench]', or choose another solver"
+        ) from exc
     except Exception as exc:  # the backend's own failure, re-raised as ours
         raise SolverError(f"{solver} failed: {exc.__class__.__name__}: {exc}") from exc
 

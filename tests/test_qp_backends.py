@@ -189,3 +189,18 @@ def test_the_callers_iteration_cap_reaches_the_backend(solve):
     capped = solve(max_iterations=2)
     assert capped.iterations <= 2
     assert capped.status == "solver_error" and capped.x is None
+
+
+def test_an_optional_backend_that_is_not_installed_is_a_usage_error(monkeypatch):
+    """cvxpy is in the bench extra: choosing it without it installed names the fix."""
+    import sys
+
+    from hoverkit.alloc.errors import OptionError
+    from hoverkit.alloc.qp_backends import ConicProblem, solve_conic
+
+    monkeypatch.setitem(sys.modules, "cvxpy", None)  # import cvxpy -> ImportError
+    problem = ConicProblem(
+        q=np.array([1.0]), A=np.array([[-1.0]]), b=np.array([0.0]), cones=(("nonneg", 1),)
+    )
+    with pytest.raises(OptionError, match=r"needs cvxpy .*hoverkit\[bench\]"):
+        solve_conic(problem, solver="cvxpy")
