@@ -488,3 +488,23 @@ def test_solution_to_dict_is_the_cli_hover_record(hummingbird):
     assert d["rotation_rate_rad_s"] == sol.rotation_rate_rad_s and d["omega_body"] == list(
         sol.omega_body
     )
+
+
+def test_a_hover_within_the_bounds_stands_when_no_refinement_converges(monkeypatch):
+    """With 0.2-2.0 N the least-power hover (2.04 N) breaks a bound and the least-violation
+    search finds one inside; when no bounded refinement converges, that hover is the answer
+    (there was once no solution left and an IndexError)."""
+    import hoverkit.feasibility.relaxed.search as search
+
+    v = load_vehicle("hummingbird").without({4})
+    run = search._run
+    monkeypatch.setattr(
+        search,
+        "_run",
+        lambda pb, x, bounded, **kw: None if bounded else run(pb, x, bounded=bounded, **kw),
+    )
+    res = relaxed_hover(v, thrust_bounds=(0.2, 2.0), attitude=False)
+    assert res.status == "feasible"
+    assert res.solution.within_bounds
+    assert all(0.2 - 1e-9 <= f <= 2.0 + 1e-9 for f in res.thrust_n.values())
+    assert max(res.thrust_n.values()) < 2.0 - 1e-3  # the least-violation hover, not refined

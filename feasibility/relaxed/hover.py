@@ -177,8 +177,9 @@ def _within_bounds(
     least = least_violation(pb, outside) or free[0]
     if not least.within_bounds and not sols:
         return None, least
-    seeds = [least] + outside if least.within_bounds else outside
-    return refine_in_bounds(pb, seeds, sols), least
+    if least.within_bounds:  # a hover within the bounds is an answer even if no refinement
+        return refine_in_bounds(pb, [least] + outside, sols + [least]), least  # converges
+    return refine_in_bounds(pb, outside, sols), least
 
 
 def _bounds_by_id(pb: RelaxedProblem) -> dict[int, tuple[float, float]]:
