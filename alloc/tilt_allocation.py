@@ -18,10 +18,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hoverkit.alloc.tolerances import ALLOCATION_CONIC_TOL, ANGLE_AT_LIMIT_TOL, ANGLE_TOL
+from hoverkit.alloc.tolerances import (
+    ALLOCATION_CONIC_TOL,
+    ANGLE_AT_LIMIT_TOL,
+    ANGLE_TOL,
+    NORM_FLOOR,
+)
 
 from .allocation_data import independent_rows, left_null_space
-from .allocation_result import AllocationResult, Unanswered, build_result, unanswered_result
+from .allocation_result import AllocationResult, Unanswered, make_result, unanswered_result
 from .errors import OptionError, SolverError
 from .qp_backends import ConicProblem, solve_conic
 from .tilting import VectorAllocation, unit_wrench, vector_allocation
@@ -261,71 +266,139 @@ def allocate_tiltable(
 ) -> AllocationResult:
     """:func:`hoverkit.alloc.allocation.allocate` for a vehicle with tiltable units.
 
-    ``preferred`` are thrusts [N] at the units' nominal angles (``x_pref``).
+    ``preferred`` are thrusts [N] at the units' nominal angles (``x_pref``).  As for fixed
+    rotors, the wls regularization only selects among inputs: when the wanted wrench is within
+    reach but the regularized optimum leaves more than ``tolerance`` of it unallocated, the
+    answer is the ``eps -> 0`` limit (``min ||W (A' x - w)||^2`` over the unit sets, then the
+    input nearest ``x_pref`` holding that optimum).
     """
-    va = vector_allocation(vehicle)
+    # The SOCPs see the problem in units of the largest thrust bound (as the fixed-rotor QPs
+    # do): thrusts and wrenches divided by ``unit``, so that their tolerances mean the same for
+    # a 1 N and a 1e9 N vehicle.  The units' angles and A' do not change.
+    unit = float(max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), NORM_FLOOR))
+    scaled = _in_units_of(vehicle, unit)
+    va = vector_allocation(scaled)
     A = va.matrix
-    x_pref = va.stacked(vehicle.by_id(preferred))
+    x_pref = va.stacked(vehicle.by_id(np.asarray(preferred, dtype=float) / unit))
     rank, null = left_null_space(A, rank_tolerance)
+    ws = np.asarray(w, dtype=float) / unit
+    # round-off of an SOCP solved to ALLOCATION_CONIC_TOL, at the vehicle's scale
+    tol = max(tolerance, ALLOCATION_CONIC_TOL * unit * vehicle.n) / unit
     try:
         x, iterations, scale = _unit_coordinates(
-            va, w, method, weights, regularization, x_pref, groups, rank_tolerance
+            va, ws, method, weights, regularization, x_pref, groups, rank_tolerance
         )
+        commands = _UnitCommands.of(scaled, va, x)
+        outside = float(np.max(np.abs(null @ ws), initial=0.0)) if len(null) else 0.0
+        status, notes = _status(va, ws, null, outside, commands, method, tol)
+        if status == "limit":  # reachable, but the regularization's pull cost wrench
+            x, its, _ = _unit_coordinates(
+                va, ws, "priority", weights, regularization, x_pref, [np.eye(6)], rank_tolerance
+            )
+            iterations += its
+            commands = _UnitCommands.of(scaled, va, x)
+            status, notes = _limit_status(commands, ws, tol, unit)
     except (Unanswered, SolverError) as exc:
         return unanswered_result(vehicle, method, w, A, null, rank, 0, SOLVER_NAME, str(exc))
-    thrust_map, angles = va.unit_commands(x, clip=True)
-    realizable = va.realizable(x)
-    thrust = np.array([thrust_map[rid] for rid in vehicle.ids])
-    achieved = unit_wrench(vehicle, thrust_map, angles)
-    messages = []
-    off = sorted(rid for rid, ok in realizable.items() if not ok)
-    if off:
-        messages.append(
-            f"units {off}: the allocated thrust vector lies outside what the unit reaches; its "
-            "thrust and angles were clipped into their limits (achieved is what they produce)"
-        )
-    if not va.exact:
-        messages.append("some unit sets are convex hulls or sampled inner approximations")
-    limited = _angle_limited(vehicle, angles)
-    if limited:
-        messages.append(f"tilt angle at its limit: units {limited}")
-    residual = float(np.max(np.abs(w - achieved)))
-    outside = float(np.max(np.abs(null @ w), initial=0.0)) if len(null) else 0.0
-    if outside > tolerance:
-        status = "unreachable"
-    elif residual <= tolerance:
-        status = "ok"
-    elif method == "wls":
-        try:
-            reach = reachable(va, w - null.T @ (null @ w))
-        except SolverError as exc:
-            status = "solver_error"
-            messages.append(
-                f"the unit commands are the wls optimum, but whether the wanted wrench is "
-                f"reachable was not decided: {exc}"
-            )
-        else:
-            status = "ok" if reach and residual < 1e-3 else "saturated"
-    else:
-        status = "saturated"
-    return build_result(
-        vehicle,
-        method,
-        w,
-        thrust,
-        A,
-        null,
-        rank,
-        tolerance,
-        iterations,
-        SOLVER_NAME,
-        None,
-        scale,
-        "; ".join(messages),
-        status_override=status,
-        achieved=achieved,
-        tilt=angles,
+    return make_result(
+        vehicle=vehicle,
+        method=method,
+        wanted=w,
+        thrust=commands.thrust * unit,
+        A=A,
+        null=null,
+        rank=rank,
+        tolerance=tol * unit,
+        iterations=iterations,
+        solver=SOLVER_NAME,
+        scale=scale,
+        message="; ".join(commands.messages(vehicle, va) + notes),
+        status=status,
+        achieved=commands.achieved * unit,
+        tilt=commands.angles,
     )
+
+
+def _in_units_of(vehicle: Vehicle, unit: float) -> Vehicle:
+    """``vehicle`` with every thrust and hover bound divided by ``unit`` [N] (the geometry,
+    the tilt ranges and the mass as they are: the allocation does not use the mass)."""
+    if unit == 1.0:
+        return vehicle
+    rotors = tuple(
+        replace(r, thrust=tuple(t / unit for t in r.thrust), hover=tuple(h / unit for h in r.hover))
+        for r in vehicle.rotors
+    )
+    return replace(vehicle, rotors=rotors)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _UnitCommands:
+    """The unit commands of stacked coordinates ``x``: thrusts [N] by position, angles [rad] by
+    id, the wrench they produce [N, N m] and which units had to be clipped."""
+
+    thrust: np.ndarray
+    angles: dict[int, tuple[float, float]]
+    achieved: np.ndarray
+    clipped: tuple[int, ...]
+
+    @classmethod
+    def of(cls, vehicle: Vehicle, va: VectorAllocation, x: np.ndarray) -> _UnitCommands:
+        thrust_map, angles = va.unit_commands(x, clip=True)
+        realizable = va.realizable(x)
+        return cls(
+            thrust=np.array([thrust_map[rid] for rid in vehicle.ids]),
+            angles=angles,
+            achieved=unit_wrench(vehicle, thrust_map, angles),
+            clipped=tuple(sorted(rid for rid, ok in realizable.items() if not ok)),
+        )
+
+    def messages(self, vehicle: Vehicle, va: VectorAllocation) -> list[str]:
+        out = []
+        if self.clipped:
+            out.append(
+                f"units {list(self.clipped)}: the allocated thrust vector lies outside what the "
+                "unit reaches; its thrust and angles were clipped into their limits (achieved "
+                "is what they produce)"
+            )
+        if not va.exact:
+            out.append("some unit sets are convex hulls or sampled inner approximations")
+        limited = _angle_limited(vehicle, self.angles)
+        if limited:
+            out.append(f"tilt angle at its limit: units {limited}")
+        return out
+
+
+def _status(va, w, null, outside, commands, method, tolerance) -> tuple[str, list[str]]:
+    """The status of ``commands`` for ``w`` and any note; ``"limit"`` when the wls optimum
+    misses a wrench that is within reach (the caller then solves the ``eps -> 0`` limit)."""
+    residual = float(np.max(np.abs(w - commands.achieved)))
+    if outside > tolerance:
+        return "unreachable", []
+    if residual <= tolerance:
+        return "ok", []
+    if method != "wls":
+        return "saturated", []
+    try:
+        reach = reachable(va, w - null.T @ (null @ w))
+    except SolverError as exc:
+        return "solver_error", [
+            "the unit commands are the wls optimum, but whether the wanted wrench is "
+            f"reachable was not decided: {exc}"
+        ]
+    return ("limit" if reach else "saturated"), []
+
+
+def _limit_status(commands, w, tolerance, unit) -> tuple[str, list[str]]:
+    """``ok`` when the ``eps -> 0`` limit produces the reachable wrench within ``tolerance``
+    (all in units of ``unit`` [N]); else ``solver_error`` (the SOCPs said solved but missed a
+    wrench an SOCP found reachable)."""
+    residual = float(np.max(np.abs(w - commands.achieved)))
+    if residual <= tolerance:
+        return "ok", []
+    return "solver_error", [
+        f"the wanted wrench is within reach, but the allocation SOCPs left {residual * unit:.3g} "
+        "of it (N, N m) unallocated"
+    ]
 
 
 def _angle_limited(vehicle: Vehicle, angles: dict[int, tuple[float, float]]) -> list[int]:

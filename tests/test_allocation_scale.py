@@ -143,3 +143,30 @@ def test_a_wrench_beyond_the_limits_is_invalid_input_in_the_realtime_allocator()
     w[2] = 0.5 * (healthy + force)
     ra.allocate(w)
     assert ra.status == INVALID_INPUT
+
+
+@pytest.mark.parametrize("method", ["wls", "priority", "direct"])
+def test_tiltable_units_of_1e9_newton_allocate_100_newton(method):
+    """The tiltable SOCPs are solved in units of the largest thrust bound too: three 1e9 N
+    units asked for fz = 100 N share it (their SOCP once stopped at InsufficientProgress), and
+    the same vehicle in kN gives the same answer / 1e3."""
+    trirotor = load_vehicle("dual-tilt-trirotor")
+    big = giant(trirotor)
+    a = allocate(big, FZ, method=method)
+    assert a.status == "ok", a.message
+    assert abs(a.achieved[2] - 100.0) < 1e-3 and a.thrust.sum() < 101.0
+    assert np.max(np.abs(a.unallocated)) <= 1e-3
+    in_kn = allocate(scaled(trirotor, 1e9 / trirotor.upper.max() / 1e3), FZ / 1e3, method=method)
+    assert in_kn.status == "ok"
+    np.testing.assert_allclose(a.thrust, 1e3 * in_kn.thrust, rtol=1e-6, atol=1e-6)
+
+
+def test_tiltable_wls_at_a_mega_newton_scale_produces_the_wrench():
+    """At 1e6 the scale once left 4e-3 N of a reachable wrench unallocated (solver_error)."""
+    trirotor = load_vehicle("dual-tilt-trirotor")
+    f = 1e6
+    w = f * np.array([0.0, 0.0, trirotor.mass * 9.81 * 0.9, 0.0, 0.0, 0.05])
+    res = allocate(scaled(trirotor, f), w)
+    small = allocate(trirotor, w / f)
+    assert res.status == small.status == "ok"
+    np.testing.assert_allclose(res.thrust, f * small.thrust, rtol=1e-6)
