@@ -84,15 +84,12 @@ from .tilt_allocation import allocate_tiltable
 from .vehicle import Vehicle
 
 __all__ = [
-    "DEFAULT_REGULARIZATION",
     "METHODS",
     "allocate",
     "wrench_limits",
 ]
 
 METHODS = ("wls", "priority", "direct", "pinv")
-#: ``eps`` of the wls objective (:data:`~hoverkit.alloc.tolerances.WLS_REGULARIZATION`).
-DEFAULT_REGULARIZATION = WLS_REGULARIZATION
 REFERENCE_TOLERANCE = QP_TOLERANCE["clarabel"]
 
 
@@ -198,7 +195,7 @@ def allocate(
     *,
     method: str = "wls",
     weights: Sequence[float] | None = None,
-    regularization: float = DEFAULT_REGULARIZATION,
+    regularization: float = WLS_REGULARIZATION,
     preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None = None,
     groups: Sequence[Sequence[str | Sequence[float]]] | None = None,
     hover_direction: Sequence[float] = (0.0, 0.0, 1.0),

@@ -55,7 +55,6 @@ from itertools import combinations
 import numpy as np
 
 from hoverkit.alloc.allocation import (
-    DEFAULT_REGULARIZATION,
     check_preferred_in_bounds,
     wrench_limits_of,
 )
@@ -72,6 +71,7 @@ from hoverkit.alloc.tolerances import (
     DUAL_RTOL,
     RANK_RTOL,
     REFINE_CONDITION,
+    WLS_REGULARIZATION,
     WRENCH_TOLERANCE,
 )
 
@@ -292,7 +292,7 @@ class RealtimeAllocator:
         vehicle: Vehicle,
         *,
         weights: Sequence[float] | None = None,
-        regularization: float = DEFAULT_REGULARIZATION,
+        regularization: float = WLS_REGULARIZATION,
         preferred: Sequence[float] | Mapping[int, float] | np.ndarray | None = None,
         max_iterations: int = 100,
         tolerance: float = WRENCH_TOLERANCE,

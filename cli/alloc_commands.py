@@ -13,6 +13,7 @@ from hoverkit.alloc.allocation_result import AllocationResult
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import QP_SOLVERS
 from hoverkit.alloc.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
+from hoverkit.cli.exit_codes import exit_code_for
 
 from .options import add_vehicle_arguments, check_range, parse_floats, vehicle_from_args
 from .render import fmt, print_json, table
@@ -33,7 +34,6 @@ STATUS_TEXT = {
 }
 #: ``hoverkit allocate`` exits 0 when the question was answered (whatever the status) and 3 when
 #: it could not be (status ``solver_error``).
-EXIT_UNANSWERED = 3
 CRITERION = {
     "wls": "weighted least squares",
     "priority": "strict priorities",
@@ -138,7 +138,7 @@ def run_allocate(args: argparse.Namespace) -> int:
             raise OptionError("--groups applies to --method priority only")
         options["groups"] = groups
     result = allocate(vehicle, wrench, **options)
-    code = EXIT_UNANSWERED if result.status == "solver_error" else 0
+    code = exit_code_for(result.status)
     if args.json:
         print_json(result_record(result, vehicle))
         return code

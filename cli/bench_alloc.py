@@ -30,14 +30,20 @@ import warnings
 
 import numpy as np
 
-from hoverkit.alloc.allocation import DEFAULT_REGULARIZATION
 from hoverkit.alloc.allocation_data import preferred_input, wls_problem
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import load_vehicle
 from hoverkit.alloc.numerics import null_space
 from hoverkit.alloc.qp_backends import OSQP_POLISH, osqp_solve, solve_qp
 from hoverkit.alloc.qp_exact import kkt_residual, polish
-from hoverkit.alloc.tolerances import BENCH_OSQP_EPS, BENCH_TIGHT_TOL, RANK_RTOL, SOLVED_RTOL
+from hoverkit.alloc.tolerances import (
+    BENCH_OSQP_EPS,
+    BENCH_TIGHT_TOL,
+    RANK_RTOL,
+    SOLVED_RTOL,
+    WLS_REGULARIZATION,
+)
+from hoverkit.cli.exit_codes import EXIT_OK
 
 from .options import parse_ids
 from .render import print_json, table
@@ -401,7 +407,7 @@ def run(args: argparse.Namespace) -> int:
     failed = parse_ids(args.failed) if args.failed else []
     for rid in failed:
         full.index(rid)
-    eps = DEFAULT_REGULARIZATION
+    eps = WLS_REGULARIZATION
     cases = [()] + ([tuple(failed)] if failed else [])
     floor = timer_floor(20000)
     results = [
@@ -417,9 +423,9 @@ def run(args: argparse.Namespace) -> int:
     }
     if args.json:
         print_json(report)
-        return 0
+        return EXIT_OK
     print_table(report)
-    return 0
+    return EXIT_OK
 
 
 def print_table(report: dict) -> None:

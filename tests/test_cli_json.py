@@ -41,15 +41,27 @@ def test_the_exit_codes_are_defined_once():
     """docs/design.md §8: 0 answered, 1 a requirement failed, 2 bad input, 3 not answered (a
     status in UNANSWERED) or an internal error, 130/143 the signals; the commands use them."""
     from hoverkit.alloc.results import STATUSES, UNANSWERED
-    from hoverkit.cli import exit_codes, hover_commands, main, vehicle_commands
+    from hoverkit.cli import exit_codes
 
     assert (exit_codes.EXIT_OK, exit_codes.EXIT_REQUIREMENT, exit_codes.EXIT_BAD_INPUT) == (0, 1, 2)
     assert (exit_codes.EXIT_UNANSWERED, exit_codes.EXIT_INTERNAL) == (3, 3)
     assert (exit_codes.EXIT_SIGINT, exit_codes.EXIT_SIGTERM) == (130, 143)
     for status in STATUSES:
         assert exit_codes.exit_code_for(status) == (3 if status in UNANSWERED else 0)
-    for module in (main, hover_commands, vehicle_commands):  # they import them, never restate
-        tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+    folder = Path(exit_codes.__file__).parent
+    for path in sorted(folder.glob("*.py")):  # the commands import them, never restate them
+        if path.name == "exit_codes.py":
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        returns = [
+            f"{path.name}:{node.lineno}"
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Return)
+            and isinstance(node.value, ast.Constant)
+            and type(node.value.value) is int
+            and path.stem.endswith(("_commands", "main", "bench_alloc", "bench_audit", "bench_odl"))
+        ]
+        assert returns == [], f"literal exit codes at {returns}"
         assigned = [
             t.id
             for node in ast.walk(tree)
@@ -58,4 +70,4 @@ def test_the_exit_codes_are_defined_once():
             for t in ast.walk(t)
             if isinstance(t, ast.Name) and t.id.startswith("EXIT_")
         ]
-        assert assigned == [], f"{module.__name__} defines {assigned}"
+        assert assigned == [], f"{path.name} defines {assigned}"
