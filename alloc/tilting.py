@@ -407,6 +407,23 @@ def _points_unit(rotor: Rotor, kind: str, basis: np.ndarray, arm: np.ndarray) ->
     )
 
 
+class TiltAnglesInDegrees:
+    """``alpha_deg`` / ``beta_deg`` of a result with ``angles = {id: (alpha, beta)}`` [rad]:
+    the radial and tangential tilt of each unit in degrees (the JSON's units)."""
+
+    angles: dict[int, tuple[float, float]]
+
+    @property
+    def alpha_deg(self) -> dict[int, float]:
+        """Each unit's radial tilt ``alpha`` [deg]."""
+        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
+
+    @property
+    def beta_deg(self) -> dict[int, float]:
+        """Each unit's tangential tilt ``beta`` [deg]."""
+        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
+
+
 def hull_distance(points: np.ndarray, x: np.ndarray) -> float:
     """``min |P^T lambda - x|_inf`` over ``lambda >= 0``, ``sum lambda = 1`` [N]: how far ``x``
     is from the convex hull of the rows of ``points`` (``P``, p x k), in the max norm.

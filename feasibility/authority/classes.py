@@ -21,7 +21,6 @@ set at hover (:func:`~.authority.moment_set.moment_margin`) has the origin insid
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -30,7 +29,7 @@ import numpy as np
 from hoverkit.alloc.errors import SolverError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tilting import freeze_tilt, vector_allocation
+from hoverkit.alloc.tilting import TiltAnglesInDegrees, freeze_tilt, vector_allocation
 from hoverkit.alloc.tolerances import MOMENT_AUTHORITY_ATOL, SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.authority.lhi import local_hoverability
@@ -151,7 +150,7 @@ def hover_class(vehicle: Vehicle, *, bounds: str = "thrust") -> HoverClass:
 
 
 @dataclass(frozen=True, kw_only=True)
-class StuckServoResult(Result):
+class StuckServoResult(TiltAnglesInDegrees, Result):
     """Hover with the servos of ``ids`` stuck at ``angles`` [rad] (Hamandi Sec. 3.2).
 
     ``hoverable`` says whether the vehicle still hovers (Property 1: positive moment margin);
@@ -174,16 +173,6 @@ class StuckServoResult(Result):
         "beta_deg",
         "reason",
     )
-
-    @property
-    def alpha_deg(self) -> dict[int, float]:
-        """The stuck tilt angles ``alpha`` [deg] per unit id."""
-        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
-
-    @property
-    def beta_deg(self) -> dict[int, float]:
-        """The stuck tilt angles ``beta`` [deg] per unit id."""
-        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
 
 
 def servo_stuck(

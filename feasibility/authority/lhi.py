@@ -26,7 +26,12 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tilting import VectorAllocation, vector_allocation, wrench_jacobian
+from hoverkit.alloc.tilting import (
+    TiltAnglesInDegrees,
+    VectorAllocation,
+    vector_allocation,
+    wrench_jacobian,
+)
 from hoverkit.alloc.tolerances import GRID_END_TOL, LHI_HOVER_RTOL, ROUND_OFF_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.force_sets.polytope import inscribed_radius, projected_polytope
@@ -50,7 +55,7 @@ def zonotope_inscribed_radius(generators: np.ndarray) -> tuple[float, np.ndarray
 
 
 @dataclass(frozen=True, kw_only=True)
-class LHIResult(Result):
+class LHIResult(TiltAnglesInDegrees, Result):
     """The LHI at one hover input (Hamandi eq. 32).
 
     ``lhi_nm_s`` is the radius of the largest ball of moment rates in ``M0`` [N m/s];
@@ -81,16 +86,6 @@ class LHIResult(Result):
     def thrust_n(self) -> dict[int, float]:
         """The hover thrusts [N] per unit id."""
         return self.thrust
-
-    @property
-    def alpha_deg(self) -> dict[int, float]:
-        """The hover tilt angles ``alpha`` [deg] per unit id."""
-        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
-
-    @property
-    def beta_deg(self) -> dict[int, float]:
-        """The hover tilt angles ``beta`` [deg] per unit id."""
-        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
 
 
 def _rates(vehicle: Vehicle, jac, thrust_rate, tilt_rate) -> np.ndarray:

@@ -29,7 +29,12 @@ from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import numeric_rank
 from hoverkit.alloc.qp_backends import ConicSolver, accept_tolerance
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tilting import VectorAllocation, unit_wrench, vector_allocation
+from hoverkit.alloc.tilting import (
+    TiltAnglesInDegrees,
+    VectorAllocation,
+    unit_wrench,
+    vector_allocation,
+)
 from hoverkit.alloc.tolerances import (
     CONIC_TOLERANCE,
     ROUND_OFF_RTOL,
@@ -76,7 +81,7 @@ def hover_direction(roll: float, pitch: float) -> np.ndarray:
 
 
 @dataclass(frozen=True, kw_only=True)
-class TiltableHoverResult(Result):
+class TiltableHoverResult(TiltAnglesInDegrees, Result):
     """Static hover of a vehicle through A' (Hamandi eq. 15-17), with its witness.
 
     ``thrust`` ``{id: N}`` and ``angles`` ``{id: (alpha, beta)}`` [rad] realise force ``m g
@@ -163,16 +168,6 @@ class TiltableHoverResult(Result):
     def thrust_n(self) -> dict[int, float]:
         """Each unit's thrust ``{id: N}`` (the JSON key of :attr:`thrust`)."""
         return self.thrust
-
-    @property
-    def alpha_deg(self) -> dict[int, float]:
-        """Each unit's radial tilt ``alpha`` [deg]."""
-        return {k: math.degrees(a) for k, (a, _) in self.angles.items()}
-
-    @property
-    def beta_deg(self) -> dict[int, float]:
-        """Each unit's tangential tilt ``beta`` [deg]."""
-        return {k: math.degrees(b) for k, (_, b) in self.angles.items()}
 
 
 def hover_witness(
