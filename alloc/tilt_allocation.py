@@ -300,11 +300,12 @@ def allocate_tiltable(
             status, notes = _limit_status(commands, ws, tol, unit)
     except (Unanswered, SolverError) as exc:
         return unanswered_result(vehicle, method, w, A, null, rank, 0, SOLVER_NAME, str(exc))
+    thrust = commands.thrust * unit
     return make_result(
         vehicle=vehicle,
         method=method,
         wanted=w,
-        thrust=commands.thrust * unit,
+        thrust=thrust,
         A=A,
         null=null,
         rank=rank,
@@ -314,7 +315,7 @@ def allocate_tiltable(
         scale=scale,
         message="; ".join(commands.messages(vehicle, va) + notes),
         status=status,
-        achieved=commands.achieved * unit,
+        achieved=unit_wrench(vehicle, vehicle.by_id(thrust), commands.angles),
         tilt=commands.angles,
     )
 

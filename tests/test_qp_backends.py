@@ -105,12 +105,15 @@ def test_backend_failure_is_a_solver_error(monkeypatch):
     assert isinstance(info.value.__cause__, RuntimeError)
 
 
-def test_missing_backend_is_a_solver_error(monkeypatch):
+def test_a_backend_that_is_not_installed_is_a_usage_error(monkeypatch):
+    """Choosing a solver whose module is missing is the caller's to fix (another solver, or
+    the install command), not a question left unanswered."""
+
     def missing(problem, tolerance, max_iterations):
-        raise ImportError("No module named 'osqp'")
+        raise ImportError("No module named 'osqp'", name="osqp")
 
     monkeypatch.setitem(qp_backends._QP_BACKENDS, "osqp", missing)
-    with pytest.raises(SolverError, match="QP solver 'osqp' is not installed"):
+    with pytest.raises(OptionError, match=r"QP solver 'osqp' needs osqp \(not installed\)"):
         solve_qp(PROJECTION, solver="osqp")
 
 
