@@ -18,15 +18,41 @@ from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED, exit_code_for
 from .hover_report import REASON_TEXT, case_extras, check_report, failed_label, is_one_value
-from .options import add_vehicle_arguments, note, vehicle_from_args
+from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``check`` and ``audit``."""
-    p = sub.add_parser("check", help="one failure set: static hover verdict, witness, margins")
+    p = sub.add_parser(
+        "check",
+        help="one failure set: static hover verdict, witness, margins",
+        description="Does the vehicle still hover with these rotors failed, and by what margin? "
+        "The static hover verdict (Michieletto et al.) with its witness: the rotor thrusts (N) "
+        "and their check; the bound margin (how far, in N and in % of the narrowest hover "
+        "range, the thrusts stay from their hover bounds); the constant set C (rotors held at "
+        "a bound); the hover force direction (deg from body z); the thrust-to-weight; then the "
+        "omnidirectional lift (ODL, N), the hover class and the moment margin at hover (N m). "
+        "Where static hover fails, the relaxed (spinning) hover of least power (W, rad/s).",
+        epilog=examples(
+            (
+                "hoverkit check tilted-hexarotor --failed 3",
+                "does the tilted hexarotor hover with rotor 3 failed?",
+            ),
+            (
+                "hoverkit check quadrotor-x --failed 1 --json",
+                "a quadrotor without rotor 1 (no static hover; a relaxed one), as JSON",
+            ),
+            notes=hover_terms(robustness=False),
+        ),
+    )
     add_vehicle_arguments(p)
-    p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
+    p.add_argument(
+        "--solver",
+        choices=LP_SOLVERS,
+        default="highs",
+        help="LP backend of the hover question (default highs)",
+    )
     p.add_argument(
         "--no-relaxed",
         action="store_true",
@@ -34,7 +60,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.set_defaults(run=run_check)
 
-    p = sub.add_parser("audit", help="every failure set up to K rotors, and the robustness class")
+    p = sub.add_parser(
+        "audit",
+        help="every failure set up to K rotors, and the robustness class",
+        description="Which rotor failures can the vehicle survive? Every failure set of up to K "
+        "rotors, one row each: does it hover (statically, or relaxed by spinning), by what "
+        "bound margin (N, % of the narrowest hover range), at which thrust-to-weight (T/W) and "
+        "constant set (C), with the hover force direction's tilt from body z (deg), the "
+        "omnidirectional lift (ODL, N), the hover class and, for a relaxed hover, its power (W) "
+        "and spin rate (rad/s); then the robustness class, how many failures it tolerates and "
+        "the worst case.",
+        epilog=examples(
+            ("hoverkit audit tilted-hexarotor", "every single-rotor failure of a bundled vehicle"),
+            (
+                "hoverkit audit octorotor-x --max-failures 2 --csv",
+                "every set of up to 2 failed rotors, one CSV row each",
+            ),
+            (
+                "hoverkit audit octorotor-x --require-tolerance 1",
+                "exit 1 unless it hovers with any one rotor failed (for a build script)",
+            ),
+            notes=hover_terms(robustness=True),
+        ),
+    )
     add_vehicle_arguments(p, failed=False)
     p.add_argument(
         "--max-failures",
@@ -44,14 +92,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "for a single rotor; at least the --require-tolerance)",
     )
     out = p.add_mutually_exclusive_group()
-    out.add_argument("--csv", action="store_true", help="one CSV row per failure set")
-    out.add_argument("--markdown", action="store_true", help="a Markdown table")
+    out.add_argument(
+        "--csv", action="store_true", help="print one CSV row per failure set instead of the table"
+    )
+    out.add_argument(
+        "--markdown", action="store_true", help="print a Markdown report instead of the table"
+    )
     p.add_argument(
         "--require-tolerance",
         type=int,
         metavar="K",
         help="exit 1 unless every failure set of up to K rotors hovers, 0..n-1 for n rotors "
-        "(audits sets of up to at least K rotors)",
+        "(audits sets of up to at least K rotors; default: no requirement)",
     )
     p.add_argument(
         "--jobs",
@@ -60,7 +112,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="worker processes, >= 1; more than the available cores runs on the cores, with a "
         "note on stderr (default: all cores)",
     )
-    p.add_argument("--solver", choices=LP_SOLVERS, default="highs", help="LP backend")
+    p.add_argument(
+        "--solver",
+        choices=LP_SOLVERS,
+        default="highs",
+        help="LP backend of the hover questions (default highs)",
+    )
     p.add_argument(
         "--no-relaxed",
         action="store_true",

@@ -34,7 +34,7 @@ from .exit_codes import (
     EXIT_SIGTERM,
     EXIT_UNANSWERED,
 )
-from .options import DEFERRED_WARNINGS, CliParser, one_line
+from .options import DEFERRED_WARNINGS, CliParser, examples, exit_code_table, one_line
 from .render import PENDING_WARNINGS
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
@@ -69,7 +69,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = CliParser(
         prog="hoverkit",
         description="Can a multirotor hover with every set of failed rotors, and which rotor "
-        "commands produce a wanted wrench?",
+        "commands produce a wanted wrench? Units are SI throughout: N, N m, kg, m, s, rad/s; "
+        "angles in deg where an option or column says so. 'hoverkit COMMAND --help' explains "
+        "each command, its options and its output.",
+        epilog=examples(
+            ("hoverkit list", "the bundled vehicles"),
+            (
+                "hoverkit check tilted-hexarotor --failed 3",
+                "does it hover with rotor 3 failed, and by what margin?",
+            ),
+            ("hoverkit audit octorotor-x --max-failures 2", "every failure set of up to 2 rotors"),
+            notes="exit codes:\n" + exit_code_table(),
+        ),
         allow_abbrev=False,
     )
     parser.add_argument("--version", action="version", version=f"hoverkit {version()}")

@@ -1,6 +1,7 @@
 """Arguments shared by the commands: the vehicle, its PX4 extras and ``--failed``; the parser
-class of every command (one-line usage errors, negative numbers as option values) and the range
-checks of the numeric options."""
+class of every command (one-line usage errors, negative numbers as option values, help that
+keeps its examples' lines), the help texts several commands share (examples, exit codes) and the
+range checks of the numeric options."""
 
 from __future__ import annotations
 
@@ -8,12 +9,18 @@ import argparse
 import math
 import re
 import sys
+import textwrap
 from typing import NoReturn
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.alloc.loading import load_vehicle
+from hoverkit.alloc.results import STATUS_MEANINGS
 from hoverkit.alloc.tolerances import TRIANGLE_RTOL
 from hoverkit.alloc.vehicle import LIMITS, Vehicle
+from hoverkit.feasibility.audit import ROBUSTNESS, VERDICTS
+from hoverkit.feasibility.authority.classes import CLASSES
+
+from . import exit_codes
 
 #: an argument that starts with ``-`` and then a digit, ``.digit``, ``inf`` or ``nan`` is a value
 #: (``--inertia -1,1,1``, ``--wrench -5,0,0,0,0,0``, ``--seed -1``), never an option
@@ -28,6 +35,21 @@ MASS_RANGE_KG = LIMITS["mass"][:2]
 INERTIA_RANGE_KG_M2 = LIMITS["inertia"][:2]
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, except that a description or epilog paragraph (text between blank
+    lines) with an indented line keeps its lines as written: examples, tables and lists stay
+    readable while prose is wrapped to the terminal width."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        paragraphs = []
+        for paragraph in textwrap.dedent(text).strip("\n").split("\n\n"):
+            if any(line[:1].isspace() for line in paragraph.splitlines()):
+                paragraphs.append("\n".join(indent + line for line in paragraph.splitlines()))
+            else:
+                paragraphs.append(super()._fill_text(paragraph, width, indent))
+        return "\n\n".join(paragraphs) + "\n"
+
+
 class CliParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` for hoverkit and every subcommand (``add_subparsers`` makes
     the subparsers of this class too).
@@ -36,15 +58,121 @@ class CliParser(argparse.ArgumentParser):
       COMMAND --help'``, and exit code 2 (argparse prints the usage and the error on several).
     - An argument that looks like a negative number (:data:`NEGATIVE_VALUE`) is a value, so
       ``--inertia -1,1,1`` reaches the range check instead of being read as an option.
+    - The help is formatted by :class:`HelpFormatter` (examples keep their lines).
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_VALUE
 
     def error(self, message: str) -> NoReturn:
         """Print one line and exit 2."""
         self.exit(2, f"{self.prog}: error: {one_line(message)}; see '{self.prog} --help'\n")
+
+
+def examples(*pairs: tuple[str, str], notes: str = "") -> str:
+    """The epilog of a command's help: ``notes`` (paragraphs, wrapped; indented paragraphs kept
+    as written), then an ``examples:`` section of ``(command line, what it answers)`` pairs, each
+    command on its own line (``tests/test_help.py`` parses every one)."""
+    lines = ["examples:"]
+    for command, meaning in pairs:
+        lines.append(f"  {command}")
+        lines.extend(textwrap.wrap(meaning, 90, initial_indent=" " * 6, subsequent_indent=" " * 6))
+    section = "\n".join(lines)
+    return f"{notes.strip()}\n\n{section}" if notes else section
+
+
+def exit_code_table() -> str:
+    """The exit codes as an indented text table (code, meaning), read from the table in the
+    docstring of :mod:`.exit_codes` (the one place that defines them), its markup removed."""
+    lines = (exit_codes.__doc__ or "").splitlines()
+    rules = [i for i, line in enumerate(lines) if line.startswith("====")]
+    rows: list[list[str]] = []
+    for line in lines[rules[1] + 1 : rules[2]]:
+        code, _, text = line.partition(" ")
+        if code:
+            rows.append([code, text.strip()])
+        else:  # a continuation line of the meaning
+            rows[-1][1] += " " + text.strip()
+    out = []
+    for code, text in rows:
+        text = re.sub(r":\w+:`~?(?:[\w.]*\.)?(\w+)`", r"\1", text).replace("``", "")
+        out.append(
+            textwrap.fill(text, 88, initial_indent=f"  {code:<5}", subsequent_indent=" " * 7)
+        )
+    return "\n".join(out)
+
+
+#: a case's verdict (the audit's verdict column, ``verdict`` in the JSON of check and audit)
+VERDICT_MEANINGS = {
+    "static": "hovers statically: constant thrusts within the rotors' hover bounds hold the "
+    "weight with zero moment (Michieletto et al.)",
+    "relaxed": "no static hover, but a relaxed hover: the body spins about a fixed axis at a "
+    "constant rate, at the least mechanical power (Mueller & D'Andrea)",
+    "none": "no hover of either kind; the reason column says which condition fails",
+    "solver_error": STATUS_MEANINGS["solver_error"],
+    "undetermined": STATUS_MEANINGS["undetermined"],
+}
+#: the status of a hover question (``status`` in the JSON); the last two are not answers
+HOVER_STATUSES = ("feasible", "infeasible", "undetermined", "solver_error")
+#: the robustness class of an audit over the single-rotor failures (Michieletto et al. Def. 2-5)
+ROBUSTNESS_MEANINGS = {
+    "fully robust": "it hovers statically with any one rotor failed",
+    "partially robust": "it hovers statically with some, not all, single rotors failed",
+    "fully vulnerable": "it hovers statically with no single rotor failed",
+    "undetermined": "an unanswered single-failure case could change the class",
+}
+#: the hover class of a case (Hamandi et al. Def. 2-6), from the ranks of A' = [A'_f; A'_m]
+CLASS_MEANINGS = {
+    "none": "no static hover (rank A'_m < 3, or the zero-moment forces miss the weight); the "
+    "class reason says which",
+    "UDT": "uni-directional thrust: hovers in one orientation only (rank A' = 4)",
+    "MDT": "multi-directional thrust: hover force directions span a plane (rank A' = 5)",
+    "FA": "fully actuated: force and moment independent, hovers over a range of orientations "
+    "(rank A' = 6, rank A'_f = 3)",
+    "OD": "omnidirectional: FA and the omnidirectional lift (ODL) exceeds the weight, so it "
+    "holds its weight at every orientation",
+}
+
+
+def _term_list(title: str, names, meanings) -> str:
+    lines = [title]
+    for name in names:
+        lines.extend(
+            textwrap.wrap(
+                f"{name:<17} {meanings[name]}",
+                88,
+                initial_indent="  ",
+                subsequent_indent=" " * 20,
+            )
+        )
+    return "\n".join(lines)
+
+
+def hover_terms(*, robustness: bool) -> str:
+    """The vocabulary of ``check`` and ``audit`` for their help: verdicts, statuses, hover classes,
+    (with ``robustness``) the robustness classes, and the exit codes; the names are read from
+    the modules that define them."""
+    parts = [
+        _term_list("verdicts (does the case hover, and how?):", VERDICTS, VERDICT_MEANINGS),
+        _term_list(
+            "statuses (JSON 'status' of the hover question; the last two are not answers):",
+            HOVER_STATUSES,
+            STATUS_MEANINGS,
+        ),
+        _term_list("hover classes (Hamandi et al. Def. 2-6):", CLASSES, CLASS_MEANINGS),
+    ]
+    if robustness:
+        parts.append(
+            _term_list(
+                "robustness (Michieletto et al. Def. 2-5, over the single-rotor failures):",
+                ROBUSTNESS,
+                ROBUSTNESS_MEANINGS,
+            )
+        )
+    parts.append("exit codes:\n" + exit_code_table())
+    return "\n\n".join(parts)
 
 
 def one_line(text: object) -> str:
@@ -97,27 +225,36 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser, *, failed: bool = Tru
     parser.add_argument(
         "vehicle",
         metavar="VEHICLE",
-        help="a vehicle TOML file, a PX4 airframe/.params file or a bundled name",
+        help="a vehicle TOML file, a PX4 airframe script or QGroundControl .params file, or a "
+        "bundled name ('hoverkit list' names them)",
     )
     parser.add_argument(
         "--mass",
         type=float,
         metavar="KG",
         help=f"vehicle mass in kg, {MASS_RANGE_KG[0]:g}..{MASS_RANGE_KG[1]:g} (required for PX4 "
-        "files; overrides a TOML file)",
+        "files; overrides a TOML file; default: the file's mass)",
     )
     parser.add_argument(
         "--inertia",
         metavar="JXX,JYY,JZZ",
         help=f"diagonal inertia in kg m^2, each {INERTIA_RANGE_KG_M2[0]:g}.."
         f"{INERTIA_RANGE_KG_M2[1]:g} and at most the sum of the other two (optional for PX4 "
-        "files; overrides a TOML file)",
+        "files; overrides a TOML file; default: the file's inertia)",
     )
     if failed:
         parser.add_argument(
-            "--failed", metavar="IDS", default="", help="failed rotor ids, e.g. 3 or 3,6"
+            "--failed",
+            metavar="IDS",
+            default="",
+            help="the failed rotors: their ids in the vehicle file ('hoverkit show' lists them), "
+            "comma-separated, e.g. 3 or 3,6 (default: none)",
         )
-    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--json", action="store_true", help=JSON_HELP)
+
+
+#: the help of ``--json``, the same for every command
+JSON_HELP = "print one JSON object on stdout instead of the text report"
 
 
 def parse_ids(text: str, option: str = "--failed") -> list[int]:

@@ -12,25 +12,71 @@ from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
 
 from .exit_codes import EXIT_OK
-from .options import add_vehicle_arguments, vehicle_from_args
+from .options import JSON_HELP, add_vehicle_arguments, examples, vehicle_from_args
 from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the vehicle commands to the ``hoverkit`` parser."""
-    p = sub.add_parser("list", help="the bundled vehicles")
-    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p = sub.add_parser(
+        "list",
+        help="the bundled vehicles",
+        description="Which vehicles come with hoverkit? Their names (usable wherever a VEHICLE "
+        "is asked for), rotor count, mass (kg), whether their rotors tilt, and their source.",
+        epilog=examples(
+            ("hoverkit list", "the bundled vehicles as a table"),
+            ("hoverkit list --json", "the same as one JSON object"),
+        ),
+    )
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(run=run_list)
 
-    p = sub.add_parser("show", help="one vehicle's rotors")
+    p = sub.add_parser(
+        "show",
+        help="one vehicle's rotors",
+        description="What is in this vehicle file? Mass (kg), weight (N), inertia (kg m^2) and, "
+        "per rotor, its id, position (m), thrust axis, tilt angles alpha/beta (deg), spin, "
+        "thrust and hover bounds (N), speed bounds (rad/s) and tilt ranges (deg): check a file "
+        "before trusting an analysis of it.",
+        epilog=examples(
+            ("hoverkit show tilted-hexarotor", "the rotors of a bundled vehicle"),
+            (
+                "hoverkit show quadrotor-x --failed 3 --json",
+                "the vehicle with rotor 3 failed, as JSON",
+            ),
+        ),
+    )
     add_vehicle_arguments(p)
     p.set_defaults(run=run_show)
 
-    p = sub.add_parser("matrix", help="the effectiveness matrices F1 (force) and F2 (moment)")
+    p = sub.add_parser(
+        "matrix",
+        help="the effectiveness matrices F1 (force) and F2 (moment)",
+        description="Which force (N) and moment (N m) does each rotor's thrust make? The "
+        "effectiveness matrices F1 (force per N of thrust, dimensionless) and F2 (moment per N "
+        "of thrust, m) in the body frame (FLU), one column per working rotor.",
+        epilog=examples(
+            ("hoverkit matrix quadrotor-x", "the matrices of a bundled vehicle"),
+            ("hoverkit matrix tilted-hexarotor --failed 3", "with rotor 3's column removed"),
+        ),
+    )
     add_vehicle_arguments(p)
     p.set_defaults(run=run_matrix)
 
-    p = sub.add_parser("export", help="the vehicle as PX4 CA_ROTOR parameters")
+    p = sub.add_parser(
+        "export",
+        help="the vehicle as PX4 CA_ROTOR parameters",
+        description="The vehicle's geometry as PX4 control-allocation parameters (CA_ROTOR*: "
+        "position m, axis, moment ratio m): an airframe script or a QGroundControl parameter "
+        "file, to fly the vehicle that was analysed.",
+        epilog=examples(
+            ("hoverkit export tilted-hexarotor --px4", "the airframe parameters on stdout"),
+            (
+                "hoverkit export tilted-hexarotor --px4 --out hexa.params",
+                "a QGroundControl parameter file",
+            ),
+        ),
+    )
     add_vehicle_arguments(p, failed=False)
     p.add_argument(
         "--px4",
@@ -42,7 +88,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--out",
         metavar="FILE",
         help="write to FILE instead of stdout: FILE.params a QGroundControl parameter file, "
-        "no extension (or .txt, .sh, .px4) an airframe script",
+        "no extension (or .txt, .sh, .px4) an airframe script (default: stdout)",
     )
     p.set_defaults(run=run_export)
 
