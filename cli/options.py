@@ -150,6 +150,11 @@ def _term_list(title: str, names, meanings) -> str:
     return "\n".join(lines)
 
 
+def hover_class_terms() -> str:
+    """The hover classes with their meanings, for the help of the commands that report one."""
+    return _term_list("hover classes (Hamandi et al. Def. 2-6):", CLASSES, CLASS_MEANINGS)
+
+
 def hover_terms(*, robustness: bool) -> str:
     """The vocabulary of ``check`` and ``audit`` for their help: verdicts, statuses, hover classes,
     (with ``robustness``) the robustness classes, and the exit codes; the names are read from
@@ -161,7 +166,7 @@ def hover_terms(*, robustness: bool) -> str:
             HOVER_STATUSES,
             STATUS_MEANINGS,
         ),
-        _term_list("hover classes (Hamandi et al. Def. 2-6):", CLASSES, CLASS_MEANINGS),
+        hover_class_terms(),
     ]
     if robustness:
         parts.append(
