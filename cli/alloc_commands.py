@@ -15,7 +15,14 @@ from hoverkit.alloc.qp_backends import QP_SOLVERS
 from hoverkit.alloc.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
 from hoverkit.cli.exit_codes import exit_code_for
 
-from .options import add_vehicle_arguments, check_range, parse_floats, vehicle_from_args
+from .options import (
+    add_vehicle_arguments,
+    check_range,
+    examples,
+    parse_floats,
+    term_list,
+    vehicle_from_args,
+)
 from .render import fmt, print_json, table
 
 #: ``--wrench`` components: |value| <= this [N, N m]; ``--weights``: each in (0, MAX_WEIGHT];
@@ -47,8 +54,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "allocate",
         help="rotor thrusts for a wrench, what was achieved, what saturated",
-        description="Allocate a wanted body-frame wrench (force N, moment N m) to rotor thrusts "
-        "within their bounds.",
+        description="Which rotor thrusts produce this force and moment, and if none within the "
+        "bounds does, what comes closest? Allocates a wanted body-frame wrench (force N, "
+        "moment N m) to rotor thrusts (N) within their bounds, and reports the achieved "
+        "wrench, what is left unallocated and which rotors saturate.",
+        epilog=examples(
+            ("hoverkit allocate quadrotor-x --wrench hover", "the thrusts that hold the weight"),
+            (
+                "hoverkit allocate octorotor-x --failed 1 --wrench 0,0,25,0.3,0,0",
+                "25 N up and 0.3 N m of roll with rotor 1 failed",
+            ),
+            (
+                "hoverkit allocate octorotor-x --wrench 0,0,30,0,0,2 --method priority "
+                "--groups 'mx,my,mz;fz;fx,fy'",
+                "more yaw than the rotors give: the moments are served first, then the thrust, "
+                "then the lateral force",
+            ),
+            notes=term_list("methods:", METHODS, CRITERION)
+            + "\n\n"
+            + term_list("statuses:", STATUS_TEXT, STATUS_TEXT),
+        ),
     )
     add_vehicle_arguments(p)
     p.add_argument(
@@ -58,7 +83,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="wanted wrench in the body frame (FLU): force in N, moment in N m, each within "
         "+-1e12; or 'hover' for (0, 0, m g, 0, 0, 0)",
     )
-    p.add_argument("--method", default="wls", choices=METHODS, help="allocation method (wls)")
+    p.add_argument(
+        "--method", default="wls", choices=METHODS, help="allocation method (default wls)"
+    )
     p.add_argument(
         "--weights",
         metavar="W1,...,W6",
@@ -74,10 +101,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--groups",
         metavar="G1;G2;...",
-        help="priority groups, highest first, e.g. 'mx,my,mz;fz;fx,fy' (tokens: fx..mz, moment, "
-        "force, hover, lateral); default 'moment;hover;lateral'",
+        help="priority groups of --method priority, highest first, e.g. 'mx,my,mz;fz;fx,fy' "
+        "(tokens: fx..mz, moment, force, hover, lateral); default 'moment;hover;lateral'",
     )
-    p.add_argument("--solver", default="clarabel", choices=QP_SOLVERS, help="QP backend")
+    p.add_argument(
+        "--solver",
+        default="clarabel",
+        choices=QP_SOLVERS,
+        help="QP backend (default clarabel; active-set solves wls only)",
+    )
     p.set_defaults(run=run_allocate)
 
 

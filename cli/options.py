@@ -136,7 +136,9 @@ CLASS_MEANINGS = {
 }
 
 
-def _term_list(title: str, names, meanings) -> str:
+def term_list(title: str, names, meanings) -> str:
+    """``title`` and one wrapped line per name of ``names`` with its meaning from ``meanings``,
+    for a help's epilog (kept as written by :class:`HelpFormatter`)."""
     lines = [title]
     for name in names:
         lines.extend(
@@ -152,7 +154,7 @@ def _term_list(title: str, names, meanings) -> str:
 
 def hover_class_terms() -> str:
     """The hover classes with their meanings, for the help of the commands that report one."""
-    return _term_list("hover classes (Hamandi et al. Def. 2-6):", CLASSES, CLASS_MEANINGS)
+    return term_list("hover classes (Hamandi et al. Def. 2-6):", CLASSES, CLASS_MEANINGS)
 
 
 def hover_terms(*, robustness: bool) -> str:
@@ -160,8 +162,8 @@ def hover_terms(*, robustness: bool) -> str:
     (with ``robustness``) the robustness classes, and the exit codes; the names are read from
     the modules that define them."""
     parts = [
-        _term_list("verdicts (does the case hover, and how?):", VERDICTS, VERDICT_MEANINGS),
-        _term_list(
+        term_list("verdicts (does the case hover, and how?):", VERDICTS, VERDICT_MEANINGS),
+        term_list(
             "statuses (JSON 'status' of the hover question; the last two are not answers):",
             HOVER_STATUSES,
             STATUS_MEANINGS,
@@ -170,7 +172,7 @@ def hover_terms(*, robustness: bool) -> str:
     ]
     if robustness:
         parts.append(
-            _term_list(
+            term_list(
                 "robustness (Michieletto et al. Def. 2-5, over the single-rotor failures):",
                 ROBUSTNESS,
                 ROBUSTNESS_MEANINGS,
