@@ -35,6 +35,11 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
 from hoverkit.alloc.results import UNANSWERED, Result, jsonable
 from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.authority.moment_set import (
+    DEFAULT_MARGINAL_BELOW_PCT,
+    ControlAuthority,
+    control_authority,
+)
 from hoverkit.feasibility.static.verdict import StaticHoverResult, static_hover
 
 if TYPE_CHECKING:
@@ -63,7 +68,9 @@ class AuditCase(Result):
     ``static`` is the fixed-rotor static hover (tiltable units at their nominal axes);
     ``tiltable`` the static hover through the vector allocation matrix A' for vehicles with
     tiltable units (Hamandi et al. eq. 15-17); ``force_sets`` the ODL, hover class, moment
-    margin, CSH and LHI; ``relaxed`` the spinning hover looked for where static hover fails.
+    margin, CSH and LHI; ``relaxed`` the spinning hover looked for where static hover fails;
+    ``authority`` the control authority at the case's static hover (its witness: constant set
+    and direction; ``None`` for a case that does not hover), relative to the intact vehicle's.
     ``errors`` lists ``(step, message)`` for every analysis that raised (its result is then
     missing); ``through_tilt`` says that the verdict is the hover through A'.
 
@@ -84,6 +91,8 @@ class AuditCase(Result):
         "weight_n",
         "verdict",
         "relaxed_hover",
+        "marginal",
+        "control_authority",
     )
 
     failed: tuple[int, ...]
@@ -93,6 +102,7 @@ class AuditCase(Result):
     force_sets: ForceSetSummary | None = None
     errors: tuple[tuple[str, str], ...] = ()
     through_tilt: bool = False
+    authority: ControlAuthority | None = None
 
     @property
     def hover_status(self) -> str:
@@ -155,6 +165,17 @@ class AuditCase(Result):
             return "solver_error"  # static hover fails; whether a spinning one exists is unknown
         return "none"
 
+    @property
+    def marginal(self) -> bool:
+        """Whether the case hovers with a moment authority below the threshold share of the
+        intact vehicle's (:attr:`ControlAuthority.marginal`)."""
+        return self.hovers and self.authority is not None and self.authority.marginal
+
+    @property
+    def moment_authority_nm(self) -> float | None:
+        """The inscribed radius of the moment set at the hover [N m] (``None``: no hover)."""
+        return None if self.authority is None else self.authority.moment_authority_nm
+
     # --- the JSON object's entries (docs/design.md §8) ---------------------------------------
 
     @property
@@ -183,6 +204,11 @@ class AuditCase(Result):
         return self.static.weight_n
 
     @property
+    def control_authority(self) -> ControlAuthority | None:
+        """The control authority at the static hover (``None`` when it does not hover)."""
+        return self.authority
+
+    @property
     def relaxed_hover(self) -> RelaxedHoverResult | None:
         """The relaxed hover looked for (``None`` when not looked for)."""
         return self.relaxed
@@ -192,7 +218,7 @@ class AuditCase(Result):
         """The verdict's JSON object: the fixed-rotor static hover, or, for a vehicle with
         tiltable units, the hover through A' (the fixed-servo analysis kept under
         ``fixed_servos``)."""
-        static = self.static.to_dict()
+        static = bound_margin_keys(self.static.to_dict())
         if self.through_tilt and self.tiltable is None:  # the hover through A' raised
             return {
                 "feasible": False,
@@ -200,8 +226,8 @@ class AuditCase(Result):
                 "reason": "analysis_error",
                 "u": None,
                 "direction_body": None,
-                "margin_n": None,
-                "margin_fraction": None,
+                "bound_margin_n": None,
+                "bound_margin_fraction": None,
                 "constant_set": {},
                 "through": "vector allocation matrix A'",
                 "fixed_servos": static,
@@ -219,8 +245,8 @@ class AuditCase(Result):
             "direction_body": t["direction"],
             "roll_deg": t["roll_deg"],
             "pitch_deg": t["pitch_deg"],
-            "margin_n": None,
-            "margin_fraction": None,
+            "bound_margin_n": None,
+            "bound_margin_fraction": None,
             "constant_set": {},
             "through": "vector allocation matrix A'",
             "check": {
@@ -237,6 +263,23 @@ class AuditCase(Result):
         if self.force_sets is not None:
             record |= jsonable(self.force_sets.to_dict())
         return record
+
+
+#: The static hover's JSON keys under their report names: the margin is the distance of the
+#: controlled thrusts from their hover bounds, not a control authority.
+BOUND_MARGIN_KEYS = {"margin_n": "bound_margin_n", "margin_fraction": "bound_margin_fraction"}
+
+
+def bound_margin_keys(record: dict[str, Any]) -> dict[str, Any]:
+    """A static hover's JSON object (and its ``attempts``) with the margin keys renamed
+    (:data:`BOUND_MARGIN_KEYS`), in the same order."""
+    out = {BOUND_MARGIN_KEYS.get(k, k): v for k, v in record.items()}
+    if isinstance(out.get("attempts"), list | tuple):
+        out["attempts"] = [
+            {BOUND_MARGIN_KEYS.get(k, k): v for k, v in a.items()} if isinstance(a, dict) else a
+            for a in out["attempts"]
+        ]
+    return out
 
 
 def _describe(exc: BaseException) -> str:
@@ -275,8 +318,51 @@ def _error_static(vehicle: Vehicle, solver: str, message: str) -> StaticHoverRes
     )
 
 
+def check_marginal_below(pct: float) -> float:
+    """``pct`` as a float when it is a share 0..100 [%], else :class:`OptionError`."""
+    if isinstance(pct, bool) or not isinstance(pct, int | float) or not 0 <= pct <= 100:
+        raise OptionError(f"marginal_below_pct {pct!r} must be a percentage within 0..100")
+    return float(pct)
+
+
+def hover_authority(
+    vehicle: Vehicle,
+    case: AuditCase,
+    *,
+    intact: ControlAuthority | None = None,
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
+) -> ControlAuthority | None:
+    """The control authority at ``case``'s static hover: the direction and constant set of its
+    witness (the hover through A' for tiltable units); ``None`` when it does not hover.  The
+    percentages are relative to ``intact`` (to the case itself when it has no failed rotor and
+    no ``intact`` is given)."""
+    if not case.hovers:
+        return None
+    if case.tiltable is not None:
+        result = control_authority(vehicle, case.tiltable.direction)
+    else:
+        s = case.static
+        result = control_authority(vehicle, s.direction_body, constant_set=s.constant_set)
+    if intact is None and not case.failed:
+        intact = result
+    return result.relative_to(intact, marginal_below_pct)
+
+
+def intact_authority(vehicle: Vehicle, *, solver: str = "highs") -> ControlAuthority | None:
+    """The intact ``vehicle``'s control authority at its own static hover (``None`` when it
+    does not hover or the question was not answered): the reference of a case's percentages."""
+    case = check_case(vehicle, solver=solver, relaxed=False, force_sets=False)
+    return case.authority if case.complete else None
+
+
 def check_case(
-    vehicle: Vehicle, *, solver: str = "highs", relaxed: bool = True, force_sets: bool = True
+    vehicle: Vehicle,
+    *,
+    solver: str = "highs",
+    relaxed: bool = True,
+    force_sets: bool = True,
+    intact: ControlAuthority | None = None,
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
 ) -> AuditCase:
     """Analyse one vehicle (already ``without`` its failed rotors).
 
@@ -293,7 +379,14 @@ def check_case(
     force_sets : bool
         Add the force-set summary (ODL, class, moment margin, CSH, LHI); for vehicles with
         tiltable units it also gives the static hover through A'.
+    intact : ControlAuthority, optional
+        The intact vehicle's control authority: the reference of the case's (see
+        :func:`hover_authority`, :func:`intact_authority`).
+    marginal_below_pct : float
+        A hover with a moment authority below this share of the intact vehicle's is marginal
+        [%, 0..100].
     """
+    marginal_below_pct = check_marginal_below(marginal_below_pct)
     errors: list[tuple[str, str]] = []
 
     def attempt(step: str, fn: Callable[[], Any]) -> Any:
@@ -333,6 +426,14 @@ def check_case(
         from hoverkit.feasibility.relaxed.hover import relaxed_hover
 
         case = replace(case, relaxed=attempt("relaxed hover", lambda: relaxed_hover(vehicle)))
+    if case.hovers:
+        authority = attempt(
+            "control authority",
+            lambda: hover_authority(
+                vehicle, case, intact=intact, marginal_below_pct=marginal_below_pct
+            ),
+        )
+        case = replace(case, authority=authority)
     return replace(case, errors=tuple(errors))
 
 
@@ -363,7 +464,13 @@ class AuditResult(Result):
       audited set hovers (the true count may be higher: "tolerates >= k (checked up to K)"), or
       a set of size ``k + 1`` could not be answered;
     - ``worst_case`` is the worst *answered* case (``worst_case_exact`` false when an unanswered
-      one could be worse);
+      one could be worse): a case that does not hover statically ranks below every hover (one
+      with no hover of any kind below one with a relaxed hover), and among hovers the one with
+      the least control authority -- the radius of the largest ball of moments at its hover,
+      :attr:`AuditCase.moment_authority_nm`, the moment available in every direction at once
+      (the bound margin breaks ties); ``least_authority_case`` is that hover even when a case
+      does not hover, and ``marginal_cases`` the hovers below ``marginal_below_pct`` % of the
+      intact vehicle's authority;
     - ``counts()`` counts the unanswered cases apart.
 
     ``status`` is ``"answered"`` (every case is) or ``"not_answered"``: a summary of the cases'
@@ -388,6 +495,7 @@ class AuditResult(Result):
     max_failures: int
     cases: tuple[AuditCase, ...]
     rotors: int = 0
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT
 
     @property
     def status(self) -> str:
@@ -447,20 +555,44 @@ class AuditResult(Result):
         hover) rather than a lower bound."""
         return self._tolerance()[1]
 
-    def _worst_key(self, case: AuditCase):
+    @staticmethod
+    def _worst_key(case: AuditCase):
+        """No static hover first (no hover of any kind before a relaxed one), then the least
+        moment authority, then the least bound margin (the ODL through A')."""
+        a = case.moment_authority_nm
         m = case.static.margin_n
-        if case.tiltable is not None:  # no margin through A': rank by the ODL
+        if case.tiltable is not None:  # no bound margin through A': the ODL breaks ties
             m = case.force_sets.odl_n if case.force_sets is not None else None
-        return (case.hovers, -math.inf if m is None else round(m, 9))
+        return (
+            case.hovers,
+            case.verdict == "relaxed",
+            -math.inf if a is None else round(a, 9),
+            -math.inf if m is None else round(m, 9),
+        )
+
+    def _failure_cases(self) -> list[AuditCase]:
+        """The cases with a failed rotor (the healthy vehicle when no failure was audited)."""
+        return [c for c in self.cases if c.failed] or list(self.cases)
 
     @property
     def worst_case(self) -> AuditCase | None:
-        """The answered failure case with the smallest margin (an infeasible one before any
-        feasible one; the healthy vehicle only when no failure was audited); ``None`` when no
-        case was answered."""
-        failures = [c for c in self.cases if c.failed] or list(self.cases)
-        answered = [c for c in failures if c.answered]
+        """The worst answered failure case (see the class docstring: no hover before any hover,
+        then the least moment authority); the healthy vehicle only when no failure was audited;
+        ``None`` when no case was answered."""
+        answered = [c for c in self._failure_cases() if c.answered]
         return min(answered, key=self._worst_key) if answered else None
+
+    @property
+    def least_authority_case(self) -> AuditCase | None:
+        """The hovering failure case with the least moment authority (``None``: none hovers)."""
+        hovering = [c for c in self._failure_cases() if c.hovers]
+        return min(hovering, key=self._worst_key) if hovering else None
+
+    @property
+    def marginal_cases(self) -> tuple[AuditCase, ...]:
+        """The hovering cases whose moment authority is below ``marginal_below_pct`` % of the
+        intact vehicle's."""
+        return tuple(c for c in self.cases if c.marginal)
 
     @property
     def worst_case_exact(self) -> bool:
@@ -485,17 +617,12 @@ class AuditResult(Result):
         and reason; ``null`` when no case was answered), ``worst_case_exact``, ``counts`` and
         ``unanswered_cases`` (failure set, status and message of each)."""
         record = super().to_dict()
-        worst = self.worst_case
         summary = {
-            "worst_case": None
-            if worst is None
-            else {
-                "failed": worst.failed,
-                "feasible": worst.hovers,
-                "margin_n": worst.static.margin_n,
-                "reason": worst.static.reason,
-            },
+            "worst_case": _case_summary(self.worst_case),
             "worst_case_exact": self.worst_case_exact,
+            "least_authority_case": _case_summary(self.least_authority_case),
+            "marginal_below_pct": self.marginal_below_pct,
+            "marginal_cases": [c.failed for c in self.marginal_cases],
             "counts": self.counts(),
             "unanswered_cases": [
                 {"failed": c.failed, "status": c.status, "message": c.message}
@@ -504,6 +631,24 @@ class AuditResult(Result):
         }
         record |= jsonable(summary)
         return record
+
+
+def _case_summary(case: AuditCase | None) -> dict[str, Any] | None:
+    """The summary object of a named case (worst, least authority) in the audit's JSON."""
+    if case is None:
+        return None
+    a = case.authority
+    return {
+        "failed": case.failed,
+        "feasible": case.hovers,
+        "verdict": case.verdict,
+        "moment_authority_nm": case.moment_authority_nm,
+        "moment_authority_pct": None if a is None else a.moment_authority_pct,
+        "weakest_axis": None if a is None else a.weakest_axis,
+        "marginal": case.marginal,
+        "bound_margin_n": case.static.margin_n,
+        "reason": case.static.reason,
+    }
 
 
 _PR_SET_PDEATHSIG = 1  # prctl(2) option: the signal a process gets when its parent ends
@@ -630,6 +775,7 @@ def audit(
     force_sets: bool = True,
     progress: Callable[[int, int], None] | None = None,
     start_method: str | None = None,
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
 
@@ -655,6 +801,9 @@ def audit(
     start_method : str, optional
         How worker processes start: ``"fork"`` or ``"spawn"`` (default: see
         :func:`worker_context`).  The answers do not depend on it.
+    marginal_below_pct : float
+        A hovering case whose moment authority is below this share [%] of the intact
+        vehicle's is marginal (:attr:`AuditCase.marginal`).
 
     Returns
     -------
@@ -664,14 +813,22 @@ def audit(
         raise :class:`~hoverkit.alloc.OptionError`).
     """
     _check_counts(max_failures, jobs)
+    marginal_below_pct = check_marginal_below(marginal_below_pct)
     context = worker_context(start_method)  # a bad start method raises before any work
     sets = list(failure_sets(vehicle, max_failures))
-    options = {"solver": solver, "relaxed": relaxed, "force_sets": force_sets}
+    options: dict[str, Any] = {
+        "solver": solver,
+        "relaxed": relaxed,
+        "force_sets": force_sets,
+        "marginal_below_pct": marginal_below_pct,
+    }
     jobs = jobs or os.cpu_count() or 1
     total = len(sets)
     # the healthy vehicle first, in this process: it also loads the compiled kernels that
-    # forked workers then inherit (bad options raise here, before any pool starts)
+    # forked workers then inherit (bad options raise here, before any pool starts); its
+    # control authority is the reference of every other case's
     results = [check_case(vehicle.without(sets[0]), **options)]
+    options["intact"] = results[0].authority
     if progress:
         progress(1, total)
     rest = sets[1:]
@@ -694,7 +851,11 @@ def audit(
             )
         )
     return AuditResult(
-        vehicle=vehicle.name, max_failures=max_failures, cases=tuple(results), rotors=vehicle.n
+        vehicle=vehicle.name,
+        max_failures=max_failures,
+        cases=tuple(results),
+        rotors=vehicle.n,
+        marginal_below_pct=marginal_below_pct,
     )
 
 

@@ -72,12 +72,11 @@ def test_summary_worst_case_and_counts():
     assert sum(counts.values()) == 22 and counts["relaxed"] == 0
     worst = result.worst_case
     assert worst.failed  # a failure case, not the healthy vehicle
-    feasible_margins = [c.static.margin_n for c in result.cases if c.failed and c.static.feasible]
-    if not worst.static.feasible:
-        assert counts["none"] > 0
-    else:
-        assert worst.static.margin_n == min(feasible_margins)
-    assert result.tolerates_failures == (2 if counts["none"] == 0 else 1)
+    assert counts["none"] == 12 and not worst.hovers  # no hover ranks below every hover
+    least = result.least_authority_case
+    authorities = [c.moment_authority_nm for c in result.cases if c.failed and c.hovers]
+    assert least.hovers and least.moment_authority_nm == min(authorities)
+    assert result.tolerates_failures == 1
 
 
 def test_parallel_audit_equals_serial():
@@ -150,13 +149,16 @@ def test_the_json_objects():
         "tolerates_failures_exact",
         "worst_case",
         "worst_case_exact",
+        "least_authority_case",
+        "marginal_below_pct",
+        "marginal_cases",
         "counts",
         "unanswered_cases",
     ]
     assert d["status"] == "answered" and d["robustness"] == "fully robust"
     assert d["worst_case"]["failed"] == list(result.worst_case.failed)
     case = d["cases"][1]
-    assert list(case)[:11] == [
+    assert list(case)[:13] == [
         "vehicle",
         "failed",
         "status",
@@ -168,9 +170,18 @@ def test_the_json_objects():
         "weight_n",
         "verdict",
         "relaxed_hover",
+        "marginal",
+        "control_authority",
     ]
     assert case["message"] is None and case["failed"] == [1] and "odl_n" in case
-    assert case["static_hover"] == jsonable(result.cases[1].static.to_dict())
+    static = jsonable(result.cases[1].static.to_dict())
+    renamed = {"margin_n": "bound_margin_n", "margin_fraction": "bound_margin_fraction"}
+    assert case["static_hover"]["bound_margin_n"] == static["margin_n"]
+    assert "margin_n" not in case["static_hover"]
+    assert list(case["static_hover"]) == [renamed.get(k, k) for k in static]
+    authority = case["control_authority"]
+    assert authority["marginal"] is case["marginal"] is True
+    assert set(authority["axis_nm"]) == {"roll+", "roll-", "pitch+", "pitch-", "yaw+", "yaw-"}
     json.dumps(d, allow_nan=False)
 
 
@@ -378,3 +389,45 @@ def test_tolerance_is_exact_or_a_lower_bound():
     assert tilted2.tolerates_failures == 1 and tilted2.tolerates_failures_exact
     collinear = audit(load_vehicle("collinear-hexarotor"), max_failures=1, jobs=1)
     assert collinear.tolerates_failures == 0 and collinear.tolerates_failures_exact
+
+
+def test_a_case_without_any_hover_is_the_worst():
+    """Hummingbird: every single failure has only a relaxed hover, {1, 2} none at all."""
+    result = audit(load_vehicle("hummingbird"), max_failures=2, jobs=1)
+    worst = result.worst_case
+    assert worst.verdict == "none" and len(worst.failed) == 2
+    assert result.least_authority_case is None  # no failure case hovers statically
+    d = result.to_dict()
+    assert d["worst_case"]["verdict"] == "none" and d["least_authority_case"] is None
+
+
+def test_the_worst_hover_is_the_least_authority():
+    """Among hovering cases the least control authority ranks worst, not the least bound
+    margin: a made-up case with more margin and less authority is picked."""
+    result = audit(load_vehicle("tilted-hexarotor"), max_failures=1, jobs=1)
+    intact, first, *rest = result.cases
+    assert first.authority.moment_authority_pct < 1.0 and all(c.marginal for c in result.cases[1:])
+    last = rest[-1]
+    weak = dataclasses.replace(
+        last,
+        authority=dataclasses.replace(
+            last.authority, moment_authority_nm=0.5 * first.moment_authority_nm
+        ),
+        static=dataclasses.replace(last.static, margin_n=10 * first.static.margin_n),
+    )
+    changed = dataclasses.replace(result, cases=(intact, first, *rest[:-1], weak))
+    assert changed.worst_case is weak and changed.least_authority_case is weak
+    assert not intact.marginal and intact.authority.moment_authority_pct == pytest.approx(100.0)
+
+
+@pytest.mark.parametrize("pct", [-1, 100.5, True, "10"])
+def test_the_marginal_threshold_is_a_percentage(pct):
+    with pytest.raises(OptionError, match="marginal_below_pct"):
+        audit(load_vehicle("quadrotor-x"), marginal_below_pct=pct)
+
+
+def test_the_marginal_threshold_moves_the_flag():
+    v = load_vehicle("tilted-hexarotor")
+    result = audit(v, max_failures=1, jobs=1, marginal_below_pct=0.5)
+    assert not result.marginal_cases  # 0.75 % of intact is above 0.5 %
+    assert result.marginal_below_pct == 0.5

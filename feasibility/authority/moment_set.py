@@ -23,7 +23,7 @@ The hover direction is the caller's (the static-hover module passes its max-marg
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
@@ -216,17 +216,11 @@ def moment_margin(
     weight = vehicle.weight
     if veh.tiltable:
         return _tiltable_margin(veh, d, weight, tol)
-    poly, _ = projected_polytope(
-        veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([weight]), veh.lower, veh.upper
-    )
-    if poly.dimension < 0:
+    found = _fixed_moment_set(veh, d, veh.lower, veh.upper)
+    if found is None:
         return _no_hover_margin(d, weight, exact=True)
-    radius, j = inscribed_radius(poly)
-    axis = {
-        name: (poly.support(-e), poly.support(e)) for name, e in zip(AXES, np.eye(3), strict=True)
-    }
+    poly, radius, limiting, axis = found
     zero = tuple(k for k, (neg, pos) in axis.items() if min(neg, pos) <= tol)
-    limiting = None if j is None else poly.normals[j].copy()
     return MomentMargin(
         status="ok",
         moment_margin_nm=radius,
@@ -239,6 +233,23 @@ def moment_margin(
         gap_nm=0.0,
         weight_n=weight,
     )
+
+
+def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    """``M(d) = {F2 u : d . F1 u = m g, lower <= u <= upper}`` of fixed rotors, exactly:
+    ``(polytope, inscribed radius [N m], limiting unit normal or None, {axis: (h(-e), h(+e))})``,
+    or ``None`` when the set is empty."""
+    poly, _ = projected_polytope(
+        veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([veh.weight]), lower, upper
+    )
+    if poly.dimension < 0:
+        return None
+    radius, j = inscribed_radius(poly)
+    axis = {
+        name: (poly.support(-e), poly.support(e)) for name, e in zip(AXES, np.eye(3), strict=True)
+    }
+    limiting = None if j is None else poly.normals[j].copy()
+    return poly, radius, limiting, axis
 
 
 def _no_hover_margin(d: np.ndarray, weight: float, *, exact: bool) -> MomentMargin:
@@ -296,6 +307,279 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
         exact=alloc.exact,
         gap_nm=bound.gap if dim == 3 else 0.0,
         weight_n=weight,
+    )
+
+
+# --- control authority at the case's own hover --------------------------------------------------
+
+#: The body axes by their flight names, with the sign of the moment about each.
+SIGNED_AXES = ("roll+", "roll-", "pitch+", "pitch-", "yaw+", "yaw-")
+#: A hover whose moment authority is below this share of the intact vehicle's [%] is marginal.
+DEFAULT_MARGINAL_BELOW_PCT = 10.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControlAuthority(Result):
+    """What the controller has left at one hover: the attainable moment set and the thrust range.
+
+    At the hover witness (body direction ``d`` of its force, the rotors of ``constant_set`` held
+    at their thrusts, the others anywhere in ``U``) the weight is held along ``d``,
+    ``d . F1 u = m g`` (the sideways force is left free, as in :func:`moment_margin`), and the
+    moments attainable meanwhile form ``M = {F2 u}`` (Hamandi et al. eq. 13, convex version).
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"``, or ``"infeasible"`` when the weight cannot be held along ``direction``.
+    direction : (3,) array
+        The body-frame hover direction ``d`` (unit).
+    constant_set : dict
+        ``{id: N}``: the rotors held constant at this hover.
+    moment_authority_nm : float
+        Radius of the largest origin-centred ball in ``M`` [N m] (the moment margin at this
+        hover): the moment available in every direction at once.
+    axis_nm : dict
+        ``{"roll+": h_M(+e_x), "roll-": h_M(-e_x), ..., "yaw-": h_M(-e_z)}`` [N m]: the largest
+        moment about each body axis in each sign (negative: that sign is not reachable).
+    limiting_direction : (3,) array or None
+        The moment direction that limits the radius (unit).
+    thrust_above_n, thrust_below_n : float or None
+        Vertical force headroom at zero moment: ``max d . F1 u - m g`` and
+        ``m g - min d . F1 u`` over ``F2 u = 0`` within the same bounds [N].
+    weight_n : float
+        ``m g`` [N].
+    exact : bool
+        False when a tiltable unit's set is a convex hull.
+    gap_nm : float
+        Certified gap of the radius (0 for fixed rotors: the exact polytope).
+    intact_moment_authority_nm : float or None
+        The intact vehicle's radius at its own hover (the reference of the percentages).
+    intact_axis_nm : dict or None
+        The intact vehicle's :attr:`axis_nm`.
+    marginal_below_pct : float
+        The threshold of :attr:`marginal` [% of the intact vehicle's radius].
+    """
+
+    status: str
+    direction: np.ndarray
+    constant_set: dict[int, float]
+    moment_authority_nm: float
+    axis_nm: dict[str, float]
+    limiting_direction: np.ndarray | None
+    thrust_above_n: float | None
+    thrust_below_n: float | None
+    weight_n: float
+    exact: bool = True
+    gap_nm: float = 0.0
+    intact_moment_authority_nm: float | None = None
+    intact_axis_nm: dict[str, float] | None = None
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT
+
+    STATUSES: ClassVar[tuple[str, ...]] = ("ok", "infeasible")
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "moment_authority_nm",
+        "moment_authority_pct",
+        "axis_nm",
+        "axis_pct",
+        "weakest_axis",
+        "marginal",
+        "marginal_below_pct",
+        "thrust_above_n",
+        "thrust_below_n",
+        "direction",
+        "constant_set",
+        "limiting_direction",
+        "intact_moment_authority_nm",
+        "exact",
+        "gap_nm",
+    )
+
+    @property
+    def moment_authority_pct(self) -> float | None:
+        """:attr:`moment_authority_nm` as % of the intact vehicle's (``None`` without one)."""
+        return _percent(self.moment_authority_nm, self.intact_moment_authority_nm)
+
+    @property
+    def axis_pct(self) -> dict[str, float | None] | None:
+        """:attr:`axis_nm` as % of the intact vehicle's, axis by axis (``None`` without one)."""
+        if self.intact_axis_nm is None:
+            return None
+        return {k: _percent(v, self.intact_axis_nm.get(k)) for k, v in self.axis_nm.items()}
+
+    @property
+    def weakest_axis(self) -> str | None:
+        """The signed axis with the least moment: by % of intact when known, else in N m."""
+        if not self.axis_nm:
+            return None
+        pct = self.axis_pct
+        if pct is not None and all(v is not None for v in pct.values()):
+            return min(SIGNED_AXES, key=lambda k: pct[k])
+        return min(SIGNED_AXES, key=lambda k: self.axis_nm[k])
+
+    @property
+    def marginal(self) -> bool:
+        """Whether the radius is below :attr:`marginal_below_pct` % of the intact vehicle's
+        (False when there is no intact reference)."""
+        pct = self.moment_authority_pct
+        return self.status == "ok" and pct is not None and pct < self.marginal_below_pct
+
+    def relative_to(
+        self, intact: ControlAuthority | None, marginal_below_pct: float
+    ) -> ControlAuthority:
+        """The same authority with ``intact``'s values as the reference of the percentages."""
+        if intact is None or intact.status != "ok":
+            return replace(self, marginal_below_pct=marginal_below_pct)
+        return replace(
+            self,
+            intact_moment_authority_nm=intact.moment_authority_nm,
+            intact_axis_nm=dict(intact.axis_nm),
+            marginal_below_pct=marginal_below_pct,
+        )
+
+
+def _percent(value: float, reference: float | None) -> float | None:
+    if reference is None or reference <= MOMENT_AUTHORITY_ATOL:
+        return None
+    return 100.0 * value / reference
+
+
+def _signed(axis: dict[str, tuple[float, float]]) -> dict[str, float]:
+    """``{"x": (h(-e), h(+e)), ...}`` as ``{"roll+": h(+e_x), "roll-": h(-e_x), ...}``."""
+    out = {}
+    for name, key in zip(("roll", "pitch", "yaw"), AXES, strict=True):
+        neg, pos = axis[key]
+        out[f"{name}+"], out[f"{name}-"] = float(pos), float(neg)
+    return out
+
+
+def control_authority(
+    vehicle: Vehicle,
+    direction,
+    *,
+    constant_set: dict[int, float] | None = None,
+    intact: ControlAuthority | None = None,
+    marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
+) -> ControlAuthority:
+    """The control authority at a hover along body ``direction`` (its witness's force).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle of the case (failed rotors removed).
+    direction : (3,)
+        The body direction of the hover force (the static hover's ``direction_body``).
+    constant_set : {id: N}, optional
+        Rotors held at these thrusts (the witness's constant set ``C``); the others are
+        anywhere within their thrust bounds ``U``.  Fixed rotors only.
+    intact : ControlAuthority, optional
+        The intact vehicle's authority: the reference of the percentages and of ``marginal``.
+    marginal_below_pct : float
+        Threshold of ``marginal`` [%].
+
+    Raises
+    ------
+    SolverError
+        An LP, SOCP or the vertex walk gave no answer.
+    """
+    d = _direction_from(vehicle, direction, None)
+    held = dict(constant_set or {})
+    if vehicle.tiltable:
+        if held:
+            raise OptionError("tiltable units have no constant set at their hover; give none")
+        result = _tiltable_authority(vehicle, d)
+    else:
+        result = _fixed_authority(vehicle, d, held)
+    return result.relative_to(intact, marginal_below_pct)
+
+
+def _fixed_authority(vehicle: Vehicle, d: np.ndarray, held: dict[int, float]) -> ControlAuthority:
+    """Fixed rotors: the moment polytope exactly, the thrust range by two LPs."""
+    lower, upper = vehicle.lower.copy(), vehicle.upper.copy()
+    index = {rid: k for k, rid in enumerate(vehicle.ids)}
+    for rid, thrust in held.items():
+        lower[index[rid]] = upper[index[rid]] = thrust
+    found = _fixed_moment_set(vehicle, d, lower, upper)
+    if found is None:
+        return _no_authority(vehicle, d, held, exact=True)
+    _, radius, limiting, axis = found
+    most, least = _fixed_thrust_range(vehicle, d, lower, upper)
+    return ControlAuthority(
+        status="ok",
+        direction=d,
+        constant_set=held,
+        moment_authority_nm=radius,
+        axis_nm=_signed(axis),
+        limiting_direction=limiting,
+        thrust_above_n=most - vehicle.weight,
+        thrust_below_n=vehicle.weight - least,
+        weight_n=vehicle.weight,
+    )
+
+
+def _fixed_thrust_range(
+    vehicle: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[float, float]:
+    """The largest and least ``d . F1 u`` [N] over ``F2 u = 0``, ``lower <= u <= upper``."""
+    from hoverkit.alloc.qp_backends import LPProblem, solve_lp
+
+    along = d @ vehicle.force_matrix
+    values = []
+    for sign in (-1.0, 1.0):  # min of -f is the most, of +f the least
+        lp = LPProblem(
+            c=sign * along, lower=lower, upper=upper, E=vehicle.moment_matrix, e=np.zeros(3)
+        )
+        sol = solve_lp(lp)
+        if not sol.optimal:
+            raise sol.error("the thrust range at zero moment (LP)")
+        values.append(float(along @ sol.x[: vehicle.n]))
+    return values[0], values[1]
+
+
+def _tiltable_authority(vehicle: Vehicle, d: np.ndarray) -> ControlAuthority:
+    """Tiltable units: the moment set's bounds from :func:`moment_margin`'s SOCPs, the thrust
+    range from two more support SOCPs."""
+    from hoverkit.feasibility.tiltable.force_set import SupportOracle
+
+    margin = moment_margin(vehicle, d)
+    if margin.status != "ok":
+        return _no_authority(vehicle, d, {}, exact=margin.exact)
+    alloc = vector_allocation(vehicle)
+    along = np.zeros((3, alloc.m))
+    along[0] = d @ alloc.force_rows
+    oracle = SupportOracle(alloc, along, alloc.moment_rows, np.zeros(3))
+    most = oracle(np.array([1.0, 0.0, 0.0]))[0]
+    least = -oracle(np.array([-1.0, 0.0, 0.0]))[0]
+    return ControlAuthority(
+        status="ok",
+        direction=d,
+        constant_set={},
+        moment_authority_nm=margin.moment_margin_nm,
+        axis_nm=_signed(margin.axis_authority_nm),
+        limiting_direction=margin.limiting_direction,
+        thrust_above_n=most - vehicle.weight,
+        thrust_below_n=vehicle.weight - least,
+        weight_n=vehicle.weight,
+        exact=margin.exact,
+        gap_nm=margin.gap_nm,
+    )
+
+
+def _no_authority(
+    vehicle: Vehicle, d: np.ndarray, held: dict[int, float], *, exact: bool
+) -> ControlAuthority:
+    """The weight cannot be held along ``d``: no moment at all."""
+    return ControlAuthority(
+        status="infeasible",
+        direction=d,
+        constant_set=held,
+        moment_authority_nm=0.0,
+        axis_nm={},
+        limiting_direction=None,
+        thrust_above_n=None,
+        thrust_below_n=None,
+        weight_n=vehicle.weight,
+        exact=exact,
     )
 
 
