@@ -1,4 +1,4 @@
-"""``hoverkit simulate VEHICLE --fail ID@T``: closed-loop failure recovery (Michieletto et al.
+"""``hoverkit simulate VEHICLE --failed ID@T``: closed-loop failure recovery (Michieletto et al.
 Sec. VI), with a verdict, the numbers behind it and, on request, a Fig. 5-like plot."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from hoverkit.sim.scenario import (
     simulate,
 )
 
-from .options import add_vehicle_arguments, check_range, vehicle_from_args
+from .options import add_vehicle_arguments, check_range, examples, vehicle_from_args
 from .render import check_plot_path, fmt, print_json, printable, quiet_command, table
 
 
@@ -34,35 +34,62 @@ def register(sub: argparse._SubParsersAction) -> None:
         "I); a rotor stops; the controller switches to the failure set and its static hover "
         "(II, K_p = 0), holds the position (III) and returns (IV).  Non-idealities of Sec. VI "
         "are on unless --ideal.",
+        epilog=examples(
+            (
+                "hoverkit simulate tilted-hexarotor --failed 3@5 --plot recovery.png",
+                "does the tilted hexarotor recover when rotor 3 stops at 5 s? With a plot",
+            ),
+            (
+                "hoverkit simulate octorotor-x --failed 1@5,2@8 --detection-delay 0.05 --json",
+                "two rotors lost 3 s apart, each detected 50 ms late, as JSON",
+            ),
+            notes="verdicts: RECOVERED (back at the reference and hovering), NOT RECOVERED "
+            "(stayed up, did not come back within the duration), LOST (diverged: fell or left "
+            "the flight envelope).",
+        ),
     )
     add_vehicle_arguments(p, failed=False)
+    p.add_argument(
+        "--failed",
+        dest="failed_at",
+        default="",
+        metavar="ID@T[,ID@T...]",
+        help="the rotors that fail and when: rotor ID stops at T seconds, 0 <= T < the "
+        "duration, e.g. 3@5 or 3@5,6@8.5 (default: none, a nominal hover)",
+    )
     p.add_argument(
         "--fail",
         action="append",
         default=[],
         metavar="ID@T",
-        help="rotor ID stops at T seconds, 0 <= T < the duration, e.g. 3@5 (repeat for more "
-        "failures)",
+        help="one failure of --failed, the spelling of earlier versions (repeatable)",
     )
     p.add_argument(
         "--duration",
         type=float,
         default=20.0,
         metavar="S",
-        help="simulated seconds, > 0 and <= 600, 10 to 300000 control steps at --rate (20)",
+        help="simulated seconds, > 0 and <= 600, 10 to 300000 control steps at --rate (default 20)",
     )
     p.add_argument(
         "--controller",
         choices=MAPPERS,
         default="mapper",
         help="rotor commands from the wrench mapper of eq. 9-11 (mapper) or the real-time "
-        "allocator (allocator)",
+        "allocator (allocator); default mapper",
     )
     p.add_argument(
-        "--ideal", action="store_true", help="no delay, noise, motor lag or ESC quantisation"
+        "--ideal",
+        action="store_true",
+        help="no delay, noise, motor lag or ESC quantisation (default: the non-idealities of "
+        "Sec. VI)",
     )
     p.add_argument(
-        "--seed", type=int, default=0, metavar="N", help=f"noise seed, 0..{MAX_SEED} (0)"
+        "--seed",
+        type=int,
+        default=0,
+        metavar="N",
+        help=f"seed of the sensor noise, 0..{MAX_SEED} (default 0)",
     )
     p.add_argument(
         "--detection-delay",
@@ -76,33 +103,39 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=500.0,
         metavar="HZ",
-        help="controller rate in Hz, 20..1e5 (500)",
+        help="controller rate in Hz, 20..1e5 (default 500)",
     )
-    p.add_argument("--plot", metavar="FILE.png", help="write a Fig. 5-like plot of the run")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="also write a Fig. 5-like plot of the run to FILE.png (default: no plot)",
+    )
     p.set_defaults(run=run_simulate)
 
 
-def parse_failures(items: list[str]) -> list[tuple[int, float]]:
-    """``["3@5", "6@8.5"]`` -> ``[(3, 5.0), (6, 8.5)]``; bad items name ``--fail`` and the fix."""
+def parse_failures(items: list[str], option: str = "--fail") -> list[tuple[int, float]]:
+    """``["3@5", "6@8.5"]`` -> ``[(3, 5.0), (6, 8.5)]``; bad items name ``option`` and the fix."""
     out = []
     for item in items:
         rid_text, at, t_text = item.partition("@")
         if not at:
-            raise OptionError(f"--fail {item!r} is not ID@T; give the rotor id and time, e.g. 3@5")
+            raise OptionError(
+                f"{option} {item!r} is not ID@T; give the rotor id and time, e.g. 3@5"
+            )
         try:
             rid = int(rid_text)
         except ValueError:
             raise RotorIdError(
-                f"--fail {item!r}: {rid_text!r} is not a rotor id; give e.g. 3@5"
+                f"{option} {item!r}: {rid_text!r} is not a rotor id; give e.g. 3@5"
             ) from None
         try:
             t = float(t_text)
         except ValueError:
             raise OptionError(
-                f"--fail {item!r}: {t_text!r} is not a time in seconds; give e.g. 3@5"
+                f"{option} {item!r}: {t_text!r} is not a time in seconds; give e.g. 3@5"
             ) from None
         if not math.isfinite(t) or t < 0:
-            raise OptionError(f"--fail {item!r}: the time must be a finite number of s >= 0")
+            raise OptionError(f"{option} {item!r}: the time must be a finite number of s >= 0")
         out.append((rid, t))
     return out
 
@@ -113,8 +146,11 @@ MAX_DETECTION_DELAY_S = 10.0
 
 def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
     """Range checks of ``--duration``, ``--rate`` (and their steps), ``--seed``,
-    ``--detection-delay`` and the ``--fail`` times; returns the failures."""
-    failures = parse_failures(args.fail)
+    ``--detection-delay`` and the failure times (``--failed ID@T,...`` and ``--fail ID@T``);
+    returns the failures."""
+    given = [("--failed", item.strip()) for item in args.failed_at.split(",") if item.strip()]
+    given += [("--fail", item) for item in args.fail]
+    failures = [(option, *parse_failures([item], option)[0]) for option, item in given]
     check_range(
         "--duration", args.duration, 0.0, MAX_DURATION_S, unit="s", lo_open=True, hint="e.g. 20"
     )
@@ -124,13 +160,13 @@ def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
         raise OptionError(f"--rate: {exc}") from None
     check_steps(args.duration, args.rate, names=("--duration", "--rate"))
     check_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
-    for rid, t in failures:
+    for option, rid, t in failures:
         if t >= args.duration:
             raise OptionError(
-                f"--fail '{rid}@{t:g}': failure time {t!r} s of rotor {rid} must lie in "
+                f"{option} '{rid}@{t:g}': failure time {t!r} s of rotor {rid} must lie in "
                 f"[0, {args.duration!r}) s (the run); give a time before the --duration"
             )
-    return failures
+    return [(rid, t) for _, rid, t in failures]
 
 
 @quiet_command("simulate")
