@@ -1,4 +1,5 @@
-"""``hoverkit plot VEHICLE --out FILE.png``: force set and ODL sphere, LHI map, tilt sweep.
+"""``hoverkit plot VEHICLE --out FILE``: force set and ODL sphere, LHI map, tilt sweep, moment
+set at hover, rotor layout; PNG, SVG or PDF by the extension of ``FILE``.
 
 Kinds:
 
@@ -8,7 +9,11 @@ Kinds:
   Fig. 4;
 * ``tilt-sweep``: the condition number of the moment matrix with one rotor failed and its
   opposite off, against the tangential tilt beta for several radial tilts alpha (Michieletto et
-  al. Fig. 4).
+  al. Fig. 4), the vehicle's own design point marked;
+* ``moments``: the attainable moment set at the case's hover (Hamandi et al. eq. 13 with the
+  weight held along the hover direction, as :mod:`~.feasibility.authority.moment_set`), the
+  intact vehicle's set overlaid, the inscribed ball (the moment margin) and the weakest axis;
+* ``layout``: a top view of the rotors: ids, spin, tilt directions, failed rotors crossed out.
 """
 
 from __future__ import annotations
@@ -16,18 +21,38 @@ from __future__ import annotations
 import argparse
 import io
 import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.errors import OptionError
-from hoverkit.alloc.tolerances import GRID_END_TOL, PLOT_COPLANAR_TOL, SOLVED_RTOL
+from hoverkit.alloc.errors import OptionError, SolverError
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import (
+    GRID_END_TOL,
+    HULL_FACET_RTOL,
+    PLOT_COPLANAR_TOL,
+    SOLVED_RTOL,
+)
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.cli.exit_codes import EXIT_OK
 
 from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
-from .render import check_plot_path, fmt, print_json, printable, quiet_command, write_atomically
 
-KINDS = ("force-set", "lhi", "tilt-sweep")
+if TYPE_CHECKING:
+    from hoverkit.feasibility.authority.moment_set import MomentMargin
+
+from .render import (
+    check_plot_path,
+    fmt,
+    plot_format,
+    print_json,
+    printable,
+    quiet_command,
+    write_atomically,
+)
+
+KINDS = ("force-set", "lhi", "tilt-sweep", "moments", "layout")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,8 +63,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         required=True,
-        metavar="FILE.png",
-        help="the PNG file to write (replaced whole; devices, FIFOs and links are refused)",
+        metavar="FILE",
+        help="the file to write: .png, .svg or .pdf, the format from the extension (replaced "
+        "whole; devices, FIFOs and links are refused)",
     )
     p.add_argument(
         "--step",
@@ -67,10 +93,11 @@ def _figure(width: float, height: float):
 
 
 def _save(plt, fig, path: str) -> None:
-    """Write the figure as PNG to ``path`` whole (see :func:`.render.write_atomically`)."""
+    """Write the figure to ``path`` whole, as PNG, SVG or PDF by its extension (see
+    :func:`.render.plot_format` and :func:`.render.write_atomically`)."""
     check_plot_path(path, "--out")
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    fig.savefig(buf, format=plot_format(path), bbox_inches="tight")
     plt.close(fig)
     write_atomically(path, buf.getvalue(), "--out")
 
@@ -339,9 +366,494 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
     }
 
 
+# --- moment set at hover ------------------------------------------------------------------------
+
+AXIS_NAMES = {"x": "roll", "y": "pitch", "z": "yaw"}
+#: Support directions sampled for a tiltable vehicle's moment set (one SOCP each; the hull of
+#: the support points is an inner approximation, drawn without face edges).
+TILTABLE_MOMENT_DIRECTIONS = 162
+
+
+@dataclass(frozen=True, kw_only=True)
+class MomentSetPicture(Result):
+    """What the ``moments`` plot draws for one vehicle: the set at its hover and its numbers.
+
+    ``points`` [N m] are the vertices (fixed rotors: the exact polytope's) or the support points
+    (tiltable units); ``hover`` says which hover (``source``, ``direction_body``, ``tilt_deg``,
+    ``constant_set``); ``margin`` is :func:`~.authority.moment_set.moment_margin` there.
+    """
+
+    points: np.ndarray
+    hover: dict
+    margin: MomentMargin
+    exact: bool
+
+    _dict_fields: ClassVar[tuple[str, ...]] = ("hover", "margin", "exact")
+
+
+def hover_for_moments(v: Vehicle) -> dict:
+    """The case's hover: the static hover's witness direction (fixed rotors, ``static_hover``)
+    or the hover by tilting (tiltable units, ``tiltable_static_hover``).
+
+    Raises :class:`OptionError` when the case has no such hover (no moment set at hover to
+    draw) and :class:`SolverError` when the verdict was not answered.
+    """
+    if v.tiltable:
+        from hoverkit.feasibility.tiltable.hover import tiltable_static_hover
+
+        th = tiltable_static_hover(v)
+        status, d, reason = th.status, th.direction, th.reason
+        source, constant = "hover by tilting (tiltable_static_hover)", {}
+    else:
+        from hoverkit.feasibility.static.verdict import static_hover
+
+        sh = static_hover(v)
+        status, d, reason = sh.status, sh.direction_body, sh.reason
+        source, constant = "static hover witness (static_hover)", dict(sh.constant_set)
+    if status not in ("feasible", "infeasible"):
+        raise SolverError(f"{_title(v)}: the hover is not known ({status}: {reason})")
+    if status == "infeasible" or d is None:
+        raise OptionError(
+            f"{_title(v)} has no static hover ({reason}), so no moment set at hover to draw; "
+            "plot --kind force-set shows why"
+        )
+    d = np.asarray(d, dtype=float) / np.linalg.norm(d)
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(d[2])))))
+    return {"source": source, "direction_body": d, "tilt_deg": tilt, "constant_set": constant}
+
+
+def moment_set_picture(v: Vehicle) -> MomentSetPicture:
+    """The attainable moment set at the hover of :func:`hover_for_moments` [N m]:
+    ``M(d) = {F2 u : d . F1 u = m g, u in U}`` (docs/design.md, Hamandi et al. eq. 13 with the
+    weight held along ``d``; the set :func:`~.authority.moment_set.moment_margin` measures)."""
+    from hoverkit.feasibility.authority.moment_set import moment_margin
+    from hoverkit.feasibility.force_sets.polytope import projected_polytope
+
+    hover = hover_for_moments(v)
+    d = hover["direction_body"]
+    margin = moment_margin(v, d)
+    if v.tiltable:
+        points, exact = _tiltable_moment_points(v, d), False
+    else:
+        poly, _ = projected_polytope(
+            v.moment_matrix, (d @ v.force_matrix)[None, :], np.array([v.weight]), v.lower, v.upper
+        )
+        points, exact = poly.vertices, True
+    return MomentSetPicture(points=points, hover=hover, margin=margin, exact=exact)
+
+
+def _tiltable_moment_points(v: Vehicle, d: np.ndarray) -> np.ndarray:
+    """Support points of a tiltable vehicle's ``M(d)`` in evenly spread directions (one SOCP
+    each, :class:`~.tiltable.force_set.SupportOracle`)."""
+    from hoverkit.alloc.tilting import vector_allocation
+    from hoverkit.feasibility.tiltable.force_set import SupportOracle
+
+    alloc = vector_allocation(v)
+    oracle = SupportOracle(
+        alloc, alloc.moment_rows, (d @ alloc.force_rows)[None, :], np.array([v.weight])
+    )
+    return np.array([oracle(e)[1] for e in _sphere_directions(TILTABLE_MOMENT_DIRECTIONS)])
+
+
+def _sphere_directions(count: int) -> np.ndarray:
+    """``count`` unit vectors spread evenly over the sphere (the Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * k
+    r = np.sqrt(1.0 - z**2)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def weakest_axis(margin: MomentMargin, intact: MomentMargin | None) -> dict:
+    """The body axis and sign with the least moment available at hover [N m] (and its share
+    of the intact vehicle's moment about the same axis and sign, %)."""
+    pairs = [
+        (value, axis, sign)
+        for axis, (neg, pos) in margin.axis_authority_nm.items()
+        for value, sign in ((neg, "-"), (pos, "+"))
+    ]
+    value, axis, sign = min(pairs)
+    share = None
+    if intact is not None and intact.axis_authority_nm:
+        ref = intact.axis_authority_nm[axis][0 if sign == "-" else 1]
+        share = 100.0 * value / ref if ref > 0 else None
+    return {
+        "axis": axis,
+        "sign": sign,
+        "name": f"{AXIS_NAMES[axis]} {sign}",
+        "moment_nm": value,
+        "percent_of_intact": share,
+    }
+
+
+def moments_figure(v: Vehicle, intact: Vehicle, path: str) -> dict:
+    """Draw the moment set at the case's hover, the intact vehicle's set (translucent, at its
+    own hover), the inscribed ball and the weakest axis; return the numbers."""
+    case = moment_set_picture(v)
+    base = moment_set_picture(intact) if v.failed else None
+    weakest = weakest_axis(case.margin, base.margin if base else None)
+    plt, fig = _figure(8.6, 7.6)
+    ax = fig.add_subplot(111, projection="3d")
+    ax.computed_zorder = False
+    if base is not None:
+        _draw_moment_hull(ax, base.points, colour="0.45", alpha=0.07, edges=base.exact)
+        ax.plot([], [], color="0.45", lw=6, alpha=0.3, label="intact vehicle, at its own hover")
+    drawn = _draw_moment_hull(ax, case.points, colour="tab:blue", alpha=0.22, edges=case.exact)
+    label = "moment set at hover" + ("" if case.exact else " (hull of support points)")
+    ax.plot([], [], color="tab:blue", lw=6, alpha=0.5, label=label)
+    both = [case.points] + ([base.points] if base is not None else [])
+    extent = max(float(np.abs(p).max()) for p in both if len(p)) * 1.1
+    _draw_ball_and_axes(ax, case, weakest, extent)
+    for set_lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+        set_lim(-extent, extent)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("roll moment (about body x) [N m]")
+    ax.set_ylabel("pitch moment (about body y) [N m]")
+    ax.set_zlabel("yaw moment (about body z) [N m]")
+    ax.set_title(_moments_title(v, case, weakest), fontsize=9.5)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    _save(plt, fig, path)
+    return {
+        "kind": "moments",
+        "out": path,
+        "hover": case.hover,
+        "moment_margin_nm": case.margin.moment_margin_nm,
+        "axis_authority_nm": case.margin.axis_authority_nm,
+        "weakest_axis": weakest,
+        "exact": case.exact,
+        "points": len(case.points),
+        "drawn": drawn,
+        "intact": None
+        if base is None
+        else {
+            "hover": base.hover,
+            "moment_margin_nm": base.margin.moment_margin_nm,
+            "axis_authority_nm": base.margin.axis_authority_nm,
+        },
+    }
+
+
+def _draw_moment_hull(ax, pts: np.ndarray, *, colour: str, alpha: float, edges: bool) -> str:
+    """A moment set's hull (face edges for an exact polytope) or its outline when flat."""
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        if len(pts) >= 2:
+            ax.plot(*_flat_outline(pts).T, color=colour, lw=2.5)
+            return "flat"
+        if len(pts) == 1:
+            ax.scatter(*pts.T, color=colour, s=30)
+            return "point"
+        return "empty"
+    tris = pts[hull.simplices]
+    ax.add_collection3d(Poly3DCollection(tris, facecolor=colour, alpha=alpha, edgecolor="none"))
+    if edges:
+        lines = Line3DCollection(_hull_edges(hull), colors=colour, linewidths=0.6, alpha=0.7)
+        ax.add_collection3d(lines)
+    return "solid"
+
+
+def _draw_ball_and_axes(ax, case: MomentSetPicture, weakest: dict, extent: float) -> None:
+    """The inscribed ball (radius = moment margin), the limiting direction with the face of the
+    set the ball touches, and the six axis moments as dots (the weakest one ringed)."""
+    margin = case.margin
+    r = margin.moment_margin_nm
+    if r > 0:
+        _sphere(ax, r, color="tab:green", alpha=0.45)
+    ax.plot([], [], color="tab:green", lw=6, alpha=0.5, label=f"inscribed ball r = {fmt(r, 3)} N m")
+    if margin.limiting_direction is not None:
+        n = np.asarray(margin.limiting_direction, dtype=float)
+        ax.plot(*np.array([[0, 0, 0], n * extent]).T, color="tab:orange", lw=1.2, ls="--")
+        label = "direction the ball is limited in"
+        if case.exact:
+            on = np.abs(case.points @ n - r) <= HULL_FACET_RTOL * max(1.0, extent)
+            face = case.points[on]
+            if len(face) >= 3:
+                _draw_face(ax, face, n)
+                label += " (orange: the face it touches)"
+        ax.plot([], [], color="tab:orange", lw=1.2, ls="--", label=label)
+    for axis, e in zip(("x", "y", "z"), np.eye(3), strict=True):
+        neg, pos = margin.axis_authority_nm[axis]
+        for value, sign in ((-neg, "-"), (pos, "+")):
+            weak = axis == weakest["axis"] and sign == weakest["sign"]
+            ax.plot(*np.array([[0, 0, 0], e * value]).T, color="black", lw=0.8, alpha=0.6)
+            ax.scatter(
+                *(e * value), color="tab:red" if weak else "black", s=70 if weak else 14, zorder=12
+            )
+    ax.scatter([], [], color="black", s=14, label="moment available about each body axis")
+    weak_label = f"weakest axis: {weakest['name']} {fmt(weakest['moment_nm'], 3)} N m"
+    ax.scatter([], [], color="tab:red", s=70, label=weak_label)
+    ax.scatter(0, 0, 0, color="black", marker="+", s=60)
+
+
+def _draw_face(ax, face: np.ndarray, normal: np.ndarray) -> None:
+    """One planar face (its vertices, any order) filled in orange."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    centre = face.mean(axis=0)
+    a = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(normal, a)
+    order = np.argsort(np.arctan2((face - centre) @ b, (face - centre) @ a))
+    ax.add_collection3d(
+        Poly3DCollection([face[order]], facecolor="tab:orange", alpha=0.55, edgecolor="tab:orange")
+    )
+
+
+def _moments_title(v: Vehicle, case: MomentSetPicture, weakest: dict) -> str:
+    h = case.hover
+    held = ", ".join(f"rotor {k} held at {fmt(u, 3)} N" for k, u in h["constant_set"].items())
+    share = weakest["percent_of_intact"]
+    of_intact = "" if share is None else f" ({fmt(share, 3)} % of intact)"
+    return (
+        f"{_title(v)}: moments it can add while holding its weight (N m)\n"
+        f"at the {h['source']}: thrust along body {_vec(h['direction_body'])}, "
+        f"{h['tilt_deg']:.1f} deg from body z{'; ' + held if held else ''}\n"
+        f"inscribed ball (moment margin) {fmt(case.margin.moment_margin_nm, 3)} N m; "
+        f"weakest axis {weakest['name']}: {fmt(weakest['moment_nm'], 3)} N m{of_intact}"
+    )
+
+
+# --- rotor layout -------------------------------------------------------------------------------
+
+#: Colours of the rotor discs by spin seen from above (as a flight-stack airframe view).
+SPIN_COLOURS = {"ccw": "#cfe3f5", "cw": "#d8f0d2"}
+
+
+def spin_seen_from_above(rotor) -> str:
+    """``"cw"`` or ``"ccw"``: the rotor's turning seen from above the vehicle (body +z).
+
+    ``spin = +1`` turns clockwise seen from the tip of the axis (``Rotor``); an axis pointing
+    below the horizontal is seen from its other end, so the sense flips.
+    """
+    from_tip = "cw" if rotor.spin > 0 else "ccw"
+    if rotor.axis[2] >= 0:
+        return from_tip
+    return "ccw" if from_tip == "cw" else "cw"
+
+
+def layout_figure(v: Vehicle, failed: frozenset[int], path: str) -> dict:
+    """Draw the top view of ``v`` (intact, every rotor) with ``failed`` crossed out; forward
+    (body x) up, body y to the left; return what each rotor shows."""
+    plt, fig = _figure(7.6, 7.6)
+    ax = fig.add_subplot(111)
+    where = _layout_positions(v)
+    disc = _disc_radius(v, where)
+    rotors = []
+    for r in v.rotors:
+        x, y = where[r.id]
+        rotors.append(_draw_rotor(ax, r, x, y, disc, failed=r.id in failed))
+    reach = max([disc * 3.0] + [math.hypot(x, y) + disc * 3.0 for x, y in where.values()])
+    ax.annotate(
+        "forward\n(body x)",
+        xy=(0.94, 0.97),
+        xytext=(0.94, 0.84),
+        xycoords="axes fraction",
+        ha="center",
+        va="top",
+        fontsize=8,
+        color="0.3",
+        arrowprops={"arrowstyle": "-|>", "color": "0.3", "lw": 1.4},
+    )
+    ax.plot(0, 0, marker="+", color="black", ms=12, mew=1.5)
+    ax.set_xlim(reach, -reach)  # body y to the left, as seen from above
+    ax.set_ylim(-reach, reach)
+    ax.set_aspect("equal")
+    ax.set_xlabel("body y (left) [m]")
+    ax.set_ylabel("body x (forward) [m]")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    _layout_legend(ax, failed)
+    crossed = ", ".join(map(str, sorted(failed)))
+    ax.set_title(
+        f"{v.name}: rotor layout seen from above ({v.n} rotors, mass {fmt(v.mass, 3)} kg)"
+        + (
+            f"\nfailed: rotor{'s' if len(failed) > 1 else ''} {crossed} (crossed out)"
+            if failed
+            else ""
+        ),
+        fontsize=10,
+    )
+    _save(plt, fig, path)
+    return {"kind": "layout", "out": path, "rotors": rotors}
+
+
+def _layout_positions(v: Vehicle) -> dict[int, tuple[float, float]]:
+    """Where each rotor is drawn (body x, y) [m]: at its position, except that rotors stacked
+    over one spot (e.g. an omnicopter's upper and lower rotor) after the first (highest) are
+    moved outwards, one disc spacing each, so that every one shows."""
+    pts = {r.id: np.array(r.position, dtype=float) for r in v.rotors}
+    size = max([float(np.hypot(p[0], p[1])) for p in pts.values()] + [0.1])
+    spots: dict[tuple[int, int], list[int]] = {}
+    for rid, p in sorted(pts.items(), key=lambda item: -item[1][2]):
+        key = (round(p[0] / (0.02 * size)), round(p[1] / (0.02 * size)))
+        spots.setdefault(key, []).append(rid)
+    disc = _disc_radius(v, {ids[0]: tuple(pts[ids[0]][:2]) for ids in spots.values()})
+    where = {}
+    for ids in spots.values():
+        base = pts[ids[0]][:2]
+        radial = base / np.linalg.norm(base) if np.linalg.norm(base) > 0 else np.array([1.0, 0])
+        for k, rid in enumerate(ids):
+            x, y = base + radial * 2.4 * disc * k
+            where[rid] = (float(x), float(y))
+    return where
+
+
+def _disc_radius(v: Vehicle, where: dict[int, tuple[float, float]]) -> float:
+    """The drawn rotor disc radius [m]: 30 % of the closest spacing of the drawn rotors, at
+    most 35 % of the longest arm (a plot scale, not the propeller's size)."""
+    xy = np.array(list(where.values()), dtype=float).reshape(-1, 2)
+    arm = max([float(np.hypot(*r.position[:2])) for r in v.rotors] + [0.1])
+    if len(xy) < 2:
+        return 0.35 * arm
+    gaps = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+    gaps = gaps[gaps > 0]
+    return float(min(0.35 * arm, 0.3 * gaps.min())) if len(gaps) else 0.35 * arm
+
+
+def _draw_rotor(ax, r, x: float, y: float, disc: float, *, failed: bool) -> dict:
+    """One rotor of the top view (page coordinates: body y, body x): its arm, disc, id, spin
+    arrow, tilt arrow and, when failed, a red cross; returns what was drawn."""
+    from matplotlib.patches import Circle
+
+    px, py = r.position[0], r.position[1]
+    ax.plot([0, py], [0, px], color="0.55", lw=2.0, zorder=1, solid_capstyle="round")
+    if (x, y) != (px, py):  # drawn beside its true spot (stacked rotors): a dotted leader
+        ax.plot([py, y], [px, x], color="0.55", lw=0.8, ls=":", zorder=1)
+    sense = spin_seen_from_above(r)
+    disc_patch = Circle(
+        (y, x), disc, facecolor=SPIN_COLOURS[sense], edgecolor="0.35", zorder=2, gid=f"rotor-{r.id}"
+    )
+    ax.add_patch(disc_patch)
+    _spin_arrow(ax, x, y, disc, sense, r.id)
+    tilt_deg = math.degrees(math.acos(max(-1.0, min(1.0, abs(r.axis[2])))))
+    direction = _tilt_arrow(ax, r, x, y, disc)
+    ax.text(
+        y,
+        x + 0.15 * disc,
+        str(r.id),
+        ha="center",
+        va="center",
+        fontsize=12,
+        fontweight="bold",
+        zorder=4,
+    )
+    second = sense if direction is None else f"{sense} {tilt_deg:.0f}\u00b0"
+    ax.text(y, x - 0.33 * disc, second, ha="center", va="center", fontsize=7, zorder=4)
+    notes = [f"z {r.position[2]:+.2f} m"] if abs(r.position[2]) > 0.01 * disc else []
+    if r.axis[2] < 0:
+        notes.append("axis points down")
+    if r.tiltable:
+        notes.append("servo " + "+".join(r.tilt_axes))
+    if notes:
+        ax.text(
+            y,
+            x - 1.1 * disc,
+            "\n".join(notes),
+            ha="center",
+            va="top",
+            fontsize=7,
+            color="0.3",
+            zorder=4,
+        )
+    if failed:
+        k = 0.95 * disc / math.sqrt(2)
+        for sx in (-1, 1):
+            ax.plot(
+                [y - k, y + k],
+                [x - sx * k, x + sx * k],
+                color="tab:red",
+                lw=3.0,
+                zorder=6,
+                gid=f"failed-{r.id}",
+                solid_capstyle="round",
+            )
+    return {
+        "id": r.id,
+        "position_m": list(r.position),
+        "spin_seen_from_above": sense,
+        "tilt_deg": tilt_deg,
+        "tilt_direction_body": None if direction is None else direction.tolist(),
+        "failed": failed,
+    }
+
+
+def _spin_arrow(ax, x: float, y: float, disc: float, sense: str, rotor_id: int) -> None:
+    """300 deg of a circle inside the disc, anticlockwise on the page for ``ccw`` (the page is
+    the view from above: body x up, body y left)."""
+    from matplotlib.patches import FancyArrowPatch
+    from matplotlib.path import Path as PlotPath
+
+    theta = np.radians(np.linspace(120.0, 420.0, 60)) * (1 if sense == "ccw" else -1)
+    arc = np.column_stack([y + 0.8 * disc * np.sin(theta), x + 0.8 * disc * np.cos(theta)])
+    arrow = FancyArrowPatch(
+        path=PlotPath(arc),
+        arrowstyle="-|>",
+        mutation_scale=11,
+        lw=1.2,
+        color="0.2",
+        zorder=3,
+        gid=f"spin-{rotor_id}",
+    )
+    ax.add_patch(arrow)
+
+
+def _tilt_arrow(ax, r, x: float, y: float, disc: float) -> np.ndarray | None:
+    """The horizontal component of the rotor axis as an arrow from the disc's centre (longer
+    for a larger tilt); returns its unit direction (body x, y), None for an axis within half a
+    degree of vertical (no arrow)."""
+    horizontal = np.array(r.axis[:2], dtype=float)
+    lean = float(np.linalg.norm(horizontal))
+    if lean <= math.sin(math.radians(0.5)):
+        return None
+    direction = horizontal / lean
+    tip = np.array([x, y]) + direction * disc * (1.0 + 1.6 * lean)
+    ax.annotate(
+        "",
+        xy=(tip[1], tip[0]),
+        xytext=(y, x),
+        arrowprops={"arrowstyle": "-|>", "color": "tab:purple", "lw": 1.6},
+        zorder=5,
+        gid=f"tilt-{r.id}",
+    )
+    return direction
+
+
+def _layout_legend(ax, failed: frozenset[int]) -> None:
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(
+            facecolor=SPIN_COLOURS["ccw"], edgecolor="0.35", label="turns counter-clockwise (ccw)"
+        ),
+        Patch(facecolor=SPIN_COLOURS["cw"], edgecolor="0.35", label="turns clockwise (cw)"),
+        Line2D(
+            [],
+            [],
+            color="tab:purple",
+            lw=1.6,
+            marker=">",
+            label="thrust axis leans this way (its angle from vertical in the disc)",
+        ),
+    ]
+    if failed:
+        handles.append(Line2D([], [], color="tab:red", lw=3, label="failed rotor"))
+    ax.legend(
+        handles=handles,
+        loc="lower left",
+        fontsize=7.5,
+        framealpha=0.9,
+        title="seen from above",
+        title_fontsize=7.5,
+    )
+
+
 @quiet_command("plot")
 def run_plot(args: argparse.Namespace) -> int:
-    check_plot_path(args.out, "--out")  # before any work: a .png name, not a device or link
+    check_plot_path(args.out, "--out")  # before any work: a plot name, not a device or link
     if args.kind == "tilt-sweep":
         v = vehicle_from_args(args, apply_failed=False)
         ids = parse_ids(args.failed) if args.failed else [v.ids[0]]
@@ -352,6 +864,13 @@ def run_plot(args: argparse.Namespace) -> int:
             raise OptionError(f"--kind tilt-sweep needs at least 5 rotors ({v.name} has {v.n})")
         alphas = parse_floats(args.alphas, len(args.alphas.split(",")), "--alphas")
         info = tilt_sweep_figure(v, ids[0], alphas, args.out)
+    elif args.kind in ("moments", "layout"):
+        intact = vehicle_from_args(args, apply_failed=False)
+        v = intact.without(parse_ids(args.failed)) if args.failed else intact
+        if args.kind == "moments":
+            info = moments_figure(v, intact, args.out)
+        else:
+            info = layout_figure(intact, v.failed, args.out)
     else:
         v = vehicle_from_args(args)
         info = (

@@ -261,6 +261,9 @@ def write_atomically(path: str | Path, data: str | bytes, option: str | None = N
         raise
 
 
+#: The plot formats, by file extension (any case), as matplotlib names them: PNG (raster, for a
+#: quick look), SVG and PDF (vector, for a document or a design review).
+PLOT_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 PLOT_SUFFIX = ".png"
 
 
@@ -271,17 +274,25 @@ def _png_name(path: Path) -> str:
         return "plot.png"
 
 
-def check_plot_path(path: str | Path, option: str) -> Path:
-    """A plot's output path: a ``.png`` name (any case) that :func:`check_output_path` accepts.
+def plot_format(path: str | Path) -> str:
+    """The matplotlib format of a plot path accepted by :func:`check_plot_path` (``"png"``,
+    ``"svg"`` or ``"pdf"``, from its extension in any case)."""
+    return PLOT_FORMATS[Path(path).suffix.lower()]
 
-    Plots are written as PNG only (lossless, sharp for the thin lines and text of these
-    figures); another extension (``.jpg``, ``.svg``, none) is refused rather than given PNG
-    data under a name that promises another format.
+
+def check_plot_path(path: str | Path, option: str) -> Path:
+    """A plot's output path: a ``.png``, ``.svg`` or ``.pdf`` name (any case) that
+    :func:`check_output_path` accepts.
+
+    The format comes from the extension (:func:`plot_format`); another extension (``.jpg``,
+    none) is refused, in one line naming the option and the extensions allowed, rather than
+    given data under a name that promises another format.
     """
     path = Path(path)
-    if path.suffix.lower() != PLOT_SUFFIX:
+    if path.suffix.lower() not in PLOT_FORMATS:
+        allowed = ", ".join(PLOT_FORMATS)
         raise OptionError(
-            f"{_where(path, option)} must name a .png file (plots are PNG); give e.g. "
-            f"{printable(_png_name(path))}"
+            f"{_where(path, option)}: the plot format comes from the extension, which must be "
+            f"one of {allowed} (any case); give e.g. {printable(_png_name(path))}"
         )
     return check_output_path(path, option)
