@@ -10,19 +10,62 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from .options import examples
+
 KINDS = {
     "alloc": "real-time allocator vs daqp, quadprog, OSQP, qpsolvers and pinv",
     "audit": "failure audit of a 12-rotor vehicle vs a straightforward cvxpy formulation",
     "odl": "omnidirectional lift vs per-direction cvxpy sampling",
 }
+#: what each benchmark answers, for its ``--help``
+DESCRIPTIONS = {
+    "alloc": "How fast and how exact is hoverkit's real-time allocator against the usual QP "
+    "solvers? Seeded random wrenches around hover, some of them saturating, for the intact "
+    "vehicle and with rotors lost: per-call latency (median, p99, max; us) and the largest "
+    "thrust error (N) against a tight reference, per peer (missing peers are skipped and named).",
+    "audit": "How much faster is hoverkit's failure audit than the same question written "
+    "straightforwardly with cvxpy? The audit of a 12-rotor tilted vehicle (every failure set "
+    "of up to K rotors), wall time of both and the margins (N) compared case by case; exit 1 "
+    "when the margins disagree.",
+    "odl": "How much faster is hoverkit's omnidirectional lift (ODL, N) than sampling "
+    "directions with cvxpy, and how far off is the sampling? Median and p99 wall times per "
+    "bundled vehicle and the ratio peer / hoverkit.",
+}
+#: the examples of each benchmark's ``--help``
+EXAMPLES = {
+    "alloc": (
+        ("hoverkit bench alloc", "the tilted hexarotor, intact and with rotor 3 lost"),
+        (
+            "hoverkit bench alloc octorotor-x --failed 1,2 --count 500 --peers hoverkit,daqp",
+            "a smaller run against one peer",
+        ),
+    ),
+    "audit": (
+        ("hoverkit bench audit --max-failures 2", "every set of up to 2 failed rotors"),
+        ("hoverkit bench audit --jobs 2 --json", "the full benchmark on 2 cores, as JSON"),
+    ),
+    "odl": (
+        ("hoverkit bench odl", "every benchmark vehicle, 7 timed runs each"),
+        ("hoverkit bench odl --repeat 3 --directions 100", "a quicker, coarser run"),
+    ),
+}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``hoverkit bench`` with one sub-subcommand per kind."""
-    p = sub.add_parser("bench", help="timings of hoverkit against other solvers")
+    p = sub.add_parser(
+        "bench",
+        help="timings of hoverkit against other solvers",
+        description="How does hoverkit compare with other solvers on the same questions? Each "
+        "KIND runs hoverkit and its peers in one process and prints their timings side by "
+        "side; the peers (daqp, quadprog, OSQP, qpsolvers, cvxpy) are optional.",
+        epilog=examples(*(pair for kind in KINDS for pair in EXAMPLES[kind][:1])),
+    )
     kinds = p.add_subparsers(dest="bench_kind", metavar="KIND")
     for kind, text in KINDS.items():
-        kp = kinds.add_parser(kind, help=text)
+        kp = kinds.add_parser(
+            kind, help=text, description=DESCRIPTIONS[kind], epilog=examples(*EXAMPLES[kind])
+        )
         try:
             module = importlib.import_module(f"hoverkit.cli.bench_{kind}")
         except ModuleNotFoundError as exc:
