@@ -37,7 +37,14 @@ from hoverkit.alloc.tolerances import (
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.cli.exit_codes import EXIT_OK
 
-from .options import add_vehicle_arguments, parse_floats, parse_ids, vehicle_from_args
+from .options import (
+    add_vehicle_arguments,
+    examples,
+    parse_floats,
+    parse_ids,
+    term_list,
+    vehicle_from_args,
+)
 
 if TYPE_CHECKING:
     from hoverkit.feasibility.authority.moment_set import MomentMargin
@@ -57,9 +64,46 @@ KINDS = ("force-set", "lhi", "tilt-sweep", "moments", "layout")
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``hoverkit plot``."""
-    p = sub.add_parser("plot", help="force set and ODL sphere, LHI map, or tilt sweep (PNG)")
+    kinds = {
+        "force-set": "the zero-moment force set (N) in the body frame, its inscribed sphere "
+        "(radius ODL), the weight m g along the hover direction and the hover point",
+        "lhi": "the local hoverability index over hover orientations, roll and pitch in deg "
+        "(Hamandi et al. Fig. 4)",
+        "tilt-sweep": "the condition number of the moment matrix with one rotor failed and its "
+        "opposite off, against the tangential tilt beta (deg) for several radial tilts alpha "
+        "(Michieletto et al. Fig. 4), the design point marked",
+        "moments": "the attainable moment set (N m) at the hover, the intact set overlaid, the "
+        "inscribed ball (the moment margin) and the weakest axis",
+        "layout": "a top view of the rotors: ids, spin, tilt directions, failed rotors crossed out",
+    }
+    p = sub.add_parser(
+        "plot",
+        help="a picture: force set and ODL sphere, LHI map, tilt sweep, ...",
+        description="What does the vehicle's hover capability look like? Draws one picture "
+        "of the vehicle, intact or with --failed rotors, to a file.",
+        epilog=examples(
+            (
+                "hoverkit plot omnicopter --out omnicopter.png",
+                "the zero-moment force set and its ODL sphere",
+            ),
+            (
+                "hoverkit plot dual-tilt-trirotor --kind lhi --step 15 --out lhi.png",
+                "the local hoverability map of a tiltable vehicle, on a 15 deg grid",
+            ),
+            (
+                "hoverkit plot tilted-hexarotor --kind tilt-sweep --alphas 0,20,40 --out sweep.png",
+                "how the tilt angles change the moment matrix's conditioning",
+            ),
+            notes=term_list("kinds:", KINDS, kinds),
+        ),
+    )
     add_vehicle_arguments(p)
-    p.add_argument("--kind", choices=KINDS, default="force-set", help="what to draw")
+    p.add_argument(
+        "--kind",
+        choices=KINDS,
+        default="force-set",
+        help="what to draw (default force-set; the kinds are listed below)",
+    )
     p.add_argument(
         "--out",
         required=True,
