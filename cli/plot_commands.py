@@ -47,7 +47,7 @@ from .options import (
 )
 
 if TYPE_CHECKING:
-    from hoverkit.feasibility.authority.moment_set import MomentMargin
+    from hoverkit.feasibility.authority.moment_set import ControlAuthority
 
 from .render import (
     check_plot_path,
@@ -412,7 +412,6 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
 
 # --- moment set at hover ------------------------------------------------------------------------
 
-AXIS_NAMES = {"x": "roll", "y": "pitch", "z": "yaw"}
 #: Support directions sampled for a tiltable vehicle's moment set (one SOCP each; the hull of
 #: the support points is an inner approximation, drawn without face edges).
 TILTABLE_MOMENT_DIRECTIONS = 162
@@ -423,21 +422,24 @@ class MomentSetPicture(Result):
     """What the ``moments`` plot draws for one vehicle: the set at its hover and its numbers.
 
     ``points`` [N m] are the vertices (fixed rotors: the exact polytope's) or the support points
-    (tiltable units); ``hover`` says which hover (``source``, ``direction_body``, ``tilt_deg``,
-    ``constant_set``); ``margin`` is :func:`~.authority.moment_set.moment_margin` there.
+    (tiltable units, an inner approximation); ``hover`` says which hover (``source``,
+    ``direction_body``, ``tilt_deg``, ``constant_set``); ``authority`` is
+    :func:`~.authority.moment_set.control_authority` there (the numbers ``check`` and ``audit``
+    report).
     """
 
     points: np.ndarray
     hover: dict
-    margin: MomentMargin
+    authority: ControlAuthority
     exact: bool
 
-    _dict_fields: ClassVar[tuple[str, ...]] = ("hover", "margin", "exact")
+    _dict_fields: ClassVar[tuple[str, ...]] = ("hover", "authority", "exact")
 
 
 def hover_for_moments(v: Vehicle) -> dict:
-    """The case's hover: the static hover's witness direction (fixed rotors, ``static_hover``)
-    or the hover by tilting (tiltable units, ``tiltable_static_hover``).
+    """The case's hover: the static hover's witness (fixed rotors, ``static_hover``: its
+    direction and constant set) or the hover by tilting (tiltable units,
+    ``tiltable_static_hover``), as the audit takes it.
 
     Raises :class:`OptionError` when the case has no such hover (no moment set at hover to
     draw) and :class:`SolverError` when the verdict was not answered.
@@ -466,24 +468,30 @@ def hover_for_moments(v: Vehicle) -> dict:
     return {"source": source, "direction_body": d, "tilt_deg": tilt, "constant_set": constant}
 
 
-def moment_set_picture(v: Vehicle) -> MomentSetPicture:
+def moment_set_picture(v: Vehicle, intact: MomentSetPicture | None = None) -> MomentSetPicture:
     """The attainable moment set at the hover of :func:`hover_for_moments` [N m]:
-    ``M(d) = {F2 u : d . F1 u = m g, u in U}`` (docs/design.md, Hamandi et al. eq. 13 with the
-    weight held along ``d``; the set :func:`~.authority.moment_set.moment_margin` measures)."""
-    from hoverkit.feasibility.authority.moment_set import moment_margin
+    ``M = {F2 u : d . F1 u = m g, u in U, the constant set held}`` (Hamandi et al. eq. 13 with
+    the weight held along ``d``; the set :func:`~.authority.moment_set.control_authority`
+    measures), its percentages relative to ``intact``'s."""
+    from hoverkit.feasibility.authority.moment_set import control_authority
     from hoverkit.feasibility.force_sets.polytope import projected_polytope
 
     hover = hover_for_moments(v)
-    d = hover["direction_body"]
-    margin = moment_margin(v, d)
+    d, held = hover["direction_body"], hover["constant_set"]
+    authority = control_authority(
+        v, d, constant_set=held or None, intact=None if intact is None else intact.authority
+    )
     if v.tiltable:
-        points, exact = _tiltable_moment_points(v, d), False
-    else:
-        poly, _ = projected_polytope(
-            v.moment_matrix, (d @ v.force_matrix)[None, :], np.array([v.weight]), v.lower, v.upper
+        return MomentSetPicture(
+            points=_tiltable_moment_points(v, d), hover=hover, authority=authority, exact=False
         )
-        points, exact = poly.vertices, True
-    return MomentSetPicture(points=points, hover=hover, margin=margin, exact=exact)
+    lower, upper = v.lower.copy(), v.upper.copy()
+    for rid, thrust in held.items():
+        lower[v.index(rid)] = upper[v.index(rid)] = thrust
+    poly, _ = projected_polytope(
+        v.moment_matrix, (d @ v.force_matrix)[None, :], np.array([v.weight]), lower, upper
+    )
+    return MomentSetPicture(points=poly.vertices, hover=hover, authority=authority, exact=True)
 
 
 def _tiltable_moment_points(v: Vehicle, d: np.ndarray) -> np.ndarray:
@@ -508,34 +516,24 @@ def _sphere_directions(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def weakest_axis(margin: MomentMargin, intact: MomentMargin | None) -> dict:
-    """The body axis and sign with the least moment available at hover [N m] (and its share
-    of the intact vehicle's moment about the same axis and sign, %)."""
-    pairs = [
-        (value, axis, sign)
-        for axis, (neg, pos) in margin.axis_authority_nm.items()
-        for value, sign in ((neg, "-"), (pos, "+"))
-    ]
-    value, axis, sign = min(pairs)
-    share = None
-    if intact is not None and intact.axis_authority_nm:
-        ref = intact.axis_authority_nm[axis][0 if sign == "-" else 1]
-        share = 100.0 * value / ref if ref > 0 else None
+def weakest_axis(authority: ControlAuthority) -> dict:
+    """The signed body axis with the least moment at hover (by % of the intact vehicle's when
+    known, as :attr:`ControlAuthority.weakest_axis`): name, moment [N m], share [%]."""
+    name = authority.weakest_axis
+    pct = authority.axis_pct
     return {
-        "axis": axis,
-        "sign": sign,
-        "name": f"{AXIS_NAMES[axis]} {sign}",
-        "moment_nm": value,
-        "percent_of_intact": share,
+        "name": name,
+        "moment_nm": authority.axis_nm[name],
+        "percent_of_intact": None if pct is None else pct[name],
     }
 
 
 def moments_figure(v: Vehicle, intact: Vehicle, path: str) -> dict:
     """Draw the moment set at the case's hover, the intact vehicle's set (translucent, at its
     own hover), the inscribed ball and the weakest axis; return the numbers."""
-    case = moment_set_picture(v)
     base = moment_set_picture(intact) if v.failed else None
-    weakest = weakest_axis(case.margin, base.margin if base else None)
+    case = moment_set_picture(v, base)
+    weakest = weakest_axis(case.authority)
     plt, fig = _figure(8.6, 7.6)
     ax = fig.add_subplot(111, projection="3d")
     ax.computed_zorder = False
@@ -561,19 +559,12 @@ def moments_figure(v: Vehicle, intact: Vehicle, path: str) -> dict:
         "kind": "moments",
         "out": path,
         "hover": case.hover,
-        "moment_margin_nm": case.margin.moment_margin_nm,
-        "axis_authority_nm": case.margin.axis_authority_nm,
+        "authority": case.authority.to_dict(),
         "weakest_axis": weakest,
         "exact": case.exact,
         "points": len(case.points),
         "drawn": drawn,
-        "intact": None
-        if base is None
-        else {
-            "hover": base.hover,
-            "moment_margin_nm": base.margin.moment_margin_nm,
-            "axis_authority_nm": base.margin.axis_authority_nm,
-        },
+        "intact": None if base is None else {"hover": base.hover, **base.authority.to_dict()},
     }
 
 
@@ -601,32 +592,30 @@ def _draw_moment_hull(ax, pts: np.ndarray, *, colour: str, alpha: float, edges: 
 
 
 def _draw_ball_and_axes(ax, case: MomentSetPicture, weakest: dict, extent: float) -> None:
-    """The inscribed ball (radius = moment margin), the limiting direction with the face of the
-    set the ball touches, and the six axis moments as dots (the weakest one ringed)."""
-    margin = case.margin
-    r = margin.moment_margin_nm
+    """The inscribed ball (radius = moment authority), the limiting direction with the face of
+    the set the ball touches, and the six axis moments as dots (the weakest one larger, red)."""
+    authority = case.authority
+    r = authority.moment_authority_nm
     if r > 0:
         _sphere(ax, r, color="tab:green", alpha=0.45)
     ax.plot([], [], color="tab:green", lw=6, alpha=0.5, label=f"inscribed ball r = {fmt(r, 3)} N m")
-    if margin.limiting_direction is not None:
-        n = np.asarray(margin.limiting_direction, dtype=float)
+    if authority.limiting_direction is not None:
+        n = np.asarray(authority.limiting_direction, dtype=float)
         ax.plot(*np.array([[0, 0, 0], n * extent]).T, color="tab:orange", lw=1.2, ls="--")
-        label = "direction the ball is limited in"
+        label = f"direction {_vec(n)} the ball is limited in"
         if case.exact:
             on = np.abs(case.points @ n - r) <= HULL_FACET_RTOL * max(1.0, extent)
-            face = case.points[on]
-            if len(face) >= 3:
-                _draw_face(ax, face, n)
-                label += " (orange: the face it touches)"
+            if np.count_nonzero(on) >= 3:
+                _draw_face(ax, case.points[on], n)
+                label += "\n(orange: the face it touches)"
         ax.plot([], [], color="tab:orange", lw=1.2, ls="--", label=label)
-    for axis, e in zip(("x", "y", "z"), np.eye(3), strict=True):
-        neg, pos = margin.axis_authority_nm[axis]
-        for value, sign in ((-neg, "-"), (pos, "+")):
-            weak = axis == weakest["axis"] and sign == weakest["sign"]
-            ax.plot(*np.array([[0, 0, 0], e * value]).T, color="black", lw=0.8, alpha=0.6)
-            ax.scatter(
-                *(e * value), color="tab:red" if weak else "black", s=70 if weak else 14, zorder=12
-            )
+    for k, e in enumerate(np.eye(3)):
+        for sign in ("+", "-"):
+            name = f"{('roll', 'pitch', 'yaw')[k]}{sign}"
+            tip = e * authority.axis_nm[name] * (1 if sign == "+" else -1)
+            weak = name == weakest["name"]
+            ax.plot(*np.array([[0, 0, 0], tip]).T, color="black", lw=0.8, alpha=0.6)
+            ax.scatter(*tip, color="tab:red" if weak else "black", s=70 if weak else 14, zorder=12)
     ax.scatter([], [], color="black", s=14, label="moment available about each body axis")
     weak_label = f"weakest axis: {weakest['name']} {fmt(weakest['moment_nm'], 3)} N m"
     ax.scatter([], [], color="tab:red", s=70, label=weak_label)
@@ -648,16 +637,19 @@ def _draw_face(ax, face: np.ndarray, normal: np.ndarray) -> None:
 
 
 def _moments_title(v: Vehicle, case: MomentSetPicture, weakest: dict) -> str:
-    h = case.hover
+    h, authority = case.hover, case.authority
     held = ", ".join(f"rotor {k} held at {fmt(u, 3)} N" for k, u in h["constant_set"].items())
     share = weakest["percent_of_intact"]
     of_intact = "" if share is None else f" ({fmt(share, 3)} % of intact)"
+    ball_share = authority.moment_authority_pct
+    ball_of_intact = "" if ball_share is None or not v.failed else f" ({fmt(ball_share, 3)} %)"
     return (
-        f"{_title(v)}: moments it can add while holding its weight (N m)\n"
+        f"{_title(v)}: moments it can add while holding its weight [N m]\n"
         f"at the {h['source']}: thrust along body {_vec(h['direction_body'])}, "
         f"{h['tilt_deg']:.1f} deg from body z{'; ' + held if held else ''}\n"
-        f"inscribed ball (moment margin) {fmt(case.margin.moment_margin_nm, 3)} N m; "
-        f"weakest axis {weakest['name']}: {fmt(weakest['moment_nm'], 3)} N m{of_intact}"
+        f"inscribed ball (moment authority) {fmt(authority.moment_authority_nm, 3)} N m"
+        f"{ball_of_intact}; weakest axis {weakest['name']}: "
+        f"{fmt(weakest['moment_nm'], 3)} N m{of_intact}"
     )
 
 
