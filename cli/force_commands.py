@@ -5,12 +5,25 @@ from __future__ import annotations
 import argparse
 import math
 
+import numpy as np
+
 from hoverkit.cli.exit_codes import EXIT_OK, exit_code_for
+from hoverkit.feasibility.audit import AuditCase, check_case, intact_authority
 from hoverkit.feasibility.authority.classes import force_set_summary
 from hoverkit.feasibility.force_sets.zero_moment import BOUNDS
 
+from .hover_report import authority_lines
 from .options import add_vehicle_arguments, examples, hover_class_terms, vehicle_from_args
 from .render import fmt, print_json
+
+#: What the ``odl`` report's hover is, by its JSON ``hover_source``.
+HOVER_SOURCES = {
+    "static_hover": "the static hover of hoverkit check (its witness and constant set)",
+    "tiltable_hover": "the static hover through A' of hoverkit check (its witness)",
+    "most_centred": "no static hover: the most centred zero-moment hover input within U",
+    "body_z": "no static hover through A': body z",
+}
+BOUND_NAMES = {"thrust": "thrust bounds U", "hover": "hover bounds H"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,10 +76,37 @@ def _exit_code(s) -> int:
     return EXIT_OK if th is None else exit_code_for(th.status)
 
 
+def case_hover(args: argparse.Namespace, v) -> tuple[AuditCase, str]:
+    """The case's static hover, the one ``hoverkit check`` reports (with its control authority
+    relative to the intact vehicle's), and which hover the report shows (a
+    :data:`HOVER_SOURCES` key)."""
+    intact = None
+    if v.failed:
+        intact = intact_authority(vehicle_from_args(args, apply_failed=False))
+    case = check_case(v, relaxed=False, force_sets=False, intact=intact)
+    if v.tiltable:
+        return case, "tiltable_hover" if case.hovers else "body_z"
+    return case, "static_hover" if case.hovers else "most_centred"
+
+
 def run_odl(args: argparse.Namespace) -> int:
+    """``hoverkit odl``: the force set, class and moment margin at the hover of ``check``."""
     v = vehicle_from_args(args)
-    s = force_set_summary(v, bounds=args.bounds, lhi=not args.no_lhi)
+    case, source = case_hover(args, v)
+    hover_u = hover_direction = None
+    if source == "static_hover":
+        hover_u = np.array([case.static.u[i] for i in v.ids])
+    elif source == "tiltable_hover":
+        hover_direction = case.tiltable.direction
+    s = force_set_summary(
+        v,
+        hover_u=hover_u,
+        hover_direction=hover_direction,
+        bounds=args.bounds,
+        lhi=not args.no_lhi,
+    )
     code = _exit_code(s)
+    authority = case.authority
     if args.json:
         print_json(
             {
@@ -75,21 +115,30 @@ def run_odl(args: argparse.Namespace) -> int:
                 "bounds": args.bounds,
                 "weight_n": v.weight,
                 **s.to_dict(),
+                "hover_source": source,
+                "marginal": case.marginal,
+                "control_authority": None if authority is None else authority.to_dict(),
             }
         )
         return code
     failed = f" with rotor(s) {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
     cls = s.hover_class
-    lines = [f"{v.name}{failed}: class {cls.hover_class} -- {cls.reason}"]
+    lines = [
+        f"{v.name}{failed}: class {cls.hover_class} within the {BOUND_NAMES[args.bounds]} -- "
+        f"{cls.reason}",
+        f"  hover shown: {HOVER_SOURCES[source]}",
+    ]
     gap = f"; certified to {fmt(s.odl_gap_n, 2)} N" if s.odl_gap_n > 0 else ""
     lines.append(
         f"  omnidirectional lift (ODL)  {fmt(s.odl_n)} N = {fmt(s.odl_over_weight)} x "
         f"the weight {fmt(v.weight)} N{gap}"
     )
     lines.append("    (the largest force the vehicle can push in every direction at zero moment)")
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(s.hover_direction[2])))))
     lines.append(
-        f"  moment margin at hover      {fmt(s.moment_margin_nm)} N m, hover thrust along "
-        f"body {_vec(s.hover_direction)}"
+        f"  moment margin at hover      {fmt(s.moment_margin_nm)} N m (every rotor within the "
+        f"{BOUND_NAMES[args.bounds]}), hover thrust along body {_vec(s.hover_direction)}, "
+        f"{fmt(tilt, 3)} deg from body z"
     )
     if s.moment_zero_axes:
         lines.append(f"    no moment authority about body axis {', '.join(s.moment_zero_axes)}")
@@ -120,5 +169,7 @@ def run_odl(args: argparse.Namespace) -> int:
         )
     if not s.exact:
         lines.append("  note: some unit's set is not convex; the numbers are for its convex hull")
+    if authority is not None:
+        lines += ["  " + line for line in authority_lines(authority)]
     print("\n".join(lines))
     return code

@@ -13,11 +13,25 @@ import time
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import LP_SOLVERS
-from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, check_case
+from hoverkit.feasibility.audit import (
+    AuditCase,
+    AuditResult,
+    audit,
+    check_case,
+    intact_authority,
+)
+from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT, SIGNED_AXES
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED, exit_code_for
-from .hover_report import REASON_TEXT, case_extras, check_report, failed_label, is_one_value
+from .hover_report import (
+    REASON_TEXT,
+    authority_summary,
+    case_extras,
+    check_report,
+    failed_label,
+    is_one_value,
+)
 from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
 from .render import fmt, markdown_table, print_json, table
 
@@ -58,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not look for a relaxed (spinning) hover when static hover fails",
     )
+    _add_marginal_below(p)
     p.set_defaults(run=run_check)
 
     p = sub.add_parser(
@@ -128,14 +143,47 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="skip the ODL, hover class, moment margin and LHI of each case (faster)",
     )
+    _add_marginal_below(p)
     p.set_defaults(run=run_audit)
+
+
+def _add_marginal_below(p: argparse.ArgumentParser) -> None:
+    """``--marginal-below PCT`` (check and audit)."""
+    p.add_argument(
+        "--marginal-below",
+        type=float,
+        metavar="PCT",
+        default=DEFAULT_MARGINAL_BELOW_PCT,
+        help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
+        f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
+    )
+
+
+def marginal_below(args: argparse.Namespace) -> float:
+    """``--marginal-below``, checked: a percentage 0..100 (one-line usage error otherwise)."""
+    pct = args.marginal_below
+    if not (0 <= pct <= 100):  # NaN too
+        raise OptionError(
+            f"--marginal-below {pct:g} must be a percentage within 0..100, e.g. --marginal-below 10"
+        )
+    return pct
 
 
 def run_check(args: argparse.Namespace) -> int:
     """``hoverkit check``: exit 0 when answered, 3 when the case could not be answered (a solver
     error or an undetermined hover; the report is printed whole all the same)."""
+    pct = marginal_below(args)
     vehicle = vehicle_from_args(args)
-    case = check_case(vehicle, solver=args.solver, relaxed=not args.no_relaxed)
+    intact = None
+    if vehicle.failed:  # the reference of the authority's percentages
+        intact = intact_authority(vehicle_from_args(args, apply_failed=False), solver=args.solver)
+    case = check_case(
+        vehicle,
+        solver=args.solver,
+        relaxed=not args.no_relaxed,
+        intact=intact,
+        marginal_below_pct=pct,
+    )
     code = exit_code_for(case.status)
     if args.json:
         print_json(case.to_dict())
@@ -196,8 +244,9 @@ def case_row(case: AuditCase) -> list:
             None,
             "-",
             tilt,
+            *_authority_cells(case),
             None if case.force_sets is None else case.force_sets.odl_n,
-            "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
+            _class_cell(case),
             _relaxed_cell(case),
             case.message if not case.complete else ("" if t.feasible else t.reason),
         ]
@@ -209,11 +258,63 @@ def case_row(case: AuditCase) -> list:
         s.thrust_to_weight,
         constant,
         s.tilt_deg,
+        *_authority_cells(case),
         None if case.force_sets is None else case.force_sets.odl_n,
-        "" if case.force_sets is None else case.force_sets.hover_class.hover_class,
+        _class_cell(case),
         _relaxed_cell(case),
         case.message if not case.complete else _reason_cell(s),
     ]
+
+
+def _authority_cells(case: AuditCase) -> list:
+    """``authority N m``, ``authority %``, ``weakest`` and ``flag`` (``marginal``)."""
+    a = case.authority
+    if a is None:
+        return [None, None, "-", ""]
+    return [a.moment_authority_nm, a.moment_authority_pct, a.weakest_axis or "-", _flag(case)]
+
+
+def _flag(case: AuditCase) -> str:
+    return "marginal" if case.marginal else ""
+
+
+#: Marks a hover class given to a case that does not hover statically (see the table's note).
+CLASS_WITHOUT_HOVER = "*"
+
+
+def _class_cell(case: AuditCase) -> str:
+    """The hover class; marked when the case does not hover statically (the class is Hamandi's
+    within U, the verdict needs H strictly)."""
+    if case.force_sets is None:
+        return ""
+    name = case.force_sets.hover_class.hover_class
+    if case.answered and not case.hovers and name != "none":
+        return name + CLASS_WITHOUT_HOVER
+    return name
+
+
+def csv_extra(case: AuditCase) -> list:
+    """The CSV's columns after :data:`HEADER`: the moment per axis and sign [N m], as % of the
+    intact vehicle's, and the thrust headroom [N] (empty when the case does not hover)."""
+    a = case.authority
+    if a is None or a.status != "ok":
+        return [None] * (2 * len(SIGNED_AXES) + 2)
+    pct = a.axis_pct or {}
+    return [
+        *(a.axis_nm[k] for k in SIGNED_AXES),
+        *(pct.get(k) for k in SIGNED_AXES),
+        a.thrust_above_n,
+        a.thrust_below_n,
+    ]
+
+
+#: :func:`csv_extra`'s header.
+CSV_EXTRA = [
+    *(f"{k} N m" for k in SIGNED_AXES),
+    *(f"{k} %" for k in SIGNED_AXES),
+    "thrust above N",
+    "thrust below N",
+]
 
 
 def _relaxed_cell(case: AuditCase) -> str:
@@ -248,11 +349,15 @@ def _reason_cell(s: StaticHoverResult) -> str:
 HEADER = [
     "failed",
     "verdict",
-    "margin N",
-    "margin %",
+    "bound margin N",
+    "bound margin %",
     "T/W",
     "C",
     "tilt deg",
+    "authority N m",
+    "authority %",
+    "weakest",
+    "flag",
     "ODL N",
     "class",
     "relaxed hover",
@@ -297,6 +402,7 @@ def run_audit(args: argparse.Namespace) -> int:
         raise OptionError(f"--max-failures {args.max_failures} must be >= 0")
     if args.jobs is not None and args.jobs < 1:
         raise OptionError(f"--jobs {args.jobs} must be >= 1; e.g. --jobs 1 (no worker processes)")
+    pct = marginal_below(args)
     vehicle = vehicle_from_args(args, apply_failed=False)
     max_failures = audit_sizes(args, vehicle.name, vehicle.n)
     jobs = args.jobs
@@ -313,6 +419,7 @@ def run_audit(args: argparse.Namespace) -> int:
             relaxed=not args.no_relaxed,
             force_sets=not args.no_force_sets,
             progress=bar,
+            marginal_below_pct=pct,
         )
     finally:
         bar.close()
@@ -321,9 +428,9 @@ def run_audit(args: argparse.Namespace) -> int:
     elif args.csv:
         buf = io.StringIO()
         writer = csv.writer(buf)
-        writer.writerow([h.replace(" ", "_") for h in HEADER])
+        writer.writerow([h.replace(" ", "_") for h in HEADER + CSV_EXTRA])
         for case in result.cases:
-            writer.writerow(["" if v is None else v for v in case_row(case)])
+            writer.writerow(["" if v is None else v for v in case_row(case) + csv_extra(case)])
         sys.stdout.write(buf.getvalue())
     else:
         rows = [case_row(c) for c in result.cases]
@@ -334,6 +441,12 @@ def run_audit(args: argparse.Namespace) -> int:
             f"({len(result.cases)} cases)\n"
         )
         print(text)
+        if any(_class_cell(c).endswith(CLASS_WITHOUT_HOVER) for c in result.cases):
+            print(
+                f"{CLASS_WITHOUT_HOVER} hover class (Hamandi et al.) within the thrust bounds U "
+                "of a case that does not hover statically: the verdict needs the controlled rotors "
+                "strictly inside H (see the reason)"
+            )
         print()
         print(audit_summary(result))
     unanswered = result.unanswered
@@ -358,17 +471,54 @@ def run_audit(args: argparse.Namespace) -> int:
 
 
 def _worst_text(case: AuditCase) -> str:
+    """How a named case hovers: its moment authority first (then the bound margin), or why it
+    does not."""
+    authority = (
+        f"moment authority {authority_summary(case.authority)}"
+        if case.authority is not None
+        else "moment authority unknown"
+    )
     if case.through_tilt:
+        if not case.hovers:
+            return f"no static hover ({case.tiltable.reason})" + _relaxed_note(case)
         fs = case.force_sets
         odl = f", ODL {fmt(fs.odl_n)} N" if fs is not None else ""
-        return (
-            ("hovers by tilting" + odl)
-            if case.hovers
-            else f"no static hover ({case.tiltable.reason})"
-        )
+        return f"hovers by tilting, {authority}{odl}"
     if case.static.feasible:
-        return f"margin {fmt(case.static.margin_n)} N"
-    return f"no static hover ({case.static.reason})"
+        return f"{authority}, bound margin {fmt(case.static.margin_n)} N"
+    return f"no static hover ({case.static.reason})" + _relaxed_note(case)
+
+
+def _relaxed_note(case: AuditCase) -> str:
+    if case.verdict == "relaxed":
+        return ", a relaxed (spinning) hover only"
+    return ", no relaxed hover either" if case.relaxed is not None else ""
+
+
+def authority_text(result: AuditResult) -> list[str]:
+    """The summary's lines on control authority: the least of the hovering failure cases and
+    the marginal ones."""
+    least = result.least_authority_case
+    if least is None or least.authority is None:
+        return []
+    lines = []
+    if least is not result.worst_case:
+        lines.append(
+            f"least moment authority of a hovering case: failed {failed_label(least.failed)}, "
+            + authority_summary(least.authority)
+        )
+    hovering = [c for c in result.cases if c.failed and c.hovers]
+    marginal = [c for c in hovering if c.marginal]
+    intact = least.authority.intact_moment_authority_nm
+    of = "" if intact is None else f" {fmt(intact)} N m"
+    listed = ", ".join(failed_label(c.failed) for c in marginal[:12])
+    more = ", ..." if len(marginal) > 12 else ""
+    lines.append(
+        f"marginal (moment authority below {fmt(result.marginal_below_pct, 3)} % of the intact "
+        f"vehicle's{of}): {len(marginal)} of {len(hovering)} hovering failure cases"
+        + (f": failed {listed}{more}" if marginal else "")
+    )
+    return lines
 
 
 def tolerance_text(result: AuditResult) -> str:
@@ -436,6 +586,7 @@ def audit_summary(result: AuditResult) -> str:
             f"worst {'' if result.worst_case_exact else 'answered '}case: failed "
             f"{failed_label(worst.failed)}, " + _worst_text(worst)
         )
+    lines += authority_text(result)
     unanswered = result.unanswered
     if unanswered:
         lines.append(f"NOT ANSWERED: {len(unanswered)} of {len(result.cases)} cases")

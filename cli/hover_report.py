@@ -7,6 +7,7 @@ import math
 
 from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.feasibility.audit import AuditCase
+from hoverkit.feasibility.authority.moment_set import SIGNED_AXES, ControlAuthority
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
 from .render import fmt, table
@@ -77,10 +78,12 @@ def case_extras(case: AuditCase) -> str:
             + (f" ({d['class_reason']})" if d["class_reason"] else "")
         )
         zero = d["moment_zero_axes"]
-        lines.append(
-            f"moment margin at hover {fmt(d['moment_margin_nm'])} N m"
-            + (f"; NO moment authority about {', '.join(zero)}" if zero else "")
-        )
+        if case.authority is None or zero:  # the authority block below says it at the hover
+            where = "at hover" if case.hovers else "at the most centred hover within U"
+            lines.append(
+                f"moment margin {where} {fmt(d['moment_margin_nm'])} N m"
+                + (f"; NO moment authority about {', '.join(zero)}" if zero else "")
+            )
         if d["csh"] is not None:
             lines.append(
                 f"critically statically hoverable (hovers only by tilting): "
@@ -99,9 +102,71 @@ def case_extras(case: AuditCase) -> str:
             )
         else:
             lines.append(f"relaxed (spinning) hover: none ({r.reason})")
+    if case.authority is not None:
+        lines += authority_lines(case.authority)
     if not case.complete:
         lines.append(f"NOT ANSWERED ({case.status}): {case.message}")
     return "\n".join(lines)
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{fmt(value, 3)} %"
+
+
+def authority_summary(a: ControlAuthority) -> str:
+    """``0.03554 N m (0.747 % of intact, weakest pitch+)``: the moment authority in one phrase."""
+    pct = a.moment_authority_pct
+    rel = "" if pct is None else f"{fmt(pct, 3)} % of intact, "
+    return f"{fmt(a.moment_authority_nm)} N m ({rel}weakest {a.weakest_axis})"
+
+
+def authority_lines(a: ControlAuthority) -> list[str]:
+    """The control-authority block of a report: where (the hover), the moment available in
+    every direction and per axis and sign (N m, % of intact), the thrust headroom, the flag."""
+    held = ", ".join(f"rotor {i} held at {fmt(v)} N" for i, v in a.constant_set.items())
+    d = a.direction
+    lines = [
+        f"control authority at this hover (force along body [{d[0]:+.3f}, {d[1]:+.3f}, "
+        f"{d[2]:+.3f}], weight held along it; "
+        + (held + ", the others within their" if held else "every rotor within its")
+        + " thrust bounds U):"
+    ]
+    if a.status != "ok":
+        lines.append("  none: the weight cannot be held along this direction")
+        return lines
+    flag = (
+        f"  MARGINAL: below {fmt(a.marginal_below_pct, 3)} % of the intact vehicle's"
+        if a.marginal
+        else ""
+    )
+    intact = a.intact_moment_authority_nm
+    of_intact = "" if intact is None else f" of the intact {fmt(intact)} N m"
+    lines.append(
+        f"  moment authority (in every direction) {fmt(a.moment_authority_nm)} N m = "
+        f"{_pct(a.moment_authority_pct)}{of_intact}{flag}"
+    )
+    if a.limiting_direction is not None:
+        n = a.limiting_direction
+        lines.append(
+            f"    (least along the moment direction [{n[0]:+.3f}, {n[1]:+.3f}, {n[2]:+.3f}]; "
+            "per axis and sign:)"
+        )
+    pct = a.axis_pct or {}
+    rows = [
+        ["N m", *(a.axis_nm[k] for k in SIGNED_AXES)],
+        ["% of intact", *(pct.get(k) for k in SIGNED_AXES)],
+    ]
+    table_text = table(["per axis", *SIGNED_AXES], rows, digits=3)
+    lines += ["  " + line for line in table_text.splitlines()]
+    lines.append(
+        f"  thrust headroom at zero moment: {fmt(a.thrust_above_n)} N above the weight "
+        f"{fmt(a.weight_n)} N, {fmt(a.thrust_below_n)} N below it"
+    )
+    if a.gap_nm:
+        lines.append(f"  (the moment authority is certified within {fmt(a.gap_nm, 2)} N m)")
+    if not a.exact:
+        lines.append("  (some unit's set is not convex: these are for its convex hull)")
+    return lines
 
 
 def check_report(r: StaticHoverResult, vehicle) -> str:
@@ -132,8 +197,8 @@ def _answer_lines(r: StaticHoverResult, failed: str) -> list[str]:
         d = r.direction_body
         return [
             f"{r.vehicle}{failed}: hovers statically",
-            f"  margin {fmt(r.margin_n)} N ({fmt(100 * r.margin_fraction, 3)} % of the "
-            "narrowest hover range)"
+            f"  bound margin {fmt(r.margin_n)} N ({fmt(100 * r.margin_fraction, 3)} % of the "
+            "narrowest hover range: how far the controlled thrusts stay inside H)"
             + (f"; {held} (constant set C)" if held else "; every rotor takes part in control"),
             f"  hover force direction (body) [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}], "
             f"{fmt(r.tilt_deg, 3)} deg from body z",

@@ -19,13 +19,15 @@ CHECK_KEYS = {
     "class",
     "moment_margin_nm",
     "verdict",
+    "marginal",
+    "control_authority",
 }
 STATIC_KEYS = {
     "feasible",
     "u",
     "direction_body",
-    "margin_n",
-    "margin_fraction",
+    "bound_margin_n",
+    "bound_margin_fraction",
     "constant_set",
     "reason",
 }
@@ -40,7 +42,8 @@ def test_check_json_contract(cli):
     assert s["feasible"] and d["failed"] == [3] and d["verdict"] == "static"
     assert set(s["u"]) == {"1", "2", "4", "5", "6"}  # rotor ids, as strings in JSON maps
     assert s["constant_set"] == {"6": 0.0}
-    assert 0 < s["margin_n"] < 6 and d["ranks"] == {"moment": 3, "wrench": 5}
+    assert "margin_n" not in s and "margin_fraction" not in s
+    assert 0 < s["bound_margin_n"] < 6 and d["ranks"] == {"moment": 3, "wrench": 5}
     assert abs(sum(x * x for x in s["direction_body"]) - 1) < 1e-12
     assert s["check"]["passed"]
 
@@ -106,8 +109,14 @@ def test_audit_csv_and_markdown(cli):
     out = cli("audit", "quadrotor-x", "--csv", "--no-relaxed")[1]
     rows = list(csv.reader(io.StringIO(out)))
     assert rows[0][:2] == ["failed", "verdict"] and len(rows) == 1 + 5
+    header = rows[0]
+    assert "bound_margin_N" in header and "authority_N_m" in header and "margin_N" not in header
+    intact, single = (dict(zip(header, row, strict=True)) for row in rows[1:3])
+    assert float(intact["authority_%"]) == pytest.approx(100.0)
+    assert float(intact["yaw+_N_m"]) == pytest.approx(0.016 * 1.5 * 9.81, rel=1e-6)
+    assert single["authority_N_m"] == "" and single["thrust_above_N"] == ""  # no hover
     md = cli("audit", "quadrotor-x", "--markdown", "--no-relaxed")[1]
-    assert "| failed | verdict |" in md
+    assert "| failed | verdict |" in md and "| authority N m |" in md
 
 
 @pytest.mark.parametrize(
@@ -131,6 +140,9 @@ def test_require_tolerance_exit_codes(cli, args, code):
         (("audit", "quadrotor-x", "--max-failures", "4"), "only 4 rotors"),
         (("audit", "quadrotor-x", "--max-failures", "-1"), "must be >= 0"),
         (("audit", "quadrotor-x", "--jobs", "0"), "--jobs 0"),
+        (("audit", "quadrotor-x", "--marginal-below", "101"), "--marginal-below 101"),
+        (("check", "quadrotor-x", "--marginal-below", "-1"), "--marginal-below -1"),
+        (("check", "quadrotor-x", "--marginal-below", "nan"), "--marginal-below nan"),
         (("check", "no-such-vehicle"), "no such file or bundled vehicle"),
     ],
 )
@@ -299,3 +311,106 @@ def test_an_undetermined_static_hover_exits_3_and_is_never_read_as_a_verdict(cli
     assert d["tolerates_failures"] == 0 and d["tolerates_failures_exact"] is False
     code, out, _ = cli("check", "tilted-hexarotor", "--failed", "3")
     assert code == 3 and "static hover UNDETERMINED" in out
+
+
+# --- control authority and one hover per case --------------------------------------------------
+
+
+def _authority_rows(out: str) -> dict[str, dict[str, str]]:
+    """The audit table's rows by failure set, as {column: cell} (cells split on 2+ spaces)."""
+    import re
+
+    lines = out.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("failed  verdict"))
+    header = re.split(r"\s{2,}", lines[start].strip())
+    rows = {}
+    for line in lines[start + 2 :]:
+        if not line.strip():
+            break
+        cells = re.split(r"\s{2,}", line.strip())
+        rows[cells[0]] = dict(zip(header, cells, strict=False))
+    return rows
+
+
+def test_audit_of_the_tilted_hexarotor_names_the_least_authority(cli):
+    """Every single failure keeps under 1 % of the intact moment authority: each row shows it
+    and is marginal; the worst case is named by its authority, not by the bound margin."""
+    code, out, _ = cli("audit", "tilted-hexarotor")
+    assert code == 0
+    rows = _authority_rows(out)
+    assert float(rows["none"]["authority %"]) == pytest.approx(100.0)
+    for rid in "123456":
+        row = rows[rid]
+        assert 0 < float(row["authority N m"]) and float(row["authority %"]) <= 1.0
+        assert "marginal" in row.values()
+    assert "marginal" not in rows["none"].values()
+    worst = next(line for line in out.splitlines() if line.startswith("worst case"))
+    assert "moment authority 0.03554 N m (0.747 % of intact" in worst
+    assert "marginal (moment authority below 10 % of the intact vehicle's 4.758 N m): 6 of 6" in out
+
+
+def test_octorotor_x_keeps_more_authority_than_the_tilted_hexarotor(cli):
+    """The bound margin ranks the tilted hexarotor first (5.1 N against 2.0 N); the moment
+    authority after a failure says the opposite (0.0355 against 0.219 N m)."""
+    hexa = json.loads(cli("audit", "tilted-hexarotor", "--json")[1])
+    octo = json.loads(cli("audit", "octorotor-x", "--json")[1])
+    h, o = hexa["worst_case"], octo["worst_case"]
+    assert h["bound_margin_n"] > o["bound_margin_n"]
+    assert o["moment_authority_nm"] > 5 * h["moment_authority_nm"]
+    assert h["moment_authority_nm"] == pytest.approx(0.03554, abs=1e-5)
+    assert o["moment_authority_nm"] == pytest.approx(0.2189, abs=1e-4)
+    assert h["marginal"] and not o["marginal"]
+    assert hexa["marginal_cases"] == [[k] for k in range(1, 7)] and octo["marginal_cases"] == []
+    text = cli("audit", "octorotor-x")[1]
+    assert "worst case: failed 1, moment authority 0.2189 N m (46.5 % of intact" in text
+    assert (
+        "marginal (moment authority below 10 % of the intact vehicle's 0.4709 N m): 0 of 8" in text
+    )
+
+
+def test_check_and_odl_show_the_same_hover(cli):
+    """tilted-hexarotor --failed 3: odl's hover is check's static hover (19.6 deg from body z,
+    rotor 6 held at 0 N), not a hover of its own (it once was 34.8 deg)."""
+    check = json.loads(cli("check", "tilted-hexarotor", "--failed", "3", "--json")[1])
+    odl = json.loads(cli("odl", "tilted-hexarotor", "--failed", "3", "--json")[1])
+    d_check = check["static_hover"]["direction_body"]
+    assert odl["hover_source"] == "static_hover"
+    directions = (d_check, odl["hover_direction"], odl["control_authority"]["direction"])
+    for a, b, c in zip(*directions, strict=True):
+        assert abs(a - b) < 1e-9 and abs(a - c) < 1e-9
+    assert check["control_authority"] == odl["control_authority"]
+    assert odl["moment_margin_nm"] == pytest.approx(check["moment_margin_nm"], abs=1e-9)
+    assert odl["control_authority"]["constant_set"] == {"6": 0.0}
+    text = cli("odl", "tilted-hexarotor", "--failed", "3")[1]
+    assert "hover shown: the static hover of hoverkit check" in text and "19.6 deg" in text
+
+
+def test_odl_labels_a_hover_that_is_not_static(cli):
+    """{1, 6} does not hover statically: odl says which hover it shows and has no authority."""
+    d = json.loads(cli("odl", "tilted-hexarotor", "--failed", "1,6", "--json")[1])
+    assert d["hover_source"] == "most_centred" and d["control_authority"] is None
+    text = cli("odl", "tilted-hexarotor", "--failed", "1,6")[1]
+    assert "hover shown: no static hover" in text and "within the thrust bounds U" in text
+
+
+def test_check_reports_the_authority_per_axis(cli):
+    out = cli("check", "tilted-hexarotor", "--failed", "3")[1]
+    assert "bound margin 5.105 N" in out
+    assert "moment authority (in every direction) 0.03554 N m = 0.747 % of the intact" in out
+    assert "MARGINAL" in out and "roll+  roll-  pitch+  pitch-  yaw+  yaw-" in out
+    assert "thrust headroom at zero moment: 21.32 N above the weight 19.62 N" in out
+    d = json.loads(cli("check", "tilted-hexarotor", "--failed", "3", "--json")[1])
+    a = d["control_authority"]
+    assert a["moment_authority_nm"] <= min(a["axis_nm"].values())
+    assert a["thrust_above_n"] == pytest.approx(21.32, abs=0.01)
+    quiet = json.loads(
+        cli("check", "tilted-hexarotor", "--failed", "3", "--marginal-below", "0.5", "--json")[1]
+    )
+    assert quiet["marginal"] is False and quiet["control_authority"]["marginal_below_pct"] == 0.5
+
+
+def test_a_class_without_a_static_hover_is_marked(cli):
+    out = cli("audit", "tilted-hexarotor", "--max-failures", "2", "--no-relaxed")[1]
+    row = next(line for line in out.splitlines() if line.startswith("1,6 "))
+    assert row.split()[1] == "none" and " UDT* " in row
+    assert "* hover class (Hamandi et al.) within the thrust bounds U of a case" in out
