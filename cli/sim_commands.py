@@ -30,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "simulate",
         help="closed-loop failure recovery: hover, a rotor fails, the controller recovers",
-        description="Fly the rotor-failure scenario of Michieletto et al. Sec. VI: hover (phase "
+        description="Does the vehicle recover, in closed loop, when a rotor stops in flight? "
+        "Flies the rotor-failure scenario of Michieletto et al. Sec. VI: hover (phase "
         "I); a rotor stops; the controller switches to the failure set and its static hover "
         "(II, K_p = 0), holds the position (III) and returns (IV).  Non-idealities of Sec. VI "
         "are on unless --ideal.",
@@ -62,7 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="ID@T",
-        help="one failure of --failed, the spelling of earlier versions (repeatable)",
+        help="one failure of --failed, the spelling of earlier versions (repeatable; default: "
+        "none)",
     )
     p.add_argument(
         "--duration",

@@ -66,9 +66,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "export",
         help="the vehicle as PX4 CA_ROTOR parameters",
-        description="The vehicle's geometry as PX4 control-allocation parameters (CA_ROTOR*: "
-        "position m, axis, moment ratio m): an airframe script or a QGroundControl parameter "
-        "file, to fly the vehicle that was analysed.",
+        description="How do I fly the vehicle that was analysed on PX4? Its geometry as PX4 "
+        "control-allocation parameters (CA_ROTOR*: position m, axis, moment ratio m): an "
+        "airframe script or a QGroundControl parameter file.",
         epilog=examples(
             ("hoverkit export tilted-hexarotor --px4", "the airframe parameters on stdout"),
             (
