@@ -46,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and their check; the bound margin (how far, in N and in % of the narrowest hover "
         "range, the thrusts stay from their hover bounds); the constant set C (rotors held at "
         "a bound); the hover force direction (deg from body z); the thrust-to-weight; then the "
-        "omnidirectional lift (ODL, N), the hover class and the moment margin at hover (N m). "
+        "omnidirectional lift (ODL, N), the hover class and the moment authority at hover (N "
+        "m, and % of the intact vehicle's, flagged marginal below --marginal-below). "
         "Where static hover fails, the relaxed (spinning) hover of least power (W, rad/s).",
         epilog=examples(
             (
@@ -79,12 +80,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "audit",
         help="every failure set up to K rotors, and the robustness class",
         description="Which rotor failures can the vehicle survive? Every failure set of up to K "
-        "rotors, one row each: does it hover (statically, or relaxed by spinning), by what "
-        "bound margin (N, % of the narrowest hover range), at which thrust-to-weight (T/W) and "
-        "constant set (C), with the hover force direction's tilt from body z (deg), the "
-        "omnidirectional lift (ODL, N), the hover class and, for a relaxed hover, its power (W) "
-        "and spin rate (rad/s); then the robustness class, how many failures it tolerates and "
-        "the worst case.",
+        "rotors, one row each: does it hover (statically, or relaxed by spinning), and how much "
+        "control is left there: the moment authority at the hover (N m, the radius of the "
+        "attainable moment set's inscribed ball, and % of the intact vehicle's; its weakest "
+        "axis; flagged marginal below --marginal-below); the bound margin (N, % of the "
+        "narrowest hover range), thrust-to-weight (T/W), constant set (C), the hover force "
+        "direction's tilt from body z (deg), the omnidirectional lift (ODL, N), the hover class "
+        "and, for a relaxed hover, its power (W) and spin rate (rad/s). Then the robustness "
+        "class, how many failures it tolerates and the worst case: the hovering case with the "
+        "least authority (a case with no hover ranks below every hover).",
         epilog=examples(
             ("hoverkit audit tilted-hexarotor", "every single-rotor failure of a bundled vehicle"),
             (
