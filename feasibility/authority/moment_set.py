@@ -503,7 +503,8 @@ def _fixed_authority(vehicle: Vehicle, d: np.ndarray, held: dict[int, float]) ->
     if found is None:
         return _no_authority(vehicle, d, held, exact=True)
     _, radius, limiting, axis = found
-    most, least = _fixed_thrust_range(vehicle, d, lower, upper)
+    thrust_range = _fixed_thrust_range(vehicle, d, lower, upper)
+    most, least = (None, None) if thrust_range is None else thrust_range
     return ControlAuthority(
         status="ok",
         direction=d,
@@ -511,16 +512,17 @@ def _fixed_authority(vehicle: Vehicle, d: np.ndarray, held: dict[int, float]) ->
         moment_authority_nm=radius,
         axis_nm=_signed(axis),
         limiting_direction=limiting,
-        thrust_above_n=most - vehicle.weight,
-        thrust_below_n=vehicle.weight - least,
+        thrust_above_n=None if most is None else most - vehicle.weight,
+        thrust_below_n=None if least is None else vehicle.weight - least,
         weight_n=vehicle.weight,
     )
 
 
 def _fixed_thrust_range(
     vehicle: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray
-) -> tuple[float, float]:
-    """The largest and least ``d . F1 u`` [N] over ``F2 u = 0``, ``lower <= u <= upper``."""
+) -> tuple[float, float] | None:
+    """The largest and least ``d . F1 u`` [N] over ``F2 u = 0``, ``lower <= u <= upper``
+    (``None`` when no input within the bounds has zero moment, certified by the LP)."""
     from hoverkit.alloc.qp_backends import LPProblem, solve_lp
 
     along = d @ vehicle.force_matrix
@@ -530,6 +532,8 @@ def _fixed_thrust_range(
             c=sign * along, lower=lower, upper=upper, E=vehicle.moment_matrix, e=np.zeros(3)
         )
         sol = solve_lp(lp)
+        if sol.status == "infeasible":
+            return None
         if not sol.optimal:
             raise sol.error("the thrust range at zero moment (LP)")
         values.append(float(along @ sol.x[: vehicle.n]))

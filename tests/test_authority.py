@@ -1,0 +1,137 @@
+"""Control authority at a case's hover (moment_set.control_authority): the moment set's
+radius and supports with the witness's constant rotors held, the thrust headroom, % of intact."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from hoverkit.alloc import OptionError, load_vehicle
+from hoverkit.alloc.results import jsonable
+from hoverkit.feasibility.authority.moment_set import (
+    SIGNED_AXES,
+    ControlAuthority,
+    control_authority,
+    moment_margin,
+)
+from hoverkit.feasibility.static.verdict import static_hover
+
+
+def _bounds(v, held):
+    index = {rid: k for k, rid in enumerate(v.ids)}
+    lo, hi = v.lower.copy(), v.upper.copy()
+    for rid, x in held.items():
+        lo[index[rid]] = hi[index[rid]] = x
+    return list(zip(lo, hi, strict=True))
+
+
+def lp_support(v, d, held, c, *, zero_moment=False):
+    """``max c . (F2 u)`` over ``d . F1 u = m g`` (or ``max c . (d . F1 u)`` over ``F2 u = 0``),
+    the held rotors fixed: scipy's HiGHS, independent of the polytope walk."""
+    F1, F2 = v.force_matrix, v.moment_matrix
+    if zero_moment:
+        res = linprog(-c * (d @ F1), A_eq=F2, b_eq=np.zeros(3), bounds=_bounds(v, held))
+    else:
+        res = linprog(-(F2.T @ c), A_eq=(d @ F1)[None, :], b_eq=[v.weight], bounds=_bounds(v, held))
+    assert res.status == 0
+    return float(-res.fun)
+
+
+def witness_authority(name, failed=(), intact=None):
+    v = load_vehicle(name).without(failed)
+    s = static_hover(v)
+    assert s.feasible
+    return v, s, control_authority(v, s.direction_body, constant_set=s.constant_set, intact=intact)
+
+
+@pytest.mark.parametrize(
+    ("name", "failed"), [("tilted-hexarotor", (3,)), ("octorotor-x", (2,)), ("quadrotor-x", ())]
+)
+def test_supports_and_headroom_match_the_lp(name, failed):
+    v, s, a = witness_authority(name, failed)
+    d = np.asarray(s.direction_body)
+    assert a.status == "ok" and a.constant_set == s.constant_set
+    for k, axis in enumerate(("roll", "pitch", "yaw")):
+        e = np.eye(3)[k]
+        assert a.axis_nm[f"{axis}+"] == pytest.approx(lp_support(v, d, s.constant_set, e), abs=1e-7)
+        assert a.axis_nm[f"{axis}-"] == pytest.approx(
+            lp_support(v, d, s.constant_set, -e), abs=1e-7
+        )
+    most = lp_support(v, d, s.constant_set, 1.0, zero_moment=True)
+    least = -lp_support(v, d, s.constant_set, -1.0, zero_moment=True)
+    assert a.thrust_above_n == pytest.approx(most - v.weight, abs=1e-7)
+    assert a.thrust_below_n == pytest.approx(v.weight - least, abs=1e-7)
+    assert 0 < a.moment_authority_nm <= min(a.axis_nm.values()) + 1e-12
+
+
+def test_constant_rotors_are_held():
+    """A rotor of C held mid-range leaves a smaller set than the same rotor free in U."""
+    v = load_vehicle("tilted-hexarotor").without([3])
+    s = static_hover(v)
+    d = s.direction_body
+    free = control_authority(v, d)
+    held = control_authority(v, d, constant_set={6: 6.0})
+    assert held.moment_authority_nm < free.moment_authority_nm
+    assert all(held.axis_nm[k] <= free.axis_nm[k] + 1e-12 for k in SIGNED_AXES)
+    assert free.moment_authority_nm == pytest.approx(moment_margin(v, d).moment_margin_nm)
+    assert held.thrust_above_n is None  # rotor 6 at 6 N: no input left with zero moment
+    assert held.moment_authority_nm == 0.0  # the origin is outside the moment set
+
+
+def test_percentages_of_the_intact_vehicle_and_the_flag():
+    _, _, intact = witness_authority("tilted-hexarotor")
+    assert intact.moment_authority_pct is None and not intact.marginal  # no reference yet
+    itself = intact.relative_to(intact, 10.0)
+    assert itself.moment_authority_pct == pytest.approx(100.0) and not itself.marginal
+    _, _, a = witness_authority("tilted-hexarotor", (3,), intact=intact)
+    assert a.moment_authority_pct == pytest.approx(
+        100 * a.moment_authority_nm / intact.moment_authority_nm
+    )
+    assert a.moment_authority_pct < 1.0 and a.marginal
+    for k in SIGNED_AXES:
+        assert a.axis_pct[k] == pytest.approx(100 * a.axis_nm[k] / intact.axis_nm[k])
+    assert a.weakest_axis == min(SIGNED_AXES, key=a.axis_pct.get)
+    assert not a.relative_to(intact, 0.5).marginal  # 0.75 % is above 0.5 %
+
+
+def test_octorotor_keeps_more_authority_than_the_tilted_hexarotor():
+    """Issue figures: 0.0355 N m (0.75 % of 4.76) against 0.219 N m (46.5 % of 0.471)."""
+    _, _, hexa_intact = witness_authority("tilted-hexarotor")
+    _, _, octo_intact = witness_authority("octorotor-x")
+    hexa = [witness_authority("tilted-hexarotor", (k,), hexa_intact)[2] for k in range(1, 7)]
+    octo = [witness_authority("octorotor-x", (k,), octo_intact)[2] for k in range(1, 9)]
+    worst_hexa = min(a.moment_authority_nm for a in hexa)
+    worst_octo = min(a.moment_authority_nm for a in octo)
+    assert worst_hexa == pytest.approx(0.035545, abs=1e-5)
+    assert worst_octo == pytest.approx(0.21894, abs=1e-4)
+    assert worst_octo > 6 * worst_hexa
+    assert all(a.marginal for a in hexa) and not any(a.marginal for a in octo)
+
+
+def test_tiltable_units_use_the_socp_bounds():
+    v = load_vehicle("dual-tilt-trirotor")
+    a = control_authority(v, [0, 0, 1])
+    m = moment_margin(v, [0, 0, 1])
+    assert a.status == "ok" and a.moment_authority_nm == pytest.approx(m.moment_margin_nm)
+    assert a.axis_nm["yaw+"] == pytest.approx(m.axis_authority_nm["z"][1])
+    assert a.thrust_above_n > 0 and a.thrust_below_n > v.weight  # units can push downwards
+    with pytest.raises(OptionError, match="no constant set"):
+        control_authority(v, [0, 0, 1], constant_set={1: 1.0})
+
+
+def test_the_json_object():
+    _, _, intact = witness_authority("tilted-hexarotor")
+    d = jsonable(intact.relative_to(intact, 10.0).to_dict())
+    assert list(d) == list(ControlAuthority._dict_fields)
+    assert list(d["axis_nm"]) == list(SIGNED_AXES) and d["marginal"] is False
+    json.dumps(d, allow_nan=False)
+
+
+def test_a_weight_it_cannot_hold_has_no_authority():
+    v = load_vehicle("quadrotor-x")
+    a = control_authority(v, [1, 0, 0])  # sideways: no force along body x at all
+    assert a.status == "infeasible" and a.moment_authority_nm == 0.0 and not a.marginal
+    assert a.weakest_axis is None and a.thrust_above_n is None
