@@ -88,6 +88,9 @@ def exit_code_table() -> str:
     docstring of :mod:`.exit_codes` (the one place that defines them), its markup removed."""
     lines = (exit_codes.__doc__ or "").splitlines()
     rules = [i for i, line in enumerate(lines) if line.startswith("====")]
+    if len(rules) < 3:  # no table there: the constants' names, never a broken parser
+        names = {v: k for k, v in sorted(vars(exit_codes).items()) if k.startswith("EXIT_")}
+        return "\n".join(f"  {code:<5}{name}" for code, name in sorted(names.items()))
     rows: list[list[str]] = []
     for line in lines[rules[1] + 1 : rules[2]]:
         code, _, text = line.partition(" ")

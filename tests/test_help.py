@@ -14,7 +14,7 @@ import pytest
 from hoverkit.alloc.loading import bundled_vehicles
 from hoverkit.cli import exit_codes
 from hoverkit.cli.main import build_parser
-from hoverkit.cli.options import HOVER_STATUSES, examples
+from hoverkit.cli.options import HOVER_STATUSES, examples, exit_code_table
 from hoverkit.feasibility.audit import ROBUSTNESS, VERDICTS
 from hoverkit.feasibility.authority.classes import CLASSES
 
@@ -213,3 +213,9 @@ def test_simulate_failure_errors_name_the_option_given(cli, argv, message):
     code, out, err = cli("simulate", "tilted-hexarotor", *argv)
     assert code == exit_codes.EXIT_BAD_INPUT and out == ""
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_exit_code_table_without_the_docstring_table_still_lists_every_code(monkeypatch):
+    monkeypatch.setattr(exit_codes, "__doc__", "exit codes, no table")
+    lines = exit_code_table().splitlines()
+    assert [int(line.split()[0]) for line in lines] == EXIT_CODES
