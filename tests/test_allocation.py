@@ -17,8 +17,9 @@ from hoverkit.alloc.allocation_data import (
     wls_problem,
 )
 from hoverkit.alloc.allocation_result import AllocationResult
-from hoverkit.alloc.qp_backends import solve_qp
+from hoverkit.alloc.qp_backends import QPProblem, solve_qp
 from hoverkit.alloc.qp_exact import box_qp_active_set, kkt_residual
+from hoverkit.alloc.tolerances import WRENCH_TOLERANCE
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis
 
 HEX = load_vehicle("tilted-hexarotor")
@@ -189,25 +190,71 @@ def test_wls_solvers_agree(solver):
 
 
 # --- properties ---------------------------------------------------------------------------------
-@PROPS
-@given(vehicles_and_wrenches())
-def test_wls_satisfies_kkt_and_matches_an_independent_solver(case):
-    vehicle, w = case
-    result = allocate(vehicle, w)
-    assert in_bounds(vehicle, result.thrust, 0.0)
+def _regularized_optimum(vehicle, w, eps):
+    """The wls QP's optimum with regularization ``eps``, in units of the largest thrust bound
+    (as ``allocate`` poses it), by the dense active-set method, in N."""
+    unit = float(np.max(np.abs(vehicle.upper)))
     prob = wls_problem(
         vehicle.wrench_matrix,
-        vehicle.lower,
-        vehicle.upper,
-        w,
+        vehicle.lower / unit,
+        vehicle.upper / unit,
+        np.asarray(w) / unit,
         weights=np.ones(6),
-        regularization=1e-6,
-        preferred=0.5 * (vehicle.lower + vehicle.upper),
+        regularization=eps,
+        preferred=0.5 * (vehicle.lower + vehicle.upper) / unit,
     )
-    assert kkt_residual(prob, result.thrust) < 1e-9
     x, status, _ = box_qp_active_set(prob.P, prob.q, prob.lower, prob.upper)
     assert status == "optimal"
-    np.testing.assert_allclose(result.thrust, x, atol=1e-6)
+    return prob, x, unit
+
+
+def check_wls_definition(vehicle, w) -> str:
+    """docs/design.md §6: the wls answer is the eps-regularized QP's optimum (KKT to 1e-9,
+    and an independent active-set solve) when the regularization's bias leaves at most the
+    tolerance unallocated; when it would leave more, the answer is the eps -> 0 limit (here:
+    the same QP with eps 1e-11, an independent approximation of the limit).  Returns which
+    case it was (``"regularized"``, ``"limit"`` or ``"borderline"``, where either holds)."""
+    result = allocate(vehicle, w)
+    assert in_bounds(vehicle, result.thrust, 0.0)
+    prob, x_reg, unit = _regularized_optimum(vehicle, w, 1e-6)
+    _, x_lim, _ = _regularized_optimum(vehicle, w, 1e-11)
+    A = vehicle.wrench_matrix
+    bias = float(np.max(np.abs(A @ (x_lim - x_reg)))) * unit
+    if bias <= 0.5 * WRENCH_TOLERANCE:
+        assert kkt_residual(prob, result.thrust / unit) < 1e-9
+        np.testing.assert_allclose(result.thrust, x_reg * unit, atol=1e-6)
+        return "regularized"
+    if bias >= 2 * WRENCH_TOLERANCE:
+        # the limit produces the least-squares wrench (unique) ...
+        np.testing.assert_allclose(A @ result.thrust, A @ x_lim * unit, atol=WRENCH_TOLERANCE)
+        # ... by the input nearest the preferred one among those producing it (x_lim is too
+        # ill-conditioned along ker A to check that part: an exact tie-break QP does)
+        pref = 0.5 * (vehicle.lower + vehicle.upper)
+        tie = QPProblem(P=np.eye(vehicle.n), q=-pref, lower=vehicle.lower, upper=vehicle.upper)
+        tie = QPProblem(
+            P=tie.P, q=tie.q, lower=tie.lower, upper=tie.upper, E=A, e=A @ result.thrust
+        )
+        nearest = solve_qp(tie, solver="clarabel", tolerance=1e-10).x
+        np.testing.assert_allclose(result.thrust, nearest, atol=1e-6)
+        return "limit"
+    return "borderline"
+
+
+@PROPS
+@given(vehicles_and_wrenches())
+def test_wls_is_the_regularized_optimum_unless_its_bias_costs_wrench(case):
+    check_wls_definition(*case)
+
+
+def test_the_wls_limit_is_taken_where_the_bias_would_cost_wrench():
+    """octorotor-x: the regularization's yaw bias exceeds the tolerance for some wrenches
+    around hover; those get the limit, the others the regularized optimum."""
+    octo = load_vehicle("octorotor-x")
+    rng = np.random.default_rng(3)
+    spread = np.array([4.0, 4.0, 8.0, 1.0, 1.0, 0.5])
+    hover = np.array([0.0, 0.0, octo.weight, 0.0, 0.0, 0.0])
+    cases = [check_wls_definition(octo, hover + spread * rng.uniform(-1, 1, 6)) for _ in range(40)]
+    assert "limit" in cases and "regularized" in cases
 
 
 def _group_residuals(vehicle, w, u, groups):
