@@ -340,24 +340,12 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
     if values.count() == 0:
         raise OptionError(f"{_title(v)} cannot hover at any orientation of the grid; no LHI map")
     ax.set_facecolor("0.85")
-    mesh = ax.pcolormesh(roll, pitch, values, shading="nearest", cmap="viridis")
-    if values.count() > 4 and np.ptp(values.compressed()) > 0:
-        ax.contour(roll, pitch, values, levels=8, colors="white", linewidths=0.5, alpha=0.7)
-    bar = fig.colorbar(mesh, ax=ax)
-    bar.set_label("LHI: moment rate reachable in every direction [N m/s]")
-    ext = m.extremes()
-    for name, marker in (("min", "v"), ("max", "^")):
-        val, r, p = ext[name]
-        ax.plot(math.degrees(r), math.degrees(p), marker=marker, color="red", ms=9, mec="white")
-        ax.annotate(
-            f"{name} {fmt(val, 3)}",
-            (math.degrees(r), math.degrees(p)),
-            textcoords="offset points",
-            xytext=(6, 6),
-            color="white",
-            fontsize=9,
-            fontweight="bold",
-        )
+    hovering = values.compressed()
+    constant = bool(np.ptp(hovering) <= SOLVED_RTOL * float(np.abs(hovering).max()))
+    if constant:
+        _constant_lhi(ax, v, roll, pitch, values, float(hovering[0]))
+    else:
+        _graded_lhi(fig, ax, roll, pitch, values, m.extremes())
     ax.set_xlabel("roll phi (rotation about body x) [deg]")
     ax.set_ylabel("pitch theta (rotation about body y) [deg]")
     ax.set_xticks(np.arange(-180, 181, 45))
@@ -369,7 +357,74 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
         fontsize=10,
     )
     _save(plt, fig, path)
-    return {"kind": "lhi", "out": path, **{k: m.to_dict()[k] for k in ("min", "max")}}
+    return {
+        "kind": "lhi",
+        "out": path,
+        **{k: m.to_dict()[k] for k in ("min", "max")},
+        "constant": constant,
+    }
+
+
+def _constant_lhi(ax, v: Vehicle, roll, pitch, values, value: float) -> None:
+    """One LHI wherever it hovers (fixed rotors: the reachable moment rates do not depend on
+    the attitude): the hover region in one colour and the value in the legend, no scale."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    ax.pcolormesh(
+        roll,
+        pitch,
+        np.ma.where(values.mask, values, 1.0),
+        shading="nearest",
+        cmap=ListedColormap(["#5ab4ac"]),
+        vmin=0.0,
+        vmax=2.0,
+    )
+    why = (
+        "fixed rotors: the moment rates do not depend on the attitude"
+        if not v.tiltable
+        else ("the same at every attitude where it hovers")
+    )
+    handles = [Patch(facecolor="#5ab4ac", label=f"LHI = {fmt(value, 4)} N m/s wherever it hovers")]
+    if values.count() < values.size:
+        handles.append(Patch(facecolor="0.85", edgecolor="0.6", label="cannot hover there"))
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        ncol=2,
+        fontsize=8.5,
+        title=f"one value: {why}",
+        title_fontsize=8.5,
+        frameon=False,
+    )
+
+
+def _graded_lhi(fig, ax, roll, pitch, values, extremes: dict) -> None:
+    """The LHI on a colour scale from its least to its largest value, with contours and the
+    two extremes marked; their labels boxed and turned inwards so that they stay readable."""
+    lo, hi = float(values.min()), float(values.max())
+    mesh = ax.pcolormesh(roll, pitch, values, shading="nearest", cmap="viridis", vmin=lo, vmax=hi)
+    if values.count() > 4:
+        ax.contour(roll, pitch, values, levels=8, colors="white", linewidths=0.5, alpha=0.7)
+    bar = fig.colorbar(mesh, ax=ax)
+    bar.set_label("LHI: moment rate reachable in every direction [N m/s]")
+    for name, marker, dy in (("min", "v", -1), ("max", "^", 1)):
+        val, r, p = extremes[name]
+        x, y = math.degrees(r), math.degrees(p)
+        ax.plot(x, y, marker=marker, color="red", ms=9, mec="white")
+        ax.annotate(
+            f"{name} {fmt(val, 3)} at ({x:.0f}, {y:.0f}) deg",
+            (x, y),
+            textcoords="offset points",
+            xytext=(-8 if x > 60 else 8, 10 * dy if abs(y) < 150 else -10 * np.sign(y)),
+            ha="right" if x > 60 else "left",
+            va="center",
+            color="white",
+            fontsize=8.5,
+            fontweight="bold",
+            bbox={"boxstyle": "round,pad=0.25", "facecolor": "black", "alpha": 0.6, "lw": 0},
+        )
 
 
 # --- tilt sweep ---------------------------------------------------------------------------------
@@ -382,12 +437,14 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
     betas = np.radians(np.linspace(0.0, 45.0, 181))
     cond = moment_condition_sweep(v, failed_id, np.radians(alphas_deg), betas)
     off = opposite_rotor(v, failed_id)
+    design = design_point(v, failed_id, off)
     plt, fig = _figure(8.0, 5.6)
     ax = fig.add_subplot(111)
     for a, row in zip(alphas_deg, cond, strict=True):
         ax.semilogy(
             np.degrees(betas), np.where(np.isfinite(row), row, np.nan), label=f"alpha = {a:g} deg"
         )
+    _mark_design_point(ax, v, failed_id, design, alphas_deg, betas)
     ax.set_xlabel("tangential tilt beta of every rotor [deg]")
     ax.set_ylabel("condition number of the moment matrix F2 (log scale)")
     ax.set_title(
@@ -407,7 +464,66 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
         "alphas_deg": alphas_deg,
         "condition_at_45deg": [float(c) if np.isfinite(c) else None for c in cond[:, -1]],
         "rank_deficient_at_beta0": bool(not finite[:, 0].any()),
+        "design": design,
     }
+
+
+#: Largest difference [deg] between a rotor's tilt and the swept pattern (``alpha_i =
+#: (-1)^(i-1) alpha``, ``beta_i = beta``) for the vehicle to count as a member of the family.
+DESIGN_MATCH_DEG = 0.05
+
+
+def design_point(v: Vehicle, failed_id: int, off: int) -> dict:
+    """The vehicle's own point of the tilt sweep: its first rotor's tilts ``alpha``, ``beta``
+    [deg], whether every rotor follows the swept pattern with them, and the condition number
+    of its own ``F2`` with ``failed_id`` and ``off`` removed (``None``: rank below 3)."""
+    from hoverkit.alloc.numerics import rank_decision
+
+    alpha = math.degrees(v.rotors[0].alpha) + 0.0  # + 0.0: no "-0"
+    beta = math.degrees(v.rotors[0].beta) + 0.0
+    member = all(
+        abs(math.degrees(r.alpha) - alpha * (-1) ** k) <= DESIGN_MATCH_DEG
+        and abs(math.degrees(r.beta) - beta) <= DESIGN_MATCH_DEG
+        for k, r in enumerate(v.rotors)
+    )
+    decision = rank_decision(v.without({failed_id, off}).moment_matrix)
+    s = decision.singular_values
+    condition = float(s[0] / s[-1]) if decision.rank == 3 else None
+    return {"alpha_deg": alpha, "beta_deg": beta, "of_the_family": member, "condition": condition}
+
+
+def _mark_design_point(ax, v: Vehicle, failed_id: int, design: dict, alphas_deg, betas) -> None:
+    """A star at the vehicle's own (beta, condition number), with its alpha's curve dashed
+    when the sweep does not hold it; a rank-deficient design is a line at its beta."""
+    from hoverkit.feasibility.authority.moment_set import moment_condition_sweep
+
+    alpha, beta, cond = design["alpha_deg"], design["beta_deg"], design["condition"]
+    swept = any(abs(alpha - a) <= DESIGN_MATCH_DEG for a in alphas_deg)
+    if design["of_the_family"] and not swept:
+        row = moment_condition_sweep(v, failed_id, np.radians([alpha]), betas)[0]
+        ax.semilogy(
+            np.degrees(betas),
+            np.where(np.isfinite(row), row, np.nan),
+            color="black",
+            ls="--",
+            lw=1.2,
+            label=f"alpha = {alpha:.3g} deg (this vehicle)",
+        )
+    family = "" if design["of_the_family"] else " (its tilts are not of this pattern)"
+    if cond is None:
+        ax.axvline(beta, color="black", ls=":", lw=1.5, label=f"this vehicle: rank < 3{family}")
+        return
+    ax.semilogy(
+        [beta],
+        [cond],
+        marker="*",
+        ms=16,
+        color="gold",
+        mec="black",
+        ls="none",
+        zorder=10,
+        label=f"this vehicle: alpha {alpha:.3g}, beta {beta:.3g} deg: {fmt(cond, 3)}{family}",
+    )
 
 
 # --- moment set at hover ------------------------------------------------------------------------

@@ -1,19 +1,28 @@
 """The recovery plot of ``hoverkit simulate --plot``, laid out like Michieletto et al. Fig. 5:
-position, attitude, attitude and yaw error, rotor speeds over time, with the phases marked."""
+position, attitude, attitude and yaw error, rotor speeds [rad/s] over time, with the phases
+marked; PNG, SVG or PDF by the file's extension."""
 
 from __future__ import annotations
 
 import io
+import math
 
 import numpy as np
 
 from hoverkit.sim.result import SimulationResult
 
-from .render import check_plot_path, write_atomically
+from .render import check_plot_path, plot_format, write_atomically
 
 PHASE_COLOURS = {1: "#ffffff", 2: "#fde0dd", 3: "#fff7bc", 4: "#e5f5e0"}
 PHASE_LABELS = {1: "I hover", 2: "II K_p = 0", 3: "III hold", 4: "IV return"}
 AXIS_COLOURS = ("tab:red", "tab:green", "tab:blue")
+#: Line styles of the rotor traces, in turn with the colours, so that rotors whose speeds
+#: coincide (symmetric pairs) still show one above the other.
+ROTOR_LINE_STYLES = ("-", (0, (5, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)))
+#: Their widths: the solid traces widest and drawn first, the broken ones thinner on top.
+ROTOR_LINE_WIDTHS = (2.2, 1.4, 1.6, 1.3)
+#: The smallest climb or drop [m] marked on the height trace (it shows as 0.001 m).
+EXCURSION_MARKED_M = 0.0005
 MAX_POINTS = 4000  # samples drawn per line (a 20 s run at 500 Hz is thinned to every 3rd)
 
 
@@ -59,10 +68,11 @@ def _decimated(series, points: int = MAX_POINTS):
 
 
 def recovery_figure(result: SimulationResult, path: str) -> dict:
-    """Draw the run into ``path`` (PNG, written atomically); return what was drawn.
+    """Draw the run into ``path`` (written atomically); return what was drawn.
 
-    ``path`` must end in ``.png`` and must not be a device, FIFO, directory or symbolic link
-    (:func:`.render.check_plot_path`); the file is whole or absent, mode from the umask.
+    ``path`` must end in ``.png``, ``.svg`` or ``.pdf`` (the format) and must not be a device,
+    FIFO, directory or symbolic link (:func:`.render.check_plot_path`); the file is whole or
+    absent, mode from the umask.
     """
     check_plot_path(path, "--plot")
     import matplotlib
@@ -90,10 +100,15 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     _title(fig, result)
     fig.tight_layout(rect=(0, 0, 1, 0.945))
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format=plot_format(path))
     plt.close(fig)
     write_atomically(path, buf.getvalue(), "--plot")
-    return {"path": str(path), "panels": ["position", "attitude", "errors", "speeds", "bounds"]}
+    return {
+        "path": str(path),
+        "format": plot_format(path),
+        "panels": ["position", "attitude", "errors", "speeds", "bounds"],
+        **altitude_excursion_m(result),
+    }
 
 
 def _phase_background(axes, result: SimulationResult) -> None:
@@ -152,12 +167,53 @@ def _phase_legend(fig, axes, result: SimulationResult) -> None:
         )
 
 
+def altitude_excursion_m(result: SimulationResult) -> dict[str, float]:
+    """The largest drop below and climb above ``p_r``'s height [m] from the first failure on
+    (the whole run when nothing fails; 0 when it never goes that way), with their times [s].
+
+    The drop is the report's ``altitude_loss_m`` (``sim.result.altitude_loss_m``); a climb is
+    an excursion too (a vehicle that shoots up after a failure loses no altitude).
+    """
+    s = result.series
+    first = min((tf for _, tf in result.failures), default=0.0)
+    window = s.t >= first if np.any(s.t >= first) else np.ones(len(s.t), dtype=bool)
+    if not window.any():
+        return {"altitude_loss_m": 0.0, "climb_m": 0.0, "loss_at_s": None, "climb_at_s": None}
+    dz = s.position[window, 2] - result.reference_position[2]
+    t = s.t[window]
+    low, high = int(np.argmin(dz)), int(np.argmax(dz))
+    return {
+        "altitude_loss_m": float(max(0.0, -dz[low])),
+        "climb_m": float(max(0.0, dz[high])),
+        "loss_at_s": float(t[low]) if dz[low] < 0 else None,
+        "climb_at_s": float(t[high]) if dz[high] > 0 else None,
+    }
+
+
 def _position_panel(ax, s, result: SimulationResult) -> None:
-    """Position and its reference relative to ``p_r`` [m]."""
+    """Position and its reference relative to ``p_r`` [m]; the largest climb and drop after
+    the failure marked on the height."""
     p_r = np.array(result.reference_position)
     for i, name in enumerate("xyz"):
         ax.plot(s.t, s.position[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=1.3, label=name)
         ax.plot(s.t, s.reference[:, i] - p_r[i], color=AXIS_COLOURS[i], lw=0.9, ls="--")
+    excursion = altitude_excursion_m(result)
+    for key, at, sign, word in (
+        ("climb_m", "climb_at_s", 1, "climb"),
+        ("altitude_loss_m", "loss_at_s", -1, "drop"),
+    ):
+        if excursion[at] is not None and excursion[key] >= EXCURSION_MARKED_M:
+            dz = sign * excursion[key]
+            ax.plot(excursion[at], dz, marker="^" if sign > 0 else "v", color="tab:blue", ms=7)
+            ax.annotate(
+                f"{word} {dz:+.3f} m",
+                (excursion[at], dz),
+                textcoords="offset points",
+                xytext=(6, 6 * sign),
+                va="bottom" if sign > 0 else "top",
+                fontsize=8,
+                color="tab:blue",
+            )
     ax.set_ylabel("position - p_r [m]")
     ax.legend(loc="upper right", fontsize=8, ncol=3, title="dashed: reference", title_fontsize=8)
 
@@ -185,13 +241,22 @@ def _error_panel(ax, s) -> None:
 
 
 def _speed_panel(ax, s, result: SimulationResult, cmap) -> None:
-    """Rotor speeds [Hz], the failed and the held rotors tagged."""
+    """Rotor speeds [rad/s] (the unit of the reports), one colour and line style per rotor,
+    the failed and the held rotors tagged."""
     failed_ids = [rid for rid, _ in result.failures]
     constant = set(result.hover.constant_set) if result.hover else set()
     for i, rid in enumerate(s.ids):
         tag = " (failed)" if rid in failed_ids else " (held)" if rid in constant else ""
-        ax.plot(s.t, s.speed_hz[:, i], color=cmap(i % 10), lw=1.1, label=f"rotor {rid}{tag}")
-    ax.set_ylabel("rotor speed [Hz]")
+        ax.plot(
+            s.t,
+            s.speed_hz[:, i] * (2 * math.pi),
+            color=cmap(i % 10),
+            ls=ROTOR_LINE_STYLES[i % len(ROTOR_LINE_STYLES)],
+            lw=ROTOR_LINE_WIDTHS[i % len(ROTOR_LINE_WIDTHS)],
+            zorder=2 + i % len(ROTOR_LINE_STYLES),
+            label=f"rotor {rid}{tag}",
+        )
+    ax.set_ylabel("rotor speed [rad/s]")
     ax.legend(loc="upper right", fontsize=8, ncol=min(3, len(s.ids)))
 
 
@@ -208,13 +273,16 @@ def _bound_panel(ax, s, cmap) -> None:
 
 
 def _title(fig, result: SimulationResult) -> None:
-    """The run and its verdict, in two lines."""
+    """The run and its verdict, in two lines (with the largest climb and drop of its height)."""
     fails = ", ".join(f"rotor {rid} fails at {tf:g} s" for rid, tf in result.failures) or "hover"
     verdict = {"recovered": "recovered", "not_recovered": "NOT recovered", "diverged": "LOST"}
     effects = "ideal" if result.nonideal.is_ideal else "non-ideal (Sec. VI)"
+    excursion = altitude_excursion_m(result)
     fig.suptitle(
         f"{result.vehicle}: {fails}; {result.controller}, {effects}\n"
         f"{verdict[result.status]}: final position error {result.final_position_error_m:.3f} m, "
-        f"max {result.max_position_error_m:.2f} m, yaw error {result.yaw['final']:.2f} deg",
+        f"max {result.max_position_error_m:.2f} m, yaw error {result.yaw['final']:.2f} deg; "
+        f"height {excursion['climb_m']:+.3f} / {-excursion['altitude_loss_m']:+.3f} m "
+        "(climb / drop)",
         fontsize=11,
     )
