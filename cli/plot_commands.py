@@ -956,20 +956,25 @@ def _tilt_arrow(ax, r, x: float, y: float, disc: float) -> np.ndarray | None:
     """The horizontal component of the rotor axis as an arrow from the disc's centre (longer
     for a larger tilt); returns its unit direction (body x, y), None for an axis within half a
     degree of vertical (no arrow)."""
+    from matplotlib.patches import FancyArrowPatch
+
     horizontal = np.array(r.axis[:2], dtype=float)
     lean = float(np.linalg.norm(horizontal))
     if lean <= math.sin(math.radians(0.5)):
         return None
     direction = horizontal / lean
     tip = np.array([x, y]) + direction * disc * (1.0 + 1.6 * lean)
-    ax.annotate(
-        "",
-        xy=(tip[1], tip[0]),
-        xytext=(y, x),
-        arrowprops={"arrowstyle": "-|>", "color": "tab:purple", "lw": 1.6},
+    arrow = FancyArrowPatch(
+        (y, x),
+        (tip[1], tip[0]),
+        arrowstyle="-|>",
+        mutation_scale=14,
+        color="tab:purple",
+        lw=1.6,
         zorder=5,
         gid=f"tilt-{r.id}",
     )
+    ax.add_patch(arrow)
     return direction
 
 
