@@ -109,8 +109,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--plot",
-        metavar="FILE.png",
-        help="also write a Fig. 5-like plot of the run to FILE.png (default: no plot)",
+        metavar="FILE",
+        help="also write a Fig. 5-like plot of the run to FILE: .png, .svg or .pdf, the format "
+        "from the extension (default: no plot)",
     )
     p.set_defaults(run=run_simulate)
 
