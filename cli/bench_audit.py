@@ -206,12 +206,12 @@ def _check_options(args: argparse.Namespace) -> None:
 def _empty_margin(case) -> float:
     """hoverkit's margin [N] of one case with every rotor controlled (C empty)."""
     s = case.static
-    if s.constant_set == {} and s.margin_n is not None:
-        return s.margin_n
+    if s.constant_set == {} and s.bound_margin_n is not None:
+        return s.bound_margin_n
     for attempt in s.attempts:
         if attempt["constant_set"] == []:
-            return -math.inf if attempt["margin_n"] is None else attempt["margin_n"]
-    return -math.inf if s.margin_n is None else s.margin_n
+            return -math.inf if attempt["bound_margin_n"] is None else attempt["bound_margin_n"]
+    return -math.inf if s.bound_margin_n is None else s.bound_margin_n
 
 
 def _hoverkit_record(vehicle, sets, args: argparse.Namespace) -> tuple[dict, object]:
@@ -230,7 +230,7 @@ def _hoverkit_record(vehicle, sets, args: argparse.Namespace) -> tuple[dict, obj
             size = len(c.static.constant_set)
             constant_sizes[size] = constant_sizes.get(size, 0) + 1
     serial_same = all(
-        a.static.margin_n == b.static.margin_n
+        a.static.bound_margin_n == b.static.bound_margin_n
         for a, b in zip(ours.cases, ours_serial.cases, strict=True)
     )
     record = {

@@ -257,8 +257,8 @@ def case_row(case: AuditCase) -> list:
     return [
         failed_label(case.failed),
         case.verdict,
-        s.margin_n,
-        None if s.margin_fraction is None else 100 * s.margin_fraction,
+        s.bound_margin_n,
+        None if s.bound_margin_fraction is None else 100 * s.bound_margin_fraction,
         s.thrust_to_weight,
         constant,
         s.tilt_deg,
@@ -489,7 +489,7 @@ def _worst_text(case: AuditCase) -> str:
         odl = f", ODL {fmt(fs.odl_n)} N" if fs is not None else ""
         return f"hovers by tilting, {authority}{odl}"
     if case.static.feasible:
-        return f"{authority}, bound margin {fmt(case.static.margin_n)} N"
+        return f"{authority}, bound margin {fmt(case.static.bound_margin_n)} N"
     return f"no static hover ({case.static.reason})" + _relaxed_note(case)
 
 

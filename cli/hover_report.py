@@ -197,8 +197,9 @@ def _answer_lines(r: StaticHoverResult, failed: str) -> list[str]:
         d = r.direction_body
         return [
             f"{r.vehicle}{failed}: hovers statically",
-            f"  bound margin {fmt(r.margin_n)} N ({fmt(100 * r.margin_fraction, 3)} % of the "
-            "narrowest hover range: how far the controlled thrusts stay inside H)"
+            f"  bound margin {fmt(r.bound_margin_n)} N "
+            f"({fmt(100 * r.bound_margin_fraction, 3)} % of the narrowest hover range: "
+            "how far the controlled thrusts stay inside H)"
             + (f"; {held} (constant set C)" if held else "; every rotor takes part in control"),
             f"  hover force direction (body) [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}], "
             f"{fmt(r.tilt_deg, 3)} deg from body z",

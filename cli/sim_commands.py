@@ -239,11 +239,11 @@ def _static_line(result: SimulationResult) -> str:
         const = ", ".join(f"rotor {k} held at {fmt(v, 3)} N" for k, v in h.constant_set.items())
         return (
             f"static hover predicted (rotor {failed} failed): hoverable, d* tilted "
-            f"{fmt(s.get('tilt_deg'), 3)} deg, margin {fmt(s.get('margin_n'), 3)} N"
+            f"{fmt(s.get('tilt_deg'), 3)} deg, margin {fmt(s.get('bound_margin_n'), 3)} N"
             + (f", {const}" if const else "")
         )
     widened = s.get("within_thrust_bounds") or {}
-    margin = s.get("margin_n")
+    margin = s.get("bound_margin_n")
     margin_text = f"; margin {fmt(margin, 3)} N" if margin is not None else ""
     line = (
         f"static hover predicted (rotor {failed} failed): NOT hoverable "
@@ -252,7 +252,7 @@ def _static_line(result: SimulationResult) -> str:
     if h.source == "thrust_bounds":
         line += (
             "; flown on the hover with H widened to the thrust bounds (margin "
-            f"{fmt(widened.get('margin_n'), 3)} N: some rotor sits on a bound)"
+            f"{fmt(widened.get('bound_margin_n'), 3)} N: some rotor sits on a bound)"
         )
     elif h.source == "least_squares":
         line += "; flown on the least-squares hover (it leaves a wrench error)"

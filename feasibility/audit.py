@@ -218,7 +218,7 @@ class AuditCase(Result):
         """The verdict's JSON object: the fixed-rotor static hover, or, for a vehicle with
         tiltable units, the hover through A' (the fixed-servo analysis kept under
         ``fixed_servos``)."""
-        static = bound_margin_keys(self.static.to_dict())
+        static = self.static.to_dict()
         if self.through_tilt and self.tiltable is None:  # the hover through A' raised
             return {
                 "feasible": False,
@@ -267,21 +267,6 @@ class AuditCase(Result):
 
 #: The static hover's JSON keys under their report names: the margin is the distance of the
 #: controlled thrusts from their hover bounds, not a control authority.
-BOUND_MARGIN_KEYS = {"margin_n": "bound_margin_n", "margin_fraction": "bound_margin_fraction"}
-
-
-def bound_margin_keys(record: dict[str, Any]) -> dict[str, Any]:
-    """A static hover's JSON object (and its ``attempts``) with the margin keys renamed
-    (:data:`BOUND_MARGIN_KEYS`), in the same order."""
-    out = {BOUND_MARGIN_KEYS.get(k, k): v for k, v in record.items()}
-    if isinstance(out.get("attempts"), list | tuple):
-        out["attempts"] = [
-            {BOUND_MARGIN_KEYS.get(k, k): v for k, v in a.items()} if isinstance(a, dict) else a
-            for a in out["attempts"]
-        ]
-    return out
-
-
 def _describe(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return f"{exc.__class__.__name__}: {text[0]}" if text else exc.__class__.__name__
@@ -306,8 +291,8 @@ def _error_static(vehicle: Vehicle, solver: str, message: str) -> StaticHoverRes
         direction_body=None,
         tilt_deg=None,
         constant_set={},
-        margin_n=None,
-        margin_fraction=None,
+        bound_margin_n=None,
+        bound_margin_fraction=None,
         thrust_to_weight=None,
         moment_rank=r2,
         wrench_rank=rw,
@@ -560,7 +545,7 @@ class AuditResult(Result):
         """No static hover first (no hover of any kind before a relaxed one), then the least
         moment authority, then the least bound margin (the ODL through A')."""
         a = case.moment_authority_nm
-        m = case.static.margin_n
+        m = case.static.bound_margin_n
         if case.tiltable is not None:  # no bound margin through A': the ODL breaks ties
             m = case.force_sets.odl_n if case.force_sets is not None else None
         return (
@@ -646,7 +631,7 @@ def _case_summary(case: AuditCase | None) -> dict[str, Any] | None:
         "moment_authority_pct": None if a is None else a.moment_authority_pct,
         "weakest_axis": None if a is None else a.weakest_axis,
         "marginal": case.marginal,
-        "bound_margin_n": case.static.margin_n,
+        "bound_margin_n": case.static.bound_margin_n,
         "reason": case.static.reason,
     }
 

@@ -142,7 +142,7 @@ class HoverPoint(Result):
         the least-squares input for the hover wrench, which leaves a wrench error).
     static_hover : dict
         What the static-hover analysis predicted for this failure set (feasible, reason,
-        margin_n, tilt_deg, constant_set).
+        bound_margin_n, tilt_deg, constant_set).
     """
 
     failed: tuple[int, ...]
@@ -168,7 +168,7 @@ def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
         "feasible": verdict.feasible,
         "status": verdict.status,
         "reason": verdict.reason,
-        "margin_n": verdict.margin_n,
+        "bound_margin_n": verdict.bound_margin_n,
         "tilt_deg": verdict.tilt_deg,
         "constant_set": verdict.constant_set,
     }
@@ -186,7 +186,7 @@ def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
     within_u = max_margin_hover(build_hover_problem(reduced, bounds="thrust"))
     summary["within_thrust_bounds"] = {
         "feasible": within_u.u is not None,
-        "margin_n": float(within_u.margin) if within_u.u is not None else None,
+        "bound_margin_n": float(within_u.margin) if within_u.u is not None else None,
         "constant_set": {},
     }
     if within_u.u is not None:

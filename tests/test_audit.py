@@ -87,9 +87,9 @@ def test_parallel_audit_equals_serial():
     for a, b in zip(serial.cases, parallel.cases, strict=True):
         assert a.static.status == b.static.status
         assert (
-            a.static.margin_n == pytest.approx(b.static.margin_n, nan_ok=True)
-            if a.static.margin_n is not None
-            else b.static.margin_n is None
+            a.static.bound_margin_n == pytest.approx(b.static.bound_margin_n, nan_ok=True)
+            if a.static.bound_margin_n is not None
+            else b.static.bound_margin_n is None
         )
 
 
@@ -175,10 +175,8 @@ def test_the_json_objects():
     ]
     assert case["message"] is None and case["failed"] == [1] and "odl_n" in case
     static = jsonable(result.cases[1].static.to_dict())
-    renamed = {"margin_n": "bound_margin_n", "margin_fraction": "bound_margin_fraction"}
-    assert case["static_hover"]["bound_margin_n"] == static["margin_n"]
-    assert "margin_n" not in case["static_hover"]
-    assert list(case["static_hover"]) == [renamed.get(k, k) for k in static]
+    assert case["static_hover"] == static  # one name per quantity: bound_margin_n everywhere
+    assert "margin_n" not in static and "bound_margin_n" in static
     authority = case["control_authority"]
     assert authority["marginal"] is case["marginal"] is True
     assert set(authority["axis_nm"]) == {"roll+", "roll-", "pitch+", "pitch-", "yaw+", "yaw-"}
@@ -413,7 +411,7 @@ def test_the_worst_hover_is_the_least_authority():
         authority=dataclasses.replace(
             last.authority, moment_authority_nm=0.5 * first.moment_authority_nm
         ),
-        static=dataclasses.replace(last.static, margin_n=10 * first.static.margin_n),
+        static=dataclasses.replace(last.static, bound_margin_n=10 * first.static.bound_margin_n),
     )
     changed = dataclasses.replace(result, cases=(intact, first, *rest[:-1], weak))
     assert changed.worst_case is weak and changed.least_authority_case is weak

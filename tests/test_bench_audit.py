@@ -17,7 +17,7 @@ from hoverkit.feasibility.static.verdict import static_hover
 def test_baseline_matches_the_exact_margin(failed):
     v = parse_vehicle(BENCH_VEHICLE).without(failed)
     s = static_hover(v)
-    exact = s.margin_n if s.constant_set == {} else s.attempts[0]["margin_n"]
+    exact = s.bound_margin_n if s.constant_set == {} else s.attempts[0]["bound_margin_n"]
     base, lps = baseline_margin(v, 64)
     assert lps > 10
     assert base <= exact + 1e-6 and base == pytest.approx(exact, abs=1e-4)

@@ -143,11 +143,11 @@ def pinned_cross_check(count: int, seed: int) -> tuple[list[str], int]:
             continue
         constant = tuple(sorted(r.constant_set))
         big += len(constant) >= 3
-        if constant != ref[0] or abs(r.margin_n - ref[1]) > 1e-7 * max(1.0, ref[1]):
-            disagreements.append(f"pinned {k}: C={constant} {r.margin_n} vs {ref}")
+        if constant != ref[0] or abs(r.bound_margin_n - ref[1]) > 1e-7 * max(1.0, ref[1]):
+            disagreements.append(f"pinned {k}: C={constant} {r.bound_margin_n} vs {ref}")
         p = build_hover_problem(v, constant)
         search = search_directions(p, samples=300, seed=k).margin
-        if search > r.margin_n + 1e-6 * max(1.0, r.margin_n):
+        if search > r.bound_margin_n + 1e-6 * max(1.0, r.bound_margin_n):
             disagreements.append(f"pinned {k}: the search beats the exact margin: {search}")
     return disagreements, big
 

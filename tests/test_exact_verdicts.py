@@ -77,7 +77,7 @@ def test_a_hover_touching_a_bound_has_margin_zero_and_is_no_hover():
     """H = U (PX4): the best hover of the hexarotor with a failure has margin 0 exactly."""
     v = load_vehicle(PX4 / "6001_hexa_x.params", mass=1.5).without({3})
     r = static_hover(v)
-    assert r.status == "infeasible" and r.margin_n == 0.0
+    assert r.status == "infeasible" and r.bound_margin_n == 0.0
     assert len(r.evidence["rotors_at_bound"]) == 1
     assert static_hover(v, max_constant=0).status == "undetermined"  # C = {4} was not tried
 
@@ -100,7 +100,7 @@ def test_constant_sets_of_three_and_four_rotors_agree_with_the_reference():
         ref = reference_static_hover(v)
         assert ref is not None
         assert tuple(sorted(r.constant_set)) == ref[0]
-        assert r.margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9)
+        assert r.bound_margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9)
         assert r.check.passed
     assert big >= 3
 
@@ -126,7 +126,7 @@ def test_mid_range_hover_of_a_12_rotor_ring(write_file, cli):
     point; the witness used to fail its check (force error 3.7 N)."""
     path = write_file(RING12_H_EQUALS_U)
     s = one_json(*cli("check", path, "--json")[:2])["static_hover"]
-    assert s["status"] == "feasible" and s["margin_n"] == pytest.approx(3.25, abs=1e-9)
+    assert s["status"] == "feasible" and s["bound_margin_n"] == pytest.approx(3.25, abs=1e-9)
     assert all(u == pytest.approx(3.25, abs=1e-9) for u in s["u"].values())
     data = one_json(*cli("audit", path, "--json")[:2])
     assert data["robustness"] == "fully robust"
@@ -137,7 +137,7 @@ def test_px4_octorotor_at_thrust_to_weight_two(cli):
     s = one_json(
         *cli("check", PX4 / "8001_octo_x.params", "--mass", "2.650356778797146", "--json")[:2]
     )["static_hover"]
-    assert s["status"] == "feasible" and s["margin_n"] == pytest.approx(3.25, abs=1e-9)
+    assert s["status"] == "feasible" and s["bound_margin_n"] == pytest.approx(3.25, abs=1e-9)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
@@ -166,9 +166,9 @@ def test_margin_never_exceeds_half_the_narrowest_range(mass, margin, alpha, beta
     assert r.status in ("feasible", "infeasible")
     if r.feasible:
         ctrl = [x for x in v.rotors if x.id not in r.constant_set]
-        assert r.margin_n <= min(x.hover[1] - x.hover[0] for x in ctrl) / 2 + 1e-9
+        assert r.bound_margin_n <= min(x.hover[1] - x.hover[0] for x in ctrl) / 2 + 1e-9
         assert r.check.passed
-        assert r.margin_n == pytest.approx(
+        assert r.bound_margin_n == pytest.approx(
             reference_margin(v, tuple(sorted(r.constant_set))), rel=1e-7, abs=1e-8
         )
 
@@ -253,7 +253,9 @@ def ring(count: int, failed=()):
 
 def test_a_24_rotor_ring_is_exact():
     """The same per-rotor design at 12 and 24 rotors: the same margin, exactly."""
-    assert static_hover(ring(24)).margin_n == pytest.approx(static_hover(ring(12)).margin_n)
+    assert static_hover(ring(24)).bound_margin_n == pytest.approx(
+        static_hover(ring(12)).bound_margin_n
+    )
 
 
 def test_16_rotor_ring_audit_with_two_failures():
@@ -261,7 +263,7 @@ def test_16_rotor_ring_audit_with_two_failures():
     assert len(result.cases) == 1 + 16 + 120
     assert all(c.static.status in ("feasible", "infeasible") for c in result.cases)
     assert result.tolerates_failures == 2
-    assert not math.isnan(result.worst_case.static.margin_n)
+    assert not math.isnan(result.worst_case.static.bound_margin_n)
 
 
 def test_a_search_past_its_budget_is_undetermined(monkeypatch):
@@ -295,7 +297,7 @@ def test_bench_vehicle_agrees_with_the_reference_enumeration():
         assert r.feasible == (ref is not None), failed
         if ref is not None:
             assert tuple(sorted(r.constant_set)) == ref[0], failed
-            assert r.margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9), failed
+            assert r.bound_margin_n == pytest.approx(ref[1], rel=1e-7, abs=1e-9), failed
             sizes[len(ref[0])] = sizes.get(len(ref[0]), 0) + 1
     assert sizes.get(5, 0) >= 10  # the cases the old cap of 2 called "does not hover"
 

@@ -203,21 +203,25 @@ def test_check_output_path_accepts_new_and_regular_files(tmp_path):
 # --- the format follows the extension -------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["r.jpg", "r.jpeg", "r.svg", "r.PDF", "r", "r.png.txt"])
+@pytest.mark.parametrize("name", ["r.jpg", "r.jpeg", "r.eps", "r", "r.png.txt"])
 @pytest.mark.parametrize(("argv", "option"), WRITERS[:2], ids=WRITER_IDS[:2])
-def test_plots_other_than_png_are_refused(cli, tmp_path, argv, option, name):
-    """Plots are PNG only: PNG data is never written under a name promising another format."""
+def test_plots_in_other_formats_are_refused(cli, tmp_path, argv, option, name):
+    """Plots are PNG, SVG or PDF by the extension: no data is written under a name promising
+    another format."""
     code, out, err = cli(*argv, option, tmp_path / name)
     assert code == 2 and out == "" and err.count("\n") == 1
-    assert ".png" in err and "give" in err
+    assert ".png, .svg, .pdf" in err and "give" in err
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("name", ["r.png", "R.PNG"])
-def test_plot_png_any_case(cli, tmp_path, name):
+@pytest.mark.parametrize(
+    ("name", "magic"),
+    [("r.png", PNG), ("R.PNG", PNG), ("r.svg", b"<?xml"), ("r.PDF", b"%PDF-")],
+)
+def test_plot_formats_follow_the_extension_in_any_case(cli, tmp_path, name, magic):
     code, _, err = cli("plot", "quadrotor-x", "--out", tmp_path / name)
     assert code == 0, err
-    assert (tmp_path / name).read_bytes().startswith(PNG)
+    assert (tmp_path / name).read_bytes().startswith(magic)
 
 
 def test_check_plot_path_names_a_png_fix():

@@ -148,10 +148,10 @@ def test_margin_and_verdict_depend_on_thrust_to_weight():
     results = [static_hover(hexarotor(35.0, 10.0, mass=m).without({3})) for m in masses]
     verdicts = [r.feasible for r in results]
     assert verdicts == [True, True, True, True, False, False]
-    margins = [r.margin_n for r in results[:4]]
+    margins = [r.bound_margin_n for r in results[:4]]
     assert margins[0] < margins[1] > margins[2] > margins[3] > 0
-    assert results[4].margin_n < 0  # would need rotors outside H
-    assert results[5].margin_n is None  # not even within U
+    assert results[4].bound_margin_n < 0  # would need rotors outside H
+    assert results[5].bound_margin_n is None  # not even within U
 
 
 def test_margin_depends_on_hover_bounds():
@@ -160,7 +160,7 @@ def test_margin_depends_on_hover_bounds():
     by exactly the H shrinkage."""
     wide = static_hover(hexarotor(35.0, 10.0, hover_margin=0.0).without({3}))
     narrow = static_hover(hexarotor(35.0, 10.0, hover_margin=0.05).without({3}))
-    assert wide.feasible and wide.constant_set == {} and 0 < wide.margin_n < 0.2
+    assert wide.feasible and wide.constant_set == {} and 0 < wide.bound_margin_n < 0.2
     assert narrow.feasible and narrow.constant_set == {6: 0.0}
     by_margin = [
         max_margin_hover(
@@ -181,7 +181,7 @@ def test_symmetric_quadrotor_margin_is_closed_form():
     s = static_hover(v)
     each = v.weight / 4
     assert s.feasible and s.constant_set == {}
-    assert s.margin_n == pytest.approx(min(each - 0.2, 3.8 - each), abs=1e-7)
+    assert s.bound_margin_n == pytest.approx(min(each - 0.2, 3.8 - each), abs=1e-7)
     assert all(u == pytest.approx(each, abs=1e-7) for u in s.u.values())
     assert s.direction_body == pytest.approx((0.0, 0.0, 1.0), abs=1e-9)
     assert s.tilt_deg == pytest.approx(0.0, abs=1e-6)
@@ -193,7 +193,7 @@ def test_heavy_quadrotor_margin_is_limited_by_the_upper_bound():
     v = load_vehicle("quadrotor-x", mass=3.0)
     s = static_hover(v)
     each = v.weight / 4
-    assert s.margin_n == pytest.approx(v.rotors[0].hover[1] - each, abs=1e-7)
+    assert s.bound_margin_n == pytest.approx(v.rotors[0].hover[1] - each, abs=1e-7)
 
 
 def test_tilted_rotors_hover_best_at_a_tilted_attitude():
@@ -206,7 +206,7 @@ def test_tilted_rotors_hover_best_at_a_tilted_attitude():
 
 def test_margin_fraction_is_relative_to_the_narrowest_hover_range():
     s = static_hover(load_vehicle("tilted-hexarotor"))
-    assert s.margin_fraction == pytest.approx(s.margin_n / (11.4 - 0.6))
+    assert s.bound_margin_fraction == pytest.approx(s.bound_margin_n / (11.4 - 0.6))
 
 
 def test_tiltable_units_are_taken_at_their_nominal_axes():

@@ -95,10 +95,10 @@ class StaticHoverResult(Result):
         direction ``d*`` of Michieletto et al. Sec. IV); ``tilt_deg`` its angle from body z.
     constant_set : dict
         ``{id: u_j*}`` [N] of the rotors held constant (empty whenever possible).
-    margin_n : float or None
+    bound_margin_n : float or None
         The max margin [N] for that constant set (negative: how far outside ``H`` a hover would
-        have to go; ``None``: no hover within ``U`` at all); ``margin_fraction`` relative to the
-        narrowest controlled ``H`` width.
+        have to go; ``None``: no hover within ``U`` at all); ``bound_margin_fraction``
+        relative to the narrowest controlled ``H`` width.
     thrust_to_weight : float or None
         ``max |F1 u|`` over zero-moment inputs within ``H`` (C empty) over ``m g``.
     moment_rank, wrench_rank : int
@@ -119,8 +119,8 @@ class StaticHoverResult(Result):
     direction_body: tuple[float, float, float] | None
     tilt_deg: float | None
     constant_set: dict[int, float]
-    margin_n: float | None
-    margin_fraction: float | None
+    bound_margin_n: float | None
+    bound_margin_fraction: float | None
     thrust_to_weight: float | None
     moment_rank: int
     wrench_rank: int
@@ -140,8 +140,8 @@ class StaticHoverResult(Result):
         "u",
         "direction_body",
         "tilt_deg",
-        "margin_n",
-        "margin_fraction",
+        "bound_margin_n",
+        "bound_margin_fraction",
         "constant_set",
         "evidence",
         "check",
@@ -308,8 +308,8 @@ def _verdict(base: dict, status: str, reason: str, evidence: dict, **fields) -> 
         direction_body=None,
         tilt_deg=None,
         constant_set={},
-        margin_n=None,
-        margin_fraction=None,
+        bound_margin_n=None,
+        bound_margin_fraction=None,
         attempts=(),
     )
     values.update(fields)
@@ -377,7 +377,7 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
         "thrust_bounds",
         evidence,
         attempts=tuple(attempts),
-        margin_n=margin,
+        bound_margin_n=margin,
     )
 
 
@@ -504,7 +504,7 @@ def _attempt(constant: tuple[int, ...], reason: str, margin: float | None) -> di
     return {
         "constant_set": list(constant),
         "reason": reason,
-        "margin_n": float(margin) if finite else None,
+        "bound_margin_n": float(margin) if finite else None,
     }
 
 
@@ -632,8 +632,8 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -
         direction_body=tuple(float(x) for x in direction),
         tilt_deg=math.degrees(math.acos(max(-1.0, min(1.0, direction[2])))),
         constant_set=constant_set,
-        margin_n=float(margin),
-        margin_fraction=float(margin / width) if width > 0 else None,
+        bound_margin_n=float(margin),
+        bound_margin_fraction=float(margin / width) if width > 0 else None,
         evidence=evidence,
         check=check,
         attempts=tuple(attempts),
