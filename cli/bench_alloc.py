@@ -44,6 +44,7 @@ from hoverkit.alloc.tolerances import (
     WLS_REGULARIZATION,
 )
 from hoverkit.cli.exit_codes import EXIT_OK
+from hoverkit.cli.options import JSON_HELP
 
 from .options import parse_ids
 from .render import print_json, table
@@ -68,13 +69,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="3",
         help="rotors lost in the second case (default 3; '' for intact only)",
     )
-    parser.add_argument("--count", type=int, default=2000, help="wrenches per case (2000)")
-    parser.add_argument("--seed", type=int, default=1, help="random seed (1)")
+    parser.add_argument(
+        "--count", type=int, default=2000, metavar="N", help="wrenches per case (default 2000)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=1, metavar="N", help="random seed of the wrenches (default 1)"
+    )
     parser.add_argument(
         "--saturation",
         type=float,
         default=0.3,
-        help="fraction of wrenches that should saturate a rotor (0.3)",
+        metavar="F",
+        help="fraction of wrenches that should saturate a rotor, 0..1 (default 0.3)",
     )
     parser.add_argument(
         "--peers",
@@ -89,7 +95,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="time the set-up-per-call peers (quadprog, qpsolvers) on the first "
         "N wrenches only (default: all)",
     )
-    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    parser.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
 # --- the wrench set -----------------------------------------------------------------------------

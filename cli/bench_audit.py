@@ -32,6 +32,7 @@ from hoverkit.alloc.numerics import fibonacci_sphere
 from hoverkit.alloc.tolerances import BENCH_MARGIN_ATOL, BENCH_SEARCH_FATOL, BENCH_SEARCH_XATOL
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
+from hoverkit.cli.options import JSON_HELP
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
 from hoverkit.feasibility.static.hover_polytope import build_hover_problem
@@ -50,7 +51,14 @@ BENCH_VEHICLE = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--max-failures", type=int, default=3, metavar="K")
+    parser.add_argument(
+        "--max-failures",
+        type=int,
+        default=3,
+        metavar="K",
+        help="audit every failure set of up to K rotors (default 3: 299 sets of the 12-rotor "
+        "vehicle)",
+    )
     parser.add_argument(
         "--jobs",
         type=int,
@@ -59,9 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="hoverkit's worker processes (default: all cores)",
     )
     parser.add_argument(
-        "--samples", type=int, default=64, help="hover directions the baseline samples per case"
+        "--samples",
+        type=int,
+        default=64,
+        metavar="N",
+        help="hover directions the cvxpy baseline samples per case (default 64)",
     )
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
 class CvxpyMarginLP:

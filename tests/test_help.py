@@ -33,12 +33,6 @@ SUBCOMMANDS = [path for path in COMMANDS if path]
 #: commands whose examples are run whole in the test (the others are parsed: they take seconds
 #: to minutes, write image files or need the optional benchmark peers)
 RUN_EXAMPLES = {"list", "show", "matrix", "export", "check", "odl", "allocate", "relaxed"}
-#: option definitions outside the help's module (cli/bench_audit.py, cli/bench_alloc.py) that
-#: still lack a help string or a stated default
-BENCH_OPTIONS_UNDOCUMENTED = {
-    ("bench", "audit"): {"help", "default"},
-    ("bench", "alloc"): {"default"},
-}
 
 
 def _ids(paths):
@@ -108,19 +102,13 @@ def _documented_actions(path):
         yield action
 
 
-def _xfail_bench(path, what):
-    if what in BENCH_OPTIONS_UNDOCUMENTED.get(path, ()):
-        return pytest.param(path, marks=pytest.mark.xfail(strict=True, reason="cli/bench_*.py"))
-    return path
-
-
-@pytest.mark.parametrize("path", [_xfail_bench(p, "help") for p in COMMANDS], ids=_ids(COMMANDS))
+@pytest.mark.parametrize("path", COMMANDS, ids=_ids(COMMANDS))
 def test_every_option_has_a_help_string(path):
     missing = [a.dest for a in _documented_actions(path) if not (a.help or "").strip()]
     assert missing == []
 
 
-@pytest.mark.parametrize("path", [_xfail_bench(p, "default") for p in COMMANDS], ids=_ids(COMMANDS))
+@pytest.mark.parametrize("path", COMMANDS, ids=_ids(COMMANDS))
 def test_every_option_with_a_default_states_it(path):
     """An option that is not a flag and has a default says which (``default ...``)."""
     silent = []
