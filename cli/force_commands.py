@@ -121,6 +121,13 @@ def run_odl(args: argparse.Namespace) -> int:
             }
         )
         return code
+    print("\n".join(_odl_lines(args, v, s, source, authority)))
+    return code
+
+
+def _odl_lines(args, v, s, source, authority) -> list[str]:
+    """The text report of ``hoverkit odl``: class, ODL, moment margin, tiltable hover, CSH, LHI
+    and the control authority."""
     failed = f" with rotor(s) {','.join(map(str, sorted(v.failed)))} failed" if v.failed else ""
     cls = s.hover_class
     lines = [
@@ -142,6 +149,17 @@ def run_odl(args: argparse.Namespace) -> int:
     )
     if s.moment_zero_axes:
         lines.append(f"    no moment authority about body axis {', '.join(s.moment_zero_axes)}")
+    lines += _tiltable_lines(s)
+    if not s.exact:
+        lines.append("  note: some unit's set is not convex; the numbers are for its convex hull")
+    if authority is not None:
+        lines += ["  " + line for line in authority_lines(authority)]
+    return lines
+
+
+def _tiltable_lines(s) -> list[str]:
+    """The tiltable hover through A', CSH and LHI lines of the ``odl`` report (if any)."""
+    lines = []
     if s.tiltable_hover is not None:
         th = s.tiltable_hover
         if th.feasible:
@@ -167,9 +185,4 @@ def run_odl(args: argparse.Namespace) -> int:
             f"  local hoverability index    {fmt(s.lhi_nm_s)} N m/s at the hover "
             "(moment rate reachable in every direction)"
         )
-    if not s.exact:
-        lines.append("  note: some unit's set is not convex; the numbers are for its convex hull")
-    if authority is not None:
-        lines += ["  " + line for line in authority_lines(authority)]
-    print("\n".join(lines))
-    return code
+    return lines

@@ -38,6 +38,11 @@ from .render import fmt, markdown_table, print_json, table
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``check`` and ``audit``."""
+    _register_check(sub)
+    _register_audit(sub)
+
+
+def _register_check(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "check",
         help="one failure set: static hover verdict, witness, margins",
@@ -76,6 +81,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_marginal_below(p)
     p.set_defaults(run=run_check)
 
+
+def _register_audit(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "audit",
         help="every failure set up to K rotors, and the robustness class",

@@ -50,6 +50,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     add_vehicle_arguments(p, failed=False)
+    _add_failure_arguments(p)
+    _add_run_arguments(p)
+    p.set_defaults(run=run_simulate)
+
+
+def _add_failure_arguments(p: argparse.ArgumentParser) -> None:
+    """``--failed ID@T,...`` and its earlier spelling ``--fail ID@T``."""
     p.add_argument(
         "--failed",
         dest="failed_at",
@@ -66,6 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="one failure of --failed, the spelling of earlier versions (repeatable; default: "
         "none)",
     )
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """The run's duration, controller, non-idealities, seed, detection delay, rate and plot."""
     p.add_argument(
         "--duration",
         type=float,
@@ -113,7 +124,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also write a Fig. 5-like plot of the run to FILE: .png, .svg or .pdf, the format "
         "from the extension (default: no plot)",
     )
-    p.set_defaults(run=run_simulate)
 
 
 def parse_failures(items: list[str], option: str = "--fail") -> list[tuple[int, float]]:

@@ -816,31 +816,37 @@ def audit(
     options["intact"] = results[0].authority
     if progress:
         progress(1, total)
-    rest = sets[1:]
-    if jobs == 1 or len(rest) < POOL_MIN_CASES[context.get_start_method()][not relaxed]:
-        for failed in rest:
-            results.append(check_case(vehicle.without(failed), **options))
-            if progress:
-                progress(len(results), total)
-    else:
-        results.extend(
-            _audit_in_pool(
-                vehicle,
-                options,
-                rest,
-                context=context,
-                jobs=jobs,
-                done=len(results),
-                total=total,
-                progress=progress,
-            )
-        )
+    results += _other_cases(vehicle, options, sets[1:], context, jobs, total, progress)
     return AuditResult(
         vehicle=vehicle.name,
         max_failures=max_failures,
         cases=tuple(results),
         rotors=vehicle.n,
         marginal_below_pct=marginal_below_pct,
+    )
+
+
+def _other_cases(vehicle, options, rest, context, jobs, total, progress) -> list[AuditCase]:
+    """The cases after the intact one: in this process when one job is asked for or too few
+    cases are left to pay a pool's start-up (:data:`POOL_MIN_CASES`), else in a pool."""
+    if jobs == 1 or len(rest) < POOL_MIN_CASES[context.get_start_method()][not options["relaxed"]]:
+        cases = []
+        for failed in rest:
+            cases.append(check_case(vehicle.without(failed), **options))
+            if progress:
+                progress(total - len(rest) + len(cases), total)
+        return cases
+    return list(
+        _audit_in_pool(
+            vehicle,
+            options,
+            rest,
+            context=context,
+            jobs=jobs,
+            done=total - len(rest),
+            total=total,
+            progress=progress,
+        )
     )
 
 
