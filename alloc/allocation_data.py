@@ -311,8 +311,4 @@ def wrench_reachable(
     wrench = np.asarray(wrench, dtype=float)
     lp = LPProblem(c=np.zeros(A.shape[1]), lower=lower, upper=upper, E=A, e=wrench)
     sol = solve_lp(lp, solver=solver)
-    if sol.status == "infeasible":
-        return False
-    if not sol.optimal:
-        raise sol.error("whether a wrench is reachable (LP)")
-    return True
+    return sol.answer("whether a wrench is reachable (LP)") is not None

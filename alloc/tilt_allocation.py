@@ -198,11 +198,7 @@ def reachable(va: VectorAllocation, wrench: np.ndarray) -> bool:
         held=(va.matrix, np.asarray(wrench, dtype=float)),
     )
     sol = solve_conic(prob, tolerance=ALLOCATION_CONIC_TOL)
-    if sol.status == "infeasible":
-        return False
-    if not sol.optimal:
-        raise sol.error("whether a wrench is reachable by the tiltable units (SOCP)")
-    return True
+    return sol.answer("whether a wrench is reachable by the tiltable units (SOCP)") is not None
 
 
 def _unit_coordinates(

@@ -40,7 +40,7 @@ from hoverkit.feasibility.authority.moment_set import (
     ControlAuthority,
     control_authority,
 )
-from hoverkit.feasibility.static.verdict import StaticHoverResult, static_hover
+from hoverkit.feasibility.static.verdict import StaticHoverResult, analysis_error, static_hover
 
 if TYPE_CHECKING:
     from hoverkit.feasibility.authority.classes import ForceSetSummary
@@ -272,37 +272,6 @@ def _describe(exc: BaseException) -> str:
     return f"{exc.__class__.__name__}: {text[0]}" if text else exc.__class__.__name__
 
 
-def _error_static(vehicle: Vehicle, solver: str, message: str) -> StaticHoverResult:
-    """A ``solver_error`` static result for a case whose static-hover analysis raised."""
-    r2 = rw = None
-    try:  # the ranks are cheap and independent of the solver; report them when they work
-        from hoverkit.feasibility.static.verdict import ranks
-
-        r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
-    except Exception:  # noqa: BLE001 - the case is already an error row
-        pass
-    return StaticHoverResult(
-        vehicle=vehicle.name,
-        failed=tuple(sorted(vehicle.failed)),
-        ids=vehicle.ids,
-        status="solver_error",
-        reason="analysis_error",
-        u=None,
-        direction_body=None,
-        tilt_deg=None,
-        constant_set={},
-        bound_margin_n=None,
-        bound_margin_fraction=None,
-        thrust_to_weight=None,
-        moment_rank=r2,
-        wrench_rank=rw,
-        weight_n=vehicle.weight,
-        evidence={"error": message},
-        nominal_tilt=vehicle.tiltable,
-        solver=solver,
-    )
-
-
 def check_marginal_below(pct: float) -> float:
     """``pct`` as a float when it is a share 0..100 [%], else :class:`OptionError`."""
     if isinstance(pct, bool) or not isinstance(pct, int | float) or not 0 <= pct <= 100:
@@ -385,7 +354,7 @@ def check_case(
 
     static = attempt("static hover", lambda: static_hover(vehicle, solver=solver))
     if static is None:
-        static = _error_static(vehicle, solver, errors[-1][1])
+        static = analysis_error(vehicle, solver, errors[-1][1])
     tilt = summary = None
     if force_sets:
         from hoverkit.feasibility.authority.classes import force_set_summary
@@ -428,7 +397,7 @@ def error_case(vehicle: Vehicle, failed: tuple[int, ...], step: str, message: st
     failed_vehicle = vehicle.without(failed)
     return AuditCase(
         failed=tuple(sorted(failed)),
-        static=_error_static(failed_vehicle, "-", message),
+        static=analysis_error(failed_vehicle, "-", message),
         errors=((step, message),),
         through_tilt=bool(vehicle.tiltable),
     )

@@ -215,17 +215,7 @@ def static_hover(
     _check_options(solver, max_constant)
     n = vehicle.n
     r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
-    base = dict(
-        vehicle=vehicle.name,
-        failed=tuple(sorted(vehicle.failed)),
-        ids=vehicle.ids,
-        moment_rank=r2,
-        wrench_rank=rw,
-        weight_n=vehicle.weight,
-        nominal_tilt=vehicle.tiltable,
-        solver=solver,
-        thrust_to_weight=None,
-    )
+    base = _base(vehicle, solver, r2, rw)
     failing = _rank_verdict(vehicle, base, r2, rw)
     if failing is not None:
         return failing
@@ -299,6 +289,33 @@ def _rank_verdict(vehicle: Vehicle, base: dict, r2: int, rw: int) -> StaticHover
             },
         )
     return None
+
+
+def _base(vehicle: Vehicle, solver: str, moment_rank, wrench_rank) -> dict:
+    """The fields every static-hover result of ``vehicle`` carries, whatever its status."""
+    return dict(
+        vehicle=vehicle.name,
+        failed=tuple(sorted(vehicle.failed)),
+        ids=vehicle.ids,
+        moment_rank=moment_rank,
+        wrench_rank=wrench_rank,
+        weight_n=vehicle.weight,
+        nominal_tilt=vehicle.tiltable,
+        solver=solver,
+        thrust_to_weight=None,
+    )
+
+
+def analysis_error(vehicle: Vehicle, solver: str, message: str) -> StaticHoverResult:
+    """The ``solver_error`` result of an analysis that raised (``message`` says how), with
+    the ranks when they can still be computed (they are cheap and need no solver)."""
+    try:
+        r2, rw = ranks(vehicle.force_matrix, vehicle.moment_matrix)
+    except Exception:  # noqa: BLE001 - the case is already an error
+        r2 = rw = None
+    return _verdict(
+        _base(vehicle, solver, r2, rw), "solver_error", "analysis_error", {"error": message}
+    )
 
 
 def _verdict(base: dict, status: str, reason: str, evidence: dict, **fields) -> StaticHoverResult:
