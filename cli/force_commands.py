@@ -89,22 +89,24 @@ def case_hover(args: argparse.Namespace, v) -> tuple[AuditCase, str]:
     return case, "static_hover" if case.hovers else "most_centred"
 
 
-def run_odl(args: argparse.Namespace) -> int:
-    """``hoverkit odl``: the force set, class and moment margin at the hover of ``check``."""
-    v = vehicle_from_args(args)
-    case, source = case_hover(args, v)
+def summary_at_hover(v, case: AuditCase, source: str, *, bounds: str = "thrust", lhi: bool = True):
+    """:func:`force_set_summary` at the case's hover (its static witness, or its hover through
+    A'), so that ``odl`` and ``plot --kind force-set`` show the hover ``check`` reports."""
     hover_u = hover_direction = None
     if source == "static_hover":
         hover_u = np.array([case.static.u[i] for i in v.ids])
     elif source == "tiltable_hover":
         hover_direction = case.tiltable.direction
-    s = force_set_summary(
-        v,
-        hover_u=hover_u,
-        hover_direction=hover_direction,
-        bounds=args.bounds,
-        lhi=not args.no_lhi,
+    return force_set_summary(
+        v, hover_u=hover_u, hover_direction=hover_direction, bounds=bounds, lhi=lhi
     )
+
+
+def run_odl(args: argparse.Namespace) -> int:
+    """``hoverkit odl``: the force set, class and moment margin at the hover of ``check``."""
+    v = vehicle_from_args(args)
+    case, source = case_hover(args, v)
+    s = summary_at_hover(v, case, source, bounds=args.bounds, lhi=not args.no_lhi)
     code = _exit_code(s)
     authority = case.authority
     if args.json:

@@ -36,6 +36,7 @@ from hoverkit.alloc.tolerances import (
 )
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.cli.exit_codes import EXIT_OK
+from hoverkit.cli.force_commands import case_hover, summary_at_hover
 
 from .options import (
     add_vehicle_arguments,
@@ -156,11 +157,11 @@ def _title(v: Vehicle) -> str:
 # --- force set --------------------------------------------------------------------------------
 
 
-def force_set_figure(v: Vehicle, path: str) -> dict:
-    """Draw the zero-moment force set, its ODL sphere and the hover force; return the numbers."""
-    from hoverkit.feasibility.authority.classes import force_set_summary
-
-    s = force_set_summary(v, lhi=False)
+def force_set_figure(v: Vehicle, path: str, summary) -> dict:
+    """Draw the zero-moment force set, its ODL sphere and the hover force of ``summary`` (a
+    :class:`~hoverkit.feasibility.authority.classes.ForceSetSummary` at the case's hover, as
+    ``odl`` computes it); return the numbers."""
+    s = summary
     if v.tiltable:
         from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 
@@ -1030,11 +1031,12 @@ def run_plot(args: argparse.Namespace) -> int:
             info = layout_figure(intact, v.failed, args.out)
     else:
         v = vehicle_from_args(args)
-        info = (
-            force_set_figure(v, args.out)
-            if args.kind == "force-set"
-            else lhi_figure(v, args.out, args.step)
-        )
+        if args.kind == "force-set":
+            case, source = case_hover(args, v)
+            info = force_set_figure(v, args.out, summary_at_hover(v, case, source, lhi=False))
+            info["hover_source"] = source
+        else:
+            info = lhi_figure(v, args.out, args.step)
     if args.json:
         print_json({"vehicle": v.name, "failed": sorted(v.failed), **info})
     else:

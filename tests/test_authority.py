@@ -135,3 +135,26 @@ def test_a_weight_it_cannot_hold_has_no_authority():
     a = control_authority(v, [1, 0, 0])  # sideways: no force along body x at all
     assert a.status == "infeasible" and a.moment_authority_nm == 0.0 and not a.marginal
     assert a.weakest_axis is None and a.thrust_above_n is None
+
+
+def test_check_odl_and_the_force_set_plot_show_one_hover(cli, tmp_path):
+    """Issue acceptance: ``check``, ``odl`` and ``plot --kind force-set`` of the tilted
+    hexarotor with rotor 3 failed show the same hover direction (odl's once was 34.8 deg from
+    body z against check's 19.6)."""
+    import json
+
+    args = ("tilted-hexarotor", "--failed", "3", "--json")
+    code, out, _ = cli("check", *args)
+    assert code == 0
+    check = np.array(json.loads(out)["static_hover"]["direction_body"])
+    code, out, _ = cli("odl", *args)
+    assert code == 0
+    odl = json.loads(out)
+    assert odl["hover_source"] == "static_hover"
+    code, out, _ = cli("plot", *args, "--out", tmp_path / "f.png")
+    assert code == 0
+    plot = json.loads(out)
+    assert plot["hover_source"] == "static_hover"
+    np.testing.assert_allclose(odl["hover_direction"], check, atol=1e-9)
+    np.testing.assert_allclose(plot["hover_direction"], check, atol=1e-9)
+    assert abs(np.degrees(np.arccos(check[2])) - 19.6) < 0.05
