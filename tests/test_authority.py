@@ -158,3 +158,16 @@ def test_check_odl_and_the_force_set_plot_show_one_hover(cli, tmp_path):
     np.testing.assert_allclose(odl["hover_direction"], check, atol=1e-9)
     np.testing.assert_allclose(plot["hover_direction"], check, atol=1e-9)
     assert abs(np.degrees(np.arccos(check[2])) - 19.6) < 0.05
+
+
+def test_the_intact_vehicles_weakest_axis_has_the_least_moment():
+    """Every axis of the intact vehicle is 100 % of itself: the weakest is then the axis with
+    the least moment (yaw for the tilted hexarotor), not the one round-off makes 99.999...%."""
+    from hoverkit import audit
+
+    case = audit(load_vehicle("tilted-hexarotor"), max_failures=0).cases[0]
+    authority = case.authority
+    assert all(abs(p - 100.0) < 1e-9 for p in authority.axis_pct.values())
+    least = min(authority.axis_nm.values())
+    assert authority.axis_nm[authority.weakest_axis] == least
+    assert authority.weakest_axis.startswith("yaw")

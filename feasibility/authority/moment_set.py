@@ -409,12 +409,15 @@ class ControlAuthority(Result):
 
     @property
     def weakest_axis(self) -> str | None:
-        """The signed axis with the least moment: by % of intact when known, else in N m."""
+        """The signed axis with the least moment: by % of intact when known, shares equal to
+        round-off (the intact vehicle itself: 100 % each) decided by the moment [N m]."""
         if not self.axis_nm:
             return None
         pct = self.axis_pct
         if pct is not None and all(v is not None for v in pct.values()):
-            return min(SIGNED_AXES, key=lambda k: pct[k])
+            least = min(pct.values())
+            tied = [k for k in SIGNED_AXES if pct[k] - least <= SOLVED_RTOL * max(1.0, abs(least))]
+            return min(tied, key=lambda k: self.axis_nm[k])
         return min(SIGNED_AXES, key=lambda k: self.axis_nm[k])
 
     @property
