@@ -10,6 +10,8 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
+from typing import Any
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import LP_SOLVERS
@@ -304,28 +306,98 @@ def _class_cell(case: AuditCase) -> str:
     return name
 
 
-def csv_extra(case: AuditCase) -> list:
-    """The CSV's columns after :data:`HEADER`: the moment per axis and sign [N m], as % of the
-    intact vehicle's, and the thrust headroom [N] (empty when the case does not hover)."""
-    a = case.authority
-    if a is None or a.status != "ok":
-        return [None] * (2 * len(SIGNED_AXES) + 2)
-    pct = a.axis_pct or {}
-    return [
-        *(a.axis_nm[k] for k in SIGNED_AXES),
-        *(pct.get(k) for k in SIGNED_AXES),
-        a.thrust_above_n,
-        a.thrust_below_n,
+def _axis_name(axis: str) -> str:
+    """``roll+`` -> ``roll_pos`` (snake_case for CSV headers)."""
+    return axis[:-1] + ("_pos" if axis.endswith("+") else "_neg")
+
+
+def _ids_cell(ids) -> str:
+    return " ".join(str(i) for i in sorted(ids))
+
+
+def csv_columns() -> list[tuple[str, Callable[[str, AuditCase], Any]]]:
+    """The audit CSV, one column per quantity: ``(header, cell(vehicle, case))``.
+
+    Headers are snake_case with the unit (``_n``, ``_nm``, ``_pct``, ``_deg``, ``_w``,
+    ``_rad_s``); a missing value is an empty cell, so every quantity column holds numbers only
+    and the CSVs of several audits (the ``vehicle`` column tells them apart) concatenate into
+    one table with numeric columns.
+    """
+
+    def static(case):
+        return case.static if case.static.feasible else None
+
+    def authority(case):
+        a = case.authority
+        return a if a is not None and a.status == "ok" else None
+
+    def relaxed(case):
+        r = case.relaxed
+        return r if r is not None and r.feasible and not case.hovers else None
+
+    def pct(fraction):
+        return None if fraction is None else 100 * fraction
+
+    columns = [
+        ("vehicle", lambda name, c: name),
+        ("failed", lambda name, c: _ids_cell(c.failed)),
+        ("verdict", lambda name, c: c.verdict),
+        ("bound_margin_n", lambda name, c: c.static.bound_margin_n),
+        ("bound_margin_pct", lambda name, c: pct(c.static.bound_margin_fraction)),
+        ("thrust_to_weight", lambda name, c: c.static.thrust_to_weight),
+        ("constant_set", lambda name, c: _ids_cell(c.static.constant_set or {})),
+        ("tilt_deg", lambda name, c: static(c) and static(c).tilt_deg),
+        ("moment_authority_nm", lambda name, c: authority(c) and authority(c).moment_authority_nm),
+        (
+            "moment_authority_pct",
+            lambda name, c: authority(c) and authority(c).moment_authority_pct,
+        ),
+        ("weakest_axis", lambda name, c: authority(c) and authority(c).weakest_axis),
+        ("marginal", lambda name, c: c.marginal),
+        ("odl_n", lambda name, c: None if c.force_sets is None else c.force_sets.odl_n),
+        ("hover_class", lambda name, c: _class_cell(c)),
+        ("relaxed_power_w", lambda name, c: relaxed(c) and relaxed(c).power_w),
+        ("relaxed_rate_rad_s", lambda name, c: relaxed(c) and relaxed(c).rotation_rate_rad_s),
+        ("reason", lambda name, c: c.message if not c.complete else _reason_cell(c.static)),
     ]
+    for axis in SIGNED_AXES:
+        columns.append(
+            (
+                f"{_axis_name(axis)}_nm",
+                lambda n, c, k=axis: authority(c) and authority(c).axis_nm[k],
+            )
+        )
+    for axis in SIGNED_AXES:
+        columns.append(
+            (
+                f"{_axis_name(axis)}_pct",
+                lambda n, c, k=axis: authority(c) and (authority(c).axis_pct or {}).get(k),
+            )
+        )
+    columns += [
+        ("thrust_above_n", lambda name, c: authority(c) and authority(c).thrust_above_n),
+        ("thrust_below_n", lambda name, c: authority(c) and authority(c).thrust_below_n),
+    ]
+    return columns
 
 
-#: :func:`csv_extra`'s header.
-CSV_EXTRA = [
-    *(f"{k} N m" for k in SIGNED_AXES),
-    *(f"{k} %" for k in SIGNED_AXES),
-    "thrust above N",
-    "thrust below N",
-]
+def csv_text(result) -> str:
+    """The audit as CSV (:func:`csv_columns`); empty cells for missing values."""
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    columns = csv_columns()
+    writer.writerow([name for name, _ in columns])
+    for case in result.cases:
+        writer.writerow([_csv_cell(cell(result.vehicle, case)) for _, cell in columns])
+    return buf.getvalue()
+
+
+def _csv_cell(value: Any) -> Any:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return value
 
 
 def _relaxed_cell(case: AuditCase) -> str:
@@ -437,12 +509,7 @@ def run_audit(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result.to_dict())
     elif args.csv:
-        buf = io.StringIO()
-        writer = csv.writer(buf)
-        writer.writerow([h.replace(" ", "_") for h in HEADER + CSV_EXTRA])
-        for case in result.cases:
-            writer.writerow(["" if v is None else v for v in case_row(case) + csv_extra(case)])
-        sys.stdout.write(buf.getvalue())
+        sys.stdout.write(csv_text(result))
     else:
         rows = [case_row(c) for c in result.cases]
         text = markdown_table(HEADER, rows) if args.markdown else table(HEADER, rows)

@@ -108,13 +108,16 @@ def test_audit_relaxed_column(cli):
 def test_audit_csv_and_markdown(cli):
     out = cli("audit", "quadrotor-x", "--csv", "--no-relaxed")[1]
     rows = list(csv.reader(io.StringIO(out)))
-    assert rows[0][:2] == ["failed", "verdict"] and len(rows) == 1 + 5
+    assert rows[0][:3] == ["vehicle", "failed", "verdict"] and len(rows) == 1 + 5
     header = rows[0]
-    assert "bound_margin_N" in header and "authority_N_m" in header and "margin_N" not in header
+    assert all(h == h.lower() and " " not in h and "%" not in h for h in header)  # snake_case
+    assert "bound_margin_n" in header and "moment_authority_nm" in header
     intact, single = (dict(zip(header, row, strict=True)) for row in rows[1:3])
-    assert float(intact["authority_%"]) == pytest.approx(100.0)
-    assert float(intact["yaw+_N_m"]) == pytest.approx(0.016 * 1.5 * 9.81, rel=1e-6)
-    assert single["authority_N_m"] == "" and single["thrust_above_N"] == ""  # no hover
+    assert intact["vehicle"] == "quadrotor-x" and intact["failed"] == ""
+    assert float(intact["moment_authority_pct"]) == pytest.approx(100.0)
+    assert float(intact["yaw_pos_nm"]) == pytest.approx(0.016 * 1.5 * 9.81, rel=1e-6)
+    assert single["moment_authority_nm"] == "" and single["thrust_above_n"] == ""  # no hover
+    assert intact["marginal"] == "false"
     md = cli("audit", "quadrotor-x", "--markdown", "--no-relaxed")[1]
     assert "| failed | verdict |" in md and "| authority N m |" in md
 
@@ -414,3 +417,26 @@ def test_a_class_without_a_static_hover_is_marked(cli):
     row = next(line for line in out.splitlines() if line.startswith("1,6 "))
     assert row.split()[1] == "none" and " UDT* " in row
     assert "* hover class (Hamandi et al.) within the thrust bounds U of a case" in out
+
+
+def test_the_csvs_of_several_audits_make_one_numeric_table(cli):
+    """Issue acceptance: three audits' CSVs concatenate into one pandas table whose quantity
+    columns are numeric (empty cells are NaN, never "-" or "n/a")."""
+    pd = pytest.importorskip("pandas")
+    frames = []
+    for vehicle in ("tilted-hexarotor", "octorotor-x", "quadrotor-x"):
+        code, out, _ = cli("audit", vehicle, "--csv", "--no-relaxed")
+        assert code == 0
+        frames.append(pd.read_csv(io.StringIO(out)))
+    table = pd.concat(frames, ignore_index=True)
+    assert list(table["vehicle"].unique()) == ["tilted-hexarotor", "octorotor-x", "quadrotor-x"]
+    assert len(table) == 7 + 9 + 5
+    numeric = [c for c in table.columns if c.endswith(("_n", "_nm", "_pct", "_deg", "_w", "_s"))]
+    numeric.append("thrust_to_weight")
+    assert len(numeric) >= 20
+    for column in numeric:
+        assert pd.api.types.is_numeric_dtype(table[column]), column
+    octo = table[table["vehicle"] == "octorotor-x"]
+    hexa = table[table["vehicle"] == "tilted-hexarotor"]
+    single = octo["failed"].notna()
+    assert octo[single]["moment_authority_nm"].min() > hexa["moment_authority_nm"].min()
