@@ -59,10 +59,13 @@ class CliParser(argparse.ArgumentParser):
     - An argument that looks like a negative number (:data:`NEGATIVE_VALUE`) is a value, so
       ``--inertia -1,1,1`` reaches the range check instead of being read as an option.
     - The help is formatted by :class:`HelpFormatter` (examples keep their lines).
+    - An option is spelled out: a prefix (``--max-failure``) is a usage error, not a silent
+      guess at which option was meant.
     """
 
     def __init__(self, *args, **kwargs) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_VALUE
 
@@ -306,7 +309,12 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
         overrides["inertia"] = parse_inertia(args.inertia)
     vehicle = load_vehicle(args.vehicle, **overrides)
     if apply_failed and getattr(args, "failed", ""):
-        vehicle = vehicle.without(parse_ids(args.failed))
+        try:
+            vehicle = vehicle.without(parse_ids(args.failed))
+        except RotorIdError as exc:
+            raise RotorIdError(
+                f"--failed {args.failed}: {exc}; give ids of {vehicle.name}'s rotors"
+            ) from None
     command = getattr(args, "command", "")
     if getattr(args, "json", False):
         from .render import report_load_warnings

@@ -440,3 +440,22 @@ def test_the_csvs_of_several_audits_make_one_numeric_table(cli):
     hexa = table[table["vehicle"] == "tilted-hexarotor"]
     single = octo["failed"].notna()
     assert octo[single]["moment_authority_nm"].min() > hexa["moment_authority_nm"].min()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (
+            ("audit", "tilted-hexarotor", "--max-failure", "2"),
+            "unrecognized arguments: --max-failure",
+        ),
+        (("check", "tilted-hexarotor", "--fail", "3"), "unrecognized arguments: --fail"),
+        (("check", "tilted-hexarotor", "--failed", "9"), "--failed 9: rotor id 9 is not a rotor"),
+    ],
+)
+def test_an_option_prefix_or_a_foreign_id_is_one_line_naming_the_option(cli, args, needle):
+    """Options are spelled out (no silent guess from a prefix), and a rotor id the vehicle
+    does not have names the option it came from and the ids to give."""
+    code, out, err = cli(*args)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert needle in err
