@@ -64,7 +64,9 @@ from .allocation_data import (
     preferred_input,
     priority_groups,
     stage_problem,
+    thrust_unit,
     tie_break_problem,
+    tolerance_at_scale,
     wls_problem,
     wrench_reachable,
     wrench_vector,
@@ -168,11 +170,8 @@ def build_problem(
     """The :class:`AllocationProblem` of a fixed-rotor vehicle (options checked by the caller)."""
     A = np.asarray(vehicle.wrench_matrix)
     rank, null = left_null_space(A, options["rank_tolerance"])
-    unit = float(
-        max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), np.finfo(float).tiny)
-    )
-    # round-off of a solve at the vehicle's own scale is not a wrench left unallocated
-    tol = max(options.pop("tolerance"), ALLOCATION_ROUND_OFF * unit * vehicle.n)
+    unit = thrust_unit(vehicle.lower, vehicle.upper)
+    tol = tolerance_at_scale(options.pop("tolerance"), unit, vehicle.n, ALLOCATION_ROUND_OFF)
     return AllocationProblem(
         vehicle=vehicle,
         A=A,

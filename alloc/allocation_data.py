@@ -24,6 +24,22 @@ DEFAULT_GROUPS = (("moment",), ("hover",), ("lateral",))
 GROUP_TOKENS = ("moment", "force", "hover", "lateral") + AXES
 
 
+# --- scale ---------------------------------------------------------------------------------------
+def thrust_unit(lower: np.ndarray, upper: np.ndarray) -> float:
+    """The unit [N] every allocation is solved in: the largest thrust bound magnitude.  Thrusts
+    and wrenches divided by it give the solvers' absolute tolerances the same meaning for a 1 N
+    and a 1e9 N vehicle; a tolerance is floored at ``round_off x unit x n`` by
+    :func:`tolerance_at_scale`."""
+    return float(max(np.max(np.abs(lower)), np.max(np.abs(upper)), np.finfo(float).tiny))
+
+
+def tolerance_at_scale(tolerance: float, unit: float, n: int, round_off: float) -> float:
+    """``tolerance`` [N, N m], raised to the round-off of a solve at the vehicle's scale
+    (``round_off`` relative, times ``unit`` [N] and the ``n`` inputs): that much left over is
+    not a wrench left unallocated."""
+    return max(tolerance, round_off * unit * n)
+
+
 # --- options ------------------------------------------------------------------------------------
 def wrench_vector(wrench: Sequence[float] | np.ndarray, name: str = "wrench") -> np.ndarray:
     """``(fx, fy, fz, mx, my, mz)`` [N, N m] as a float array; OptionError unless 6 finite."""

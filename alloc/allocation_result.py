@@ -145,29 +145,20 @@ def unanswered_result(
     """The result of an allocation that the solvers could not answer: status
     ``solver_error``, ``message`` naming the backend status and residuals, and no thrusts
     (``thrust``, ``achieved`` and ``unallocated`` are NaN; no rotor is reported at a bound)."""
-    nan6 = np.full(6, np.nan)
-    thrust = np.full(vehicle.n, np.nan)
-    _frozen(thrust, w, nan6)
-    return AllocationResult(
+    return make_result(
+        vehicle=vehicle,
         method=method,
-        status="solver_error",
-        vehicle=vehicle.name,
-        failed=tuple(sorted(vehicle.failed)),
-        ids=vehicle.ids,
-        thrust=thrust,
         wanted=w,
-        achieved=nan6,
-        unallocated=nan6,
-        saturated=(),
-        at_lower=(),
-        at_upper=(),
-        iterations=int(iterations),
+        thrust=np.full(vehicle.n, np.nan),  # NaN is at no bound
+        A=A,
+        null=null,
         rank=rank,
-        unreachable=tuple(tuple(float(v) for v in row) for row in null),
-        scale=None,
+        tolerance=0.0,
+        iterations=iterations,
         solver=solver,
-        kkt_residual=None,
         message=message,
+        status="solver_error",
+        achieved=np.full(6, np.nan),
     )
 
 

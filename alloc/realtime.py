@@ -61,6 +61,8 @@ from hoverkit.alloc.allocation import (
 from hoverkit.alloc.allocation_data import (
     check_regularization,
     preferred_input,
+    thrust_unit,
+    tolerance_at_scale,
     wrench_null_space,
     wrench_vector,
     wrench_weights,
@@ -435,8 +437,10 @@ class RealtimeAllocator:
         A = self._A[:, healthy]
         lo, hi = self._lower[healthy], self._upper[healthy]
         # the tolerance and the wrench limits of allocate(vehicle.without(failed), ...)
-        unit = max(float(np.max(np.abs(lo))), float(np.max(np.abs(hi))))
-        self._data[k.WTOL] = max(self._tolerance, ALLOCATION_ROUND_OFF * unit * len(healthy))
+        unit = thrust_unit(lo, hi)
+        self._data[k.WTOL] = tolerance_at_scale(
+            self._tolerance, unit, len(healthy), ALLOCATION_ROUND_OFF
+        )
         self._data[k.FLIM], self._data[k.MLIM] = wrench_limits_of(lo, hi, A[3:])
         decision, null = wrench_null_space(A)
         self._rank, self._null = decision, null

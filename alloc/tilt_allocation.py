@@ -22,10 +22,14 @@ from hoverkit.alloc.tolerances import (
     ALLOCATION_CONIC_TOL,
     ANGLE_AT_LIMIT_TOL,
     ANGLE_TOL,
-    NORM_FLOOR,
 )
 
-from .allocation_data import independent_rows, left_null_space
+from .allocation_data import (
+    independent_rows,
+    left_null_space,
+    thrust_unit,
+    tolerance_at_scale,
+)
 from .allocation_result import AllocationResult, Unanswered, make_result, unanswered_result
 from .errors import OptionError, SolverError
 from .qp_backends import ConicProblem, solve_conic
@@ -271,7 +275,7 @@ def allocate_tiltable(
     # The SOCPs see the problem in units of the largest thrust bound (as the fixed-rotor QPs
     # do): thrusts and wrenches divided by ``unit``, so that their tolerances mean the same for
     # a 1 N and a 1e9 N vehicle.  The units' angles and A' do not change.
-    unit = float(max(np.max(np.abs(vehicle.lower)), np.max(np.abs(vehicle.upper)), NORM_FLOOR))
+    unit = thrust_unit(vehicle.lower, vehicle.upper)
     scaled = _in_units_of(vehicle, unit)
     va = vector_allocation(scaled)
     A = va.matrix
@@ -279,7 +283,7 @@ def allocate_tiltable(
     rank, null = left_null_space(A, rank_tolerance)
     ws = np.asarray(w, dtype=float) / unit
     # round-off of an SOCP solved to ALLOCATION_CONIC_TOL, at the vehicle's scale
-    tol = max(tolerance, ALLOCATION_CONIC_TOL * unit * vehicle.n) / unit
+    tol = tolerance_at_scale(tolerance, unit, vehicle.n, ALLOCATION_CONIC_TOL) / unit
     try:
         x, iterations, scale = _unit_coordinates(
             va, ws, method, weights, regularization, x_pref, groups, rank_tolerance
