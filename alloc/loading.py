@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import stat
 from importlib import resources
@@ -55,37 +56,69 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
         if key not in OVERRIDES:
             raise OptionError(f"unknown override {key!r}; allowed: {', '.join(OVERRIDES)}")
     overrides = {k: v for k, v in overrides.items() if v is not None}
+    path = vehicle_path(path_or_name)
+    if input_format(path) == "px4":
+        vehicle = read_px4_file(
+            path, mass=overrides.pop("mass", None), inertia=overrides.pop("inertia", None)
+        )
+        if overrides:
+            from dataclasses import replace
+
+            try:
+                vehicle = replace(vehicle, **overrides)
+                check_limits(vehicle)
+            except VehicleFileError as exc:
+                raise VehicleFileError(exc.reason, source=str(path), field=exc.field) from None
+        return vehicle
+    return read_vehicle_file(path, overrides)
+
+
+def vehicle_path(path_or_name: str | Path) -> Path:
+    """The file behind ``path_or_name``: the path itself, or the bundled vehicle of that name.
+
+    Raises :class:`VehicleFileError` (naming the path and the fix) when it is neither a regular
+    file nor a bundled name.
+    """
     path = Path(path_or_name)
     problem = _not_a_vehicle_file(path)
     if problem and str(path_or_name) in bundled_vehicles():
-        path = bundled_vehicle_path(str(path_or_name))
-    elif problem == "missing":
+        return bundled_vehicle_path(str(path_or_name))
+    if problem == "missing":
         raise VehicleFileError(
             "no such file or bundled vehicle; give a path to a .toml or PX4 file, or one of: "
             + ", ".join(bundled_vehicles()),
             source=str(path_or_name),
         )
-    elif problem:
+    if problem:
         raise VehicleFileError(problem, source=str(path_or_name))
-    if path.suffix.lower() != ".toml":
-        try:
-            head = path.read_text(encoding="utf-8", errors="replace")
-        except OSError as exc:
-            raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
-        if path.suffix.lower() == ".params" or looks_like_px4(head):
-            vehicle = read_px4_file(
-                path, mass=overrides.pop("mass", None), inertia=overrides.pop("inertia", None)
-            )
-            if overrides:
-                from dataclasses import replace
+    return path
 
-                try:
-                    vehicle = replace(vehicle, **overrides)
-                    check_limits(vehicle)
-                except VehicleFileError as exc:
-                    raise VehicleFileError(exc.reason, source=str(path), field=exc.field) from None
-            return vehicle
-    return read_vehicle_file(path, overrides)
+
+def input_format(path: Path) -> str:
+    """The format of the vehicle file at ``path``: ``"toml"`` (hoverkit's vehicle file, by
+    its ``.toml`` suffix) or ``"px4"`` (an airframe script or a ``.params`` export, by suffix
+    or content); anything else is read as TOML, whose parser then names the syntax error."""
+    if path.suffix.lower() == ".toml":
+        return "toml"
+    try:
+        head = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    if path.suffix.lower() == ".params" or looks_like_px4(head):
+        return "px4"
+    return "toml"
+
+
+def describe_input(path_or_name: str | Path) -> dict[str, str]:
+    """The identity of a vehicle input for a report (docs/design.md §8): ``path`` (the file
+    read, resolved; a bundled name resolves to the shipped file), ``sha256`` (hex digest of its
+    bytes) and ``format`` (:func:`input_format`)."""
+    path = vehicle_path(path_or_name)
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    return {"path": str(path.resolve()), "sha256": digest, "format": input_format(path)}
 
 
 def _not_a_vehicle_file(path: Path) -> str | None:
