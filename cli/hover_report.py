@@ -194,7 +194,7 @@ def _answer_lines(r: StaticHoverResult, failed: str) -> list[str]:
     undetermined)."""
     if r.feasible:
         held = ", ".join(f"rotor {i} held at {fmt(v)} N" for i, v in r.constant_set.items())
-        d = r.direction_body
+        d = r.hover_direction
         return [
             f"{r.vehicle}{failed}: hovers statically",
             f"  bound margin {fmt(r.bound_margin_n)} N "

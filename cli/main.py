@@ -12,7 +12,6 @@ import signal
 import sys
 import threading
 import traceback
-from importlib import metadata
 
 from hoverkit.alloc.errors import HoverkitError, SolverError
 
@@ -35,6 +34,7 @@ from .exit_codes import (
     EXIT_UNANSWERED,
 )
 from .options import DEFERRED_WARNINGS, CliParser, examples, exit_code_table, one_line
+from .provenance import RUN_INPUTS, version
 from .render import PENDING_WARNINGS
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
@@ -54,14 +54,6 @@ COMMAND_MODULES = [
 class Terminated(BaseException):
     """SIGTERM arrived: raised in the main thread so that ``finally`` blocks (an audit's worker
     pool) clean up; a ``BaseException`` so that no ``except Exception`` swallows it."""
-
-
-def version() -> str:
-    """The installed distribution's version."""
-    try:
-        return metadata.version("hoverkit")
-    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-        return "unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -119,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     DEFERRED_WARNINGS.clear()
     PENDING_WARNINGS.clear()
+    RUN_INPUTS.clear()
     try:
         code = _run(args)
         if code != EXIT_BAD_INPUT:  # bad input: its one error line only
@@ -128,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         DEFERRED_WARNINGS.clear()
         PENDING_WARNINGS.clear()
+        RUN_INPUTS.clear()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

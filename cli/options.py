@@ -21,6 +21,7 @@ from hoverkit.feasibility.audit import ROBUSTNESS, VERDICTS
 from hoverkit.feasibility.authority.classes import CLASSES
 
 from . import exit_codes
+from .provenance import note_input
 
 #: an argument that starts with ``-`` and then a digit, ``.digit``, ``inf`` or ``nan`` is a value
 #: (``--inertia -1,1,1``, ``--wrench -5,0,0,0,0,0``, ``--seed -1``), never an option
@@ -308,6 +309,7 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
     if args.inertia is not None:
         overrides["inertia"] = parse_inertia(args.inertia)
     vehicle = load_vehicle(args.vehicle, **overrides)
+    note_input(args.vehicle, vehicle)
     if apply_failed and getattr(args, "failed", ""):
         try:
             vehicle = vehicle.without(parse_ids(args.failed))

@@ -540,7 +540,7 @@ class MomentSetPicture(Result):
 
     ``points`` [N m] are the vertices (fixed rotors: the exact polytope's) or the support points
     (tiltable units, an inner approximation); ``hover`` says which hover (``source``,
-    ``direction_body``, ``tilt_deg``, ``constant_set``); ``authority`` is
+    ``hover_direction``, ``tilt_deg``, ``constant_set``); ``authority`` is
     :func:`~.authority.moment_set.control_authority` there (the numbers ``check`` and ``audit``
     report).
     """
@@ -571,7 +571,7 @@ def hover_for_moments(v: Vehicle) -> dict:
         from hoverkit.feasibility.static.verdict import static_hover
 
         sh = static_hover(v)
-        status, d, reason = sh.status, sh.direction_body, sh.reason
+        status, d, reason = sh.status, sh.hover_direction, sh.reason
         source, constant = "static hover witness (static_hover)", dict(sh.constant_set)
     if status not in ("feasible", "infeasible"):
         raise SolverError(f"{_title(v)}: the hover is not known ({status}: {reason})")
@@ -582,7 +582,7 @@ def hover_for_moments(v: Vehicle) -> dict:
         )
     d = np.asarray(d, dtype=float) / np.linalg.norm(d)
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(d[2])))))
-    return {"source": source, "direction_body": d, "tilt_deg": tilt, "constant_set": constant}
+    return {"source": source, "hover_direction": d, "tilt_deg": tilt, "constant_set": constant}
 
 
 def moment_set_picture(v: Vehicle, intact: MomentSetPicture | None = None) -> MomentSetPicture:
@@ -594,7 +594,7 @@ def moment_set_picture(v: Vehicle, intact: MomentSetPicture | None = None) -> Mo
     from hoverkit.feasibility.force_sets.polytope import projected_polytope
 
     hover = hover_for_moments(v)
-    d, held = hover["direction_body"], hover["constant_set"]
+    d, held = hover["hover_direction"], hover["constant_set"]
     authority = control_authority(
         v, d, constant_set=held or None, intact=None if intact is None else intact.authority
     )
@@ -762,7 +762,7 @@ def _moments_title(v: Vehicle, case: MomentSetPicture, weakest: dict) -> str:
     ball_of_intact = "" if ball_share is None or not v.failed else f" ({fmt(ball_share, 3)} %)"
     return (
         f"{_title(v)}: moments it can add while holding its weight [N m]\n"
-        f"at the {h['source']}: thrust along body {_vec(h['direction_body'])}, "
+        f"at the {h['source']}: thrust along body {_vec(h['hover_direction'])}, "
         f"{h['tilt_deg']:.1f} deg from body z{'; ' + held if held else ''}\n"
         f"inscribed ball (moment authority) {fmt(authority.moment_authority_nm, 3)} N m"
         f"{ball_of_intact}; weakest axis {weakest['name']}: "

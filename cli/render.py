@@ -21,6 +21,8 @@ from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.results import jsonable
 from hoverkit.alloc.vehicle_file import escaped_text
 
+from .provenance import run_header
+
 #: Loader warnings of this run's vehicle (``Vehicle.load_warnings``) that the JSON object on
 #: stdout carries under ``"warnings"`` (see :func:`report_load_warnings`).
 PENDING_WARNINGS: list[str] = []
@@ -85,7 +87,11 @@ def quiet_command(command: str) -> Callable[[Callable[..., int]], Callable[..., 
 
 
 def print_json(obj: Any) -> None:
-    """Print exactly one JSON object on stdout (with the pending loader warnings)."""
+    """Print exactly one JSON object on stdout: :func:`~hoverkit.cli.provenance.run_header`
+    (version, time, input, vehicle parameters), then the answer's keys, then the pending loader
+    warnings."""
+    if isinstance(obj, dict):
+        obj = {**run_header(), **obj}
     if PENDING_WARNINGS and isinstance(obj, dict):
         obj = {**obj, "warnings": [*obj.get("warnings", ()), *PENDING_WARNINGS]}
         PENDING_WARNINGS.clear()

@@ -13,6 +13,7 @@ from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_param
 
 from .exit_codes import EXIT_OK
 from .options import JSON_HELP, add_vehicle_arguments, examples, vehicle_from_args
+from .provenance import vehicle_record
 from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically
 
 
@@ -121,46 +122,11 @@ def run_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def rotor_record(rotor) -> dict:
-    """A rotor as a JSON-ready dict (SI units, angles in degrees where named ``_deg``)."""
-    return {
-        "id": rotor.id,
-        "position_m": list(rotor.position),
-        "axis": list(rotor.axis),
-        "alpha_deg": math.degrees(rotor.alpha),
-        "beta_deg": math.degrees(rotor.beta),
-        "spin": rotor.spin,
-        "drag_to_thrust_m": rotor.drag_to_thrust,
-        "thrust_n": list(rotor.thrust),
-        "hover_n": list(rotor.hover),
-        "speed_rad_s": list(rotor.speed_bounds) if rotor.speed_bounds else None,
-        "k_f": rotor.k_f,
-        "rotor_inertia": rotor.rotor_inertia,
-        "reversible": rotor.reversible,
-        "tilt_axes": list(rotor.tilt_axes),
-        "tilt_range_deg": [[math.degrees(a), math.degrees(b)] for a, b in rotor.tilt_range],
-        "tilt_rate_deg_s": [None if r is None else math.degrees(r) for r in rotor.tilt_rate],
-    }
-
-
 @quiet_command("show")
 def run_show(args: argparse.Namespace) -> int:
     v = vehicle_from_args(args)
     if args.json:
-        print_json(
-            {
-                "vehicle": v.name,
-                "source": v.source,
-                "description": v.description,
-                "mass_kg": v.mass,
-                "gravity": v.gravity,
-                "inertia": v.inertia,
-                "body_drag": v.body_drag,
-                "failed": sorted(v.failed),
-                "ids": list(v.ids),
-                "rotors": [rotor_record(r) for r in v.rotors],
-            }
-        )
+        print_json(vehicle_record(v))
         return EXIT_OK
     lines = [
         f"{printable(v.name)}: {v.n} rotors, mass {v.mass:g} kg, weight {v.weight:.4g} N",

@@ -87,7 +87,7 @@ class AuditCase(Result):
         "static_hover",
         "ranks",
         "thrust_to_weight",
-        "preferential_direction",
+        "hover_direction",
         "weight_n",
         "verdict",
         "relaxed_hover",
@@ -194,9 +194,9 @@ class AuditCase(Result):
         return self.static.thrust_to_weight
 
     @property
-    def preferential_direction(self) -> tuple[float, float, float] | None:
+    def hover_direction(self) -> tuple[float, float, float] | None:
         """The static analysis's preferential direction (body frame)."""
-        return self.static.preferential_direction
+        return self.static.hover_direction
 
     @property
     def weight_n(self) -> float:
@@ -225,7 +225,7 @@ class AuditCase(Result):
                 "status": "solver_error",
                 "reason": "analysis_error",
                 "u": None,
-                "direction_body": None,
+                "hover_direction": None,
                 "bound_margin_n": None,
                 "bound_margin_fraction": None,
                 "constant_set": {},
@@ -242,7 +242,7 @@ class AuditCase(Result):
             "u": t["thrust_n"],
             "alpha_deg": t["alpha_deg"],
             "beta_deg": t["beta_deg"],
-            "direction_body": t["direction"],
+            "hover_direction": t["direction"],
             "roll_deg": t["roll_deg"],
             "pitch_deg": t["pitch_deg"],
             "bound_margin_n": None,
@@ -296,7 +296,7 @@ def hover_authority(
         result = control_authority(vehicle, case.tiltable.direction)
     else:
         s = case.static
-        result = control_authority(vehicle, s.direction_body, constant_set=s.constant_set)
+        result = control_authority(vehicle, s.hover_direction, constant_set=s.constant_set)
     if intact is None and not case.failed:
         intact = result
     return result.relative_to(intact, marginal_below_pct)

@@ -176,7 +176,7 @@ def hover_point(vehicle: Vehicle, failed: Iterable[int] = ()) -> HoverPoint:
         return HoverPoint(
             failed=failed,
             u=dict(verdict.u),
-            direction_body=tuple(verdict.direction_body),
+            direction_body=tuple(verdict.hover_direction),
             constant_set=dict(verdict.constant_set),
             source="static_hover",
             static_hover=summary,

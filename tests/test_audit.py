@@ -166,7 +166,7 @@ def test_the_json_objects():
         "static_hover",
         "ranks",
         "thrust_to_weight",
-        "preferential_direction",
+        "hover_direction",
         "weight_n",
         "verdict",
         "relaxed_hover",

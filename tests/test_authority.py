@@ -44,7 +44,7 @@ def witness_authority(name, failed=(), intact=None):
     v = load_vehicle(name).without(failed)
     s = static_hover(v)
     assert s.feasible
-    return v, s, control_authority(v, s.direction_body, constant_set=s.constant_set, intact=intact)
+    return v, s, control_authority(v, s.hover_direction, constant_set=s.constant_set, intact=intact)
 
 
 @pytest.mark.parametrize(
@@ -52,7 +52,7 @@ def witness_authority(name, failed=(), intact=None):
 )
 def test_supports_and_headroom_match_the_lp(name, failed):
     v, s, a = witness_authority(name, failed)
-    d = np.asarray(s.direction_body)
+    d = np.asarray(s.hover_direction)
     assert a.status == "ok" and a.constant_set == s.constant_set
     for k, axis in enumerate(("roll", "pitch", "yaw")):
         e = np.eye(3)[k]
@@ -71,7 +71,7 @@ def test_constant_rotors_are_held():
     """A rotor of C held mid-range leaves a smaller set than the same rotor free in U."""
     v = load_vehicle("tilted-hexarotor").without([3])
     s = static_hover(v)
-    d = s.direction_body
+    d = s.hover_direction
     free = control_authority(v, d)
     held = control_authority(v, d, constant_set={6: 6.0})
     assert held.moment_authority_nm < free.moment_authority_nm
@@ -146,7 +146,7 @@ def test_check_odl_and_the_force_set_plot_show_one_hover(cli, tmp_path):
     args = ("tilted-hexarotor", "--failed", "3", "--json")
     code, out, _ = cli("check", *args)
     assert code == 0
-    check = np.array(json.loads(out)["static_hover"]["direction_body"])
+    check = np.array(json.loads(out)["static_hover"]["hover_direction"])
     code, out, _ = cli("odl", *args)
     assert code == 0
     odl = json.loads(out)

@@ -25,7 +25,7 @@ CHECK_KEYS = {
 STATIC_KEYS = {
     "feasible",
     "u",
-    "direction_body",
+    "hover_direction",
     "bound_margin_n",
     "bound_margin_fraction",
     "constant_set",
@@ -44,7 +44,7 @@ def test_check_json_contract(cli):
     assert s["constant_set"] == {"6": 0.0}
     assert "margin_n" not in s and "margin_fraction" not in s
     assert 0 < s["bound_margin_n"] < 6 and d["ranks"] == {"moment": 3, "wrench": 5}
-    assert abs(sum(x * x for x in s["direction_body"]) - 1) < 1e-12
+    assert abs(sum(x * x for x in s["hover_direction"]) - 1) < 1e-12
     assert s["check"]["passed"]
 
 
@@ -376,7 +376,7 @@ def test_check_and_odl_show_the_same_hover(cli):
     rotor 6 held at 0 N), not a hover of its own (it once was 34.8 deg)."""
     check = json.loads(cli("check", "tilted-hexarotor", "--failed", "3", "--json")[1])
     odl = json.loads(cli("odl", "tilted-hexarotor", "--failed", "3", "--json")[1])
-    d_check = check["static_hover"]["direction_body"]
+    d_check = check["static_hover"]["hover_direction"]
     assert odl["hover_source"] == "static_hover"
     directions = (d_check, odl["hover_direction"], odl["control_authority"]["direction"])
     for a, b, c in zip(*directions, strict=True):

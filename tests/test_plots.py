@@ -205,7 +205,7 @@ def test_moment_set_is_the_control_authority_set_at_the_static_hover():
     base = moment_set_picture(intact)
     pic = moment_set_picture(v, base)
     s = static_hover(v)
-    assert np.allclose(pic.hover["direction_body"], s.direction_body, atol=1e-9)
+    assert np.allclose(pic.hover["hover_direction"], s.hover_direction, atol=1e-9)
     assert pic.hover["constant_set"] == s.constant_set == {6: 0.0}
     poly = polytope_from_points(pic.points)
     radius, _ = inscribed_radius(poly)

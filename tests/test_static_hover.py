@@ -183,7 +183,7 @@ def test_symmetric_quadrotor_margin_is_closed_form():
     assert s.feasible and s.constant_set == {}
     assert s.bound_margin_n == pytest.approx(min(each - 0.2, 3.8 - each), abs=1e-7)
     assert all(u == pytest.approx(each, abs=1e-7) for u in s.u.values())
-    assert s.direction_body == pytest.approx((0.0, 0.0, 1.0), abs=1e-9)
+    assert s.hover_direction == pytest.approx((0.0, 0.0, 1.0), abs=1e-9)
     assert s.tilt_deg == pytest.approx(0.0, abs=1e-6)
     assert s.thrust_to_weight == pytest.approx(4 * 3.8 / v.weight)
     assert (s.moment_rank, s.wrench_rank) == (3, 4)
@@ -201,7 +201,7 @@ def test_tilted_rotors_hover_best_at_a_tilted_attitude():
     assert s.feasible and s.tilt_deg > 5.0
     f1 = load_vehicle("tilted-hexarotor").without({3}).force_matrix
     u = np.array(list(s.u.values()))
-    assert np.allclose(f1 @ u / np.linalg.norm(f1 @ u), s.direction_body)
+    assert np.allclose(f1 @ u / np.linalg.norm(f1 @ u), s.hover_direction)
 
 
 def test_margin_fraction_is_relative_to_the_narrowest_hover_range():

@@ -471,7 +471,7 @@ def control_authority(
     vehicle : Vehicle
         The vehicle of the case (failed rotors removed).
     direction : (3,)
-        The body direction of the hover force (the static hover's ``direction_body``).
+        The body direction of the hover force (the static hover's ``hover_direction``).
     constant_set : {id: N}, optional
         Rotors held at these thrusts (the witness's constant set ``C``); the others are
         anywhere within their thrust bounds ``U``.  Fixed rotors only.

@@ -90,7 +90,7 @@ class StaticHoverResult(Result):
         are no verdict.
     u : dict or None
         Witness thrusts [N] per rotor id, at the max-margin hover.
-    direction_body : tuple or None
+    hover_direction : tuple or None
         Unit hover force direction ``F1 u / |F1 u|`` in the body frame (the preferential
         direction ``d*`` of Michieletto et al. Sec. IV); ``tilt_deg`` its angle from body z.
     constant_set : dict
@@ -116,7 +116,7 @@ class StaticHoverResult(Result):
     status: str
     reason: str | None
     u: dict[int, float] | None
-    direction_body: tuple[float, float, float] | None
+    hover_direction: tuple[float, float, float] | None
     tilt_deg: float | None
     constant_set: dict[int, float]
     bound_margin_n: float | None
@@ -138,7 +138,7 @@ class StaticHoverResult(Result):
         "status",
         "reason",
         "u",
-        "direction_body",
+        "hover_direction",
         "tilt_deg",
         "bound_margin_n",
         "bound_margin_fraction",
@@ -153,10 +153,6 @@ class StaticHoverResult(Result):
     def feasible(self) -> bool:
         return self.status == "feasible"
 
-    @property
-    def preferential_direction(self) -> tuple[float, float, float] | None:
-        """``d*`` (Michieletto et al. Sec. IV): the witness's force direction."""
-        return self.direction_body
 
 
 def _snap_to_bounds(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -322,7 +318,7 @@ def _verdict(base: dict, status: str, reason: str, evidence: dict, **fields) -> 
     """A result without a hover (``infeasible``, ``undetermined`` or ``solver_error``)."""
     values = dict(
         u=None,
-        direction_body=None,
+        hover_direction=None,
         tilt_deg=None,
         constant_set={},
         bound_margin_n=None,
@@ -646,7 +642,7 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -
         status="feasible" if check.passed else "solver_error",
         reason=None if check.passed else "witness_check_failed",
         u=vehicle.by_id(u),
-        direction_body=tuple(float(x) for x in direction),
+        hover_direction=tuple(float(x) for x in direction),
         tilt_deg=math.degrees(math.acos(max(-1.0, min(1.0, direction[2])))),
         constant_set=constant_set,
         bound_margin_n=float(margin),
