@@ -1,0 +1,148 @@
+"""A design: a vehicle built from a base vehicle file with some of its keys overridden.
+
+A key names a vehicle-file entry by its path (README, "Vehicle files"): ``mass``,
+``ring.alpha``, ``rotor_defaults.hover_margin``, an element of a list by index
+(``rotor_defaults.thrust[1]``: the upper thrust bound) and a rotor's field by its id
+(``rotor.3.alpha``: a ``[[rotor]]`` table with ``id = 3`` is changed, or added, so that it
+starts from ring rotor 3).  The overridden document goes through
+:func:`hoverkit.alloc.vehicle_file.parse_vehicle`, so every check of a vehicle file applies to
+every design and its errors name the key.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from hoverkit.alloc.errors import OptionError, VehicleFileError
+from hoverkit.alloc.loading import input_format, vehicle_path
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.alloc.vehicle_file import parse_vehicle
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: one step of a key: a name, optionally followed by a list index (``thrust[1]``)
+_STEP = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?:\[(?P<index>\d+)\])?$")
+
+
+def base_document(path_or_name: str | Path) -> tuple[dict[str, Any], Path]:
+    """The parsed TOML document of a vehicle file or bundled name, and the file read.
+
+    Raises :class:`VehicleFileError` for a missing or malformed file and for a PX4 file (its
+    parameters are not vehicle-file keys: export it to TOML first, ``hoverkit export``).
+    """
+    path = vehicle_path(path_or_name)
+    if input_format(path) != "toml":
+        raise VehicleFileError(
+            "a design study needs a TOML vehicle file (its keys are what the axes change); "
+            "convert the PX4 file with 'hoverkit export' first",
+            source=str(path),
+        )
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+        return tomllib.loads(text), path
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+
+
+def parse_key(key: str) -> list[tuple[str, int | None]]:
+    """``"rotor_defaults.thrust[1]"`` -> ``[("rotor_defaults", None), ("thrust", 1)]``;
+    a rotor id step (``rotor.3``) is ``("3", None)``.  :class:`OptionError` for a malformed
+    key."""
+    steps: list[tuple[str, int | None]] = []
+    parts = key.split(".") if isinstance(key, str) else []
+    for k, part in enumerate(parts):
+        if k == 1 and parts[0] == "rotor" and part.isdigit():
+            steps.append((part, None))
+            continue
+        match = _STEP.match(part)
+        if not match:
+            break
+        index = match.group("index")
+        steps.append((match.group("name"), None if index is None else int(index)))
+    if not parts or len(steps) != len(parts) or (parts[0] == "rotor" and len(parts) < 3):
+        raise OptionError(
+            f"axis key {key!r} is not a vehicle-file key; give e.g. 'ring.alpha', 'mass', "
+            "'rotor_defaults.thrust[1]' or 'rotor.3.beta' (a rotor's field by its id)"
+        )
+    return steps
+
+
+def _rotor_table(document: dict[str, Any], rotor_id: int) -> dict[str, Any]:
+    """The ``[[rotor]]`` table with ``id = rotor_id``, added when there is none."""
+    rotors = document.setdefault("rotor", [])
+    if not isinstance(rotors, list):
+        raise VehicleFileError("rotors are given as [[rotor]] tables", field="rotor")
+    for table in rotors:
+        if isinstance(table, dict) and table.get("id") == rotor_id:
+            return table
+    table = {"id": rotor_id}
+    rotors.append(table)
+    return table
+
+
+def set_key(document: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``key`` (see the module docstring) in ``document`` (changed in place)."""
+    steps = parse_key(key)
+    node: Any = document
+    if steps[0][0] == "rotor":
+        node = _rotor_table(document, int(steps[1][0]))
+        steps = steps[2:]
+    for k, (name, index) in enumerate(steps):
+        last = k == len(steps) - 1
+        if not isinstance(node, dict):
+            raise OptionError(f"axis key {key!r}: {name!r} is not inside a table of the file")
+        if last and index is None:
+            node[name] = value
+            return
+        if index is None:
+            node = node.setdefault(name, {})
+            continue
+        items = node.get(name)
+        if not isinstance(items, list) or index >= len(items):
+            raise OptionError(
+                f"axis key {key!r}: the file has no list {name!r} with an element {index}; "
+                f"give {name} in the base file first"
+            )
+        if last:
+            node[name] = [*items[:index], value, *items[index + 1 :]]
+            return
+        node = items[index]
+
+
+def design_document(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``base`` with every ``key: value`` of ``overrides`` set (in their order)."""
+    document = copy.deepcopy(base)
+    for key, value in overrides.items():
+        set_key(document, key, value)
+    return document
+
+
+def build_design(base: dict[str, Any], overrides: dict[str, Any], source: str) -> Vehicle:
+    """The vehicle of ``base`` with ``overrides``, read as a vehicle file (``source`` names it
+    in errors); :class:`VehicleFileError` names the offending key."""
+    return parse_vehicle(design_document(base, overrides), source)
+
+
+def scaled_thrust_document(base: dict[str, Any], scale: float) -> dict[str, Any]:
+    """``base`` with every rotor's upper thrust bound multiplied by ``scale`` (lower bounds
+    kept; a speed bound by ``sqrt(scale)``, thrust being ``k_f w^2``; explicit ``hover`` bounds
+    by ``scale``).  A hover range from ``hover_margin`` follows the new width, so a higher
+    maximum raises the hover range's lower end too."""
+    document = copy.deepcopy(base)
+    tables = [document.get("rotor_defaults", {})]
+    tables += [t for t in document.get("rotor", []) if isinstance(t, dict)]
+    for table in tables:
+        if isinstance(table.get("thrust"), list) and len(table["thrust"]) == 2:
+            table["thrust"] = [table["thrust"][0], table["thrust"][1] * scale]
+        if isinstance(table.get("speed"), list) and len(table["speed"]) == 2:
+            table["speed"] = [table["speed"][0], table["speed"][1] * scale**0.5]
+        if isinstance(table.get("hover"), list) and len(table["hover"]) == 2:
+            table["hover"] = [v * scale for v in table["hover"]]
+    return document

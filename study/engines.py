@@ -1,0 +1,228 @@
+"""Where a sweep's designs are computed: this process, a local process pool, or Dask.
+
+A sweep is cut into *tasks* (batches of designs) of about :data:`TASK_TARGET_S` seconds each,
+so that the per-task cost of a scheduler (a pickled call, a result sent back; ~1-5 ms on
+Dask) stays a small share.  Every engine runs the same function, :func:`evaluate_batch`, on the
+same batches, and every design is computed on its own from the base document and its overrides:
+the results do not depend on the engine, the batching or the worker.
+
+Engines (:data:`ENGINES`):
+
+- ``inline``: this process, batch after batch (tiny sweeps, debugging);
+- ``pool``: a :class:`~concurrent.futures.ProcessPoolExecutor` of forked workers on Linux
+  (they inherit the loaded kernels), spawned elsewhere;
+- ``dask``: a Dask distributed cluster, an existing one (``scheduler="tcp://HOST:PORT"``) or a
+  :class:`distributed.LocalCluster` of ``workers`` processes started for the sweep.  A task
+  whose worker is lost is rescheduled by the scheduler and retried (:data:`DASK_RETRIES`), so
+  no result is lost.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+from hoverkit.alloc.errors import OptionError
+
+from .design import build_design
+from .row import design_row
+
+ENGINES = ("inline", "pool", "dask")
+#: the wall time a task (batch of designs) aims at [s]: large against a scheduler's per-task
+#: overhead (~ms), small against a sweep (a lost worker's retried tasks cost little)
+TASK_TARGET_S = 1.0
+#: the most designs in one task, whatever the calibration says
+MAX_BATCH = 2000
+#: tasks per worker at least, when the sweep is large enough (keeps the workers busy to the end)
+TASKS_PER_WORKER = 4
+#: how often Dask retries a task whose worker raised (a lost worker is rescheduled anyway)
+DASK_RETRIES = 3
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepJob:
+    """What every task needs: the base vehicle document and the audit's options."""
+
+    base: dict[str, Any]
+    source: str
+    max_failures: int = 1
+    force_sets: bool = False
+    relaxed: bool = False
+
+
+Batch = list[tuple[int, dict[str, Any]]]
+
+
+def evaluate_batch(job: SweepJob, batch: Batch) -> list[dict[str, Any]]:
+    """The rows of ``batch`` (``(design number, overrides)`` pairs): ``design``, the override
+    values under their keys, then :data:`hoverkit.study.row.COLUMNS`."""
+    rows = []
+    for number, overrides in batch:
+        summary = design_row(
+            lambda o=overrides: build_design(job.base, o, job.source),
+            max_failures=job.max_failures,
+            force_sets=job.force_sets,
+            relaxed=job.relaxed,
+        )
+        rows.append({"design": number, **overrides, **summary})
+    return rows
+
+
+def batch_size(seconds_per_design: float, designs: int, workers: int) -> int:
+    """Designs per task: about :data:`TASK_TARGET_S` of work, at most :data:`MAX_BATCH`, and
+    small enough that each worker gets :data:`TASKS_PER_WORKER` tasks of the sweep."""
+    by_time = TASK_TARGET_S / max(seconds_per_design, TASK_TARGET_S / MAX_BATCH)
+    by_share = math.ceil(designs / (workers * TASKS_PER_WORKER)) if designs else 1
+    return max(1, min(int(by_time), by_share, MAX_BATCH))
+
+
+def batches(todo: Batch, size: int) -> list[Batch]:
+    """``todo`` cut into consecutive batches of ``size`` designs."""
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def check_engine(engine: str, workers: int | None, scheduler: str | None) -> None:
+    """:class:`OptionError` for an unknown engine, a bad worker count or an address that is
+    not ``tcp://HOST:PORT`` (or ``tls://``)."""
+    if engine not in ENGINES:
+        raise OptionError(f"engine {engine!r} must be one of {', '.join(ENGINES)}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise OptionError(f"workers {workers!r} must be an integer >= 1")
+    if workers is not None and workers < 1:
+        raise OptionError(f"workers {workers} must be >= 1")
+    if scheduler is not None:
+        scheme, _, rest = scheduler.partition("://")
+        host, _, port = rest.rpartition(":")
+        if scheme not in ("tcp", "tls") or not host or not port.isdigit():
+            raise OptionError(
+                f"--scheduler {scheduler!r} is not a scheduler address; give tcp://HOST:PORT, "
+                "e.g. tcp://10.0.0.5:8786"
+            )
+
+
+def run_batches(
+    job: SweepJob,
+    tasks: list[Batch],
+    *,
+    engine: str = "pool",
+    workers: int | None = None,
+    scheduler: str | None = None,
+) -> Iterator[list[dict[str, Any]]]:
+    """The rows of each task as it completes (any order).  Closing the iterator (or an
+    exception in the consumer, Ctrl-C included) stops the workers."""
+    check_engine(engine, workers, scheduler)
+    if engine == "inline":
+        for task in tasks:
+            yield evaluate_batch(job, task)
+    elif engine == "pool":
+        yield from _run_pool(job, tasks, workers or os.cpu_count() or 1)
+    else:
+        yield from _run_dask(job, tasks, workers, scheduler)
+
+
+def _init_worker(parent: int) -> None:
+    """A pool worker ignores SIGINT (the parent stops it) and ends with its parent (Linux)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            import ctypes
+
+            ctypes.CDLL(None).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """fork on Linux with no other Python thread (the workers inherit the loaded kernels),
+    else spawn."""
+    linux = sys.platform.startswith("linux")
+    fork = linux and threading.active_count() == 1
+    return multiprocessing.get_context("fork" if fork else "spawn")
+
+
+def _run_pool(job: SweepJob, tasks: list[Batch], workers: int) -> Iterator[list[dict[str, Any]]]:
+    """Tasks in a process pool, at most ``2 * workers`` in flight (results stream back)."""
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=_pool_context(),
+        initializer=_init_worker,
+        initargs=(os.getpid(),),
+    )
+    pending: set = set()
+    queue = list(reversed(tasks))
+    try:
+        while queue or pending:
+            while queue and len(pending) < 2 * workers:
+                pending.add(pool.submit(evaluate_batch, job, queue.pop()))
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+    finally:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=not pending, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+
+
+def _run_dask(
+    job: SweepJob, tasks: list[Batch], workers: int | None, scheduler: str | None
+) -> Iterator[list[dict[str, Any]]]:
+    """Tasks on a Dask cluster: ``scheduler``'s, or a local one of ``workers`` processes."""
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise OptionError(
+            "the Dask engine needs dask[distributed]; install it with "
+            "pip install 'hoverkit[cluster]'"
+        ) from None
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=40,
+                )
+            )
+            client = stack.enter_context(Client(cluster))
+        else:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout=10))
+            except OSError as exc:
+                raise OptionError(
+                    f"--scheduler {scheduler}: no Dask scheduler answers there ({exc}); start "
+                    "one with 'dask scheduler' or check the address"
+                ) from None
+        shared = client.scatter(job, broadcast=True)
+        futures = [
+            client.submit(evaluate_batch, shared, task, retries=DASK_RETRIES, pure=False)
+            for task in tasks
+        ]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+                future.release()
+        finally:
+            client.cancel(futures)
+
+
+def time_one(job: SweepJob, design: tuple[int, dict[str, Any]]) -> tuple[list, float]:
+    """The row of one design, computed here, and its wall time [s] (the calibration of
+    :func:`batch_size`; it also loads the compiled kernels that forked workers inherit)."""
+    start = time.perf_counter()
+    rows = evaluate_batch(job, [design])
+    return rows, time.perf_counter() - start

@@ -1,0 +1,106 @@
+"""One design's audit as one row of the sweep's table (docs/design.md §4, the audit).
+
+The columns after the design number and the axis keys, in order, are :data:`COLUMNS` with the
+pyarrow type of each; a row is a plain dict so that it pickles cheaply between processes and
+writes straight into Parquet and CSV.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from hoverkit.alloc.errors import VehicleFileError
+from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.audit import VERDICTS, AuditResult, audit
+
+#: a row's ``status``: the audit's (every case answered or not), or the design's vehicle was
+#: refused by the vehicle-file checks (``error`` says which key and why), or its evaluation
+#: raised (a bug or a broken worker; ``error`` says what)
+ROW_STATUSES = ("answered", "not_answered", "invalid_input", "solver_error")
+
+#: column -> (pyarrow type name, meaning with unit); after ``design`` and the axis columns
+COLUMNS: dict[str, tuple[str, str]] = {
+    "status": ("string", "one of " + ", ".join(ROW_STATUSES)),
+    "error": ("string", "why the design has no answer (empty when answered)"),
+    "robustness": ("string", "Michieletto's class over single failures"),
+    "tolerates_failures": ("int64", "largest k: every set of <= k failed rotors hovers"),
+    "tolerates_failures_exact": ("bool_", "false: tolerates_failures is a lower bound"),
+    "worst_case": ("string", "failed rotor ids of the worst case, e.g. '3' or '1+4'"),
+    "worst_case_verdict": ("string", "static, relaxed, none, solver_error or undetermined"),
+    "worst_bound_margin_n": ("float64", "least bound margin over the failure cases [N]"),
+    "worst_moment_authority_nm": ("float64", "least moment authority of a hovering case [N m]"),
+    "worst_moment_authority_pct": ("float64", "the same, % of the intact vehicle's"),
+    "intact_moment_authority_nm": ("float64", "the intact vehicle's moment authority [N m]"),
+    "odl_n": ("float64", "the intact vehicle's omnidirectional lift [N] (force sets only)"),
+    "thrust_to_weight": ("float64", "the intact vehicle's largest thrust within H / m g [-]"),
+    "rated_thrust_to_weight": ("float64", "sum of the rotors' maximum thrusts / m g [-]"),
+    **{f"cases_{v}": ("int64", f"cases whose verdict is {v}") for v in VERDICTS},
+    "marginal_cases": ("int64", "hovering cases below the marginal share of the authority"),
+}
+
+
+def rated_thrust_to_weight(vehicle: Vehicle) -> float:
+    """Sum of the rotors' maximum thrusts over the weight ``m g`` [-]."""
+    return float(sum(r.thrust[1] for r in vehicle.rotors) / vehicle.weight)
+
+
+def _ids(failed: tuple[int, ...]) -> str:
+    """A failure set as text: ``"1+4"`` (``""`` for the intact vehicle)."""
+    return "+".join(map(str, failed))
+
+
+def _finite(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def audit_row(result: AuditResult, vehicle: Vehicle) -> dict[str, Any]:
+    """The summary columns (:data:`COLUMNS`) of ``result``, the audit of ``vehicle``."""
+    failures = [c for c in result.cases if c.failed] or list(result.cases)
+    intact = next((c for c in result.cases if not c.failed), None)
+    margins = [c.static.bound_margin_n for c in failures if c.static.bound_margin_n is not None]
+    worst, least = result.worst_case, result.least_authority_case
+    authority = None if least is None else least.authority
+    counts = result.counts()
+    return {
+        "status": result.status,
+        "error": "; ".join(f"{_ids(c.failed)}: {c.message}" for c in result.unanswered),
+        "robustness": result.robustness,
+        "tolerates_failures": result.tolerates_failures,
+        "tolerates_failures_exact": result.tolerates_failures_exact,
+        "worst_case": None if worst is None else _ids(worst.failed),
+        "worst_case_verdict": None if worst is None else worst.verdict,
+        "worst_bound_margin_n": _finite(min(margins)) if margins else None,
+        "worst_moment_authority_nm": None if authority is None else authority.moment_authority_nm,
+        "worst_moment_authority_pct": None if authority is None else authority.moment_authority_pct,
+        "intact_moment_authority_nm": None if intact is None else intact.moment_authority_nm,
+        "odl_n": None if intact is None or intact.force_sets is None else intact.force_sets.odl_n,
+        "thrust_to_weight": None if intact is None else _finite(intact.thrust_to_weight),
+        "rated_thrust_to_weight": rated_thrust_to_weight(vehicle),
+        **{f"cases_{v}": counts[v] for v in VERDICTS},
+        "marginal_cases": len(result.marginal_cases),
+    }
+
+
+def empty_row(status: str, error: str) -> dict[str, Any]:
+    """The row of a design with no audit: every summary column empty."""
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(status=status, error=error)
+    return row
+
+
+def design_row(build: Any, *, max_failures: int, force_sets: bool, relaxed: bool) -> dict[str, Any]:
+    """The summary columns of one design: ``build()`` makes its vehicle (a
+    :class:`VehicleFileError` there makes the row ``invalid_input``), then the audit in this
+    process (``jobs=1``)."""
+    try:
+        vehicle = build()
+    except VehicleFileError as exc:
+        return empty_row("invalid_input", str(exc))
+    try:
+        result = audit(
+            vehicle, max_failures=max_failures, jobs=1, relaxed=relaxed, force_sets=force_sets
+        )
+        return audit_row(result, vehicle)
+    except Exception as exc:  # noqa: BLE001 - one design's failure is its row, not the sweep's
+        return empty_row("solver_error", f"{exc.__class__.__name__}: {exc}")

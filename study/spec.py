@@ -1,0 +1,275 @@
+"""The sweep spec: a base vehicle, axes over vehicle-file keys and what to compute per design.
+
+A spec is a TOML file::
+
+    base = "tilted-hexarotor"        # a vehicle file (relative to the spec) or a bundled name
+    max_failures = 1                 # audit depth: every failure set of up to this many rotors
+    force_sets = false               # ODL, hover class, CSH, LHI per case (costs ~2x)
+    relaxed = false                  # look for a spinning hover where static hover fails
+    authority = true                 # control authority of every hovering case
+    [axes]                           # grid axes: their product is the design grid
+    "ring.alpha" = [0.0, 35.0]                         # a list of values
+    "ring.beta" = { start = 0.0, stop = 10.0, num = 3 } # evenly spaced, both ends included
+    "rotor_defaults.thrust[1]" = { start = 8, stop = 14, step = 2 }
+    [sample]                         # optional: random designs in a box, crossed with the grid
+    method = "lhs"                   # "lhs" (Latin hypercube) or "random" (uniform)
+    n = 64
+    seed = 1
+    [sample.ranges]
+    mass = [1.5, 2.5]
+
+Designs are numbered ``0 .. N-1`` in a fixed order (the grid in row-major order of the axes as
+written, the first axis slowest; each grid point crossed with the sample points): the number
+is the ``design`` column and what a resumed sweep uses to tell which are done.  The spec's hash
+(:func:`spec_hash`) covers its canonical content and the base file's bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hoverkit.alloc.errors import OptionError, VehicleFileError
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL
+
+from .design import parse_key
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+SPEC_KEYS = {"base", "max_failures", "force_sets", "relaxed", "authority", "axes", "sample"}
+SAMPLE_KEYS = {"method", "n", "seed", "ranges"}
+SAMPLE_METHODS = ("lhs", "random")
+#: the most designs one spec may name (a typo like num = 1e9 is refused, not started)
+MAX_DESIGNS = 10_000_000
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec:
+    """A parsed sweep spec (see the module docstring); ``source`` is the spec file."""
+
+    base: str
+    max_failures: int = 1
+    force_sets: bool = False
+    relaxed: bool = False
+    authority: bool = True
+    axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    sample_method: str | None = None
+    sample_n: int = 0
+    sample_seed: int = 0
+    sample_ranges: tuple[tuple[str, float, float], ...] = ()
+    base_sha256: str = ""
+    source: str = "<spec>"
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The axis keys, grid axes first, then the sampled ones (the table's columns)."""
+        return tuple(k for k, _ in self.axes) + tuple(k for k, _, _ in self.sample_ranges)
+
+    @property
+    def size(self) -> int:
+        """How many designs the spec names."""
+        grid = math.prod(len(values) for _, values in self.axes)
+        return grid * (self.sample_n if self.sample_method else 1)
+
+    def canonical(self) -> dict[str, Any]:
+        """The spec's content as plain JSON-ready data (what the hash covers)."""
+        return {
+            "base": self.base,
+            "base_sha256": self.base_sha256,
+            "max_failures": self.max_failures,
+            "force_sets": self.force_sets,
+            "relaxed": self.relaxed,
+            "authority": self.authority,
+            "axes": [[k, list(v)] for k, v in self.axes],
+            "sample": None
+            if self.sample_method is None
+            else {
+                "method": self.sample_method,
+                "n": self.sample_n,
+                "seed": self.sample_seed,
+                "ranges": [list(r) for r in self.sample_ranges],
+            },
+        }
+
+    def designs(self) -> list[dict[str, Any]]:
+        """Every design's overrides ``{key: value}``, in design-number order."""
+        grid = list(itertools.product(*(values for _, values in self.axes)))
+        grid_keys = [k for k, _ in self.axes]
+        samples = sample_points(self) if self.sample_method else [()]
+        sample_keys = [k for k, _, _ in self.sample_ranges]
+        return [
+            {**dict(zip(grid_keys, g, strict=True)), **dict(zip(sample_keys, s, strict=True))}
+            for g in grid
+            for s in samples
+        ]
+
+
+def spec_hash(spec: SweepSpec) -> str:
+    """SHA-256 (hex) of the spec's canonical JSON: two specs with the same hash name the same
+    designs with the same options on the same base file."""
+    text = json.dumps(spec.canonical(), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def sample_points(spec: SweepSpec) -> list[tuple[float, ...]]:
+    """The spec's ``n`` seeded sample points in its ranges: uniform (``"random"``) or a Latin
+    hypercube (``"lhs"``: each range cut into ``n`` equal strata, one point in each, the strata
+    permuted independently per key; McKay, Beckman & Conover 1979).  numpy's PCG64 with the
+    spec's seed: the same points on every machine."""
+    rng = np.random.default_rng(spec.sample_seed)
+    n, d = spec.sample_n, len(spec.sample_ranges)
+    if spec.sample_method == "random":
+        unit = rng.random((n, d))
+    else:
+        unit = np.empty((n, d))
+        for j in range(d):
+            unit[:, j] = (rng.permutation(n) + rng.random(n)) / n
+    lows = np.array([lo for _, lo, _ in spec.sample_ranges])
+    highs = np.array([hi for _, _, hi in spec.sample_ranges])
+    points = lows + unit * (highs - lows)
+    return [tuple(float(x) for x in row) for row in points]
+
+
+def _error(source: str, key: str, message: str) -> VehicleFileError:
+    return VehicleFileError(message, source=source, field=key)
+
+
+def _axis_values(source: str, key: str, value: Any) -> tuple[Any, ...]:
+    """A grid axis: a non-empty list, or ``{start, stop, num}`` / ``{start, stop, step}``."""
+    if isinstance(value, list):
+        if not value:
+            raise _error(source, f"axes.{key}", "an empty list; give at least one value")
+        return tuple(value)
+    if not isinstance(value, dict) or not {"start", "stop"} <= set(value) or len(value) != 3:
+        raise _error(
+            source,
+            f"axes.{key}",
+            f"{value!r} is not a list of values nor {{ start, stop, num }} / "
+            "{ start, stop, step }",
+        )
+    start, stop = value["start"], value["stop"]
+    numbers = (start, stop, value.get("num", value.get("step")))
+    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in numbers):
+        raise _error(source, f"axes.{key}", f"{value!r}: start, stop, num/step must be numbers")
+    if "num" in value:
+        num = value["num"]
+        if not isinstance(num, int) or not 1 <= num <= MAX_DESIGNS:
+            raise _error(source, f"axes.{key}.num", f"{num!r} must be an integer >= 1")
+        return tuple(float(x) for x in np.linspace(start, stop, num))
+    if "step" not in value:
+        raise _error(source, f"axes.{key}", "give num (how many values) or step")
+    step = value["step"]
+    if step <= 0 or (stop - start) / step > MAX_DESIGNS:
+        raise _error(source, f"axes.{key}.step", f"{step!r} must be > 0 (and not tiny)")
+    # the stop value itself is included when round-off puts it a hair beyond the last step
+    count = math.floor((stop - start) / step * (1 + ROUND_OFF_RTOL)) + 1
+    return tuple(float(start + k * step) for k in range(max(count, 0)))
+
+
+def _sample(source: str, table: Any) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise _error(source, "sample", "[sample] must be a table")
+    for key in table:
+        if key not in SAMPLE_KEYS:
+            raise _error(source, f"sample.{key}", f"unknown key; allowed: {sorted(SAMPLE_KEYS)}")
+    method = table.get("method", "lhs")
+    if method not in SAMPLE_METHODS:
+        raise _error(source, "sample.method", f"{method!r}; use one of {SAMPLE_METHODS}")
+    n, seed = table.get("n"), table.get("seed", 0)
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_DESIGNS:
+        raise _error(source, "sample.n", f"{n!r}; give how many sample points (an integer >= 1)")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _error(source, "sample.seed", f"{seed!r}; give an integer >= 0")
+    ranges = table.get("ranges")
+    if not isinstance(ranges, dict) or not ranges:
+        raise _error(source, "sample.ranges", "give [sample.ranges] with key = [low, high]")
+    out = []
+    for key, pair in ranges.items():
+        parse_key(key)
+        ok = isinstance(pair, list) and len(pair) == 2
+        if not ok or any(isinstance(v, bool) or not isinstance(v, int | float) for v in pair):
+            raise _error(source, f"sample.ranges.{key}", f"{pair!r} is not [low, high]")
+        if pair[0] > pair[1]:
+            raise _error(source, f"sample.ranges.{key}", f"{pair!r}: low above high; swap them")
+        out.append((key, float(pair[0]), float(pair[1])))
+    return {"sample_method": method, "sample_n": n, "sample_seed": seed, "sample_ranges": out}
+
+
+def parse_spec(data: dict[str, Any], source: str = "<spec>", base_sha256: str = "") -> SweepSpec:
+    """A :class:`SweepSpec` from a parsed TOML document; :class:`VehicleFileError` names the
+    spec file and the key for anything malformed."""
+    for key in data:
+        if key not in SPEC_KEYS:
+            raise _error(source, key, f"unknown key; allowed: {', '.join(sorted(SPEC_KEYS))}")
+    base = data.get("base")
+    if not isinstance(base, str) or not base:
+        raise _error(source, "base", "give base = a vehicle file or a bundled vehicle name")
+    fields: dict[str, Any] = {"base": base, "source": source, "base_sha256": base_sha256}
+    depth = data.get("max_failures", 1)
+    if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
+        raise _error(source, "max_failures", f"{depth!r}; give an integer >= 0")
+    fields["max_failures"] = depth
+    for key in ("force_sets", "relaxed", "authority"):
+        if key in data:
+            if not isinstance(data[key], bool):
+                raise _error(source, key, f"{data[key]!r} is not true or false")
+            fields[key] = data[key]
+    axes = data.get("axes", {})
+    if not isinstance(axes, dict):
+        raise _error(source, "axes", "[axes] must be a table of key = values")
+    for key in axes:
+        parse_key(key)
+    fields["axes"] = tuple((key, _axis_values(source, key, v)) for key, v in axes.items())
+    if "sample" in data:
+        sample = _sample(source, data["sample"])
+        clash = set(axes) & {k for k, _, _ in sample["sample_ranges"]}
+        if clash:
+            raise _error(source, "sample.ranges", f"{sorted(clash)} are grid axes already")
+        sample["sample_ranges"] = tuple(sample["sample_ranges"])
+        fields |= sample
+    spec = SweepSpec(**fields)
+    if not spec.keys:
+        raise _error(source, "axes", "no axis; give [axes] or [sample] with at least one key")
+    if spec.size > MAX_DESIGNS:
+        raise _error(source, "axes", f"{spec.size} designs is more than {MAX_DESIGNS}")
+    return spec
+
+
+def read_spec(path: str | Path) -> SweepSpec:
+    """Read a spec file; a relative ``base`` path is relative to the spec's folder.  The base
+    file's SHA-256 goes into the spec (and so into its hash)."""
+    from hoverkit.alloc.loading import describe_input
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except FileNotFoundError:
+        raise VehicleFileError("no such spec file; check the path", source=str(path)) from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the spec ({exc})", source=str(path)) from None
+    base = data.get("base")
+    if isinstance(base, str) and not Path(base).is_absolute() and (path.parent / base).is_file():
+        data = {**data, "base": str((path.parent / base).resolve())}
+    spec = parse_spec(data, str(path))
+    try:
+        digest = describe_input(spec.base)["sha256"]
+    except VehicleFileError as exc:
+        raise VehicleFileError(exc.reason, source=str(path), field="base") from None
+    return replace(spec, base_sha256=digest)
+
+
+def check_option(value: Any, name: str) -> None:
+    """:class:`OptionError` unless ``value`` is an integer >= 1 (a count option)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise OptionError(f"{name} {value!r} must be an integer >= 1")

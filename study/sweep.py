@@ -1,0 +1,183 @@
+"""``run_sweep``: every design of a spec audited, the rows stored as they complete.
+
+The order of work: the store is opened (a different spec's folder is refused), the designs
+already stored are skipped, the first design left is computed here (it calibrates the task
+size, :func:`hoverkit.study.engines.batch_size`, and loads the compiled kernels that forked
+workers inherit), then the rest run on the chosen engine.  Finished rows are buffered and
+written as one chunk every ``chunk_seconds`` (and when the sweep ends or is interrupted:
+Ctrl-C or SIGTERM leave every finished design on disk, a SIGKILL at most the last
+``chunk_seconds`` of work); :meth:`SweepStore.finish` then builds ``results.parquet`` and
+``results.csv``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any, ClassVar
+
+from hoverkit.alloc.results import Result
+
+from .design import base_document
+from .engines import SweepJob, batch_size, batches, check_engine, run_batches, time_one
+from .row import COLUMNS
+from .spec import SweepSpec, spec_hash
+from .store import SweepStore, axis_types
+
+#: how often finished rows are written as a chunk [s] (a SIGKILL loses at most this much work)
+CHUNK_SECONDS = 2.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepResult(Result):
+    """What a sweep did: ``designs`` in the spec, ``computed`` in this run, ``skipped`` (stored
+    by an earlier run), how (engine, workers, designs per task) and how long (wall time [s],
+    median-free estimate ``seconds_per_design`` [s] from the calibration design).
+    ``status``: ``answered`` when every design's audit was answered, else ``not_answered``
+    (some row's status is not ``answered``: see its ``error``)."""
+
+    STATUSES: ClassVar[tuple[str, ...]] = ("answered", "not_answered")
+
+    out: str
+    spec_hash: str
+    designs: int
+    computed: int
+    skipped: int
+    not_answered: int
+    engine: str
+    workers: int
+    batch_size: int
+    tasks: int
+    wall_time_s: float
+    seconds_per_design: float | None
+
+    @property
+    def status(self) -> str:
+        return "not_answered" if self.not_answered else "answered"
+
+
+def manifest(spec: SweepSpec, designs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The content of ``sweep.json`` (besides the hash): the spec, the columns, the count."""
+    try:
+        version = metadata.version("hoverkit")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a bare checkout
+        version = "unknown"
+    types = axis_types(designs, spec.keys) if designs else dict.fromkeys(spec.keys, "float64")
+    return {
+        "spec": spec.canonical(),
+        "designs": len(designs),
+        "axis_types": types,
+        "columns": ["design", *spec.keys, *COLUMNS],
+        "hoverkit_version": version,
+    }
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    *,
+    engine: str = "pool",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    batch: int | None = None,
+    chunk_seconds: float = CHUNK_SECONDS,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Audit every design of ``spec`` not yet stored in ``out`` (see the module docstring).
+
+    Parameters
+    ----------
+    engine : str
+        ``"inline"``, ``"pool"`` or ``"dask"`` (:mod:`hoverkit.study.engines`).
+    workers : int, optional
+        Pool processes, or Dask ``LocalCluster`` workers (default: the machine's cores).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a running Dask scheduler (engine ``"dask"``).
+    batch : int, optional
+        Designs per task (default: calibrated to about one second of work).
+    chunk_seconds : float
+        How often finished rows are written [s].
+    progress : callable, optional
+        ``progress(done, total)`` as designs finish (``done`` counts stored ones too).
+    """
+    check_engine(engine, workers, scheduler)
+    started = time.perf_counter()
+    designs = spec.designs()
+    digest = spec_hash(spec)
+    store = SweepStore(out, spec_hash=digest, manifest=manifest(spec, designs))
+    store.open()
+    done = store.done()
+    todo = [(k, d) for k, d in enumerate(designs) if k not in done]
+    base, path = base_document(spec.base)
+    job = SweepJob(
+        base=base,
+        source=str(path),
+        max_failures=spec.max_failures,
+        force_sets=spec.force_sets,
+        relaxed=spec.relaxed,
+    )
+    total, count = len(designs), len(designs) - len(todo)
+    computed = len(todo)
+    rows: list[dict[str, Any]] = []
+    not_answered = 0
+    per_design = size = None
+    tasks: list = []
+    last_write = time.monotonic()
+
+    def take(new: list[dict[str, Any]]) -> None:
+        nonlocal count, not_answered, last_write
+        rows.extend(new)
+        count += len(new)
+        not_answered += sum(r["status"] != "answered" for r in new)
+        if progress:
+            progress(count, total)
+        if time.monotonic() - last_write >= chunk_seconds:
+            store.write_chunk(rows)
+            rows.clear()
+            last_write = time.monotonic()
+
+    if progress:
+        progress(count, total)
+    try:
+        if todo:
+            first, per_design = time_one(job, todo[0])  # loads the kernels: not timed alone
+            take(first)
+            todo = todo[1:]
+            if todo:  # the calibration: a design with the kernels loaded
+                second, per_design = time_one(job, todo[0])
+                take(second)
+            n_workers = 1 if engine == "inline" else workers or _cores()
+            size = batch or batch_size(per_design, len(todo) - 1, n_workers)
+            tasks = batches(todo[1:], size)
+            stream = run_batches(job, tasks, engine=engine, workers=workers, scheduler=scheduler)
+            try:
+                for new in stream:
+                    take(new)
+            finally:
+                stream.close()
+    finally:
+        store.write_chunk(rows)  # interrupted too: every finished design stays on disk
+    store.finish()
+    return SweepResult(
+        out=str(out),
+        spec_hash=digest,
+        designs=total,
+        computed=computed,
+        skipped=total - computed,
+        not_answered=not_answered,
+        engine=engine,
+        workers=1 if engine == "inline" else workers or _cores(),
+        batch_size=size or 0,
+        tasks=len(tasks) + min(computed, 2),
+        wall_time_s=time.perf_counter() - started,
+        seconds_per_design=per_design,
+    )
+
+
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1
