@@ -17,7 +17,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-LAYERS = {"alloc": 0, "feasibility": 1, "sim": 2, "study": 3, "report": 4, "cli": 5}  # lower never imports higher
+#: the top-level packages in import order: lower never imports higher
+LAYERS = {"alloc": 0, "feasibility": 1, "sim": 2, "study": 3, "report": 4, "cli": 5}
 #: feasibility's sub-packages in import order: a module imports only its own rank or lower
 FEASIBILITY = {
     "static": 0,
