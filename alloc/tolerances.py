@@ -116,6 +116,15 @@ BENCH_OSQP_EPS = 1e-10
 DUAL_RTOL = 1e-13
 #: ``cond(H)`` above which each free-set solve of the real-time allocator is refined once.
 REFINE_CONDITION = 1e3
+#: The generated C allocator's (``hoverkit export --c``) one-sided Jacobi SVD rotates two rows
+#: while the cosine of their angle exceeds this (dimensionless; a few double round-offs, 1e-16).
+C_JACOBI_RTOL = 1e-15
+#: ``DUAL_RTOL`` of a float32 C allocator (relative to the wrench scale): float round-off is
+#: 6e-8 per operation, so a multiplier below 1e-6 of the scale is noise, not a reason to move.
+FLOAT32_DUAL_RTOL = 1e-6
+#: ``ALLOCATION_ROUND_OFF`` of a float32 C allocator (relative to the largest thrust bound, per
+#: input): a float residual below it is rounding (6e-8 per operation), not a wrench left over.
+FLOAT32_ROUND_OFF = 1e-6
 
 #: Default backend tolerance of the solver layer's QPs and LPs (``solve_qp``, ``solve_lp``,
 #: ``LPSolver``) and of its conic problems (``solve_conic``, ``ConicSolver``), for a caller that
@@ -284,6 +293,9 @@ def _table() -> dict[str, Tolerance]:
         ("DISPLAY_ZERO_ATOL", "N or N m", "round-off"),
         ("DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("REFINE_CONDITION", "condition number", "acceptance"),
+        ("C_JACOBI_RTOL", "cosine between two rows (dimensionless)", "round-off"),
+        ("FLOAT32_DUAL_RTOL", "relative to the wrench scale", "acceptance"),
+        ("FLOAT32_ROUND_OFF", "relative to the largest thrust bound", "definition"),
         ("QP_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
         ("CONIC_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
         ("CLARABEL_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),
