@@ -1,4 +1,5 @@
-"""``load_vehicle``: one entry point for TOML files, PX4 parameter files and bundled vehicles."""
+"""``load_vehicle``: one entry point for TOML files, PX4 and ArduPilot parameter files and
+bundled vehicles."""
 
 from __future__ import annotations
 
@@ -10,12 +11,24 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .ardupilot import looks_like_ardupilot, read_ardupilot_file
 from .errors import OptionError, VehicleFileError
 from .px4 import looks_like_px4, read_px4_file
 from .vehicle import Vehicle, check_limits
 from .vehicle_file import read_vehicle_file
 
-OVERRIDES = ("name", "mass", "gravity", "inertia", "body_drag")
+OVERRIDES = (
+    "name",
+    "mass",
+    "gravity",
+    "inertia",
+    "body_drag",
+    "arm_length",
+    "thrust_max",
+    "drag_to_thrust",
+)
+#: the overrides only an ArduPilot parameter file takes (it stores no size, thrust or drag)
+ARDUPILOT_ONLY = ("arm_length", "thrust_max", "drag_to_thrust")
 
 
 def bundled_vehicles() -> list[str]:
@@ -38,7 +51,10 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
         A file path, or the name of a bundled vehicle (see :func:`bundled_vehicles`).
     **overrides
         Top-level vehicle fields replacing the file's: ``name``, ``mass`` [kg], ``gravity``
-        [m/s^2], ``inertia`` [kg m^2], ``body_drag``.  A PX4 file needs ``mass``.
+        [m/s^2], ``inertia`` [kg m^2], ``body_drag``.  A PX4 file needs ``mass``.  An ArduPilot
+        ``.param`` file needs ``mass``, ``arm_length`` [m] and ``thrust_max`` [N per rotor] and
+        takes ``drag_to_thrust`` [m] (or their side file, :mod:`hoverkit.alloc.ardupilot`);
+        these three are refused for other files.
 
     Raises
     ------
@@ -57,10 +73,21 @@ def load_vehicle(path_or_name: str | Path, **overrides: Any) -> Vehicle:
             raise OptionError(f"unknown override {key!r}; allowed: {', '.join(OVERRIDES)}")
     overrides = {k: v for k, v in overrides.items() if v is not None}
     path = vehicle_path(path_or_name)
-    if input_format(path) == "px4":
-        vehicle = read_px4_file(
-            path, mass=overrides.pop("mass", None), inertia=overrides.pop("inertia", None)
+    file_format = input_format(path)
+    only = [key for key in ARDUPILOT_ONLY if key in overrides]
+    if only and file_format != "ardupilot":
+        raise OptionError(
+            f"{only[0]} applies to ArduPilot .param files only (they store no size, thrust or "
+            f"drag); {path} is a {file_format} file, which gives its own"
         )
+    if file_format in ("px4", "ardupilot"):
+        if file_format == "px4":
+            vehicle = read_px4_file(
+                path, mass=overrides.pop("mass", None), inertia=overrides.pop("inertia", None)
+            )
+        else:
+            keys = ("name", "mass", "inertia", *ARDUPILOT_ONLY)
+            vehicle = read_ardupilot_file(path, **{k: overrides.pop(k, None) for k in keys})
         if overrides:
             from dataclasses import replace
 
@@ -96,14 +123,18 @@ def vehicle_path(path_or_name: str | Path) -> Path:
 
 def input_format(path: Path) -> str:
     """The format of the vehicle file at ``path``: ``"toml"`` (hoverkit's vehicle file, by
-    its ``.toml`` suffix) or ``"px4"`` (an airframe script or a ``.params`` export, by suffix
-    or content); anything else is read as TOML, whose parser then names the syntax error."""
+    its ``.toml`` suffix), ``"ardupilot"`` (a parameter file setting ``FRAME_CLASS``: by a
+    ``.param`` suffix, or by content) or ``"px4"`` (an airframe script or a ``.params`` export,
+    by suffix or content); anything else is read as TOML, whose parser then names the syntax
+    error."""
     if path.suffix.lower() == ".toml":
         return "toml"
     try:
         head = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    if path.suffix.lower() == ".param" or looks_like_ardupilot(head):
+        return "ardupilot"
     if path.suffix.lower() == ".params" or looks_like_px4(head):
         return "px4"
     return "toml"

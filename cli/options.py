@@ -239,15 +239,16 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser, *, failed: bool = Tru
     parser.add_argument(
         "vehicle",
         metavar="VEHICLE",
-        help="a vehicle TOML file, a PX4 airframe script or QGroundControl .params file, or a "
-        "bundled name ('hoverkit list' names them)",
+        help="a vehicle TOML file, a PX4 airframe script or QGroundControl .params file, an "
+        "ArduPilot .param file (FRAME_CLASS, FRAME_TYPE), or a bundled name ('hoverkit list' "
+        "names them)",
     )
     parser.add_argument(
         "--mass",
         type=float,
         metavar="KG",
         help=f"vehicle mass in kg, {MASS_RANGE_KG[0]:g}..{MASS_RANGE_KG[1]:g} (required for PX4 "
-        "files; overrides a TOML file; default: the file's mass)",
+        "and ArduPilot files; overrides a TOML file; default: the file's mass)",
     )
     parser.add_argument(
         "--inertia",
@@ -256,6 +257,7 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser, *, failed: bool = Tru
         f"{INERTIA_RANGE_KG_M2[1]:g} and at most the sum of the other two (optional for PX4 "
         "files; overrides a TOML file; default: the file's inertia)",
     )
+    add_ardupilot_arguments(parser)
     if failed:
         parser.add_argument(
             "--failed",
@@ -265,6 +267,60 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser, *, failed: bool = Tru
             "comma-separated, e.g. 3 or 3,6 (default: none)",
         )
     parser.add_argument("--json", action="store_true", help=JSON_HELP)
+
+
+def add_ardupilot_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--arm-length``, ``--thrust-max``, ``--drag-to-thrust``: what an ArduPilot ``.param``
+    file does not store (its side file ``<stem>.frame.toml`` may give them instead)."""
+    parser.add_argument(
+        "--arm-length",
+        type=float,
+        metavar="M",
+        help="ArduPilot .param files: arm length in m, the motors' distance from the centre "
+        "(raw-factor frames: the lateral distance of a roll factor of 1); required for them "
+        "(default: the side file <stem>.frame.toml's arm_length)",
+    )
+    parser.add_argument(
+        "--thrust-max",
+        type=float,
+        metavar="N",
+        help="ArduPilot .param files: each rotor's full thrust in N (thrust range [0, N]); "
+        "required for them (default: the side file's thrust_max)",
+    )
+    parser.add_argument(
+        "--drag-to-thrust",
+        type=float,
+        metavar="C",
+        help="ArduPilot .param files: propeller drag-torque-to-thrust ratio in m, 0..1 "
+        "(default: the side file's drag_to_thrust, else 0.016 m with a warning)",
+    )
+
+
+#: option -> (``load_vehicle`` keyword, lower bound (excluded unless 0), upper bound, unit, hint)
+ARDUPILOT_OPTIONS = {
+    "--arm-length": ("arm_length", 0.0, LIMITS["position"][1], "m", "e.g. --arm-length 0.3"),
+    "--thrust-max": ("thrust_max", 0.0, LIMITS["thrust"][1], "N", "e.g. --thrust-max 8"),
+    "--drag-to-thrust": (
+        "drag_to_thrust",
+        0.0,
+        LIMITS["drag_to_thrust"][1],
+        "m",
+        "e.g. --drag-to-thrust 0.016",
+    ),
+}
+
+
+def ardupilot_overrides(args: argparse.Namespace) -> dict[str, float]:
+    """The ``load_vehicle`` keywords of the ArduPilot options given, range-checked (arm length
+    and thrust > 0, the drag ratio >= 0)."""
+    overrides = {}
+    for option, (key, lo, hi, unit, hint) in ARDUPILOT_OPTIONS.items():
+        value = getattr(args, key, None)
+        if value is not None:
+            overrides[key] = check_range(
+                option, value, lo, hi, unit=unit, lo_open=key != "drag_to_thrust", hint=hint
+            )
+    return overrides
 
 
 #: the help of ``--json``, the same for every command
@@ -308,6 +364,7 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
         overrides["mass"] = check_range("--mass", args.mass, lo, hi, unit="kg", hint="e.g. 1.5")
     if args.inertia is not None:
         overrides["inertia"] = parse_inertia(args.inertia)
+    overrides.update(ardupilot_overrides(args))
     vehicle = load_vehicle(args.vehicle, **overrides)
     note_input(args.vehicle, vehicle)
     if apply_failed and getattr(args, "failed", ""):

@@ -1,0 +1,321 @@
+"""ArduPilot parameter files (``FRAME_CLASS`` / ``FRAME_TYPE``) to :class:`Vehicle`.
+
+ArduPilot stores which of its motor tables a copter flies (:mod:`.ardupilot_frames`), not the
+vehicle's size: the arm length, the rotors' thrust, the drag ratio, the mass and the inertia
+come from the caller (``load_vehicle`` keywords, the command line's ``--arm-length``,
+``--thrust-max``, ``--drag-to-thrust``, ``--mass``, ``--inertia``) or from a side file next to
+the parameter file, ``<stem>.frame.toml`` (:data:`SIDE_KEYS`); the caller's values win.
+
+Motor ``k`` of ArduPilot's table (``AP_MOTORS_MOT_{k+1}``, "motor k+1" in its docs) becomes the
+rotor with id ``k + 1``.  Its roll and pitch factors are its position (FRD: roll ``= -y``,
+pitch ``= x``), so in FLU ``p = L (aspect * pitch, roll, 0)`` with ``L`` the arm length [m]:
+a motor of an angle table (``add_motor(angle)``) sits at ``L (cos a, -sin a, 0)``.  A raw-factor
+table (hexa H, octa V/H/I, Y6, Y4, the V-tail quads) gives the positions only up to the ratio of
+its longitudinal to its lateral scale, which ArduPilot normalises away: ``aspect`` (side file,
+default 1) is that ratio, ``L`` the lateral distance of a roll factor of 1.  Every thrust axis is
+``+z``.  Yaw factor ``+1`` (``AP_MOTORS_MATRIX_YAW_FACTOR_CCW``) is a counter-clockwise
+propeller, hoverkit's ``spin = -1``; a factor of other magnitude scales that rotor's drag ratio
+(``c_i = C |yaw_i| / max_j |yaw_j|``), so hoverkit's yaw row is proportional to ArduPilot's.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .ardupilot_frames import FRAME_CLASSES, FRAME_TYPES, MotorDef, frame_table
+from .errors import VehicleFileError
+from .px4 import point_mass_inertia
+from .vehicle import Rotor, Vehicle, check_limits, out_of_range
+from .vehicle_file import escaped_text, unsafe_text
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: the values ArduPilot does not store, as ``load_vehicle`` keywords and side-file keys
+SIDE_KEYS = (
+    "arm_length",
+    "thrust_max",
+    "drag_to_thrust",
+    "mass",
+    "inertia",
+    "aspect",
+    "name",
+)
+#: the side file of ``copter.param`` is ``copter.frame.toml``
+SIDE_SUFFIX = ".frame.toml"
+#: drag-to-thrust ratio [m] used (with a warning) when none is given: the bundled vehicles'
+#: value, a typical 10-inch propeller's torque-to-thrust ratio
+DEFAULT_DRAG_TO_THRUST_M = 0.016
+#: ArduPilot's FRAME_TYPE when a file does not set it (the parameter's default, X)
+DEFAULT_FRAME_TYPE = 1
+_LINE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_]*)\s*(?:,|\s)\s*([-+0-9.eEinfaINFA]+)\s*$")
+_FRAME_LINE = re.compile(r"^\s*(?:\S+\t\S+\t)?FRAME_CLASS[\s,]", re.MULTILINE)
+_OPTIONS = {
+    "arm_length": "--arm-length M",
+    "thrust_max": "--thrust-max N",
+    "mass": "--mass KG",
+}
+
+
+def looks_like_ardupilot(text: str) -> bool:
+    """Whether ``text`` sets ArduPilot's ``FRAME_CLASS`` (``NAME,VALUE``, ``NAME VALUE`` or a
+    QGroundControl tab-separated line) and no PX4 ``CA_ROTOR`` parameter."""
+    return _FRAME_LINE.search(text) is not None and "CA_ROTOR" not in text
+
+
+def read_ardupilot_parameters(text: str, source: str = "<ardupilot>") -> dict[str, float]:
+    """Parameter name -> value of an ArduPilot parameter file: Mission Planner's ``NAME,VALUE``,
+    MAVProxy's ``NAME VALUE`` or QGroundControl's tab-separated ``vehicle component name value
+    type`` lines; ``#`` starts a comment.  ``FRAME_*`` values that are not numbers are errors."""
+    params: dict[str, float] = {}
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].rstrip()
+        if not line.strip():
+            continue
+        cols = line.split("\t")
+        if len(cols) >= 4:
+            name, value = cols[2].strip(), cols[3].strip()
+        else:
+            match = _LINE.match(line)
+            if not match:
+                word = line.replace(",", " ").split()[0]
+                if word.startswith("FRAME_"):
+                    raise VehicleFileError(
+                        f"line {lineno}: {line.strip()!r} is not 'NAME,VALUE'; give e.g. "
+                        "'FRAME_CLASS,2'",
+                        source=source,
+                        field=word,
+                    )
+                continue
+            name, value = match.groups()
+        try:
+            params[name] = float(value)
+        except ValueError:
+            if name.startswith("FRAME_"):
+                raise VehicleFileError(
+                    f"line {lineno}: value {value!r} is not a number", source=source, field=name
+                ) from None
+    return params
+
+
+def read_side_file(path: Path) -> dict[str, Any]:
+    """The side file of the parameter file at ``path`` (``<stem>.frame.toml``; ``{}`` when there
+    is none): keys :data:`SIDE_KEYS`, numbers (``inertia`` a list of 3)."""
+    side = path.with_name(path.stem + SIDE_SUFFIX)
+    if not side.is_file():
+        return {}
+    try:
+        data = tomllib.loads(side.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the side file ({exc})", source=str(side)) from None
+    for key in data:
+        if key not in SIDE_KEYS:
+            raise VehicleFileError(
+                f"unknown key {key!r}; allowed: {', '.join(SIDE_KEYS)}", source=str(side), field=key
+            )
+    return data
+
+
+def vehicle_from_ardupilot(
+    params: dict[str, float],
+    *,
+    arm_length: float | None = None,
+    thrust_max: float | None = None,
+    mass: float | None = None,
+    drag_to_thrust: float | None = None,
+    inertia=None,
+    aspect: float | None = None,
+    name: str = "ardupilot-vehicle",
+    source: str = "<ardupilot>",
+) -> Vehicle:
+    """Build a vehicle from ArduPilot's ``FRAME_CLASS`` and ``FRAME_TYPE`` (see the module
+    docstring): ``arm_length`` [m], ``thrust_max`` [N per rotor] and ``mass`` [kg] are needed;
+    ``drag_to_thrust`` [m] defaults to :data:`DEFAULT_DRAG_TO_THRUST_M` and ``inertia`` to the
+    mass spread over the rotor positions, each with a warning."""
+    problem = unsafe_text(name, "name") if isinstance(name, str) else "name must be a string"
+    if problem:
+        raise VehicleFileError(problem, source=escaped_text(source), field="name")
+    given = {"arm_length": arm_length, "thrust_max": thrust_max, "mass": mass}
+    for key, value in given.items():
+        if value is None:
+            raise VehicleFileError(
+                f"an ArduPilot parameter file has no {key.replace('_', ' ')}; pass "
+                f"{_OPTIONS[key]} ({key}=... in Python, or {key} in the side file "
+                f"<stem>{SIDE_SUFFIX})",
+                source=source,
+                field=key,
+            )
+    frame_name, motors = _frame(params, source)
+    warnings = []
+    if "FRAME_TYPE" not in params:
+        warnings.append(f"FRAME_TYPE not set: ArduPilot's default {DEFAULT_FRAME_TYPE} (X) used")
+    if drag_to_thrust is None:
+        drag_to_thrust = DEFAULT_DRAG_TO_THRUST_M
+        warnings.append(
+            f"drag-to-thrust ratio not given: {DEFAULT_DRAG_TO_THRUST_M} m assumed "
+            "(--drag-to-thrust C sets it)"
+        )
+    scale = _scale(arm_length, thrust_max, drag_to_thrust, aspect, motors, source)
+    rotors = _rotors(motors, *scale, source)
+    description = f"ArduPilot {frame_name} (AP_MotorsMatrix); test order " + " ".join(
+        f"{k + 1}:{chr(ord('A') + m.order - 1)}" for k, m in enumerate(motors)
+    )
+    if inertia is None:
+        inertia = point_mass_inertia(float(mass), np.array([r.position for r in rotors]))
+        description += "; inertia estimated as the mass spread over the rotor positions"
+        warnings.append("inertia not given: estimated as the mass spread over the rotors")
+    try:
+        vehicle = Vehicle(
+            name=name,
+            mass=mass,
+            inertia=inertia,
+            rotors=tuple(rotors),
+            description=description,
+            source=source,
+            load_warnings=tuple(warnings),
+        )
+        check_limits(vehicle)
+    except VehicleFileError as exc:
+        raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
+    return vehicle
+
+
+def _frame(params: dict[str, float], source: str) -> tuple[str, tuple[MotorDef, ...]]:
+    """``("CLASS TYPE", motors)`` for the file's frame, or the error naming what is missing or
+    what hoverkit does not model."""
+    if "FRAME_CLASS" not in params:
+        raise VehicleFileError(
+            "no FRAME_CLASS; an ArduPilot copter's parameter file sets it (e.g. FRAME_CLASS,2)",
+            source=source,
+            field="FRAME_CLASS",
+        )
+    values = {}
+    for key, default in (("FRAME_CLASS", None), ("FRAME_TYPE", DEFAULT_FRAME_TYPE)):
+        value = params.get(key, default)
+        if not math.isfinite(value) or value != int(value):
+            raise VehicleFileError(f"{key} {value!r} must be an integer", source=source, field=key)
+        values[key] = int(value)
+    frame_class, frame_type = values["FRAME_CLASS"], values["FRAME_TYPE"]
+    class_name = FRAME_CLASSES.get(frame_class)
+    if class_name is None:
+        raise VehicleFileError(
+            f"FRAME_CLASS {frame_class} is not one of ArduPilot's frame classes (0 to "
+            f"{max(FRAME_CLASSES)})",
+            source=source,
+            field="FRAME_CLASS",
+        )
+    table = frame_table(frame_class, frame_type)
+    if table is None and frame_class in (1, 2, 3, 4, 12, 14):
+        raise VehicleFileError(
+            f"FRAME_TYPE {frame_type} ({FRAME_TYPES.get(frame_type, 'unknown')}) is not a "
+            f"{class_name} frame ArduPilot builds; give one of its frame types",
+            source=source,
+            field="FRAME_TYPE",
+        )
+    if table is None:
+        raise VehicleFileError(
+            f"FRAME_CLASS {frame_class} ({class_name}) is not a motor-matrix frame hoverkit "
+            "models (only AP_MotorsMatrix's quad, hexa, octa, octaquad, Y6, dodecahexa and "
+            "deca tables); describe the vehicle in a TOML file",
+            source=source,
+            field="FRAME_CLASS",
+        )
+    type_name, motors = table
+    return f"{class_name} {type_name}", motors
+
+
+def _scale(arm_length, thrust_max, drag_to_thrust, aspect, motors, source) -> tuple:
+    """The checked ``(arm length [m], thrust [N], drag ratio [m], aspect)``."""
+    checks = (
+        ("arm_length", arm_length, "position"),
+        ("thrust_max", thrust_max, "thrust"),
+        ("drag_to_thrust", drag_to_thrust, "drag_to_thrust"),
+    )
+    for key, value, limit in checks:
+        if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+            raise VehicleFileError(f"{value!r} is not a number", source=source, field=key)
+        problem = None if math.isfinite(value) else f"{value!r} is not finite"
+        problem = problem or out_of_range(limit, float(value))
+        if not problem and key != "drag_to_thrust" and value <= 0:
+            problem = f"{value!r} must be > 0"
+        if problem:
+            raise VehicleFileError(problem, source=source, field=key)
+    if aspect is None:
+        aspect = 1.0
+    elif all(m.angle is not None for m in motors) and aspect != 1.0:
+        raise VehicleFileError(
+            f"aspect {aspect!r}: this frame's motors are given by their arm angles, whose "
+            "positions are fixed; aspect applies to the raw-factor frames (H, V, I, Y6, Y4)",
+            source=source,
+            field="aspect",
+        )
+    if not isinstance(aspect, int | float) or not math.isfinite(aspect) or aspect <= 0:
+        raise VehicleFileError(
+            f"aspect {aspect!r} must be a number > 0 (longitudinal over lateral scale)",
+            source=source,
+            field="aspect",
+        )
+    return float(arm_length), float(thrust_max), float(drag_to_thrust), float(aspect)
+
+
+def _rotors(motors, arm_length, thrust_max, drag_to_thrust, aspect, source) -> list[Rotor]:
+    """The rotors of a table (module docstring): FLU position ``L (aspect pitch, roll, 0)``,
+    axis ``+z``, spin ``-sign(yaw)``, drag ratio ``C |yaw| / max |yaw|``."""
+    largest_yaw = max(abs(m.yaw) for m in motors)
+    rotors = []
+    for k, m in enumerate(motors):
+        position = (arm_length * aspect * m.pitch + 0.0, arm_length * m.roll + 0.0, 0.0)
+        ratio = abs(m.yaw) / largest_yaw if largest_yaw else 0.0
+        rotors.append(
+            Rotor(
+                id=k + 1,
+                position=position,
+                axis=(0.0, 0.0, 1.0),
+                spin=-1 if m.yaw > 0 else 1,
+                drag_to_thrust=drag_to_thrust * ratio,
+                thrust=(0.0, thrust_max),
+                hover=(0.0, thrust_max),
+            )
+        )
+    return rotors
+
+
+def read_ardupilot_file(path: str | Path, **values: Any) -> Vehicle:
+    """Read an ArduPilot parameter file into a vehicle: ``values`` (:data:`SIDE_KEYS`; ``None``
+    is not given) over the side file's, the vehicle named after the file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    side = read_side_file(path)
+    given = {**side, **{k: v for k, v in values.items() if v is not None}}
+    if "name" not in given:
+        given["name"] = path.stem
+    params = read_ardupilot_parameters(text, str(path))
+    return vehicle_from_ardupilot(params, source=str(path), **given)
+
+
+def ardupilot_factors(vehicle: Vehicle) -> dict[str, np.ndarray]:
+    """The vehicle's roll, pitch and yaw factors as ArduPilot's motor matrix holds them: the
+    FRD moment per rotor at full thrust (``F2`` in FLU with the y and z rows negated, times
+    ``u_max``), each axis scaled to a largest magnitude of 0.5 (``normalise_rpy_factors``; an
+    all-zero axis stays zero), and the throttle factor, the upward force at full thrust over
+    the largest one (``F1``'s z row)."""
+    upper = vehicle.upper
+    moment_frd = np.diag([1.0, -1.0, -1.0]) @ vehicle.moment_matrix * upper
+    out = {}
+    for axis, row in zip(("roll", "pitch", "yaw"), moment_frd, strict=True):
+        largest = np.max(np.abs(row))
+        out[axis] = 0.5 * row / largest if largest > 0 else np.zeros_like(row)
+    up = vehicle.force_matrix[2] * upper
+    out["throttle"] = up / np.max(np.abs(up)) if np.max(np.abs(up)) > 0 else up
+    return out
