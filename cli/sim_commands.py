@@ -264,8 +264,17 @@ def _static_line(result: SimulationResult) -> str:
             "; flown on the hover with H widened to the thrust bounds (margin "
             f"{fmt(widened.get('bound_margin_n'), 3)} N: some rotor sits on a bound)"
         )
+    elif h.source == "relaxed_hover":
+        thrusts = ", ".join(f"{k}: {fmt(v, 3)}" for k, v in h.u.items())
+        line += (
+            f"; flown on the spinning hover of Mueller & D'Andrea ({fmt(h.rotation_rate_rad_s, 3)}"
+            f" rad/s, {fmt(h.power_w, 3)} W, thrusts {thrusts} N)"
+        )
     elif h.source == "least_squares":
         line += "; flown on the least-squares hover (it leaves a wrench error)"
+        relaxed = s.get("relaxed_hover") or {}
+        if relaxed.get("reason"):
+            line += f"; no spinning hover either ({relaxed['status']}: {relaxed['reason']})"
     return line
 
 

@@ -4,10 +4,17 @@ State ``x = (p, v, q, omega, w)``: position ``p`` and velocity ``v`` in the worl
 gravity ``-g e3``) [m, m/s], the unit quaternion ``q = (q_w, q_x, q_y, q_z)`` of the body-to-world
 rotation ``R``, the body rate ``omega`` (FLU) [rad/s] and the rotor speeds ``w`` [rad/s].
 
-    m dv/dt = -m g e3 + R F1 u,     J d(omega)/dt = -omega x J omega + F2 u,     dR/dt = R [omega]x
+    m dv/dt = -m g e3 + R F1 u,     dR/dt = R [omega]x,
+    J d(omega)/dt = -omega x (J omega + H) + F2 u - |omega| K_d omega,
 
-with ``u_i = k_f w_i |w_i|`` (docs/design.md §2).  The actuator chain of Sec. VI, each stage
-switchable through :class:`NonIdealities`:
+with ``u_i = k_f w_i |w_i|`` (docs/design.md §2).  The last two terms are Mueller & D'Andrea's
+(eq. 3, 8, 29) and vanish for a vehicle file without them: ``H = sum_i -s_i I_P,i w_i z_i`` the
+propellers' angular momentum (``rotor_inertia``; the reaction of a propeller's own acceleration
+is neglected, as in their Sec. 4) and ``K_d`` the body drag (``body_drag``).  The speed state
+``w`` is the speed the thrust sees (their air-relative speed; the speed relative to the body is
+``w + s_i (omega . z_i)``), so a spinning hover's thrusts are those of ``hoverkit relaxed``.
+
+The actuator chain of Sec. VI, each stage switchable through :class:`NonIdealities`:
 
 * ESC: the thrust command becomes a speed command ``sqrt(u / k_f)``, quantised to ``2^bits``
   levels over the rotor's speed range (10 bits over 0-120 Hz in the paper; here the range is the
@@ -34,6 +41,7 @@ import numpy as np
 from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.vehicle import Vehicle
+from hoverkit.feasibility.relaxed.model import body_drag_matrix
 
 #: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
 PAPER_MOTOR_TIME_CONSTANT_S = 0.005
@@ -228,6 +236,13 @@ class Plant:
             [np.asarray(vehicle.force_matrix) / vehicle.mass, np.asarray(vehicle.moment_matrix)]
         )
         self._dx = np.zeros(13 + n)
+        # Mueller & D'Andrea eq. (8), (29): body drag K_d, propeller momentum H = G w
+        drag = body_drag_matrix(vehicle)
+        self._drag = drag.tolist() if np.any(drag) else None
+        i_p = np.array([r.rotor_inertia or 0.0 for r in vehicle.rotors])
+        spins = np.array([r.spin for r in vehicle.rotors], dtype=float)
+        axes = np.asarray(vehicle.force_matrix, dtype=float)
+        self._momentum = axes * (-spins * i_p) if np.any(i_p) else None  # kg m^2 per rad/s
         self.k_f = rotor_thrust_coefficients(vehicle)
         lower = np.asarray(vehicle.lower, dtype=float)
         upper = np.asarray(vehicle.upper, dtype=float)
@@ -339,9 +354,18 @@ class Plant:
         hx = j00 * ox + j01 * oy + j02 * oz
         hy = j10 * ox + j11 * oy + j12 * oz
         hz = j20 * ox + j21 * oy + j22 * oz
+        if self._momentum is not None:  # + H, the propellers' angular momentum
+            px, py, pz = (self._momentum @ w).tolist()
+            hx, hy, hz = hx + px, hy + py, hz + pz
         mx = tx - (oy * hz - oz * hy)
         my = ty - (oz * hx - ox * hz)
         mz = tz - (ox * hy - oy * hx)
+        if self._drag is not None:  # - |omega| K_d omega
+            (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._drag
+            rate = math.sqrt(ox * ox + oy * oy + oz * oz)
+            mx -= rate * (d00 * ox + d01 * oy + d02 * oz)
+            my -= rate * (d10 * ox + d11 * oy + d12 * oz)
+            mz -= rate * (d20 * ox + d21 * oy + d22 * oz)
         (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._Jil
         dx = self._dx
         dx[:13] = (

@@ -38,6 +38,7 @@ from .controller import ControllerGains, HoverController, HoverPoint, hover_poin
 from .plant import NonIdealities, Plant
 from .result import FlightLog, RunSettings, SimulationResult, build_result
 from .sensing import Feedback
+from .spinning import RecoveryController, recovery_hover_point
 
 #: Limits of a run: ``duration`` in (0, MAX_DURATION_S] s, ``rate_hz`` in RATE_RANGE_HZ, and
 #: ``duration * rate_hz`` between MIN_STEPS and MAX_STEPS control steps (the recorded state is
@@ -261,7 +262,8 @@ class SettleAttitude(Phase):
         if elapsed < flight.recovery.settle_min_s:
             return None
         if self.settled(flight) or elapsed >= flight.recovery.settle_max_s:
-            position = flight.feedback.position.copy()
+            fb = flight.feedback
+            position = flight.controller.centre_position(fb.position, fb.rotation).copy()
             return HoldPosition(start_s=t, hover=self.hover, position=position)
         return None
 
@@ -269,7 +271,7 @@ class SettleAttitude(Phase):
     def settled(flight: Flight) -> bool:
         """Measured attitude error and body rate below the settling thresholds."""
         E = flight.controller.R_d.T @ flight.feedback.rotation
-        rate = flight.feedback.rate
+        rate = flight.controller.rate_error(flight.feedback.rate)
         cos_error = (E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0
         return cos_error >= flight.settle_cos and float(rate @ rate) <= flight.settle_rate_sq
 
@@ -295,7 +297,7 @@ class HoldPosition(Phase):
 
     def successor(self, flight: Flight, t: float) -> Phase | None:
         recovery = flight.recovery
-        v = flight.feedback.velocity
+        v = flight.controller.centre_velocity(flight.feedback.velocity, flight.feedback.rotation)
         if t - self.start_s < recovery.hold_min_s or not float(v @ v) <= flight.speed_sq:
             return None
         distance = float(np.linalg.norm(flight.target - self.position))
@@ -338,7 +340,7 @@ class Flight:
 
     target: np.ndarray
     recovery: RecoveryOptions
-    controller: HoverController
+    controller: RecoveryController
     feedback: Feedback
     phase: Phase | None = None
     reference_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -354,6 +356,7 @@ class Flight:
         self.settle_cos = math.cos(math.radians(recovery.settle_attitude_deg))
         self.settle_rate_sq = recovery.settle_rate_rad_s**2
         self.speed_sq = recovery.speed_threshold_m_s**2
+        self.recovery_dt = self.feedback.dt
 
     def set_reference(self, position: np.ndarray, velocity: np.ndarray, acceleration) -> None:
         self.reference_position = position
@@ -386,6 +389,7 @@ class Flight:
             self.reference_velocity,
             self.reference_acceleration,
             position_gain=self.phase.position_gain,
+            age_s=fb.age_steps * self.recovery_dt,
         )
 
 
@@ -421,7 +425,7 @@ def failure_events(
                 time_s=t,
                 failure_step=step,
                 detection_step=step + delay_steps,
-                hover=hover_point(vehicle, failed),
+                hover=recovery_hover_point(vehicle, failed),
             )
         )
     return tuple(events)
@@ -590,7 +594,9 @@ def _set_up(
     )
     feedback = Feedback(settings.nonideal, dt=dt, rng=rng)
     feedback.reset(plant.position, plant.velocity, plant.rotation, plant.rate)
-    controller = HoverController(vehicle, nominal, gains=gains, mapper=settings.controller)
+    controller = RecoveryController(
+        HoverController(vehicle, nominal, gains=gains, mapper=settings.controller)
+    )
     flight = Flight(
         target=settings.reference_position,
         recovery=recovery,

@@ -46,6 +46,7 @@ class Feedback:
 
     def __init__(self, nonideal: NonIdealities, *, dt: float, rng: np.random.Generator) -> None:
         rate = nonideal.feedback_rate_hz
+        self.dt = dt
         self.period_steps = 1 if rate is None else max(1, round(1.0 / (rate * dt)))
         self.delay_steps = max(0, round(nonideal.feedback_delay_s / dt))
         self.sigma = np.repeat(
@@ -64,12 +65,15 @@ class Feedback:
         self.velocity = np.zeros(3)
         self.rotation = np.eye(3)
         self.rate = np.zeros(3)
+        self.sampled_step = 0  # the control step the measurement held was taken at
+        self.age_steps = 0  # control steps since then
 
     def reset(self, p: np.ndarray, v: np.ndarray, R: np.ndarray, omega: np.ndarray) -> None:
         """Start from the exact state (what the vehicle knew before take-off)."""
         self._queue.clear()
         self.position, self.velocity = p.copy(), v.copy()
         self.rotation, self.rate = R.copy(), omega.copy()
+        self.sampled_step = self.age_steps = 0
 
     def update(
         self, step: int, p: np.ndarray, v: np.ndarray, R: np.ndarray, omega: np.ndarray
@@ -77,7 +81,7 @@ class Feedback:
         """At control step ``step``, with the true state: sample if due, deliver what is due.
 
         After the call ``position``, ``velocity``, ``rotation`` and ``rate`` hold the newest
-        delivered measurement.
+        delivered measurement, taken ``age_steps`` control steps ago.
         """
         if step % self.period_steps == 0:
             if self._noisy:
@@ -85,7 +89,9 @@ class Feedback:
                 sample = (p + n[0:3], v + n[3:6], R @ rotation_exp(n[6:9]), omega + n[9:12])
             else:
                 sample = (p.copy(), v.copy(), R.copy(), omega.copy())
-            self._queue.append((step + self.delay_steps, sample))
+            self._queue.append((step + self.delay_steps, step, sample))
         queue = self._queue
         while queue and queue[0][0] <= step:
-            _, (self.position, self.velocity, self.rotation, self.rate) = queue.popleft()
+            _, self.sampled_step, sample = queue.popleft()
+            self.position, self.velocity, self.rotation, self.rate = sample
+        self.age_steps = step - self.sampled_step

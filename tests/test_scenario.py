@@ -19,6 +19,7 @@ from hoverkit.sim.scenario import (
     minimum_jerk,
 )
 from hoverkit.sim.sensing import Feedback
+from hoverkit.sim.spinning import RecoveryController
 
 TILTED = load_vehicle("tilted-hexarotor")
 COLLINEAR = load_vehicle("collinear-hexarotor")
@@ -211,7 +212,10 @@ def test_the_phases_hand_over_as_sec_vi_says():
     feedback = Feedback(NonIdealities.ideal(), dt=0.002, rng=np.random.default_rng(0))
     feedback.reset(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3))
     flight = Flight(
-        target=np.zeros(3), recovery=RecoveryOptions(), controller=ctrl, feedback=feedback
+        target=np.zeros(3),
+        recovery=RecoveryOptions(),
+        controller=RecoveryController(ctrl),
+        feedback=feedback,
     )
     flight.enter(NominalFlight(start_s=0.0, hover=nominal))
     assert flight.phase.successor(flight, 100.0) is None  # only a detection ends phase I
