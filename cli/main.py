@@ -22,7 +22,9 @@ from . import (
     hover_commands,
     plot_commands,
     relaxed_commands,
+    report_commands,
     sim_commands,
+    study_commands,
     vehicle_commands,
 )
 from .exit_codes import (
@@ -47,7 +49,9 @@ COMMAND_MODULES = [
     force_commands,
     plot_commands,
     sim_commands,
+    report_commands,
     bench_commands,
+    study_commands,
 ]
 
 

@@ -146,3 +146,24 @@ def scaled_thrust_document(base: dict[str, Any], scale: float) -> dict[str, Any]
         if isinstance(table.get("hover"), list) and len(table["hover"]) == 2:
             table["hover"] = [v * scale for v in table["hover"]]
     return document
+
+
+def get_key(document: dict[str, Any], key: str) -> Any:
+    """The value of ``key`` in ``document`` (``None`` when the file does not give it: the
+    reader's default applies then)."""
+    steps = parse_key(key)
+    node: Any = document
+    if steps[0][0] == "rotor":
+        rotor_id = int(steps[1][0])
+        tables = [t for t in document.get("rotor", []) if isinstance(t, dict)]
+        node = next((t for t in tables if t.get("id") == rotor_id), None)
+        steps = steps[2:]
+    for name, index in steps:
+        if not isinstance(node, dict) or name not in node:
+            return None
+        node = node[name]
+        if index is not None:
+            if not isinstance(node, list) or index >= len(node):
+                return None
+            node = node[index]
+    return node

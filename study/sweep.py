@@ -35,11 +35,26 @@ CHUNK_SECONDS = 2.0
 class SweepResult(Result):
     """What a sweep did: ``designs`` in the spec, ``computed`` in this run, ``skipped`` (stored
     by an earlier run), how (engine, workers, designs per task) and how long (wall time [s],
-    median-free estimate ``seconds_per_design`` [s] from the calibration design).
+    ``seconds_per_design`` [s]: the wall time of the calibration design).
     ``status``: ``answered`` when every design's audit was answered, else ``not_answered``
     (some row's status is not ``answered``: see its ``error``)."""
 
     STATUSES: ClassVar[tuple[str, ...]] = ("answered", "not_answered")
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "status",
+        "out",
+        "spec_hash",
+        "designs",
+        "computed",
+        "skipped",
+        "not_answered",
+        "engine",
+        "workers",
+        "batch_size",
+        "tasks",
+        "wall_time_s",
+        "seconds_per_design",
+    )
 
     out: str
     spec_hash: str
@@ -56,6 +71,7 @@ class SweepResult(Result):
 
     @property
     def status(self) -> str:
+        """``answered`` when every design's audit was answered, else ``not_answered``."""
         return "not_answered" if self.not_answered else "answered"
 
 

@@ -1,0 +1,591 @@
+"""``hoverkit sweep``, ``compare``, ``design min-thrust`` and ``plot-sweep``: design studies
+(:mod:`hoverkit.study`)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+from pathlib import Path
+
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.loading import load_vehicle
+from hoverkit.feasibility.audit import ROBUSTNESS
+from hoverkit.study.compare import CASE_FIELDS, SUMMARY_FIELDS, ComparisonResult, compare_designs
+from hoverkit.study.design import base_document, get_key
+from hoverkit.study.engines import ENGINES, TASK_TARGET_S
+from hoverkit.study.min_thrust import SCAN_POINTS, TOLERANCE, min_thrust
+from hoverkit.study.row import COLUMNS, ROW_STATUSES
+from hoverkit.study.spec import read_spec
+from hoverkit.study.store import read_results
+from hoverkit.study.sweep import CHUNK_SECONDS, run_sweep
+
+from .exit_codes import EXIT_OK, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
+from .options import JSON_HELP, check_range, examples, parse_floats, term_list
+from .progress import PLAIN_EVERY_S, Progress
+from .render import (
+    check_plot_path,
+    fmt,
+    markdown_table,
+    plot_format,
+    print_json,
+    table,
+    write_atomically,
+)
+
+SPEC_EXAMPLE = """spec file (TOML):
+  base = "tilted-hexarotor"         # a vehicle file (relative to the spec) or a bundled name
+  max_failures = 1                  # audit depth
+  force_sets = false                # ODL, hover class and LHI per case (slower)
+  relaxed = false                   # look for a spinning hover where static hover fails
+  [axes]                            # the grid: the product of the axes
+  "ring.alpha" = [0.0, 35.0]                           # values
+  "ring.beta" = { start = 0.0, stop = 10.0, num = 3 }  # or evenly spaced
+  [sample]                          # optional: seeded random designs, crossed with the grid
+  method = "lhs"                    # Latin hypercube, or "random"
+  n = 16
+  seed = 1
+  [sample.ranges]
+  "rotor_defaults.thrust[1]" = [8.0, 14.0]
+
+Keys are vehicle-file keys (README, "Vehicle files"): mass, ring.alpha, ring.radius,
+rotor_defaults.hover_margin, rotor_defaults.thrust[1] (an element of a list), rotor.3.beta
+(a rotor's field by its id). Every design goes through the vehicle-file checks."""
+
+QUIET_HELP = (
+    "no progress on stderr (by default: a bar on a terminal, else a line every "
+    f"{PLAIN_EVERY_S:g} s with the count, elapsed time, rate and ETA)"
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``sweep``, ``compare``, ``design`` (``min-thrust``) and ``plot-sweep``."""
+    _register_sweep(sub)
+    _register_compare(sub)
+    _register_design(sub)
+    _register_plot_sweep(sub)
+
+
+def _register_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="audit every design of a spec (axes over vehicle-file keys) into Parquet and CSV",
+        description="Which designs of a family tolerate a failure, and with what authority? "
+        "Audits every design a spec names (axes over vehicle-file keys: lists, ranges, seeded "
+        "random or Latin-hypercube samples) and writes one row per design to DIR/results.parquet "
+        "and DIR/results.csv: the axis values, verdict counts, robustness, tolerated failures, "
+        "worst bound margin (N), worst moment authority (N m and %% of intact), ODL (N), "
+        "thrust-to-weight, the worst case, status and error. Rows are stored in chunks as they "
+        "finish: a sweep killed at any point (SIGKILL too) continues where it stopped when run "
+        "again with the same spec; a different spec refuses the folder.",
+        epilog=examples(
+            (
+                "hoverkit sweep hexa.toml --out hexa-sweep",
+                "every design on a local process pool",
+            ),
+            (
+                "hoverkit sweep hexa.toml --out hexa-sweep --dask-local 2",
+                "on a Dask LocalCluster of 2 workers",
+            ),
+            (
+                "hoverkit sweep hexa.toml --out hexa-sweep --scheduler tcp://10.0.0.5:8786",
+                "on a running Dask cluster",
+            ),
+            notes=SPEC_EXAMPLE
+            + "\n\n"
+            + term_list("row status", ROW_STATUSES, _row_status_meanings()),
+        ),
+    )
+    p.add_argument("spec", metavar="SPEC", help="the sweep spec, a TOML file (see below)")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="the results folder (created; resumed)"
+    )
+    p.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default=None,
+        help="where designs are computed: inline (this process), pool (local processes) or "
+        "dask (default: pool; dask with --dask-local or --scheduler)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="worker processes of the pool (default: the machine's cores)",
+    )
+    p.add_argument(
+        "--dask-local",
+        type=int,
+        metavar="N",
+        help="start a Dask LocalCluster of N worker processes for the sweep (default: none)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run on the Dask cluster of this scheduler (default: none)",
+    )
+    p.add_argument(
+        "--batch",
+        type=int,
+        metavar="N",
+        help=f"designs per task (default: calibrated to about {TASK_TARGET_S:g} s of work)",
+    )
+    p.add_argument(
+        "--chunk-seconds",
+        type=float,
+        default=CHUNK_SECONDS,
+        metavar="S",
+        help="write finished rows every S seconds; a SIGKILL loses at most that much work "
+        f"(default {CHUNK_SECONDS:g} s)",
+    )
+    _add_plot_options(p, required=False)
+    p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+    p.set_defaults(run=run_sweep_command)
+
+
+def _row_status_meanings() -> dict[str, str]:
+    texts = (
+        "every case of the design's audit was answered",
+        "some case was not answered (undetermined or solver_error; see error)",
+        "the design's vehicle file was refused (error names the key and why)",
+        "the design's evaluation raised (error says what)",
+    )
+    return dict(zip(ROW_STATUSES, texts, strict=True))
+
+
+def _add_plot_options(p: argparse.ArgumentParser, *, required: bool) -> None:
+    if not required:
+        p.add_argument(
+            "--plot",
+            metavar="FILE",
+            help="also draw the design-space map (.png, .svg or .pdf; default: none)",
+        )
+    p.add_argument(
+        "--x",
+        required=required,
+        metavar="KEY",
+        help="axis key on the map's x axis" + ("" if required else " (default: the first axis)"),
+    )
+    p.add_argument(
+        "--y",
+        required=required,
+        metavar="KEY",
+        help="axis key on the map's y axis" + ("" if required else " (default: the second axis)"),
+    )
+    p.add_argument(
+        "--color",
+        default="worst_authority",
+        metavar="COLUMN",
+        help="the column drawn as contours, e.g. worst_authority (worst moment authority, N m), "
+        "worst_authority_pct, worst_margin (N), odl, thrust_to_weight (default worst_authority)",
+    )
+    p.add_argument(
+        "--at",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="the value of another axis to slice the map at (repeatable; default: the base "
+        "design's value, else the axis's first)",
+    )
+
+
+def _engine(args: argparse.Namespace) -> tuple[str, int | None]:
+    """The engine and worker count of ``sweep``'s options (one-line errors for conflicts)."""
+    engine = args.engine
+    if args.dask_local is not None and args.scheduler is not None:
+        raise OptionError("--dask-local starts a cluster, --scheduler uses one; give one of them")
+    if args.dask_local is not None or args.scheduler is not None:
+        flag = "--dask-local" if args.dask_local is not None else "--scheduler"
+        if engine not in (None, "dask"):
+            raise OptionError(f"{flag} runs on Dask; drop --engine {engine} or use --engine dask")
+        engine = "dask"
+    if args.dask_local is not None:
+        check_range("--dask-local", args.dask_local, 1, 1024, hint="e.g. --dask-local 2")
+    if args.jobs is not None:
+        check_range("--jobs", args.jobs, 1, 1024, hint="e.g. --jobs 2")
+        if engine not in (None, "pool"):
+            raise OptionError(f"--jobs sizes the process pool; with --engine {engine} drop it")
+    if args.batch is not None:
+        check_range("--batch", args.batch, 1, 10**6, hint="e.g. --batch 50")
+    check_range("--chunk-seconds", args.chunk_seconds, 0, 3600, unit="s", hint="e.g. 2")
+    engine = engine or "pool"
+    return engine, args.dask_local if engine == "dask" else args.jobs
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    """``hoverkit sweep``: exit 0 when every design is answered, 3 when some is not, 130 on
+    Ctrl-C (every finished design stored: run the command again to resume)."""
+    engine, workers = _engine(args)
+    spec = read_spec(args.spec)
+    if args.plot:
+        check_plot_path(args.plot, "--plot")
+        _plot_axes(args, list(spec.keys))
+    bar = Progress("hoverkit sweep", unit="design", quiet=args.quiet)
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            engine=engine,
+            workers=workers,
+            scheduler=args.scheduler,
+            batch=args.batch,
+            chunk_seconds=args.chunk_seconds,
+            progress=bar,
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        print(
+            f"hoverkit sweep: interrupted: {bar.done} of {bar.total} designs stored in "
+            f"{args.out}; run the same command again to resume",
+            file=sys.stderr,
+        )
+        return EXIT_SIGINT
+    finally:
+        bar.close()
+    if args.plot:
+        _write_map(args, args.out, args.plot, "--plot")
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(_sweep_report(result))
+    return EXIT_UNANSWERED if result.not_answered else EXIT_OK
+
+
+def _sweep_report(result) -> str:
+    frame, _ = read_results(result.out)
+    lines = [
+        f"{result.designs} designs in {result.out} (results.parquet, results.csv): "
+        f"{result.computed} computed now, {result.skipped} stored before",
+        f"engine {result.engine}, {result.workers} worker(s), {result.batch_size} designs per "
+        f"task, {result.tasks} tasks, {result.wall_time_s:.1f} s"
+        + (
+            f", {1e3 * result.seconds_per_design:.1f} ms per design (calibration)"
+            if result.seconds_per_design
+            else ""
+        ),
+    ]
+    counts = frame["robustness"].value_counts().to_dict() if len(frame) else {}
+    lines.append("robustness: " + ", ".join(f"{c} {counts.get(c, 0)}" for c in ROBUSTNESS))
+    statuses = frame["status"].value_counts().to_dict() if len(frame) else {}
+    lines.append("status: " + ", ".join(f"{s} {statuses.get(s, 0)}" for s in ROW_STATUSES))
+    return "\n".join(lines)
+
+
+# --- compare ----------------------------------------------------------------------------------
+def _register_compare(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="designs side by side: per failure set the verdict, margin and authority",
+        description="How do these designs compare when rotors fail? Audits each vehicle with "
+        "the same options and prints, per failure set, each design's verdict, bound margin (N) "
+        "and moment authority (N m, %% of its intact vehicle's), then each design's summary: "
+        "robustness, tolerated failures, worst case, worst margin and authority, ODL (N) and "
+        "thrust-to-weight.",
+        epilog=examples(
+            (
+                "hoverkit compare collinear-hexarotor tilted-hexarotor beta-hexarotor",
+                "three hexarotors, single failures",
+            ),
+            (
+                "hoverkit compare quadrotor-x octorotor-x --max-failures 2 --format markdown",
+                "up to 2 failed rotors, as a Markdown table",
+            ),
+        ),
+    )
+    p.add_argument("vehicles", nargs="+", metavar="VEHICLE", help="vehicle files or bundled names")
+    p.add_argument(
+        "--max-failures",
+        type=int,
+        default=1,
+        metavar="K",
+        help="every failure set of up to K rotors (default 1)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("text", "markdown", "csv"),
+        default="text",
+        help="the report's form (default text; --json for JSON)",
+    )
+    p.add_argument(
+        "--force-sets", action="store_true", help="add each case's ODL (N) and force sets"
+    )
+    p.add_argument(
+        "--no-relaxed",
+        action="store_true",
+        help="do not look for a relaxed (spinning) hover where static hover fails",
+    )
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+    p.set_defaults(run=run_compare)
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """``hoverkit compare``: exit 0 when every audit is answered, else 3."""
+    check_range("--max-failures", args.max_failures, 0, 16, hint="e.g. --max-failures 1")
+    designs = [(name, load_vehicle(name)) for name in args.vehicles]
+    result = compare_designs(
+        designs,
+        max_failures=args.max_failures,
+        force_sets=args.force_sets,
+        relaxed=not args.no_relaxed,
+    )
+    if args.json:
+        print_json(result.to_dict())
+    elif args.format == "csv":
+        sys.stdout.write(compare_csv(result))
+    else:
+        print(compare_report(result, markdown=args.format == "markdown"))
+    return exit_code_for("solver_error" if result.status == "not_answered" else "answered")
+
+
+def _case_header(result: ComparisonResult) -> list[str]:
+    header = ["failed"]
+    for label in result.labels:
+        header += [f"{label} verdict", "margin N", "authority N m", "authority %"]
+    return header
+
+
+def compare_report(result: ComparisonResult, *, markdown: bool = False) -> str:
+    """The comparison as text (aligned tables) or Markdown: cases, then the summary."""
+    render = markdown_table if markdown else table
+    rows = []
+    for entry in result.cases:
+        row = ["+".join(map(str, entry["failed"])) or "none"]
+        for label in result.labels:
+            row += [entry["by_design"][label][k] for k in CASE_FIELDS]
+        rows.append(row)
+    summary = result.summary
+    summary_rows = [[k, *(summary[label][k] for label in result.labels)] for k in SUMMARY_FIELDS]
+    return (
+        render(_case_header(result), rows)
+        + "\n\n"
+        + render(["summary", *result.labels], summary_rows)
+    )
+
+
+def compare_csv(result: ComparisonResult) -> str:
+    """One row per design and failure set: the case's quantities, then the design's summary
+    (numbers as numbers, empty cells for missing values)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["design", "failed", *CASE_FIELDS, *(f"design_{k}" for k in SUMMARY_FIELDS)])
+    summary = result.summary
+    for entry in result.cases:
+        failed = "+".join(map(str, entry["failed"]))
+        for label in result.labels:
+            values = entry["by_design"][label]
+            writer.writerow(
+                [label, failed, *(_cell(values[k]) for k in CASE_FIELDS)]
+                + [_cell(summary[label][k]) for k in SUMMARY_FIELDS]
+            )
+    return out.getvalue()
+
+
+def _cell(value) -> str:
+    return "" if value is None else str(value)
+
+
+# --- design min-thrust --------------------------------------------------------------------
+def _register_design(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "design",
+        help="design questions: the least thrust that tolerates K failures",
+        description="Which design choice does a requirement ask for? 'design min-thrust' finds "
+        "the least rotor thrust (as thrust-to-weight) with which every failure set of up to K "
+        "rotors hovers statically.",
+        epilog=examples(
+            ("hoverkit design min-thrust tilted-hexarotor --tolerate 1", "the least T/W"),
+        ),
+    )
+    kinds = p.add_subparsers(dest="design_kind", metavar="QUESTION")
+    m = kinds.add_parser(
+        "min-thrust",
+        help="the least thrust-to-weight with which every set of <= K failures hovers",
+        description="What is the least rotor thrust with which every failure set of up to K "
+        "rotors still hovers statically (and, if asked, keeps X %% of the intact moment "
+        "authority)? Every rotor's upper thrust bound is scaled by one factor (lower bounds "
+        "kept; a hover range from hover_margin follows) and the answer is the rated "
+        "thrust-to-weight sum(T_max) / (m g). Passing is not monotone in thrust in general, so "
+        "the thrust-to-weight is scanned on a grid, then bisected inside the first bracket "
+        "(fail, pass); the report names the bracket, the tolerance and grid points above the "
+        "answer that fail.",
+        epilog=examples(
+            ("hoverkit design min-thrust tilted-hexarotor --tolerate 1", "single failures"),
+            (
+                "hoverkit design min-thrust tilted-hexarotor --tolerate 1 --authority 5 --json",
+                "and at least 5 % of the intact moment authority, as JSON",
+            ),
+        ),
+    )
+    m.add_argument("vehicle", metavar="VEHICLE", help="a vehicle TOML file or a bundled name")
+    m.add_argument(
+        "--tolerate", type=int, required=True, metavar="K", help="failed rotors to tolerate"
+    )
+    m.add_argument(
+        "--authority",
+        type=float,
+        metavar="PCT",
+        help="also keep at least PCT %% of the intact moment authority, 0..100 (default: none)",
+    )
+    m.add_argument(
+        "--scan",
+        metavar="LOW,HIGH",
+        help="the thrust-to-weight range scanned (default: 1 to twice the vehicle's, at least 4)",
+    )
+    m.add_argument(
+        "--scan-points",
+        type=int,
+        default=SCAN_POINTS,
+        metavar="N",
+        help=f"grid points of the scan (default {SCAN_POINTS})",
+    )
+    m.add_argument(
+        "--tolerance",
+        type=float,
+        default=TOLERANCE,
+        metavar="TW",
+        help=f"resolution of the answer in thrust-to-weight (default {TOLERANCE:g})",
+    )
+    m.add_argument("--json", action="store_true", help=JSON_HELP)
+    m.set_defaults(run=run_min_thrust)
+
+
+def run_min_thrust(args: argparse.Namespace) -> int:
+    """``hoverkit design min-thrust``: exit 0 when answered (found or none in the scan), 3 when
+    a case could not be answered."""
+    check_range("--tolerate", args.tolerate, 0, 16, hint="e.g. --tolerate 1")
+    if args.authority is not None:
+        check_range("--authority", args.authority, 0, 100, unit="%", hint="e.g. 5")
+    check_range("--scan-points", args.scan_points, 2, 10_000, hint="e.g. 48")
+    check_range("--tolerance", args.tolerance, 0, 1, lo_open=True, hint="e.g. 1e-4")
+    scan = tuple(parse_floats(args.scan, 2, "--scan")) if args.scan else None
+    result = min_thrust(
+        args.vehicle,
+        tolerate=args.tolerate,
+        authority_pct=args.authority,
+        scan=scan,
+        scan_points=args.scan_points,
+        tolerance=args.tolerance,
+    )
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(_min_thrust_report(result))
+    return exit_code_for(result.status)
+
+
+def _min_thrust_report(r) -> str:
+    need = f"every set of <= {r.tolerate} failed rotors hovers statically"
+    if r.authority_pct is not None:
+        need += f" with >= {r.authority_pct:g} % of the intact moment authority"
+    lines = [f"{r.vehicle}: least rated thrust-to-weight such that {need}"]
+    if r.status == "feasible":
+        lo, hi = r.bracket
+        lines.append(
+            f"  T/W {r.thrust_to_weight:.4f} (max thrust {fmt(r.max_thrust_n)} N per rotor): "
+            f"in the bracket ({lo:.5f}, {hi:.5f}], tolerance {r.tolerance:g}"
+        )
+    else:
+        lines.append(f"  {r.status}: {r.reason}")
+    lines.append(
+        f"  the vehicle's own T/W {r.base_thrust_to_weight:.4f}; scanned {r.scan[0]:g}.."
+        f"{r.scan[1]:g} in steps of {r.scan_step:.4g}; {r.evaluations} evaluations"
+    )
+    if r.failing_above:
+        shown = ", ".join(f"{t:.4g}" for t in r.failing_above[:8])
+        lines.append(f"  not monotone: grid points above the answer that fail: {shown}")
+    if r.reason and r.status == "feasible":
+        lines.append(f"  note: {r.reason}")
+    return "\n".join(lines)
+
+
+# --- plot-sweep -------------------------------------------------------------------------------
+def _register_plot_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plot-sweep",
+        help="the design-space map of a sweep: robust / vulnerable regions and contours",
+        description="Where in the design space are the robust designs, and how much authority "
+        "do they keep? Draws a sweep's designs over two axes coloured by robustness class "
+        "(fully robust, partially robust, fully vulnerable, undetermined), contours of a "
+        "chosen column over them, and the base design as a star.",
+        epilog=examples(
+            (
+                "hoverkit plot-sweep hexa-sweep --x ring.alpha --y ring.beta --out map.png",
+                "the (alpha, beta) map with worst-authority contours",
+            ),
+        ),
+    )
+    p.add_argument("folder", metavar="DIR", help="the --out folder of a sweep")
+    _add_plot_options(p, required=True)
+    p.add_argument("--out", required=True, metavar="FILE", help="the image: .png, .svg or .pdf")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+    p.set_defaults(run=run_plot_sweep)
+
+
+def run_plot_sweep(args: argparse.Namespace) -> int:
+    """``hoverkit plot-sweep``: exit 0 once the image is written."""
+    check_plot_path(args.out, "--out")
+    frame = _write_map(args, args.folder, args.out)
+    if args.json:
+        print_json({"out": str(args.out), "designs": len(frame), "x": args.x, "y": args.y})
+    else:
+        print(f"wrote {args.out}: {len(frame)} designs over {args.x} and {args.y}")
+    return EXIT_OK
+
+
+def _plot_axes(args: argparse.Namespace, keys: list[str]) -> tuple[str, str]:
+    x = args.x or (keys[0] if keys else None)
+    y = args.y or (keys[1] if len(keys) > 1 else None)
+    for option, key in (("--x", x), ("--y", y)):
+        if key is None:
+            raise OptionError(f"{option}: the sweep has fewer than two axes; a map needs two")
+        if key not in keys:
+            raise OptionError(f"{option} {key!r} is not an axis of the sweep; give one of {keys}")
+    return x, y
+
+
+def _parse_at(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise OptionError(f"--at {item!r} is not KEY=VALUE with a number; e.g. mass=2.0")
+    return out
+
+
+def _write_map(args: argparse.Namespace, folder: str, out: str, option: str = "--out"):
+    """Draw the map of the sweep in ``folder`` into ``out`` (``option`` names it in errors);
+    returns the designs drawn."""
+    from hoverkit.study.sweep_plot import color_column, draw_sweep_map, slice_rows
+
+    frame, manifest = read_results(folder)
+    keys = [k for k in manifest["columns"] if k not in COLUMNS and k != "design"]
+    x, y = _plot_axes(args, keys)
+    numeric = [k for k, (t, _) in COLUMNS.items() if t in ("float64", "int64")]
+    color = color_column(args.color, numeric)
+    base, _ = base_document(manifest["spec"]["base"])
+    at = {k: get_key(base, k) for k in keys if k not in (x, y)}
+    at = {k: (v if isinstance(v, int | float) else frame[k].iloc[0]) for k, v in at.items()}
+    at.update(_parse_at(args.at))
+    shown = slice_rows(frame, x, y, at)
+    if not len(shown):
+        raise OptionError(f"{folder}: no stored design at {at}; check --at")
+    point = tuple(
+        v if isinstance(v, int | float) else None for v in (get_key(base, x), get_key(base, y))
+    )
+    title = f"{Path(manifest['spec']['base']).stem}: robustness over {x}, {y}"
+    if at:
+        title += "\n" + ", ".join(f"{k} = {v:g}" for k, v in at.items())
+    plt, fig = draw_sweep_map(shown, x=x, y=y, color=color, base_point=point, title=title)
+    buf = io.BytesIO()
+    fig.savefig(buf, format=plot_format(out), bbox_inches="tight", dpi=120)
+    plt.close(fig)
+    write_atomically(
+        out, buf.getvalue(), "--out" if out == getattr(args, "out", None) else "--plot"
+    )
+    return shown

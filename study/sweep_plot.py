@@ -1,0 +1,117 @@
+"""The design-space map of a sweep: verdict regions over two axes, contours of a quantity.
+
+Each design is a cell (a full grid) or a dot (samples) coloured by its robustness class
+(Michieletto et al. Def. 5: fully robust, partially robust, fully vulnerable; grey when
+undetermined or not answered); contour lines of the chosen column (e.g. the worst moment
+authority, N m) are drawn over the designs where it has a value, and the base design is
+marked with a star.  Michieletto et al. Fig. 4 maps conditioning over (alpha, beta); this map
+shows what a designer decides on: which designs survive a failure, and with how much authority.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hoverkit.alloc.errors import OptionError
+
+#: colour of each robustness class (and of a design without a class)
+CLASS_COLOURS = {
+    "fully robust": "#4caf50",
+    "partially robust": "#ffb300",
+    "fully vulnerable": "#e53935",
+    "undetermined": "#9e9e9e",
+    None: "#ffffff",
+}
+#: short names accepted for ``--color``
+COLOR_ALIASES = {
+    "worst_authority": "worst_moment_authority_nm",
+    "worst_authority_pct": "worst_moment_authority_pct",
+    "worst_margin": "worst_bound_margin_n",
+    "odl": "odl_n",
+}
+
+
+def color_column(name: str, columns: list[str]) -> str:
+    """The column ``--color`` names (an alias of :data:`COLOR_ALIASES` or a column name)."""
+    column = COLOR_ALIASES.get(name, name)
+    if column not in columns:
+        numeric = ", ".join([*COLOR_ALIASES, *columns])
+        raise OptionError(f"--color {name!r} is not a column of the sweep; give one of {numeric}")
+    return column
+
+
+def slice_rows(frame, x: str, y: str, at: dict[str, Any]):
+    """The designs with every other axis at ``at``'s value (the nearest stored value)."""
+    for key, value in at.items():
+        if key in (x, y):
+            continue
+        values = np.unique(frame[key].to_numpy())
+        nearest = values[np.argmin(np.abs(values - value))] if len(values) else value
+        frame = frame[frame[key] == nearest]
+    return frame
+
+
+def draw_sweep_map(
+    frame,
+    *,
+    x: str,
+    y: str,
+    color: str,
+    base_point: tuple[float | None, float | None] = (None, None),
+    title: str = "",
+):
+    """A matplotlib figure of the map (see the module docstring) of ``frame``'s designs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    xs, ys = frame[x].to_numpy(float), frame[y].to_numpy(float)
+    classes = [c if c in CLASS_COLOURS else None for c in frame["robustness"].tolist()]
+    colours = [CLASS_COLOURS[c] for c in classes]
+    ux, uy = np.unique(xs), np.unique(ys)
+    if len(ux) * len(uy) == len(frame) and len(ux) > 1 and len(uy) > 1:  # a full grid: cells
+        dx, dy = np.diff(ux).min(), np.diff(uy).min()
+        for xi, yi, c in zip(xs, ys, colours, strict=True):
+            ax.add_patch(
+                plt.Rectangle(
+                    (xi - dx / 2, yi - dy / 2), dx, dy, facecolor=c, edgecolor="white", lw=0.5
+                )
+            )
+        ax.set_xlim(ux[0] - dx / 2, ux[-1] + dx / 2)
+        ax.set_ylim(uy[0] - dy / 2, uy[-1] + dy / 2)
+    else:
+        ax.scatter(xs, ys, c=colours, s=36, edgecolors="black", linewidths=0.3)
+    values = frame[color].to_numpy(float)
+    known = np.isfinite(values)
+    if known.sum() >= 3 and len(np.unique(xs[known])) > 1 and len(np.unique(ys[known])) > 1:
+        try:
+            lines = ax.tricontour(xs[known], ys[known], values[known], levels=6, colors="black")
+            ax.clabel(lines, fontsize=8, fmt="%.3g")
+        except (ValueError, RuntimeError):  # collinear points: no triangulation, no contours
+            pass
+    bx, by = base_point
+    if bx is not None and by is not None:
+        ax.plot([bx], [by], marker="*", ms=16, color="#1e88e5", mec="black", ls="none")
+    handles = [
+        Patch(facecolor=CLASS_COLOURS[c], edgecolor="black", label=c)
+        for c in ("fully robust", "partially robust", "fully vulnerable", "undetermined")
+    ]
+    handles.append(
+        plt.Line2D([], [], color="black", label=f"contours: {color}"),
+    )
+    if bx is not None and by is not None:
+        handles.append(
+            plt.Line2D(
+                [], [], marker="*", ms=12, color="#1e88e5", mec="black", ls="none", label="base"
+            )
+        )
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(title or f"robustness over {x} and {y}")
+    return plt, fig
