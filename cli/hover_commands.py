@@ -9,7 +9,6 @@ import io
 import math
 import os
 import sys
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -17,6 +16,7 @@ from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import LP_SOLVERS
 from hoverkit.feasibility.audit import (
     AuditCase,
+    AuditInterrupted,
     AuditResult,
     audit,
     check_case,
@@ -25,7 +25,7 @@ from hoverkit.feasibility.audit import (
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT, SIGNED_AXES
 from hoverkit.feasibility.static.verdict import StaticHoverResult
 
-from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_UNANSWERED, exit_code_for
+from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
 from .hover_report import (
     REASON_TEXT,
     authority_summary,
@@ -35,6 +35,7 @@ from .hover_report import (
     is_one_value,
 )
 from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
+from .progress import PLAIN_EVERY_S, Progress
 from .render import fmt, markdown_table, print_json, table
 
 
@@ -157,6 +158,12 @@ def _register_audit(sub: argparse._SubParsersAction) -> None:
         help="skip the ODL, hover class, moment margin and LHI of each case (faster)",
     )
     _add_marginal_below(p)
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr (by default: a bar on a terminal, else a line every "
+        f"{PLAIN_EVERY_S:g} s with the count, elapsed time, rate and ETA)",
+    )
     p.set_defaults(run=run_audit)
 
 
@@ -214,29 +221,6 @@ def run_check(args: argparse.Namespace) -> int:
     if code == EXIT_UNANSWERED:
         print(f"hoverkit check: could not be answered: {case.message}", file=sys.stderr)
     return code
-
-
-class _Progress:
-    """A progress bar on stderr, drawn only once the audit has run for a second (and only on a
-    terminal)."""
-
-    def __init__(self) -> None:
-        self.start = time.monotonic()
-        self.drawn = False
-        self.enabled = sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled or time.monotonic() - self.start < 1.0:
-            return
-        width = 30
-        filled = int(width * done / total)
-        sys.stderr.write(f"\raudit [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-        sys.stderr.flush()
-        self.drawn = True
-
-    def close(self) -> None:
-        if self.drawn:
-            sys.stderr.write("\n")
 
 
 def case_row(case: AuditCase) -> list:
@@ -492,7 +476,8 @@ def run_audit(args: argparse.Namespace) -> int:
     if jobs is not None and jobs > available_cores():
         note("audit", f"--jobs {jobs} capped at the {available_cores()} available cores")
         jobs = available_cores()
-    bar = _Progress()
+    bar = Progress("hoverkit audit", quiet=args.quiet)
+    interrupted = None
     try:
         result = audit(
             vehicle,
@@ -504,29 +489,18 @@ def run_audit(args: argparse.Namespace) -> int:
             progress=bar,
             marginal_below_pct=pct,
         )
+    except AuditInterrupted as exc:  # Ctrl-C: print what finished, marked partial
+        interrupted, result = exc, exc.partial
     finally:
         bar.close()
-    if args.json:
-        print_json(result.to_dict())
-    elif args.csv:
-        sys.stdout.write(csv_text(result))
-    else:
-        rows = [case_row(c) for c in result.cases]
-        text = markdown_table(HEADER, rows) if args.markdown else table(HEADER, rows)
+    print_audit(args, result)
+    if interrupted is not None:
         print(
-            f"{result.vehicle}: static hover with every failure set of up to "
-            f"{result.max_failures} rotor{'s' if result.max_failures != 1 else ''} "
-            f"({len(result.cases)} cases)\n"
+            f"hoverkit audit: interrupted: {len(result.cases)} of "
+            f"{len(result.cases) + len(result.not_run)} cases finished (printed, marked partial)",
+            file=sys.stderr,
         )
-        print(text)
-        if any(_class_cell(c).endswith(CLASS_WITHOUT_HOVER) for c in result.cases):
-            print(
-                f"{CLASS_WITHOUT_HOVER} hover class (Hamandi et al.) within the thrust bounds U "
-                "of a case that does not hover statically: the verdict needs the controlled rotors "
-                "strictly inside H (see the reason)"
-            )
-        print()
-        print(audit_summary(result))
+        return EXIT_SIGINT
     unanswered = result.unanswered
     if unanswered:
         first = unanswered[0]
@@ -546,6 +520,51 @@ def run_audit(args: argparse.Namespace) -> int:
         )
         return EXIT_REQUIREMENT
     return EXIT_OK
+
+
+def print_audit(args: argparse.Namespace, result: AuditResult) -> None:
+    """The audit on stdout: JSON, CSV, or the table and its summary (Markdown: a table and a
+    list); an interrupted audit's output says it is partial."""
+    if args.json:
+        print_json(result.to_dict())
+        return
+    if args.csv:
+        sys.stdout.write(csv_text(result))
+        return
+    rows = [case_row(c) for c in result.cases]
+    text = markdown_table(HEADER, rows) if args.markdown else table(HEADER, rows)
+    due = len(result.cases) + len(result.not_run)
+    partial = "" if result.complete else f"; PARTIAL: interrupted, {len(result.cases)} of {due}"
+    print(
+        f"{result.vehicle}: static hover with every failure set of up to "
+        f"{result.max_failures} rotor{'s' if result.max_failures != 1 else ''} "
+        f"({due} cases{partial})\n"
+    )
+    print(text)
+    notes = []
+    if any(_class_cell(c).endswith(CLASS_WITHOUT_HOVER) for c in result.cases):
+        notes.append(
+            f"{CLASS_WITHOUT_HOVER} hover class (Hamandi et al.) within the thrust bounds U "
+            "of a case that does not hover statically: the verdict needs the controlled rotors "
+            "strictly inside H (see the reason)"
+        )
+    summary = audit_summary(result)
+    if args.markdown:  # a list: one item per line of the summary, indented lines nested
+        print()
+        print(markdown_list([*notes, *summary.splitlines()]))
+        return
+    for line in notes:
+        print(line)
+    print()
+    print(summary)
+
+
+def markdown_list(lines: list[str]) -> str:
+    """Summary lines as a Markdown list: a line indented by two spaces is an item of the
+    line before it."""
+    return "\n".join(
+        f"  - {line.strip()}" if line.startswith("  ") else f"- {line}" for line in lines
+    )
 
 
 def _worst_text(case: AuditCase) -> str:
@@ -622,10 +641,12 @@ def audit_summary(result: AuditResult) -> str:
         singles = [c for c in result.cases if len(c.failed) == 1]
         ok = sum(c.hovers for c in singles)
         unknown = sum(not c.answered for c in singles)
+        not_run = sum(len(f) == 1 for f in result.not_run)
         lines.append(
             f"robustness (Michieletto et al. Def. 2-5): {result.robustness} "
-            f"({ok} of {len(singles)} single failures hover statically"
+            f"({ok} of {len(singles) + not_run} single failures hover statically"
             + (f", {unknown} not answered" if unknown else "")
+            + (f", {not_run} not run" if not_run else "")
             + ")"
         )
         reasons = {
@@ -665,6 +686,12 @@ def audit_summary(result: AuditResult) -> str:
             f"{failed_label(worst.failed)}, " + _worst_text(worst)
         )
     lines += authority_text(result)
+    if result.not_run:
+        lines.append(
+            f"NOT RUN (interrupted): {len(result.not_run)} of "
+            f"{len(result.cases) + len(result.not_run)} failure sets; the lines above count them "
+            "as unanswered"
+        )
     unanswered = result.unanswered
     if unanswered:
         lines.append(f"NOT ANSWERED: {len(unanswered)} of {len(result.cases)} cases")

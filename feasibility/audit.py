@@ -427,6 +427,10 @@ class AuditResult(Result):
       intact vehicle's authority;
     - ``counts()`` counts the unanswered cases apart.
 
+    An interrupted audit (:class:`AuditInterrupted`) keeps the cases it finished in ``cases``
+    and lists the failure sets it did not run in ``not_run``; ``complete`` is false and every
+    summary above counts a set not run as an unanswered case.
+
     ``status`` is ``"answered"`` (every case is) or ``"not_answered"``: a summary of the cases'
     statuses, not a status of one question.
     ``to_dict()`` is the JSON object of ``hoverkit audit`` (docs/design.md §8): the keys of
@@ -443,6 +447,8 @@ class AuditResult(Result):
         "robustness",
         "tolerates_failures",
         "tolerates_failures_exact",
+        "complete",
+        "not_run",
     )
 
     vehicle: str
@@ -450,16 +456,25 @@ class AuditResult(Result):
     cases: tuple[AuditCase, ...]
     rotors: int = 0
     marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT
+    not_run: tuple[tuple[int, ...], ...] = ()
+
+    @property
+    def complete(self) -> bool:
+        """Whether every failure set was run (false after an interruption: see ``not_run``)."""
+        return not self.not_run
+
+    def _not_run_of_size(self, size: int) -> int:
+        return sum(len(failed) == size for failed in self.not_run)
 
     @property
     def status(self) -> str:
         """``"answered"`` when every case is, else ``"not_answered"`` (see :attr:`unanswered`)."""
-        return "not_answered" if self.unanswered else "answered"
+        return "not_answered" if self.unanswered or self.not_run else "answered"
 
     @property
     def checked_up_to(self) -> int:
-        """The largest failure set size audited."""
-        return max((len(c.failed) for c in self.cases), default=-1)
+        """The largest failure set size audited (run or, after an interruption, due to run)."""
+        return max((len(f) for f in (*(c.failed for c in self.cases), *self.not_run)), default=-1)
 
     @property
     def unanswered(self) -> tuple[AuditCase, ...]:
@@ -471,13 +486,14 @@ class AuditResult(Result):
         """Michieletto's class over single failures (``None`` if they were not audited;
         ``"undetermined"`` if unanswered single failures could change it)."""
         singles = [c for c in self.cases if len(c.failed) == 1]
-        if not singles:
+        total = len(singles) + self._not_run_of_size(1)
+        if not total:
             return None
         hover = sum(c.hovers for c in singles)
-        unknown = sum(not c.answered for c in singles)
+        unknown = sum(not c.answered for c in singles) + self._not_run_of_size(1)
 
         def cls(k: int) -> str:
-            if k == len(singles):
+            if k == total:
                 return "fully robust"
             return "partially robust" if k else "fully vulnerable"
 
@@ -488,9 +504,9 @@ class AuditResult(Result):
         k = -1
         for size in range(0, self.checked_up_to + 1):
             cases = [c for c in self.cases if len(c.failed) == size]
-            if not cases:
+            if not cases and not self._not_run_of_size(size):
                 break
-            if all(c.hovers for c in cases):
+            if all(c.hovers for c in cases) and not self._not_run_of_size(size):
                 k = size
                 continue
             # some set of this size does not provably hover: exact if one provably does not
@@ -556,7 +572,7 @@ class AuditResult(Result):
         failures = [c for c in self.cases if c.failed] or list(self.cases)
         if worst is None:
             return False
-        return not worst.hovers or all(c.answered for c in failures)
+        return not worst.hovers or (all(c.answered for c in failures) and not self.not_run)
 
     def counts(self) -> dict[str, int]:
         """How many cases hover statically, only relaxed, not at all, or could not be told
@@ -781,42 +797,51 @@ def audit(
     # the healthy vehicle first, in this process: it also loads the compiled kernels that
     # forked workers then inherit (bad options raise here, before any pool starts); its
     # control authority is the reference of every other case's
-    results = [check_case(vehicle.without(sets[0]), **options)]
-    options["intact"] = results[0].authority
-    if progress:
-        progress(1, total)
-    results += _other_cases(vehicle, options, sets[1:], context, jobs, total, progress)
-    return AuditResult(
-        vehicle=vehicle.name,
-        max_failures=max_failures,
-        cases=tuple(results),
-        rotors=vehicle.n,
-        marginal_below_pct=marginal_below_pct,
-    )
+    finished: dict[int, AuditCase] = {}  # index in ``sets`` -> its case, as they finish
 
-
-def _other_cases(vehicle, options, rest, context, jobs, total, progress) -> list[AuditCase]:
-    """The cases after the intact one: in this process when one job is asked for or too few
-    cases are left to pay a pool's start-up (:data:`POOL_MIN_CASES`), else in a pool."""
-    if jobs == 1 or len(rest) < POOL_MIN_CASES[context.get_start_method()][not options["relaxed"]]:
-        cases = []
-        for failed in rest:
-            cases.append(check_case(vehicle.without(failed), **options))
-            if progress:
-                progress(total - len(rest) + len(cases), total)
-        return cases
-    return list(
-        _audit_in_pool(
-            vehicle,
-            options,
-            rest,
-            context=context,
-            jobs=jobs,
-            done=total - len(rest),
-            total=total,
-            progress=progress,
+    def result() -> AuditResult:
+        return AuditResult(
+            vehicle=vehicle.name,
+            max_failures=max_failures,
+            cases=tuple(finished[k] for k in sorted(finished)),
+            rotors=vehicle.n,
+            marginal_below_pct=marginal_below_pct,
+            not_run=tuple(f for k, f in enumerate(sets) if k not in finished),
         )
-    )
+
+    try:
+        finished[0] = check_case(vehicle.without(sets[0]), **options)
+        options["intact"] = finished[0].authority
+        if progress:
+            progress(1, total)
+        _other_cases(vehicle, options, sets, finished, context, jobs, progress)
+    except KeyboardInterrupt:
+        raise AuditInterrupted(result()) from None
+    return result()
+
+
+class AuditInterrupted(KeyboardInterrupt):
+    """SIGINT (Ctrl-C) during :func:`audit`: the workers are ended and ``partial`` holds the
+    cases that finished (:attr:`AuditResult.complete` false, the rest in ``not_run``).  A
+    ``KeyboardInterrupt``, so that a caller that does not look for it still stops."""
+
+    def __init__(self, partial: AuditResult) -> None:
+        super().__init__(f"audit interrupted after {len(partial.cases)} cases")
+        self.partial = partial
+
+
+def _other_cases(vehicle, options, sets, finished, context, jobs, progress) -> None:
+    """The cases after the intact one (``sets[1:]``) into ``finished``: in this process when
+    one job is asked for or too few cases are left to pay a pool's start-up
+    (:data:`POOL_MIN_CASES`), else in a pool."""
+    rest = len(sets) - 1
+    if jobs == 1 or rest < POOL_MIN_CASES[context.get_start_method()][not options["relaxed"]]:
+        for k in range(1, len(sets)):
+            finished[k] = check_case(vehicle.without(sets[k]), **options)
+            if progress:
+                progress(len(finished), len(sets))
+        return
+    _audit_in_pool(vehicle, options, sets, finished, context=context, jobs=jobs, progress=progress)
 
 
 def _check_counts(max_failures: int, jobs: int | None) -> None:
@@ -832,40 +857,39 @@ def _audit_in_pool(
     vehicle: Vehicle,
     options: dict[str, Any],
     sets: list[tuple[int, ...]],
+    finished: dict[int, AuditCase],
     *,
     context: BaseContext,
     jobs: int,
-    done: int,
-    total: int,
     progress: Callable[[int, int], None] | None,
-) -> list[AuditCase]:
-    """The cases of ``sets`` in ``jobs`` worker processes of ``context``, in order (``done``
-    of ``total`` cases were audited before).  A chunk whose worker fails (the process ended, a
-    result that does not pickle) becomes ``solver_error`` rows; an interruption (SIGINT, a
-    SIGTERM handler's exception) ends the workers and propagates."""
-    size = max(1, len(sets) // (jobs * 4))
-    chunks = [sets[i : i + size] for i in range(0, len(sets), size)]
-    out: dict[int, list[AuditCase]] = {}
+) -> None:
+    """The cases of the ``sets`` not yet in ``finished`` (index -> case), computed in ``jobs``
+    worker processes of ``context`` and put into ``finished`` chunk by chunk as they complete.
+    A chunk whose worker fails (the process ended, a result that does not pickle) becomes
+    ``solver_error`` rows; an interruption (SIGINT, a SIGTERM handler's exception) ends the
+    workers and propagates, ``finished`` holding what completed."""
+    todo = [k for k in range(len(sets)) if k not in finished]
+    size = max(1, len(todo) // (jobs * 4))
+    chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
     with ProcessPoolExecutor(
         max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(os.getpid(),)
     ) as pool:
         try:
             with _sigint_held():  # the workers start during the first submits
                 futures = {
-                    pool.submit(_check_chunk, vehicle, options, chunk): k
-                    for k, chunk in enumerate(chunks)
+                    pool.submit(_check_chunk, vehicle, options, [sets[i] for i in chunk]): chunk
+                    for chunk in chunks
                 }
             for future in as_completed(futures):
-                k = futures[future]
+                chunk = futures[future]
                 try:
-                    out[k] = future.result()
+                    cases = future.result()
                 except Exception as exc:  # noqa: BLE001 - a broken worker: rows, not a crash
                     message = f"the worker process failed ({_describe(exc)})"
-                    out[k] = [error_case(vehicle, f, "analysis", message) for f in chunks[k]]
-                done += len(out[k])
+                    cases = [error_case(vehicle, sets[i], "analysis", message) for i in chunk]
+                finished.update(zip(chunk, cases, strict=True))
                 if progress:
-                    progress(done, total)
+                    progress(len(finished), len(sets))
         except BaseException:  # interrupted (SIGINT, SIGTERM handler, ...): end the workers
             _stop_workers(pool)
             raise
-    return [case for k in range(len(chunks)) for case in out[k]]

@@ -147,6 +147,8 @@ def test_the_json_objects():
         "robustness",
         "tolerates_failures",
         "tolerates_failures_exact",
+        "complete",
+        "not_run",
         "worst_case",
         "worst_case_exact",
         "least_authority_case",
@@ -156,6 +158,7 @@ def test_the_json_objects():
         "unanswered_cases",
     ]
     assert d["status"] == "answered" and d["robustness"] == "fully robust"
+    assert d["complete"] is True and d["not_run"] == []
     assert d["worst_case"]["failed"] == list(result.worst_case.failed)
     case = d["cases"][1]
     assert list(case)[:13] == [

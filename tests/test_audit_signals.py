@@ -3,13 +3,16 @@
 A real subprocess runs an audit of some 10 s in a pool of two workers (the octorotor with every
 set of up to 4 failed rotors: 163 cases) in its own process group; once the workers run,
 the test signals the parent and asserts, within a bounded time, that the parent exits with one
-stderr line, that stderr reaches end-of-file (no worker holds it open) and that no process of
-the group is left alive (``/proc``: a zombie waiting for its reaper has ended).
+stderr line (SIGINT: after the finished cases, printed as a partial JSON object), that stderr
+reaches end-of-file (no worker holds it open) and that no process of the group is left alive
+(``/proc``: a zombie waiting for its reaper has ended).
 """
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -86,12 +89,27 @@ def assert_group_ends(proc: subprocess.Popen) -> tuple[int, str, str]:
     return proc.returncode, out.decode(), err.decode()
 
 
+def assert_interrupted(code: int, out: str, err: str) -> None:
+    """Exit 130, the finished cases as one JSON object marked incomplete, one stderr line
+    saying so (after the progress lines, if any were due)."""
+    assert code == 130
+    record = json.loads(out)
+    assert record["complete"] is False and record["cases"][0]["failed"] == []
+    assert len(record["cases"]) + len(record["not_run"]) == 163
+    *progress, last = err.splitlines()
+    assert all(line.startswith("hoverkit audit: ") and "elapsed" in line for line in progress)
+    assert re.fullmatch(
+        r"hoverkit audit: interrupted: \d+ of 163 cases finished \(printed, marked partial\)", last
+    )
+    assert "Traceback" not in err
+
+
 def test_sigterm_to_the_parent_ends_the_workers():
     proc = start_audit()
     proc.send_signal(signal.SIGTERM)
     code, out, err = assert_group_ends(proc)
     assert code == 143
-    assert out == ""  # no partial result, as for SIGINT
+    assert out == ""  # no partial result: SIGTERM ends the job; only Ctrl-C keeps its cases
     assert err == "hoverkit audit: terminated (SIGTERM)\n"
 
 
@@ -104,11 +122,7 @@ def test_sigint_is_clean(to_group):
         os.killpg(proc.pid, signal.SIGINT)
     else:
         proc.send_signal(signal.SIGINT)
-    code, out, err = assert_group_ends(proc)
-    assert code == 130
-    assert out == ""
-    assert err == "hoverkit audit: interrupted\n"
-    assert "Traceback" not in err
+    assert_interrupted(*assert_group_ends(proc))
 
 
 @pytest.mark.slow
@@ -178,8 +192,7 @@ def test_ctrl_c_while_spawned_workers_start_is_clean():
     Ctrl-C during their imports gives the one line, no worker traceback."""
     proc = start_spawned(SPAWNED_CLI)
     os.killpg(proc.pid, signal.SIGINT)
-    code, out, err = assert_group_ends(proc)
-    assert (code, out, err) == (130, "", "hoverkit audit: interrupted\n")
+    assert_interrupted(*assert_group_ends(proc))
 
 
 @pytest.mark.slow
