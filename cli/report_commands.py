@@ -1,0 +1,193 @@
+"""``hoverkit report``: the design-review report, one self-contained HTML file (and its PDF).
+
+The page comes from :mod:`hoverkit.report`: the audit's result objects (the same as ``audit
+--json``), the input's path and sha256, hoverkit's version and the time, the figures as inline
+SVG and the report's JSON embedded in it; ``--pdf`` prints that page in headless Chromium.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hoverkit.alloc.errors import OptionError
+from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
+from hoverkit.report.browser import render
+from hoverkit.report.html import render_html
+from hoverkit.report.model import build_report
+
+from .exit_codes import EXIT_OK, EXIT_UNANSWERED
+from .hover_commands import available_cores, marginal_below
+from .options import add_vehicle_arguments, examples, parse_ids, vehicle_from_args
+from .render import check_output_path, print_json, printable, write_atomically
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``report``."""
+    p = sub.add_parser(
+        "report",
+        help="a design-review report: one self-contained HTML page (and its PDF)",
+        description="Write one HTML file a colleague can read on a laptop or print, with no "
+        "external resource (styles inline, figures as inline SVG): the verdict in one sentence "
+        "(how many failures it tolerates, the worst case and whether its moment authority is "
+        "marginal); the vehicle (its layout, parameters, the input file's path and sha256, "
+        "hoverkit's version and the time); the audit table (verdict, bound margin N, moment "
+        "authority N m and per axis, flags; sortable, each row linking to its case); each "
+        "case's witness (thrusts N, constant set, hover attitude deg) or the evidence that it "
+        "does not hover (Farkas certificate, the rotor zero moment forces out of its bounds), "
+        "its force set (ODL N) and attainable moment set; the relaxed hovers; with --simulate "
+        "the closed-loop recovery of the worst single failure; the commands that reproduce it. "
+        "The report's JSON (audit --json and the provenance keys) is embedded in the page.",
+        epilog=examples(
+            (
+                "hoverkit report tilted-hexarotor --out r.html",
+                "every single-rotor failure of the tilted hexarotor, as one HTML page",
+            ),
+            (
+                "hoverkit report collinear-hexarotor --simulate --out c.html --pdf c.pdf",
+                "with the closed-loop recovery of the worst single failure, and printed to PDF "
+                "(needs Chromium)",
+            ),
+            (
+                "hoverkit report octorotor-x --max-failures 2 --failed 1,5 --out o.html",
+                "every set of up to 2 failed rotors, rotors 1 and 5 named in the verdict",
+            ),
+        ),
+    )
+    add_vehicle_arguments(p, failed=False)
+    p.add_argument(
+        "--failed",
+        metavar="IDS",
+        default="",
+        help="a failure set to feature: its verdict joins the sentence at the top (ids as in "
+        "the vehicle file, comma-separated, e.g. 3 or 3,6; the audit covers sets of at least its "
+        "size; default: none)",
+    )
+    p.add_argument(
+        "--max-failures",
+        type=int,
+        metavar="K",
+        help="audit every failure set of up to K rotors, 0..n-1 for n rotors (default 1, or 0 "
+        "for a single rotor; at least the size of --failed)",
+    )
+    p.add_argument(
+        "--simulate",
+        action="store_true",
+        help="fly the worst single failure in closed loop (rotor failing at 2 s, 20 s run, "
+        "fixed rotors only) and add its recovery plot",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE",
+        help="the HTML file to write (e.g. report.html; replaced whole or left as it was)",
+    )
+    p.add_argument(
+        "--pdf",
+        metavar="FILE",
+        help="also print the page to this PDF file in headless Chromium (e.g. report.pdf; "
+        "default: no PDF)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="worker processes of the audit, >= 1 (default: all cores)",
+    )
+    p.add_argument(
+        "--marginal-below",
+        type=float,
+        metavar="PCT",
+        default=DEFAULT_MARGINAL_BELOW_PCT,
+        help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
+        f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
+    )
+    p.set_defaults(run=run_report)
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """``--out`` an ``.html``/``.htm`` name and ``--pdf`` a ``.pdf`` one, both writable
+    places (before any work)."""
+    if Path(args.out).suffix.lower() not in (".html", ".htm"):
+        raise OptionError(
+            f"--out {printable(args.out)}: the report is HTML; give a name ending in .html, "
+            "e.g. --out report.html"
+        )
+    check_output_path(args.out, "--out")
+    if args.pdf is not None:
+        if Path(args.pdf).suffix.lower() != ".pdf":
+            raise OptionError(
+                f"--pdf {printable(args.pdf)}: give a name ending in .pdf, e.g. --pdf report.pdf"
+            )
+        check_output_path(args.pdf, "--pdf")
+
+
+def _vehicle_options(args: argparse.Namespace) -> tuple[str, ...]:
+    """The options that changed the vehicle, for the commands that reproduce the report."""
+    out: list[str] = []
+    if args.mass is not None:
+        out += ["--mass", f"{args.mass:g}"]
+    if args.inertia is not None:
+        out += ["--inertia", args.inertia]
+    return tuple(out)
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """``hoverkit report``: exit 0 when every case was answered, 3 when some was not (the page
+    is written whole all the same), 2 on bad input."""
+    _check_paths(args)
+    if args.jobs is not None and args.jobs < 1:
+        raise OptionError(f"--jobs {args.jobs} must be >= 1; e.g. --jobs 1 (no worker processes)")
+    if args.max_failures is not None and args.max_failures < 0:
+        raise OptionError(f"--max-failures {args.max_failures} must be >= 0, e.g. 1")
+    pct = marginal_below(args)
+    vehicle = vehicle_from_args(args, apply_failed=False)
+    failed = tuple(parse_ids(args.failed)) if args.failed else ()
+    if args.max_failures is not None and args.max_failures >= vehicle.n:
+        raise OptionError(
+            f"--max-failures {args.max_failures}: {vehicle.name} has only {vehicle.n} rotors; "
+            f"give at most {vehicle.n - 1}"
+        )
+    unknown = [i for i in failed if i not in vehicle.ids]
+    if unknown or len(failed) >= vehicle.n:
+        raise OptionError(
+            f"--failed {args.failed}: "
+            + (f"{vehicle.name} has no rotor {unknown[0]}" if unknown else "that is every rotor")
+            + f"; give some of the ids {','.join(map(str, vehicle.ids))}"
+        )
+    jobs = min(args.jobs, available_cores()) if args.jobs else None
+    report = build_report(
+        vehicle,
+        args.vehicle,
+        failed=failed,
+        max_failures=args.max_failures,
+        simulate=args.simulate,
+        jobs=jobs,
+        marginal_below_pct=pct,
+        vehicle_options=_vehicle_options(args),
+    )
+    write_atomically(args.out, render_html(report), "--out")
+    if args.pdf is not None:
+        write_atomically(args.pdf, _printed(args.out), "--pdf")
+    if args.json:
+        print_json(report.to_dict())
+    else:
+        print(report.verdict)
+        print(f"wrote {printable(args.out)}" + (f" and {printable(args.pdf)}" if args.pdf else ""))
+    if report.audit.unanswered:
+        print(
+            f"hoverkit report: {len(report.audit.unanswered)} of {len(report.audit.cases)} cases "
+            "could not be answered (see the report)",
+            file=sys.stderr,
+        )
+        return EXIT_UNANSWERED
+    return EXIT_OK
+
+
+def _printed(html_path: str) -> bytes:
+    """The page at ``html_path`` printed to PDF by headless Chromium."""
+    rendered = render(html_path, pdf=True)
+    if rendered.pdf is None:  # pragma: no cover - render(pdf=True) always prints
+        raise OptionError("--pdf: Chromium printed nothing")
+    return rendered.pdf
