@@ -13,7 +13,9 @@ from hoverkit.alloc.allocation_result import AllocationResult
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.qp_backends import QP_SOLVERS
 from hoverkit.alloc.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
+from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.cli.exit_codes import exit_code_for
+from hoverkit.feasibility.static.verdict import static_hover
 
 from .options import (
     add_vehicle_arguments,
@@ -61,6 +63,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=examples(
             ("hoverkit allocate quadrotor-x --wrench hover", "the thrusts that hold the weight"),
             (
+                "hoverkit allocate tilted-hexarotor --failed 3 --wrench hover",
+                "the hover of 'hoverkit check tilted-hexarotor --failed 3': the same thrusts",
+            ),
+            (
                 "hoverkit allocate octorotor-x --failed 1 --wrench 0,0,25,0.3,0,0",
                 "25 N up and 0.3 N m of roll with rotor 1 failed",
             ),
@@ -81,7 +87,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         required=True,
         metavar="FX,FY,FZ,MX,MY,MZ",
         help="wanted wrench in the body frame (FLU): force in N, moment in N m, each within "
-        "+-1e12; or 'hover' for (0, 0, m g, 0, 0, 0)",
+        "+-1e12; or 'hover': the static hover that 'hoverkit check' finds for this failure set "
+        "(the weight m g along its hover direction, zero moment), or (0, 0, m g, 0, 0, 0) when "
+        "the case has no static hover or has tiltable units (the report says which)",
+    )
+    p.add_argument(
+        "--preferred",
+        choices=("mid", "hover"),
+        default=None,
+        help="the wls/direct preferred input u_pref: 'mid' the middle of each rotor's range, "
+        "'hover' the thrusts of the static hover of 'hoverkit check' (default: hover with "
+        "--wrench hover, else mid)",
     )
     p.add_argument(
         "--method", default="wls", choices=METHODS, help="allocation method (default wls)"
@@ -149,10 +165,44 @@ def parse_groups(text: str | None) -> list[list[str]] | None:
     return groups
 
 
+def case_hover(vehicle: Vehicle) -> tuple[list[float] | None, np.ndarray | None, str]:
+    """The static hover ``hoverkit check`` reports for this vehicle and failure set: its
+    wrench ``(F1 u*, 0)`` [N, N m], its thrusts ``u*`` [N] in column order and a label; ``None``
+    and ``None`` (with the label saying why) when the case has no static hover or tiltable
+    units (their hover is through A', Hamandi et al. eq. 9)."""
+    if vehicle.tiltable:
+        return None, None, "the vehicle has tiltable units: 'hover' is (0, 0, m g) in body axes"
+    hover = static_hover(vehicle)
+    if not hover.feasible:
+        return None, None, f"no static hover ({hover.reason}): 'hover' is (0, 0, m g) in body axes"
+    u = np.array([hover.u[rid] for rid in vehicle.ids])
+    force = vehicle.force_matrix @ u
+    d = ", ".join(f"{c:.4f}" for c in hover.hover_direction)
+    label = (
+        f"the static hover of 'hoverkit check': m g = {vehicle.weight:.4g} N along body "
+        f"({d}), tilt {hover.tilt_deg:.3g} deg"
+    )
+    return [*map(float, force), 0.0, 0.0, 0.0], u, label
+
+
 def run_allocate(args: argparse.Namespace) -> int:
     vehicle = vehicle_from_args(args)
-    wrench = parse_wrench(args.wrench, vehicle.weight)
+    asks_hover = args.wrench.strip().lower() == "hover"
+    preferred = args.preferred or ("hover" if asks_hover else "mid")
+    hover_wrench = hover_u = None
+    label = None
+    if asks_hover or preferred == "hover":
+        hover_wrench, hover_u, label = case_hover(vehicle)
+        if preferred == "hover" and hover_u is None:
+            if args.preferred == "hover":  # asked for by name: say it cannot be had
+                raise OptionError(f"--preferred hover: {vehicle.name} has {label}; use mid")
+            preferred = "mid"
+    wrench = (
+        hover_wrench if asks_hover and hover_wrench else parse_wrench(args.wrench, vehicle.weight)
+    )
     options = {"method": args.method, "solver": args.solver}
+    if preferred == "hover" and args.method in ("wls", "direct"):
+        options["preferred"] = hover_u
     if args.weights:
         options["weights"] = parse_weights(args.weights)
     if args.regularization is not None:
@@ -171,10 +221,18 @@ def run_allocate(args: argparse.Namespace) -> int:
         options["groups"] = groups
     result = allocate(vehicle, wrench, **options)
     code = exit_code_for(result.status)
+    sources = {
+        "wanted_source": label if asks_hover else "--wrench",
+        "preferred_source": "hover" if "preferred" in options else "mid",
+    }
     if args.json:
-        print_json(result_record(result, vehicle))
+        print_json({**result_record(result, vehicle), **sources})
         return code
     print(report(result, vehicle))
+    if asks_hover:
+        print(f"\nwanted: {label}")
+    if "preferred" in options:
+        print("preferred input: the static hover's thrusts (--preferred hover)")
     return code
 
 
@@ -227,7 +285,7 @@ def report(result: AllocationResult, vehicle) -> str:
             f"{dirs}"
         )
         outside = float(np.linalg.norm(np.array(result.unreachable) @ result.wanted))
-        if outside > 0:
+        if outside > DISPLAY_ZERO_ATOL:
             lines.append(f"  (the wanted wrench's component there: {outside:.4g})")
     if result.status in ("saturated", "unreachable") and result.method == "wls":
         lines.append(

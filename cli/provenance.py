@@ -18,6 +18,9 @@ from typing import Any
 from hoverkit.alloc.loading import describe_input
 from hoverkit.alloc.vehicle import Rotor, Vehicle
 
+#: The keys :func:`run_header` may put ahead of an answer's own.
+HEADER_KEYS = ("hoverkit_version", "generated_at", "input", "inputs", "vehicle_parameters")
+
 #: The inputs of this run (``describe_input`` of each vehicle read) and their parameters, in
 #: the order they were read; cleared by ``main`` around each command.
 RUN_INPUTS: list[tuple[dict[str, str], dict[str, Any]]] = []

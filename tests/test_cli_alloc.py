@@ -7,6 +7,7 @@ import json
 import pytest
 
 from hoverkit.alloc import allocate, load_vehicle
+from hoverkit.cli.provenance import HEADER_KEYS
 
 
 def test_new_user_example(cli):
@@ -211,6 +212,34 @@ def test_allocate_json_is_the_results_own_dict(cli):
     data = json.loads(out)
     v = load_vehicle("quadrotor-x")
     own = allocate(v, [0, 0, 20, 0, 0, 0]).to_dict()
-    assert [k for k in data if k != "fraction_of_range"] == list(own)
+    added = {"fraction_of_range", "wanted_source", "preferred_source", *HEADER_KEYS}
+    assert [k for k in data if k not in added] == list(own)
     assert list(data).index("fraction_of_range") == list(data).index("at_upper") + 1
     assert data["u"] == pytest.approx(own["u"]) and data["status"] == own["status"] == "ok"
+
+
+@pytest.mark.parametrize(("vehicle", "failed"), [("tilted-hexarotor", "3"), ("octorotor-x", "1,2")])
+def test_wrench_hover_is_the_hover_of_check(cli, vehicle, failed):
+    """One hover per case: ``allocate --wrench hover`` asks for the static hover ``check``
+    reports (weight along its hover direction) and, preferring its thrusts, returns them."""
+    _, out, _ = cli("check", vehicle, "--failed", failed, "--json")
+    hover = json.loads(out)["static_hover"]
+    code, out, err = cli("allocate", vehicle, "--failed", failed, "--wrench", "hover", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["status"] == "ok" and data["preferred_source"] == "hover"
+    assert "the static hover of 'hoverkit check'" in data["wanted_source"]
+    weight = load_vehicle(vehicle).weight
+    assert data["wanted"][:3] == pytest.approx([weight * c for c in hover["hover_direction"]])
+    assert data["wanted"][3:] == [0.0, 0.0, 0.0]
+    assert data["u"] == pytest.approx(hover["u"], abs=1e-9)
+
+
+def test_wrench_hover_without_a_static_hover_says_so(cli):
+    code, out, _ = cli("allocate", "hummingbird", "--failed", "4", "--wrench", "hover")
+    assert code == 0
+    assert "wanted: no static hover (" in out and "(0, 0, m g)" in out
+    code, _, err = cli(
+        "allocate", "hummingbird", "--failed", "4", "--wrench", "hover", "--preferred", "hover"
+    )
+    assert code == 2 and "--preferred hover: hummingbird has no static hover" in err
