@@ -125,6 +125,9 @@ FLOAT32_DUAL_RTOL = 1e-6
 #: ``ALLOCATION_ROUND_OFF`` of a float32 C allocator (relative to the largest thrust bound, per
 #: input): a float residual below it is rounding (6e-8 per operation), not a wrench left over.
 FLOAT32_ROUND_OFF = 1e-6
+#: ``cond(H)`` above which no float32 C allocator is written: float round-off (6e-8) times the
+#: condition times the thrust bound would pass 1e-3 N (hummingbird 3.4e3: 6e-4 N observed).
+FLOAT32_MAX_CONDITION = 1e4
 
 #: Default backend tolerance of the solver layer's QPs and LPs (``solve_qp``, ``solve_lp``,
 #: ``LPSolver``) and of its conic problems (``solve_conic``, ``ConicSolver``), for a caller that
@@ -296,6 +299,7 @@ def _table() -> dict[str, Tolerance]:
         ("C_JACOBI_RTOL", "cosine between two rows (dimensionless)", "round-off"),
         ("FLOAT32_DUAL_RTOL", "relative to the wrench scale", "acceptance"),
         ("FLOAT32_ROUND_OFF", "relative to the largest thrust bound", "definition"),
+        ("FLOAT32_MAX_CONDITION", "condition number", "acceptance"),
         ("QP_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
         ("CONIC_DEFAULT_TOLERANCE", "backend tolerance (scaled)", "acceptance"),
         ("CLARABEL_TOLERANCE_FLOOR", "backend tolerance (scaled)", "acceptance"),

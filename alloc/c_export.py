@@ -1,0 +1,518 @@
+"""The embedded allocator: C99 source of :class:`~hoverkit.alloc.realtime.RealtimeAllocator`.
+
+:func:`export_c` writes ``DIR/<prefix>_alloc.h``, ``DIR/<prefix>_alloc.c``, a ``README`` and an
+example ``main.c`` for one fixed-rotor vehicle: the ``wls`` QP
+``min ||W (A u - w)||^2 + eps ||u - u_pref||^2``, ``lower <= u <= upper`` with the weights,
+regularization, preferred input, tolerance and iteration cap of a ``RealtimeAllocator`` built
+with the same options, solved by the same primal active-set method (Nocedal & Wright, Algorithm
+16.3, on bounds; :mod:`hoverkit.alloc._rt_kernel`) with the same status rules.
+
+Two strategies solve ``H_FF x = r`` on the free set ``F``:
+
+* ``tables`` -- the inverse of every free set's ``H_FF`` (``2^n`` of them), with the projector
+  onto the range of ``W A_F``, its pseudo-inverse and that one's norm, precomputed here (the
+  tables of :func:`~hoverkit.alloc.realtime.free_set_inverses` and
+  :func:`~hoverkit.alloc.realtime.free_set_ranges`, the real-time allocator's own);
+* ``online`` -- a Cholesky factor of ``H_FF`` kept across calls and changed by one row and
+  column per active-set step (append a row; remove one by a rank-one update of the trailing
+  block -- the factor updates of DAQP, Arnstrom, Bemporad & Axehill, IEEE TAC 2022), with the
+  projector and pseudo-inverse of ``W A_F`` from a one-sided Jacobi SVD when a wrench is not
+  met.  No table: up to :data:`MAX_C_ROTORS` rotors.
+
+``tables="auto"`` takes the tables when they fit :data:`TABLE_BUDGET_BYTES`.  The failure set's
+data (the null space of the healthy rotors' ``A``, the projector onto the range of ``W A``, the
+all-free shortcut, the wrench tolerance and limits) are computed by ``hk_set_failed`` in C
+(double precision), as :meth:`RealtimeAllocator.set_failed` computes them in Python.
+
+``float32=True`` writes ``float`` arithmetic (``hk_set_failed`` and the status's projections stay
+in double); it is refused for a vehicle whose ``H`` is ill-conditioned (``cond(H)`` above
+:data:`~hoverkit.alloc.tolerances.FLOAT32_MAX_CONDITION`): float round-off times the condition
+would pass 1e-3 N -- the inputs along the near-null space of ``A`` are decided by ``eps`` alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import shutil
+import subprocess
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from hoverkit.alloc.allocation import MIN_MOMENT_ARM, WRENCH_LIMIT_FACTOR, check_preferred_in_bounds
+from hoverkit.alloc.allocation_data import (
+    check_regularization,
+    preferred_input,
+    wrench_vector,
+    wrench_weights,
+)
+from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.realtime import MAX_ROTORS, free_set_inverses, free_set_ranges
+from hoverkit.alloc.results import Result
+from hoverkit.alloc.tolerances import (
+    ALLOCATION_ROUND_OFF,
+    C_JACOBI_RTOL,
+    DUAL_RTOL,
+    FLOAT32_DUAL_RTOL,
+    FLOAT32_MAX_CONDITION,
+    FLOAT32_ROUND_OFF,
+    RANK_RTOL,
+    REFINE_CONDITION,
+    ROUND_OFF_RTOL,
+    SOLVED_RTOL,
+    WLS_REGULARIZATION,
+    WRENCH_TOLERANCE,
+)
+from hoverkit.alloc.vehicle import Vehicle
+
+#: The flash budget of ``tables="auto"`` [bytes]: most autopilots spare 64 KB for one module.
+TABLE_BUDGET_BYTES = 64 * 1024
+#: The most rotors of a generated allocator (the working set is a 32-bit mask per kind).
+MAX_C_ROTORS = 32
+#: Jacobi sweeps of the rare-path SVD (6 x n; it converges quadratically, in 5 to 8).
+SVD_SWEEPS = 30
+STRATEGIES = ("auto", "all", "none")
+_PREFIX = re.compile(r"[a-z][a-z0-9_]{0,15}\Z")
+_TEMPLATES = ("hk_alloc.h", "hk_alloc.c")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class CExport(Result):
+    """What :func:`export_c` wrote.
+
+    ``table_bytes`` is the constant data in bytes (``free_set_bytes`` of it the free-set
+    tables), ``worst_case_flops`` the stated bound per ``hk_allocate`` call at
+    ``max_iterations`` iterations.
+    """
+
+    vehicle: str
+    directory: str
+    files: tuple[str, ...]
+    prefix: str
+    rotors: int
+    ids: tuple[int, ...]
+    real: str
+    strategy: str
+    table_bytes: int
+    free_set_bytes: int
+    max_iterations: int
+    worst_case_flops: int
+    refine: bool
+
+    _dict_fields: ClassVar[tuple[str, ...]] = (
+        "vehicle",
+        "directory",
+        "files",
+        "prefix",
+        "rotors",
+        "ids",
+        "real",
+        "strategy",
+        "table_bytes",
+        "free_set_bytes",
+        "max_iterations",
+        "worst_case_flops",
+        "refine",
+    )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _QP:
+    """The numbers of the generated allocator (double precision, column order of ``ids``)."""
+
+    A: np.ndarray  # 6 x n
+    H: np.ndarray  # n x n
+    W: np.ndarray
+    eps: float
+    u_pref: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    hover: np.ndarray
+    tolerance: float
+    refine: bool
+    hscale: float
+
+
+def free_set_table_bytes(n: int, real_bytes: int) -> int:
+    """Bytes of the free-set tables of an ``n``-rotor allocator: ``inv(H_FF)`` (``n (n+1)
+    2^(n-2)`` numbers), the projectors (36 per set), pseudo-inverses (``6 n`` per set) and their
+    norms (1 per set) in ``real_bytes`` each, and the inverses' offsets (4 bytes per set)."""
+    count = 1 << n
+    inverses = n * (n + 1) * (1 << max(n - 2, 0)) if n >= 2 else 1
+    return real_bytes * (inverses + count * (36 + 6 * n + 1)) + 4 * count
+
+
+def _qp(vehicle, weights, regularization, preferred, tolerance, hover_wrench) -> _QP:
+    if not isinstance(vehicle, Vehicle):
+        raise OptionError(f"vehicle {vehicle!r} is not a Vehicle; load one with load_vehicle")
+    if vehicle.tiltable:
+        raise OptionError(
+            f"{vehicle.name} has tiltable units; the C allocator is for fixed rotors only"
+        )
+    if vehicle.n > MAX_C_ROTORS:
+        raise OptionError(
+            f"{vehicle.name} has {vehicle.n} rotors; the C allocator takes at most {MAX_C_ROTORS}"
+        )
+    W = wrench_weights(weights)
+    eps = check_regularization(regularization)
+    u_pref = preferred_input(vehicle, preferred)
+    check_preferred_in_bounds(vehicle, u_pref)
+    try:
+        tol = float(tolerance)
+    except (TypeError, ValueError):
+        tol = float("nan")
+    if not np.isfinite(tol) or tol <= 0:
+        raise OptionError(f"tolerance {tolerance!r} must be finite and > 0 (N, N m)")
+    hover = (
+        np.array([0.0, 0.0, vehicle.weight, 0.0, 0.0, 0.0])
+        if hover_wrench is None
+        else wrench_vector(hover_wrench, "hover_wrench")
+    )
+    A = np.asarray(vehicle.wrench_matrix, dtype=float)
+    H = A.T @ ((W**2)[:, None] * A) + eps * np.eye(vehicle.n)
+    lower, upper = np.asarray(vehicle.lower, float), np.asarray(vehicle.upper, float)
+    bound = max(np.abs(lower).max(), np.abs(upper).max())
+    return _QP(
+        A=A,
+        H=H,
+        W=W,
+        eps=eps,
+        u_pref=u_pref,
+        lower=lower,
+        upper=upper,
+        hover=hover,
+        tolerance=tol,
+        refine=bool(np.linalg.cond(H) > REFINE_CONDITION),
+        hscale=float(np.max(np.abs(H).sum(axis=1)) * bound),
+    )
+
+
+def choose_strategy(n: int, tables: str, real_bytes: int) -> str:
+    """``"tables"`` or ``"online"`` for ``--tables auto|all|none`` (module docstring)."""
+    if tables not in STRATEGIES:
+        raise OptionError(f"--tables {tables!r}: give one of {', '.join(STRATEGIES)}")
+    if tables == "none":
+        return "online"
+    if tables == "all":
+        if n > MAX_ROTORS:
+            raise OptionError(
+                f"--tables all: {n} rotors need {free_set_table_bytes(n, real_bytes)} bytes of "
+                f"tables; tables go up to {MAX_ROTORS} rotors -- give --tables none or auto"
+            )
+        return "tables"
+    fits = n <= MAX_ROTORS and free_set_table_bytes(n, real_bytes) <= TABLE_BUDGET_BYTES
+    return "tables" if fits else "online"
+
+
+def worst_case_flops(n: int, strategy: str, refine: bool, max_iterations: int) -> int:
+    """A bound on the floating-point operations of one ``hk_allocate`` call.
+
+    Per active-set step: the right-hand side (``2 n^2``), the solve (tables ``2 n^2``; online
+    ``4 n^2`` for the two triangular solves and ``6 n^2`` for a factor update), a refinement
+    (``2 n^2`` more plus a second solve), the ratio test and step (``6 n``) and the multipliers
+    (``2 n^2``); before the loop the linear term (``12 n``), after it ``A u`` (``12 n``) and the
+    status: the projections (``600``) and, online, the Jacobi SVD of ``W A_F``
+    (``SVD_SWEEPS x 15 x (10 n + 24)``).
+    """
+    solve = 2 * n * n if strategy == "tables" else 4 * n * n + 6 * n * n
+    step = 2 * n * n + solve + 6 * n + 2 * n * n
+    if refine:
+        step += 2 * n * n + (2 * n * n if strategy == "tables" else 4 * n * n)
+    status = 600 + (SVD_SWEEPS * 15 * (10 * n + 24) if strategy == "online" else 0)
+    return int(max_iterations * step + 24 * n + status)
+
+
+def _c_number(x: float, real: str) -> str:
+    if real == "float":
+        return f"{float(np.float32(x))!r}f" if float(x) != 0 else "0.0f"
+    return repr(float(x))
+
+
+def _c_array(name: str, values, ctype: str, real: str, per_line: int = 4) -> str:
+    values = np.asarray(values).ravel()
+    if ctype == "uint32_t":
+        items = [f"{int(v)}u" for v in values]
+        per_line = 10
+    elif ctype == "hk_dbl":
+        items = [repr(float(v)) for v in values]
+    else:
+        items = [_c_number(v, real) for v in values]
+    if not items:
+        items = ["0"]
+    lines = [", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line)]
+    body = ",\n    ".join(lines)
+    return f"static const {ctype} {name}[{len(items)}] = {{\n    {body}\n}};\n"
+
+
+def _data_section(qp: _QP, strategy: str, real: str, max_iterations: int) -> tuple[str, int]:
+    """The C constant data and its size in bytes (the free-set tables included)."""
+    n = qp.A.shape[1]
+    A = qp.A
+    rb = 4 if real == "float" else 8
+    float32 = real == "float"
+    arm = np.linalg.norm(A[3:], axis=0)
+    macros = {
+        "HK_EPS": repr(qp.eps),
+        "HK_DTOL": repr(FLOAT32_DUAL_RTOL if float32 else DUAL_RTOL),
+        "HK_HSCALE": repr(qp.hscale),
+        "HK_WMIN": repr(float(np.min(qp.W))),
+        "HK_TOLERANCE": repr(qp.tolerance),
+        "HK_ROUND_OFF": repr(FLOAT32_ROUND_OFF if float32 else ALLOCATION_ROUND_OFF),
+        "HK_RANK_RTOL": repr(RANK_RTOL),
+        "HK_SOLVED_RTOL": repr(SOLVED_RTOL),
+        "HK_LIMIT_FACTOR": repr(WRENCH_LIMIT_FACTOR),
+        "HK_MIN_ARM": repr(MIN_MOMENT_ARM),
+        "HK_TINY": repr(float(np.finfo(float).tiny)),
+        "HK_JACOBI_RTOL": repr(C_JACOBI_RTOL),
+        "HK_PIVOT_RTOL": repr(ROUND_OFF_RTOL),
+        "HK_REAL_MAX": "FLT_MAX" if float32 else "DBL_MAX",
+        "HK_REFINE": "1" if qp.refine else "0",
+    }
+    out = ["#include <float.h>\n"]
+    out += [f"#define {k} {v}" for k, v in macros.items()]
+    out.append(
+        "\nstatic int hk_popcount(uint32_t m)\n{\n    int c = 0, i;\n"
+        "    for (i = 0; i < 32; i++) c += (int)((m >> i) & 1u);\n    return c;\n}\n"
+    )
+    G = (A * (qp.W**2)[:, None]).T  # n x 6: A^T W^2, rotor-major
+    blocks = [
+        ("hk_H", qp.H, "hk_real"),
+        ("hk_G", G, "hk_real"),
+        ("hk_A", A.T, "hk_real"),
+        ("hk_W", qp.W, "hk_dbl"),
+        ("hk_C0", -qp.eps * qp.u_pref, "hk_real"),
+        ("hk_LO", qp.lower, "hk_real"),
+        ("hk_HI", qp.upper, "hk_real"),
+        ("hk_UPREF", qp.u_pref, "hk_real"),
+        ("hk_HOVER", qp.hover, "hk_real"),
+        ("hk_THRUST_MAG", np.maximum(np.abs(qp.lower), np.abs(qp.upper)), "hk_dbl"),
+        ("hk_ARM", arm, "hk_dbl"),
+    ]
+    size = 0
+    for name, values, ctype in blocks:
+        out.append(_c_array(name, values, ctype, real))
+        size += np.asarray(values).size * (8 if ctype == "hk_dbl" else rb)
+    table_size = 0
+    if strategy == "tables":
+        offsets, table = free_set_inverses(qp.H)
+        projectors, pseudo_inverses, norms = free_set_ranges(qp.W[:, None] * A)
+        for name, values, ctype in (
+            ("hk_INV_OFFSET", offsets, "uint32_t"),
+            ("hk_INV", table, "hk_real"),
+            ("hk_PF", projectors, "hk_real"),
+            ("hk_PI", pseudo_inverses, "hk_real"),
+            ("hk_PN", norms, "hk_real"),
+        ):
+            out.append(_c_array(name, values, ctype, real))
+            table_size += np.asarray(values).size * (4 if ctype == "uint32_t" else rb)
+    assert strategy != "tables" or table_size == free_set_table_bytes(n, rb)
+    return "\n".join(out), size + table_size
+
+
+def _fill(text: str, values: dict[str, str], prefix: str) -> str:
+    for key, value in values.items():
+        text = text.replace(f"@{key}@", value)
+    leftover = re.findall(r"@[A-Z_]+@", text)
+    assert not leftover, leftover
+    if prefix != "hk":
+        text = re.sub(r"\bhk_", f"{prefix}_", text)
+        text = re.sub(r"\bHK_", f"{prefix.upper()}_", text)
+    return text
+
+
+def generate_c(
+    vehicle: Vehicle,
+    *,
+    weights: Sequence[float] | None = None,
+    regularization: float = WLS_REGULARIZATION,
+    preferred=None,
+    max_iterations: int = 100,
+    tolerance: float = WRENCH_TOLERANCE,
+    hover_wrench: Sequence[float] | None = None,
+    float32: bool = False,
+    tables: str = "auto",
+    prefix: str = "hk",
+) -> tuple[dict[str, str], CExport]:
+    """``({file name: text}, summary)`` of the C allocator (:func:`export_c` writes them)."""
+    if not isinstance(prefix, str) or not _PREFIX.match(prefix):
+        raise OptionError(
+            f"--prefix {prefix!r}: give a C identifier prefix of lower-case letters, digits "
+            "and '_' starting with a letter (at most 16), e.g. hk"
+        )
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int):
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    if max_iterations < 1:
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    qp = _qp(vehicle, weights, regularization, preferred, tolerance, hover_wrench)
+    real = "float" if float32 else "double"
+    condition = float(np.linalg.cond(qp.H))
+    if float32 and condition > FLOAT32_MAX_CONDITION:
+        raise OptionError(
+            f"--float32: {vehicle.name}'s H = A^T W^2 A + eps I has cond {condition:.3g} > "
+            f"{FLOAT32_MAX_CONDITION:g}; float round-off times it would pass 1e-3 N -- export "
+            "it in double (leave out --float32)"
+        )
+    n = vehicle.n
+    strategy = choose_strategy(n, tables, 4 if float32 else 8)
+    data, size = _data_section(qp, strategy, real, max_iterations)
+    free_bytes = free_set_table_bytes(n, 4 if float32 else 8) if strategy == "tables" else 0
+    flops = worst_case_flops(n, strategy, qp.refine, max_iterations)
+    version = _version()
+    strategy_text = (
+        f"tables -- inv(H_FF), the projector onto range(W A_F) and pinv(W A_F) for all 2^{n} "
+        "free sets are constant data"
+        if strategy == "tables"
+        else "online -- a Cholesky factor of H_FF, updated by one row per active-set step; "
+        "the rare path (a wrench not met) takes a Jacobi SVD of W A_F"
+    )
+    values = {
+        "VEHICLE": vehicle.name,
+        "VERSION": version,
+        "EPS": repr(qp.eps),
+        "STRATEGY_TEXT": strategy_text,
+        "TABLE_BYTES": str(size),
+        "FREE_SET_BYTES": str(free_bytes),
+        "FLOPS_TEXT": f"{max_iterations} iterations of O(n^2) on n = {n}, plus the status",
+        "N": str(n),
+        "IDS": ",".join(map(str, vehicle.ids)),
+        "TABLES": "1" if strategy == "tables" else "0",
+        "MAX_ITERATIONS": str(max_iterations),
+        "SVD_SWEEPS": str(SVD_SWEEPS),
+        "WORST_CASE_FLOPS": str(flops),
+        "REAL": real,
+        "DATA": data,
+    }
+    files = {}
+    for template in _TEMPLATES:
+        text = resources.files("hoverkit.alloc").joinpath("c_templates", template).read_text()
+        files[template.replace("hk_", f"{prefix}_", 1)] = _fill(text, values, prefix)
+    files["main.c"] = _fill(_EXAMPLE, values, prefix)
+    files["README"] = _fill(_README, values | {"STRATEGY": strategy}, prefix)
+    summary = CExport(
+        vehicle=vehicle.name,
+        directory="",
+        files=tuple(files),
+        prefix=prefix,
+        rotors=n,
+        ids=tuple(vehicle.ids),
+        real=real,
+        strategy=strategy,
+        table_bytes=size,
+        free_set_bytes=free_bytes,
+        max_iterations=max_iterations,
+        worst_case_flops=flops,
+        refine=qp.refine,
+    )
+    return files, summary
+
+
+def export_c(vehicle: Vehicle, directory: str | Path, **options) -> CExport:
+    """Write the C allocator of ``vehicle`` into ``directory`` (created); the options are those
+    of :func:`generate_c`.  Returns what was written."""
+    files, summary = generate_c(vehicle, **options)
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (out / name).write_text(text)
+    return dataclasses.replace(summary, directory=str(out))
+
+
+def compile_c(
+    sources: Sequence[str | Path],
+    output: str | Path,
+    *,
+    flags: Sequence[str] = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"),
+    shared: bool = False,
+    include: Sequence[str | Path] = (),
+    libraries: Sequence[str] = (),
+) -> Path:
+    """Compile ``sources`` with the C compiler (``cc``, else ``gcc``) into ``output``: a shared
+    library with ``shared`` (``-shared -fPIC``), else an executable.  Raises
+    :class:`OptionError` with the compiler's message when there is no compiler or it fails."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        raise OptionError("no C compiler found (cc or gcc on PATH); install gcc")
+    cmd = [compiler, *flags, *(["-shared", "-fPIC"] if shared else [])]
+    cmd += [f"-I{p}" for p in include] + [str(s) for s in sources] + ["-o", str(output)]
+    cmd += [f"-l{lib}" for lib in libraries]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise OptionError(f"{' '.join(cmd)} failed:\n{done.stderr.strip()}")
+    return Path(output)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hoverkit")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+_EXAMPLE = """/* main.c -- drive the generated allocator of "@VEHICLE@":
+ *   cc -std=c99 -O2 main.c hk_alloc.c -lm && ./a.out */
+#include <stdio.h>
+
+#include "hk_alloc.h"
+
+int main(void)
+{
+    static const char *names[] = {"ok", "saturated", "solver_error", "invalid_input",
+                                  "unreachable"};
+    hk_allocator a; /* caller-owned state: no heap, no globals */
+    hk_real wrench[6] = {0, 0, 0, 0, 0, 0}, u[HK_N];
+    int status, i;
+    hk_init(&a);
+    wrench[2] = a.achieved[2]; /* hover */
+    wrench[3] = (hk_real)0.2;  /* and a roll moment [N m] */
+    status = hk_allocate(&a, wrench, u);
+    printf("intact: %s after %d iterations\\n", names[status], a.iterations);
+    for (i = 0; i < HK_N; i++) printf("  u[%d] = %.6f N\\n", i, (double)u[i]);
+    if (hk_set_failed(&a, 1u) == 0) { /* rotor index 0 lost */
+        status = hk_allocate(&a, wrench, u);
+        printf("index 0 failed: %s, unallocated mx %.3g N m\\n", names[status],
+               (double)a.unallocated[3]);
+    }
+    return 0;
+}
+"""
+
+_README = """The wls wrench allocator of "@VEHICLE@" in C99, generated by hoverkit @VERSION@.
+
+Files: hk_alloc.h (the interface, the state struct), hk_alloc.c (the solver and its constant
+data: @TABLE_BYTES@ bytes), main.c (an example). Strategy: @STRATEGY@ (HK_TABLES @TABLES@).
+Rotor index i is the i-th rotor of the vehicle file (ids @IDS@).
+
+    hk_allocator a;                       /* caller-owned, about sizeof(hk_allocator) bytes */
+    hk_init(&a);                          /* intact; the command is the hover allocation  */
+    hk_set_failed(&a, mask);              /* bit i = rotor index i held at 0              */
+    status = hk_allocate(&a, wrench, u);  /* wrench fx fy fz [N] mx my mz [N m] -> u [N]   */
+
+Status codes: HK_OK (the wrench is produced within the tolerance), HK_SATURATED (the rotor
+bounds keep it out of reach; u is the optimum within them, a.unallocated the part lost: feed it
+to the anti-windup), HK_UNREACHABLE (a component no thrusts of the healthy rotors produce),
+HK_ITERATION_LIMIT (no answer: the best feasible iterate after HK_MAX_ITERATIONS steps),
+HK_INVALID_INPUT (NaN, inf or an entry beyond 1000x what the vehicle makes: the previous command
+is kept). u is always finite and within the thrust bounds.
+
+No heap, no recursion, no global mutable state, no libm beyond sqrt and fabs; every loop has a
+compile-time bound. One allocator per thread. hk_set_failed costs a 6 x HK_N Jacobi SVD and a
+Cholesky solve (double precision; microseconds), hk_allocate at most HK_WORST_CASE_FLOPS flops.
+
+PX4: copy both files into a module (e.g. src/modules/hk_alloc/), list hk_alloc.c in its
+CMakeLists.txt px4_add_module(SRCS ...), call hk_init in the module's init and hk_allocate in
+its Run() with the controller's wrench (body FRD in PX4: convert from hoverkit's FLU, y and z
+negated), then publish u as actuator_motors normalised by the thrust bounds.
+ArduPilot: add the files to a library (libraries/AP_HKAlloc/), list it in the vehicle's
+wscript, and call hk_allocate from the motors backend's output() in place of its mixer.
+
+Choose the strategy with `hoverkit export VEHICLE --c DIR --tables auto|all|none`: tables (the
+fastest, constant time per step) while they fit the flash (auto: 64 KB), online factorisation
+(no tables, any number of rotors up to 32) otherwise. --float32 writes float arithmetic for
+FPUs without double (refused for vehicles whose H is ill-conditioned).
+"""
