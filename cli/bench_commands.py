@@ -16,6 +16,7 @@ KINDS = {
     "alloc": "real-time allocator vs daqp, quadprog, OSQP, qpsolvers and pinv",
     "audit": "failure audit of a 12-rotor vehicle vs a straightforward cvxpy formulation",
     "odl": "omnidirectional lift vs per-direction cvxpy sampling",
+    "sweep": "per-design cost of a design sweep, Dask overhead per task and scaling",
 }
 #: what each benchmark answers, for its ``--help``
 DESCRIPTIONS = {
@@ -30,6 +31,10 @@ DESCRIPTIONS = {
     "odl": "How much faster is hoverkit's omnidirectional lift (ODL, N) than sampling "
     "directions with cvxpy, and how far off is the sampling? Median and p99 wall times per "
     "bundled vehicle and the ratio peer / hoverkit.",
+    "sweep": "How much does one design of a sweep cost, and how does a sweep scale? Seeded "
+    "hexarotor designs built and audited in this process (median, p90; ms), the Dask "
+    "scheduler's overhead per task (ms), optionally a sweep on 1 and 2 workers, and the "
+    "projected speedup at 16, 64 and 256 workers.",
 }
 #: the examples of each benchmark's ``--help``
 EXAMPLES = {
@@ -47,6 +52,13 @@ EXAMPLES = {
     "odl": (
         ("hoverkit bench odl", "every benchmark vehicle, 7 timed runs each"),
         ("hoverkit bench odl --repeat 3 --directions 100", "a quicker, coarser run"),
+    ),
+    "sweep": (
+        ("hoverkit bench sweep", "100 designs in process and the Dask overhead per task"),
+        (
+            "hoverkit bench sweep --sweep-designs 10000 --dask-workers 2",
+            "and a 10 000-design sweep on 1 and 2 Dask workers",
+        ),
     ),
 }
 

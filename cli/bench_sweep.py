@@ -1,0 +1,196 @@
+"""``hoverkit bench sweep``: what one design of a sweep costs, and how a sweep scales.
+
+Three measurements, each in this run:
+
+1. *Per design, in process*: ``--designs`` seeded Latin-hypercube designs of the tilted
+   hexarotor (alpha 20..40 deg, beta 5..15 deg, max thrust 10..14 N), each built through the
+   vehicle-file reader and audited (every set of <= 1 failed rotor, static hover and control
+   authority, no force sets, no relaxed hover), after one warm-up design: median and p90 wall
+   time of the whole design, of its vehicle build and of its audit [ms].
+2. *Scheduler overhead per task* on a Dask ``LocalCluster`` (``--dask-workers``): the wall time
+   of ``--overhead-tasks`` empty tasks over their number [ms].
+3. *Scaling*, with ``--sweep-designs N > 0``: an N-design alpha x beta x thrust sweep on a
+   LocalCluster of 1 worker, then of ``--dask-workers``, in the same run: wall times and the
+   speedup.
+
+From the per-task time ``t`` (designs per task x the median per design) and the overhead ``o``
+it projects the speedup on ``W`` workers, ``S(W) = min(W t / (t + o), (t + o) / o)`` (each
+worker loses ``o`` per task; a single scheduler hands out at most one task per ``o``), and the
+task size that keeps the overhead under 5 % (``t >= 19 o``; and ``t >= W o`` so that the
+scheduler keeps ``W`` workers busy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from hoverkit.study.design import base_document, build_design
+from hoverkit.study.engines import TASK_TARGET_S, batch_size
+from hoverkit.study.row import design_row
+from hoverkit.study.spec import parse_spec
+from hoverkit.study.sweep import run_sweep
+
+from .exit_codes import EXIT_OK
+from .options import check_range
+from .render import print_json, table
+
+#: the designs of the in-process timing: (key, low, high)
+RANGES = {
+    "ring.alpha": [20.0, 40.0],
+    "ring.beta": [5.0, 15.0],
+    "rotor_defaults.thrust[1]": [10.0, 14.0],
+}
+PROJECTED_WORKERS = (16, 64, 256)
+OVERHEAD_SHARE = 0.05
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``hoverkit bench sweep``."""
+    parser.add_argument(
+        "--designs",
+        type=int,
+        default=100,
+        metavar="N",
+        help="designs timed one by one in this process (default 100)",
+    )
+    parser.add_argument(
+        "--overhead-tasks",
+        type=int,
+        default=500,
+        metavar="N",
+        help="empty Dask tasks timed for the per-task overhead; 0 skips Dask (default 500)",
+    )
+    parser.add_argument(
+        "--dask-workers",
+        type=int,
+        default=2,
+        metavar="W",
+        help="LocalCluster workers of the overhead and scaling runs (default 2)",
+    )
+    parser.add_argument(
+        "--sweep-designs",
+        type=int,
+        default=0,
+        metavar="N",
+        help="an N-design sweep on 1 and on W Dask workers; 0 skips it (default 0)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def _ms(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return 1e3 * ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def per_design_times(count: int) -> dict[str, float]:
+    """Median and p90 [ms] of a whole design, its vehicle build and its audit."""
+    spec = parse_spec(
+        {
+            "base": "tilted-hexarotor",
+            "sample": {"method": "lhs", "n": count + 1, "seed": 1, "ranges": RANGES},
+        }
+    )
+    base, path = base_document("tilted-hexarotor")
+    whole, build, audit = [], [], []
+    for k, overrides in enumerate(spec.designs()):
+        t0 = time.perf_counter()
+        vehicle = build_design(base, overrides, str(path))
+        t1 = time.perf_counter()
+        design_row(lambda v=vehicle: v, max_failures=1, force_sets=False, relaxed=False)
+        t2 = time.perf_counter()
+        if k:  # the first design loads the compiled kernels
+            whole.append(t2 - t0)
+            build.append(t1 - t0)
+            audit.append(t2 - t1)
+    return {
+        "designs": count,
+        "design_median_ms": 1e3 * statistics.median(whole),
+        "design_p90_ms": _ms(whole, 0.9),
+        "build_median_ms": 1e3 * statistics.median(build),
+        "audit_median_ms": 1e3 * statistics.median(audit),
+    }
+
+
+def _noop(x: int) -> int:
+    return x
+
+
+def dask_overhead(tasks: int, workers: int) -> dict[str, float]:
+    """Wall time of ``tasks`` empty tasks on a LocalCluster of ``workers``, per task [ms]."""
+    from distributed import Client, LocalCluster, wait
+
+    with (
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, dashboard_address=None, silence_logs=40
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        wait(client.map(_noop, range(50), pure=False))  # warm the connections
+        start = time.perf_counter()
+        wait(client.map(_noop, range(tasks), pure=False))
+        wall = time.perf_counter() - start
+    return {"overhead_tasks": tasks, "overhead_per_task_ms": 1e3 * wall / tasks}
+
+
+def scaling_run(designs: int, workers: int) -> dict[str, float]:
+    """An alpha x beta x thrust sweep of about ``designs`` designs on 1 and ``workers`` Dask
+    workers: wall times [s] and the speedup."""
+    side = max(2, round(designs ** (1 / 3)))
+    spec = parse_spec(
+        {
+            "base": "tilted-hexarotor",
+            "axes": {
+                key: {"start": lo, "stop": hi, "num": side} for key, (lo, hi) in RANGES.items()
+            },
+        }
+    )
+    out: dict[str, float] = {"sweep_designs": spec.size}
+    for count in (1, workers):
+        with tempfile.TemporaryDirectory() as folder:
+            start = time.perf_counter()
+            result = run_sweep(spec, Path(folder) / "s", engine="dask", workers=count)
+            out[f"sweep_{count}_workers_s"] = time.perf_counter() - start
+            out["sweep_batch"] = result.batch_size
+    out["speedup"] = out["sweep_1_workers_s"] / out[f"sweep_{workers}_workers_s"]
+    return out
+
+
+def projection(task_s: float, overhead_s: float) -> dict[str, float]:
+    """Speedups at :data:`PROJECTED_WORKERS` and the least task time for 5 % overhead [s]."""
+    out = {}
+    for w in PROJECTED_WORKERS:
+        out[f"speedup_{w}"] = min(
+            w * task_s / (task_s + overhead_s), (task_s + overhead_s) / overhead_s
+        )
+        out[f"min_task_s_{w}"] = max(
+            overhead_s * (1 - OVERHEAD_SHARE) / OVERHEAD_SHARE, w * overhead_s
+        )
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """``hoverkit bench sweep``: always exit 0 (a benchmark answers with figures)."""
+    check_range("--designs", args.designs, 2, 100_000, hint="e.g. --designs 100")
+    check_range("--overhead-tasks", args.overhead_tasks, 0, 10**6, hint="e.g. 500")
+    check_range("--dask-workers", args.dask_workers, 1, 256, hint="e.g. 2")
+    check_range("--sweep-designs", args.sweep_designs, 0, 10**7, hint="e.g. 10000")
+    record: dict[str, float] = per_design_times(args.designs)
+    per_design = record["design_median_ms"] / 1e3
+    record["task_designs"] = batch_size(per_design, 10**9, 1)
+    record["task_s"] = record["task_designs"] * per_design
+    if args.overhead_tasks:
+        record |= dask_overhead(args.overhead_tasks, args.dask_workers)
+        record |= projection(record["task_s"], record["overhead_per_task_ms"] / 1e3)
+    if args.sweep_designs:
+        record |= scaling_run(args.sweep_designs, args.dask_workers)
+    if args.json:
+        print_json(record)
+        return EXIT_OK
+    rows = [[k, v] for k, v in record.items()]
+    print(f"hoverkit bench sweep (tasks aim at {TASK_TARGET_S:g} s of work)")
+    print(table(["quantity", "value"], rows))
+    return EXIT_OK
