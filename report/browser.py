@@ -83,7 +83,8 @@ class RenderedPage(Result):
     made besides its own; ``console`` every console message, uncaught exception and error log
     entry as ``(level, text)``; ``dom`` the rendered document (``outerHTML``); ``text`` its
     visible text (``innerText``); ``screenshot_png`` the viewport's PNG; ``pdf`` the printed
-    page (``None`` when not asked for).
+    page (``None`` when not asked for); ``evaluated`` the values of the JavaScript expressions
+    asked for, evaluated in turn after the screenshot (e.g. a click, then what it changed).
     """
 
     _dict_fields: ClassVar[tuple[str, ...]] = (
@@ -102,6 +103,7 @@ class RenderedPage(Result):
     text: str
     screenshot_png: bytes
     pdf: bytes | None = None
+    evaluated: tuple[Any, ...] = ()
 
     @property
     def console_errors(self) -> tuple[str, ...]:
@@ -234,8 +236,15 @@ def _record(event: dict[str, Any], page_url: str, requests: list, console: list)
     return method == "Page.loadEventFired"
 
 
-def render(path: str | Path, *, pdf: bool = False, timeout: float = PAGE_TIMEOUT_S) -> RenderedPage:
-    """Open the local file ``path`` in headless Chromium and return what it rendered.
+def render(
+    path: str | Path,
+    *,
+    pdf: bool = False,
+    evaluate: tuple[str, ...] = (),
+    timeout: float = PAGE_TIMEOUT_S,
+) -> RenderedPage:
+    """Open the local file ``path`` in headless Chromium and return what it rendered (and the
+    values of the JavaScript expressions ``evaluate``, run in turn after the screenshot).
 
     Raises :class:`BrowserError` when Chromium is missing (the message says how to install it),
     does not start, or does not load the page within ``timeout`` [s].
@@ -250,7 +259,8 @@ def render(path: str | Path, *, pdf: bool = False, timeout: float = PAGE_TIMEOUT
     with tempfile.TemporaryDirectory(prefix="hoverkit-chromium-") as profile:
         process, commands, answers = _start(binary, profile)
         try:
-            return _render_in(_Pipe(process, commands, answers), page_url, pdf, timeout)
+            pipe = _Pipe(process, commands, answers)
+            return _render_in(pipe, page_url, pdf=pdf, evaluate=evaluate, timeout=timeout)
         finally:
             with contextlib.suppress(OSError):
                 os.close(commands)
@@ -272,7 +282,9 @@ def _stop(process: subprocess.Popen) -> None:
             process.wait()
 
 
-def _render_in(pipe: _Pipe, page_url: str, pdf: bool, timeout: float) -> RenderedPage:
+def _render_in(
+    pipe: _Pipe, page_url: str, *, pdf: bool, evaluate: tuple[str, ...], timeout: float
+) -> RenderedPage:
     """The page's load, DOM, screenshot and PDF through an open protocol pipe."""
     target = pipe.call("Target.createTarget", url="about:blank")["targetId"]
     session = pipe.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
@@ -304,13 +316,14 @@ def _render_in(pipe: _Pipe, page_url: str, pdf: bool, timeout: float) -> Rendere
             continue
         loaded = _record(event, page_url, requests, console)
 
-    def evaluate(expression: str) -> Any:
+    def value_of(expression: str) -> Any:
         result = pipe.call("Runtime.evaluate", session, expression=expression, returnByValue=True)
         return result["result"].get("value")
 
-    dom = evaluate("document.documentElement.outerHTML")
-    text = evaluate("document.body.innerText")
+    dom = value_of("document.documentElement.outerHTML")
+    text = value_of("document.body.innerText")
     shot = pipe.call("Page.captureScreenshot", session, format="png", timeout=timeout)
+    evaluated = tuple(value_of(e) for e in evaluate)
     printed = None
     if pdf:
         printed = pipe.call(
@@ -335,4 +348,5 @@ def _render_in(pipe: _Pipe, page_url: str, pdf: bool, timeout: float) -> Rendere
         text=text or "",
         screenshot_png=base64.b64decode(shot["data"]),
         pdf=None if printed is None else base64.b64decode(printed["data"]),
+        evaluated=evaluated,
     )

@@ -57,6 +57,11 @@ def number(value: float | None, digits: int = 3) -> str:
     return f"{value:.{digits}g}"
 
 
+def slug(text: str) -> str:
+    """``"closed loop: not recovered"`` -> ``"closed-loop-not-recovered"`` (a CSS class)."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
 def sort_key(value: float | None) -> str:
     """A table cell's numeric sort key (``""`` sorts a missing value last)."""
     return "" if value is None or not math.isfinite(value) else repr(float(value))
@@ -226,10 +231,10 @@ def _relaxed_summary(case: AuditCase) -> str:
     return f"no relaxed hover either ({r.reason})"
 
 
-def drawn_cases(report: DesignReport) -> set[tuple[int, ...]]:
-    """The failure sets whose figures are drawn: the first :data:`MAX_CASES_DRAWN` cases, the
-    featured and the worst."""
-    keep = {c.failed for c in report.audit.cases[:MAX_CASES_DRAWN]}
+def drawn_cases(report: DesignReport, most: int = MAX_CASES_DRAWN) -> set[tuple[int, ...]]:
+    """The failure sets whose figures are drawn: the first ``most`` cases, the featured and the
+    worst."""
+    keep = {c.failed for c in report.audit.cases[:most]}
     if report.featured:
         keep.add(report.featured)
     if report.audit.worst_case is not None:
@@ -296,8 +301,9 @@ def page_json(report: DesignReport) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
-def render_html(report: DesignReport) -> str:
-    """The report as one HTML page (no external resource)."""
+def render_html(report: DesignReport, *, max_cases_drawn: int = MAX_CASES_DRAWN) -> str:
+    """The report as one HTML page (no external resource); the force and moment sets of at
+    most ``max_cases_drawn`` cases besides the featured and the worst are drawn."""
     from jinja2 import Environment, PackageLoader, select_autoescape
     from markupsafe import Markup
 
@@ -307,7 +313,8 @@ def render_html(report: DesignReport) -> str:
         trim_blocks=True,
         lstrip_blocks=True,
     )
-    drawn = drawn_cases(report)
+    env.filters["slug"] = slug
+    drawn = drawn_cases(report, max_cases_drawn)
     cases = [case_section(report, c, draw=c.failed in drawn) for c in report.audit.cases]
     for section in cases:
         for key in ("force_svg", "moment_svg"):
@@ -330,6 +337,8 @@ def render_html(report: DesignReport) -> str:
         inertia="; ".join(" ".join(f"{x:.4g}" for x in row) for row in report.vehicle.inertia),
         layout_svg=Markup(svg.layout_svg(report.vehicle, prefix="layout")),
         rows=[audit_row(report, c) for c in a.cases],
+        worst=None if a.worst_case is None else case_anchor(a.worst_case.failed),
+        counts=a.counts(),
         cases=cases,
         undrawn=len(cases) - sum(1 for c in a.cases if c.failed in drawn),
         relaxed=relaxed,

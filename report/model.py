@@ -117,7 +117,8 @@ class DesignReport(Result):
     @property
     def flags(self) -> tuple[str, ...]:
         """Short labels of what a reviewer must not miss: ``marginal authority``, ``fully
-        vulnerable``, ``relaxed hover only``, ``not answered``."""
+        vulnerable``, ``relaxed hover only``, ``not answered`` and, after a closed-loop run,
+        ``closed loop: recovered`` (``not recovered``, ``diverged``)."""
         a = self.audit
         out = []
         if a.marginal_cases:
@@ -128,6 +129,8 @@ class DesignReport(Result):
             out.append("relaxed hover only")
         if a.unanswered:
             out.append("not answered")
+        if self.simulation is not None:
+            out.append(f"closed loop: {self.simulation.status.replace('_', ' ')}")
         return tuple(out)
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,0 +1,170 @@
+"""The design-review report's content and page (no browser): the verdict sentence from the audit's
+result objects, the six sections, no external resource, one id per element, links that land,
+and the embedded JSON that reads back as the audit's ``--json`` object with the provenance."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+from html.parser import HTMLParser
+from importlib import metadata
+
+import pytest
+
+from hoverkit.alloc.loading import bundled_vehicle_path, load_vehicle
+from hoverkit.report.html import SECTIONS, embedded_json, render_html
+from hoverkit.report.model import DesignReport, build_report, infeasible_evidence, percent_text
+
+
+@pytest.fixture(scope="module")
+def tilted() -> DesignReport:
+    return build_report(load_vehicle("tilted-hexarotor"), "tilted-hexarotor", jobs=1)
+
+
+@pytest.fixture(scope="module")
+def collinear() -> DesignReport:
+    return build_report(load_vehicle("collinear-hexarotor"), "collinear-hexarotor", jobs=1)
+
+
+@pytest.fixture(scope="module")
+def tilted_page(tilted) -> str:
+    return render_html(tilted, max_cases_drawn=2)
+
+
+class _Elements(HTMLParser):
+    """Every start tag's attributes, in order."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+
+
+def elements(page: str) -> list[tuple[str, dict[str, str | None]]]:
+    parser = _Elements()
+    parser.feed(page)
+    return parser.tags
+
+
+def test_the_tilted_hexarotor_tolerates_one_failure_and_is_flagged_marginal(tilted):
+    a = tilted.audit
+    worst = a.worst_case
+    assert a.tolerates_failures == 1 and worst.marginal
+    pct = worst.authority.moment_authority_pct
+    assert 0 < pct < a.marginal_below_pct
+    v = tilted.verdict
+    assert v.startswith("tilted-hexarotor tolerates any single rotor failure")
+    assert f"worst case rotor {worst.failed[0]}: {percent_text(pct)} % of intact" in v
+    assert f"weakest axis {worst.authority.weakest_axis}" in v
+    assert "marginal (below 10 %)" in v
+    assert "marginal authority" in tilted.flags and "fully vulnerable" not in tilted.flags
+
+
+def test_the_collinear_hexarotor_is_fully_vulnerable_and_says_which_rotor_is_forced_off(
+    collinear,
+):
+    a = collinear.audit
+    assert a.robustness == "fully vulnerable" and a.tolerates_failures == 0
+    worst = a.worst_case
+    forced = worst.static.evidence["forced_rotors"]
+    (rotor, (lo, hi)), *_ = forced.items()
+    assert lo == pytest.approx(0, abs=1e-9) and hi == pytest.approx(0, abs=1e-9)
+    v = collinear.verdict
+    assert v.startswith("collinear-hexarotor is fully vulnerable")
+    assert f"worst case rotor {worst.failed[0]} failed: zero moment forces rotor {rotor} off" in v
+    assert "hover only relaxed" in v
+    assert "fully vulnerable" in collinear.flags and "marginal authority" not in collinear.flags
+
+
+def test_the_evidence_of_no_hover_gives_the_certificate_and_the_forced_rotor(collinear):
+    case = collinear.audit.worst_case
+    lines = infeasible_evidence(case, collinear.case_vehicle(case))
+    y = case.static.evidence["farkas_certificate"]["y"]
+    farkas = next(line for line in lines if line.startswith("Farkas certificate"))
+    assert all(f"{v:.4g}" in farkas for v in y)
+    rotor = next(iter(case.static.evidence["forced_rotors"]))
+    assert any(line.startswith(f"Zero moment forces rotor {rotor} off") for line in lines)
+
+
+def test_a_featured_failure_set_joins_the_verdict(tilted):
+    report = build_report(load_vehicle("tilted-hexarotor"), "tilted-hexarotor", failed=(3,), jobs=1)
+    case = report.case((3,))
+    assert case.hovers
+    assert "with rotor 3 failed: hovers statically, " in report.verdict
+    assert report.commands[0].startswith("hoverkit report tilted-hexarotor --max-failures 1")
+    assert "--failed 3" in report.commands[0]
+    assert any(c.startswith("hoverkit check tilted-hexarotor --failed 3") for c in report.commands)
+
+
+def test_every_section_is_in_the_page_in_order(tilted_page):
+    ids = [attrs.get("id") for tag, attrs in elements(tilted_page) if tag == "section"]
+    assert ids == [sid for sid, _ in SECTIONS]
+
+
+def test_the_page_loads_nothing_from_outside(tilted_page):
+    tags = elements(tilted_page)
+    assert not [t for t, _ in tags if t in ("link", "img", "iframe", "object", "embed")]
+    assert not [a for t, a in tags if t == "script" and a.get("src")]
+    assert not re.search(r"url\((?!#)", tilted_page), "a CSS url() other than an in-page ref"
+    assert not re.search(r"(?:src|href)=\"(?:https?:)?//", tilted_page)
+    csp = [a["content"] for t, a in tags if a.get("http-equiv") == "Content-Security-Policy"]
+    assert csp and csp[0].startswith("default-src 'none'")
+    assert tilted_page.count("<svg") >= 3  # the layout and the drawn cases' sets, inline
+
+
+def test_ids_are_unique_and_every_link_lands(tilted_page):
+    tags = elements(tilted_page)
+    ids = [a["id"] for _, a in tags if a.get("id")]
+    assert len(ids) == len(set(ids)), [i for i in ids if ids.count(i) > 1][:5]
+    targets = [a["href"][1:] for t, a in tags if t == "a" and (a.get("href") or "").startswith("#")]
+    assert targets and set(targets) <= set(ids)
+
+
+def test_every_audit_row_links_to_its_case_and_sorts_by_numbers(tilted, tilted_page):
+    rows = re.findall(r'<tr id="row-(case-[\w-]+)"', tilted_page)
+    assert len(rows) == len(tilted.audit.cases)
+    for anchor in rows:
+        assert f'<article class="case" id="{anchor}">' in tilted_page
+        assert f'href="#{anchor}"' in tilted_page
+    numeric = [
+        a["data-sort"]
+        for t, a in elements(tilted_page)
+        if t == "td" and a.get("class") == "num" and "data-sort" in a
+    ]  # the keys the table sorts its number columns by: plain numbers, or empty (no value)
+    assert numeric and all(k == "" or float(k) == float(k) for k in numeric)
+    authority = {
+        case.failed: repr(case.authority.moment_authority_nm) for case in tilted.audit.cases
+    }
+    for failed, key in authority.items():
+        assert f'data-sort="{key}"' in tilted_page, failed
+
+
+def test_the_embedded_json_is_the_audit_with_the_provenance(tilted, tilted_page):
+    data = embedded_json(tilted_page)
+    audit = json.loads(json.dumps(tilted.audit.to_dict()))
+    assert {k: data[k] for k in audit} == audit
+    assert list(data)[:4] == ["hoverkit_version", "generated_at", "input", "vehicle_parameters"]
+    assert data["hoverkit_version"] == metadata.version("hoverkit")
+    path = bundled_vehicle_path("tilted-hexarotor")
+    assert data["input"]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert data["input"]["path"] == str(path.resolve())
+    assert data["vehicle_parameters"]["mass_kg"] == tilted.vehicle.mass
+    assert len(data["vehicle_parameters"]["rotors"]) == tilted.vehicle.n
+    assert data["report"]["verdict"] == tilted.verdict
+    assert tilted.verdict in tilted_page
+
+
+def test_text_that_would_end_the_json_element_stays_inside_it(tilted):
+    sly = dataclasses.replace(tilted.vehicle, description="</script><script>alert(1)</script>&")
+    report = dataclasses.replace(
+        tilted,
+        vehicle=sly,
+        provenance={**tilted.provenance, "vehicle_parameters": {"description": sly.description}},
+    )
+    page = render_html(report, max_cases_drawn=0)
+    assert embedded_json(page)["vehicle_parameters"]["description"] == sly.description
+    assert "<script>alert(1)" not in page  # escaped in the JSON and in the text alike
