@@ -365,8 +365,8 @@ def compare_report(result: ComparisonResult, *, markdown: bool = False) -> str:
 
 
 def compare_csv(result: ComparisonResult) -> str:
-    """One row per design and failure set: the case's quantities, then the design's summary
-    (numbers as numbers, empty cells for missing values)."""
+    """One row per design and each of its failure sets: the case's quantities, then the
+    design's summary (numbers as numbers, empty cells for missing values)."""
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["design", "failed", *CASE_FIELDS, *(f"design_{k}" for k in SUMMARY_FIELDS)])
@@ -375,6 +375,8 @@ def compare_csv(result: ComparisonResult) -> str:
         failed = "+".join(map(str, entry["failed"]))
         for label in result.labels:
             values = entry["by_design"][label]
+            if values["verdict"] is None:  # a failure set this design does not have
+                continue
             writer.writerow(
                 [label, failed, *(_cell(values[k]) for k in CASE_FIELDS)]
                 + [_cell(summary[label][k]) for k in SUMMARY_FIELDS]
