@@ -11,19 +11,44 @@ rotor.  PX4's effectiveness column (``ActuatorEffectivenessRotors``) is::
 hoverkit's is ``u (p x z + s c z)`` with ``u`` in N, so ``U = [0, CT]`` (``[-CT, CT]`` when
 reversible), ``c = |KM|`` and ``s = -sign(KM)`` (PX4: ``KM > 0`` is a counter-clockwise rotor).
 FRD -> FLU is ``diag(1, -1, -1)``, a proper rotation, so cross products carry over unchanged.
-Rotor ``n`` gets id ``n + 1``.
+Rotor ``n`` gets id ``n + 1``.  ``CA_AIRFRAME``'s class rules (forced axes, zeroed ``KM`` or yaw
+row, tilt servos) are :mod:`.px4_airframe`'s.  PX4 reads at most :data:`MAX_PX4_ROTORS` rotors
+and ignores every instance at or beyond ``CA_ROTOR_COUNT`` (a QGroundControl export lists
+them all); an airframe that includes another airframe (``. ${R}etc/init.d/airframes/NAME``)
+takes its parameters from that file when it sits beside it.
+
+Export writes what PX4 has no parameter for (name, mass, inertia, gravity, body drag, the
+description, each rotor's id, spin, hover bounds, k_f, rotor inertia and thrust rate) as
+``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor: {json}`` comment lines, which import
+reads back, so TOML -> PX4 -> import gives the same vehicle.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from .errors import VehicleFileError
-from .tolerances import POINT_MASS_INERTIA_FLOOR, ZERO_LENGTH_ATOL
+from .px4_airframe import (
+    AIRFRAMES,
+    WITH_TILTS,
+    airframe_class,
+    class_rule,
+    rotor_tilt,
+    tilt_servos,
+    tilt_unit,
+)
+from .tolerances import (
+    POINT_MASS_INERTIA_FLOOR,
+    PX4_HINGE_ATOL,
+    ROUND_OFF_RTOL,
+    ZERO_LENGTH_ATOL,
+)
 from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range
 from .vehicle_file import escaped_text, unsafe_text
 
@@ -38,11 +63,20 @@ PX4_DEFAULTS = {
     "CT": 6.5,
     "KM": 0.05,
 }
+#: PX4's ``NUM_ROTORS_MAX``: ``CA_ROTOR_COUNT`` above it reads this many rotors
+MAX_PX4_ROTORS = 12
+#: the ``CA_ROTORn_*`` parameters PX4 reads besides those of :data:`PX4_DEFAULTS`
+ROTOR_EXTRAS = ("TILT",)
 _SET_LINE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s+(\S+)")
 _SET_NO_VALUE = re.compile(r"^\s*param\s+set(?:-default)?\s+([A-Za-z0-9_]+)\s*$")
 _SET_WORD = re.compile(r"\bparam\s+set")
+_INCLUDE = re.compile(r"^\s*(?:\.|source)\s+(\S+)\s*$")
+_AIRFRAME_INCLUDE = re.compile(r"^\s*(?:\.|source)\s+\S*airframes/\S+", re.MULTILINE)
 _ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
 _ANY_ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(\w+)$")
+_HOVERKIT_LINE = re.compile(r"^#\s*hoverkit-(vehicle|rotor):\s*(\{.*\})\s*$")
+_AIRFRAME_NOTE = re.compile(r"\(CA_AIRFRAME (\d+):")
+MAX_INCLUDE_DEPTH = 8  # an airframe including itself (directly or not) is an error, not a hang
 REV_BITS = 32  # CA_R_REV is a 32-bit integer parameter in PX4
 #: PX4 parameter -> the range (``LIMITS`` key) it is held to on import
 PX4_LIMITS = {
@@ -55,17 +89,31 @@ PX4_LIMITS = {
 
 
 def looks_like_px4(text: str) -> bool:
-    """Whether ``text`` is a PX4 airframe script or a QGroundControl ``.params`` file."""
+    """Whether ``text`` is a PX4 airframe script or a QGroundControl ``.params`` file (it sets
+    ``CA_ROTOR`` parameters, or includes another airframe for them)."""
+    if _AIRFRAME_INCLUDE.search(text) and _SET_WORD.search(text):
+        return True
     return "CA_ROTOR" in text and (_SET_WORD.search(text) is not None or "\t" in text)
 
 
-def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
+def read_px4_parameters(
+    text: str, source: str = "<px4>", folder: Path | None = None, _depth: int = 0
+) -> dict[str, float]:
     """Parameter name -> value from an airframe script (``param set[-default] N V``) or a
-    QGroundControl ``.params`` file (tab-separated ``vehicle component name value type``)."""
+    QGroundControl ``.params`` file (tab-separated ``vehicle component name value type``).
+
+    A line including another airframe (``. ${R}etc/init.d/airframes/NAME``) reads the file
+    ``NAME`` (or ``NAME.params``) in ``folder`` at that point; PX4's own ``rc.*`` defaults
+    scripts set no rotor geometry and are skipped.  Without ``folder`` (text read from
+    elsewhere), or when the file is not there, the include is an error naming the file."""
     params: dict[str, float] = {}
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].rstrip()
         if not line.strip():
+            continue
+        include = _INCLUDE.match(line)
+        if include:
+            params.update(_included(include.group(1), lineno, source, folder, _depth))
             continue
         match = _SET_LINE.match(line)
         empty = None if match else _SET_NO_VALUE.match(line)
@@ -94,6 +142,59 @@ def read_px4_parameters(text: str, source: str = "<px4>") -> dict[str, float]:
     return params
 
 
+def _included(target: str, lineno: int, source: str, folder: Path | None, depth: int) -> dict:
+    """The parameters of the airframe a script includes (``{}`` for PX4's ``rc.*`` scripts)."""
+    name = target.replace("\\", "/").rsplit("/", 1)[-1]
+    if name.startswith("rc.") or "airframes/" not in target:
+        return {}
+    if depth >= MAX_INCLUDE_DEPTH:
+        raise VehicleFileError(
+            f"line {lineno}: includes nest more than {MAX_INCLUDE_DEPTH} deep (an airframe "
+            "that includes itself?); remove the loop",
+            source=source,
+        )
+    found = None
+    if folder is not None:
+        found = next((folder / n for n in (name, name + ".params") if (folder / n).is_file()), None)
+    if found is None:
+        raise VehicleFileError(
+            f"line {lineno} includes the airframe {name}, which holds this airframe's "
+            f"parameters; put that file (PX4's ROMFS .../airframes/{name}) beside this one, "
+            f"as {name} or {name}.params",
+            source=source,
+        )
+    try:
+        text = found.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleFileError(f"cannot read the file ({exc})", source=str(found)) from None
+    return read_px4_parameters(text, str(found), found.parent, depth + 1)
+
+
+def read_hoverkit_comments(text: str, source: str = "<px4>") -> dict:
+    """The ``# hoverkit-vehicle:`` / ``# hoverkit-rotor:`` lines an export writes:
+    ``{"vehicle": {...}, "rotors": {index: {...}}}`` (empty when there are none)."""
+    found: dict = {"vehicle": {}, "rotors": {}}
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        match = _HOVERKIT_LINE.match(raw.strip())
+        if not match:
+            continue
+        try:
+            data = json.loads(match.group(2))
+        except json.JSONDecodeError as exc:
+            raise VehicleFileError(
+                f"line {lineno}: the hoverkit-{match.group(1)} comment is not JSON ({exc.msg}); "
+                "remove the line or restore it as exported",
+                source=source,
+            ) from None
+        if not isinstance(data, dict):
+            continue
+        if match.group(1) == "vehicle":
+            found["vehicle"] = data
+        elif isinstance(data.get("index"), int):
+            found["rotors"][data["index"]] = data
+    return found
+
+
 def vehicle_from_px4(
     params: dict[str, float],
     *,
@@ -101,39 +202,64 @@ def vehicle_from_px4(
     inertia=None,
     name: str = "px4-vehicle",
     source: str = "<px4>",
+    extras: dict | None = None,
 ) -> Vehicle:
     """Build a vehicle from PX4 ``CA_*`` parameters (see the module docstring).
 
     ``name`` must be one printable line (no newline or other control character), as in a TOML
-    vehicle file.
+    vehicle file.  ``extras`` is :func:`read_hoverkit_comments`'s answer: what an export
+    carried beside the parameters (``mass``, ``inertia`` and ``name`` given here win).
     """
+    extras = extras or {"vehicle": {}, "rotors": {}}
+    saved = extras.get("vehicle", {})
+    name = saved.get("name", name) if name == "px4-vehicle" else name
     problem = unsafe_text(name, "name") if isinstance(name, str) else "name must be a string"
     if problem:
         raise VehicleFileError(problem, source=escaped_text(source), field="name")
+    mass = saved.get("mass") if mass is None else mass
     if mass is None:
         raise VehicleFileError(
             "a PX4 parameter file has no vehicle mass; pass --mass KG (mass=... in Python)",
             source=source,
             field="mass",
         )
-    count = _rotor_count(params, source)
+    airframe = airframe_class(params, source)
+    count, warnings = _rotor_count(params, source)
     rev = _reversible_bits(params, source)
-    warnings = _unread_parameters(params, count, rev, source)
-    warnings += _defaulted_parameters(params, count, source)
-    rotors = [_px4_rotor(params, n, rev, source) for n in range(count)]
-    description = "imported from PX4 CA_ROTOR parameters"
+    warnings += _unread_parameters(params, count, rev, airframe)
+    warnings += _defaulted_parameters(params, count, airframe, source)
+    servos = tilt_servos(params, source) if airframe in WITH_TILTS else []
+    rotors = [_px4_rotor(params, n, rev, airframe, count, servos, source) for n in range(count)]
+    if _yaw_tilts_unmodelled(params, rotors, servos):  # keep the rotors' drag yaw (docstring)
+        rotors = [
+            _px4_rotor(params, n, rev, airframe, count, servos, source, yaw_by_tilt=False)
+            for n in range(count)
+        ]
+        warnings.append(
+            f"CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}) zeroes the rotors' yaw row because "
+            "tilt servos steer yaw, but hoverkit cannot model those tilts (see the tilt notes): "
+            "the rotors' drag yaw is kept instead, so yaw stays controllable"
+        )
+    warnings += _tilt_notes(params, rotors, count, servos, airframe)
+    rotors = _with_saved_rotors(rotors, extras.get("rotors", {}), warnings)
+    description = f"imported from PX4 CA_ROTOR parameters (CA_AIRFRAME {airframe}: " + (
+        f"{AIRFRAMES[airframe]})"
+    )
+    inertia = saved.get("inertia") if inertia is None else inertia
     if inertia is None:
         inertia = _estimated_inertia(mass, rotors, source)
         description += "; inertia estimated as the mass spread over the rotor positions"
+    fields = {k: saved[k] for k in ("gravity", "body_drag") if saved.get(k) is not None}
     try:
         vehicle = Vehicle(
             name=name,
             mass=mass,
             inertia=inertia,
             rotors=tuple(rotors),
-            description=description,
+            description=saved.get("description", description),
             source=source,
             load_warnings=tuple(warnings),
+            **fields,
         )
         check_limits(vehicle)
     except VehicleFileError as exc:
@@ -146,14 +272,18 @@ def vehicle_from_px4(
     return vehicle
 
 
-def _rotor_count(params: dict[str, float], source: str) -> int:
-    """``CA_ROTOR_COUNT``, an integer from 1 to :data:`MAX_ROTORS` (else the error)."""
+def _rotor_count(params: dict[str, float], source: str) -> tuple[int, list[str]]:
+    """``CA_ROTOR_COUNT``, an integer from 1 to :data:`MAX_ROTORS` (else the error), capped at
+    :data:`MAX_PX4_ROTORS` as PX4 does (with a warning)."""
     if "CA_ROTOR_COUNT" not in params:
-        raise VehicleFileError(
-            "no CA_ROTOR_COUNT; the file must set the number of rotors",
-            source=source,
-            field="CA_ROTOR_COUNT",
+        given = any(_ANY_ROTOR_KEY.match(k) for k in params)
+        why = (
+            "the file sets CA_ROTORn parameters without it, a bug of the airframe file itself "
+            "(PX4 would see 0 rotors); add 'param set-default CA_ROTOR_COUNT N'"
+            if given
+            else "the file must set the number of rotors"
         )
+        raise VehicleFileError(f"no CA_ROTOR_COUNT; {why}", source=source, field="CA_ROTOR_COUNT")
     count = params["CA_ROTOR_COUNT"]
     if not math.isfinite(count) or count != int(count) or not 1 <= count <= MAX_ROTORS:
         raise VehicleFileError(
@@ -161,7 +291,12 @@ def _rotor_count(params: dict[str, float], source: str) -> int:
             source=source,
             field="CA_ROTOR_COUNT",
         )
-    return int(count)
+    if count > MAX_PX4_ROTORS:
+        return MAX_PX4_ROTORS, [
+            f"CA_ROTOR_COUNT {int(count)} is above PX4's {MAX_PX4_ROTORS} rotors: "
+            f"CA_ROTOR0 to CA_ROTOR{MAX_PX4_ROTORS - 1} read, as PX4 does"
+        ]
+    return int(count), []
 
 
 def _reversible_bits(params: dict[str, float], source: str) -> int:
@@ -177,9 +312,19 @@ def _reversible_bits(params: dict[str, float], source: str) -> int:
     return int(rev)
 
 
-def _defaulted_parameters(params: dict[str, float], count: int, source: str) -> list[str]:
-    """The warning for the ``CA_ROTORn_*`` values PX4's defaults fill in; an error for a rotor
-    below the count with no parameter at all (when the file describes any rotor)."""
+def _read_keys(airframe: int, params: dict[str, float], n: int) -> tuple[str, ...]:
+    """The ``CA_ROTORn_*`` keys PX4 reads for rotor ``n`` under the class (a forced or tilted
+    axis reads no ``AX/AY/AZ``)."""
+    tilted = airframe == 3 and params.get(f"CA_ROTOR{n}_TILT", 0.0) >= 1
+    forced = airframe in (1, 8) or tilted
+    return tuple(k for k in PX4_DEFAULTS if not (forced and k in ("AX", "AY", "AZ")))
+
+
+def _defaulted_parameters(
+    params: dict[str, float], count: int, airframe: int, source: str
+) -> list[str]:
+    """One warning per rotor naming each ``CA_ROTORn_*`` value PX4's default fills in; an error
+    for a rotor below the count with no parameter at all (when the file describes any rotor)."""
     given = {int(m.group(1)) for m in map(_ANY_ROTOR_KEY.match, params) if m}
     phantom = [n for n in range(count) if n not in given]
     if phantom and given:
@@ -191,21 +336,32 @@ def _defaulted_parameters(params: dict[str, float], count: int, source: str) -> 
             source=source,
             field="CA_ROTOR_COUNT",
         )
-    defaulted = [
-        f"CA_ROTOR{n}_{k} = {d:g}"
-        for n in range(count)
-        for k, d in PX4_DEFAULTS.items()
-        if f"CA_ROTOR{n}_{k}" not in params
-    ]
-    if not defaulted:
-        return []
-    shown = ", ".join(defaulted[:6]) + (", ..." if len(defaulted) > 6 else "")
-    return [f"PX4's defaults used for {len(defaulted)} parameter(s) the file does not set: {shown}"]
+    warnings = []
+    for n in range(count):
+        defaulted = [
+            f"{k} = {PX4_DEFAULTS[k]:g}"
+            for k in _read_keys(airframe, params, n)
+            if f"CA_ROTOR{n}_{k}" not in params
+        ]
+        if defaulted:
+            warnings.append(f"CA_ROTOR{n}: PX4's defaults used for " + ", ".join(defaulted))
+    return warnings
 
 
-def _px4_rotor(params: dict[str, float], n: int, rev: int, source: str) -> Rotor:
-    """Rotor ``n`` (0-based; id ``n + 1``) from its ``CA_ROTORn_*`` values, FRD -> FLU; an
-    error names the PX4 parameter."""
+def _px4_rotor(
+    params: dict[str, float],
+    n: int,
+    rev: int,
+    airframe: int,
+    count: int,
+    servos: list,
+    source: str,
+    *,
+    yaw_by_tilt: bool = True,
+) -> Rotor:
+    """Rotor ``n`` (0-based; id ``n + 1``) from its ``CA_ROTORn_*`` values and the class rules,
+    FRD -> FLU; an error names the PX4 parameter.  ``yaw_by_tilt=False`` skips the tilt
+    classes' zeroing of the yaw row."""
     value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
     for k, v in value.items():
         if not math.isfinite(v):
@@ -218,33 +374,52 @@ def _px4_rotor(params: dict[str, float], n: int, rev: int, source: str) -> Rotor
         k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
         raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
     axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
-    if np.linalg.norm(axis_frd) < ZERO_LENGTH_ATOL:
+    if np.linalg.norm(axis_frd) < ZERO_LENGTH_ATOL and airframe not in (1, 8):
         raise VehicleFileError(
             "the thrust axis has zero length; give a direction",
             source=source,
             field=f"CA_ROTOR{n}_AX/AY/AZ",
         )
-    axis_frd = axis_frd / np.linalg.norm(axis_frd)
-    ct, km = value["CT"], value["KM"]
+    norm = float(np.linalg.norm(axis_frd))
+    if norm >= ZERO_LENGTH_ATOL and abs(norm - 1.0) > ROUND_OFF_RTOL:  # a unit axis is kept as
+        axis_frd = axis_frd / norm  # written: Rotor normalises it, as it did before export
+    ct = value["CT"]
     if ct <= 0:
         raise VehicleFileError(
             f"CT {ct!r} must be > 0 (thrust at full command, N)",
             source=source,
             field=f"CA_ROTOR{n}_CT",
         )
+    tilt = rotor_tilt(params, n, servos)
+    yaw_servos = servos if yaw_by_tilt else [s for s in servos if not s.controls_yaw]
+    rule = class_rule(airframe, count, axis_frd, value["KM"], tilt, yaw_servos)
+    axis = FRD_TO_FLU @ rule.axis_frd
+    position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
+    if rule.yaw_zeroed and abs(axis[2] - 1.0) > PX4_HINGE_ATOL:
+        raise VehicleFileError(
+            f"CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}) zeroes the yaw row, which "
+            "hoverkit's rotor model can only do for an upward axis; this one is tilted",
+            source=source,
+            field=f"CA_ROTOR{n}_AX/AY/AZ",
+        )
+    unit = None
+    if tilt is not None:
+        hover_angle = tilt.min_angle if airframe == 3 else 0.0
+        unit = tilt_unit(tilt, position, axis, hover_angle)
     reversible = bool(rev >> n & 1)
     bounds = (-ct, ct) if reversible else (0.0, ct)
-    position = FRD_TO_FLU @ np.array([value["PX"], value["PY"], value["PZ"]])
     try:
         return Rotor(
             id=n + 1,
             position=tuple(position),
-            axis=tuple(FRD_TO_FLU @ axis_frd),
-            spin=-1 if km > 0 else 1,
-            drag_to_thrust=abs(km),
+            axis=tuple(axis),
+            spin=-1 if value["KM"] > 0 else 1,
+            drag_to_thrust=0.0 if rule.yaw_zeroed else abs(rule.km),
             thrust=bounds,
             hover=bounds,
             reversible=reversible,
+            tilt_axes=(unit[0],) if unit else (),
+            tilt_range=(unit[1],) if unit else (),
         )
     except VehicleFileError as exc:  # name the PX4 parameters, not hoverkit's fields
         key = (exc.field or "").rpartition(".")[2]
@@ -252,6 +427,77 @@ def _px4_rotor(params: dict[str, float], n: int, rev: int, source: str) -> Rotor
         raise VehicleFileError(
             exc.reason, source=source, field=f"CA_ROTOR{n}_{names.get(key, 'CT')}"
         ) from None
+
+
+def _yaw_tilts_unmodelled(params: dict[str, float], rotors: list[Rotor], servos: list) -> bool:
+    """Whether a yaw-steering tilt servo tilts a rotor that hoverkit keeps fixed: then zeroing
+    the yaw row as PX4 does would leave hoverkit's vehicle no yaw control at all, which is not
+    the vehicle (PX4 yaws it with that servo), so the rotors' drag yaw is kept."""
+    for n, rotor in enumerate(rotors):
+        tilt = rotor_tilt(params, n, servos)
+        if tilt is not None and tilt.controls_yaw and not rotor.tiltable:
+            return True
+    return False
+
+
+def _tilt_notes(params, rotors, count, servos, airframe) -> list[str]:
+    """Warnings for tilt servos hoverkit holds at their hover angle, and for one servo that
+    tilts several rotors (hoverkit tilts each unit on its own)."""
+    notes, users = [], {}
+    for n in range(count):
+        tilt = rotor_tilt(params, n, servos)
+        if tilt is None:
+            continue
+        users.setdefault(tilt.index, []).append(n)
+        if tilt.control and not rotors[n].tiltable:
+            notes.append(
+                f"CA_ROTOR{n} is tilted by CA_SV_TL{tilt.index}, whose hinge is not the rotor's "
+                "arm or the tangent to it (or whose hover angle is not upright): held at its "
+                "hover angle (hoverkit's tiltable units turn about those two axes)"
+            )
+    for index, rotor_indices in users.items():
+        if len(rotor_indices) > 1:
+            listed = ", ".join(f"CA_ROTOR{n}" for n in rotor_indices)
+            notes.append(f"CA_SV_TL{index} tilts {listed} together; hoverkit tilts each on its own")
+    if airframe not in WITH_TILTS and any(k.startswith("CA_SV_TL") for k in params):
+        notes.append(
+            f"tilt servos (CA_SV_TL*) dropped: CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}) "
+            "has none in PX4"
+        )
+    return notes
+
+
+def _with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> list[Rotor]:
+    """The rotors with what an export's ``hoverkit-rotor`` comments carried (id, spin, hover
+    bounds, k_f, rotor inertia, thrust rate), when they describe these rotors: a comment whose
+    thrust bound is not the rotor's CT (the parameters were edited) is ignored with a warning."""
+    if not saved:
+        return rotors
+    out = []
+    for n, rotor in enumerate(rotors):
+        data = saved.get(n)
+        if data is None or list(data.get("thrust", [])) != list(rotor.thrust):
+            out.append(rotor)
+            if data is not None:
+                warnings.append(
+                    f"the hoverkit-rotor comment of CA_ROTOR{n} does not match its parameters "
+                    "(edited after export?); it is ignored"
+                )
+            continue
+        changes = {k: data[k] for k in ("id", "k_f", "rotor_inertia", "thrust_rate") if k in data}
+        if "hover" in data:
+            changes["hover"] = tuple(data["hover"])
+        if data.get("spin") in (1, -1):
+            changes["spin"] = data["spin"]
+        try:
+            out.append(replace(rotor, **changes))
+        except (TypeError, VehicleFileError) as exc:
+            raise VehicleFileError(
+                f"the hoverkit-rotor comment of CA_ROTOR{n} is not valid ({exc}); remove it or "
+                "restore it as exported",
+                field=f"CA_ROTOR{n}",
+            ) from None
+    return out
 
 
 def _estimated_inertia(mass: float, rotors: list[Rotor], source: str) -> np.ndarray:
@@ -271,40 +517,31 @@ def _estimated_inertia(mass: float, rotors: list[Rotor], source: str) -> np.ndar
     return inertia
 
 
-def _unread_parameters(params: dict[str, float], count: int, rev: int, source: str) -> list[str]:
-    """Warnings for the ``CA_ROTOR*`` parameters that the import drops, or raise for one that
-    cannot be dropped.
+def _unread_parameters(params: dict[str, float], count: int, rev: int, airframe: int) -> list:
+    """Warnings for the ``CA_ROTOR*`` parameters that the import drops, as PX4 does.
 
-    A QGroundControl export lists ``CA_ROTOR0`` to ``CA_ROTOR11`` whatever the count: a rotor
-    index at or above ``CA_ROTOR_COUNT`` whose values all equal PX4's defaults is dropped with a
-    warning, one with any other value is an error (the count is probably wrong).  Parameters of
-    a rotor that hoverkit does not model (e.g. ``CA_ROTORn_TILT``) and ``CA_R_REV`` bits beyond
-    the count are dropped with a warning.
+    A QGroundControl export lists ``CA_ROTOR0`` to ``CA_ROTOR11`` whatever the count: every
+    instance at or above ``CA_ROTOR_COUNT`` is ignored (PX4 never reads it), with a note.
+    Parameters of a rotor that hoverkit does not read (``CA_ROTORn_TILT`` outside the tilt
+    classes) and ``CA_R_REV`` bits beyond the count are dropped with a warning.
     """
     warnings = []
     beyond, unknown = [], []
-    for key, value in params.items():
+    known = (*PX4_DEFAULTS, *ROTOR_EXTRAS) if airframe in WITH_TILTS else tuple(PX4_DEFAULTS)
+    for key in params:
         m = _ANY_ROTOR_KEY.match(key)
         if not m:
             continue
         index, what = int(m.group(1)), m.group(2)
-        if what not in PX4_DEFAULTS:
-            unknown.append(key)
-        elif index >= count:
-            if value != PX4_DEFAULTS[what]:
-                raise VehicleFileError(
-                    f"{key} names rotor {index} but CA_ROTOR_COUNT is {count};"
-                    " raise the count or remove the parameter",
-                    source=source,
-                    field=key,
-                )
+        if index >= count:
             beyond.append(key)
+        elif what not in known:
+            unknown.append(key)
     if beyond:
         warnings.append(
-            f"dropped {len(beyond)} parameter(s) of rotors at or beyond CA_ROTOR_COUNT {count} "
-            f"(all at PX4's defaults, as a QGroundControl export lists them): "
-            + ", ".join(beyond[:4])
-            + (", ..." if len(beyond) > 4 else "")
+            f"ignored {len(beyond)} parameter(s) of rotors at or beyond CA_ROTOR_COUNT {count} "
+            "(PX4 reads only the first CA_ROTOR_COUNT; a QGroundControl export lists every "
+            "instance): " + ", ".join(beyond[:4]) + (", ..." if len(beyond) > 4 else "")
         )
     if unknown:
         warnings.append("dropped parameter(s) hoverkit does not read: " + ", ".join(unknown[:6]))
@@ -327,22 +564,33 @@ def point_mass_inertia(mass: float, positions) -> np.ndarray:
 
 
 def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehicle:
-    """Read a PX4 airframe or ``.params`` file into a vehicle (``mass`` is required)."""
+    """Read a PX4 airframe or ``.params`` file into a vehicle (``mass`` is required unless the
+    file is a hoverkit export, whose comments carry it)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
     except (OSError, UnicodeDecodeError) as exc:
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
+    extras = read_hoverkit_comments(text, str(path))
     name = path.stem.split("_", 1)[-1] if path.stem[:1].isdigit() else path.stem
-    if unsafe_text(name, "name"):  # the vehicle is named after the file
+    if "name" in extras["vehicle"]:
+        name = extras["vehicle"]["name"]
+    elif unsafe_text(name, "name"):  # the vehicle is named after the file
         raise VehicleFileError(
             "the file name, which names the vehicle, contains control characters; rename the "
             "file to one line of printable characters",
             source=escaped_text(str(path)),
             field="name",
         )
-    params = read_px4_parameters(text, str(path))
-    return vehicle_from_px4(params, mass=mass, inertia=inertia, name=name, source=str(path))
+    params = read_px4_parameters(text, str(path), path.parent)
+    try:
+        return vehicle_from_px4(
+            params, mass=mass, inertia=inertia, name=name, source=str(path), extras=extras
+        )
+    except VehicleFileError as exc:
+        if exc.source is None:
+            raise VehicleFileError(exc.reason, source=str(path), field=exc.field) from None
+        raise
 
 
 def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
@@ -370,7 +618,7 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
                 field=f"rotor {rotor.id}.tilt_axes",
             )
         p = FRD_TO_FLU @ np.array(rotor.position)
-        a = FRD_TO_FLU @ np.array(rotor.axis)
+        a = FRD_TO_FLU @ np.array(_axis_to_write(rotor.axis))
         for key, v in zip(("PX", "PY", "PZ", "AX", "AY", "AZ"), (*p, *a), strict=True):
             params[f"CA_ROTOR{n}_{key}"] = float(v) + 0.0  # no "-0.0"
         params[f"CA_ROTOR{n}_CT"] = hi
@@ -381,16 +629,42 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
     return params
 
 
-def format_px4_airframe(vehicle: Vehicle) -> str:
-    """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header.
+#: the relative steps tried by :func:`_axis_to_write` (multiples of 2^-53, nearest first)
+_AXIS_STEPS = (0, 1, -1, 2, -2, 3, -3, 4, -4, 6, -6, 8, -8)
 
-    The vehicle's name appears only in the first comment line, with any control character
-    escaped (``\\n`` stays two characters), so no name can add a line to the script; names
-    loaded from files never hold one.  Importing the script names the vehicle after the file.
+
+def _axis_to_write(axis: tuple[float, float, float]) -> tuple[float, ...]:
+    """A multiple of the unit ``axis`` that :class:`Rotor`'s normalisation ``v / hypot(v)``
+    turns back into ``axis`` bit for bit (``axis`` itself need not be one: normalising a unit
+    vector again can move its last bit), so an export reads back to the same matrix."""
+    for step in _AXIS_STEPS:
+        scale = 1.0 + step * 2.0**-53
+        candidate = tuple(v * scale for v in axis)
+        if tuple(v / math.hypot(*candidate) for v in candidate) == tuple(axis):
+            return candidate
+    return tuple(axis)
+
+
+def px4_airframe_of(vehicle: Vehicle) -> int:
+    """The ``CA_AIRFRAME`` an export writes: the class the vehicle was imported with (its
+    description says ``(CA_AIRFRAME N: ...)``), else 7 (motors, 6DOF: PX4's class for
+    reversible rotors in any direction) when a rotor is reversible, else 0 (multirotor)."""
+    note = _AIRFRAME_NOTE.search(vehicle.description or "")
+    if note and int(note.group(1)) in AIRFRAMES:
+        return int(note.group(1))
+    return 7 if any(r.reversible for r in vehicle.rotors) else 0
+
+
+def format_px4_airframe(vehicle: Vehicle) -> str:
+    """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header and the
+    ``hoverkit-*`` comments (module docstring).
+
+    The vehicle's name appears in the first comment line with any control character escaped
+    (``\\n`` stays two characters), and in the JSON comment (all non-ASCII escaped), so no name
+    can add a line to the script; names loaded from files never hold one.
     """
-    params = px4_parameters(vehicle)
+    params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
     lines = _header(vehicle)
-    lines.append("param set-default CA_AIRFRAME 0")
     for key, value in params.items():
         lines.append(f"param set-default {key} {_value_text(key, value)}")
     return "\n".join(lines) + "\n"
@@ -404,16 +678,41 @@ def _value_text(key: str, value: float) -> str:
     return str(int(value)) if key in _INTEGER_PARAMS else repr(float(value))
 
 
+def _json_line(kind: str, data: dict) -> str:
+    """One ``# hoverkit-KIND: {...}`` comment line (ASCII, no newline possible)."""
+    return f"# hoverkit-{kind}: " + json.dumps(data, ensure_ascii=True, separators=(",", ":"))
+
+
 def _header(vehicle: Vehicle) -> list[str]:
-    """Comment lines: the name (control characters escaped), the mass, the id mapping."""
+    """Comment lines: the name (control characters escaped), the mass, the id mapping, and the
+    ``hoverkit-vehicle`` / ``hoverkit-rotor`` data that import reads back."""
+    airframe = px4_airframe_of(vehicle)
     lines = [
         f"# {escaped_text(vehicle.name)}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
-        f"# mass {vehicle.mass!r} kg is not a PX4 parameter: "
-        f"pass --mass {vehicle.mass!r} on import",
+        f"# CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}); mass {vehicle.mass!r} kg and what "
+        "else PX4 has no parameter for are in the hoverkit-* lines, which hoverkit reads back "
+        f"(another tool: pass --mass {vehicle.mass!r})",
     ]
     if vehicle.ids != tuple(range(1, vehicle.n + 1)):
         mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
         lines.append(f"# rotor ids: {mapping}")
+    saved = {
+        "name": vehicle.name,
+        "mass": vehicle.mass,
+        "inertia": [list(row) for row in vehicle.inertia],
+        "gravity": vehicle.gravity,
+        "description": vehicle.description,
+    }
+    if vehicle.body_drag is not None:
+        saved["body_drag"] = np.asarray(vehicle.body_drag, dtype=float).tolist()
+    lines.append(_json_line("vehicle", saved))
+    for n, rotor in enumerate(vehicle.rotors):
+        data = {"index": n, "id": rotor.id, "spin": rotor.spin, "thrust": list(rotor.thrust)}
+        data["hover"] = list(rotor.hover)
+        for key in ("k_f", "rotor_inertia", "thrust_rate"):
+            if getattr(rotor, key) is not None:
+                data[key] = getattr(rotor, key)
+        lines.append(_json_line("rotor", data))
     return lines
 
 
@@ -423,7 +722,7 @@ def format_qgc_params(vehicle: Vehicle) -> str:
     type`` line each (type 6: INT32, 9: REAL32; floats as their exact repr).  It reads back
     with :func:`read_px4_file` to the same vehicle.
     """
-    params = {"CA_AIRFRAME": 0, **px4_parameters(vehicle)}
+    params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
     lines = _header(vehicle) + ["# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
     for key, value in params.items():
         kind = 6 if key in _INTEGER_PARAMS else 9

@@ -241,6 +241,10 @@ ON_AXIS_ATOL = 1e-12
 #: A unit axis whose x and z components (in the arm frame) are both below this points along the
 #: arm's y axis: its beta angle is taken as 0 [unit vector].
 AXIS_ANGLE_ATOL = 1e-15
+#: A PX4 tilt servo's hinge, ``(sin TD, cos TD, 0)`` with TD in whole degrees, within this of a
+#: rotor's radial or tangential direction is that tilt axis of hoverkit's unit model; a hover
+#: axis within this of ``+z`` is vertical [unit vectors] (round-off of the trigonometry).
+PX4_HINGE_ATOL = 1e-9
 #: The inertia a PX4 import spreads over the rotor positions is raised by this on each axis,
 #: so that it stays positive definite (rotors on one line) [kg m^2].
 POINT_MASS_INERTIA_FLOOR = 1e-6
@@ -337,6 +341,7 @@ def _table() -> dict[str, Tolerance]:
         ("ZERO_LENGTH_ATOL", "units of the vector", "definition"),
         ("ON_AXIS_ATOL", "m", "round-off"),
         ("AXIS_ANGLE_ATOL", "unit vectors", "round-off"),
+        ("PX4_HINGE_ATOL", "unit vectors", "round-off"),
         ("POINT_MASS_INERTIA_FLOOR", "kg m^2", "definition"),
     ]
     return {n: Tolerance(name=n, value=g[n], unit=u, kind=k) for n, u, k in rows}

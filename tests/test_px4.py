@@ -224,7 +224,6 @@ BAD_PX4 = [
     ("count-fraction", px4_text(CA_ROTOR_COUNT="2.5"), "CA_ROTOR_COUNT", "integer from 1"),
     ("count-huge", px4_text(CA_ROTOR_COUNT="1e9"), "CA_ROTOR_COUNT", "integer from 1 to 1000"),
     ("count-nan", px4_text(CA_ROTOR_COUNT="nan"), "CA_ROTOR_COUNT", "integer"),
-    ("beyond-count", px4_text(CA_ROTOR2_PX="0.1"), "CA_ROTOR2_PX", "CA_ROTOR_COUNT is 2"),
     ("not-a-number", px4_text(CA_ROTOR0_PY="0.1x"), "CA_ROTOR0_PY", r"line 4: value '0\.1x'"),
     ("nan-position", px4_text(CA_ROTOR0_PY="nan"), "CA_ROTOR0_PY", "not finite"),
     ("inf-ct", px4_text(CA_ROTOR1_CT="inf"), "CA_ROTOR1_CT", "not finite"),

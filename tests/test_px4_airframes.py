@@ -33,10 +33,9 @@ SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "px4" / "airfra
 THRUST_TO_WEIGHT = (2, 3)
 
 # what the loader says about the airframes that do not import (bad input, exit 2)
-NOT_IMPORTED = {
-    "1002_standard_vtol.hil": "CA_ROTOR4_AX names rotor 4 but CA_ROTOR_COUNT is 4",
-    "4901_crazyflie21": "no CA_ROTOR_COUNT",  # its geometry comes from an included file
-    "3011_jsbsim_hexarotor_x": "no CA_ROTOR_COUNT",
+NOT_IMPORTED = {  # PX4's own data bug: rotors without a count (PX4 itself sees 0 rotors)
+    "4901_crazyflie21": "no CA_ROTOR_COUNT; the file sets CA_ROTORn parameters without it",
+    "3011_jsbsim_hexarotor_x": "no CA_ROTOR_COUNT; the file sets CA_ROTORn parameters without it",
 }
 PLANAR_HEXAROTORS = {
     "6001_hexa_x",
