@@ -13,7 +13,7 @@ from pathlib import Path
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
-from hoverkit.report.browser import render
+from hoverkit.report.browser import CHROMIUM_NAMES, BrowserError, find_chromium, render
 from hoverkit.report.html import render_html
 from hoverkit.report.model import build_report
 
@@ -28,7 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "report",
         help="a design-review report: one self-contained HTML page (and its PDF)",
-        description="Write one HTML file a colleague can read on a laptop or print, with no "
+        description="Can the vehicle hover after rotor failures, by what margin, and on which "
+        "input and version was that checked? Write it as one HTML file a colleague can read on "
+        "a laptop or print, with no "
         "external resource (styles inline, figures as inline SVG): the verdict in one sentence "
         "(how many failures it tolerates, the worst case and whether its moment authority is "
         "marginal); the vehicle (its layout, parameters, the input file's path and sha256, "
@@ -106,30 +108,53 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_report)
 
 
+def _check_folder(path: str, option: str) -> None:
+    """:class:`OptionError` unless ``path``'s folder exists (checked before any work)."""
+    folder = Path(path).parent
+    if not (folder if str(folder) else Path(".")).is_dir():
+        raise OptionError(
+            f"{option} {printable(path)}: cannot write there: folder {printable(folder)} does not "
+            "exist; give a path in an existing, writable folder"
+        )
+
+
 def _check_paths(args: argparse.Namespace) -> None:
-    """``--out`` an ``.html``/``.htm`` name and ``--pdf`` a ``.pdf`` one, both writable
-    places (before any work)."""
+    """``--out`` an ``.html``/``.htm`` name and ``--pdf`` a ``.pdf`` one, both in existing
+    folders and not devices or links (before any work)."""
     if Path(args.out).suffix.lower() not in (".html", ".htm"):
         raise OptionError(
             f"--out {printable(args.out)}: the report is HTML; give a name ending in .html, "
             "e.g. --out report.html"
         )
     check_output_path(args.out, "--out")
+    _check_folder(args.out, "--out")
     if args.pdf is not None:
         if Path(args.pdf).suffix.lower() != ".pdf":
             raise OptionError(
                 f"--pdf {printable(args.pdf)}: give a name ending in .pdf, e.g. --pdf report.pdf"
             )
         check_output_path(args.pdf, "--pdf")
+        _check_folder(args.pdf, "--pdf")
+        if find_chromium() is None:
+            raise BrowserError(
+                f"--pdf {printable(args.pdf)}: printing needs Chromium, which is not installed "
+                f"(looked for $HOVERKIT_CHROMIUM and {', '.join(CHROMIUM_NAMES)} on the PATH); "
+                "on Debian: apt-get install chromium, or leave out --pdf"
+            )
+
+
+#: The options of :func:`.options.add_vehicle_arguments` that change the vehicle read.
+VEHICLE_OPTIONS = ("mass", "inertia", "arm_length", "thrust_max", "drag_to_thrust")
 
 
 def _vehicle_options(args: argparse.Namespace) -> tuple[str, ...]:
     """The options that changed the vehicle, for the commands that reproduce the report."""
     out: list[str] = []
-    if args.mass is not None:
-        out += ["--mass", f"{args.mass:g}"]
-    if args.inertia is not None:
-        out += ["--inertia", args.inertia]
+    for dest in VEHICLE_OPTIONS:
+        value = getattr(args, dest, None)
+        if value is not None:
+            text = value if isinstance(value, str) else f"{value:g}"
+            out += ["--" + dest.replace("_", "-"), text]
     return tuple(out)
 
 
