@@ -37,6 +37,13 @@ from .hover_report import (
 from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
 from .progress import PLAIN_EVERY_S, Progress
 from .render import fmt, markdown_table, print_json, table
+from .sim_commands import (
+    add_closed_loop_arguments,
+    closed_loop_csv,
+    closed_loop_for,
+    closed_loop_json,
+    closed_loop_text,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -157,6 +164,7 @@ def _register_audit(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="skip the ODL, hover class, moment margin and LHI of each case (faster)",
     )
+    add_closed_loop_arguments(p)
     _add_marginal_below(p)
     p.add_argument(
         "--quiet",
@@ -493,7 +501,8 @@ def run_audit(args: argparse.Namespace) -> int:
         interrupted, result = exc, exc.partial
     finally:
         bar.close()
-    print_audit(args, result)
+    closed = closed_loop_for(args, vehicle, jobs) if interrupted is None else None
+    print_audit(args, result, closed)
     if interrupted is not None:
         print(
             f"hoverkit audit: interrupted: {len(result.cases)} of "
@@ -522,14 +531,14 @@ def run_audit(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def print_audit(args: argparse.Namespace, result: AuditResult) -> None:
+def print_audit(args: argparse.Namespace, result: AuditResult, closed=None) -> None:
     """The audit on stdout: JSON, CSV, or the table and its summary (Markdown: a table and a
     list); an interrupted audit's output says it is partial."""
     if args.json:
-        print_json(result.to_dict())
+        print_json(closed_loop_json(result.to_dict(), closed))
         return
     if args.csv:
-        sys.stdout.write(csv_text(result))
+        sys.stdout.write(closed_loop_csv(csv_text(result), closed))
         return
     rows = [case_row(c) for c in result.cases]
     text = markdown_table(HEADER, rows) if args.markdown else table(HEADER, rows)
@@ -557,6 +566,9 @@ def print_audit(args: argparse.Namespace, result: AuditResult) -> None:
         print(line)
     print()
     print(summary)
+    if closed is not None:
+        print()
+        print(closed_loop_text(closed))
 
 
 def markdown_list(lines: list[str]) -> str:

@@ -4,11 +4,19 @@ Sec. VI), with a verdict, the numbers behind it and, on request, a Fig. 5-like p
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import math
 from pathlib import Path
 
 from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.cli.exit_codes import EXIT_OK
+from hoverkit.sim.closed_loop_audit import (
+    STATIC_NOT_RECOVERED,
+    ClosedLoopAudit,
+    ClosedLoopOptions,
+    closed_loop_audit,
+)
 from hoverkit.sim.controller import MAPPERS
 from hoverkit.sim.plant import NonIdealities
 from hoverkit.sim.result import SimulationResult
@@ -333,4 +341,151 @@ def report(result: SimulationResult) -> str:
         f"{result.duration_s:g} s simulated at {result.rate_hz:g} Hz in "
         f"{result.wall_time_s:.2f} s wall (control loop {result.loop_wall_time_s:.2f} s)"
     )
+    return "\n".join(lines)
+
+
+# --- hoverkit audit --closed-loop ------------------------------------------------------------
+def add_closed_loop_arguments(p: argparse.ArgumentParser) -> None:
+    """``--closed-loop`` of ``hoverkit audit``."""
+    o = ClosedLoopOptions()
+    p.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="also fly each single failure in closed loop (Michieletto et al. Sec. VI: the rotor "
+        f"stops after {o.hover_time_s:g} s of hover, {o.duration_s:g} s simulated at "
+        f"{o.rate_hz:g} Hz, the non-idealities on, seed {o.seed}, detected after "
+        f"{1000 * o.detection_delay_s:g} ms) and add per case: recovered or not, peak and final "
+        "position error (m), peak tilt (deg), time with a rotor on a thrust bound (s) and the "
+        "critical detection delay (s): the longest delay from the failure to the controller's "
+        f"switch that still recovers, by bisection to one control step ({1000 / o.rate_hz:g} ms) "
+        f"up to {1000 * o.max_delay_s:g} ms; --jobs runs cases in parallel (default: off)",
+    )
+
+
+def closed_loop_for(args: argparse.Namespace, vehicle, jobs: int | None) -> ClosedLoopAudit | None:
+    """The closed-loop audit of ``vehicle`` when ``--closed-loop`` is given, else ``None``."""
+    if not getattr(args, "closed_loop", False):
+        return None
+    if vehicle.tiltable:
+        raise OptionError(
+            f"--closed-loop: {vehicle.name} has tiltable units; the closed-loop audit flies "
+            "fixed rotors only; drop --closed-loop or give a fixed-rotor vehicle"
+        )
+    return closed_loop_audit(vehicle, jobs=jobs)
+
+
+def closed_loop_json(record: dict, closed: ClosedLoopAudit | None) -> dict:
+    """The audit's JSON with each single-failure case's ``closed_loop`` object
+    (:class:`~hoverkit.sim.closed_loop_audit.ClosedLoopCase` keys: ``recovered``,
+    ``critical_detection_delay_s``, ``max_position_error_m``, ...; ``null`` for a case not
+    flown) and ``closed_loop_audit``: how the cases were flown and which hover statically but
+    are not recovered."""
+    if closed is None:
+        return record
+    for case in record.get("cases", []):
+        flown = closed.case(case.get("failed", ()))
+        case["closed_loop"] = None if flown is None else flown.to_dict()
+    record["closed_loop_audit"] = {
+        "options": closed.options.to_dict(),
+        "resolution_s": closed.options.resolution_s,
+        "static_not_recovered": [list(c.failed) for c in closed.cases if c.flag],
+        "wall_time_s": closed.wall_time_s,
+    }
+    return record
+
+
+#: The closed-loop columns appended to ``hoverkit audit --csv`` (header, case attribute).
+CLOSED_LOOP_CSV = (
+    ("closed_loop_recovered", "recovered"),
+    ("closed_loop_critical_detection_delay_s", "critical_detection_delay_s"),
+    ("closed_loop_max_position_error_m", "max_position_error_m"),
+    ("closed_loop_final_position_error_m", "final_position_error_m"),
+    ("closed_loop_max_tilt_deg", "max_tilt_deg"),
+    ("closed_loop_time_at_bound_s", "time_at_bound_s"),
+    ("closed_loop_static_not_recovered", "flag"),
+)
+
+
+def closed_loop_csv(text: str, closed: ClosedLoopAudit | None) -> str:
+    """The audit CSV ``text`` with the :data:`CLOSED_LOOP_CSV` columns appended (empty cells
+    for a case not flown: the intact vehicle, sets of two or more)."""
+    if closed is None:
+        return text
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows:
+        return text
+    failed_col = rows[0].index("failed")
+    out = io.StringIO()
+    writer = csv.writer(out)
+    writer.writerow(rows[0] + [name for name, _ in CLOSED_LOOP_CSV])
+    for row in rows[1:]:
+        ids = [int(x) for x in row[failed_col].split()]  # the ids, space-separated
+        flown = closed.case(ids) if ids else None
+        cells = []
+        for name, attr in CLOSED_LOOP_CSV:
+            value = None if flown is None else getattr(flown, attr)
+            if name == "closed_loop_static_not_recovered" and flown is not None:
+                value = bool(value)
+            if isinstance(value, bool):
+                value = "true" if value else "false"
+            cells.append("" if value is None else value)
+        writer.writerow(row + cells)
+    return out.getvalue()
+
+
+def closed_loop_text(closed: ClosedLoopAudit) -> str:
+    """The closed-loop table of ``hoverkit audit --closed-loop``: static and closed-loop
+    verdicts side by side, one row per single failure, and the flagged cases."""
+    o = closed.options
+    rows = []
+    for c in closed.cases:
+        delay = c.critical_detection_delay_s
+        if delay is None:
+            delay_cell = "none (lost even at 0 ms)"
+        elif c.first_lost_delay_s is None:
+            delay_cell = f">= {1000 * delay:g}"
+        else:
+            delay_cell = f"{1000 * delay:g}"
+        rows.append(
+            (
+                ",".join(map(str, c.failed)),
+                "hovers" if c.hovers_statically else "no",
+                VERDICT[c.status],
+                delay_cell,
+                c.max_position_error_m,
+                c.final_position_error_m,
+                c.max_tilt_deg,
+                c.time_at_bound_s,
+                c.flag or "-",
+            )
+        )
+    header = [
+        "failed",
+        "static",
+        "closed loop",
+        "critical delay ms",
+        "max error m",
+        "final error m",
+        "max tilt deg",
+        "at bound s",
+        "flag",
+    ]
+    flagged = [",".join(map(str, c.failed)) for c in closed.cases if c.flag]
+    lines = [
+        f"closed loop (Michieletto et al. Sec. VI): each rotor stops after {o.hover_time_s:g} s "
+        f"of hover, {o.duration_s:g} s at {o.rate_hz:g} Hz, "
+        + ("ideal" if o.ideal else f"non-idealities on, seed {o.seed}")
+        + f", controller {o.controller}, detected after {1000 * o.detection_delay_s:g} ms; "
+        f"critical delay by bisection to {1000 * o.resolution_s:g} ms "
+        f"(up to {1000 * o.max_delay_s:g} ms)",
+        "",
+        table(header, rows, digits=3),
+        "",
+        (
+            f"{STATIC_NOT_RECOVERED}: failed {', '.join(flagged)}"
+            if flagged
+            else "every case that hovers statically is recovered in closed loop"
+        ),
+        f"closed loop: {len(closed.cases)} cases in {closed.wall_time_s:.1f} s wall",
+    ]
     return "\n".join(lines)

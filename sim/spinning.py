@@ -148,6 +148,27 @@ def spinning_hover_point(
     return point, summary
 
 
+def _aligning_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The rotation of least angle taking unit ``a`` to unit ``b`` (Rodrigues), as
+    :func:`~hoverkit.sim.controller.smallest_rotation` but in scalars (it runs every control
+    step; numpy's ``cross`` and ``eye`` cost more than the arithmetic).  Nearly opposite vectors
+    fall back to :func:`~hoverkit.sim.controller.smallest_rotation`."""
+    ax, ay, az = a
+    bx, by, bz = b
+    kx, ky, kz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    c = ax * bx + ay * by + az * bz
+    if c <= -0.5:
+        return smallest_rotation(a, b)
+    f = 1.0 / (1.0 + c)  # (1 - c) / s^2 with s^2 = 1 - c^2
+    return np.array(
+        [
+            [1.0 - f * (ky * ky + kz * kz), -kz + f * kx * ky, ky + f * kx * kz],
+            [kz + f * kx * ky, 1.0 - f * (kx * kx + kz * kz), -kx + f * ky * kz],
+            [-ky + f * kx * kz, kx + f * ky * kz, 1.0 - f * (kx * kx + ky * ky)],
+        ]
+    )
+
+
 class SpinningController:
     """Position loop, eq. (20), the reduced-attitude LQR and eq. (25)-(26) (module docstring).
 
@@ -264,7 +285,7 @@ class SpinningController:
         self.at_bound = self.controlled & (
             (out <= self.lower + SATURATION_ATOL) | (out >= self.upper - SATURATION_ATOL)
         )
-        self.R_d = smallest_rotation(R @ self.n_body, n_des) @ R
+        self.R_d = _aligning_rotation(R @ self.n_body, n_des) @ R
         return out
 
 
