@@ -15,6 +15,7 @@ import math
 import re
 from typing import Any
 
+from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.feasibility.audit import AuditCase
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
 
@@ -49,12 +50,20 @@ DATA_ELEMENT_ID = "report-data"
 
 
 def number(value: float | None, digits: int = 3) -> str:
-    """``value`` with ``digits`` significant digits; ``"\u2013"`` for a missing one."""
+    """``value`` with ``digits`` significant digits; ``"0"`` for a value within round-off of
+    zero (``|value| < SOLVED_RTOL``: every quantity shown is in N, N m, deg or %, of order 1 or
+    more, so such a value is the solver's round-off, e.g. ``9.7e-17 N m``); ``"–"`` for a
+    missing one."""
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "\u2013"
-    if value == 0:
+        return "–"
+    if abs(value) < SOLVED_RTOL:
         return "0"
     return f"{value:.{digits}g}"
+
+
+def vector(values, digits: int = 3) -> str:
+    """``[0, 0.335, 0.942]``: each component through :func:`number`."""
+    return "[" + ", ".join(number(float(v), digits) for v in values) + "]"
 
 
 def slug(text: str) -> str:
@@ -100,7 +109,7 @@ def axis_cells(case: AuditCase) -> list[dict[str, str]]:
         name = min(signed, key=lambda s: a.axis_nm[s])
         pct = None if a.axis_pct is None else a.axis_pct[name]
         share = "" if pct is None else f" ({percent_text(pct)} %)"
-        text = f"{number(a.axis_nm[name])} N m{share}"
+        text = f"{number(a.axis_nm[name])}{share}"
         title = "; ".join(f"{s}: {number(a.axis_nm[s])} N m" for s in signed)
         cells.append({"text": text, "sort": sort_key(a.axis_nm[name]), "title": title})
     return cells
@@ -346,4 +355,5 @@ def render_html(report: DesignReport, *, max_cases_drawn: int = MAX_CASES_DRAWN)
         data_json=Markup(page_json(report)),
         data_element_id=DATA_ELEMENT_ID,
         number=number,
+        vector=vector,
     )

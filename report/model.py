@@ -279,8 +279,9 @@ def _one_value(lo: float, hi: float) -> bool:
     return abs(hi - lo) < SOLVED_RTOL * max(1.0, abs(lo), abs(hi))
 
 
-def _newtons(x: float) -> str:
-    return f"{x:.3g}" if abs(x) >= SOLVED_RTOL else "0"
+def _newtons(x: float, digits: int = 3) -> str:
+    """``x`` with ``digits`` significant digits, ``"0"`` within round-off (``SOLVED_RTOL``)."""
+    return f"{x:.{digits}g}" if abs(x) >= SOLVED_RTOL else "0"
 
 
 def infeasible_evidence(case: AuditCase, vehicle: Vehicle) -> list[str]:
@@ -294,7 +295,7 @@ def infeasible_evidence(case: AuditCase, vehicle: Vehicle) -> list[str]:
     lines = [f"Reason: {REASON_WORDS.get(s.reason, s.reason)} ({s.reason})."]
     cert = ev.get("farkas_certificate")
     if cert:
-        y = ", ".join(f"{v:.4g}" for v in cert["y"])
+        y = ", ".join(_newtons(v, 4) for v in cert["y"])
         lines.append(
             f"Farkas certificate y = [{y}]: y\u1d40 F2 u \u2265 {cert['value']:.4g} > 0 N m for "
             "every thrust vector u within the hover bounds H, so no input within H produces "

@@ -85,7 +85,7 @@ def test_the_evidence_of_no_hover_gives_the_certificate_and_the_forced_rotor(col
     lines = infeasible_evidence(case, collinear.case_vehicle(case))
     y = case.static.evidence["farkas_certificate"]["y"]
     farkas = next(line for line in lines if line.startswith("Farkas certificate"))
-    assert all(f"{v:.4g}" in farkas for v in y)
+    assert all((f"{v:.4g}" if abs(v) > 1e-9 else "0") in farkas for v in y)
     rotor = next(iter(case.static.evidence["forced_rotors"]))
     assert any(line.startswith(f"Zero moment forces rotor {rotor} off") for line in lines)
 
