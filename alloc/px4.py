@@ -76,6 +76,9 @@ _ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
 _ANY_ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(\w+)$")
 _HOVERKIT_LINE = re.compile(r"^#\s*hoverkit-(vehicle|rotor):\s*(\{.*\})\s*$")
 _AIRFRAME_NOTE = re.compile(r"\(CA_AIRFRAME (\d+):")
+#: what PX4's vehicle-type defaults scripts set of the ``CA_*`` parameters (ROMFS
+#: ``init.d/rc.fw_defaults``: the fixed-wing class); the other ``rc.*`` scripts set none
+DEFAULTS_SCRIPTS = {"rc.fw_defaults": {"CA_AIRFRAME": 1.0}}
 MAX_INCLUDE_DEPTH = 8  # an airframe including itself (directly or not) is an error, not a hang
 REV_BITS = 32  # CA_R_REV is a 32-bit integer parameter in PX4
 #: PX4 parameter -> the range (``LIMITS`` key) it is held to on import
@@ -104,7 +107,8 @@ def read_px4_parameters(
 
     A line including another airframe (``. ${R}etc/init.d/airframes/NAME``) reads the file
     ``NAME`` (or ``NAME.params``) in ``folder`` at that point; PX4's own ``rc.*`` defaults
-    scripts set no rotor geometry and are skipped.  Without ``folder`` (text read from
+    scripts set no rotor geometry and are skipped, except for what :data:`DEFAULTS_SCRIPTS`
+    says they set (``rc.fw_defaults``: ``CA_AIRFRAME 1``).  Without ``folder`` (text read from
     elsewhere), or when the file is not there, the include is an error naming the file."""
     params: dict[str, float] = {}
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -145,6 +149,8 @@ def read_px4_parameters(
 def _included(target: str, lineno: int, source: str, folder: Path | None, depth: int) -> dict:
     """The parameters of the airframe a script includes (``{}`` for PX4's ``rc.*`` scripts)."""
     name = target.replace("\\", "/").rsplit("/", 1)[-1]
+    if name in DEFAULTS_SCRIPTS:
+        return dict(DEFAULTS_SCRIPTS[name])
     if name.startswith("rc.") or "airframes/" not in target:
         return {}
     if depth >= MAX_INCLUDE_DEPTH:

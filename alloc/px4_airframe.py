@@ -19,7 +19,11 @@ Tilt servo ``k`` (``CA_SV_TLk_*``: ``MINA``/``MAXA`` [deg], default 0/90; ``TD``
 direction [deg], 0 towards the nose, 90 towards the right; ``CT`` what it controls, 0 nothing, 1
 yaw (default), 2 pitch, 3 both) turns the axis to ``Rz(TD) Ry(-angle) (0, 0, -1)`` in FRD
 (``ActuatorEffectivenessRotors::tiltedAxis``): in FLU a rotation by ``angle`` about ``(sin TD,
-cos TD, 0)``.  Helicopters (10-12) and rovers (5, 6) are refused, naming the class.
+cos TD, 0)``.  A rotor on a servo that steers yaw or pitch becomes a tiltable unit
+(:func:`tilt_unit`) when that hinge is its arm (``radial``) or the tangent to it
+(``tangential``) and its hover axis is upright; else it is held at its hover angle, and -- as
+hoverkit's vehicle would then have no yaw control at all -- the tilt classes' yaw row is kept
+(the import says so).  Helicopters (10-12) and rovers (5, 6) are refused, naming the class.
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,6 +14,7 @@ from hypothesis import strategies as st
 
 from hoverkit.alloc import (
     VehicleFileError,
+    bundled_vehicles,
     format_px4_airframe,
     load_vehicle,
     px4_parameters,
@@ -328,3 +331,67 @@ def test_mutated_px4_files_load_or_raise_vehicle_file_error(tmp_path, text):
         return
     assert np.all(np.isfinite(v.wrench_matrix))
     assert np.all(v.lower < v.upper)
+
+
+def _audit(cli, *args) -> dict:
+    code, out, err = cli("audit", *args, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    return {
+        "robustness": d["robustness"],
+        "tolerates_failures": d["tolerates_failures"],
+        "cases": [
+            (c["failed"], c["verdict"], (c.get("static_hover") or {}).get("bound_margin_n"))
+            for c in d["cases"]
+        ],
+    }
+
+
+def check_toml_px4_import(cli, tmp_path, name, file_name):
+    """TOML -> PX4 -> import: the same vehicle (all but its source), the same audit."""
+    original = load_vehicle(name)
+    path = tmp_path / file_name
+    code, _, err = cli("export", name, "--px4", "--out", path)
+    assert code == 0, err
+    back = load_vehicle(path)  # no --mass: the hoverkit-vehicle comment carries it
+    assert replace(back, source=original.source) == original
+    np.testing.assert_array_equal(back.wrench_matrix, original.wrench_matrix)
+    assert _audit(cli, path) == _audit(cli, name)
+
+
+def test_tilted_hexarotor_round_trip_keeps_its_audit(cli, tmp_path):
+    """The issue's example: the worst single-failure margin stays 5.105 N (hover bounds and
+    inertia come back from the hoverkit comments instead of PX4's defaults)."""
+    check_toml_px4_import(cli, tmp_path, "tilted-hexarotor", "hexa.params")
+    margins = [m for failed, _, m in _audit(cli, "tilted-hexarotor")["cases"] if failed]
+    assert min(margins) == pytest.approx(5.105, abs=5e-4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", EXPRESSIBLE)
+@pytest.mark.parametrize("file_name", ["v.params", "v.px4"])
+def test_every_bundled_vehicle_round_trips_through_px4(cli, tmp_path, name, file_name):
+    check_toml_px4_import(cli, tmp_path, name, file_name)
+
+
+def test_vehicles_px4_cannot_hold_are_refused():
+    """Hover bounds below 0 N other than -CT (hummingbird's 0.2 N floor) and tiltable units have
+    no PX4 parameter: export refuses them rather than writing a different vehicle."""
+    for name in sorted(set(bundled_vehicles()) - set(EXPRESSIBLE)):
+        with pytest.raises(VehicleFileError, match="lower bound|tiltable units"):
+            format_px4_airframe(load_vehicle(name))
+
+
+def test_hoverkit_comments_are_read_back_and_checked(tmp_path):
+    text = format_px4_airframe(load_vehicle("quadrotor-x"))
+    assert "# hoverkit-vehicle: {" in text and text.count("# hoverkit-rotor: {") == 4
+    edited = tmp_path / "edited"
+    edited.write_text(text.replace("CA_ROTOR0_CT 8.0", "CA_ROTOR0_CT 9.0"))
+    v = load_vehicle(edited)
+    assert v.rotor(1).thrust == (0.0, 9.0) and v.rotor(1).hover == (0.0, 9.0)
+    assert any("does not match its parameters" in w for w in v.load_warnings)
+    broken = tmp_path / "broken"
+    broken.write_text(text.replace('# hoverkit-vehicle: {"name"', "# hoverkit-vehicle: {name"))
+    with pytest.raises(VehicleFileError, match="hoverkit-vehicle comment is not JSON"):
+        load_vehicle(broken)
+    assert load_vehicle(edited, mass=2.0).mass == 2.0  # the caller's mass wins

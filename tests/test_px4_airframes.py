@@ -18,13 +18,15 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from hoverkit.alloc import VehicleFileError, load_vehicle
-from hoverkit.alloc.px4 import read_px4_parameters
+from hoverkit.alloc import VehicleFileError, format_px4_airframe, load_vehicle
+from hoverkit.alloc.loading import input_format
+from hoverkit.alloc.px4 import format_qgc_params, read_px4_parameters
 
 DATA = Path(__file__).parent / "data" / "px4_airframes"
 AIRFRAMES = {p.name[: -len(".params")]: p for p in sorted(DATA.glob("*/*.params"))}
@@ -226,3 +228,201 @@ def test_the_data_files_say_what_px4s_scripts_say():
         assert np.array_equal(a.force_matrix, b.force_matrix)
         assert np.array_equal(a.moment_matrix, b.moment_matrix)
         assert a.rotors == b.rotors
+
+
+# --- PX4's formula with the class rules, written independently ---------------------------------
+FLU = np.diag([1.0, -1.0, -1.0])
+ROTOR_DEFAULTS = {"PX": 0, "PY": 0, "PZ": 0, "AX": 0, "AY": 0, "AZ": -1, "CT": 6.5, "KM": 0.05}
+TILT_DEFAULTS = {"CT": 1, "MINA": 0.0, "MAXA": 90.0, "TD": 0}
+
+
+def px4_reference(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray, bool]:
+    """PX4's effectiveness in FRD (force, moment per unit command) with the class rules of
+    ActuatorEffectiveness{FixedWing,StandardVTOL,TiltrotorVTOL,TailsitterVTOL,MCTilt}, and
+    whether a yaw-steering tilt servo is in play (the yaw row PX4 zeroes for it)."""
+    count = min(12, int(params["CA_ROTOR_COUNT"]))
+    airframe = int(params.get("CA_AIRFRAME", 0))
+    tilts = []
+    if airframe in (3, 8):
+        for k in range(int(params.get("CA_SV_TL_COUNT", 0))):
+            tilts.append(
+                {key: params.get(f"CA_SV_TL{k}_{key}", d) for key, d in TILT_DEFAULTS.items()}
+            )
+    yaw_tilts = any(t["CT"] in (1, 3) for t in tilts)
+    force, moment = np.zeros((3, count)), np.zeros((3, count))
+    for n in range(count):
+        get = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in ROTOR_DEFAULTS.items()}
+        p = np.array([get["PX"], get["PY"], get["PZ"]], dtype=float)
+        a = np.array([get["AX"], get["AY"], get["AZ"]], dtype=float)
+        km = get["KM"]
+        if airframe == 1:
+            a, km = np.array([1.0, 0, 0]), 0.0
+        if airframe == 8:
+            a = np.array([0, 0, -1.0])
+        tilt = int(params.get(f"CA_ROTOR{n}_TILT", 0)) - 1
+        if airframe == 3 and 0 <= tilt < len(tilts):
+            angle, direction = math.radians(tilts[tilt]["MINA"]), math.radians(tilts[tilt]["TD"])
+            a = np.array(
+                [
+                    math.sin(angle) * math.cos(direction),
+                    math.sin(angle) * math.sin(direction),
+                    -math.cos(angle),
+                ]
+            )
+        a = a / np.linalg.norm(a)
+        upward = abs(a[0]) < 0.1 and abs(a[1]) < 0.1 and a[2] < -0.5
+        if airframe == 2 and not upward:
+            km = 0.0
+        force[:, n] = get["CT"] * a
+        moment[:, n] = get["CT"] * np.cross(p, a) - get["CT"] * km * a
+        if (airframe in (3, 8) and yaw_tilts) or (airframe == 4 and count <= 3):
+            moment[2, n] = 0.0
+    return force, moment, yaw_tilts
+
+
+def _scripts_and_data():
+    """Every PX4 airframe script next to the checkout and every data file here."""
+    paths = list(AIRFRAMES.values())
+    if SHARED.is_dir():
+        paths += [p for p in sorted(SHARED.glob("*/*")) if p.is_file()]
+    return paths
+
+
+@pytest.mark.parametrize(
+    "path", _scripts_and_data(), ids=lambda p: f"{p.parent.parent.name}/{p.name}"
+)
+def test_every_airframe_matches_px4s_formula_and_round_trips(path, tmp_path):
+    """Imports (or is refused naming the cause), equals PX4's formula with its class rules, and
+    export -> import gives the same vehicle (or the export refuses what PX4 cannot hold)."""
+    name = path.name.removesuffix(".params")
+    try:
+        v = load_vehicle(path, mass=1.0)
+    except VehicleFileError as exc:
+        assert name in NOT_IMPORTED and NOT_IMPORTED[name] in str(exc)
+        return
+    params = read_px4_parameters(path.read_text(encoding="utf-8"), str(path))
+    force, moment, yaw_tilts = px4_reference(params)
+    ct = v.upper
+    np.testing.assert_allclose(v.force_matrix * ct, FLU @ force, rtol=0, atol=1e-12)
+    mine = v.moment_matrix * ct
+    theirs = FLU @ moment
+    if any("the rotors' drag yaw is kept" in w for w in v.load_warnings):
+        assert yaw_tilts  # the documented exception: tilts hoverkit cannot model steer yaw
+        np.testing.assert_allclose(mine[:2], theirs[:2], rtol=0, atol=1e-12)
+    else:
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12)
+    try:
+        text = format_qgc_params(v)
+    except VehicleFileError as exc:
+        assert v.tiltable and "tiltable units" in str(exc)
+        return
+    out = tmp_path / "back.params"
+    out.write_text(text)
+    back = load_vehicle(out)
+    assert replace(back, source=v.source) == v
+
+
+def test_a_qgc_export_with_every_instance_imports_as_its_count(tmp_path):
+    """QGroundControl lists CA_ROTOR0..11 whatever the count; PX4 reads CA_ROTOR_COUNT of them."""
+    params = read_px4_parameters(AIRFRAMES["6001_hexa_x"].read_text())
+    lines = ["1\t1\tCA_ROTOR_COUNT\t6\t6"]
+    for n in range(12):
+        for key, default in ROTOR_DEFAULTS.items():
+            value = params.get(f"CA_ROTOR{n}_{key}", default if n < 6 else 0.3 * n)
+            lines.append(f"1\t1\tCA_ROTOR{n}_{key}\t{value}\t9")
+    path = tmp_path / "qgc.params"
+    path.write_text("\n".join(lines) + "\n")
+    v = load_vehicle(path, mass=2.0)
+    reference = load_vehicle(AIRFRAMES["6001_hexa_x"], mass=2.0)
+    assert v.n == 6
+    np.testing.assert_array_equal(v.wrench_matrix, reference.wrench_matrix)
+    assert any(
+        "ignored 48 parameter(s) of rotors at or beyond CA_ROTOR_COUNT 6" in w
+        for w in v.load_warnings
+    )
+
+
+def test_the_count_is_capped_at_twelve_as_px4_does(tmp_path):
+    lines = ["param set-default CA_ROTOR_COUNT 13"]
+    lines += [f"param set-default CA_ROTOR{n}_PX {math.cos(n)!r}" for n in range(13)]
+    path = tmp_path / "thirteen"
+    path.write_text("\n".join(lines) + "\n")
+    v = load_vehicle(path, mass=2.0)
+    assert v.n == 12
+    assert any("above PX4's 12 rotors" in w for w in v.load_warnings)
+
+
+def test_defaulted_parameters_are_warned_in_json(cli):
+    code, out, err = cli("show", AIRFRAMES["4001_quad_x"], "--mass", "1.5", "--json")
+    assert code == 0, err
+    warnings = json.loads(out)["warnings"]
+    assert any(
+        w.startswith("CA_ROTOR0: PX4's defaults used for") and "CT = 6.5" in w for w in warnings
+    )
+    code, out, err = cli("show", AIRFRAMES["4001_quad_x"], "--mass", "1.5")
+    assert "warning: CA_ROTOR3: PX4's defaults used for" in err
+
+
+def test_an_include_beside_the_file_is_followed(tmp_path):
+    """``4002_gz_x500_depth`` style: the geometry comes from the airframe it includes."""
+    (tmp_path / "4001_gz_x500").write_text(AIRFRAMES["4001_quad_x"].read_text())
+    child = tmp_path / "4002_gz_x500_depth"
+    child.write_text(
+        "#!/bin/sh\n. ${R}etc/init.d/rc.mc_defaults\n"
+        ". ${R}etc/init.d-posix/airframes/4001_gz_x500\nparam set-default CA_ROTOR0_KM -0.07\n"
+    )
+    assert input_format(child) == "px4"
+    v = load_vehicle(child, mass=1.5)
+    base = load_vehicle(AIRFRAMES["4001_quad_x"], mass=1.5)
+    assert v.n == base.n and v.rotor(1).drag_to_thrust == 0.07 and v.rotor(1).spin == 1
+    np.testing.assert_array_equal(v.force_matrix, base.force_matrix)
+    (tmp_path / "4001_gz_x500").unlink()
+    with pytest.raises(
+        VehicleFileError, match="includes the airframe 4001_gz_x500.*beside this one"
+    ):
+        load_vehicle(child, mass=1.5)
+
+
+def test_class_rules_on_real_airframes():
+    fw = load_vehicle(AIRFRAMES["2100_standard_plane"], mass=1.0)
+    assert all(r.axis == (1.0, 0.0, 0.0) and r.drag_to_thrust == 0 for r in fw.rotors)
+    vtol = load_vehicle(AIRFRAMES["13000_generic_vtol_standard"], mass=1.0)
+    pusher = vtol.rotor(5)
+    assert pusher.axis == (1.0, 0.0, 0.0) and pusher.drag_to_thrust == 0.0
+    assert all(r.drag_to_thrust == 0.05 for r in vtol.rotors[:4])
+    duo = load_vehicle(AIRFRAMES["13200_generic_vtol_tailsitter"], mass=1.0)
+    assert np.array_equal(duo.moment_matrix[2], [0.0, 0.0])  # two rotors: no yaw by thrust
+    quad_tailsitter = load_vehicle(AIRFRAMES["1041_gazebo-classic_tailsitter"], mass=1.0)
+    assert np.all(quad_tailsitter.moment_matrix[2] != 0)
+
+
+def test_the_multirotor_with_tilt_keeps_its_yaw_servo_and_hovers(cli):
+    """14001: the tail rotor's servo (CA_SV_TL0, towards the right, +-45 deg, yaw) is a radial
+    tilt of the unit on the tail arm; PX4 zeroes the rotors' yaw row; intact it hovers."""
+    path = AIRFRAMES["14001_generic_mc_with_tilt"]
+    v = load_vehicle(path, mass=1.0)
+    tail = v.rotor(3)
+    assert tail.tilt_axes == ("radial",)
+    assert tail.tilt_range[0] == pytest.approx((-math.pi / 4, math.pi / 4))
+    assert not v.rotor(1).tiltable and np.array_equal(v.moment_matrix[2], np.zeros(3))
+    code, out, err = cli("check", path, "--mass", "1.0", "--json")
+    assert code == 0, err
+    assert json.loads(out)["verdict"] != "none"
+
+
+@pytest.mark.parametrize("value", [10, 11, 12, 5, 6])
+def test_classes_hoverkit_does_not_model_are_refused_by_name(tmp_path, value):
+    path = tmp_path / "heli"
+    path.write_text(
+        f"param set-default CA_AIRFRAME {value}\nparam set-default CA_ROTOR_COUNT 1\n"
+        "param set-default CA_ROTOR0_PX 0\n"
+    )
+    with pytest.raises(VehicleFileError, match=rf"CA_AIRFRAME {value} \((helicopter|rover)"):
+        load_vehicle(path, mass=1.0)
+
+
+def test_export_writes_the_real_airframe_class():
+    uuv = load_vehicle(AIRFRAMES["60002_uuv_bluerov2_heavy"], mass=10.0)
+    assert "CA_AIRFRAME\t7\t6" in format_qgc_params(uuv)
+    assert "param set-default CA_AIRFRAME 7\n" in format_px4_airframe(load_vehicle("omnicopter"))
+    assert "param set-default CA_AIRFRAME 0\n" in format_px4_airframe(load_vehicle("quadrotor-x"))
