@@ -58,6 +58,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     add_vehicle_arguments(p, failed=False)
+    _add_report_options(p)
+    p.set_defaults(run=run_report)
+
+
+def _add_report_options(p: argparse.ArgumentParser) -> None:
+    """``--failed``, ``--max-failures``, ``--simulate``, ``--out``, ``--pdf``, ``--jobs`` and
+    ``--marginal-below``."""
     p.add_argument(
         "--failed",
         metavar="IDS",
@@ -105,7 +112,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
         f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
     )
-    p.set_defaults(run=run_report)
 
 
 def _check_folder(path: str, option: str) -> None:

@@ -142,86 +142,102 @@ def case_section(report: DesignReport, case: AuditCase, *, draw: bool) -> dict[s
     """One case's section: its answer, the witness or the evidence, the force set, the moment
     authority and (``draw``) the figures."""
     vehicle = report.case_vehicle(case)
-    fs = case.force_sets
-    a = case.authority
     anchor = case_anchor(case.failed)
-    out: dict[str, Any] = {
+    s = case.static
+    bound_margin = None
+    if case.hovers and not case.through_tilt and s.bound_margin_n is not None:
+        bound_margin = (
+            f"{number(s.bound_margin_n)} N ({number(100 * s.bound_margin_fraction)} % of the "
+            "narrowest hover range)"
+        )
+    draws = {"force_svg": None, "moment_svg": None}
+    if draw:
+        draws["force_svg"] = svg.force_set_svg(vehicle, case, f"{anchor}-force")
+        draws["moment_svg"] = svg.moment_set_svg(vehicle, case, f"{anchor}-moment")
+    return {
         "anchor": anchor,
         "title": f"{rotors_phrase(case.failed)} failed" if case.failed else "intact vehicle",
         "outcome": case_outcome(report, case),
         "flags": case_flags(report, case),
-        "witness": [
-            {
-                **row,
-                "thrust": number(row["thrust_n"], 4),
-                "bounds": f"{number(row['bounds_n'][0])}..{number(row['bounds_n'][1])}",
-                "room": number(row["room_n"]),
-            }
-            for row in witness_rows(case, vehicle)
-        ],
+        "witness": _witness_table(case, vehicle),
         "constant_set": ", ".join(
-            f"rotor {i} held at {number(v)} N" for i, v in case.static.constant_set.items()
+            f"rotor {i} held at {number(v)} N" for i, v in s.constant_set.items()
         ),
         "attitude": hover_attitude(case),
-        "bound_margin": None,
-        "evidence": [],
-        "tilting": None,
-        "force_set": None,
-        "authority": None,
+        "bound_margin": bound_margin,
+        "evidence": infeasible_evidence(case, vehicle) if case.answered and not case.hovers else [],
+        "tilting": _tilting_table(case),
+        "force_set": _force_set_summary(case),
+        "authority": _authority_summary(case),
         "relaxed": _relaxed_summary(case),
         "message": case.message,
-        "force_svg": None,
-        "moment_svg": None,
+        **draws,
     }
-    s = case.static
-    if case.hovers and not case.through_tilt and s.bound_margin_n is not None:
-        out["bound_margin"] = (
-            f"{number(s.bound_margin_n)} N ({number(100 * s.bound_margin_fraction)} % of the "
-            "narrowest hover range)"
-        )
-    if case.answered and not case.hovers:
-        out["evidence"] = infeasible_evidence(case, vehicle)
-    if case.tiltable is not None and case.tiltable.feasible:
-        t = case.tiltable
-        out["tilting"] = [
+
+
+def _witness_table(case: AuditCase, vehicle) -> list[dict[str, Any]]:
+    """The witness's rows (:func:`~.model.witness_rows`) as the table prints them."""
+    return [
+        {
+            **row,
+            "thrust": number(row["thrust_n"], 4),
+            "bounds": f"{number(row['bounds_n'][0])}..{number(row['bounds_n'][1])}",
+            "room": number(row["room_n"]),
+        }
+        for row in witness_rows(case, vehicle)
+    ]
+
+
+def _tilting_table(case: AuditCase) -> list[dict[str, str]] | None:
+    """The hover by tilting (through A'): each unit's thrust [N] and angles [deg]."""
+    t = case.tiltable
+    if t is None or not t.feasible:
+        return None
+    return [
+        {
+            "id": i,
+            "thrust": number(t.thrust[i], 4),
+            "alpha": number(math.degrees(al)),
+            "beta": number(math.degrees(be)),
+        }
+        for i, (al, be) in t.angles.items()
+    ]
+
+
+def _force_set_summary(case: AuditCase) -> dict[str, str] | None:
+    """ODL [N] and its share of the weight, hover class and why, moment margin [N m]."""
+    fs = case.force_sets
+    if fs is None:
+        return None
+    return {
+        "odl": f"{number(fs.odl_n)} N ({number(fs.odl_over_weight)} \u00d7 the weight)",
+        "hover_class": fs.hover_class.hover_class,
+        "class_reason": fs.to_dict().get("class_reason") or "",
+        "moment_margin": f"{number(fs.moment_margin_nm)} N m",
+        "zero_axes": ", ".join(fs.moment_zero_axes),
+    }
+
+
+def _authority_summary(case: AuditCase) -> dict[str, Any] | None:
+    """The moment authority at the hover [N m] with its share of the intact vehicle's and each
+    signed axis's moment [N m] and share [%]."""
+    a = case.authority
+    if a is None:
+        return None
+    share = a.moment_authority_pct
+    of_intact = "" if share is None else f" ({percent_text(share)} % of the intact vehicle's)"
+    return {
+        "summary": f"{number(a.moment_authority_nm)} N m{of_intact}",
+        "weakest": a.weakest_axis,
+        "axes": [
             {
-                "id": i,
-                "thrust": number(t.thrust[i], 4),
-                "alpha": number(math.degrees(al)),
-                "beta": number(math.degrees(be)),
+                "axis": axis,
+                "nm": number(a.axis_nm[axis]),
+                "pct": "\u2013" if a.axis_pct is None else percent_text(a.axis_pct[axis]),
             }
-            for i, (al, be) in t.angles.items()
-        ]
-    if fs is not None:
-        out["force_set"] = {
-            "odl": f"{number(fs.odl_n)} N ({number(fs.odl_over_weight)} \u00d7 the weight)",
-            "hover_class": fs.hover_class.hover_class,
-            "class_reason": fs.to_dict().get("class_reason") or "",
-            "moment_margin": f"{number(fs.moment_margin_nm)} N m",
-            "zero_axes": ", ".join(fs.moment_zero_axes),
-        }
-    if a is not None:
-        out["authority"] = {
-            "summary": f"{number(a.moment_authority_nm)} N m"
-            + (
-                ""
-                if a.moment_authority_pct is None
-                else f" ({percent_text(a.moment_authority_pct)} % of the intact vehicle's)"
-            ),
-            "weakest": a.weakest_axis,
-            "axes": [
-                {
-                    "axis": axis,
-                    "nm": number(a.axis_nm[axis]),
-                    "pct": "\u2013" if a.axis_pct is None else percent_text(a.axis_pct[axis]),
-                }
-                for axis in SIGNED_AXES
-            ],
-        }
-    if draw:
-        out["force_svg"] = svg.force_set_svg(vehicle, case, f"{anchor}-force")
-        out["moment_svg"] = svg.moment_set_svg(vehicle, case, f"{anchor}-moment")
-    return out
+            for axis in SIGNED_AXES
+        ],
+    }
 
 
 def _relaxed_summary(case: AuditCase) -> str:

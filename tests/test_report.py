@@ -168,3 +168,15 @@ def test_text_that_would_end_the_json_element_stays_inside_it(tilted):
     page = render_html(report, max_cases_drawn=0)
     assert embedded_json(page)["vehicle_parameters"]["description"] == sly.description
     assert "<script>alert(1)" not in page  # escaped in the JSON and in the text alike
+
+
+@pytest.mark.parametrize("cls", ["DesignReport", "RenderedPage"])
+def test_the_report_results_follow_the_result_rules(cls):
+    from hoverkit.alloc.results import STATUSES, Result
+    from hoverkit.report import browser, model
+
+    result = getattr(model, cls, None) or getattr(browser, cls)
+    assert issubclass(result, Result) and dataclasses.is_dataclass(result)
+    assert result.__dataclass_params__.frozen
+    assert all(f.kw_only for f in dataclasses.fields(result) if f.init)
+    assert set(result.STATUSES) <= set(STATUSES)
