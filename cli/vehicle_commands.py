@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from hoverkit.alloc.ardupilot_lua import format_ardupilot_lua, lua_factors, lua_frame_class
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
@@ -66,15 +67,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         "export",
-        help="the vehicle as PX4 CA_ROTOR parameters",
-        description="How do I fly the vehicle that was analysed on PX4? Its geometry as PX4 "
-        "control-allocation parameters (CA_ROTOR*: position m, axis, moment ratio m): an "
-        "airframe script or a QGroundControl parameter file.",
+        help="the vehicle as PX4 CA_ROTOR parameters or an ArduPilot Lua motor matrix",
+        description="How do I fly the vehicle that was analysed on PX4 or ArduPilot? Its "
+        "geometry as PX4 control-allocation parameters (CA_ROTOR*: position m, axis, moment "
+        "ratio m; an airframe script or a QGroundControl parameter file, with what PX4 has no "
+        "parameter for in hoverkit-* comments that import reads back), or as an ArduPilot Lua "
+        "script for the scripted motor matrix (FRAME_CLASS 15, add_motor_raw) or, with a "
+        "reversible rotor, the 6DoF matrix (FRAME_CLASS 16, Motors_6DoF:add_motor).",
         epilog=examples(
             ("hoverkit export tilted-hexarotor --px4", "the airframe parameters on stdout"),
             (
                 "hoverkit export tilted-hexarotor --px4 --out hexa.params",
                 "a QGroundControl parameter file",
+            ),
+            (
+                "hoverkit export omnicopter --ardupilot-lua --out omni.lua",
+                "ArduPilot's 6DoF scripting matrix",
             ),
         ),
     )
@@ -82,14 +90,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--px4",
         action="store_true",
-        required=True,
-        help="write PX4 airframe parameters (the only format for now)",
+        help="write PX4 airframe parameters (default: off; give this or --ardupilot-lua)",
+    )
+    p.add_argument(
+        "--ardupilot-lua",
+        action="store_true",
+        help="write an ArduPilot Lua motor-matrix script (default: off; give this or --px4)",
+    )
+    p.add_argument(
+        "--six-dof",
+        action="store_true",
+        help="with --ardupilot-lua: the 6DoF matrix (FRAME_CLASS 16) even without a reversible "
+        "rotor (default: only when a rotor is reversible)",
     )
     p.add_argument(
         "--out",
         metavar="FILE",
         help="write to FILE instead of stdout: FILE.params a QGroundControl parameter file, "
-        "no extension (or .txt, .sh, .px4) an airframe script (default: stdout)",
+        "no extension (or .txt, .sh, .px4) an airframe script, FILE.lua the ArduPilot script "
+        "(default: stdout)",
     )
     p.set_defaults(run=run_export)
 
@@ -212,8 +231,56 @@ def export_format(out: str | None) -> str:
     )
 
 
+def export_target(args: argparse.Namespace) -> str:
+    """``"px4"`` or ``"ardupilot-lua"``: exactly one of ``--px4`` and ``--ardupilot-lua``."""
+    chosen = [name for name, on in (("px4", args.px4), ("ardupilot-lua", args.ardupilot_lua)) if on]
+    if len(chosen) != 1:
+        raise OptionError(
+            "give one format: --px4 (PX4 parameters) or --ardupilot-lua (an ArduPilot Lua "
+            "motor-matrix script)"
+        )
+    if args.six_dof and chosen[0] != "ardupilot-lua":
+        raise OptionError("--six-dof applies to --ardupilot-lua; drop it or export the Lua script")
+    if chosen[0] == "ardupilot-lua" and args.out and Path(args.out).suffix.lower() != ".lua":
+        raise OptionError(
+            f"--out {printable(args.out)}: an ArduPilot script is a .lua file; name it *.lua"
+        )
+    return chosen[0]
+
+
+def run_export_lua(args: argparse.Namespace) -> int:
+    """``export --ardupilot-lua``: the Lua script (alloc/ardupilot_lua.py)."""
+    if args.out:
+        check_output_path(args.out, "--out")
+    v = vehicle_from_args(args, apply_failed=False)
+    six_dof = True if args.six_dof else None
+    text = format_ardupilot_lua(v, six_dof=six_dof)
+    if args.out:
+        write_atomically(args.out, text, "--out")
+        print(f"wrote {printable(args.out)}", file=sys.stderr)
+    if args.json:
+        factors = lua_factors(v)
+        keys = ("roll", "pitch", "yaw", "throttle", "throttle_6dof", "forward", "right")
+        print_json(
+            {
+                "vehicle": v.name,
+                "format": "ardupilot-lua",
+                "frame_class": lua_frame_class(v, six_dof),
+                "ids": list(v.ids),
+                "factors": {k: factors[k].tolist() for k in keys},
+                "out": args.out,
+                "text": None if args.out else text,
+            }
+        )
+    elif not args.out:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
 @quiet_command("export")
 def run_export(args: argparse.Namespace) -> int:
+    if export_target(args) == "ardupilot-lua":
+        return run_export_lua(args)
     file_format = export_format(args.out)
     if args.out:  # before any work: not a device, FIFO, directory or link
         check_output_path(args.out, "--out")
