@@ -150,10 +150,15 @@ def case_section(report: DesignReport, case: AuditCase, *, draw: bool) -> dict[s
             f"{number(s.bound_margin_n)} N ({number(100 * s.bound_margin_fraction)} % of the "
             "narrowest hover range)"
         )
-    draws = {"force_svg": None, "moment_svg": None}
+    draws = {"force_svg": None, "moment_svg": None, "moment_note": ""}
     if draw:
         draws["force_svg"] = svg.force_set_svg(vehicle, case, f"{anchor}-force")
         draws["moment_svg"] = svg.moment_set_svg(vehicle, case, f"{anchor}-moment")
+        if case.hovers and draws["moment_svg"] is None:
+            draws["moment_note"] = (
+                "The attainable moment set is not drawn for tiltable units (it is no exact "
+                "polytope); 'hoverkit plot --kind moments' draws its support points."
+            )
     return {
         "anchor": anchor,
         "title": f"{rotors_phrase(case.failed)} failed" if case.failed else "intact vehicle",

@@ -241,7 +241,15 @@ def verdict_sentence(report: DesignReport) -> str:
     if worst is not None and worst.failed:
         label = rotors_phrase(worst.failed)
         if worst.hovers:
-            parts.append(f"worst case {label}: {authority_clause(worst, a.marginal_below_pct)}")
+            tied = tied_cases(a, worst)
+            also = ""
+            if tied and len(worst.failed) == 1:
+                also = f" (rotors {', '.join(failed_label(c) for c in tied)} as low)"
+            elif tied:
+                also = f" (failure sets {'; '.join(failed_label(c) for c in tied)} as low)"
+            parts.append(
+                f"worst case {label}{also}: {authority_clause(worst, a.marginal_below_pct)}"
+            )
         else:
             vehicle = report.case_vehicle(worst)
             parts.append(f"worst case {label} failed: {why_no_hover(worst, vehicle)}")
@@ -251,12 +259,38 @@ def verdict_sentence(report: DesignReport) -> str:
                     f"{relaxed} failure case{'s' if relaxed != 1 else ''} hover only relaxed "
                     "(spinning)"
                 )
+    least = a.least_authority_case
+    if least is not None and worst is not None and not worst.hovers and least.marginal:
+        count = len([c for c in a.marginal_cases if c.failed])
+        parts.append(
+            f"{count} hovering failure case{'s are' if count != 1 else ' is'} marginal, the "
+            f"least with {rotors_phrase(least.failed)} failed: "
+            + authority_clause(least, a.marginal_below_pct)
+        )
     if report.featured:
         case = report.case(report.featured)
         parts.append(f"with {rotors_phrase(case.failed)} failed: {case_outcome(report, case)}")
     if a.unanswered:
         parts.append(f"{len(a.unanswered)} of {len(a.cases)} cases NOT ANSWERED")
     return "; ".join(parts) + "."
+
+
+def tied_cases(a: AuditResult, worst: AuditCase) -> list[tuple[int, ...]]:
+    """The other hovering failure sets of ``worst``'s size whose moment authority equals the
+    worst's within round-off (``SOLVED_RTOL`` relative): a symmetric vehicle's worst case is
+    one of several, and the sentence says so rather than single one rotor out."""
+    ref = worst.moment_authority_nm
+    if ref is None:
+        return []
+    return [
+        c.failed
+        for c in a.cases
+        if c.hovers
+        and c.failed != worst.failed
+        and len(c.failed) == len(worst.failed)
+        and c.moment_authority_nm is not None
+        and abs(c.moment_authority_nm - ref) <= SOLVED_RTOL * max(1.0, abs(ref))
+    ]
 
 
 def case_outcome(report: DesignReport, case: AuditCase) -> str:

@@ -58,7 +58,8 @@ def test_the_tilted_hexarotor_tolerates_one_failure_and_is_flagged_marginal(tilt
     assert 0 < pct < a.marginal_below_pct
     v = tilted.verdict
     assert v.startswith("tilted-hexarotor tolerates any single rotor failure")
-    assert f"worst case rotor {worst.failed[0]}: {percent_text(pct)} % of intact" in v
+    assert f"worst case rotor {worst.failed[0]} (rotors 2, 3, 4, 5, 6 as low): " in v
+    assert f": {percent_text(pct)} % of intact" in v
     assert f"weakest axis {worst.authority.weakest_axis}" in v
     assert "marginal (below 10 %)" in v
     assert "marginal authority" in tilted.flags and "fully vulnerable" not in tilted.flags
@@ -180,3 +181,18 @@ def test_the_report_results_follow_the_result_rules(cls):
     assert result.__dataclass_params__.frozen
     assert all(f.kw_only for f in dataclasses.fields(result) if f.init)
     assert set(result.STATUSES) <= set(STATUSES)
+
+
+@pytest.mark.slow
+def test_marginal_hovers_are_named_when_the_worst_case_does_not_hover():
+    report = build_report(load_vehicle("octorotor-x"), "octorotor-x", max_failures=2, jobs=1)
+    a = report.audit
+    assert not a.worst_case.hovers
+    least = a.least_authority_case
+    count = len([c for c in a.marginal_cases if c.failed])
+    assert count and least.marginal
+    label = ",".join(map(str, least.failed))
+    assert (
+        f"{count} hovering failure cases are marginal, the least with rotors {label} failed: "
+        in report.verdict
+    )
