@@ -120,6 +120,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="grid step of the LHI map in degrees (default 10)",
     )
     p.add_argument(
+        "--thrust-rate",
+        type=float,
+        metavar="N_PER_S",
+        help="--kind lhi: every rotor's thrust rate limit in N/s, > 0, replacing the vehicle "
+        "file's thrust_rate (default: the file's; the LHI needs one, Hamandi et al. Def. 7)",
+    )
+    p.add_argument(
         "--alphas",
         default="0,10,20,30,40",
         metavar="DEG,...",
@@ -326,14 +333,24 @@ def _circle_ring(ax, radius: float, *, color: str) -> None:
 # --- LHI map ----------------------------------------------------------------------------------
 
 
-def lhi_figure(v: Vehicle, path: str, step_deg: float) -> dict:
-    """Draw the LHI over (roll, pitch); return the extremes."""
+def lhi_figure(v: Vehicle, path: str, step_deg: float, thrust_rate: float | None = None) -> dict:
+    """Draw the LHI over (roll, pitch); return the extremes.  ``thrust_rate`` [N/s] replaces
+    every rotor's rate limit (the LHI's input rates, Hamandi et al. Def. 7)."""
     from hoverkit.feasibility.authority.lhi import lhi_map
 
     if not (0.5 <= step_deg <= 90):
         raise OptionError(f"--step {step_deg} deg must be between 0.5 and 90")
+    if thrust_rate is not None and not (math.isfinite(thrust_rate) and thrust_rate > 0):
+        raise OptionError(f"--thrust-rate {thrust_rate:g} N/s must be > 0, e.g. --thrust-rate 200")
+    missing = [r.id for r in v.rotors if r.thrust_rate is None]
+    if thrust_rate is None and missing:
+        raise OptionError(
+            f"--kind lhi needs each rotor's thrust rate limit (N/s) and {_title(v)} has none for "
+            f"rotor(s) {','.join(map(str, missing))}; add thrust_rate = 200.0 (N/s) under "
+            "[rotor_defaults] in the vehicle file, or give --thrust-rate 200"
+        )
     grid = np.radians(np.arange(-180.0, 180.0 + GRID_END_TOL, step_deg))
-    m = lhi_map(v, roll=grid, pitch=grid)
+    m = lhi_map(v, roll=grid, pitch=grid, thrust_rate=thrust_rate)
     plt, fig = _figure(8.0, 6.4)
     ax = fig.add_subplot(111)
     roll, pitch = np.degrees(m.roll), np.degrees(m.pitch)
@@ -1036,7 +1053,7 @@ def run_plot(args: argparse.Namespace) -> int:
             info = force_set_figure(v, args.out, summary_at_hover(v, case, source, lhi=False))
             info["hover_source"] = source
         else:
-            info = lhi_figure(v, args.out, args.step)
+            info = lhi_figure(v, args.out, args.step, args.thrust_rate)
     if args.json:
         print_json({"vehicle": v.name, "failed": sorted(v.failed), **info})
     else:

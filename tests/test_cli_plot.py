@@ -17,6 +17,11 @@ PNG = b"\x89PNG\r\n\x1a\n"
         ("dual-tilt-trirotor", ["--kind", "lhi", "--step", "45"], {"kind": "lhi"}),
         (
             "tilted-hexarotor",
+            ["--kind", "lhi", "--step", "45", "--thrust-rate", "200"],
+            {"kind": "lhi", "constant": True},
+        ),
+        (
+            "tilted-hexarotor",
             ["--kind", "tilt-sweep", "--failed", "2", "--alphas", "0,35"],
             {"off": 5, "rank_deficient_at_beta0": True},
         ),
@@ -34,7 +39,9 @@ def test_plot_writes_a_png(cli, tmp_path, vehicle, extra, expect):
     assert not list(tmp_path.glob(".figure.png.*"))  # the temporary file is gone
     if info["kind"] == "force-set" and info["class"] == "OD":
         assert info["odl_n"] > info["weight_n"]
-    if info["kind"] == "lhi":
+    if info["kind"] == "lhi" and info["constant"]:  # fixed rotors: one value wherever it hovers
+        assert 0 < info["min"]["lhi_nm_s"] == pytest.approx(info["max"]["lhi_nm_s"])
+    elif info["kind"] == "lhi":
         assert 0 < info["min"]["lhi_nm_s"] < info["max"]["lhi_nm_s"]
     if info["kind"] == "tilt-sweep":
         c0, c35 = info["condition_at_45deg"]
@@ -55,7 +62,11 @@ def test_text_output_and_a_flat_set(cli, tmp_path):
         (["omnicopter", "--out", "f.jpg"], ".png"),
         (["omnicopter", "--kind", "tilt-sweep", "--failed", "1,2", "--out", "f.png"], "one failed"),
         (["dual-tilt-trirotor", "--kind", "tilt-sweep", "--out", "f.png"], "at least 5 rotors"),
-        (["tilted-hexarotor", "--kind", "lhi", "--out", "f.png"], "thrust_rate"),
+        (
+            ["tilted-hexarotor", "--kind", "lhi", "--out", "f.png"],
+            "under [rotor_defaults] in the vehicle file, or give --thrust-rate 200",
+        ),
+        (["tilted-hexarotor", "--kind", "lhi", "--thrust-rate", "-1", "--out", "f.png"], "> 0"),
         (["dual-tilt-trirotor", "--kind", "lhi", "--step", "0.1", "--out", "f.png"], "--step"),
         (["omnicopter", "--failed", "9", "--out", "f.png"], "9"),
     ],
