@@ -34,8 +34,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import shutil
-import subprocess
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -75,6 +73,12 @@ TABLE_BUDGET_BYTES = 64 * 1024
 MAX_C_ROTORS = 32
 #: Jacobi sweeps of the rare-path SVD (6 x n; it converges quadratically, in 5 to 8).
 SVD_SWEEPS = 30
+#: The online status's Gram-Schmidt basis of range(W A_F) (module ``hk_face_basis``) takes a
+#: pivot above ``GS_ACCEPT x RANK_RTOL x sqrt(|F|)`` times the first one as rank and stops
+#: below ``GS_STOP x RANK_RTOL`` times it; in between the SVD applies the rank rule itself
+#: (a pivoted Gram-Schmidt pivot is within a small factor of its singular value).
+GS_ACCEPT = 100.0
+GS_STOP = 0.001
 STRATEGIES = ("auto", "all", "none")
 _PREFIX = re.compile(r"[a-z][a-z0-9_]{0,15}\Z")
 _TEMPLATES = ("hk_alloc.h", "hk_alloc.c")
@@ -271,6 +275,8 @@ def _data_section(qp: _QP, strategy: str, real: str, max_iterations: int) -> tup
         "HK_PIVOT_RTOL": repr(ROUND_OFF_RTOL),
         "HK_REAL_MAX": "FLT_MAX" if float32 else "DBL_MAX",
         "HK_REFINE": "1" if qp.refine else "0",
+        "HK_GS_ACCEPT": repr(GS_ACCEPT),
+        "HK_GS_STOP": repr(GS_STOP),
     }
     out = ["#include <float.h>\n"]
     out += [f"#define {k} {v}" for k, v in macros.items()]
@@ -419,30 +425,6 @@ def export_c(vehicle: Vehicle, directory: str | Path, **options) -> CExport:
     for name, text in files.items():
         (out / name).write_text(text)
     return dataclasses.replace(summary, directory=str(out))
-
-
-def compile_c(
-    sources: Sequence[str | Path],
-    output: str | Path,
-    *,
-    flags: Sequence[str] = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"),
-    shared: bool = False,
-    include: Sequence[str | Path] = (),
-    libraries: Sequence[str] = (),
-) -> Path:
-    """Compile ``sources`` with the C compiler (``cc``, else ``gcc``) into ``output``: a shared
-    library with ``shared`` (``-shared -fPIC``), else an executable.  Raises
-    :class:`OptionError` with the compiler's message when there is no compiler or it fails."""
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    if compiler is None:
-        raise OptionError("no C compiler found (cc or gcc on PATH); install gcc")
-    cmd = [compiler, *flags, *(["-shared", "-fPIC"] if shared else [])]
-    cmd += [f"-I{p}" for p in include] + [str(s) for s in sources] + ["-o", str(output)]
-    cmd += [f"-l{lib}" for lib in libraries]
-    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise OptionError(f"{' '.join(cmd)} failed:\n{done.stderr.strip()}")
-    return Path(output)
 
 
 def _version() -> str:

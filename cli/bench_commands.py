@@ -14,6 +14,7 @@ from .options import examples
 
 KINDS = {
     "alloc": "real-time allocator vs daqp, quadprog, OSQP, qpsolvers and pinv",
+    "alloc-c": "the generated C allocator (export --c) vs DAQP's C solver, in one C harness",
     "audit": "failure audit of a 12-rotor vehicle vs a straightforward cvxpy formulation",
     "odl": "omnidirectional lift vs per-direction cvxpy sampling",
     "sweep": "per-design cost of a design sweep, Dask overhead per task and scaling",
@@ -24,6 +25,10 @@ DESCRIPTIONS = {
     "solvers? Seeded random wrenches around hover, some of them saturating, for the intact "
     "vehicle and with rotors lost: per-call latency (median, p99, max; us) and the largest "
     "thrust error (N) against a tight reference, per peer (missing peers are skipped and named).",
+    "alloc-c": "How fast is the generated C allocator (hoverkit export --c) against DAQP's "
+    "C solver on the same QP and wrenches? One C harness times both per call (median, p99, max; "
+    "us) and reports each one's largest thrust error (N) against an exact reference, the "
+    "iterations against the stated bound, and the size of the compiled object.",
     "audit": "How much faster is hoverkit's failure audit than the same question written "
     "straightforwardly with cvxpy? The audit of a 12-rotor tilted vehicle (every failure set "
     "of up to K rotors), wall time of both and the margins (N) compared case by case; exit 1 "
@@ -43,6 +48,16 @@ EXAMPLES = {
         (
             "hoverkit bench alloc octorotor-x --failed 1,2 --count 500 --peers hoverkit,daqp",
             "a smaller run against one peer",
+        ),
+    ),
+    "alloc-c": (
+        (
+            "hoverkit bench alloc-c --daqp ../shared/peers/daqp",
+            "the tilted hexarotor's tables against DAQP, intact and with rotor 3 lost",
+        ),
+        (
+            "hoverkit bench alloc-c --ring 16 --daqp ../shared/peers/daqp",
+            "a 16-rotor ring (online factorisation: no tables fit)",
         ),
     ),
     "audit": (
@@ -79,9 +94,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             kind, help=text, description=DESCRIPTIONS[kind], epilog=examples(*EXAMPLES[kind])
         )
         try:
-            module = importlib.import_module(f"hoverkit.cli.bench_{kind}")
+            module = importlib.import_module(f"hoverkit.cli.bench_{kind.replace('-', '_')}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"hoverkit.cli.bench_{kind}":
+            if exc.name != f"hoverkit.cli.bench_{kind.replace('-', '_')}":
                 raise
             kp.set_defaults(run=_missing(kind))
             continue

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from hoverkit.alloc.ardupilot_lua import format_ardupilot_lua, lua_factors, lua_frame_class
+from hoverkit.alloc.c_export import STRATEGIES, export_c
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
@@ -77,6 +78,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=examples(
             ("hoverkit export tilted-hexarotor --px4", "the airframe parameters on stdout"),
             (
+                "hoverkit export tilted-hexarotor --c hk_hexa",
+                "the wls allocator as C99 source (hk_alloc.h, hk_alloc.c) for a flight "
+                "controller, in the folder hk_hexa",
+            ),
+            (
                 "hoverkit export tilted-hexarotor --px4 --out hexa.params",
                 "a QGroundControl parameter file",
             ),
@@ -110,7 +116,40 @@ def register(sub: argparse._SubParsersAction) -> None:
         "no extension (or .txt, .sh, .px4) an airframe script, FILE.lua the ArduPilot script "
         "(default: stdout)",
     )
+    add_c_arguments(p)
     p.set_defaults(run=run_export)
+
+
+def add_c_arguments(p: argparse.ArgumentParser) -> None:
+    """``export --c DIR`` and its options (alloc/c_export.py)."""
+    p.add_argument(
+        "--c",
+        metavar="DIR",
+        help="write the wls allocator of RealtimeAllocator (same QP, weights 1, eps 1e-6, "
+        "mid-range preferred input) as C99 source into DIR: hk_alloc.h, hk_alloc.c, README, "
+        "main.c (default: off; instead of --px4 or --ardupilot-lua)",
+    )
+    p.add_argument(
+        "--float32",
+        action="store_true",
+        help="with --c: float arithmetic instead of double (default: double; refused for a "
+        "vehicle whose H is ill-conditioned)",
+    )
+    p.add_argument(
+        "--tables",
+        choices=STRATEGIES,
+        default=None,
+        help="with --c: how the free-set systems are solved -- auto: precomputed inverses when "
+        "they fit 64 KB, else online; all: precomputed (up to 12 rotors); none: online "
+        "factorisation (up to 32 rotors) (default auto)",
+    )
+    p.add_argument(
+        "--prefix",
+        metavar="NAME",
+        default=None,
+        help="with --c: the prefix of every C name and file, lower-case letters, digits, '_' "
+        "(default hk: hk_alloc.h, hk_allocate)",
+    )
 
 
 @quiet_command("list")
@@ -277,8 +316,44 @@ def run_export_lua(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def run_export_c(args: argparse.Namespace) -> int:
+    """``export --c DIR``: the C allocator (alloc/c_export.py); the files named on stderr."""
+    if getattr(args, "px4", False) or getattr(args, "ardupilot_lua", False):
+        raise OptionError("--c writes C source; give it without --px4 or --ardupilot-lua")
+    if args.out:
+        raise OptionError("--out applies to --px4 and --ardupilot-lua; --c DIR names the folder")
+    target = Path(args.c)
+    if target.exists() and not target.is_dir():
+        raise OptionError(f"--c {printable(args.c)} is a file; give a folder (created if missing)")
+    v = vehicle_from_args(args, apply_failed=False)
+    summary = export_c(
+        v, target, float32=args.float32, tables=args.tables or "auto", prefix=args.prefix or "hk"
+    )
+    for name in summary.files:
+        print(f"wrote {printable(str(target / name))}", file=sys.stderr)
+    if args.json:
+        print_json(summary.to_dict())
+        return EXIT_OK
+    print(
+        f"{printable(v.name)}: {summary.rotors} rotors, {summary.strategy} strategy in "
+        f"{summary.real}, {summary.table_bytes} bytes of constant data, at most "
+        f"{summary.max_iterations} iterations ({summary.worst_case_flops} flops) per call; "
+        f"{', '.join(summary.files)} in {printable(str(target))}"
+    )
+    return EXIT_OK
+
+
 @quiet_command("export")
 def run_export(args: argparse.Namespace) -> int:
+    if args.c is not None:
+        return run_export_c(args)
+    for flag, given in (
+        ("--float32", args.float32),
+        ("--tables", args.tables is not None),
+        ("--prefix", args.prefix is not None),
+    ):
+        if given:
+            raise OptionError(f"{flag} applies to --c DIR (the C allocator); add --c DIR")
     if export_target(args) == "ardupilot-lua":
         return run_export_lua(args)
     file_format = export_format(args.out)

@@ -114,43 +114,50 @@ static void hk_svd_project(const hk_svd *d, const hk_dbl x[6], hk_dbl y[6])
         for (r = 0; r < 6; r++) y[r] += c * d->q[6 * i + r];
     }
 }
-#endif
 
-/* Cholesky solve in double of H_FF X = B for the rotors of set; b has ncol columns of 6 * HK_N
- * stride (row a of column c at b[c * HK_N + a]); returns 0, or -1 on a non-positive pivot. */
-static int hk_chol_solve_set(uint32_t set, hk_dbl *b, int ncol)
+/* An orthonormal basis of the range of W A_F into d->q / d->keep by Gram-Schmidt with column
+ * pivoting (about 18 k flops against the SVD's 150 k per sweep); d->k = -1 marks that d holds
+ * no SVD.  Returns -1 when a pivot falls between the clear cases (a singular value that may sit
+ * near the rank rule's threshold): then the caller takes the SVD, which decides by the rule. */
+static int hk_face_basis(hk_svd *d, uint32_t free)
 {
-    hk_dbl l[HK_N * HK_N];
-    int idx[HK_N], k = 0, i, j, m, c;
-    for (i = 0; i < HK_N; i++)
-        if (set & HK_BIT(i)) idx[k++] = i;
-    for (i = 0; i < k; i++) {
-        for (j = 0; j <= i; j++) {
-            hk_dbl s = (hk_dbl)hk_H[HK_N * idx[i] + idx[j]];
-            for (m = 0; m < j; m++) s -= l[HK_N * i + m] * l[HK_N * j + m];
-            if (i == j) {
-                if (!(s > 0.0)) return -1;
-                l[HK_N * i + i] = sqrt(s);
-            } else {
-                l[HK_N * i + j] = s / l[HK_N * j + j];
+    hk_dbl v[6 * HK_N], first = 0.0;
+    int i, j, r, step, k = 0;
+    for (i = 0; i < HK_N; i++) {
+        if (!(free & HK_BIT(i))) continue;
+        for (r = 0; r < 6; r++) v[6 * k + r] = hk_W[r] * (hk_dbl)hk_A[6 * i + r];
+        k++;
+    }
+    d->k = -1;
+    d->rank = 0;
+    for (i = 0; i < 6; i++) d->keep[i] = 0;
+    for (step = 0; step < 6; step++) {
+        hk_dbl best = 0.0, rn;
+        int p = -1;
+        for (j = 0; j < k; j++) {
+            hk_dbl s2 = 0.0;
+            for (r = 0; r < 6; r++) s2 += v[6 * j + r] * v[6 * j + r];
+            if (s2 > best) {
+                best = s2;
+                p = j;
             }
         }
-    }
-    for (c = 0; c < ncol; c++) {
-        hk_dbl *x = b + c * HK_N;
-        for (i = 0; i < k; i++) {
-            hk_dbl s = x[i];
-            for (m = 0; m < i; m++) s -= l[HK_N * i + m] * x[m];
-            x[i] = s / l[HK_N * i + i];
+        rn = sqrt(best);
+        if (step == 0) first = rn;
+        if (p < 0 || rn <= HK_GS_STOP * HK_RANK_RTOL * first) return 0;
+        if (rn <= HK_GS_ACCEPT * HK_RANK_RTOL * sqrt((hk_dbl)k) * first) return -1;
+        for (r = 0; r < 6; r++) d->q[6 * step + r] = v[6 * p + r] / rn;
+        for (j = 0; j < k; j++) {
+            hk_dbl c = 0.0;
+            for (r = 0; r < 6; r++) c += d->q[6 * step + r] * v[6 * j + r];
+            for (r = 0; r < 6; r++) v[6 * j + r] -= c * d->q[6 * step + r];
         }
-        for (i = k - 1; i >= 0; i--) {
-            hk_dbl s = x[i];
-            for (m = i + 1; m < k; m++) s -= l[HK_N * m + i] * x[m];
-            x[i] = s / l[HK_N * i + i];
-        }
+        d->keep[step] = 1;
+        d->rank = step + 1;
     }
     return 0;
 }
+#endif
 
 /* --- the failure set --------------------------------------------------------------------- */
 
@@ -174,36 +181,54 @@ static void hk_start_from(hk_allocator *a, const hk_real *u)
 #endif
 }
 
-/* The all-free shortcut x_F = K w + k0 (K = inv(H_FF) A_F^T W^2, k0 = -inv(H_FF) (c0_F +
- * H_FX u_X)) for the movable rotors F and those held at a fixed value X. */
+/* The all-free shortcut x_F = K w + k0 = inv(H_FF) (A_F^T W^2 (w - A_X u_X) + eps u_pref_F)
+ * for the movable rotors F and those held at a fixed value X, from the SVD W A_F = Q^T S V^T
+ * (rows b_i = s_i v_i^T): H_FF = V (S^2 + eps) V^T + eps (I - V V^T), so
+ *   x_F = u_pref_F + sum_i b_i [q_i . W (w - A_X u_X) - b_i . u_pref_F] / (s_i^2 + eps),
+ * exact to round-off however ill-conditioned H is (no division by a small s_i). */
 static void hk_refresh_shortcut(hk_allocator *a)
 {
-    hk_dbl b[7 * HK_N];
-    int i, j, r, k = 0;
+    hk_svd d;
+    hk_dbl e[6] = {0, 0, 0, 0, 0, 0}, c[6];
+    int i, r, m, k = 0;
     uint32_t movable = 0, fixnz = 0;
     for (i = 0; i < HK_N; i++) {
-        if (a->lo[i] < a->hi[i]) movable |= HK_BIT(i);
-        else if (a->lo[i] != 0) fixnz |= HK_BIT(i);
-    }
-    for (i = 0; i < HK_N; i++) {
-        if (!(movable & HK_BIT(i))) continue;
-        hk_dbl s = (hk_dbl)hk_C0[i];
-        for (j = 0; j < HK_N; j++)
-            if (!(movable & HK_BIT(j))) s += (hk_dbl)hk_H[HK_N * i + j] * (hk_dbl)a->lo[j];
-        for (r = 0; r < 6; r++) b[r * HK_N + k] = (hk_dbl)hk_G[6 * i + r];
-        b[6 * HK_N + k] = -s;
-        k++;
+        if (a->lo[i] < a->hi[i]) {
+            movable |= HK_BIT(i);
+        } else if (a->lo[i] != 0) {
+            fixnz |= HK_BIT(i);
+            for (r = 0; r < 6; r++) e[r] += hk_W[r] * (hk_dbl)hk_A[6 * i + r] * (hk_dbl)a->lo[i];
+        }
     }
     for (i = 0; i < 6 * HK_N; i++) a->shortcut_gain[i] = 0;
     for (i = 0; i < HK_N; i++) a->shortcut_offset[i] = 0;
-    if (k > 0 && hk_chol_solve_set(movable, b, 7) == 0) {
-        for (i = 0; i < k; i++) {
-            for (r = 0; r < 6; r++) a->shortcut_gain[6 * i + r] = (hk_real)b[r * HK_N + i];
-            a->shortcut_offset[i] = (hk_real)b[6 * HK_N + i];
-        }
-    }
     a->movable_set = movable;
     a->fixed_nonzero = fixnz;
+    if (!movable) return;
+    hk_svd_of_set(&d, movable, 1);
+    for (m = 0; m < 6; m++) { /* c_m = -(q_m . e + b_m . u_pref_F) / (s_m^2 + eps) */
+        hk_dbl t = 0.0;
+        for (r = 0; r < 6; r++) t += d.q[6 * m + r] * e[r];
+        k = 0;
+        for (i = 0; i < HK_N; i++)
+            if (movable & HK_BIT(i)) t += d.b[HK_N * m + k++] * (hk_dbl)hk_UPREF[i];
+        c[m] = -t / (d.s[m] * d.s[m] + HK_EPS);
+    }
+    k = 0;
+    for (i = 0; i < HK_N; i++) {
+        hk_dbl off;
+        if (!(movable & HK_BIT(i))) continue;
+        off = (hk_dbl)hk_UPREF[i];
+        for (m = 0; m < 6; m++) off += d.b[HK_N * m + k] * c[m];
+        a->shortcut_offset[k] = (hk_real)off;
+        for (r = 0; r < 6; r++) {
+            hk_dbl g = 0.0;
+            for (m = 0; m < 6; m++)
+                g += d.b[HK_N * m + k] * d.q[6 * m + r] / (d.s[m] * d.s[m] + HK_EPS);
+            a->shortcut_gain[6 * k + r] = (hk_real)(g * hk_W[r]);
+        }
+        k++;
+    }
 }
 
 /* The rank and left null space of the healthy rotors' A (coordinate axes first, as hoverkit's
@@ -389,7 +414,7 @@ static int hk_bias_exceeds(const hk_allocator *a, const void *face, uint32_t fre
         }
     }
     limit = 0.5 * (hk_dbl)a->wrench_tolerance * HK_WMIN;
-    if (s2 * pinv_norm * pinv_norm <= limit * limit) return 0;
+    if (pinv_norm < HK_REAL_MAX && s2 * pinv_norm * pinv_norm <= limit * limit) return 0;
     for (i = 0; i < 6; i++) x[i] = hk_W[i] * (hk_dbl)a->unallocated[i];
     hk_face_project(face, free, x, y);
     for (i = 0; i < 6; i++)
@@ -399,7 +424,7 @@ static int hk_bias_exceeds(const hk_allocator *a, const void *face, uint32_t fre
 
 /* The eps -> 0 limit on the face of `free`: u_F += pinv(W A_F) W r, kept (1) when it stays
  * in the bounds and every held bound's least-squares multiplier keeps its sign. */
-static int hk_limit_step(hk_allocator *a, const void *face, const hk_real w[6], uint32_t free,
+static int hk_limit_step(hk_allocator *a, void *face, const hk_real w[6], uint32_t free,
                          uint32_t low, uint32_t up)
 {
     hk_dbl y[6], step[HK_N], res[6];
@@ -420,8 +445,9 @@ static int hk_limit_step(hk_allocator *a, const void *face, const hk_real w[6], 
     }
 #else
     {
-        const hk_svd *d = (const hk_svd *)face;
+        hk_svd *d = (hk_svd *)face;
         int j, m;
+        if (d->k < 0) hk_svd_of_set(d, free, 1); /* the pseudo-inverse needs the SVD */
         for (j = 0; j < d->k; j++) step[j] = 0.0;
         for (m = 0; m < 6; m++) {
             hk_dbl c = 0.0;
@@ -474,16 +500,19 @@ static int hk_settle(hk_allocator *a, const hk_real w[6], uint32_t free, uint32_
 {
     hk_dbl pinv_norm;
 #if HK_TABLES
-    const void *face = 0;
+    void *face = 0;
     pinv_norm = (hk_dbl)hk_PN[(uint32_t)free];
 #else
     hk_svd d;
-    const void *face = &d;
+    void *face = &d;
     int i;
-    hk_svd_of_set(&d, free, 1);
-    pinv_norm = 0.0;
-    for (i = 0; i < 6; i++)
-        if (d.keep[i] && 1.0 / d.s[i] > pinv_norm) pinv_norm = 1.0 / d.s[i];
+    pinv_norm = HK_REAL_MAX; /* no bound without the SVD: the exact test decides */
+    if (hk_face_basis(&d, free) != 0) {
+        hk_svd_of_set(&d, free, 1);
+        pinv_norm = 0.0;
+        for (i = 0; i < 6; i++)
+            if (d.keep[i] && 1.0 / d.s[i] > pinv_norm) pinv_norm = 1.0 / d.s[i];
+    }
 #endif
     if (!hk_bias_exceeds(a, face, free, pinv_norm))
         return hk_classify(a, face, free, a->unallocated);
@@ -560,8 +589,9 @@ static int hk_factor(hk_allocator *a, uint32_t free)
             if (i == j) {
                 if (!(s > 0)) return -1;
                 l[HK_N * i + i] = sqrt(s);
+                a->chol_inv[i] = 1 / l[HK_N * i + i];
             } else {
-                l[HK_N * i + j] = s / l[HK_N * j + j];
+                l[HK_N * i + j] = s * a->chol_inv[j];
             }
         }
     }
@@ -577,12 +607,13 @@ static int hk_factor_add(hk_allocator *a, int j)
     for (i = 0; i < k; i++) {
         s = hk_H[HK_N * j + a->factor_order[i]];
         for (m = 0; m < i; m++) s -= l[HK_N * i + m] * row[m];
-        row[i] = s / l[HK_N * i + i];
+        row[i] = s * a->chol_inv[i];
     }
     s = hk_H[HK_N * j + j];
     for (m = 0; m < k; m++) s -= row[m] * row[m];
     if (!(s > HK_PIVOT_RTOL * hk_H[HK_N * j + j])) return hk_factor(a, a->factor_set | HK_BIT(j));
     row[k] = sqrt(s);
+    a->chol_inv[k] = 1 / row[k];
     a->factor_order[k] = j;
     a->factor_size = k + 1;
     a->factor_set |= HK_BIT(j);
@@ -599,10 +630,12 @@ static void hk_factor_remove(hk_allocator *a, int j)
     if (p == k) return;
     for (i = p + 1; i < k; i++) x[i] = l[HK_N * i + p];
     for (m = p + 1; m < k; m++) { /* update of the trailing block, still at old positions */
-        hk_real d = l[HK_N * m + m], r = sqrt(d * d + x[m] * x[m]), c = r / d, s = x[m] / d;
+        hk_real d = l[HK_N * m + m], r = sqrt(d * d + x[m] * x[m]), c = r * a->chol_inv[m];
+        hk_real s = x[m] * a->chol_inv[m], cinv = d / r;
         l[HK_N * m + m] = r;
+        a->chol_inv[m] = 1 / r;
         for (i = m + 1; i < k; i++) {
-            l[HK_N * i + m] = (l[HK_N * i + m] + s * x[i]) / c;
+            l[HK_N * i + m] = (l[HK_N * i + m] + s * x[i]) * cinv;
             x[i] = c * x[i] - s * l[HK_N * i + m];
         }
     }
@@ -610,9 +643,29 @@ static void hk_factor_remove(hk_allocator *a, int j)
         for (m = 0; m < p; m++) l[HK_N * i + m] = l[HK_N * (i + 1) + m];
         for (m = p; m <= i; m++) l[HK_N * i + m] = l[HK_N * (i + 1) + m + 1];
         a->factor_order[i] = a->factor_order[i + 1];
+        a->chol_inv[i] = a->chol_inv[i + 1];
     }
     a->factor_size = k - 1;
     a->factor_set &= ~HK_BIT(j);
+}
+
+/* Bring the factor to the free set `free`: row removals and additions when few rotors
+ * differ (O(k^2) each), else a new factor (O(k^3 / 3)). */
+static int hk_factor_sync(hk_allocator *a, uint32_t free)
+{
+    uint32_t gone, come;
+    int i;
+    if (!a->factor_valid) return hk_factor(a, free);
+    gone = a->factor_set & ~free;
+    come = free & ~a->factor_set;
+    if (!gone && !come) return 0;
+    if (4 * (hk_popcount(gone) + hk_popcount(come)) > hk_popcount(free) + 4)
+        return hk_factor(a, free);
+    for (i = 0; i < HK_N; i++)
+        if (gone & HK_BIT(i)) hk_factor_remove(a, i);
+    for (i = 0; i < HK_N; i++)
+        if ((come & HK_BIT(i)) && hk_factor_add(a, i) != 0) return -1;
+    return 0;
 }
 
 /* x = inv(H_FF) r, r and x in factor order */
@@ -624,43 +677,68 @@ static void hk_solve(const hk_allocator *a, uint32_t free, int k, const hk_real 
     for (i = 0; i < k; i++) {
         hk_real s = r[i];
         for (m = 0; m < i; m++) s -= l[HK_N * i + m] * x[m];
-        x[i] = s / l[HK_N * i + i];
+        x[i] = s * a->chol_inv[i];
     }
     for (i = k - 1; i >= 0; i--) {
         hk_real s = x[i];
         for (m = i + 1; m < k; m++) s -= l[HK_N * m + i] * x[m];
-        x[i] = s / l[HK_N * i + i];
+        x[i] = s * a->chol_inv[i];
     }
 }
 #endif
 
 /* --- one allocation ---------------------------------------------------------------------- */
 
-/* The all-free shortcut: 1 when x = K w + k0 is inside the box (then it is the optimum). */
-static int hk_try_shortcut(hk_allocator *a, const hk_real w[6], uint32_t free)
+/* The all-free shortcut x = K w + k0 over the movable rotors (increasing order, into x);
+ * 1 when it is inside the box: then it is the optimum, and u is set. */
+static int hk_try_shortcut(hk_allocator *a, const hk_real w[6], hk_real *x)
 {
-    hk_real x[HK_N];
-    int i, k = 0;
+    const uint32_t movable = a->movable_set;
+    int i, k = 0, inside = 1;
     for (i = 0; i < HK_N; i++) {
-        if (free & HK_BIT(i)) {
+        if (movable & HK_BIT(i)) {
             const hk_real *g = a->shortcut_gain + 6 * k;
             hk_real v = a->shortcut_offset[k] + (g[0] * w[0] + g[1] * w[1] + g[2] * w[2] +
                                                  g[3] * w[3] + g[4] * w[4] + g[5] * w[5]);
-            if (!(a->lo[i] <= v && v <= a->hi[i])) return 0;
+            inside = inside && a->lo[i] <= v && v <= a->hi[i];
             x[k++] = v;
         }
     }
+    if (!inside) return 0;
     k = 0;
     for (i = 0; i < HK_N; i++)
-        if (free & HK_BIT(i)) a->u[i] = x[k++];
+        if (movable & HK_BIT(i)) a->u[i] = x[k++];
     return 1;
+}
+
+/* Start from the shortcut's x (movable rotors, increasing order) clipped to the box. */
+static void hk_start_clipped(hk_allocator *a, const hk_real *x, uint32_t *free, uint32_t *low,
+                             uint32_t *up)
+{
+    int i, k = 0;
+    *free = *low = *up = 0;
+    for (i = 0; i < HK_N; i++) {
+        hk_real v;
+        if (!(a->movable_set & HK_BIT(i))) continue;
+        v = x[k++];
+        if (v <= a->lo[i]) {
+            v = a->lo[i];
+            *low |= HK_BIT(i);
+        } else if (v >= a->hi[i]) {
+            v = a->hi[i];
+            *up |= HK_BIT(i);
+        } else {
+            *free |= HK_BIT(i);
+        }
+        a->u[i] = v;
+    }
 }
 
 /* The active-set loop (Nocedal & Wright, Algorithm 16.3, on bounds).  One function: the
  * working set travels as bit masks through every step. */
 int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
 {
-    hk_real w[6], f[HK_N], r[HK_N], x[HK_N], fmax = 0, tol;
+    hk_real w[6], f[HK_N], r[HK_N], x[HK_N], xs[HK_N], fmax = 0, tol;
     int ord[HK_N], pos[HK_N];
     uint32_t free = a->free_set, low = a->low_set, up = a->up_set, held, dep;
     int i, j, k, it = 0, status = HK_OK, freed = -1;
@@ -670,8 +748,15 @@ int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
     if (!(fabs(w[0]) <= fl && fabs(w[1]) <= fl && fabs(w[2]) <= fl && fabs(w[3]) <= ml &&
           fabs(w[4]) <= ml && fabs(w[5]) <= ml))
         return hk_finish(a, w, HK_INVALID_INPUT, 0, 0, free, low, up, out);
-    if (!HK_REFINE && free == a->movable_set && hk_try_shortcut(a, w, free))
+    /* the unconstrained optimum on the movable rotors first, whatever the last working set:
+     * inside the box it is the answer; outside, the active-set method starts from it clipped
+     * to the box (a feasible point; the clipped rotors held), usually the optimum's face */
+    if (hk_try_shortcut(a, w, xs)) {
+        free = a->movable_set;
+        low = up = 0;
         return hk_finish(a, w, HK_OK, 1, 1, free, low, up, out);
+    }
+    hk_start_clipped(a, xs, &free, &low, &up);
     for (i = 0; i < HK_N; i++) { /* f = c0 - G w */
         const hk_real *g = hk_G + 6 * i;
         hk_real s = hk_C0[i] - (g[0] * w[0] + g[1] * w[1] + g[2] * w[2] + g[3] * w[3] +
@@ -681,10 +766,8 @@ int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
     }
     if (!(fmax <= HK_REAL_MAX)) return hk_finish(a, w, HK_INVALID_INPUT, 0, 0, free, low, up, out);
 #if !HK_TABLES
-    if (!a->factor_valid || a->factor_set != free) {
-        if (hk_factor(a, free) != 0)
-            return hk_finish(a, w, HK_ITERATION_LIMIT, 0, 1, free, low, up, out);
-    }
+    if (hk_factor_sync(a, free) != 0)
+        return hk_finish(a, w, HK_ITERATION_LIMIT, 0, 1, free, low, up, out);
 #endif
     tol = HK_DTOL * (fmax + HK_HSCALE);
     held = low | up;

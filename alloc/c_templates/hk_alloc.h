@@ -59,6 +59,7 @@ typedef struct hk_allocator {
     int32_t full_set; /* the movable set when it spans the range of A, else -1 */
 #if !HK_TABLES
     hk_real chol[HK_N * HK_N]; /* Cholesky factor of H_FF, rotors in factor_order        */
+    hk_real chol_inv[HK_N];    /* 1 / its diagonal                                         */
     int factor_order[HK_N];
     int factor_size;
     uint32_t factor_set;
