@@ -17,7 +17,15 @@ import numpy as np
 
 from .errors import VehicleFileError
 from .tolerances import ON_AXIS_ATOL, ZERO_LENGTH_ATOL
-from .vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range, tilted_axis
+from .vehicle import (
+    LIMITS,
+    MAX_ROTORS,
+    Rotor,
+    Vehicle,
+    check_limits,
+    out_of_range,
+    tilted_axis,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -139,10 +147,11 @@ class _Reader:
         value = float(value)
         if not math.isfinite(value):
             raise self.error(fieldname, f"{value!r} is not finite; give a finite number")
-        if positive and value <= 0:
-            raise self.error(fieldname, f"{value!r} must be > 0")
-        if nonnegative and value < 0:
-            raise self.error(fieldname, f"{value!r} must be >= 0")
+        sign = (positive and value <= 0 and "> 0") or (nonnegative and value < 0 and ">= 0")
+        if sign:
+            low, high, unit = LIMITS[limit] if limit else (None, None, "")
+            plausible = f"; give a value in [{low:g}, {high:g}] {unit}".rstrip() if limit else ""
+            raise self.error(fieldname, f"{value!r} must be {sign}{plausible}")
         problem = out_of_range(limit, value) if limit else None
         if problem:
             raise self.error(fieldname, problem)
