@@ -258,7 +258,9 @@ def _sweep_report(result) -> str:
     lines = [
         f"{result.designs} designs in {result.out} (results.parquet, results.csv): "
         f"{result.computed} computed now, {result.skipped} stored before",
-        f"engine {result.engine}, {result.workers} worker(s), {result.batch_size} designs per "
+        f"engine {result.engine}, "
+        + (f"{result.workers} worker(s)" if result.workers else "the cluster's workers")
+        + f", {result.batch_size} designs per "
         f"task, {result.tasks} tasks, {result.wall_time_s:.1f} s"
         + (
             f", {1e3 * result.seconds_per_design:.1f} ms per design (calibration)"

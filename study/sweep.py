@@ -63,7 +63,7 @@ class SweepResult(Result):
     skipped: int
     not_answered: int
     engine: str
-    workers: int
+    workers: int | None
     batch_size: int
     tasks: int
     wall_time_s: float
@@ -165,7 +165,7 @@ def run_sweep(
             if todo:  # the calibration: a design with the kernels loaded
                 second, per_design = time_one(job, todo[0])
                 take(second)
-            n_workers = 1 if engine == "inline" else workers or _cores()
+            n_workers = _worker_count(engine, workers, scheduler) or _cores()
             size = batch or batch_size(per_design, len(todo) - 1, n_workers)
             tasks = batches(todo[1:], size)
             stream = run_batches(job, tasks, engine=engine, workers=workers, scheduler=scheduler)
@@ -185,12 +185,21 @@ def run_sweep(
         skipped=total - computed,
         not_answered=not_answered,
         engine=engine,
-        workers=1 if engine == "inline" else workers or _cores(),
+        workers=_worker_count(engine, workers, scheduler),
         batch_size=size or 0,
         tasks=len(tasks) + min(computed, 2),
         wall_time_s=time.perf_counter() - started,
         seconds_per_design=per_design,
     )
+
+
+def _worker_count(engine: str, workers: int | None, scheduler: str | None) -> int | None:
+    """The workers of the run (``None``: those of the Dask cluster at ``scheduler``)."""
+    if engine == "inline":
+        return 1
+    if scheduler is not None:
+        return None
+    return workers or _cores()
 
 
 def _cores() -> int:
