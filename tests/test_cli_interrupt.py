@@ -111,3 +111,22 @@ def test_quiet_writes_nothing():
     bar(3, 10)
     bar.close()
     assert stream.getvalue() == ""
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_terminal_gets_a_tqdm_bar_after_a_second():
+    stream = _Terminal()
+    bar = Progress("hoverkit audit", stream=stream)
+    bar(1, 10)  # within the first second: nothing drawn
+    assert stream.getvalue() == ""
+    bar.start -= 2.0
+    bar(3, 10)
+    bar.bar.refresh()  # tqdm redraws at most every mininterval; force the frame
+    drawn = stream.getvalue()
+    assert "hoverkit audit" in drawn and "3/10" in drawn and "case/s" in drawn
+    bar.close()
+    assert bar.bar is None
