@@ -81,6 +81,13 @@ def _add_failure_arguments(p: argparse.ArgumentParser) -> None:
         help="one failure of --failed, the spelling of earlier versions (repeatable; default: "
         "none)",
     )
+    p.add_argument(
+        "--stuck",
+        default="",
+        metavar="ID@T[,ID@T...]",
+        help="tiltable units whose servo sticks and when: unit ID keeps its tilt angles from T "
+        "seconds on, 0 <= T < the duration, e.g. 1@5 (default: none)",
+    )
 
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -167,11 +174,14 @@ MAX_DETECTION_DELAY_S = 10.0
 
 def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
     """Range checks of ``--duration``, ``--rate`` (and their steps), ``--seed``,
-    ``--detection-delay`` and the failure times (``--failed ID@T,...`` and ``--fail ID@T``);
-    returns the failures."""
+    ``--detection-delay`` and the failure times (``--failed ID@T,...``, ``--fail ID@T`` and
+    ``--stuck ID@T,...``); returns the failures (``--stuck`` ones in ``args.stuck_at``)."""
     given = [("--failed", item.strip()) for item in args.failed_at.split(",") if item.strip()]
     given += [("--fail", item) for item in args.fail]
-    failures = [(option, *parse_failures([item], option)[0]) for option, item in given]
+    stuck = [
+        ("--stuck", item.strip()) for item in getattr(args, "stuck", "").split(",") if item.strip()
+    ]
+    failures = [(option, *parse_failures([item], option)[0]) for option, item in given + stuck]
     check_range(
         "--duration", args.duration, 0.0, MAX_DURATION_S, unit="s", lo_open=True, hint="e.g. 20"
     )
@@ -187,7 +197,8 @@ def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
                 f"{option} '{rid}@{t:g}': failure time {t!r} s of rotor {rid} must lie in "
                 f"[0, {args.duration!r}) s (the run); give a time before the --duration"
             )
-    return [(rid, t) for _, rid, t in failures]
+    args.stuck_at = [(rid, t) for option, rid, t in failures if option == "--stuck"]
+    return [(rid, t) for option, rid, t in failures if option != "--stuck"]
 
 
 @quiet_command("simulate")
@@ -223,6 +234,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         seed=args.seed,
         recovery=recovery,
+        stuck=args.stuck_at,
     )
     plot_info = None
     if args.plot:
@@ -249,24 +261,25 @@ VERDICT = {
 
 def _static_line(result: SimulationResult) -> str:
     h = result.hover
-    if h is None or not h.failed:
+    stuck = getattr(h, "stuck", {})
+    if h is None or not (h.failed or stuck):
         return "static hover: no failure scheduled (nominal hover)"
     s = h.static_hover
-    failed = ",".join(map(str, h.failed))
+    parts = [f"rotor {','.join(map(str, h.failed))} failed"] if h.failed else []
+    if stuck:
+        parts.append(f"servo of unit {','.join(map(str, stuck))} stuck")
+    label = ", ".join(parts)
     if s.get("feasible"):
         const = ", ".join(f"rotor {k} held at {fmt(v, 3)} N" for k, v in h.constant_set.items())
         return (
-            f"static hover predicted (rotor {failed} failed): hoverable, d* tilted "
+            f"static hover predicted ({label}): hoverable, d* tilted "
             f"{fmt(s.get('tilt_deg'), 3)} deg, margin {fmt(s.get('bound_margin_n'), 3)} N"
             + (f", {const}" if const else "")
         )
     widened = s.get("within_thrust_bounds") or {}
     margin = s.get("bound_margin_n")
     margin_text = f"; margin {fmt(margin, 3)} N" if margin is not None else ""
-    line = (
-        f"static hover predicted (rotor {failed} failed): NOT hoverable "
-        f"({s.get('reason')}{margin_text})"
-    )
+    line = f"static hover predicted ({label}): NOT hoverable ({s.get('reason')}{margin_text})"
     if h.source == "thrust_bounds":
         line += (
             "; flown on the hover with H widened to the thrust bounds (margin "
@@ -300,7 +313,10 @@ def _phase_line(result: SimulationResult) -> str:
 
 def report(result: SimulationResult) -> str:
     """The readable report of one run."""
-    fails = ", ".join(f"rotor {rid} fails at {t:g} s" for rid, t in result.failures)
+    fails = ", ".join(
+        [f"rotor {rid} fails at {t:g} s" for rid, t in result.failures]
+        + [f"servo of unit {rid} sticks at {t:g} s" for rid, t in result.stuck]
+    )
     effects = "ideal" if result.nonideal.is_ideal else f"non-idealities on, seed {result.seed}"
     lines = [
         f"{result.vehicle}: {fails or 'no failure'}; controller {result.controller}; {effects}",
@@ -366,11 +382,6 @@ def closed_loop_for(args: argparse.Namespace, vehicle, jobs: int | None) -> Clos
     """The closed-loop audit of ``vehicle`` when ``--closed-loop`` is given, else ``None``."""
     if not getattr(args, "closed_loop", False):
         return None
-    if vehicle.tiltable:
-        raise OptionError(
-            f"--closed-loop: {vehicle.name} has tiltable units; the closed-loop audit flies "
-            "fixed rotors only; drop --closed-loop or give a fixed-rotor vehicle"
-        )
     return closed_loop_audit(vehicle, jobs=jobs)
 
 

@@ -43,6 +43,8 @@ from hoverkit.alloc.results import Result
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.relaxed.model import body_drag_matrix
 
+from .tilting_plant import TiltServos
+
 #: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
 PAPER_MOTOR_TIME_CONSTANT_S = 0.005
 #: The ESC's speed range of Sec. VI, used for a rotor whose file gives no k_f.
@@ -185,7 +187,9 @@ class Plant:
     Parameters
     ----------
     vehicle : Vehicle
-        The healthy vehicle (fixed rotors); rotors fail through :meth:`fail`.
+        The healthy vehicle; rotors fail through :meth:`fail`, servos of tiltable units stick
+        through :meth:`stick` (their angles: :attr:`servos`,
+        :class:`~hoverkit.sim.tilting_plant.TiltServos`).
     dt : float
         Step [s] (the controller period, 0.002 s at 500 Hz).
     nonideal : NonIdealities
@@ -212,10 +216,6 @@ class Plant:
         rotation: np.ndarray | None = None,
         thrust: np.ndarray | None = None,
     ) -> None:
-        if vehicle.tiltable:
-            raise OptionError(
-                f"{vehicle.name} has tiltable units; the simulation flies fixed rotors only"
-            )
         if not (isinstance(dt, int | float) and math.isfinite(dt) and 0 < dt <= 0.05):
             raise OptionError(f"dt {dt!r} s must be in (0, 0.05]; e.g. 0.002 for 500 Hz")
         n = vehicle.n
@@ -236,6 +236,10 @@ class Plant:
             [np.asarray(vehicle.force_matrix) / vehicle.mass, np.asarray(vehicle.moment_matrix)]
         )
         self._dx = np.zeros(13 + n)
+        # tiltable units: servo angle states, F1 and F2 at the current angles every step
+        self.servos = TiltServos(vehicle, dt=dt) if vehicle.tiltable else None
+        if self.servos is not None:
+            self._set_wrench_matrix()
         # Mueller & D'Andrea eq. (8), (29): body drag K_d, propeller momentum H = G w
         drag = body_drag_matrix(vehicle)
         self._drag = drag.tolist() if np.any(drag) else None
@@ -321,6 +325,24 @@ class Plant:
             self._healthy[k] = 0.0
             self.x[13 + k] = 0.0
 
+    def stick(self, ids: Iterable[int]) -> None:
+        """The servos of tiltable units ``ids`` stop where they are."""
+        if self.servos is None:
+            raise RotorIdError(f"{self.vehicle.name} has no tiltable units whose servo could stick")
+        self.servos.stick(ids)
+
+    def set_tilt(self, angles: np.ndarray) -> None:
+        """Put the servos of tiltable units at ``angles`` (n x 2 ``alpha, beta`` [rad]) at once
+        (the initial state)."""
+        self.servos.angles = np.array(angles, dtype=float).reshape(self.n, 2)
+        self._set_wrench_matrix()
+
+    def _set_wrench_matrix(self) -> None:
+        """``[F1 / m; F2]`` at the servos' current angles."""
+        A = self.servos.wrench_matrix()
+        A[:3] /= self.mass
+        self._A = A
+
     def esc(self, u: np.ndarray) -> np.ndarray:
         """The speed command [rad/s] the ESC makes of thrust commands ``u`` [N] (quantised)."""
         w = np.clip(thrust_to_speed(u, self.k_f), self.speed_lower, self.speed_upper)
@@ -390,8 +412,13 @@ class Plant:
             dx[13:] *= self._lag
         return dx
 
-    def step(self, u_command: np.ndarray) -> None:
-        """Advance one ``dt`` under thrust commands ``u_command`` [N] (column order)."""
+    def step(self, u_command: np.ndarray, tilt_command: np.ndarray | None = None) -> None:
+        """Advance one ``dt`` under thrust commands ``u_command`` [N] (column order) and, for
+        tiltable units, tilt commands ``tilt_command`` (n x 2 ``alpha, beta`` [rad]; the servos
+        move at their rate limits, then hold over the step)."""
+        if self.servos is not None:
+            self.servos.step(tilt_command)
+            self._set_wrench_matrix()
         w_cmd = self.esc(u_command)
         self.speed_command = w_cmd
         x = self.x

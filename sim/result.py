@@ -36,7 +36,9 @@ class TimeSeries(Result):
     ``speed_hz`` (N x n, the rotor speeds); ``at_bound`` (N x n, command on a thrust bound, only
     rotors under control); ``phase`` (1-4); ``attitude_error_deg`` (angle of ``R_d^T R``);
     ``yaw_error_deg`` (rotation of ``R`` from ``R_d`` about the world vertical); ``tilt_deg``
-    (body z from the vertical).  Columns of the rotor arrays follow ``ids``.
+    (body z from the vertical); ``servo_angle_deg`` (N x n x 2: each tiltable unit's
+    ``alpha, beta``; ``None`` without tiltable units).  Columns of the rotor arrays follow
+    ``ids``.
     """
 
     ids: tuple[int, ...]
@@ -54,6 +56,7 @@ class TimeSeries(Result):
     attitude_error_deg: np.ndarray
     yaw_error_deg: np.ndarray
     tilt_deg: np.ndarray
+    servo_angle_deg: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -116,6 +119,7 @@ class SimulationResult(Result):
         "status",
         "recovered",
         "failures",
+        "stuck_servos",
         "detections_s",
         "duration_s",
         "rate_hz",
@@ -174,10 +178,16 @@ class SimulationResult(Result):
     gains: dict[str, list[float]]
     series: TimeSeries = field(repr=False)
     note: str = ""
+    stuck: tuple[tuple[int, float], ...] = ()
 
     @property
     def recovered(self) -> bool:
         return self.status == "recovered"
+
+    @property
+    def stuck_servos(self) -> list[dict[str, float]]:
+        """The tiltable units whose servo stuck: ``[{"id", "time_s"}]``."""
+        return [{"id": rid, "time_s": t} for rid, t in self.stuck]
 
     @property
     def detections_s(self) -> tuple[float, ...]:
@@ -232,6 +242,8 @@ class RunSettings:
     position_tolerance_m: float
     attitude_tolerance_deg: float
     divergence_m: float
+    stuck: tuple[tuple[int, float], ...] = ()
+    start_position: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
@@ -255,7 +267,8 @@ class FlightLog:
     ``detection_steps``: the step of each failure and of its detection; ``detections`` [s];
     ``phase_times`` [s] (as in :class:`SimulationResult`); ``max_command_excess_n`` [N];
     ``hover``: the hover flown at the end; ``gains``: the diagonals of the controller's
-    ``K_p``, ``K_v``, ``K_R``, ``K_w`` (:meth:`~hoverkit.sim.controller.ControllerGains.matrices`).
+    ``K_p``, ``K_v``, ``K_R``, ``K_w`` (:meth:`~hoverkit.sim.controller.ControllerGains.matrices`);
+    ``tilt``: the servo angles ``alpha, beta`` [rad] of tiltable units (N x n x 2) or ``None``.
     """
 
     state: np.ndarray
@@ -271,6 +284,7 @@ class FlightLog:
     max_command_excess_n: float
     hover: HoverPoint
     gains: dict[str, list[float]]
+    tilt: np.ndarray | None = None
 
     @property
     def steps_flown(self) -> int:
@@ -345,6 +359,7 @@ def time_series(settings: RunSettings, log: FlightLog) -> TimeSeries:
         attitude_error_deg=att_err,
         yaw_error_deg=np.degrees(rotation_vectors(E_world)[:, 2]),
         tilt_deg=np.degrees(np.arccos(np.clip(R_true[:, 2, 2], -1.0, 1.0))),
+        servo_angle_deg=None if log.tilt is None else np.degrees(log.tilt),
     )
 
 
@@ -526,6 +541,7 @@ def build_result(
         vehicle=settings.vehicle.name,
         controller=settings.controller,
         failures=tuple(settings.failures),
+        stuck=tuple(settings.stuck),
         detections=tuple(log.detections),
         duration_s=float(settings.duration_s),
         rate_hz=float(settings.rate_hz),

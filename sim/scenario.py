@@ -34,11 +34,12 @@ from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
-from .controller import ControllerGains, HoverController, HoverPoint, hover_point
+from .controller import ControllerGains, HoverController, HoverPoint
 from .plant import NonIdealities, Plant
 from .result import FlightLog, RunSettings, SimulationResult, build_result
 from .sensing import Feedback
 from .spinning import RecoveryController, recovery_hover_point
+from .tilting_control import TiltController
 
 #: Limits of a run: ``duration`` in (0, MAX_DURATION_S] s, ``rate_hz`` in RATE_RANGE_HZ, and
 #: ``duration * rate_hz`` between MIN_STEPS and MAX_STEPS control steps (the recorded state is
@@ -178,6 +179,34 @@ def _failure_schedule(vehicle: Vehicle, failures, duration: float) -> list[tuple
     if len(schedule) >= vehicle.n:
         raise RotorIdError(f"failing all {vehicle.n} rotors leaves nothing to fly with")
     return sorted(schedule, key=lambda f: (f[1], f[0]))
+
+
+def _stuck_schedule(vehicle: Vehicle, stuck, duration: float) -> list[tuple[int, float]]:
+    """The servos that stick, ``{id: time_s}`` or ``(id, time_s)`` pairs, checked: tiltable
+    units of ``vehicle``, each once, within the run; sorted by time."""
+    items = list(stuck.items()) if isinstance(stuck, Mapping) else [tuple(f) for f in stuck]
+    out, seen = [], set()
+    for item in items:
+        if len(item) != 2:
+            raise OptionError(f"stuck servo {item!r} must be an (id, time_s) pair")
+        rid, t = item
+        if isinstance(rid, bool) or not isinstance(rid, int | np.integer) or rid not in vehicle.ids:
+            raise RotorIdError(
+                f"stuck servo {rid!r} is not a unit of {vehicle.name} "
+                f"(ids: {','.join(map(str, vehicle.ids))})"
+            )
+        rid = int(rid)
+        if not vehicle.rotors[vehicle.index(rid)].tiltable:
+            raise RotorIdError(f"unit {rid} of {vehicle.name} does not tilt: no servo to stick")
+        if rid in seen:
+            raise RotorIdError(f"the servo of unit {rid} sticks twice; give it one time")
+        seen.add(rid)
+        if isinstance(t, bool) or not isinstance(t, int | float) or not 0 <= t < duration:
+            raise OptionError(
+                f"servo stuck time {t!r} s of unit {rid} must lie in [0, {duration}) s (the run)"
+            )
+        out.append((rid, float(t)))
+    return sorted(out, key=lambda f: (f[1], f[0]))
 
 
 def minimum_jerk(start: np.ndarray, end: np.ndarray, duration: float, t: float):
@@ -396,36 +425,54 @@ class Flight:
 # --- failures, the record and the loop ------------------------------------------------------------
 @dataclass(frozen=True, kw_only=True)
 class FailureEvent:
-    """Rotor ``rotor`` stops at ``time_s`` [s] (control step ``failure_step``); the controller
-    learns of it at ``detection_step`` and flies ``hover``, the hover of every rotor failed so
-    far."""
+    """Rotor ``rotor`` stops at ``time_s`` [s] (control step ``failure_step``; ``kind``
+    ``"thrust"``), or its servo sticks (``kind`` ``"servo"``, a tiltable unit); the controller
+    learns of it at ``detection_step`` and flies ``hover``, the hover of every failure so far."""
 
     rotor: int
     time_s: float
     failure_step: int
     detection_step: int
     hover: HoverPoint
+    kind: str = "thrust"
 
 
 def failure_events(
-    vehicle: Vehicle, schedule: Iterable[tuple[int, float]], dt: float, detection_delay_s: float
+    vehicle: Vehicle,
+    schedule: Iterable[tuple[int, float]],
+    dt: float,
+    detection_delay_s: float,
+    stuck: Iterable[tuple[int, float]] = (),
+    nominal: HoverPoint | None = None,
 ) -> tuple[FailureEvent, ...]:
-    """The events of a checked, time-sorted schedule, with the hover of every failure set to
-    come computed before flight (as a vehicle would).  A failure at ``t`` falls on the first
-    step at or after ``t``; its detection ``round(detection_delay_s / dt)`` steps later."""
+    """The events of a checked, time-sorted schedule (and of the servos that stick, ``stuck``),
+    with the hover of every failure set to come computed before flight (as a vehicle would).
+    A failure at ``t`` falls on the first step at or after ``t``; its detection
+    ``round(detection_delay_s / dt)`` steps later.  A stuck servo is taken to hold the angles
+    of the hover flown before it sticks (``nominal`` at first)."""
     delay_steps = int(round(detection_delay_s / dt))
     failed: list[int] = []
+    held: dict[int, tuple[float, float]] = {}
     events = []
-    for rid, t in schedule:
-        failed.append(rid)
+    hover = nominal
+    timeline = sorted(
+        [(t, rid, "thrust") for rid, t in schedule] + [(t, rid, "servo") for rid, t in stuck]
+    )
+    for t, rid, kind in timeline:
+        if kind == "thrust":
+            failed.append(rid)
+        else:
+            held[rid] = getattr(hover, "angles", {}).get(rid, (0.0, 0.0))
         step = int(math.ceil(t / dt - SOLVED_RTOL))
+        hover = recovery_hover_point(vehicle, failed, dict(held))
         events.append(
             FailureEvent(
                 rotor=rid,
                 time_s=t,
                 failure_step=step,
                 detection_step=step + delay_steps,
-                hover=recovery_hover_point(vehicle, failed),
+                hover=hover,
+                kind=kind,
             )
         )
     return tuple(events)
@@ -435,8 +482,9 @@ class FlightRecorder:
     """What the loop records at every step, preallocated for the whole run (:class:`FlightLog`
     names the arrays)."""
 
-    def __init__(self, steps: int, n: int) -> None:
+    def __init__(self, steps: int, n: int, *, tiltable: bool = False) -> None:
         self.state = np.empty((steps, 13 + n))
+        self.tilt = np.empty((steps, n, 2)) if tiltable else None
         self.command = np.empty((steps, n))
         self.desired_rotation = np.empty((steps, 3, 3))
         self.reference = np.empty((steps, 3))
@@ -444,10 +492,13 @@ class FlightRecorder:
         self.at_bound = np.zeros((steps, n), dtype=bool)
         self.max_command_excess_n = 0.0
 
-    def record(self, k: int, x: np.ndarray, u: np.ndarray, flight: Flight) -> None:
-        """Step ``k``: the plant state ``x`` before it, the commands ``u`` and the controller."""
+    def record(self, k: int, x: np.ndarray, u: np.ndarray, flight: Flight, plant: Plant) -> None:
+        """Step ``k``: the plant state ``x`` before it (and the servo angles), the commands
+        ``u`` and the controller."""
         ctrl = flight.controller
         self.state[k] = x
+        if self.tilt is not None:
+            self.tilt[k] = plant.servos.angles
         self.command[k] = u
         self.desired_rotation[k] = ctrl.R_d
         self.reference[k] = flight.reference_position
@@ -468,6 +519,7 @@ class FlightRecorder:
             reference=self.reference[:flown],
             phase=self.phase[:flown],
             at_bound=self.at_bound[:flown],
+            tilt=None if self.tilt is None else self.tilt[:flown],
             failure_steps=tuple(e.failure_step for e in events),
             detection_steps=tuple(e.detection_step for e in events),
             detections=tuple(flight.detections),
@@ -495,7 +547,11 @@ def fly(
     for k in range(settings.steps):
         t = k * dt
         while next_failure < len(events) and events[next_failure].failure_step == k:
-            plant.fail([events[next_failure].rotor])
+            event = events[next_failure]
+            if event.kind == "servo":
+                plant.stick([event.rotor])
+            else:
+                plant.fail([event.rotor])
             next_failure += 1
         while next_detection < len(events) and events[next_detection].detection_step == k:
             flight.enter(SettleAttitude(start_s=t, hover=events[next_detection].hover))
@@ -503,8 +559,8 @@ def fly(
         flight.feedback.update(k, x[0:3], x[3:6], plant.rotation, x[10:13])
         flight.advance(t)
         u = flight.command()
-        recorder.record(k, x, u, flight)
-        plant.step(u)
+        recorder.record(k, x, u, flight, plant)
+        plant.step(u, flight.controller.tilt_command)
         e = x[0:3] - p_r
         if not float(e @ e) <= diverge_sq:  # also catches NaN
             return k + 1
@@ -523,6 +579,8 @@ def _checked_settings(
     seed,
     reference_position,
     recovery,
+    stuck=(),
+    start_position=None,
 ) -> tuple[RunSettings, RecoveryOptions]:
     """The arguments of :func:`simulate` checked (:class:`OptionError`, :class:`RotorIdError`
     naming the argument and the fix), defaults filled in."""
@@ -557,10 +615,15 @@ def _checked_settings(
     p_r = np.array(tuple(reference_position), dtype=float)
     if p_r.shape != (3,) or not np.all(np.isfinite(p_r)):
         raise OptionError(f"reference_position {reference_position!r} must be 3 finite numbers")
+    start = p_r.copy() if start_position is None else np.array(tuple(start_position), float)
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise OptionError(f"start_position {start_position!r} must be 3 finite numbers")
     settings = RunSettings(
+        start_position=start,
         vehicle=vehicle,
         controller=controller,
         failures=tuple(_failure_schedule(vehicle, failures, float(duration))),
+        stuck=tuple(_stuck_schedule(vehicle, stuck, float(duration))),
         duration_s=float(duration),
         rate_hz=rate_hz,
         seed=int(seed),
@@ -589,14 +652,17 @@ def _set_up(
         dt=dt,
         nonideal=settings.nonideal,
         rng=rng,
-        position=settings.reference_position,
+        position=settings.start_position,
         thrust=u_hover,
     )
     feedback = Feedback(settings.nonideal, dt=dt, rng=rng)
     feedback.reset(plant.position, plant.velocity, plant.rotation, plant.rate)
-    controller = RecoveryController(
-        HoverController(vehicle, nominal, gains=gains, mapper=settings.controller)
-    )
+    if vehicle.tiltable:
+        plant.set_tilt([nominal.angles.get(rid, (0.0, 0.0)) for rid in vehicle.ids])
+        static = TiltController(vehicle, nominal, gains=gains)
+    else:
+        static = HoverController(vehicle, nominal, gains=gains, mapper=settings.controller)
+    controller = RecoveryController(static)
     flight = Flight(
         target=settings.reference_position,
         recovery=recovery,
@@ -619,6 +685,8 @@ def simulate(
     reference_position: Iterable[float] = (0.0, 0.0, 0.0),
     recovery: RecoveryOptions | None = None,
     gains: ControllerGains | None = None,
+    stuck: Mapping[int, float] | Iterable[tuple[int, float]] = (),
+    start_position: Iterable[float] | None = None,
 ) -> SimulationResult:
     """Fly the failure scenario of Sec. VI and measure the recovery.
 
@@ -650,6 +718,16 @@ def simulate(
         Scenario thresholds.
     gains : ControllerGains, optional
         Controller gains.
+    stuck : {id: time_s} or (id, time_s) pairs
+        Tiltable units whose servo sticks, and when [s] (it keeps its angles).
+    start_position : 3 floats, optional
+        Where the vehicle starts, at rest in its hover [m] (default ``p_r``; elsewhere: a
+        position step, as in Mueller & D'Andrea Fig. 7).
+
+    A vehicle with tiltable units flies the level hover through ``A'``
+    (:class:`~hoverkit.sim.tilting_control.TiltController`; ``controller`` does not apply); a
+    fixed-rotor failure set without a static hover flies the spinning hover when it has one
+    (:func:`~hoverkit.sim.spinning.recovery_hover_point`).
 
     Returns
     -------
@@ -666,11 +744,20 @@ def simulate(
         seed=seed,
         reference_position=reference_position,
         recovery=recovery,
+        stuck=stuck,
+        start_position=start_position,
     )
-    nominal = hover_point(vehicle)
-    events = failure_events(vehicle, settings.failures, settings.dt, recovery.detection_delay_s)
+    nominal = recovery_hover_point(vehicle)
+    events = failure_events(
+        vehicle,
+        settings.failures,
+        settings.dt,
+        recovery.detection_delay_s,
+        stuck=settings.stuck,
+        nominal=nominal,
+    )
     plant, flight = _set_up(settings, recovery, nominal, gains)
-    recorder = FlightRecorder(settings.steps, vehicle.n)
+    recorder = FlightRecorder(settings.steps, vehicle.n, tiltable=vehicle.tiltable)
     loop_start = time.perf_counter()
     flown = fly(settings, flight, plant, events, recorder)
     loop_time = time.perf_counter() - loop_start

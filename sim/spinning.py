@@ -46,6 +46,7 @@ from hoverkit.feasibility.relaxed.hover import relaxed_hover
 
 from .controller import HoverController, HoverPoint, hover_point, smallest_rotation
 from .sensing import rotation_exp
+from .tilting_control import tilt_hover_point
 
 #: Mueller & D'Andrea Sec. 5.3: the position loop's natural frequency [rad/s] and damping.
 PAPER_POSITION_FREQUENCY_RAD_S = 1.5
@@ -92,12 +93,18 @@ class SpinningHoverPoint(HoverPoint):
     balancing_id: int | None
 
 
-def recovery_hover_point(vehicle: Vehicle, failed=()) -> HoverPoint:
-    """The hover to fly with ``failed`` rotors of ``vehicle`` (healthy) lost: the static one of
+def recovery_hover_point(vehicle: Vehicle, failed=(), stuck=None) -> HoverPoint:
+    """The hover to fly with ``failed`` rotors of ``vehicle`` (healthy) lost.
+
+    With tiltable units: the level hover through ``A'``
+    (:func:`~hoverkit.sim.tilting_control.tilt_hover_point`; ``stuck`` the units whose servo is
+    stuck, ``{id: (alpha, beta)}`` [rad]).  Else the static one of
     :func:`~hoverkit.sim.controller.hover_point` when there is one within the thrust bounds, else
     the spinning hover (:func:`spinning_hover_point`) when there is one, else the least-squares
     hover, its ``static_hover`` summary saying under ``"relaxed_hover"`` why no spinning hover
     was flown."""
+    if vehicle.tiltable:
+        return tilt_hover_point(vehicle, failed, stuck)
     point = hover_point(vehicle, failed)
     if point.source != "least_squares":
         return point
@@ -315,6 +322,11 @@ class RecoveryController:
     def R_d(self) -> np.ndarray:
         """The desired rotation of the last step."""
         return self.static.R_d if self.spinning is None else self.spinning.R_d
+
+    @property
+    def tilt_command(self) -> np.ndarray | None:
+        """The tilt angles commanded (n x 2 [rad]) for tiltable units, else ``None``."""
+        return getattr(self.static, "tilt_command", None) if self.spinning is None else None
 
     @property
     def mapper(self):

@@ -159,7 +159,8 @@ def test_audit_table_and_csv_put_the_verdicts_side_by_side(quick_closed_loop, ca
     assert by_failed["1"]["closed_loop_recovered"] == ""
 
 
-def test_closed_loop_of_a_tiltable_vehicle_is_one_line_exit_2(capsys):
-    assert main(["audit", "dual-tilt-trirotor", "--closed-loop"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--closed-loop" in err[0] and "tiltable" in err[0]
+def test_without_the_option_nothing_is_flown(quick_closed_loop, capsys):
+    assert main(["audit", "tilted-hexarotor", "--no-force-sets", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert quick_closed_loop == []
+    assert "closed_loop_audit" not in record and "closed_loop" not in record["cases"][1]
