@@ -55,8 +55,8 @@ from .render import (
     fmt,
     plot_format,
     print_json,
-    printable,
     quiet_command,
+    report_written,
     write_atomically,
 )
 
@@ -1057,5 +1057,5 @@ def run_plot(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"vehicle": v.name, "failed": sorted(v.failed), **info})
     else:
-        print(f"wrote {printable(args.out)}")
+        report_written(args.out)
     return EXIT_OK

@@ -86,6 +86,13 @@ def quiet_command(command: str) -> Callable[[Callable[..., int]], Callable[..., 
     return decorate
 
 
+def report_written(*paths: str | os.PathLike[str]) -> None:
+    """``wrote FILE`` on stderr for each file a command wrote: a note, not the answer (stdout
+    carries only the answer; with ``--json`` the JSON names the files)."""
+    for path in paths:
+        print(f"wrote {printable(str(path))}", file=sys.stderr)
+
+
 def print_json(obj: Any) -> None:
     """Print exactly one JSON object on stdout: :func:`~hoverkit.cli.provenance.run_header`
     (version, time, input, vehicle parameters), then the answer's keys, then the pending loader

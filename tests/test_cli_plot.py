@@ -51,8 +51,8 @@ def test_plot_writes_a_png(cli, tmp_path, vehicle, extra, expect):
 def test_text_output_and_a_flat_set(cli, tmp_path):
     """quadrotor-x: the force set is a segment along body z; without --json one line."""
     out = tmp_path / "q.png"
-    code, stdout, _ = cli("plot", "quadrotor-x", "--out", out)
-    assert code == 0 and stdout.strip() == f"wrote {out}"
+    code, stdout, stderr = cli("plot", "quadrotor-x", "--out", out)
+    assert code == 0 and stdout == "" and stderr.strip() == f"wrote {out}"
     assert out.read_bytes().startswith(PNG)
 
 
