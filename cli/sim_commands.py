@@ -28,9 +28,19 @@ from hoverkit.sim.scenario import (
     check_steps,
     simulate,
 )
+from hoverkit.sim.series import encode_series, series_format, series_table
 
 from .options import add_vehicle_arguments, check_range, examples, vehicle_from_args
-from .render import check_plot_path, fmt, print_json, printable, quiet_command, table
+from .render import (
+    check_output_path,
+    check_plot_path,
+    fmt,
+    print_json,
+    printable,
+    quiet_command,
+    table,
+    write_atomically,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -139,6 +149,14 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="also write a Fig. 5-like plot of the run to FILE: .png, .svg or .pdf, the format "
         "from the extension (default: no plot)",
     )
+    p.add_argument(
+        "--series",
+        metavar="FILE",
+        help="also write the time series to FILE.csv or FILE.parquet (parquet needs the cluster "
+        "extra): one row per control step with time (s), phase, position and reference (m), "
+        "velocity (m/s), attitude and tilt (deg), body rates (rad/s) and per rotor id the "
+        "command and thrust (N), speed (rad/s) and servo angles (deg) (default: none)",
+    )
 
 
 def parse_failures(items: list[str], option: str = "--fail") -> list[tuple[int, float]]:
@@ -213,6 +231,10 @@ def run_simulate(args: argparse.Namespace) -> int:
                 f"--plot {printable(args.plot)}: cannot write there: folder "
                 f"{printable(folder)} does not exist; give a path in an existing, writable folder"
             )
+    series_suffix = None
+    if args.series:  # before the run: a .csv/.parquet name, not a device or link
+        series_suffix = series_format(args.series, "--series")
+        check_output_path(args.series, "--series")
     try:
         recovery = RecoveryOptions(detection_delay_s=args.detection_delay)
     except OptionError as exc:
@@ -241,14 +263,29 @@ def run_simulate(args: argparse.Namespace) -> int:
         from .sim_plot import recovery_figure
 
         plot_info = recovery_figure(result, args.plot)
+    series_info = None
+    if series_suffix is not None:
+        write_atomically(args.series, encode_series(result, series_suffix), "--series")
+        series_info = {
+            "path": str(args.series),
+            "format": series_suffix[1:],
+            "rows": len(result.series.t),
+            "columns": list(series_table(result)),
+        }
     if args.json:
         record = result.to_dict()
         record["plot"] = plot_info
+        record["series"] = series_info
         print_json(record)
     else:
         print(report(result))
         if plot_info:
             print(f"\nplot written to {printable(plot_info['path'])}")
+        if series_info:
+            print(
+                f"time series written to {printable(series_info['path'])} "
+                f"({series_info['rows']} rows, {len(series_info['columns'])} columns)"
+            )
     return EXIT_OK
 
 

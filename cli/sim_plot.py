@@ -81,13 +81,15 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     import matplotlib.pyplot as plt
 
     s = _decimated(result.series)
+    spinning = getattr(result.hover, "source", "") == "relaxed_hover"
+    ratios = [3, 3, 2.2, *([2.2] if spinning else []), 3, 1.4]
     fig, axes = plt.subplots(
-        5,
+        len(ratios),
         1,
-        figsize=(10, 12),
+        figsize=(10, 12 + (2 if spinning else 0)),
         dpi=110,
         sharex=True,
-        gridspec_kw={"height_ratios": [3, 3, 2.2, 3, 1.4]},
+        gridspec_kw={"height_ratios": ratios},
     )
     _phase_background(axes, result)
     _phase_legend(fig, axes, result)
@@ -95,8 +97,10 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     _position_panel(axes[0], s, result)
     _attitude_panel(axes[1], s)
     _error_panel(axes[2], s)
-    _speed_panel(axes[3], s, result, cmap)
-    _bound_panel(axes[4], s, cmap)
+    if spinning:
+        _spin_panel(axes[3], s, result)
+    _speed_panel(axes[-2], s, result, cmap)
+    _bound_panel(axes[-1], s, cmap)
     _title(fig, result)
     fig.tight_layout(rect=(0, 0, 1, 0.945))
     buf = io.BytesIO()
@@ -106,9 +110,34 @@ def recovery_figure(result: SimulationResult, path: str) -> dict:
     return {
         "path": str(path),
         "format": plot_format(path),
-        "panels": ["position", "attitude", "errors", "speeds", "bounds"],
+        "panels": [
+            "position",
+            "attitude",
+            "errors",
+            *(["spin_rate"] if spinning else []),
+            "speeds",
+            "bounds",
+        ],
         **altitude_excursion_m(result),
     }
+
+
+def _spin_panel(ax, s, result: SimulationResult) -> None:
+    """A spinning hover (Mueller & D'Andrea): ``|omega|`` and the spin ``omega . n`` [rad/s]
+    against the relaxed hover's rate (dashed)."""
+    h = result.hover
+    n = np.array(h.direction_body)
+    ax.plot(s.t, np.linalg.norm(s.rate, axis=1), color="tab:purple", lw=1.2, label="|omega|")
+    ax.plot(s.t, s.rate @ n, color="tab:cyan", lw=1.0, label="omega . n (spin about n)")
+    ax.axhline(
+        h.rotation_rate_rad_s,
+        color="black",
+        ls="--",
+        lw=1.0,
+        label=f"relaxed hover |omega| {h.rotation_rate_rad_s:.3g} rad/s",
+    )
+    ax.set_ylabel("body rate [rad/s]")
+    ax.legend(loc="lower right", fontsize=8)
 
 
 def _phase_background(axes, result: SimulationResult) -> None:

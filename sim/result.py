@@ -23,7 +23,7 @@ from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 
 from .controller import HoverPoint
-from .plant import NonIdealities
+from .plant import NonIdealities, rotor_thrust_coefficients
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,7 +37,8 @@ class TimeSeries(Result):
     rotors under control); ``phase`` (1-4); ``attitude_error_deg`` (angle of ``R_d^T R``);
     ``yaw_error_deg`` (rotation of ``R`` from ``R_d`` about the world vertical); ``tilt_deg``
     (body z from the vertical); ``servo_angle_deg`` (N x n x 2: each tiltable unit's
-    ``alpha, beta``; ``None`` without tiltable units).  Columns of the rotor arrays follow
+    ``alpha, beta``; ``None`` without tiltable units); ``thrust`` [N] (N x n, ``k_f w |w|`` at
+    the rotor speeds, the thrust noise left out).  Columns of the rotor arrays follow
     ``ids``.
     """
 
@@ -57,6 +58,7 @@ class TimeSeries(Result):
     yaw_error_deg: np.ndarray
     tilt_deg: np.ndarray
     servo_angle_deg: np.ndarray | None = None
+    thrust: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -360,6 +362,7 @@ def time_series(settings: RunSettings, log: FlightLog) -> TimeSeries:
         yaw_error_deg=np.degrees(rotation_vectors(E_world)[:, 2]),
         tilt_deg=np.degrees(np.arccos(np.clip(R_true[:, 2, 2], -1.0, 1.0))),
         servo_angle_deg=None if log.tilt is None else np.degrees(log.tilt),
+        thrust=rotor_thrust_coefficients(settings.vehicle) * X[:, 13:] * np.abs(X[:, 13:]),
     )
 
 
