@@ -75,7 +75,7 @@ def _register_sweep(sub: argparse._SubParsersAction) -> None:
         "Audits every design a spec names (axes over vehicle-file keys: lists, ranges, seeded "
         "random or Latin-hypercube samples) and writes one row per design to DIR/results.parquet "
         "and DIR/results.csv: the axis values, verdict counts, robustness, tolerated failures, "
-        "worst bound margin (N), worst moment authority (N m and %% of intact), ODL (N), "
+        "worst bound margin (N), worst moment authority (N m and % of intact), ODL (N), "
         "thrust-to-weight, the worst case, status and error. Rows are stored in chunks as they "
         "finish: a sweep killed at any point (SIGKILL too) continues where it stopped when run "
         "again with the same spec; a different spec refuses the folder.",
@@ -282,7 +282,7 @@ def _register_compare(sub: argparse._SubParsersAction) -> None:
         help="designs side by side: per failure set the verdict, margin and authority",
         description="How do these designs compare when rotors fail? Audits each vehicle with "
         "the same options and prints, per failure set, each design's verdict, bound margin (N) "
-        "and moment authority (N m, %% of its intact vehicle's), then each design's summary: "
+        "and moment authority (N m, % of its intact vehicle's), then each design's summary: "
         "robustness, tolerated failures, worst case, worst margin and authority, ODL (N) and "
         "thrust-to-weight.",
         epilog=examples(
@@ -407,7 +407,7 @@ def _register_design(sub: argparse._SubParsersAction) -> None:
         "min-thrust",
         help="the least thrust-to-weight with which every set of <= K failures hovers",
         description="What is the least rotor thrust with which every failure set of up to K "
-        "rotors still hovers statically (and, if asked, keeps X %% of the intact moment "
+        "rotors still hovers statically (and, if asked, keeps X % of the intact moment "
         "authority)? Every rotor's upper thrust bound is scaled by one factor (lower bounds "
         "kept; a hover range from hover_margin follows) and the answer is the rated "
         "thrust-to-weight sum(T_max) / (m g). Passing is not monotone in thrust in general, so "
