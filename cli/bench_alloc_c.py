@@ -306,13 +306,10 @@ def face_reference(vehicle, wrenches: np.ndarray, guess: np.ndarray, eps: float)
     b = wrenches @ A + eps * 0.5 * (lo + hi)
     at_lo, at_hi = guess <= lo, guess >= hi
     u = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
-    codes = (
-        at_lo.astype(np.int64) @ (1 << np.arange(n)) * 2
-        + at_hi.astype(np.int64) @ (1 << np.arange(n)) * 3
-    )
-    for code in np.unique(codes):
-        rows = np.flatnonzero(codes == code)
-        free = ~(at_lo[rows[0]] | at_hi[rows[0]])
+    faces, codes = np.unique(np.hstack([at_lo, at_hi]), axis=0, return_inverse=True)
+    for code, face in enumerate(faces):
+        rows = np.flatnonzero(codes.ravel() == code)
+        free = ~(face[:n] | face[n:])
         F, B = np.flatnonzero(free), np.flatnonzero(~free)
         if len(F):
             rhs = b[np.ix_(rows, F)] - u[np.ix_(rows, B)] @ H[np.ix_(F, B)].T

@@ -624,9 +624,9 @@ static int hk_factor_add(hk_allocator *a, int j)
  * rank-one update L33 L33^T + l l^T (Givens-like, stable), O(k^2). */
 static void hk_factor_remove(hk_allocator *a, int j)
 {
-    int i, m, p = 0, k = a->factor_size;
+    int i, m, p, k = a->factor_size;
     hk_real *l = a->chol, x[HK_N];
-    while (p < k && a->factor_order[p] != j) p++;
+    for (p = 0; p < k && a->factor_order[p] != j; p++) continue;
     if (p == k) return;
     for (i = p + 1; i < k; i++) x[i] = l[HK_N * i + p];
     for (m = p + 1; m < k; m++) { /* update of the trailing block, still at old positions */
