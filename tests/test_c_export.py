@@ -254,8 +254,8 @@ def test_generated_code_uses_no_heap_no_globals_and_only_sqrt_fabs(tmp_path):
         obj = compile_c([out / "hk_alloc.c"], out / "hk_alloc.o", flags=("-std=c99", "-O2", "-c"))
         nm = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True)
         undefined = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
-        # libm: sqrt and fabs only; memcpy/memset are what gcc makes of copy loops
-        assert undefined <= {"sqrt", "fabs", "memcpy", "memset"}, undefined
+        # libm: sqrt and fabs only; memcpy/memmove/memset are what gcc makes of copy loops
+        assert undefined <= {"sqrt", "fabs", "memcpy", "memmove", "memset"}, undefined
         assert "sqrt" in undefined
         assert f"#define HK_N {6}" in header
         assert re.search(r"#define HK_TABLE_BYTES (\d+)", header).group(1) == str(
