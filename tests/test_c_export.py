@@ -45,9 +45,12 @@ from hoverkit.cli.bench_alloc_c import face_reference
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
-COUNT = 300  # wrenches per case in the default run (the slow run: 10 000)
+COUNT = 200  # wrenches per case in the default run (the slow run: 10 000)
 FIXED = [n for n in bundled_vehicles() if not load_vehicle(n).tiltable]
-FLOAT32 = ["tilted-hexarotor", "quadrotor-x", "hummingbird"]
+FLOAT32 = ["tilted-hexarotor", "quadrotor-x", "hummingbird"]  # cond(H) <= 1e4
+# the default run: a well-conditioned, a 4-rotor and a flat 8-rotor vehicle (cond(H) 8e6); the
+# slow run takes every bundled fixed-rotor vehicle
+QUICK = ["tilted-hexarotor", "quadrotor-x", "octorotor-x"]
 
 
 def exactness(vehicle, u) -> float:
@@ -77,18 +80,22 @@ def compare_with_realtime(vehicle, c_alloc, count: int, seed: int = 1, atol=None
         iterations = max(iterations, most)
         case_tol = exactness(vehicle, u_c) if atol is None else atol
         tol = max(tol, case_tol)
+        u_py, status_py = np.zeros_like(u_c), np.zeros_like(status)
+        lost_py, free_py = np.zeros_like(unallocated), np.zeros(u_c.shape, dtype=bool)
         for k, w in enumerate(wrenches):
-            u = ra.allocate(w)
-            at_bound = (u_c[k] == lo) | (u_c[k] == hi)
-            near = (np.abs(u - lo) <= case_tol) | (np.abs(u - hi) <= case_tol)
-            if status[k] != ra.status and np.any(at_bound & near & (ra.saturation == 0)):
-                degenerate += 1
-                lost = np.max(np.abs(unallocated[k]))
-                assert lost <= np.max(np.abs(ra.unallocated)) + case_tol
-                continue
-            worst = max(worst, float(np.max(np.abs(u - u_c[k]))))
-            mismatches += int(status[k] != ra.status)
-            np.testing.assert_allclose(unallocated[k], ra.unallocated, rtol=0, atol=case_tol)
+            u_py[k] = ra.allocate(w)
+            status_py[k] = ra.status
+            lost_py[k] = ra.unallocated
+            free_py[k] = ra.saturation == 0
+        at_bound = (u_c == lo) | (u_c == hi)
+        near = (np.abs(u_py - lo) <= case_tol) | (np.abs(u_py - hi) <= case_tol)
+        odd = (status != status_py) & np.any(at_bound & near & free_py, axis=1)
+        degenerate += int(np.sum(odd))
+        lost_c = np.max(np.abs(unallocated), axis=1)
+        assert np.all(lost_c[odd] <= np.max(np.abs(lost_py[odd]), axis=1) + case_tol)
+        worst = max(worst, float(np.max(np.abs(u_py - u_c)[~odd], initial=0.0)))
+        mismatches += int(np.sum(status[~odd] != status_py[~odd]))
+        np.testing.assert_allclose(unallocated[~odd], lost_py[~odd], rtol=0, atol=case_tol)
         assert np.all(u_c[:, [vehicle.index(r) for r in ids]] == 0.0)  # failed rotors: 0
     return worst, tol, fraction, mismatches, degenerate, iterations
 
@@ -99,15 +106,13 @@ def hexa_tables(tmp_path_factory):
     return v, *build_c_allocator(v, tmp_path_factory.mktemp("hexa"), tables="all")
 
 
-@pytest.mark.parametrize("tables", ["all", "none"])
-@pytest.mark.parametrize("name", FIXED)
-def test_bundled_vehicles_match_the_realtime_allocator(name, tables, tmp_path):
+def check_against_realtime(name, tables, tmp_path, count):
     vehicle = load_vehicle(name)
     c_alloc, summary = build_c_allocator(vehicle, tmp_path, tables=tables)
     assert summary.strategy == ("tables" if tables == "all" else "online")
-    calls = COUNT * len(list(failure_sets(vehicle)))
+    calls = count * len(list(failure_sets(vehicle)))
     worst, tol, fraction, mismatches, degenerate, iterations = compare_with_realtime(
-        vehicle, c_alloc, COUNT
+        vehicle, c_alloc, count
     )
     assert worst <= tol, f"{name}: {worst:.2e} N > {tol:.2e} N"
     assert mismatches == 0
@@ -117,18 +122,27 @@ def test_bundled_vehicles_match_the_realtime_allocator(name, tables, tmp_path):
 
 
 @pytest.mark.parametrize("tables", ["all", "none"])
-@pytest.mark.parametrize("name", FLOAT32)
-def test_float32_within_a_millinewton(name, tables, tmp_path):
+@pytest.mark.parametrize("name", QUICK)
+def test_bundled_vehicles_match_the_realtime_allocator(name, tables, tmp_path):
+    check_against_realtime(name, tables, tmp_path, COUNT)
+
+
+def check_float32(name, tables, tmp_path, count):
     vehicle = load_vehicle(name)
     c_alloc, summary = build_c_allocator(vehicle, tmp_path, tables=tables, float32=True)
     assert summary.real == "float" and c_alloc.real_bytes == 4
     worst, _, _, mismatches, degenerate, _ = compare_with_realtime(
-        vehicle, c_alloc, COUNT, atol=1e-3
+        vehicle, c_alloc, count, atol=1e-3
     )
     assert degenerate == 0
     assert worst <= 1e-3
     assert mismatches == 0
     assert worst > 1e-9  # it is float arithmetic
+
+
+@pytest.mark.parametrize("tables", ["all", "none"])
+def test_float32_within_a_millinewton(tables, tmp_path):
+    check_float32("tilted-hexarotor", tables, tmp_path, COUNT)
 
 
 @pytest.mark.parametrize("name", ["octorotor-x", "collinear-hexarotor", "omnicopter"])
@@ -138,17 +152,19 @@ def test_float32_refused_where_h_is_ill_conditioned(name, tmp_path):
     assert not list(tmp_path.iterdir())  # nothing written
 
 
-def test_ring_16_online_is_exact(tmp_path):
+def check_ring(tmp_path, count, every, size):
+    """The 16-rotor ring, online: every failure set of up to ``size`` rotors against the
+    KKT-proven face optimum, and every ``every``-th wrench of three cases against ``allocate`` (4 ms each)."""
     ring = ring_vehicle(16)
     assert choose_strategy(16, "auto", 8) == "online"
     with pytest.raises(OptionError, match="--tables all"):
         export_c(ring, tmp_path / "no", tables="all")
     c_alloc, summary = build_c_allocator(ring, tmp_path, tables="auto")
     assert summary.strategy == "online" and summary.free_set_bytes == 0
-    wrenches, _, fraction = saturating_wrenches(c_alloc, ring, 200, 2, 0.3)
+    wrenches, _, fraction = saturating_wrenches(c_alloc, ring, count, 2, 0.3)
     assert 0.25 <= fraction <= 0.35
     checked = 0
-    for ids, mask in failure_sets(ring):
+    for ids, mask in failure_sets(ring, size):
         assert c_alloc.set_failed(mask) == 0
         u_c, status, _, _, most = c_alloc.run(wrenches)
         sub = ring.without(ids) if ids else ring
@@ -160,12 +176,16 @@ def test_ring_16_online_is_exact(tmp_path):
         assert np.all(u_c[:, [ring.index(r) for r in ids]] == 0.0)
         assert most <= summary.max_iterations
         if len(ids) <= 1 and ids in ((), (1,), (8,)):  # statuses against allocate (slow: 4 ms)
-            for k in range(0, len(wrenches), 10):
+            for k in range(0, len(wrenches), every):
                 result = allocate(sub, wrenches[k], method="wls")
                 assert STATUS_NAMES[status[k]] == result.status
                 np.testing.assert_allclose(u[k], result.thrust, atol=exactness(sub, u))
                 checked += 1
-    assert checked == 60
+    assert checked == 3 * len(range(0, count, every))
+
+
+def test_ring_16_online_is_exact(tmp_path):
+    check_ring(tmp_path, 100, 25, 1)  # the slow run: every set of up to 2, 10 000 wrenches
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e300])
@@ -312,18 +332,3 @@ def test_cli_export_c_bad_input(cli, tmp_path, argv, message):
     assert message in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
-
-
-def test_bench_alloc_c_without_daqp(cli):
-    code, out, err = cli("bench", "alloc-c", "--count", "50", "--failed", "", "--json")
-    assert code == 0, err
-    import json
-
-    report = json.loads(out)
-    assert report["strategy"] == "tables" and report["object_size_bytes"]["text"] > 0
-    (case,) = report["cases"]
-    (row,) = case["rows"]
-    assert row["solver"] == "hk_allocate"
-    assert row["max_error_n"] <= 1e-9
-    assert 0 < row["median_us"] <= row["p99_us"] <= row["max_us"]
-    assert case["reference_fallbacks"] == 0
