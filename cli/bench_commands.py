@@ -18,6 +18,7 @@ KINDS = {
     "audit": "failure audit of a 12-rotor vehicle vs a straightforward cvxpy formulation",
     "odl": "omnidirectional lift vs per-direction cvxpy sampling",
     "sweep": "per-design cost of a design sweep, Dask overhead per task and scaling",
+    "sim": "closed-loop simulation and audit --closed-loop wall times against their targets",
 }
 #: what each benchmark answers, for its ``--help``
 DESCRIPTIONS = {
@@ -40,6 +41,10 @@ DESCRIPTIONS = {
     "hexarotor designs built and audited in this process (median, p90; ms), the Dask "
     "scheduler's overhead per task (ms), optionally a sweep on 1 and 2 workers, and the "
     "projected speedup at 16, 64 and 256 workers.",
+    "sim": "Is the closed loop fast enough? The wall time of a 20 s simulation of the "
+    "hummingbird losing rotor 4 (500 Hz, non-idealities on, the spinning hover; median of "
+    "--repeat runs; target 3 s) and of audit tilted-hexarotor --closed-loop on --jobs processes "
+    "(target 60 s), each against its target.",
 }
 #: the examples of each benchmark's ``--help``
 EXAMPLES = {
@@ -74,6 +79,10 @@ EXAMPLES = {
             "hoverkit bench sweep --sweep-designs 10000 --dask-workers 2",
             "and a 10 000-design sweep on 1 and 2 Dask workers",
         ),
+    ),
+    "sim": (
+        ("hoverkit bench sim", "both figures: the simulation (3 runs) and the audit on 2 jobs"),
+        ("hoverkit bench sim --no-audit --json", "the simulation only, as JSON"),
     ),
 }
 

@@ -27,7 +27,8 @@ The actuator chain of Sec. VI, each stage switchable through :class:`NonIdealiti
   12 N bound, a harsher reading than 0.32 in units of ``w^2``, which would be negligible).
 
 The body and the motor lag are integrated together by classical RK4 with the speed command held
-over the step (zero-order hold); the quaternion is renormalised after every step.
+over the step (zero-order hold), compiled (:mod:`hoverkit.sim._plant_kernel`); the quaternion is
+renormalised after every step.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from hoverkit.alloc.results import Result
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.relaxed.model import body_drag_matrix
 
+from ._plant_kernel import rk4_step
 from .tilting_plant import TiltServos
 
 #: Michieletto et al. Sec. VI: G(s) = 10 / (0.05 s + 10) -> time constant 0.05 / 10 s.
@@ -227,26 +229,23 @@ class Plant:
         self._rng = rng
         self.mass = vehicle.mass
         self.gravity = vehicle.gravity
-        self._J = vehicle.inertia_matrix
+        self._J = np.ascontiguousarray(vehicle.inertia_matrix, dtype=float)
         self._J_inv = np.linalg.inv(self._J)
-        self._Jl = self._J.tolist()
-        self._Jil = self._J_inv.tolist()
         # rows: F1 / m (acceleration per N), F2 (moment per N)
         self._A = np.vstack(
             [np.asarray(vehicle.force_matrix) / vehicle.mass, np.asarray(vehicle.moment_matrix)]
         )
-        self._dx = np.zeros(13 + n)
         # tiltable units: servo angle states, F1 and F2 at the current angles every step
         self.servos = TiltServos(vehicle, dt=dt) if vehicle.tiltable else None
         if self.servos is not None:
             self._set_wrench_matrix()
         # Mueller & D'Andrea eq. (8), (29): body drag K_d, propeller momentum H = G w
-        drag = body_drag_matrix(vehicle)
-        self._drag = drag.tolist() if np.any(drag) else None
+        self._drag_matrix = np.ascontiguousarray(body_drag_matrix(vehicle), dtype=float)
         i_p = np.array([r.rotor_inertia or 0.0 for r in vehicle.rotors])
         spins = np.array([r.spin for r in vehicle.rotors], dtype=float)
         axes = np.asarray(vehicle.force_matrix, dtype=float)
-        self._momentum = axes * (-spins * i_p) if np.any(i_p) else None  # kg m^2 per rad/s
+        self._momentum_matrix = np.ascontiguousarray(axes * (-spins * i_p))  # kg m^2 per rad/s
+        self._work = np.zeros((6, 13 + n))  # the RK4 stages (sim/_plant_kernel.py)
         self.k_f = rotor_thrust_coefficients(vehicle)
         lower = np.asarray(vehicle.lower, dtype=float)
         upper = np.asarray(vehicle.upper, dtype=float)
@@ -354,64 +353,6 @@ class Plant:
         return w * self._healthy
 
     # --- dynamics -----------------------------------------------------------------------------
-    def _derivative(self, x: np.ndarray, w_cmd: np.ndarray, noise: np.ndarray) -> np.ndarray:
-        """``dx/dt`` of eq. (1), (5) and the motor lag, for speed command ``w_cmd``.
-
-        Scalar arithmetic for the 13 body states (small numpy operations cost more than they
-        compute), numpy for the rotors.
-        """
-        w = x[13:]
-        u = self.k_f * w * np.abs(w) + noise
-        fx, fy, fz, tx, ty, tz = (self._A @ u).tolist()  # F1 u / m, F2 u
-        _, _, _, vx, vy, vz, qw, qx, qy, qz, ox, oy, oz = x[:13].tolist()
-        # R (F1 u / m), R from the quaternion
-        ax = (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy
-        ax += 2 * (qx * qz + qw * qy) * fz
-        ay = 2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy
-        ay += 2 * (qy * qz - qw * qx) * fz
-        az = 2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy
-        az += (1 - 2 * (qx * qx + qy * qy)) * fz - self.gravity
-        # J omega, then J^-1 (tau - omega x J omega)
-        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._Jl
-        hx = j00 * ox + j01 * oy + j02 * oz
-        hy = j10 * ox + j11 * oy + j12 * oz
-        hz = j20 * ox + j21 * oy + j22 * oz
-        if self._momentum is not None:  # + H, the propellers' angular momentum
-            px, py, pz = (self._momentum @ w).tolist()
-            hx, hy, hz = hx + px, hy + py, hz + pz
-        mx = tx - (oy * hz - oz * hy)
-        my = ty - (oz * hx - ox * hz)
-        mz = tz - (ox * hy - oy * hx)
-        if self._drag is not None:  # - |omega| K_d omega
-            (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = self._drag
-            rate = math.sqrt(ox * ox + oy * oy + oz * oz)
-            mx -= rate * (d00 * ox + d01 * oy + d02 * oz)
-            my -= rate * (d10 * ox + d11 * oy + d12 * oz)
-            mz -= rate * (d20 * ox + d21 * oy + d22 * oz)
-        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._Jil
-        dx = self._dx
-        dx[:13] = (
-            vx,
-            vy,
-            vz,
-            ax,
-            ay,
-            az,
-            0.5 * (-qx * ox - qy * oy - qz * oz),
-            0.5 * (qw * ox + qy * oz - qz * oy),
-            0.5 * (qw * oy + qz * ox - qx * oz),
-            0.5 * (qw * oz + qx * oy - qy * ox),
-            i00 * mx + i01 * my + i02 * mz,
-            i10 * mx + i11 * my + i12 * mz,
-            i20 * mx + i21 * my + i22 * mz,
-        )
-        if self._lag is None:
-            dx[13:] = 0.0
-        else:
-            np.subtract(w_cmd, w, out=dx[13:])
-            dx[13:] *= self._lag
-        return dx
-
     def step(self, u_command: np.ndarray, tilt_command: np.ndarray | None = None) -> None:
         """Advance one ``dt`` under thrust commands ``u_command`` [N] (column order) and, for
         tiltable units, tilt commands ``tilt_command`` (n x 2 ``alpha, beta`` [rad]; the servos
@@ -430,17 +371,21 @@ class Plant:
         else:
             noise = np.zeros(self.n)
         h = self.dt
-        f = self._derivative
-        k1 = f(x, w_cmd, noise).copy()
-        k2 = f(x + (0.5 * h) * k1, w_cmd, noise).copy()
-        k3 = f(x + (0.5 * h) * k2, w_cmd, noise).copy()
-        k4 = f(x + h * k3, w_cmd, noise)
-        k2 += k3
-        k2 *= 2.0
-        k2 += k1
-        k2 += k4
-        k2 *= h / 6.0
-        x += k2
+        rk4_step(
+            x,
+            w_cmd,
+            noise,
+            self._A,
+            self.k_f,
+            self._J,
+            self._J_inv,
+            self.gravity,
+            0.0 if self._lag is None else self._lag,
+            self._drag_matrix,
+            self._momentum_matrix,
+            h,
+            self._work,
+        )
         x[6:10] /= math.sqrt(float(x[6:10] @ x[6:10]))
         x[13:] *= self._healthy
         w = x[13:]

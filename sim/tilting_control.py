@@ -218,7 +218,9 @@ class TiltController:
         self.f_r = f_r
         e_R = attitude_error(self.R_d, R)
         Jw = self.J @ omega
-        tau_r = np.cross(omega, Jw) - self.kr * e_R - self.kw * omega
+        ox, oy, oz = omega
+        gyro = np.array([oy * Jw[2] - oz * Jw[1], oz * Jw[0] - ox * Jw[2], ox * Jw[1] - oy * Jw[0]])
+        tau_r = gyro - self.kr * e_R - self.kw * omega
         self.tau_r = tau_r
         w = self._wrench
         w[0:3] = R.T @ f_r

@@ -25,7 +25,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import RotorIdError
 from hoverkit.alloc.tilting import unit_moment_arm, wrap_to_range
-from hoverkit.alloc.vehicle import Vehicle, tilted_axis
+from hoverkit.alloc.vehicle import UNLIMITED_TILT, Vehicle
 
 #: ``(alpha, beta)`` column of each servo axis name.
 ANGLE_COLUMN = {"radial": 0, "tangential": 1}
@@ -66,6 +66,15 @@ class TiltServos:
                 limits[col] = tuple(rng)
             self.ranges.append(limits)
         self.arms = [unit_moment_arm(r) for r in vehicle.rotors]
+        self._positions = np.array([r.position for r in vehicle.rotors], dtype=float)
+        self._drag_arm = np.array([r.spin * r.drag_to_thrust for r in vehicle.rotors])[:, None]
+        self._cos_g, self._sin_g = np.cos(self.azimuth), np.sin(self.azimuth)
+        self._limited = [
+            (k, col, rng)
+            for k, limits in enumerate(self.ranges)
+            for col, rng in limits.items()
+            if tuple(rng) != UNLIMITED_TILT
+        ]
         self.stuck: frozenset[int] = frozenset()
         self._moving = self.actuated.copy()
 
@@ -85,25 +94,34 @@ class TiltServos:
             return
         step = np.clip(command - self.angles, -self.rate * self.dt, self.rate * self.dt)
         self.angles = np.where(self._moving, self.angles + step, self.angles)
-        for k, limits in enumerate(self.ranges):
-            for col, rng in limits.items():
-                inside = wrap_to_range(self.angles[k, col], rng)
-                if inside is None:  # past a limit: stop on the nearer one
-                    lo, hi = rng
-                    a = self.angles[k, col]
-                    self.angles[k, col] = lo if abs(a - lo) < abs(a - hi) else hi
+        for k, col, rng in self._limited:
+            if wrap_to_range(self.angles[k, col], rng) is None:  # past a limit: stop there
+                lo, hi = rng
+                a = self.angles[k, col]
+                self.angles[k, col] = lo if abs(a - lo) < abs(a - hi) else hi
 
     def axes(self) -> np.ndarray:
-        """The unit axes ``z_i`` (n x 3) at the current angles."""
-        return np.array(
-            [tilted_axis(g, a, b) for g, (a, b) in zip(self.azimuth, self.angles, strict=True)]
-        )
+        """The unit axes ``z_i`` (n x 3) at the current angles: :func:`tilted_axis` in closed
+        form, ``Rz(gamma) (sin b cos a, -sin a, cos b cos a)``."""
+        a, b = self.angles[:, 0], self.angles[:, 1]
+        ca = np.cos(a)
+        lx, ly, lz = np.sin(b) * ca, -np.sin(a), np.cos(b) * ca
+        cg, sg = self._cos_g, self._sin_g
+        return np.column_stack([cg * lx - sg * ly, sg * lx + cg * ly, lz])
 
     def wrench_matrix(self) -> np.ndarray:
-        """``[F1; F2]`` (6 x n) at the current angles: columns ``[z_i; M_i z_i]``."""
+        """``[F1; F2]`` (6 x n) at the current angles: columns ``[z_i; M_i z_i]`` with
+        ``M_i z_i = p_i x z_i + s_i c_i z_i``."""
         Z = self.axes()
-        moments = np.array([arm @ z for arm, z in zip(self.arms, Z, strict=True)])
-        return np.vstack([Z.T, moments.T])
+        P = self._positions
+        cross = np.column_stack(
+            [
+                P[:, 1] * Z[:, 2] - P[:, 2] * Z[:, 1],
+                P[:, 2] * Z[:, 0] - P[:, 0] * Z[:, 2],
+                P[:, 0] * Z[:, 1] - P[:, 1] * Z[:, 0],
+            ]
+        )
+        return np.vstack([Z.T, (cross + self._drag_arm * Z).T])
 
     def angles_by_id(self) -> dict[int, tuple[float, float]]:
         """``{id: (alpha, beta)}`` [rad]."""

@@ -1,0 +1,92 @@
+"""The compiled RK4 step of :class:`hoverkit.sim.plant.Plant` (numba, cached).
+
+One classical RK4 step of the state ``x = (p, v, q, omega, w)`` (:mod:`hoverkit.sim.plant`)
+under a speed command held over the step: the 13 body states of Michieletto et al. eq. (1), (5)
+with the body drag and propeller momentum of Mueller & D'Andrea eq. (8), (29), and the first-order
+motor lag on the rotor speeds.  :func:`rk4_step` is one function with :func:`derivative` inlined
+by numba: splitting the stages into Python calls is what cost the interpreted plant ~110 us a
+step; compiled, the step costs a few microseconds.  It writes ``x`` in place and allocates
+nothing (``work`` holds the stages).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+import hoverkit.alloc.compiled  # noqa: F401  (numba cache folder, before the decorators)
+
+
+@njit(cache=True)
+def derivative(x, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, u, dx):
+    """``dx/dt`` at ``x`` into ``dx`` (module docstring; ``lag`` 0: no motor lag, ``drag`` and
+    ``momentum`` zero matrices when the vehicle has none; ``u`` a work vector)."""
+    n = k_f.shape[0]
+    for i in range(n):
+        w = x[13 + i]
+        u[i] = k_f[i] * w * abs(w) + noise[i]
+    f = [0.0] * 6
+    for r in range(6):
+        acc = 0.0
+        for i in range(n):
+            acc += A[r, i] * u[i]
+        f[r] = acc
+    fx, fy, fz, tx, ty, tz = f[0], f[1], f[2], f[3], f[4], f[5]
+    vx, vy, vz = x[3], x[4], x[5]
+    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    ox, oy, oz = x[10], x[11], x[12]
+    ax = (1 - 2 * (qy * qy + qz * qz)) * fx + 2 * (qx * qy - qw * qz) * fy
+    ax += 2 * (qx * qz + qw * qy) * fz
+    ay = 2 * (qx * qy + qw * qz) * fx + (1 - 2 * (qx * qx + qz * qz)) * fy
+    ay += 2 * (qy * qz - qw * qx) * fz
+    az = 2 * (qx * qz - qw * qy) * fx + 2 * (qy * qz + qw * qx) * fy
+    az += (1 - 2 * (qx * qx + qy * qy)) * fz - gravity
+    hx = J[0, 0] * ox + J[0, 1] * oy + J[0, 2] * oz
+    hy = J[1, 0] * ox + J[1, 1] * oy + J[1, 2] * oz
+    hz = J[2, 0] * ox + J[2, 1] * oy + J[2, 2] * oz
+    px = py = pz = 0.0  # + H, the propellers' angular momentum
+    for i in range(n):
+        w = x[13 + i]
+        px += momentum[0, i] * w
+        py += momentum[1, i] * w
+        pz += momentum[2, i] * w
+    hx, hy, hz = hx + px, hy + py, hz + pz
+    mx = tx - (oy * hz - oz * hy)
+    my = ty - (oz * hx - ox * hz)
+    mz = tz - (ox * hy - oy * hx)
+    rate = math.sqrt(ox * ox + oy * oy + oz * oz)  # - |omega| K_d omega
+    mx -= rate * (drag[0, 0] * ox + drag[0, 1] * oy + drag[0, 2] * oz)
+    my -= rate * (drag[1, 0] * ox + drag[1, 1] * oy + drag[1, 2] * oz)
+    mz -= rate * (drag[2, 0] * ox + drag[2, 1] * oy + drag[2, 2] * oz)
+    dx[0], dx[1], dx[2] = vx, vy, vz
+    dx[3], dx[4], dx[5] = ax, ay, az
+    dx[6] = 0.5 * (-qx * ox - qy * oy - qz * oz)
+    dx[7] = 0.5 * (qw * ox + qy * oz - qz * oy)
+    dx[8] = 0.5 * (qw * oy + qz * ox - qx * oz)
+    dx[9] = 0.5 * (qw * oz + qx * oy - qy * ox)
+    dx[10] = J_inv[0, 0] * mx + J_inv[0, 1] * my + J_inv[0, 2] * mz
+    dx[11] = J_inv[1, 0] * mx + J_inv[1, 1] * my + J_inv[1, 2] * mz
+    dx[12] = J_inv[2, 0] * mx + J_inv[2, 1] * my + J_inv[2, 2] * mz
+    for i in range(n):
+        dx[13 + i] = 0.0 if lag == 0.0 else lag * (w_cmd[i] - x[13 + i])
+
+
+@njit(cache=True)
+def rk4_step(x, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, h, work):
+    """One RK4 step of length ``h`` [s] of ``x`` in place; ``work`` is (6, len(x)): the four
+    stages, the trial state and the thrust vector (its first ``n`` entries)."""
+    m = x.shape[0]
+    k1, k2, k3, k4, xt, u = work[0], work[1], work[2], work[3], work[4], work[5]
+    derivative(x, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, u, k1)
+    for j in range(m):
+        xt[j] = x[j] + (0.5 * h) * k1[j]
+    derivative(xt, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, u, k2)
+    for j in range(m):
+        xt[j] = x[j] + (0.5 * h) * k2[j]
+    derivative(xt, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, u, k3)
+    for j in range(m):
+        xt[j] = x[j] + h * k3[j]
+    derivative(xt, w_cmd, noise, A, k_f, J, J_inv, gravity, lag, drag, momentum, u, k4)
+    for j in range(m):
+        x[j] += (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]) * (h / 6.0)

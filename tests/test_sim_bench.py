@@ -1,0 +1,23 @@
+"""``hoverkit bench sim``: the closed-loop performance figures against their targets."""
+
+from __future__ import annotations
+
+import json
+
+from hoverkit.cli.main import main
+
+
+def test_bench_sim_times_the_spinning_hover_simulation(capsys):
+    assert main(["bench", "sim", "--no-audit", "--repeat", "1", "--json"]) == 0
+    (figure,) = json.loads(capsys.readouterr().out)["figures"]
+    assert figure["figure"].startswith("simulate hummingbird --failed 4@2")
+    assert figure["target_s"] == 3.0
+    assert 0 < figure["cpu_time_s"] and 0 < figure["wall_time_s"]
+    assert figure["within_target"] == (figure["wall_time_s"] <= 3.0)
+    assert figure["detail"].startswith("recovered")
+
+
+def test_bench_sim_checks_its_options(capsys):
+    assert main(["bench", "sim", "--repeat", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--repeat 0 must be >= 1" in err[0]
