@@ -17,10 +17,12 @@ and ignores every instance at or beyond ``CA_ROTOR_COUNT`` (a QGroundControl exp
 them all); an airframe that includes another airframe (``. ${R}etc/init.d/airframes/NAME``)
 takes its parameters from that file when it sits beside it.
 
-Export writes what PX4 has no parameter for (name, mass, inertia, gravity, body drag, the
+Export writes what PX4 has no parameter for (mass, inertia, gravity, body drag, the
 description, each rotor's id, spin, hover bounds, k_f, rotor inertia and thrust rate) as
 ``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor: {json}`` comment lines, which import
-reads back, so TOML -> PX4 -> import gives the same vehicle.
+reads back, so TOML -> PX4 -> import gives the same vehicle; the name is the first comment line
+only, and import names the vehicle after the file (``4001_quad_x`` -> ``quad_x``), as for any
+PX4 file, so a file named after the vehicle reads back with its name.
 """
 
 from __future__ import annotations
@@ -214,11 +216,10 @@ def vehicle_from_px4(
 
     ``name`` must be one printable line (no newline or other control character), as in a TOML
     vehicle file.  ``extras`` is :func:`read_hoverkit_comments`'s answer: what an export
-    carried beside the parameters (``mass``, ``inertia`` and ``name`` given here win).
+    carried beside the parameters (``mass`` and ``inertia`` given here win).
     """
     extras = extras or {"vehicle": {}, "rotors": {}}
     saved = extras.get("vehicle", {})
-    name = saved.get("name", name) if name == "px4-vehicle" else name
     problem = unsafe_text(name, "name") if isinstance(name, str) else "name must be a string"
     if problem:
         raise VehicleFileError(problem, source=escaped_text(source), field="name")
@@ -579,9 +580,7 @@ def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehi
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
     extras = read_hoverkit_comments(text, str(path))
     name = path.stem.split("_", 1)[-1] if path.stem[:1].isdigit() else path.stem
-    if "name" in extras["vehicle"]:
-        name = extras["vehicle"]["name"]
-    elif unsafe_text(name, "name"):  # the vehicle is named after the file
+    if unsafe_text(name, "name"):  # the vehicle is named after the file
         raise VehicleFileError(
             "the file name, which names the vehicle, contains control characters; rename the "
             "file to one line of printable characters",
@@ -666,8 +665,8 @@ def format_px4_airframe(vehicle: Vehicle) -> str:
     ``hoverkit-*`` comments (module docstring).
 
     The vehicle's name appears in the first comment line with any control character escaped
-    (``\\n`` stays two characters), and in the JSON comment (all non-ASCII escaped), so no name
-    can add a line to the script; names loaded from files never hold one.
+    (``\\n`` stays two characters), so no name can add a line to the script; names loaded from
+    files never hold one.
     """
     params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
     lines = _header(vehicle)
@@ -702,8 +701,7 @@ def _header(vehicle: Vehicle) -> list[str]:
     if vehicle.ids != tuple(range(1, vehicle.n + 1)):
         mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
         lines.append(f"# rotor ids: {mapping}")
-    saved = {
-        "name": vehicle.name,
+    saved = {  # not the name: import names the vehicle after the file, as for any PX4 file
         "mass": vehicle.mass,
         "inertia": [list(row) for row in vehicle.inertia],
         "gravity": vehicle.gravity,

@@ -350,7 +350,7 @@ def _audit(cli, *args) -> dict:
 def check_toml_px4_import(cli, tmp_path, name, file_name):
     """TOML -> PX4 -> import: the same vehicle (all but its source), the same audit."""
     original = load_vehicle(name)
-    path = tmp_path / file_name
+    path = tmp_path / file_name.replace("v", name, 1)  # the file names the vehicle
     code, _, err = cli("export", name, "--px4", "--out", path)
     assert code == 0, err
     back = load_vehicle(path)  # no --mass: the hoverkit-vehicle comment carries it
@@ -362,7 +362,7 @@ def check_toml_px4_import(cli, tmp_path, name, file_name):
 def test_tilted_hexarotor_round_trip_keeps_its_audit(cli, tmp_path):
     """The issue's example: the worst single-failure margin stays 5.105 N (hover bounds and
     inertia come back from the hoverkit comments instead of PX4's defaults)."""
-    check_toml_px4_import(cli, tmp_path, "tilted-hexarotor", "hexa.params")
+    check_toml_px4_import(cli, tmp_path, "tilted-hexarotor", "v.params")
     margins = [m for failed, _, m in _audit(cli, "tilted-hexarotor")["cases"] if failed]
     assert min(margins) == pytest.approx(5.105, abs=5e-4)
 
@@ -391,7 +391,7 @@ def test_hoverkit_comments_are_read_back_and_checked(tmp_path):
     assert v.rotor(1).thrust == (0.0, 9.0) and v.rotor(1).hover == (0.0, 9.0)
     assert any("does not match its parameters" in w for w in v.load_warnings)
     broken = tmp_path / "broken"
-    broken.write_text(text.replace('# hoverkit-vehicle: {"name"', "# hoverkit-vehicle: {name"))
+    broken.write_text(text.replace('# hoverkit-vehicle: {"mass"', "# hoverkit-vehicle: {mass"))
     with pytest.raises(VehicleFileError, match="hoverkit-vehicle comment is not JSON"):
         load_vehicle(broken)
     assert load_vehicle(edited, mass=2.0).mass == 2.0  # the caller's mass wins

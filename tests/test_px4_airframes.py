@@ -316,10 +316,10 @@ def test_every_airframe_matches_px4s_formula_and_round_trips(path, tmp_path):
     except VehicleFileError as exc:
         assert v.tiltable and "tiltable units" in str(exc)
         return
-    out = tmp_path / "back.params"
+    out = tmp_path / (name + ".params")  # the file names the vehicle
     out.write_text(text)
     back = load_vehicle(out)
-    assert replace(back, source=v.source) == v
+    assert replace(back, source=v.source, name=v.name) == v
 
 
 def test_a_qgc_export_with_every_instance_imports_as_its_count(tmp_path):
