@@ -5,12 +5,19 @@ cascaded hover controller, using the static-hover analysis (``hoverkit.feasibili
 hover after a failure and the allocators (``hoverkit.alloc``) for the rotor commands.  Imports run
 ``cli -> sim -> feasibility -> alloc``.
 
-* :mod:`.plant` — rigid body (eq. 5), RK4, motors and ESC;
+* :mod:`.plant` — rigid body (eq. 5, with Mueller & D'Andrea's body drag and propeller
+  momentum), RK4 (compiled in :mod:`._plant_kernel`), motors and ESC;
+* :mod:`.tilting_plant` — servo angle states of tiltable units, rate-limited (Hamandi et al.);
 * :mod:`.sensing` — state feedback at a reduced rate, delayed and noisy (Table III);
 * :mod:`.controller` — position PD (eq. 6), desired orientation, attitude control (eq. 7-8),
   wrench mapper (eq. 9-11) or the real-time allocator;
+* :mod:`.spinning` — the relaxed-hover controller of Mueller & D'Andrea Sec. 5.3 (reduced
+  attitude LQR about the spinning hover) and the choice of controller per failure set;
+* :mod:`.tilting_control` — the level hover of tiltable units, allocated through A' each step;
 * :mod:`.scenario` — the failure scenario (phases I-IV);
-* :mod:`.result` — the frozen result, its time series and metrics.
+* :mod:`.result` — the frozen result, its time series and metrics;
+* :mod:`.series` — the time series as a CSV or Parquet table;
+* :mod:`.closed_loop_audit` — every single failure flown, the critical detection delay.
 """
 
 from .controller import ControllerGains, HoverController, HoverPoint, hover_point

@@ -55,7 +55,15 @@ from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_
 from hoverkit.feasibility.static.verdict import static_hover
 
 MAPPERS = ("mapper", "allocator")
-HOVER_SOURCES = ("static_hover", "thrust_bounds", "least_squares")
+#: ``HoverPoint.source`` values: the last two are :class:`~hoverkit.sim.spinning.SpinningHoverPoint`
+#: and :class:`~hoverkit.sim.tilting_control.TiltHoverPoint`
+HOVER_SOURCES = (
+    "static_hover",
+    "thrust_bounds",
+    "least_squares",
+    "relaxed_hover",
+    "tilt_allocation",
+)
 WEAK_DIRECTION = 0.1  # a moment direction below this share of the strongest is "weak"
 
 
@@ -139,7 +147,9 @@ class HoverPoint(Result):
         ``"static_hover"`` (within the hover bounds ``H``), ``"thrust_bounds"`` (no static hover
         within ``H``; the max-margin hover with ``H`` widened to the thrust bounds ``U``, whose
         margin is 0: some rotor sits on a thrust bound) or ``"least_squares"`` (not even that:
-        the least-squares input for the hover wrench, which leaves a wrench error).
+        the least-squares input for the hover wrench, which leaves a wrench error); the
+        subclasses for a spinning hover and for tiltable units say ``"relaxed_hover"`` and
+        ``"tilt_allocation"``.
     static_hover : dict
         What the static-hover analysis predicted for this failure set (feasible, reason,
         bound_margin_n, tilt_deg, constant_set).
