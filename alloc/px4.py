@@ -369,17 +369,7 @@ def _px4_rotor(
     """Rotor ``n`` (0-based; id ``n + 1``) from its ``CA_ROTORn_*`` values and the class rules,
     FRD -> FLU; an error names the PX4 parameter.  ``yaw_by_tilt=False`` skips the tilt
     classes' zeroing of the yaw row."""
-    value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
-    for k, v in value.items():
-        if not math.isfinite(v):
-            raise VehicleFileError(f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}")
-    # CT <= 0 has its own message below; the ranges bound it above and |KM|
-    problem = out_of_range("thrust", value["CT"]) or out_of_range(
-        "drag_to_thrust", abs(value["KM"])
-    )
-    if problem:
-        k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
-        raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
+    value = _rotor_values(params, n, source)
     axis_frd = np.array([value["AX"], value["AY"], value["AZ"]])
     if np.linalg.norm(axis_frd) < ZERO_LENGTH_ATOL and airframe not in (1, 8):
         raise VehicleFileError(
@@ -445,6 +435,22 @@ def _yaw_tilts_unmodelled(params: dict[str, float], rotors: list[Rotor], servos:
         if tilt is not None and tilt.controls_yaw and not rotor.tiltable:
             return True
     return False
+
+
+def _rotor_values(params: dict[str, float], n: int, source: str) -> dict[str, float]:
+    """Rotor ``n``'s ``CA_ROTORn_*`` values with PX4's defaults, finite and in range (else the
+    error naming the parameter; CT <= 0 has its own message later)."""
+    value = {k: params.get(f"CA_ROTOR{n}_{k}", d) for k, d in PX4_DEFAULTS.items()}
+    for k, v in value.items():
+        if not math.isfinite(v):
+            raise VehicleFileError(f"{v!r} is not finite", source=source, field=f"CA_ROTOR{n}_{k}")
+    problem = out_of_range("thrust", value["CT"]) or out_of_range(
+        "drag_to_thrust", abs(value["KM"])
+    )
+    if problem:
+        k = "CT" if out_of_range("thrust", value["CT"]) else "KM"
+        raise VehicleFileError(problem, source=source, field=f"CA_ROTOR{n}_{k}")
+    return value
 
 
 def _tilt_notes(params, rotors, count, servos, airframe) -> list[str]:

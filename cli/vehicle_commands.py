@@ -66,6 +66,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_vehicle_arguments(p)
     p.set_defaults(run=run_matrix)
 
+    register_export(sub)
+
+
+def add_c_arguments(p: argparse.ArgumentParser) -> None:
+    """``export --c DIR`` and its options (alloc/c_export.py)."""
+    p.add_argument(
+        "--c",
+        metavar="DIR",
+        help="write the wls allocator of RealtimeAllocator (same QP, weights 1, eps 1e-6, "
+        "mid-range preferred input) as C99 source into DIR: hk_alloc.h, hk_alloc.c, README, "
+        "main.c (default: off; instead of --px4 or --ardupilot-lua)",
+    )
+    p.add_argument(
+        "--float32",
+        action="store_true",
+        help="with --c: float arithmetic instead of double (default: double; refused for a "
+        "vehicle whose H is ill-conditioned)",
+    )
+    p.add_argument(
+        "--tables",
+        choices=STRATEGIES,
+        default=None,
+        help="with --c: how the free-set systems are solved -- auto: precomputed inverses when "
+        "they fit 64 KB, else online; all: precomputed (up to 12 rotors); none: online "
+        "factorisation (up to 32 rotors) (default auto)",
+    )
+    p.add_argument(
+        "--prefix",
+        metavar="NAME",
+        default=None,
+        help="with --c: the prefix of every C name and file, lower-case letters, digits, '_' "
+        "(default hk: hk_alloc.h, hk_allocate)",
+    )
+
+
+def register_export(sub: argparse._SubParsersAction) -> None:
+    """``hoverkit export``: PX4 parameters or an ArduPilot Lua motor matrix."""
     p = sub.add_parser(
         "export",
         help="the vehicle as PX4 CA_ROTOR parameters or an ArduPilot Lua motor matrix",
@@ -118,38 +155,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_c_arguments(p)
     p.set_defaults(run=run_export)
-
-
-def add_c_arguments(p: argparse.ArgumentParser) -> None:
-    """``export --c DIR`` and its options (alloc/c_export.py)."""
-    p.add_argument(
-        "--c",
-        metavar="DIR",
-        help="write the wls allocator of RealtimeAllocator (same QP, weights 1, eps 1e-6, "
-        "mid-range preferred input) as C99 source into DIR: hk_alloc.h, hk_alloc.c, README, "
-        "main.c (default: off; instead of --px4 or --ardupilot-lua)",
-    )
-    p.add_argument(
-        "--float32",
-        action="store_true",
-        help="with --c: float arithmetic instead of double (default: double; refused for a "
-        "vehicle whose H is ill-conditioned)",
-    )
-    p.add_argument(
-        "--tables",
-        choices=STRATEGIES,
-        default=None,
-        help="with --c: how the free-set systems are solved -- auto: precomputed inverses when "
-        "they fit 64 KB, else online; all: precomputed (up to 12 rotors); none: online "
-        "factorisation (up to 32 rotors) (default auto)",
-    )
-    p.add_argument(
-        "--prefix",
-        metavar="NAME",
-        default=None,
-        help="with --c: the prefix of every C name and file, lower-case letters, digits, '_' "
-        "(default hk: hk_alloc.h, hk_allocate)",
-    )
 
 
 @quiet_command("list")
