@@ -180,6 +180,9 @@ def projections_svg(
         + ([float(np.abs(marker).max())] if marker is not None else [])
     )
     extent = 1.15 * extent if extent > 0 else 1.0
+    # a disc under 2 % of the plot's half-width is a dot at this scale: its label says so
+    if radius and radius < 0.02 * extent:
+        radius_label += " (too small to see at this scale)"
     for ax, (i, j) in zip(axes, PLANES, strict=True):
         ring = _hull_outline(pts[:, [i, j]]) if len(pts) else None
         if ring is not None:

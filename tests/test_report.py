@@ -196,3 +196,21 @@ def test_marginal_hovers_are_named_when_the_worst_case_does_not_hover():
         f"{count} hovering failure cases are marginal, the least with rotors {label} failed: "
         in report.verdict
     )
+
+
+def test_the_provenance_keys_are_those_of_every_json_answer(tilted):
+    """The report computes them below the command line; they must stay the CLI's
+    (``hoverkit.cli.provenance``), key for key."""
+    from hoverkit.cli import provenance as cli_provenance
+
+    ours = tilted.provenance
+    assert ours["vehicle_parameters"] == cli_provenance.vehicle_record(tilted.vehicle)
+    assert ours["hoverkit_version"] == cli_provenance.version()
+    cli_provenance.RUN_INPUTS.clear()
+    try:
+        cli_provenance.note_input("tilted-hexarotor", tilted.vehicle)
+        header = cli_provenance.run_header()
+    finally:
+        cli_provenance.RUN_INPUTS.clear()
+    assert list(header) == list(ours)
+    assert header["input"] == ours["input"]
