@@ -274,7 +274,7 @@ def _data_section(qp: _QP, strategy: str, real: str, max_iterations: int) -> tup
         "HK_JACOBI_RTOL": repr(C_JACOBI_RTOL),
         "HK_PIVOT_RTOL": repr(ROUND_OFF_RTOL),
         "HK_REAL_MAX": "FLT_MAX" if float32 else "DBL_MAX",
-        "HK_REFINE": "1" if qp.refine else "0",
+        "HK_REFINE": "1" if qp.refine and strategy == "tables" else "0",
         "HK_GS_ACCEPT": repr(GS_ACCEPT),
         "HK_GS_STOP": repr(GS_STOP),
     }

@@ -739,7 +739,7 @@ static void hk_start_clipped(hk_allocator *a, const hk_real *x, uint32_t *free, 
 int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
 {
     hk_real w[6], f[HK_N], r[HK_N], x[HK_N], xs[HK_N], fmax = 0, tol;
-    int ord[HK_N], pos[HK_N];
+    int ord[HK_N], pos[HK_N], deps[HK_N], nd;
     uint32_t free = a->free_set, low = a->low_set, up = a->up_set, held, dep;
     int i, j, k, it = 0, status = HK_OK, freed = -1;
     const hk_real fl = a->force_limit, ml = a->moment_limit;
@@ -789,13 +789,15 @@ int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
         for (i = 0; i < k; i++) ord[i] = a->factor_order[i];
 #endif
         dep = held | a->fixed_nonzero; /* the inputs away from 0 that are not free */
+        nd = 0;
+        for (i = 0; i < HK_N; i++)
+            if (dep & HK_BIT(i)) deps[nd++] = i;
         for (j = 0; j < k; j++) {
             const hk_real *row = hk_H + HK_N * ord[j];
             hk_real s = -f[ord[j]];
+            int m;
             pos[ord[j]] = j;
-            if (dep)
-                for (i = 0; i < HK_N; i++)
-                    if (dep & HK_BIT(i)) s -= row[i] * a->u[i];
+            for (m = 0; m < nd; m++) s -= row[deps[m]] * a->u[deps[m]];
             r[j] = s;
         }
         hk_solve(a, free, k, r, x);
