@@ -53,6 +53,9 @@ Keys are vehicle-file keys (README, "Vehicle files"): mass, ring.alpha, ring.rad
 rotor_defaults.hover_margin, rotor_defaults.thrust[1] (an element of a list), rotor.3.beta
 (a rotor's field by its id). Every design goes through the vehicle-file checks."""
 
+#: the questions of ``hoverkit design``
+DESIGN_QUESTIONS = ("min-thrust",)
+
 QUIET_HELP = (
     "no progress on stderr (by default: a bar on a terminal, else a line every "
     f"{PLAIN_EVERY_S:g} s with the count, elapsed time, rate and ETA)"
@@ -392,28 +395,17 @@ def _cell(value) -> str:
 
 # --- design min-thrust --------------------------------------------------------------------
 def _register_design(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    m = sub.add_parser(
         "design",
-        help="design questions: the least thrust that tolerates K failures",
-        description="Which design choice does a requirement ask for? 'design min-thrust' finds "
-        "the least rotor thrust (as thrust-to-weight) with which every failure set of up to K "
-        "rotors hovers statically.",
-        epilog=examples(
-            ("hoverkit design min-thrust tilted-hexarotor --tolerate 1", "the least T/W"),
-        ),
-    )
-    kinds = p.add_subparsers(dest="design_kind", metavar="QUESTION")
-    m = kinds.add_parser(
-        "min-thrust",
-        help="the least thrust-to-weight with which every set of <= K failures hovers",
+        help="design questions: min-thrust, the least thrust-to-weight that tolerates K failures",
         description="What is the least rotor thrust with which every failure set of up to K "
         "rotors still hovers statically (and, if asked, keeps X % of the intact moment "
-        "authority)? Every rotor's upper thrust bound is scaled by one factor (lower bounds "
-        "kept; a hover range from hover_margin follows) and the answer is the rated "
-        "thrust-to-weight sum(T_max) / (m g). Passing is not monotone in thrust in general, so "
-        "the thrust-to-weight is scanned on a grid, then bisected inside the first bracket "
-        "(fail, pass); the report names the bracket, the tolerance and grid points above the "
-        "answer that fail.",
+        "authority)? 'design min-thrust' scales every rotor's upper thrust bound by one factor "
+        "(lower bounds kept; a hover range from hover_margin follows) and answers with the "
+        "rated thrust-to-weight sum(T_max) / (m g). Passing is not monotone in thrust in "
+        "general, so the thrust-to-weight is scanned on a grid, then bisected inside the first "
+        "bracket (fail, pass); the report names the bracket, the tolerance and grid points above "
+        "the answer that fail.",
         epilog=examples(
             ("hoverkit design min-thrust tilted-hexarotor --tolerate 1", "single failures"),
             (
@@ -421,6 +413,12 @@ def _register_design(sub: argparse._SubParsersAction) -> None:
                 "and at least 5 % of the intact moment authority, as JSON",
             ),
         ),
+    )
+    m.add_argument(
+        "question",
+        choices=DESIGN_QUESTIONS,
+        metavar="QUESTION",
+        help="the design question: " + ", ".join(DESIGN_QUESTIONS),
     )
     m.add_argument("vehicle", metavar="VEHICLE", help="a vehicle TOML file or a bundled name")
     m.add_argument(
