@@ -7,7 +7,12 @@ regularization, preferred input, tolerance and iteration cap of a ``RealtimeAllo
 with the same options, solved by the same primal active-set method (Nocedal & Wright, Algorithm
 16.3, on bounds; :mod:`hoverkit.alloc._rt_kernel`) with the same status rules.
 
-Two strategies solve ``H_FF x = r`` on the free set ``F``:
+Every call first tries the unconstrained optimum on the movable rotors, ``x = K w + k0``
+(``K``, ``k0`` from the SVD of ``W A_F`` in ``hk_set_failed``: exact however ill-conditioned
+``H`` is); inside the box it is the answer, else the active-set method starts from it clipped to
+the box (a feasible point, the clipped rotors held), usually on the optimum's face.  The optimum
+is unique, so the path changes nothing but the iteration count.  Two strategies solve
+``H_FF x = r`` on the free set ``F``:
 
 * ``tables`` -- the inverse of every free set's ``H_FF`` (``2^n`` of them), with the projector
   onto the range of ``W A_F``, its pseudo-inverse and that one's norm, precomputed here (the
@@ -17,7 +22,10 @@ Two strategies solve ``H_FF x = r`` on the free set ``F``:
   column per active-set step (append a row; remove one by a rank-one update of the trailing
   block -- the factor updates of DAQP, Arnstrom, Bemporad & Axehill, IEEE TAC 2022), with the
   projector and pseudo-inverse of ``W A_F`` from a one-sided Jacobi SVD when a wrench is not
-  met.  No table: up to :data:`MAX_C_ROTORS` rotors.
+  met (a Gram-Schmidt basis first; the SVD where a pivot is near the rank rule's threshold).
+  No table: up to :data:`MAX_C_ROTORS` rotors.  The Cholesky solve is backward stable, so it
+  takes no refinement step (the tables' explicit inverses take one on an ill-conditioned ``H``,
+  as the Python kernel does).
 
 ``tables="auto"`` takes the tables when they fit :data:`TABLE_BUDGET_BYTES`.  The failure set's
 data (the null space of the healthy rotors' ``A``, the projector onto the range of ``W A``, the
@@ -217,17 +225,17 @@ def worst_case_flops(n: int, strategy: str, refine: bool, max_iterations: int) -
 
     Per active-set step: the right-hand side (``2 n^2``), the solve (tables ``2 n^2``; online
     ``4 n^2`` for the two triangular solves and ``6 n^2`` for a factor update), a refinement
-    (``2 n^2`` more plus a second solve), the ratio test and step (``6 n``) and the multipliers
-    (``2 n^2``); before the loop the linear term (``12 n``), after it ``A u`` (``12 n``) and the
-    status: the projections (``600``) and, online, the Jacobi SVD of ``W A_F``
-    (``SVD_SWEEPS x 15 x (10 n + 24)``).
+    (tables on an ill-conditioned ``H``: ``2 n^2`` more plus a second solve), the ratio test and
+    step (``6 n``) and the multipliers (``2 n^2``); before the loop the linear term and the
+    shortcut (``24 n``), after it ``A u`` and the status: the projections (``600``) and,
+    online, the Jacobi SVD of ``W A_F`` (``SVD_SWEEPS x 15 x (10 n + 24)``, its worst case).
     """
     solve = 2 * n * n if strategy == "tables" else 4 * n * n + 6 * n * n
     step = 2 * n * n + solve + 6 * n + 2 * n * n
     if refine:
         step += 2 * n * n + (2 * n * n if strategy == "tables" else 4 * n * n)
     status = 600 + (SVD_SWEEPS * 15 * (10 * n + 24) if strategy == "online" else 0)
-    return int(max_iterations * step + 24 * n + status)
+    return int(max_iterations * step + 36 * n + status)
 
 
 def _c_number(x: float, real: str) -> str:
@@ -252,7 +260,7 @@ def _c_array(name: str, values, ctype: str, real: str, per_line: int = 4) -> str
     return f"static const {ctype} {name}[{len(items)}] = {{\n    {body}\n}};\n"
 
 
-def _data_section(qp: _QP, strategy: str, real: str, max_iterations: int) -> tuple[str, int]:
+def _data_section(qp: _QP, strategy: str, real: str, refine: bool) -> tuple[str, int]:
     """The C constant data and its size in bytes (the free-set tables included)."""
     n = qp.A.shape[1]
     A = qp.A
@@ -274,7 +282,7 @@ def _data_section(qp: _QP, strategy: str, real: str, max_iterations: int) -> tup
         "HK_JACOBI_RTOL": repr(C_JACOBI_RTOL),
         "HK_PIVOT_RTOL": repr(ROUND_OFF_RTOL),
         "HK_REAL_MAX": "FLT_MAX" if float32 else "DBL_MAX",
-        "HK_REFINE": "1" if qp.refine and strategy == "tables" else "0",
+        "HK_REFINE": "1" if refine else "0",
         "HK_GS_ACCEPT": repr(GS_ACCEPT),
         "HK_GS_STOP": repr(GS_STOP),
     }
@@ -364,9 +372,12 @@ def generate_c(
         )
     n = vehicle.n
     strategy = choose_strategy(n, tables, 4 if float32 else 8)
-    data, size = _data_section(qp, strategy, real, max_iterations)
+    # the explicit inverses of the tables are refined on an ill-conditioned H, as the Python
+    # kernel does; the online Cholesky solve is backward stable and needs no refinement
+    refine = qp.refine and strategy == "tables"
+    data, size = _data_section(qp, strategy, real, refine)
     free_bytes = free_set_table_bytes(n, 4 if float32 else 8) if strategy == "tables" else 0
-    flops = worst_case_flops(n, strategy, qp.refine, max_iterations)
+    flops = worst_case_flops(n, strategy, refine, max_iterations)
     version = _version()
     strategy_text = (
         f"tables -- inv(H_FF), the projector onto range(W A_F) and pinv(W A_F) for all 2^{n} "
@@ -411,7 +422,7 @@ def generate_c(
         free_set_bytes=free_bytes,
         max_iterations=max_iterations,
         worst_case_flops=flops,
-        refine=qp.refine,
+        refine=refine,
     )
     return files, summary
 

@@ -19,6 +19,7 @@ import pytest
 from c_allocator import failure_sets
 
 from hoverkit.alloc.allocation import allocate
+from hoverkit.alloc.allocation_data import thrust_unit, tolerance_at_scale
 from hoverkit.alloc.c_driver import (
     build_c_allocator,
     compile_c,
@@ -41,6 +42,7 @@ from hoverkit.alloc.realtime import (
     UNREACHABLE,
     RealtimeAllocator,
 )
+from hoverkit.alloc.tolerances import ALLOCATION_ROUND_OFF, WRENCH_TOLERANCE
 from hoverkit.cli.bench_alloc_c import face_reference
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
@@ -68,11 +70,13 @@ def compare_with_realtime(vehicle, c_alloc, count: int, seed: int = 1, atol=None
     when Python's optimum has a free rotor within the exactness of a bound at which C holds it:
     the two faces are the same optimum to round-off, but the ``eps -> 0`` limit step (taken when
     the regularization's bias exceeds the tolerance) is taken on one face and not on the other.
-    There C must do no worse: its unallocated wrench no larger than Python's."""
+    There C must do no worse: its unallocated wrench no larger than Python's.  Calls whose
+    ok/unreachable status depends on the null space's basis (see below) are counted apart."""
     wrenches, _, fraction = saturating_wrenches(c_alloc, vehicle, count, seed, 0.3)
     ra = RealtimeAllocator(vehicle)
     lo, hi = vehicle.lower, vehicle.upper
     worst, tol, mismatches, degenerate, iterations = 0.0, 0.0, 0, 0, 0
+    basis_dependent = 0
     for ids, mask in failure_sets(vehicle):
         ra.set_failed(ids)
         assert c_alloc.set_failed(mask) == 0
@@ -90,13 +94,38 @@ def compare_with_realtime(vehicle, c_alloc, count: int, seed: int = 1, atol=None
         at_bound = (u_c == lo) | (u_c == hi)
         near = (np.abs(u_py - lo) <= case_tol) | (np.abs(u_py - hi) <= case_tol)
         odd = (status != status_py) & np.any(at_bound & near & free_py, axis=1)
+        # ok vs unreachable where |N r|_2 (N the left null space) lies between the tolerance
+        # and sqrt(dim N) times it: the test |N_j r| > tol row by row depends on the basis,
+        # and the C basis (a Jacobi SVD) is not LAPACK's when dim N >= 2
+        null = ra.unreachable
+        healthy = vehicle.without(ids) if ids else vehicle
+        wtol = tolerance_at_scale(
+            WRENCH_TOLERANCE,
+            thrust_unit(healthy.lower, healthy.upper),
+            healthy.n,
+            ALLOCATION_ROUND_OFF,
+        )
+        outside = np.linalg.norm(lost_py @ null.T, axis=1)
+        pair = {OK, UNREACHABLE}
+        basis = (
+            (status != status_py)
+            & np.isin(status, list(pair))
+            & np.isin(status_py, list(pair))
+            & (outside > wtol * (1 - 1e-6))
+            & (outside <= wtol * np.sqrt(max(len(null), 1)) * (1 + 1e-6))
+        )
+        basis_dependent += int(np.sum(basis))
+        np.testing.assert_allclose(u_c[basis], u_py[basis], rtol=0, atol=case_tol)
+        odd |= basis
         degenerate += int(np.sum(odd))
         lost_c = np.max(np.abs(unallocated), axis=1)
         assert np.all(lost_c[odd] <= np.max(np.abs(lost_py[odd]), axis=1) + case_tol)
+        degenerate -= int(np.sum(basis))
         worst = max(worst, float(np.max(np.abs(u_py - u_c)[~odd], initial=0.0)))
         mismatches += int(np.sum(status[~odd] != status_py[~odd]))
         np.testing.assert_allclose(unallocated[~odd], lost_py[~odd], rtol=0, atol=case_tol)
         assert np.all(u_c[:, [vehicle.index(r) for r in ids]] == 0.0)  # failed rotors: 0
+    assert basis_dependent <= max(3, count // 1000)  # a handful in 10 000 per vehicle
     return worst, tol, fraction, mismatches, degenerate, iterations
 
 
@@ -154,7 +183,8 @@ def test_float32_refused_where_h_is_ill_conditioned(name, tmp_path):
 
 def check_ring(tmp_path, count, every, size):
     """The 16-rotor ring, online: every failure set of up to ``size`` rotors against the
-    KKT-proven face optimum, and every ``every``-th wrench of three cases against ``allocate`` (4 ms each)."""
+    KKT-proven face optimum, and every ``every``-th wrench of three cases against
+    ``allocate`` (4 ms each)."""
     ring = ring_vehicle(16)
     assert choose_strategy(16, "auto", 8) == "online"
     with pytest.raises(OptionError, match="--tables all"):

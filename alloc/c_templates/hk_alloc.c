@@ -3,7 +3,9 @@
  * The algorithm and its status rules are those of hoverkit.alloc._rt_kernel (read its module
  * docstring): a primal active-set method over the box, the all-free shortcut x = K w + k0, the
  * status from the residual w - A u, and the eps -> 0 limit on the optimum's face when the
- * regularization's bias exceeds the wrench tolerance.  HK_TABLES selects how H_FF x = r is
+ * regularization's bias exceeds the wrench tolerance.  Here the shortcut is tried on every call
+ * (K and k0 come from an SVD, exact for an ill-conditioned H) and, outside the box, the method
+ * starts from it clipped to the box; the optimum is unique, so only the path differs.  HK_TABLES selects how H_FF x = r is
  * solved: 1, by the precomputed inverse of every free set's H_FF (and its projector and
  * pseudo-inverse for the status); 0, by a Cholesky factor of H_FF kept across calls and
  * changed by one row and column per active-set step (the idea of DAQP: Arnstrom, Bemporad,
