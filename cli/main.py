@@ -14,6 +14,7 @@ import threading
 import traceback
 
 from hoverkit.alloc.errors import HoverkitError, SolverError
+from hoverkit.alloc.provenance import hoverkit_version
 
 from . import (
     alloc_commands,
@@ -36,7 +37,7 @@ from .exit_codes import (
     EXIT_UNANSWERED,
 )
 from .options import DEFERRED_WARNINGS, CliParser, examples, exit_code_table, one_line
-from .provenance import RUN_INPUTS, version
+from .provenance import RUN_INPUTS
 from .render import PENDING_WARNINGS
 
 # Each module registers its subcommands with ``register(subparsers)``; a command's handler
@@ -79,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         allow_abbrev=False,
     )
-    parser.add_argument("--version", action="version", version=f"hoverkit {version()}")
+    parser.add_argument("--version", action="version", version=f"hoverkit {hoverkit_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMAND_MODULES:
         module.register(sub)

@@ -11,11 +11,11 @@ from hoverkit.alloc.ardupilot_lua import format_ardupilot_lua, lua_factors, lua_
 from hoverkit.alloc.c_export import STRATEGIES, export_c
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
+from hoverkit.alloc.provenance import vehicle_record
 from hoverkit.alloc.px4 import format_px4_airframe, format_qgc_params, px4_parameters
 
 from .exit_codes import EXIT_OK
 from .options import JSON_HELP, add_vehicle_arguments, examples, vehicle_from_args
-from .provenance import vehicle_record
 from .render import check_output_path, print_json, printable, quiet_command, table, write_atomically
 
 

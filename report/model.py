@@ -17,14 +17,13 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from hoverkit.alloc.errors import HoverkitError, RotorIdError
+from hoverkit.alloc.provenance import provenance
 from hoverkit.alloc.results import Result, jsonable
 from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.audit import AuditCase, AuditResult, audit
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
 from hoverkit.sim.result import SimulationResult
-
-from .provenance import provenance
 
 #: The failure time of the closed-loop run of ``--simulate`` [s] and its duration [s].
 SIMULATED_FAILURE_AT_S = 2.0

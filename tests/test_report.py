@@ -199,13 +199,13 @@ def test_marginal_hovers_are_named_when_the_worst_case_does_not_hover():
 
 
 def test_the_provenance_keys_are_those_of_every_json_answer(tilted):
-    """The report computes them below the command line; they must stay the CLI's
-    (``hoverkit.cli.provenance``), key for key."""
+    """The report and the command line's JSON header come from one record
+    (``hoverkit.alloc.provenance``), key for key."""
+    from hoverkit.alloc.provenance import vehicle_record
     from hoverkit.cli import provenance as cli_provenance
 
     ours = tilted.provenance
-    assert ours["vehicle_parameters"] == cli_provenance.vehicle_record(tilted.vehicle)
-    assert ours["hoverkit_version"] == cli_provenance.version()
+    assert ours["vehicle_parameters"] == vehicle_record(tilted.vehicle)
     cli_provenance.RUN_INPUTS.clear()
     try:
         cli_provenance.note_input("tilted-hexarotor", tilted.vehicle)

@@ -1,8 +1,8 @@
-"""What a report says about itself: the hoverkit version, when it was generated, the input
-file (path, sha256, format) and the vehicle's parameters.
+"""What a result says about where it came from (docs/design.md §8): the hoverkit version, the
+time, the input file (path, sha256, format) and the vehicle's parameters.
 
-The keys are those of the JSON answers of ``check`` and ``audit`` (docs/design.md §8):
-``hoverkit_version``, ``generated_at``, ``input`` and ``vehicle_parameters``.
+The command line's JSON header (:mod:`hoverkit.cli.provenance`) and the design-review report
+(:mod:`hoverkit.report.model`) both build theirs from :func:`provenance`, so their keys agree.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hoverkit.alloc.loading import describe_input
-from hoverkit.alloc.vehicle import Rotor, Vehicle
+from .loading import describe_input
+from .vehicle import Rotor, Vehicle
 
 
 def hoverkit_version() -> str:
@@ -25,8 +25,13 @@ def hoverkit_version() -> str:
         return "unknown"
 
 
-def rotor_parameters(rotor: Rotor) -> dict[str, Any]:
-    """A rotor as JSON-ready values: SI units, angles in degrees where the key says ``_deg``."""
+def generated_at() -> str:
+    """Now, in UTC, ISO 8601 to the second (``2026-12-16T12:36:45+00:00``)."""
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def rotor_record(rotor: Rotor) -> dict[str, Any]:
+    """A rotor as a JSON-ready dict (SI units, angles in degrees where named ``_deg``)."""
     return {
         "id": rotor.id,
         "position_m": list(rotor.position),
@@ -47,9 +52,9 @@ def rotor_parameters(rotor: Rotor) -> dict[str, Any]:
     }
 
 
-def vehicle_parameters(vehicle: Vehicle) -> dict[str, Any]:
-    """A vehicle's parameters: mass [kg], gravity [m/s^2], inertia [kg m^2], body drag, the
-    failed ids and every rotor (:func:`rotor_parameters`)."""
+def vehicle_record(vehicle: Vehicle) -> dict[str, Any]:
+    """A vehicle's parameters as a JSON-ready dict: mass [kg], gravity [m/s^2], inertia
+    [kg m^2], body drag, the failed ids and every rotor (:func:`rotor_record`)."""
     return {
         "vehicle": vehicle.name,
         "source": vehicle.source,
@@ -60,17 +65,17 @@ def vehicle_parameters(vehicle: Vehicle) -> dict[str, Any]:
         "body_drag": vehicle.body_drag,
         "failed": sorted(vehicle.failed),
         "ids": list(vehicle.ids),
-        "rotors": [rotor_parameters(r) for r in vehicle.rotors],
+        "rotors": [rotor_record(r) for r in vehicle.rotors],
     }
 
 
 def provenance(path_or_name: str | Path, vehicle: Vehicle) -> dict[str, Any]:
-    """``hoverkit_version``, ``generated_at`` (UTC, ISO 8601, seconds), ``input``
-    (:func:`~hoverkit.alloc.loading.describe_input`: resolved path, sha256, format) and
-    ``vehicle_parameters`` of the vehicle read from ``path_or_name``."""
+    """``hoverkit_version``, ``generated_at``, ``input`` (:func:`describe_input`: resolved
+    path, sha256, format) and ``vehicle_parameters`` (:func:`vehicle_record`) of the vehicle
+    read from ``path_or_name``."""
     return {
         "hoverkit_version": hoverkit_version(),
-        "generated_at": datetime.now(UTC).isoformat(timespec="seconds"),
+        "generated_at": generated_at(),
         "input": describe_input(path_or_name),
-        "vehicle_parameters": vehicle_parameters(vehicle),
+        "vehicle_parameters": vehicle_record(vehicle),
     }
