@@ -20,20 +20,14 @@ from hoverkit.feasibility.audit import (
     AuditResult,
     audit,
     check_case,
+    failed_label,
     intact_authority,
 )
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT, SIGNED_AXES
-from hoverkit.feasibility.static.verdict import StaticHoverResult
+from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
-from .hover_report import (
-    REASON_TEXT,
-    authority_summary,
-    case_extras,
-    check_report,
-    failed_label,
-    is_one_value,
-)
+from .hover_report import authority_summary, case_extras, check_report, is_one_value
 from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
 from .progress import PLAIN_EVERY_S, Progress
 from .render import fmt, markdown_table, print_json, table

@@ -6,28 +6,11 @@ from __future__ import annotations
 import math
 
 from hoverkit.alloc.tolerances import SOLVED_RTOL
-from hoverkit.feasibility.audit import AuditCase
+from hoverkit.feasibility.audit import AuditCase, failed_label
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES, ControlAuthority
-from hoverkit.feasibility.static.verdict import StaticHoverResult
+from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
 
 from .render import fmt, table
-
-REASON_TEXT = {
-    "too_few_rotors": "fewer than 4 rotors can take part in control",
-    "moment_rank": "the rotors cannot produce every moment (rank F2 < 3)",
-    "no_zero_moment_thrust": "no zero-moment input produces any thrust",
-    "thrust_bounds": "no hover fits within the thrust/hover bounds",
-    "witness_check_failed": "the solver's witness failed its check",
-    "analysis_error": "the analysis raised an error",
-    "solver_failed": "a solver did not solve its problem",
-    "search_limit": "constant sets of some sizes were not tried",
-    "vertex_walk_incomplete": "the vertex walk could not try every candidate",
-    "too_large": "too many vertices for the exact walk",
-}
-
-
-def failed_label(failed) -> str:
-    return ",".join(map(str, failed)) if failed else "none"
 
 
 def is_one_value(lo: float, hi: float) -> bool:

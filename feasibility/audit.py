@@ -54,6 +54,11 @@ VERDICTS = ("static", "relaxed", "none", "solver_error", "undetermined")
 USAGE_ERRORS = (OptionError, RotorIdError, VehicleFileError)
 
 
+def failed_label(failed: tuple[int, ...]) -> str:
+    """A failure set as reports print it: ``"3"``, ``"3,6"`` or ``"none"``."""
+    return ",".join(map(str, failed)) if failed else "none"
+
+
 def failure_sets(vehicle: Vehicle, max_failures: int) -> Iterator[tuple[int, ...]]:
     """Failure sets of size 0..``max_failures`` in a deterministic order: by size, then by ids
     (lexicographic); never every rotor."""

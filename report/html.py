@@ -16,7 +16,7 @@ import re
 from typing import Any
 
 from hoverkit.alloc.tolerances import SOLVED_RTOL
-from hoverkit.feasibility.audit import AuditCase
+from hoverkit.feasibility.audit import AuditCase, failed_label
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
 
 from . import svg
@@ -24,7 +24,6 @@ from .model import (
     DesignReport,
     case_anchor,
     case_outcome,
-    failed_label,
     hover_attitude,
     infeasible_evidence,
     percent_text,

@@ -21,31 +21,14 @@ from hoverkit.alloc.provenance import provenance
 from hoverkit.alloc.results import Result, jsonable
 from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.alloc.vehicle import Vehicle
-from hoverkit.feasibility.audit import AuditCase, AuditResult, audit
+from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, failed_label
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
+from hoverkit.feasibility.static.verdict import REASON_TEXT
 from hoverkit.sim.result import SimulationResult
 
 #: The failure time of the closed-loop run of ``--simulate`` [s] and its duration [s].
 SIMULATED_FAILURE_AT_S = 2.0
 SIMULATED_DURATION_S = 20.0
-#: Why a static hover fails, in words (the ``reason`` codes of the static verdict).
-REASON_WORDS = {
-    "too_few_rotors": "fewer than 4 rotors can take part in control",
-    "moment_rank": "the rotors cannot produce every moment (rank F2 < 3)",
-    "no_zero_moment_thrust": "no zero-moment input produces any thrust",
-    "thrust_bounds": "no hover fits within the hover bounds",
-    "witness_check_failed": "the solver's witness failed its check",
-    "analysis_error": "the analysis raised an error",
-    "solver_failed": "a solver did not solve its problem",
-    "search_limit": "constant sets of some sizes were not tried",
-    "vertex_walk_incomplete": "the vertex walk could not try every candidate",
-    "too_large": "too many vertices for the exact walk",
-}
-
-
-def failed_label(failed: tuple[int, ...]) -> str:
-    """``"3"``, ``"3,6"`` or ``"none"``."""
-    return ",".join(map(str, failed)) if failed else "none"
 
 
 def case_anchor(failed: tuple[int, ...]) -> str:
@@ -224,9 +207,9 @@ def why_no_hover(case: AuditCase, vehicle: Vehicle) -> str:
     """Why a case does not hover statically, in one clause (the forced rotor when there is
     one, else the reason in words)."""
     if case.tiltable is not None:
-        return REASON_WORDS.get(case.tiltable.reason, case.tiltable.reason or "no hover")
+        return REASON_TEXT.get(case.tiltable.reason, case.tiltable.reason or "no hover")
     forced = forced_rotor_clause(case, vehicle)
-    return forced or REASON_WORDS.get(case.static.reason, case.static.reason or "no hover")
+    return forced or REASON_TEXT.get(case.static.reason, case.static.reason or "no hover")
 
 
 def verdict_sentence(report: DesignReport) -> str:
@@ -325,7 +308,7 @@ def infeasible_evidence(case: AuditCase, vehicle: Vehicle) -> list[str]:
     tried."""
     s = case.static
     ev = s.evidence or {}
-    lines = [f"Reason: {REASON_WORDS.get(s.reason, s.reason)} ({s.reason})."]
+    lines = [f"Reason: {REASON_TEXT.get(s.reason, s.reason)} ({s.reason})."]
     cert = ev.get("farkas_certificate")
     if cert:
         y = ", ".join(_newtons(v, 4) for v in cert["y"])

@@ -50,6 +50,19 @@ from hoverkit.feasibility.static.hover_polytope import (
 )
 
 REASONS = ("too_few_rotors", "moment_rank", "no_zero_moment_thrust", "thrust_bounds")
+#: Every ``reason`` code of a static verdict, in words (reports print the words and the code).
+REASON_TEXT = {
+    "too_few_rotors": "fewer than 4 rotors can take part in control",
+    "moment_rank": "the rotors cannot produce every moment (rank F2 < 3)",
+    "no_zero_moment_thrust": "no zero-moment input produces any thrust",
+    "thrust_bounds": "no hover fits within the thrust/hover bounds",
+    "witness_check_failed": "the solver's witness failed its check",
+    "analysis_error": "the analysis raised an error",
+    "solver_failed": "a solver did not solve its problem",
+    "search_limit": "constant sets of some sizes were not tried",
+    "vertex_walk_incomplete": "the vertex walk could not try every candidate",
+    "too_large": "too many vertices for the exact walk",
+}
 STATUSES = ("feasible", "infeasible", "undetermined", "solver_error")
 #: Constant sets evaluated at most before the search gives up with ``undetermined``.
 SET_BUDGET = 20_000
@@ -152,7 +165,6 @@ class StaticHoverResult(Result):
     @property
     def feasible(self) -> bool:
         return self.status == "feasible"
-
 
 
 def _snap_to_bounds(u: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
