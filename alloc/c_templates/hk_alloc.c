@@ -180,6 +180,7 @@ static void hk_start_from(hk_allocator *a, const hk_real *u)
     }
 #if !HK_TABLES
     a->factor_valid = 0;
+    a->face_valid = 0;
 #endif
 }
 
@@ -509,7 +510,17 @@ static int hk_settle(hk_allocator *a, const hk_real w[6], uint32_t free, uint32_
     void *face = &d;
     int i;
     pinv_norm = HK_REAL_MAX; /* no bound without the SVD: the exact test decides */
-    if (hk_face_basis(&d, free) != 0) {
+    if (a->face_valid && a->face_set == free) { /* the basis of the last call's face */
+        for (i = 0; i < 36; i++) d.q[i] = a->face_basis[i];
+        for (i = 0; i < 6; i++) d.keep[i] = i < a->face_rank;
+        d.rank = a->face_rank;
+        d.k = -1;
+    } else if (hk_face_basis(&d, free) == 0) {
+        for (i = 0; i < 36; i++) a->face_basis[i] = d.q[i];
+        a->face_rank = d.rank;
+        a->face_set = free;
+        a->face_valid = 1;
+    } else {
         hk_svd_of_set(&d, free, 1);
         pinv_norm = 0.0;
         for (i = 0; i < 6; i++)

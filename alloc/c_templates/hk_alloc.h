@@ -64,6 +64,10 @@ typedef struct hk_allocator {
     int factor_size;
     uint32_t factor_set;
     int factor_valid;
+    double face_basis[36]; /* the last Gram-Schmidt basis of range(W A_F), for face_set     */
+    int face_rank;
+    uint32_t face_set;
+    int face_valid;
 #endif
 } hk_allocator;
 
