@@ -555,6 +555,9 @@ def print_audit(args: argparse.Namespace, result: AuditResult, closed=None) -> N
     if args.markdown:  # a list: one item per line of the summary, indented lines nested
         print()
         print(markdown_list([*notes, *summary.splitlines()]))
+        if closed is not None:
+            print()
+            print(closed_loop_text(closed, markdown=True))
         return
     for line in notes:
         print(line)

@@ -35,6 +35,7 @@ from .render import (
     check_output_path,
     check_plot_path,
     fmt,
+    markdown_table,
     print_json,
     printable,
     quiet_command,
@@ -481,9 +482,10 @@ def closed_loop_csv(text: str, closed: ClosedLoopAudit | None) -> str:
     return out.getvalue()
 
 
-def closed_loop_text(closed: ClosedLoopAudit) -> str:
+def closed_loop_text(closed: ClosedLoopAudit, *, markdown: bool = False) -> str:
     """The closed-loop table of ``hoverkit audit --closed-loop``: static and closed-loop
-    verdicts side by side, one row per single failure, and the flagged cases."""
+    verdicts side by side, one row per single failure, and the flagged cases (``markdown``: a
+    Markdown table)."""
     o = closed.options
     rows = []
     for c in closed.cases:
@@ -527,7 +529,7 @@ def closed_loop_text(closed: ClosedLoopAudit) -> str:
         f"critical delay by bisection to {1000 * o.resolution_s:g} ms "
         f"(up to {1000 * o.max_delay_s:g} ms)",
         "",
-        table(header, rows, digits=3),
+        (markdown_table if markdown else table)(header, rows, digits=3),
         "",
         (
             f"{STATIC_NOT_RECOVERED}: failed {', '.join(flagged)}"

@@ -164,3 +164,12 @@ def test_without_the_option_nothing_is_flown(quick_closed_loop, capsys):
     record = json.loads(capsys.readouterr().out)
     assert quick_closed_loop == []
     assert "closed_loop_audit" not in record and "closed_loop" not in record["cases"][1]
+
+
+def test_audit_markdown_gets_the_closed_loop_table(quick_closed_loop, capsys):
+    argv = ["audit", "tilted-hexarotor", "--closed-loop", "--no-force-sets", "--markdown"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.startswith("| 3 ") and "hovers" in line)
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[:4] == ["3", "hovers", "RECOVERED", "12"]
