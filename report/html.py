@@ -18,6 +18,7 @@ from typing import Any
 from hoverkit.alloc.tolerances import SOLVED_RTOL
 from hoverkit.feasibility.audit import AuditCase, failed_label
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
+from hoverkit.figures.layout import axis_tilt_deg, spin_seen_from_above
 
 from . import svg
 from .model import (
@@ -280,8 +281,8 @@ def vehicle_rows(report: DesignReport) -> list[dict[str, str]]:
             {
                 "id": r.id,
                 "position": ", ".join(f"{x:+.3f}" for x in r.position),
-                "tilt": number(svg.axis_tilt_deg(r)),
-                "spin": svg.spin_seen_from_above(r),
+                "tilt": number(axis_tilt_deg(r)),
+                "spin": spin_seen_from_above(r),
                 "thrust": f"{number(r.thrust[0])}..{number(r.thrust[1])}",
                 "hover": f"{number(r.hover[0])}..{number(r.hover[1])}",
                 "drag": number(r.drag_to_thrust),

@@ -11,131 +11,27 @@ same radius (so the ODL sphere and the inscribed moment ball show at their true 
 
 from __future__ import annotations
 
-import io
 import math
-import re
 
 import numpy as np
 
-from hoverkit.alloc.vehicle import Rotor, Vehicle
+from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.audit import AuditCase
+from hoverkit.figures.canvas import new_figure, svg_element
+from hoverkit.figures.layout import layout_figure
 from hoverkit.sim.result import SimulationResult
 
-#: Disc colours by the sense of turning seen from above (the CLI's layout plot uses the same).
-SPIN_COLOURS = {"ccw": "#cfe3f5", "cw": "#d8f0d2"}
 #: The body planes of the three projections: (horizontal axis, vertical axis) indices.
 PLANES = ((0, 1), (0, 2), (1, 2))
-#: The smallest axis tilt drawn as an arrow [deg] (below it the axis counts as vertical).
-TILT_SHOWN_DEG = 0.5
 #: Samples drawn per simulation trace (a 20 s run at 500 Hz is thinned to every 12th).
 MAX_TRACE_POINTS = 800
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def svg_element(fig, prefix: str) -> str:
-    """``fig`` as an inline ``<svg>`` element: text as ``<text>``, no prologue, no metadata,
-    every id (and every reference to one) prefixed with ``prefix``; the figure is closed."""
-    import matplotlib
-
-    plt = _pyplot()
-    buf = io.StringIO()
-    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": prefix}):
-        fig.savefig(buf, format="svg", metadata={"Date": None})
-    plt.close(fig)
-    text = buf.getvalue()
-    text = text[text.index("<svg") :]
-    text = re.sub(r"<metadata>.*?</metadata>", "", text, flags=re.S)
-    text = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', text)
-    text = re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", text)
-    text = re.sub(r'xlink:href="#([^"]+)"', rf'xlink:href="#{prefix}-\1"', text)
-    return text.strip()
-
-
-def spin_seen_from_above(rotor: Rotor) -> str:
-    """``"cw"`` or ``"ccw"``: the rotor's turning seen from above (body +z); ``spin = +1`` turns
-    clockwise seen from the tip of its axis, and an axis below the horizontal is seen from its
-    other end."""
-    from_tip = "cw" if rotor.spin > 0 else "ccw"
-    if rotor.axis[2] >= 0:
-        return from_tip
-    return "ccw" if from_tip == "cw" else "cw"
-
-
-def axis_tilt_deg(rotor: Rotor) -> float:
-    """The angle of the rotor's thrust axis from the body vertical [deg]."""
-    return math.degrees(math.acos(max(-1.0, min(1.0, abs(rotor.axis[2])))))
-
-
 def layout_svg(vehicle: Vehicle, failed: frozenset[int] = frozenset(), prefix: str = "layout"):
-    """The top view of ``vehicle``: forward (body x) up, body y to the left; each rotor's disc
-    coloured by its sense of turning, its id, ``cw``/``ccw`` and its axis tilt (an arrow along
-    the axis's horizontal lean, the angle from vertical in degrees); ``failed`` crossed out."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 5.2), dpi=96)
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.94)
-    arm = max([math.hypot(*r.position[:2]) for r in vehicle.rotors] + [0.1])
-    xy = np.array([r.position[:2] for r in vehicle.rotors], dtype=float)
-    gaps = np.linalg.norm(xy[:, None] - xy[None, :], axis=2)
-    gaps = gaps[gaps > 0]
-    disc = float(min(0.3 * arm, 0.32 * gaps.min())) if len(gaps) else 0.3 * arm
-    for r in vehicle.rotors:
-        _layout_rotor(ax, r, disc, failed=r.id in failed)
-    ax.plot(0, 0, marker="+", color="black", ms=10)
-    reach = arm + 2.2 * disc
-    ax.set_xlim(reach, -reach)  # body y to the left, seen from above
-    ax.set_ylim(-reach, reach)
-    ax.set_aspect("equal")
-    ax.set_xlabel("body y (left) [m]")
-    ax.set_ylabel("body x (forward) [m]")
-    ax.grid(True, lw=0.4, alpha=0.5)
-    ax.set_title(f"{vehicle.name} seen from above ({vehicle.n} rotors)", fontsize=10)
-    from matplotlib.patches import Patch
-
-    handles = [
-        Patch(facecolor=SPIN_COLOURS["ccw"], edgecolor="0.35", label="ccw (seen from above)"),
-        Patch(facecolor=SPIN_COLOURS["cw"], edgecolor="0.35", label="cw (seen from above)"),
-    ]
-    ax.legend(handles=handles, loc="lower left", fontsize=7.5, framealpha=0.9)
+    """The top view of ``vehicle`` (:func:`hoverkit.figures.layout.layout_figure`, the figure of
+    ``hoverkit plot --kind layout``) as an inline SVG element."""
+    fig, _ = layout_figure(vehicle, failed)
     return svg_element(fig, prefix)
-
-
-def _layout_rotor(ax, r: Rotor, disc: float, *, failed: bool) -> None:
-    """One rotor of the top view (page coordinates: body y, body x)."""
-    from matplotlib.patches import Circle, FancyArrowPatch
-
-    x, y = r.position[0], r.position[1]
-    ax.plot([0, y], [0, x], color="0.6", lw=2, zorder=1)
-    sense = spin_seen_from_above(r)
-    ax.add_patch(Circle((y, x), disc, facecolor=SPIN_COLOURS[sense], edgecolor="0.35", zorder=2))
-    tilt = axis_tilt_deg(r)
-    lean = np.array(r.axis[:2], dtype=float)
-    if tilt >= TILT_SHOWN_DEG:
-        tip = np.array([x, y]) + lean / np.linalg.norm(lean) * disc * 1.6
-        ax.add_patch(
-            FancyArrowPatch(
-                (y, x),
-                (tip[1], tip[0]),
-                arrowstyle="-|>",
-                mutation_scale=12,
-                color="tab:purple",
-                zorder=3,
-            )
-        )
-    ax.text(y, x + 0.2 * disc, str(r.id), ha="center", va="center", fontsize=12, weight="bold")
-    label = sense + (f" {tilt:.0f}\u00b0" if tilt >= TILT_SHOWN_DEG else "")
-    ax.text(y, x - 0.35 * disc, label, ha="center", va="center", fontsize=7.5)
-    if failed:
-        k = 0.7 * disc
-        ax.plot([y - k, y + k], [x - k, x + k], color="tab:red", lw=3, zorder=5)
-        ax.plot([y - k, y + k], [x + k, x - k], color="tab:red", lw=3, zorder=5)
 
 
 def _hull_outline(points: np.ndarray) -> np.ndarray | None:
@@ -171,8 +67,8 @@ def projections_svg(
     """A 3-D convex set (the hull of ``points``) as its three projections on the body planes,
     with the disc of ``radius`` (a ball's projection) and ``marker`` (a point, e.g. the hover
     force) in each; ``names`` label the axes, ``unit`` their unit."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(9.6, 3.5), dpi=96)
+    fig = new_figure(9.6, 3.5, dpi=96)
+    axes = fig.subplots(1, 3)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.15, top=0.88, wspace=0.32)
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     extent = max(
@@ -294,11 +190,11 @@ def moment_set_svg(vehicle: Vehicle, case: AuditCase, prefix: str) -> str | None
 def simulation_svg(result: SimulationResult, prefix: str = "simulation") -> str:
     """The closed-loop recovery over time: position error [m], tilt of body z and attitude error
     [deg], and every rotor's command [N], with the failure and detection times marked."""
-    plt = _pyplot()
     s = result.series
     stride = max(1, len(s.t) // MAX_TRACE_POINTS)
     t = s.t[::stride]
-    fig, axes = plt.subplots(3, 1, figsize=(9.6, 6.6), dpi=96, sharex=True)
+    fig = new_figure(9.6, 6.6, dpi=96)
+    axes = fig.subplots(3, 1, sharex=True)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
     error = np.linalg.norm(s.position - s.reference, axis=1)[::stride]
     axes[0].plot(t, error, color="tab:blue", label="|p - p_r|")

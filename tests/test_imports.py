@@ -18,7 +18,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 #: the top-level packages in import order: lower never imports higher
-LAYERS = {"alloc": 0, "feasibility": 1, "sim": 2, "study": 3, "report": 4, "cli": 5}
+LAYERS = {
+    "alloc": 0,
+    "feasibility": 1,
+    "sim": 2,
+    "study": 3,
+    "figures": 4,
+    "report": 5,
+    "cli": 6,
+}
 #: feasibility's sub-packages in import order: a module imports only its own rank or lower
 FEASIBILITY = {
     "static": 0,

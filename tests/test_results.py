@@ -18,7 +18,7 @@ from hoverkit.alloc.results import STATUSES, UNANSWERED, Result, jsonable
 
 
 def _all_modules():
-    for pkg in ("alloc", "feasibility", "sim"):
+    for pkg in ("alloc", "feasibility", "sim", "study", "figures", "report"):
         root = importlib.import_module(f"hoverkit.{pkg}")
         for info in pkgutil.walk_packages(root.__path__, f"hoverkit.{pkg}."):
             yield importlib.import_module(info.name)

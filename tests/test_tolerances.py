@@ -8,7 +8,7 @@ from pathlib import Path
 from hoverkit.alloc import tolerances
 
 ROOT = Path(__file__).resolve().parent.parent
-FOLDERS = ("alloc", "feasibility", "sim", "cli")
+FOLDERS = ("alloc", "feasibility", "sim", "study", "figures", "report", "cli")  # every layer
 #: a float literal this small in code is a tolerance (or a floor against division by zero,
 #: which is named too)
 SMALL = 1e-5
