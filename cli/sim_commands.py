@@ -499,7 +499,9 @@ def closed_loop_text(closed: ClosedLoopAudit, *, markdown: bool = False) -> str:
         rows.append(
             (
                 ",".join(map(str, c.failed)),
-                "hovers" if c.hovers_statically else "no",
+                "hovers"
+                if c.hovers_statically
+                else ("no; spins" if c.hover_source == "relaxed_hover" else "no"),
                 VERDICT[c.status],
                 delay_cell,
                 c.max_position_error_m,
