@@ -330,10 +330,19 @@ def _read_keys(airframe: int, params: dict[str, float], n: int) -> tuple[str, ..
 def _defaulted_parameters(
     params: dict[str, float], count: int, airframe: int, source: str
 ) -> list[str]:
-    """One warning per rotor naming each ``CA_ROTORn_*`` value PX4's default fills in; an error
-    for a rotor below the count with no parameter at all (when the file describes any rotor)."""
+    """The warning naming each ``CA_ROTORn_*`` value PX4's default fills in (rotor by rotor); an
+    error for a rotor below the count with no parameter at all (when the file describes any
+    rotor; a parameter beyond the count then names the likely misnumbered rotor)."""
     given = {int(m.group(1)) for m in map(_ANY_ROTOR_KEY.match, params) if m}
     phantom = [n for n in range(count) if n not in given]
+    beyond = [k for k in params if (m := _ANY_ROTOR_KEY.match(k)) and int(m[1]) >= count]
+    if phantom and beyond:
+        raise VehicleFileError(
+            f"{beyond[0]} names a rotor at or beyond CA_ROTOR_COUNT {count} while CA_ROTOR"
+            f"{phantom[0]} has no parameters: renumber the rotor (or raise the count)",
+            source=source,
+            field=beyond[0],
+        )
     if phantom and given:
         listed = ", ".join(f"CA_ROTOR{n}" for n in phantom)
         raise VehicleFileError(
@@ -343,7 +352,7 @@ def _defaulted_parameters(
             source=source,
             field="CA_ROTOR_COUNT",
         )
-    warnings = []
+    total, per_rotor = 0, []
     for n in range(count):
         defaulted = [
             f"{k} = {PX4_DEFAULTS[k]:g}"
@@ -351,8 +360,14 @@ def _defaulted_parameters(
             if f"CA_ROTOR{n}_{k}" not in params
         ]
         if defaulted:
-            warnings.append(f"CA_ROTOR{n}: PX4's defaults used for " + ", ".join(defaulted))
-    return warnings
+            total += len(defaulted)
+            per_rotor.append(f"CA_ROTOR{n} ({', '.join(defaulted)})")
+    if not total:
+        return []
+    return [
+        f"PX4's defaults used for {total} parameter(s) the file does not set: "
+        + ", ".join(per_rotor)
+    ]
 
 
 def _px4_rotor(
@@ -552,7 +567,7 @@ def _unread_parameters(params: dict[str, float], count: int, rev: int, airframe:
             unknown.append(key)
     if beyond:
         warnings.append(
-            f"ignored {len(beyond)} parameter(s) of rotors at or beyond CA_ROTOR_COUNT {count} "
+            f"dropped {len(beyond)} parameter(s) of rotors at or beyond CA_ROTOR_COUNT {count} "
             "(PX4 reads only the first CA_ROTOR_COUNT; a QGroundControl export lists every "
             "instance): " + ", ".join(beyond[:4]) + (", ..." if len(beyond) > 4 else "")
         )

@@ -337,7 +337,7 @@ def test_a_qgc_export_with_every_instance_imports_as_its_count(tmp_path):
     assert v.n == 6
     np.testing.assert_array_equal(v.wrench_matrix, reference.wrench_matrix)
     assert any(
-        "ignored 48 parameter(s) of rotors at or beyond CA_ROTOR_COUNT 6" in w
+        "dropped 48 parameter(s) of rotors at or beyond CA_ROTOR_COUNT 6" in w
         for w in v.load_warnings
     )
 
@@ -353,14 +353,16 @@ def test_the_count_is_capped_at_twelve_as_px4_does(tmp_path):
 
 
 def test_defaulted_parameters_are_warned_in_json(cli):
+    """Every parameter PX4's defaults fill in is named, rotor by rotor (JSON and stderr)."""
     code, out, err = cli("show", AIRFRAMES["4001_quad_x"], "--mass", "1.5", "--json")
     assert code == 0, err
     warnings = json.loads(out)["warnings"]
-    assert any(
-        w.startswith("CA_ROTOR0: PX4's defaults used for") and "CT = 6.5" in w for w in warnings
-    )
+    defaults = [w for w in warnings if w.startswith("PX4's defaults used for 22 parameter(s)")]
+    assert len(defaults) == 1
+    for n, km in ((0, ", KM = 0.05"), (1, ", KM = 0.05"), (2, ")"), (3, ")")):
+        assert f"CA_ROTOR{n} (PZ = 0, AX = 0, AY = 0, AZ = -1, CT = 6.5{km}" in defaults[0]
     code, out, err = cli("show", AIRFRAMES["4001_quad_x"], "--mass", "1.5")
-    assert "warning: CA_ROTOR3: PX4's defaults used for" in err
+    assert "warning: PX4's defaults used for 22 parameter(s)" in err
 
 
 def test_an_include_beside_the_file_is_followed(tmp_path):
