@@ -280,8 +280,8 @@ def export_target(args: argparse.Namespace) -> str:
     chosen = [name for name, on in (("px4", args.px4), ("ardupilot-lua", args.ardupilot_lua)) if on]
     if len(chosen) != 1:
         raise OptionError(
-            "give one format: --px4 (PX4 parameters) or --ardupilot-lua (an ArduPilot Lua "
-            "motor-matrix script)"
+            "give one format: --px4 (PX4 parameters), --ardupilot-lua (an ArduPilot Lua "
+            "motor-matrix script) or --c DIR (the C allocator)"
         )
     if args.six_dof and chosen[0] != "ardupilot-lua":
         raise OptionError("--six-dof applies to --ardupilot-lua; drop it or export the Lua script")
