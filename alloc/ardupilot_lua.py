@@ -5,8 +5,8 @@ Two of ArduPilot's scripting frames take a motor matrix from a Lua script at boo
 * ``FRAME_CLASS 15`` (scripted matrix, ``AP_MotorsMatrix``):
   ``Motors_matrix:add_motor_raw(motor, roll, pitch, yaw, test_order)`` per motor,
   ``Motors_matrix:set_throttle_factor(motor, throttle)`` and ``Motors_matrix:init(count)``;
-  ArduPilot scales roll, pitch and yaw each to a largest magnitude of 0.5 on ``init``
-  (``normalise_rpy_factors``), as written here;
+  the factors are written as ArduPilot's built-in tables are after ``normalise_rpy_factors``
+  (roll, pitch and yaw each scaled to a largest magnitude of 0.5, throttle to at most 1);
 * ``FRAME_CLASS 16`` (6DoF scripting, ``AP_MotorsMatrix_6DoF_Scripting``):
   ``Motors_6DoF:add_motor(motor, roll, pitch, yaw, throttle, forward, right, reversible,
   test_order)`` and ``Motors_6DoF:init(count)``; its factors are used as given, the commands
