@@ -110,6 +110,10 @@ def _register_audit(sub: argparse._SubParsersAction) -> None:
                 "hoverkit audit octorotor-x --require-tolerance 1",
                 "exit 1 unless it hovers with any one rotor failed (for a build script)",
             ),
+            (
+                "hoverkit audit tilted-hexarotor --closed-loop",
+                "and fly each single failure: recovered? the critical detection delay",
+            ),
             notes=hover_terms(robustness=True),
         ),
     )

@@ -52,8 +52,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Does the vehicle recover, in closed loop, when a rotor stops in flight? "
         "Flies the rotor-failure scenario of Michieletto et al. Sec. VI: hover (phase "
         "I); a rotor stops; the controller switches to the failure set and its static hover "
-        "(II, K_p = 0), holds the position (III) and returns (IV).  Non-idealities of Sec. VI "
-        "are on unless --ideal.",
+        "(II, K_p = 0), holds the position (III) and returns (IV).  A failure set without a "
+        "static hover flies its spinning hover when it has one (Mueller & D'Andrea Sec. 5.3: "
+        "the reduced-attitude LQR); tiltable units tilt (allocation through A' every step, "
+        "servos at their rate limits).  Non-idealities of Sec. VI are on unless --ideal.",
         epilog=examples(
             (
                 "hoverkit simulate tilted-hexarotor --failed 3@5 --plot recovery.png",
@@ -62,6 +64,14 @@ def register(sub: argparse._SubParsersAction) -> None:
             (
                 "hoverkit simulate octorotor-x --failed 1@5,2@8 --detection-delay 0.05 --json",
                 "two rotors lost 3 s apart, each detected 50 ms late, as JSON",
+            ),
+            (
+                "hoverkit simulate hummingbird --failed 4@2 --plot spin.png",
+                "a quadrotor loses a propeller and settles into its spinning hover",
+            ),
+            (
+                "hoverkit simulate dual-tilt-trirotor --stuck 1@5 --series run.csv",
+                "a tiltable unit's servo sticks at 5 s; every control step to a CSV file",
             ),
             notes="verdicts: RECOVERED (back at the reference and hovering), NOT RECOVERED "
             "(stayed up, did not come back within the duration), LOST (diverged: fell or left "
