@@ -621,7 +621,7 @@ def _checked_settings(
     settings = RunSettings(
         start_position=start,
         vehicle=vehicle,
-        controller=controller,
+        controller="tilt_allocation" if vehicle.tiltable else controller,
         failures=tuple(_failure_schedule(vehicle, failures, float(duration))),
         stuck=tuple(_stuck_schedule(vehicle, stuck, float(duration))),
         duration_s=float(duration),
@@ -725,7 +725,8 @@ def simulate(
         position step, as in Mueller & D'Andrea Fig. 7).
 
     A vehicle with tiltable units flies the level hover through ``A'``
-    (:class:`~hoverkit.sim.tilting_control.TiltController`; ``controller`` does not apply); a
+    (:class:`~hoverkit.sim.tilting_control.TiltController`; ``controller`` does not apply and
+    the result says ``"tilt_allocation"``); a
     fixed-rotor failure set without a static hover flies the spinning hover when it has one
     (:func:`~hoverkit.sim.spinning.recovery_hover_point`).
 

@@ -66,6 +66,7 @@ def step_run(request):
 def test_trirotor_returns_from_a_1_m_step_level(step_run):
     run = step_run
     assert run.status == "recovered", run.note
+    assert run.controller == "tilt_allocation"
     s = run.series
     error = np.linalg.norm(s.position - np.zeros(3), axis=1)
     assert error[0] == pytest.approx(1.0)
