@@ -623,10 +623,12 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
     """The vehicle as PX4 ``CA_*`` parameters (inverse of :func:`vehicle_from_px4`).
 
     Raises :class:`VehicleFileError` for what PX4 cannot express: a lower thrust bound other
-    than 0 (or ``-CT`` when reversible) and tiltable units.
+    than 0 (or ``-CT`` when reversible) and tiltable units -- except those of a vehicle imported
+    as CA_AIRFRAME 8 (multirotor with tilt), whose servos are written back (:func:`_tilt_servo`).
     """
     params: dict[str, float] = {"CA_ROTOR_COUNT": vehicle.n}
     rev = 0
+    servos = []
     for n, rotor in enumerate(vehicle.rotors):
         lo, hi = rotor.thrust
         expected = -hi if rotor.reversible else 0.0
@@ -638,11 +640,7 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
                 field=f"rotor {rotor.id}.thrust",
             )
         if rotor.tiltable:
-            raise VehicleFileError(
-                "tiltable units have no CA_ROTOR equivalent",
-                source=vehicle.source,
-                field=f"rotor {rotor.id}.tilt_axes",
-            )
+            servos.append((n, _tilt_servo(rotor, px4_airframe_of(vehicle), vehicle.source)))
         p = FRD_TO_FLU @ np.array(rotor.position)
         a = FRD_TO_FLU @ np.array(_axis_to_write(rotor.axis))
         for key, v in zip(("PX", "PY", "PZ", "AX", "AY", "AZ"), (*p, *a), strict=True):
@@ -652,7 +650,42 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
         rev |= int(rotor.reversible) << n
     if rev:
         params["CA_R_REV"] = rev
+    if servos:  # yaw by tilt (the rotors' yaw row zeroed on import) or pitch only
+        control = 1 if all(r.drag_to_thrust == 0 for r in vehicle.rotors) else 2
+        params["CA_SV_TL_COUNT"] = len(servos)
+        for k, (n, (direction, low, high)) in enumerate(servos):
+            params[f"CA_ROTOR{n}_TILT"] = k + 1
+            params[f"CA_SV_TL{k}_CT"] = control
+            params[f"CA_SV_TL{k}_MINA"] = low
+            params[f"CA_SV_TL{k}_MAXA"] = high
+            params[f"CA_SV_TL{k}_TD"] = direction
     return params
+
+
+def _tilt_servo(rotor: Rotor, airframe: int, source: str) -> tuple[int, float, float]:
+    """``(TD, MINA, MAXA)`` [deg] of a PX4 tilt servo turning ``rotor`` as its unit tilts (the
+    inverse of :func:`~hoverkit.alloc.px4_airframe.tilt_unit`, hinge along ``+radial`` or
+    ``+tangential``), or the error: only a CA_AIRFRAME 8 vehicle (upward axes) with one tilt
+    axis whose hinge points at a whole degree has one."""
+    where = f"rotor {rotor.id}.tilt_axes"
+    if airframe != 8 or len(rotor.tilt_axes) != 1 or abs(rotor.axis[2] - 1.0) > PX4_HINGE_ATOL:
+        raise VehicleFileError(
+            "tiltable units have no CA_ROTOR equivalent", source=source, field=where
+        )
+    azimuth = rotor.azimuth
+    if rotor.tilt_axes[0] == "radial":
+        hinge = (math.cos(azimuth), math.sin(azimuth))
+    else:
+        hinge = (-math.sin(azimuth), math.cos(azimuth))
+    direction = math.degrees(math.atan2(hinge[0], hinge[1])) % 360.0
+    if abs(direction - round(direction)) > PX4_HINGE_ATOL:
+        raise VehicleFileError(
+            f"the tilt hinge points at {direction!r} deg; PX4's CA_SV_TLn_TD takes whole degrees",
+            source=source,
+            field=where,
+        )
+    low, high = (math.degrees(v) for v in rotor.tilt_range[0])
+    return round(direction) % 360, low, high
 
 
 #: the relative steps tried by :func:`_axis_to_write` (multiples of 2^-53, nearest first)
@@ -696,12 +729,14 @@ def format_px4_airframe(vehicle: Vehicle) -> str:
     return "\n".join(lines) + "\n"
 
 
-_INTEGER_PARAMS = ("CA_AIRFRAME", "CA_ROTOR_COUNT", "CA_R_REV")
+_INTEGER_PARAMS = re.compile(
+    r"^(CA_AIRFRAME|CA_ROTOR_COUNT|CA_R_REV|CA_SV_TL_COUNT|CA_ROTOR\d+_TILT|CA_SV_TL\d+_(CT|TD))$"
+)
 
 
 def _value_text(key: str, value: float) -> str:
     """An integer parameter as an integer, a float as its shortest exact repr."""
-    return str(int(value)) if key in _INTEGER_PARAMS else repr(float(value))
+    return str(int(value)) if _INTEGER_PARAMS.match(key) else repr(float(value))
 
 
 def _json_line(kind: str, data: dict) -> str:
@@ -750,6 +785,6 @@ def format_qgc_params(vehicle: Vehicle) -> str:
     params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
     lines = _header(vehicle) + ["# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
     for key, value in params.items():
-        kind = 6 if key in _INTEGER_PARAMS else 9
+        kind = 6 if _INTEGER_PARAMS.match(key) else 9
         lines.append(f"1\t1\t{key}\t{_value_text(key, value)}\t{kind}")
     return "\n".join(lines) + "\n"

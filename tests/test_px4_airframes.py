@@ -410,6 +410,9 @@ def test_the_multirotor_with_tilt_keeps_its_yaw_servo_and_hovers(cli):
     code, out, err = cli("check", path, "--mass", "1.0", "--json")
     assert code == 0, err
     assert json.loads(out)["verdict"] != "none"
+    text = format_px4_airframe(v)  # the servo is written back: CA_AIRFRAME 8, hinge at 270 deg
+    for line in ("CA_SV_TL_COUNT 1", "CA_ROTOR2_TILT 1", "CA_SV_TL0_TD 270", "CA_SV_TL0_CT 1"):
+        assert f"param set-default {line}\n" in text
 
 
 @pytest.mark.parametrize("value", [10, 11, 12, 5, 6])
