@@ -221,10 +221,15 @@ def _frame(params: dict[str, float], source: str) -> tuple[str, tuple[MotorDef, 
             field="FRAME_TYPE",
         )
     if table is None:
+        where = (
+            "its motor matrix is in a Lua script, not in the parameters"
+            if class_name.endswith(("SCRIPTING_MATRIX", "SCRIPTING"))
+            else "only AP_MotorsMatrix's quad, hexa, octa, octaquad, Y6, dodecahexa and deca "
+            "tables are"
+        )
         raise VehicleFileError(
             f"FRAME_CLASS {frame_class} ({class_name}) is not a motor-matrix frame hoverkit "
-            "models (only AP_MotorsMatrix's quad, hexa, octa, octaquad, Y6, dodecahexa and "
-            "deca tables); describe the vehicle in a TOML file",
+            f"models ({where}); describe the vehicle in a TOML file",
             source=source,
             field="FRAME_CLASS",
         )
