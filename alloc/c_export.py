@@ -338,6 +338,27 @@ def _fill(text: str, values: dict[str, str], prefix: str) -> str:
     return text
 
 
+_STRATEGY_TEXT = {
+    "tables": "tables -- inv(H_FF), the projector onto range(W A_F) and pinv(W A_F) for all "
+    "2^{n} free sets are constant data",
+    "online": "online -- a Cholesky factor of H_FF, updated by one row per active-set step; "
+    "the rare path (a wrench not met) takes a Gram-Schmidt basis or a Jacobi SVD of W A_F",
+}
+
+
+def _check_names(prefix, max_iterations) -> None:
+    """Raise :class:`OptionError` for a prefix that is no C identifier start or a bad cap."""
+    if not isinstance(prefix, str) or not _PREFIX.match(prefix):
+        raise OptionError(
+            f"--prefix {prefix!r}: give a C identifier prefix of lower-case letters, digits "
+            "and '_' starting with a letter (at most 16), e.g. hk"
+        )
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int):
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    if max_iterations < 1:
+        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+
+
 def generate_c(
     vehicle: Vehicle,
     *,
@@ -352,15 +373,7 @@ def generate_c(
     prefix: str = "hk",
 ) -> tuple[dict[str, str], CExport]:
     """``({file name: text}, summary)`` of the C allocator (:func:`export_c` writes them)."""
-    if not isinstance(prefix, str) or not _PREFIX.match(prefix):
-        raise OptionError(
-            f"--prefix {prefix!r}: give a C identifier prefix of lower-case letters, digits "
-            "and '_' starting with a letter (at most 16), e.g. hk"
-        )
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int):
-        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
-    if max_iterations < 1:
-        raise OptionError(f"max_iterations {max_iterations!r} must be an integer >= 1")
+    _check_names(prefix, max_iterations)
     qp = _qp(vehicle, weights, regularization, preferred, tolerance, hover_wrench)
     real = "float" if float32 else "double"
     condition = float(np.linalg.cond(qp.H))
@@ -378,19 +391,11 @@ def generate_c(
     data, size = _data_section(qp, strategy, real, refine)
     free_bytes = free_set_table_bytes(n, 4 if float32 else 8) if strategy == "tables" else 0
     flops = worst_case_flops(n, strategy, refine, max_iterations)
-    version = _version()
-    strategy_text = (
-        f"tables -- inv(H_FF), the projector onto range(W A_F) and pinv(W A_F) for all 2^{n} "
-        "free sets are constant data"
-        if strategy == "tables"
-        else "online -- a Cholesky factor of H_FF, updated by one row per active-set step; "
-        "the rare path (a wrench not met) takes a Jacobi SVD of W A_F"
-    )
     values = {
         "VEHICLE": vehicle.name,
-        "VERSION": version,
+        "VERSION": _version(),
         "EPS": repr(qp.eps),
-        "STRATEGY_TEXT": strategy_text,
+        "STRATEGY_TEXT": _STRATEGY_TEXT[strategy].format(n=n),
         "TABLE_BYTES": str(size),
         "FREE_SET_BYTES": str(free_bytes),
         "FLOPS_TEXT": f"{max_iterations} iterations of O(n^2) on n = {n}, plus the status",

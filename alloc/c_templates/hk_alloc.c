@@ -747,8 +747,10 @@ static void hk_start_clipped(hk_allocator *a, const hk_real *x, uint32_t *free, 
     }
 }
 
-/* The active-set loop (Nocedal & Wright, Algorithm 16.3, on bounds).  One function: the
- * working set travels as bit masks through every step. */
+/* The active-set loop (Nocedal & Wright, Algorithm 16.3, on bounds).  One function, as the
+ * numba kernel's _core: the working set travels as three bit masks and the linear term, the
+ * solve order and the iterate stay in registers and local arrays across the steps, which
+ * helpers returning several values would spill and pass by pointer at every step. */
 int hk_allocate(hk_allocator *a, const hk_real wrench[6], hk_real out[HK_N])
 {
     hk_real w[6], f[HK_N], r[HK_N], x[HK_N], xs[HK_N], fmax = 0, tol;
