@@ -181,7 +181,7 @@ def test_simulate_failed_is_the_same_run_as_fail(cli):
         )
         assert code == 0, err
         data = json.loads(out)
-        data.pop("wall_time_s"), data.pop("loop_wall_time_s")
+        data.pop("wall_time_s"), data.pop("loop_wall_time_s"), data.pop("generated_at")
         return data
 
     new = run("--failed", "3@1,6@1.5")
