@@ -19,18 +19,16 @@ takes its parameters from that file when it sits beside it.
 
 Export writes what PX4 has no parameter for (mass, inertia, gravity, body drag, the
 description, each rotor's id, spin, hover bounds, k_f, rotor inertia and thrust rate) as
-``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor: {json}`` comment lines, which import
-reads back, so TOML -> PX4 -> import gives the same vehicle; the name is the first comment line
+``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor: {json}`` comment lines
+(:mod:`.px4_extras`), which import reads back, so TOML -> PX4 -> import gives the same vehicle; the name is the first comment line
 only, and import names the vehicle after the file (``4001_quad_x`` -> ``quad_x``), as for any
 PX4 file, so a file named after the vehicle reads back with its name.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import re
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +42,14 @@ from .px4_airframe import (
     rotor_tilt,
     tilt_servos,
     tilt_unit,
+)
+from .px4_extras import (
+    axis_to_write,
+    export_header,
+    px4_airframe_of,
+    read_hoverkit_comments,
+    tilt_servo_params,
+    with_saved_rotors,
 )
 from .tolerances import (
     POINT_MASS_INERTIA_FLOOR,
@@ -76,8 +82,6 @@ _INCLUDE = re.compile(r"^\s*(?:\.|source)\s+(\S+)\s*$")
 _AIRFRAME_INCLUDE = re.compile(r"^\s*(?:\.|source)\s+\S*airframes/\S+", re.MULTILINE)
 _ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(PX|PY|PZ|AX|AY|AZ|CT|KM)$")
 _ANY_ROTOR_KEY = re.compile(r"^CA_ROTOR(\d+)_(\w+)$")
-_HOVERKIT_LINE = re.compile(r"^#\s*hoverkit-(vehicle|rotor):\s*(\{.*\})\s*$")
-_AIRFRAME_NOTE = re.compile(r"\(CA_AIRFRAME (\d+):")
 #: what PX4's vehicle-type defaults scripts set of the ``CA_*`` parameters (ROMFS
 #: ``init.d/rc.fw_defaults``: the fixed-wing class); the other ``rc.*`` scripts set none
 DEFAULTS_SCRIPTS = {"rc.fw_defaults": {"CA_AIRFRAME": 1.0}}
@@ -178,31 +182,6 @@ def _included(target: str, lineno: int, source: str, folder: Path | None, depth:
     return read_px4_parameters(text, str(found), found.parent, depth + 1)
 
 
-def read_hoverkit_comments(text: str, source: str = "<px4>") -> dict:
-    """The ``# hoverkit-vehicle:`` / ``# hoverkit-rotor:`` lines an export writes:
-    ``{"vehicle": {...}, "rotors": {index: {...}}}`` (empty when there are none)."""
-    found: dict = {"vehicle": {}, "rotors": {}}
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        match = _HOVERKIT_LINE.match(raw.strip())
-        if not match:
-            continue
-        try:
-            data = json.loads(match.group(2))
-        except json.JSONDecodeError as exc:
-            raise VehicleFileError(
-                f"line {lineno}: the hoverkit-{match.group(1)} comment is not JSON ({exc.msg}); "
-                "remove the line or restore it as exported",
-                source=source,
-            ) from None
-        if not isinstance(data, dict):
-            continue
-        if match.group(1) == "vehicle":
-            found["vehicle"] = data
-        elif isinstance(data.get("index"), int):
-            found["rotors"][data["index"]] = data
-    return found
-
-
 def vehicle_from_px4(
     params: dict[str, float],
     *,
@@ -248,7 +227,7 @@ def vehicle_from_px4(
             "the rotors' drag yaw is kept instead, so yaw stays controllable"
         )
     warnings += _tilt_notes(params, rotors, count, servos, airframe)
-    rotors = _with_saved_rotors(rotors, extras.get("rotors", {}), warnings)
+    rotors = with_saved_rotors(rotors, extras.get("rotors", {}), warnings)
     description = f"imported from PX4 CA_ROTOR parameters (CA_AIRFRAME {airframe}: " + (
         f"{AIRFRAMES[airframe]})"
     )
@@ -495,39 +474,6 @@ def _tilt_notes(params, rotors, count, servos, airframe) -> list[str]:
     return notes
 
 
-def _with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> list[Rotor]:
-    """The rotors with what an export's ``hoverkit-rotor`` comments carried (id, spin, hover
-    bounds, k_f, rotor inertia, thrust rate), when they describe these rotors: a comment whose
-    thrust bound is not the rotor's CT (the parameters were edited) is ignored with a warning."""
-    if not saved:
-        return rotors
-    out = []
-    for n, rotor in enumerate(rotors):
-        data = saved.get(n)
-        if data is None or list(data.get("thrust", [])) != list(rotor.thrust):
-            out.append(rotor)
-            if data is not None:
-                warnings.append(
-                    f"the hoverkit-rotor comment of CA_ROTOR{n} does not match its parameters "
-                    "(edited after export?); it is ignored"
-                )
-            continue
-        changes = {k: data[k] for k in ("id", "k_f", "rotor_inertia", "thrust_rate") if k in data}
-        if "hover" in data:
-            changes["hover"] = tuple(data["hover"])
-        if data.get("spin") in (1, -1):
-            changes["spin"] = data["spin"]
-        try:
-            out.append(replace(rotor, **changes))
-        except (TypeError, VehicleFileError) as exc:
-            raise VehicleFileError(
-                f"the hoverkit-rotor comment of CA_ROTOR{n} is not valid ({exc}); remove it or "
-                "restore it as exported",
-                field=f"CA_ROTOR{n}",
-            ) from None
-    return out
-
-
 def _estimated_inertia(mass: float, rotors: list[Rotor], source: str) -> np.ndarray:
     """:func:`point_mass_inertia` over the rotor positions (an error when they are too large
     to give a finite one; a bad mass is reported by :class:`Vehicle`)."""
@@ -624,7 +570,8 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
 
     Raises :class:`VehicleFileError` for what PX4 cannot express: a lower thrust bound other
     than 0 (or ``-CT`` when reversible) and tiltable units -- except those of a vehicle imported
-    as CA_AIRFRAME 8 (multirotor with tilt), whose servos are written back (:func:`_tilt_servo`).
+    as CA_AIRFRAME 8 (multirotor with tilt), whose servos are written back
+    (:func:`~hoverkit.alloc.px4_extras.tilt_servo_params`).
     """
     params: dict[str, float] = {"CA_ROTOR_COUNT": vehicle.n}
     rev = 0
@@ -640,9 +587,9 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
                 field=f"rotor {rotor.id}.thrust",
             )
         if rotor.tiltable:
-            servos.append((n, _tilt_servo(rotor, px4_airframe_of(vehicle), vehicle.source)))
+            servos.append((n, tilt_servo_params(rotor, px4_airframe_of(vehicle), vehicle.source)))
         p = FRD_TO_FLU @ np.array(rotor.position)
-        a = FRD_TO_FLU @ np.array(_axis_to_write(rotor.axis))
+        a = FRD_TO_FLU @ np.array(axis_to_write(rotor.axis))
         for key, v in zip(("PX", "PY", "PZ", "AX", "AY", "AZ"), (*p, *a), strict=True):
             params[f"CA_ROTOR{n}_{key}"] = float(v) + 0.0  # no "-0.0"
         params[f"CA_ROTOR{n}_CT"] = hi
@@ -662,58 +609,6 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
     return params
 
 
-def _tilt_servo(rotor: Rotor, airframe: int, source: str) -> tuple[int, float, float]:
-    """``(TD, MINA, MAXA)`` [deg] of a PX4 tilt servo turning ``rotor`` as its unit tilts (the
-    inverse of :func:`~hoverkit.alloc.px4_airframe.tilt_unit`, hinge along ``+radial`` or
-    ``+tangential``), or the error: only a CA_AIRFRAME 8 vehicle (upward axes) with one tilt
-    axis whose hinge points at a whole degree has one."""
-    where = f"rotor {rotor.id}.tilt_axes"
-    if airframe != 8 or len(rotor.tilt_axes) != 1 or abs(rotor.axis[2] - 1.0) > PX4_HINGE_ATOL:
-        raise VehicleFileError(
-            "tiltable units have no CA_ROTOR equivalent", source=source, field=where
-        )
-    azimuth = rotor.azimuth
-    if rotor.tilt_axes[0] == "radial":
-        hinge = (math.cos(azimuth), math.sin(azimuth))
-    else:
-        hinge = (-math.sin(azimuth), math.cos(azimuth))
-    direction = math.degrees(math.atan2(hinge[0], hinge[1])) % 360.0
-    if abs(direction - round(direction)) > PX4_HINGE_ATOL:
-        raise VehicleFileError(
-            f"the tilt hinge points at {direction!r} deg; PX4's CA_SV_TLn_TD takes whole degrees",
-            source=source,
-            field=where,
-        )
-    low, high = (math.degrees(v) for v in rotor.tilt_range[0])
-    return round(direction) % 360, low, high
-
-
-#: the relative steps tried by :func:`_axis_to_write` (multiples of 2^-53, nearest first)
-_AXIS_STEPS = (0, 1, -1, 2, -2, 3, -3, 4, -4, 6, -6, 8, -8)
-
-
-def _axis_to_write(axis: tuple[float, float, float]) -> tuple[float, ...]:
-    """A multiple of the unit ``axis`` that :class:`Rotor`'s normalisation ``v / hypot(v)``
-    turns back into ``axis`` bit for bit (``axis`` itself need not be one: normalising a unit
-    vector again can move its last bit), so an export reads back to the same matrix."""
-    for step in _AXIS_STEPS:
-        scale = 1.0 + step * 2.0**-53
-        candidate = tuple(v * scale for v in axis)
-        if tuple(v / math.hypot(*candidate) for v in candidate) == tuple(axis):
-            return candidate
-    return tuple(axis)
-
-
-def px4_airframe_of(vehicle: Vehicle) -> int:
-    """The ``CA_AIRFRAME`` an export writes: the class the vehicle was imported with (its
-    description says ``(CA_AIRFRAME N: ...)``), else 7 (motors, 6DOF: PX4's class for
-    reversible rotors in any direction) when a rotor is reversible, else 0 (multirotor)."""
-    note = _AIRFRAME_NOTE.search(vehicle.description or "")
-    if note and int(note.group(1)) in AIRFRAMES:
-        return int(note.group(1))
-    return 7 if any(r.reversible for r in vehicle.rotors) else 0
-
-
 def format_px4_airframe(vehicle: Vehicle) -> str:
     """PX4 airframe-script lines (``param set-default``) for the vehicle, with a header and the
     ``hoverkit-*`` comments (module docstring).
@@ -723,7 +618,7 @@ def format_px4_airframe(vehicle: Vehicle) -> str:
     files never hold one.
     """
     params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
-    lines = _header(vehicle)
+    lines = export_header(vehicle)
     for key, value in params.items():
         lines.append(f"param set-default {key} {_value_text(key, value)}")
     return "\n".join(lines) + "\n"
@@ -739,43 +634,6 @@ def _value_text(key: str, value: float) -> str:
     return str(int(value)) if _INTEGER_PARAMS.match(key) else repr(float(value))
 
 
-def _json_line(kind: str, data: dict) -> str:
-    """One ``# hoverkit-KIND: {...}`` comment line (ASCII, no newline possible)."""
-    return f"# hoverkit-{kind}: " + json.dumps(data, ensure_ascii=True, separators=(",", ":"))
-
-
-def _header(vehicle: Vehicle) -> list[str]:
-    """Comment lines: the name (control characters escaped), the mass, the id mapping, and the
-    ``hoverkit-vehicle`` / ``hoverkit-rotor`` data that import reads back."""
-    airframe = px4_airframe_of(vehicle)
-    lines = [
-        f"# {escaped_text(vehicle.name)}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
-        f"# CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}); mass {vehicle.mass!r} kg and what "
-        "else PX4 has no parameter for are in the hoverkit-* lines, which hoverkit reads back "
-        f"(another tool: pass --mass {vehicle.mass!r})",
-    ]
-    if vehicle.ids != tuple(range(1, vehicle.n + 1)):
-        mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
-        lines.append(f"# rotor ids: {mapping}")
-    saved = {  # not the name: import names the vehicle after the file, as for any PX4 file
-        "mass": vehicle.mass,
-        "inertia": [list(row) for row in vehicle.inertia],
-        "gravity": vehicle.gravity,
-        "description": vehicle.description,
-    }
-    if vehicle.body_drag is not None:
-        saved["body_drag"] = np.asarray(vehicle.body_drag, dtype=float).tolist()
-    lines.append(_json_line("vehicle", saved))
-    for n, rotor in enumerate(vehicle.rotors):
-        data = {"index": n, "id": rotor.id, "spin": rotor.spin, "thrust": list(rotor.thrust)}
-        data["hover"] = list(rotor.hover)
-        for key in ("k_f", "rotor_inertia", "thrust_rate"):
-            if getattr(rotor, key) is not None:
-                data[key] = getattr(rotor, key)
-        lines.append(_json_line("rotor", data))
-    return lines
-
-
 def format_qgc_params(vehicle: Vehicle) -> str:
     """The parameters as a QGroundControl ``.params`` file: ``#`` comment lines (as in
     :func:`format_px4_airframe`), then one tab-separated ``vehicle-id component-id name value
@@ -783,7 +641,7 @@ def format_qgc_params(vehicle: Vehicle) -> str:
     with :func:`read_px4_file` to the same vehicle.
     """
     params = {"CA_AIRFRAME": px4_airframe_of(vehicle), **px4_parameters(vehicle)}
-    lines = _header(vehicle) + ["# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
+    lines = export_header(vehicle) + ["# Vehicle-Id\tComponent-Id\tName\tValue\tType"]
     for key, value in params.items():
         kind = 6 if _INTEGER_PARAMS.match(key) else 9
         lines.append(f"1\t1\t{key}\t{_value_text(key, value)}\t{kind}")

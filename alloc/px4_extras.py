@@ -1,0 +1,176 @@
+"""What a PX4 export carries beyond PX4's own parameters, and how import reads it back.
+
+PX4 has no parameter for a vehicle's mass, inertia, gravity, body drag or description, nor for
+a rotor's id, spin (when ``KM`` is 0), hover bounds, ``k_f``, rotor inertia or thrust rate.
+:func:`export_header` writes them as ``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor:
+{json}`` comment lines (ASCII JSON: no name or text can add a line), which
+:func:`read_hoverkit_comments` and :func:`with_saved_rotors` read back.  Beside them:
+:func:`px4_airframe_of`, the ``CA_AIRFRAME`` an export writes; :func:`tilt_servo_params`, a
+tiltable unit as PX4 tilt-servo parameters (the inverse of ``px4_airframe.tilt_unit``); and
+:func:`axis_to_write`, an axis that normalises back to the same bits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import replace
+
+import numpy as np
+
+from .errors import VehicleFileError
+from .px4_airframe import AIRFRAMES
+from .tolerances import PX4_HINGE_ATOL
+from .vehicle import Rotor, Vehicle
+from .vehicle_file import escaped_text
+
+_HOVERKIT_LINE = re.compile(r"^#\s*hoverkit-(vehicle|rotor):\s*(\{.*\})\s*$")
+_AIRFRAME_NOTE = re.compile(r"\(CA_AIRFRAME (\d+):")
+
+
+def read_hoverkit_comments(text: str, source: str = "<px4>") -> dict:
+    """The ``# hoverkit-vehicle:`` / ``# hoverkit-rotor:`` lines an export writes:
+    ``{"vehicle": {...}, "rotors": {index: {...}}}`` (empty when there are none)."""
+    found: dict = {"vehicle": {}, "rotors": {}}
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        match = _HOVERKIT_LINE.match(raw.strip())
+        if not match:
+            continue
+        try:
+            data = json.loads(match.group(2))
+        except json.JSONDecodeError as exc:
+            raise VehicleFileError(
+                f"line {lineno}: the hoverkit-{match.group(1)} comment is not JSON ({exc.msg}); "
+                "remove the line or restore it as exported",
+                source=source,
+            ) from None
+        if not isinstance(data, dict):
+            continue
+        if match.group(1) == "vehicle":
+            found["vehicle"] = data
+        elif isinstance(data.get("index"), int):
+            found["rotors"][data["index"]] = data
+    return found
+
+
+def with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> list[Rotor]:
+    """The rotors with what an export's ``hoverkit-rotor`` comments carried (id, spin, hover
+    bounds, k_f, rotor inertia, thrust rate), when they describe these rotors: a comment whose
+    thrust bound is not the rotor's CT (the parameters were edited) is ignored with a warning."""
+    if not saved:
+        return rotors
+    out = []
+    for n, rotor in enumerate(rotors):
+        data = saved.get(n)
+        if data is None or list(data.get("thrust", [])) != list(rotor.thrust):
+            out.append(rotor)
+            if data is not None:
+                warnings.append(
+                    f"the hoverkit-rotor comment of CA_ROTOR{n} does not match its parameters "
+                    "(edited after export?); it is ignored"
+                )
+            continue
+        changes = {k: data[k] for k in ("id", "k_f", "rotor_inertia", "thrust_rate") if k in data}
+        if "hover" in data:
+            changes["hover"] = tuple(data["hover"])
+        if data.get("spin") in (1, -1):
+            changes["spin"] = data["spin"]
+        try:
+            out.append(replace(rotor, **changes))
+        except (TypeError, VehicleFileError) as exc:
+            raise VehicleFileError(
+                f"the hoverkit-rotor comment of CA_ROTOR{n} is not valid ({exc}); remove it or "
+                "restore it as exported",
+                field=f"CA_ROTOR{n}",
+            ) from None
+    return out
+
+
+def px4_airframe_of(vehicle: Vehicle) -> int:
+    """The ``CA_AIRFRAME`` an export writes: the class the vehicle was imported with (its
+    description says ``(CA_AIRFRAME N: ...)``), else 7 (motors, 6DOF: PX4's class for
+    reversible rotors in any direction) when a rotor is reversible, else 0 (multirotor)."""
+    note = _AIRFRAME_NOTE.search(vehicle.description or "")
+    if note and int(note.group(1)) in AIRFRAMES:
+        return int(note.group(1))
+    return 7 if any(r.reversible for r in vehicle.rotors) else 0
+
+
+def tilt_servo_params(rotor: Rotor, airframe: int, source: str) -> tuple[int, float, float]:
+    """``(TD, MINA, MAXA)`` [deg] of a PX4 tilt servo turning ``rotor`` as its unit tilts (the
+    inverse of :func:`~hoverkit.alloc.px4_airframe.tilt_unit`, hinge along ``+radial`` or
+    ``+tangential``), or the error: only a CA_AIRFRAME 8 vehicle (upward axes) with one tilt
+    axis whose hinge points at a whole degree has one."""
+    where = f"rotor {rotor.id}.tilt_axes"
+    if airframe != 8 or len(rotor.tilt_axes) != 1 or abs(rotor.axis[2] - 1.0) > PX4_HINGE_ATOL:
+        raise VehicleFileError(
+            "tiltable units have no CA_ROTOR equivalent", source=source, field=where
+        )
+    azimuth = rotor.azimuth
+    if rotor.tilt_axes[0] == "radial":
+        hinge = (math.cos(azimuth), math.sin(azimuth))
+    else:
+        hinge = (-math.sin(azimuth), math.cos(azimuth))
+    direction = math.degrees(math.atan2(hinge[0], hinge[1])) % 360.0
+    if abs(direction - round(direction)) > PX4_HINGE_ATOL:
+        raise VehicleFileError(
+            f"the tilt hinge points at {direction!r} deg; PX4's CA_SV_TLn_TD takes whole degrees",
+            source=source,
+            field=where,
+        )
+    low, high = (math.degrees(v) for v in rotor.tilt_range[0])
+    return round(direction) % 360, low, high
+
+
+#: the relative steps tried by :func:`axis_to_write` (multiples of 2^-53, nearest first)
+_AXIS_STEPS = (0, 1, -1, 2, -2, 3, -3, 4, -4, 6, -6, 8, -8)
+
+
+def axis_to_write(axis: tuple[float, float, float]) -> tuple[float, ...]:
+    """A multiple of the unit ``axis`` that :class:`Rotor`'s normalisation ``v / hypot(v)``
+    turns back into ``axis`` bit for bit (``axis`` itself need not be one: normalising a unit
+    vector again can move its last bit), so an export reads back to the same matrix."""
+    for step in _AXIS_STEPS:
+        scale = 1.0 + step * 2.0**-53
+        candidate = tuple(v * scale for v in axis)
+        if tuple(v / math.hypot(*candidate) for v in candidate) == tuple(axis):
+            return candidate
+    return tuple(axis)
+
+
+def _json_line(kind: str, data: dict) -> str:
+    """One ``# hoverkit-KIND: {...}`` comment line (ASCII, no newline possible)."""
+    return f"# hoverkit-{kind}: " + json.dumps(data, ensure_ascii=True, separators=(",", ":"))
+
+
+def export_header(vehicle: Vehicle) -> list[str]:
+    """Comment lines: the name (control characters escaped), the mass, the id mapping, and the
+    ``hoverkit-vehicle`` / ``hoverkit-rotor`` data that import reads back."""
+    airframe = px4_airframe_of(vehicle)
+    lines = [
+        f"# {escaped_text(vehicle.name)}: CA_ROTOR parameters written by hoverkit (FRD body frame)",
+        f"# CA_AIRFRAME {airframe} ({AIRFRAMES[airframe]}); mass {vehicle.mass!r} kg and what "
+        "else PX4 has no parameter for are in the hoverkit-* lines, which hoverkit reads back "
+        f"(another tool: pass --mass {vehicle.mass!r})",
+    ]
+    if vehicle.ids != tuple(range(1, vehicle.n + 1)):
+        mapping = ", ".join(f"CA_ROTOR{n} = id {i}" for n, i in enumerate(vehicle.ids))
+        lines.append(f"# rotor ids: {mapping}")
+    saved = {  # not the name: import names the vehicle after the file, as for any PX4 file
+        "mass": vehicle.mass,
+        "inertia": [list(row) for row in vehicle.inertia],
+        "gravity": vehicle.gravity,
+        "description": vehicle.description,
+    }
+    if vehicle.body_drag is not None:
+        saved["body_drag"] = np.asarray(vehicle.body_drag, dtype=float).tolist()
+    lines.append(_json_line("vehicle", saved))
+    for n, rotor in enumerate(vehicle.rotors):
+        data = {"index": n, "id": rotor.id, "spin": rotor.spin, "thrust": list(rotor.thrust)}
+        data["hover"] = list(rotor.hover)
+        for key in ("k_f", "rotor_inertia", "thrust_rate"):
+            if getattr(rotor, key) is not None:
+                data[key] = getattr(rotor, key)
+        lines.append(_json_line("rotor", data))
+    return lines
