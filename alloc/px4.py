@@ -20,9 +20,10 @@ takes its parameters from that file when it sits beside it.
 Export writes what PX4 has no parameter for (mass, inertia, gravity, body drag, the
 description, each rotor's id, spin, hover bounds, k_f, rotor inertia and thrust rate) as
 ``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor: {json}`` comment lines
-(:mod:`.px4_extras`), which import reads back, so TOML -> PX4 -> import gives the same vehicle; the name is the first comment line
-only, and import names the vehicle after the file (``4001_quad_x`` -> ``quad_x``), as for any
-PX4 file, so a file named after the vehicle reads back with its name.
+(:mod:`.px4_extras`), which import reads back, so TOML -> PX4 -> import gives the same
+vehicle; the name is the first comment line only, and import names the vehicle after the file
+(``4001_quad_x`` -> ``quad_x``), as for any PX4 file, so a file named after the vehicle reads
+back with its name.
 """
 
 from __future__ import annotations
