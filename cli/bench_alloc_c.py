@@ -208,7 +208,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "up to 64 KB), all (free-set tables), none (online factorisation) (default auto)",
     )
     parser.add_argument(
-        "--float32", action="store_true", help="time the float build of hk_allocate"
+        "--float32",
+        action="store_true",
+        help="time the float build of hk_allocate (default: double)",
     )
     parser.add_argument(
         "--count", type=int, default=2000, metavar="N", help="wrenches per case (default 2000)"
