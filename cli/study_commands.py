@@ -39,6 +39,7 @@ SPEC_EXAMPLE = """spec file (TOML):
   max_failures = 1                  # audit depth
   force_sets = false                # ODL, hover class and LHI per case (slower)
   relaxed = false                   # look for a spinning hover where static hover fails
+  authority = true                  # control authority per hovering case (false: faster)
   [axes]                            # the grid: the product of the axes
   "ring.alpha" = [0.0, 35.0]                           # values
   "ring.beta" = { start = 0.0, stop = 10.0, num = 3 }  # or evenly spaced

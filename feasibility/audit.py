@@ -322,6 +322,7 @@ def check_case(
     force_sets: bool = True,
     intact: ControlAuthority | None = None,
     marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
+    authority: bool = True,
 ) -> AuditCase:
     """Analyse one vehicle (already ``without`` its failed rotors).
 
@@ -344,6 +345,9 @@ def check_case(
     marginal_below_pct : float
         A hover with a moment authority below this share of the intact vehicle's is marginal
         [%, 0..100].
+    authority : bool
+        Compute the control authority of a hovering case (``False``: ``authority`` stays
+        ``None``, e.g. for a design sweep that needs the verdicts only).
     """
     marginal_below_pct = check_marginal_below(marginal_below_pct)
     errors: list[tuple[str, str]] = []
@@ -385,14 +389,14 @@ def check_case(
         from hoverkit.feasibility.relaxed.hover import relaxed_hover
 
         case = replace(case, relaxed=attempt("relaxed hover", lambda: relaxed_hover(vehicle)))
-    if case.hovers:
-        authority = attempt(
+    if authority and case.hovers:
+        found = attempt(
             "control authority",
             lambda: hover_authority(
                 vehicle, case, intact=intact, marginal_below_pct=marginal_below_pct
             ),
         )
-        case = replace(case, authority=authority)
+        case = replace(case, authority=found)
     return replace(case, errors=tuple(errors))
 
 
@@ -751,6 +755,7 @@ def audit(
     progress: Callable[[int, int], None] | None = None,
     start_method: str | None = None,
     marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
+    authority: bool = True,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
 
@@ -779,6 +784,8 @@ def audit(
     marginal_below_pct : float
         A hovering case whose moment authority is below this share [%] of the intact
         vehicle's is marginal (:attr:`AuditCase.marginal`).
+    authority : bool
+        Compute each hovering case's control authority (see :func:`check_case`).
 
     Returns
     -------
@@ -796,6 +803,7 @@ def audit(
         "relaxed": relaxed,
         "force_sets": force_sets,
         "marginal_below_pct": marginal_below_pct,
+        "authority": authority,
     }
     jobs = jobs or os.cpu_count() or 1
     total = len(sets)

@@ -58,6 +58,7 @@ class SweepJob:
     max_failures: int = 1
     force_sets: bool = False
     relaxed: bool = False
+    authority: bool = True
 
 
 Batch = list[tuple[int, dict[str, Any]]]
@@ -73,6 +74,7 @@ def evaluate_batch(job: SweepJob, batch: Batch) -> list[dict[str, Any]]:
             max_failures=job.max_failures,
             force_sets=job.force_sets,
             relaxed=job.relaxed,
+            authority=job.authority,
         )
         rows.append({"design": number, **overrides, **summary})
     return rows

@@ -89,17 +89,24 @@ def empty_row(status: str, error: str) -> dict[str, Any]:
     return row
 
 
-def design_row(build: Any, *, max_failures: int, force_sets: bool, relaxed: bool) -> dict[str, Any]:
+def design_row(
+    build: Any, *, max_failures: int, force_sets: bool, relaxed: bool, authority: bool = True
+) -> dict[str, Any]:
     """The summary columns of one design: ``build()`` makes its vehicle (a
     :class:`VehicleFileError` there makes the row ``invalid_input``), then the audit in this
-    process (``jobs=1``)."""
+    process (``jobs=1``; without ``authority`` the authority columns stay empty)."""
     try:
         vehicle = build()
     except VehicleFileError as exc:
         return empty_row("invalid_input", str(exc))
     try:
         result = audit(
-            vehicle, max_failures=max_failures, jobs=1, relaxed=relaxed, force_sets=force_sets
+            vehicle,
+            max_failures=max_failures,
+            jobs=1,
+            relaxed=relaxed,
+            force_sets=force_sets,
+            authority=authority,
         )
         return audit_row(result, vehicle)
     except Exception as exc:  # noqa: BLE001 - one design's failure is its row, not the sweep's

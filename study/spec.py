@@ -6,7 +6,8 @@ A spec is a TOML file::
     max_failures = 1                 # audit depth: every failure set of up to this many rotors
     force_sets = false               # ODL, hover class, CSH, LHI per case (costs ~2x)
     relaxed = false                  # look for a spinning hover where static hover fails
-    authority = true                 # control authority of every hovering case
+    authority = true                 # control authority of every hovering case (false:
+                                     # the authority columns stay empty, ~40 % cheaper)
     [axes]                           # grid axes: their product is the design grid
     "ring.alpha" = [0.0, 35.0]                         # a list of values
     "ring.beta" = { start = 0.0, stop = 10.0, num = 3 } # evenly spaced, both ends included

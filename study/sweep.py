@@ -134,6 +134,7 @@ def run_sweep(
         max_failures=spec.max_failures,
         force_sets=spec.force_sets,
         relaxed=spec.relaxed,
+        authority=spec.authority,
     )
     total, count = len(designs), len(designs) - len(todo)
     computed = len(todo)

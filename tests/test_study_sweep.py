@@ -283,3 +283,19 @@ def test_ctrl_c_stores_every_finished_design_and_says_how_to_resume(tmp_path):
     assert 1 <= stored < 9
     resumed = run_sweep(read_spec(spec), out, engine="inline")
     assert resumed.skipped == stored and _table(out).num_rows == 9
+
+
+def test_without_authority_the_verdicts_stay_and_the_authority_columns_are_empty(tmp_path):
+    full = run_sweep(read_spec(_spec(tmp_path, ISSUE_SPEC)), tmp_path / "a", engine="inline")
+    lean = ISSUE_SPEC.replace("[axes]", "authority = false\n[axes]")
+    lean_spec = read_spec(_spec(tmp_path, lean, "lean.toml"))
+    assert spec_hash(lean_spec) != full.spec_hash
+    run_sweep(lean_spec, tmp_path / "b", engine="inline")
+    a, b = _table(tmp_path / "a").to_pylist(), _table(tmp_path / "b").to_pylist()
+    authority = {k for k in a[0] if "authority" in k} | {"marginal_cases"}
+    assert any(r["worst_moment_authority_nm"] for r in a)
+    for with_it, without in zip(a, b, strict=True):
+        assert all(without[k] in (None, 0) for k in authority)
+        assert {k: v for k, v in with_it.items() if k not in authority} == {
+            k: v for k, v in without.items() if k not in authority
+        }
