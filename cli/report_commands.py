@@ -20,7 +20,7 @@ from hoverkit.report.model import build_report
 from .exit_codes import EXIT_OK, EXIT_UNANSWERED
 from .hover_commands import available_cores, marginal_below
 from .options import add_vehicle_arguments, examples, parse_ids, vehicle_from_args
-from .render import check_output_path, print_json, printable, write_atomically
+from .render import check_output_path, print_json, printable, report_written, write_atomically
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -205,7 +205,7 @@ def run_report(args: argparse.Namespace) -> int:
         print_json(report.to_dict())
     else:
         print(report.verdict)
-        print(f"wrote {printable(args.out)}" + (f" and {printable(args.pdf)}" if args.pdf else ""))
+    report_written(args.out, *([args.pdf] if args.pdf is not None else []))
     if report.audit.unanswered:
         print(
             f"hoverkit report: {len(report.audit.unanswered)} of {len(report.audit.cases)} cases "

@@ -36,9 +36,11 @@ from .render import (
     check_plot_path,
     fmt,
     markdown_table,
+    plot_format,
     print_json,
     printable,
     quiet_command,
+    report_written,
     table,
     write_atomically,
 )
@@ -271,9 +273,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     )
     plot_info = None
     if args.plot:
-        from .sim_plot import recovery_figure
+        from hoverkit.figures.canvas import figure_bytes
+        from hoverkit.figures.recovery import recovery_figure
 
-        plot_info = recovery_figure(result, args.plot)
+        check_plot_path(args.plot, "--plot")
+        fig, drawn = recovery_figure(result)
+        write_atomically(args.plot, figure_bytes(fig, plot_format(args.plot)), "--plot")
+        plot_info = {"path": str(args.plot), "format": plot_format(args.plot), **drawn}
     series_info = None
     if series_suffix is not None:
         write_atomically(args.series, encode_series(result, series_suffix), "--series")
@@ -290,13 +296,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         print_json(record)
     else:
         print(report(result))
-        if plot_info:
-            print(f"\nplot written to {printable(plot_info['path'])}")
-        if series_info:
-            print(
-                f"time series written to {printable(series_info['path'])} "
-                f"({series_info['rows']} rows, {len(series_info['columns'])} columns)"
-            )
+    written = [info["path"] for info in (plot_info, series_info) if info]
+    report_written(*written)
     return EXIT_OK
 
 

@@ -19,12 +19,11 @@ from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.audit import AuditCase
 from hoverkit.figures.canvas import new_figure, svg_element
 from hoverkit.figures.layout import layout_figure
+from hoverkit.figures.recovery import recovery_figure
 from hoverkit.sim.result import SimulationResult
 
 #: The body planes of the three projections: (horizontal axis, vertical axis) indices.
 PLANES = ((0, 1), (0, 2), (1, 2))
-#: Samples drawn per simulation trace (a 20 s run at 500 Hz is thinned to every 12th).
-MAX_TRACE_POINTS = 800
 
 
 def layout_svg(vehicle: Vehicle, failed: frozenset[int] = frozenset(), prefix: str = "layout"):
@@ -188,36 +187,7 @@ def moment_set_svg(vehicle: Vehicle, case: AuditCase, prefix: str) -> str | None
 
 
 def simulation_svg(result: SimulationResult, prefix: str = "simulation") -> str:
-    """The closed-loop recovery over time: position error [m], tilt of body z and attitude error
-    [deg], and every rotor's command [N], with the failure and detection times marked."""
-    s = result.series
-    stride = max(1, len(s.t) // MAX_TRACE_POINTS)
-    t = s.t[::stride]
-    fig = new_figure(9.6, 6.6, dpi=96)
-    axes = fig.subplots(3, 1, sharex=True)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
-    error = np.linalg.norm(s.position - s.reference, axis=1)[::stride]
-    axes[0].plot(t, error, color="tab:blue", label="|p - p_r|")
-    height = s.position[::stride, 2] - s.reference[::stride, 2]
-    axes[0].plot(t, height, color="tab:orange", label="height error")
-    axes[0].set_ylabel("position [m]")
-    axes[1].plot(t, s.tilt_deg[::stride], color="tab:purple", label="tilt of body z")
-    axes[1].plot(t, s.attitude_error_deg[::stride], color="tab:green", label="attitude error")
-    axes[1].set_ylabel("angle [deg]")
-    for k, rid in enumerate(s.ids):
-        axes[2].plot(t, s.command[::stride, k], lw=1.2, label=f"rotor {rid}")
-    axes[2].set_ylabel("command [N]")
-    axes[2].set_xlabel("time [s]")
-    for rid, when in result.failures:
-        for ax in axes:
-            ax.axvline(when, color="tab:red", lw=1, ls="--")
-        where = axes[0].get_xaxis_transform()
-        axes[0].text(when, 0.95, f" rotor {rid} fails", transform=where, color="tab:red", va="top")
-    for when in result.detections_s:
-        for ax in axes:
-            ax.axvline(when, color="0.4", lw=0.8, ls=":")
-    for ax in axes:
-        ax.grid(True, lw=0.4, alpha=0.5)
-        ax.legend(loc="upper right", fontsize=7, ncol=3, framealpha=0.85)
-    fig.suptitle(f"{result.vehicle}: closed-loop recovery ({result.status})", fontsize=10)
+    """The closed-loop recovery (:func:`hoverkit.figures.recovery.recovery_figure`, the plot of
+    ``hoverkit simulate --plot``) as an inline SVG element."""
+    fig, _ = recovery_figure(result)
     return svg_element(fig, prefix)

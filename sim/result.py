@@ -572,3 +572,26 @@ def build_result(
         series=series,
         note=note,
     )
+
+
+def altitude_excursion_m(result: SimulationResult) -> dict[str, float]:
+    """The largest drop below and climb above ``p_r``'s height [m] from the first failure on
+    (the whole run when nothing fails; 0 when it never goes that way), with their times [s].
+
+    The drop is the report's ``altitude_loss_m`` (``sim.result.altitude_loss_m``); a climb is
+    an excursion too (a vehicle that shoots up after a failure loses no altitude).
+    """
+    s = result.series
+    first = min((tf for _, tf in result.failures), default=0.0)
+    window = s.t >= first if np.any(s.t >= first) else np.ones(len(s.t), dtype=bool)
+    if not window.any():
+        return {"altitude_loss_m": 0.0, "climb_m": 0.0, "loss_at_s": None, "climb_at_s": None}
+    dz = s.position[window, 2] - result.reference_position[2]
+    t = s.t[window]
+    low, high = int(np.argmin(dz)), int(np.argmax(dz))
+    return {
+        "altitude_loss_m": float(max(0.0, -dz[low])),
+        "climb_m": float(max(0.0, dz[high])),
+        "loss_at_s": float(t[low]) if dz[low] < 0 else None,
+        "climb_at_s": float(t[high]) if dz[high] > 0 else None,
+    }

@@ -63,7 +63,7 @@ def test_text_report_and_plot(cli, tmp_path):
     assert "verdict: RECOVERED" in out
     assert "controller allocator; non-idealities on, seed 2" in out
     assert "rotor 6 held at 0 N" in out
-    assert "final position error" in out and f"plot written to {png}" in out
+    assert "final position error" in out and f"wrote {png}" in err
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 20_000
 

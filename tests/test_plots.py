@@ -1,4 +1,4 @@
-"""The plots (cli/plot_commands.py, cli/sim_plot.py): every kind for a fixed and a tiltable
+"""The plots (cli/plot_commands.py, figures/): every kind for a fixed and a tiltable
 vehicle, PNG/SVG/PDF by the extension, the moment set's numbers, the layout's crosses, the
 design point, the LHI scale and the simulation plot's units, styles and climb."""
 
@@ -358,7 +358,7 @@ def recovery():
 
 
 def test_altitude_excursion_reports_the_climb_as_well_as_the_drop(recovery):
-    from hoverkit.cli.sim_plot import altitude_excursion_m
+    from hoverkit.sim.result import altitude_excursion_m
 
     ex = altitude_excursion_m(recovery)
     assert ex["altitude_loss_m"] == pytest.approx(recovery.altitude_loss_m, abs=1e-12)
@@ -369,21 +369,11 @@ def test_altitude_excursion_reports_the_climb_as_well_as_the_drop(recovery):
     assert 1.0 <= ex["climb_at_s"] <= 3.0
 
 
-def test_simulation_plot_speeds_in_rad_s_and_one_style_per_neighbour(
-    recovery, tmp_path, monkeypatch
-):
-    import matplotlib
+def test_simulation_plot_speeds_in_rad_s_and_one_style_per_neighbour(recovery):
+    from hoverkit.figures.recovery import recovery_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from hoverkit.cli import sim_plot
-
-    kept = []
-    monkeypatch.setattr(plt, "close", kept.append)  # keep the figure to look at its artists
-    info = sim_plot.recovery_figure(recovery, tmp_path / "run.png")
+    fig, info = recovery_figure(recovery)
     assert info["climb_m"] > 0.1
-    (fig,) = kept
     speeds = fig.axes[3]
     assert speeds.get_ylabel() == "rotor speed [rad/s]"
     lines = [ln for ln in speeds.get_lines() if ln.get_label().startswith("rotor")]
@@ -403,5 +393,3 @@ def test_simulation_plot_speeds_in_rad_s_and_one_style_per_neighbour(
     assert same and all(styles[i] != styles[j] for i, j in same)
     title = fig._suptitle.get_text()
     assert "climb / drop" in title and f"+{info['climb_m']:.3f}" in title
-    monkeypatch.undo()
-    plt.close(fig)

@@ -22,9 +22,9 @@ def test_the_report_is_written_and_its_verdict_printed(tmp_path, capsys):
     page = tmp_path / "c.html"
     code, out, err = run(capsys, "collinear-hexarotor", "--out", str(page), "--jobs", "1")
     assert code == 0, err
-    verdict, wrote = out.splitlines()
+    (verdict,) = out.splitlines()  # stdout: the answer; the file written is a note on stderr
     assert verdict.startswith("collinear-hexarotor is fully vulnerable")
-    assert wrote == f"wrote {page}"
+    assert f"wrote {page}" in err.splitlines()
     data = embedded_json(page.read_text(encoding="utf-8"))
     assert data["report"]["verdict"] == verdict
     assert data["robustness"] == "fully vulnerable"
