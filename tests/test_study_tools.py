@@ -192,3 +192,19 @@ def test_min_thrust_text_names_the_bracket_and_the_tolerance(cli):
     )
     assert code == 0, err
     assert "in the bracket (" in text and "tolerance 0.0001" in text and "T/W 1.85" in text
+
+
+# --- bench sweep -----------------------------------------------------------------------------
+def test_bench_sweep_times_designs_and_projects_the_speedup(cli):
+    from hoverkit.cli.bench_sweep import projection
+
+    code, out, err = cli("bench", "sweep", "--designs", "3", "--overhead-tasks", "0", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["designs"] == 3 and 0 < data["build_median_ms"] < data["design_median_ms"]
+    assert data["task_s"] == pytest.approx(data["task_designs"] * data["design_median_ms"] / 1e3)
+    p = projection(1.0, 0.002)
+    assert p["speedup_16"] == pytest.approx(16 / 1.002)
+    assert p["speedup_256"] == pytest.approx(256 / 1.002)
+    assert projection(0.1, 0.002)["speedup_256"] == pytest.approx(0.102 / 0.002)  # saturated
+    assert p["min_task_s_16"] == pytest.approx(0.038) and p["min_task_s_256"] == 0.512
