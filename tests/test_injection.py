@@ -206,11 +206,8 @@ def exported(cli, vehicle, path: Path):
 def test_bundled_vehicles_round_trip(cli, tmp_path, name, suffix):
     original = load_vehicle(name)
     path = exported(cli, name, tmp_path / f"{name}{suffix}")
-    back = load_vehicle(
-        path, mass=original.mass, inertia=[original.inertia[k][k] for k in range(3)]
-    )
-    H_is_U = replace(original, rotors=tuple(replace(r, hover=r.thrust) for r in original.rotors))
-    assert_same_vehicle(back, H_is_U)  # PX4 has no hover bounds: H = U on import
+    back = load_vehicle(path)  # mass, inertia and hover bounds travel in hoverkit-* comments
+    assert_same_vehicle(back, original)
 
 
 @pytest.mark.parametrize("suffix", ["", ".txt", ".params"])
@@ -219,9 +216,7 @@ def test_unicode_name_round_trips(cli, write_file, tmp_path, suffix):
     original = load_vehicle(path)
     out = exported(cli, path, tmp_path / f"{UNICODE_NAME}{suffix}")
     assert out.read_text(encoding="utf-8").startswith(f"# {UNICODE_NAME}: ")
-    back = load_vehicle(out, mass=original.mass, inertia=[0.01, 0.01, 0.02])
-    H_is_U = replace(original, rotors=tuple(replace(r, hover=r.thrust) for r in original.rotors))
-    assert_same_vehicle(back, H_is_U)
+    assert_same_vehicle(load_vehicle(out), original)
 
 
 def test_exported_text_reads_back_to_the_same_parameters(cli, tmp_path):
