@@ -135,12 +135,7 @@ def min_thrust(
     tolerance : float
         Resolution of the bisection in thrust-to-weight [-] (> 0).
     """
-    if isinstance(tolerate, bool) or not isinstance(tolerate, int) or tolerate < 0:
-        raise OptionError(f"--tolerate {tolerate!r} must be an integer >= 0")
-    if authority_pct is not None and not 0 <= authority_pct <= 100:
-        raise OptionError(f"--authority {authority_pct!r} must be a percentage within 0..100")
-    if scan_points < 2 or not tolerance > 0:
-        raise OptionError("scan_points must be >= 2 and tolerance > 0")
+    _check_options(tolerate, authority_pct, scan_points, tolerance)
     base, path = base_document(path_or_name)
     check = ThrustCheck(base, str(path), tolerate, authority_pct)
     name = check.vehicle(check.base_tw).name
@@ -158,12 +153,8 @@ def min_thrust(
         "base_thrust_to_weight": check.base_tw,
     }
     try:
-        passes = []
-        for tw in grid:
-            passes.append(check(float(tw)))
-            if passes[-1]:
-                break
-        if not passes[-1]:
+        k = _first_pass(check, grid)
+        if k is None:
             return MinThrustResult(
                 **common,
                 status="infeasible",
@@ -173,7 +164,6 @@ def min_thrust(
                 evaluations=check.evaluations,
                 reason=f"no thrust-to-weight in {lo:g}..{hi:g} passes; widen the scan",
             )
-        k = len(passes) - 1
         if k == 0:  # the scan's low end passes already: the answer is at most lo
             bracket = (float(grid[0]), float(grid[0]))
         else:
@@ -189,18 +179,34 @@ def min_thrust(
             evaluations=check.evaluations,
             reason=str(exc),
         )
-    answer = bracket[1]
-    vehicle = check.vehicle(answer)
     return MinThrustResult(
         **common,
         status="feasible",
-        thrust_to_weight=answer,
-        max_thrust_n=max(r.thrust[1] for r in vehicle.rotors),
+        thrust_to_weight=bracket[1],
+        max_thrust_n=max(r.thrust[1] for r in check.vehicle(bracket[1]).rotors),
         bracket=bracket,
         failing_above=above,
         evaluations=check.evaluations,
         reason="" if k else f"the scan's low end {lo:g} passes; lower it to look below",
     )
+
+
+def _check_options(tolerate, authority_pct, scan_points, tolerance) -> None:
+    """:class:`OptionError` for a bad ``K``, authority share, grid or tolerance."""
+    if isinstance(tolerate, bool) or not isinstance(tolerate, int) or tolerate < 0:
+        raise OptionError(f"--tolerate {tolerate!r} must be an integer >= 0")
+    if authority_pct is not None and not 0 <= authority_pct <= 100:
+        raise OptionError(f"--authority {authority_pct!r} must be a percentage within 0..100")
+    if scan_points < 2 or not tolerance > 0:
+        raise OptionError("scan_points must be >= 2 and tolerance > 0")
+
+
+def _first_pass(check: ThrustCheck, grid: np.ndarray) -> int | None:
+    """The index of the first grid point that passes (``None``: none does)."""
+    for k, tw in enumerate(grid):
+        if check(float(tw)):
+            return k
+    return None
 
 
 def _bisect(check: ThrustCheck, fail: float, ok: float, tolerance: float) -> tuple[float, float]:

@@ -127,8 +127,49 @@ def run_sweep(
     store.open()
     done = store.done()
     todo = [(k, d) for k, d in enumerate(designs) if k not in done]
+    collector = _Collector(store, len(designs), len(designs) - len(todo), chunk_seconds, progress)
+    job = sweep_job(spec)
+    per_design = size = None
+    tasks: list = []
+    try:
+        if todo:
+            rows, per_design = time_one(job, todo[0])  # loads the kernels: not timed alone
+            collector.take(rows)
+            if len(todo) > 1:  # the calibration: a design with the kernels loaded
+                rows, per_design = time_one(job, todo[1])
+                collector.take(rows)
+            n_workers = _worker_count(engine, workers, scheduler) or _cores()
+            size = batch or batch_size(per_design, len(todo) - 2, n_workers)
+            tasks = batches(todo[2:], size)
+            stream = run_batches(job, tasks, engine=engine, workers=workers, scheduler=scheduler)
+            try:
+                for rows in stream:
+                    collector.take(rows)
+            finally:
+                stream.close()
+    finally:
+        collector.flush()  # interrupted too: every finished design stays on disk
+    store.finish()
+    return SweepResult(
+        out=str(out),
+        spec_hash=digest,
+        designs=len(designs),
+        computed=len(todo),
+        skipped=len(designs) - len(todo),
+        not_answered=collector.not_answered,
+        engine=engine,
+        workers=_worker_count(engine, workers, scheduler),
+        batch_size=size or 0,
+        tasks=len(tasks) + min(len(todo), 2),
+        wall_time_s=time.perf_counter() - started,
+        seconds_per_design=per_design,
+    )
+
+
+def sweep_job(spec: SweepSpec) -> SweepJob:
+    """What every task of ``spec`` needs: its base document (read once) and options."""
     base, path = base_document(spec.base)
-    job = SweepJob(
+    return SweepJob(
         base=base,
         source=str(path),
         max_failures=spec.max_failures,
@@ -136,62 +177,33 @@ def run_sweep(
         relaxed=spec.relaxed,
         authority=spec.authority,
     )
-    total, count = len(designs), len(designs) - len(todo)
-    computed = len(todo)
-    rows: list[dict[str, Any]] = []
-    not_answered = 0
-    per_design = size = None
-    tasks: list = []
-    last_write = time.monotonic()
 
-    def take(new: list[dict[str, Any]]) -> None:
-        nonlocal count, not_answered, last_write
-        rows.extend(new)
-        count += len(new)
-        not_answered += sum(r["status"] != "answered" for r in new)
+
+class _Collector:
+    """Finished rows: counted, reported to ``progress`` and written every ``chunk_seconds``."""
+
+    def __init__(self, store: SweepStore, total: int, count: int, chunk_seconds, progress):
+        self.store, self.total, self.count = store, total, count
+        self.chunk_seconds, self.progress = chunk_seconds, progress
+        self.rows: list[dict[str, Any]] = []
+        self.not_answered = 0
+        self.last_write = time.monotonic()
         if progress:
             progress(count, total)
-        if time.monotonic() - last_write >= chunk_seconds:
-            store.write_chunk(rows)
-            rows.clear()
-            last_write = time.monotonic()
 
-    if progress:
-        progress(count, total)
-    try:
-        if todo:
-            first, per_design = time_one(job, todo[0])  # loads the kernels: not timed alone
-            take(first)
-            todo = todo[1:]
-            if todo:  # the calibration: a design with the kernels loaded
-                second, per_design = time_one(job, todo[0])
-                take(second)
-            n_workers = _worker_count(engine, workers, scheduler) or _cores()
-            size = batch or batch_size(per_design, len(todo) - 1, n_workers)
-            tasks = batches(todo[1:], size)
-            stream = run_batches(job, tasks, engine=engine, workers=workers, scheduler=scheduler)
-            try:
-                for new in stream:
-                    take(new)
-            finally:
-                stream.close()
-    finally:
-        store.write_chunk(rows)  # interrupted too: every finished design stays on disk
-    store.finish()
-    return SweepResult(
-        out=str(out),
-        spec_hash=digest,
-        designs=total,
-        computed=computed,
-        skipped=total - computed,
-        not_answered=not_answered,
-        engine=engine,
-        workers=_worker_count(engine, workers, scheduler),
-        batch_size=size or 0,
-        tasks=len(tasks) + min(computed, 2),
-        wall_time_s=time.perf_counter() - started,
-        seconds_per_design=per_design,
-    )
+    def take(self, rows: list[dict[str, Any]]) -> None:
+        self.rows.extend(rows)
+        self.count += len(rows)
+        self.not_answered += sum(r["status"] != "answered" for r in rows)
+        if self.progress:
+            self.progress(self.count, self.total)
+        if time.monotonic() - self.last_write >= self.chunk_seconds:
+            self.flush()
+
+    def flush(self) -> None:
+        self.store.write_chunk(self.rows)
+        self.rows.clear()
+        self.last_write = time.monotonic()
 
 
 def _worker_count(engine: str, workers: int | None, scheduler: str | None) -> int | None:
