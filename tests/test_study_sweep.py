@@ -265,24 +265,25 @@ def test_a_sweep_killed_with_sigkill_resumes_losslessly(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_stores_every_finished_design_and_says_how_to_resume(tmp_path):
-    text = GRID_3X3.replace("max_failures = 1", "max_failures = 2")
+    text = GRID_3X3.replace("max_failures = 1", "max_failures = 2").replace(
+        "[0.0, 5.0, 10.0]", "[0.0, 2.5, 5.0, 7.5, 10.0]"
+    )
     spec = _spec(tmp_path, text)
     out = tmp_path / "interrupted"
     argv = [sys.executable, "-m", "hoverkit.cli.main", "sweep", str(spec), "--out", str(out)]
-    argv += ["--engine", "inline", "--batch", "1", "--chunk-seconds", "60", "--quiet"]
+    argv += ["--engine", "inline", "--batch", "1", "--chunk-seconds", "0", "--quiet"]
     process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (out / "sweep.json").exists():
-        time.sleep(0.05)
-    time.sleep(1.5)  # some designs finish; none is written yet (chunks every 60 s)
+    while time.monotonic() < deadline and len(list(out.glob("parts/part-*.parquet"))) < 2:
+        time.sleep(0.02)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130
     assert "run the same command again to resume" in err.decode()
     stored = sum(pq.read_table(p).num_rows for p in out.glob("parts/part-*.parquet"))
-    assert 1 <= stored < 9
+    assert 2 <= stored < 15 and not (out / "results.parquet").exists()
     resumed = run_sweep(read_spec(spec), out, engine="inline")
-    assert resumed.skipped == stored and _table(out).num_rows == 9
+    assert resumed.skipped == stored and _table(out).num_rows == 15
 
 
 def test_without_authority_the_verdicts_stay_and_the_authority_columns_are_empty(tmp_path):
