@@ -169,7 +169,10 @@ def test_every_command_prints_json():
 
 
 def test_failure_sets_are_named_failed_everywhere():
-    takes_failures = [p for p in SUBCOMMANDS if p[0] not in ("list", "export", "audit", "bench")]
+    # every command about one failure set takes --failed; these run every set up to K (audit,
+    # sweep, compare, design), read no vehicle (list, plot-sweep), or export the intact one
+    whole = ("list", "export", "audit", "bench", "sweep", "compare", "design", "plot-sweep")
+    takes_failures = [p for p in SUBCOMMANDS if p[0] not in whole]
     assert takes_failures
     assert [p for p in takes_failures if "--failed" not in _options(p)] == []
 
