@@ -14,6 +14,9 @@ stays cheap)::
     hk.RealtimeAllocator(v)                  # the compiled real-time allocator
     hk.relaxed_hover(hk.load_vehicle("hummingbird").without({4}))  # spinning hover
     hk.simulate(v, {3: 5.0}, duration=8.0)   # closed-loop failure recovery
+    hk.closed_loop_audit(v, rotors=(3,))     # rotor 3 failed in closed loop: detection delay
+    hk.export_c(v, "out")                    # the allocator as C99 for a flight controller
+    hk.render_html(hk.build_report(v, "tilted-hexarotor"))  # the design-review page
 
 The layers and what each may import are in ``docs/design.md`` §1.
 """
@@ -58,6 +61,17 @@ _API = {
     "RelaxedHoverResult": "hoverkit.feasibility.relaxed.results",
     "simulate": "hoverkit.sim.scenario",
     "SimulationResult": "hoverkit.sim.result",
+    "AuditInterrupted": "hoverkit.feasibility.audit",
+    "control_authority": "hoverkit.feasibility.authority.moment_set",
+    "ControlAuthority": "hoverkit.feasibility.authority.moment_set",
+    "closed_loop_audit": "hoverkit.sim.closed_loop_audit",
+    "ClosedLoopAudit": "hoverkit.sim.closed_loop_audit",
+    "ClosedLoopOptions": "hoverkit.sim.closed_loop_audit",
+    "export_c": "hoverkit.alloc.c_export",
+    "CExport": "hoverkit.alloc.c_export",
+    "build_report": "hoverkit.report.model",
+    "DesignReport": "hoverkit.report.model",
+    "render_html": "hoverkit.report.html",
 }
 
 __all__ = ["__version__", *sorted(_API)]

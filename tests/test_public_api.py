@@ -36,6 +36,11 @@ NEEDED = {
         "RealtimeAllocator",
         "relaxed_hover",
         "simulate",
+        "control_authority",
+        "closed_loop_audit",
+        "export_c",
+        "build_report",
+        "render_html",
     ),
     "model": ("Vehicle", "Rotor"),
     "results": (
@@ -48,6 +53,10 @@ NEEDED = {
         "TiltableHoverResult",
         "RelaxedHoverResult",
         "SimulationResult",
+        "ControlAuthority",
+        "ClosedLoopAudit",
+        "CExport",
+        "DesignReport",
     ),
     "errors": ("HoverkitError", "VehicleFileError", "OptionError", "RotorIdError", "SolverError"),
 }
@@ -88,3 +97,18 @@ def test_the_docstring_example_runs():
     assert hk.RealtimeAllocator(v).n == v.n
     assert hk.relaxed_hover(hk.load_vehicle("hummingbird").without({4})).feasible
     assert hk.simulate(v, {3: 5.0}, duration=8.0).failures
+
+
+@pytest.mark.slow
+def test_the_docstring_example_runs_on(tmp_path, monkeypatch):
+    """The docstring's lines on closed loop, C and the report."""
+    import hoverkit as hk
+
+    monkeypatch.chdir(tmp_path)
+    v = hk.load_vehicle("tilted-hexarotor")
+    (case,) = hk.closed_loop_audit(v, rotors=(3,)).cases
+    assert case.recovered and 0.02 <= case.critical_detection_delay_s <= 0.03
+    written = hk.export_c(v, "out")
+    assert (tmp_path / "out" / "hk_alloc.c").exists() and written.strategy == "tables"
+    page = hk.render_html(hk.build_report(v, "tilted-hexarotor"))
+    assert page.startswith("<!DOCTYPE html>") and "tolerates any single rotor failure" in page
