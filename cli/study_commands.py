@@ -52,7 +52,9 @@ SPEC_EXAMPLE = """spec file (TOML):
 
 Keys are vehicle-file keys (README, "Vehicle files"): mass, ring.alpha, ring.radius,
 rotor_defaults.hover_margin, rotor_defaults.thrust[1] (an element of a list), rotor.3.beta
-(a rotor's field by its id). Every design goes through the vehicle-file checks."""
+(a rotor's field by its id: a [[rotor]] table with that id, read as the file reads it -- one
+that gives beta and not alpha has alpha 0, so sweep both or neither). Every design goes through
+the vehicle-file checks."""
 
 #: the questions of ``hoverkit design``
 DESIGN_QUESTIONS = ("min-thrust",)

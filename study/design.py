@@ -4,7 +4,8 @@ A key names a vehicle-file entry by its path (README, "Vehicle files"): ``mass``
 ``ring.alpha``, ``rotor_defaults.hover_margin``, an element of a list by index
 (``rotor_defaults.thrust[1]``: the upper thrust bound) and a rotor's field by its id
 (``rotor.3.alpha``: a ``[[rotor]]`` table with ``id = 3`` is changed, or added, so that it
-starts from ring rotor 3).  The overridden document goes through
+starts from ring rotor 3; as in a file, such a table that gives ``beta`` and not ``alpha`` has
+``alpha = 0``).  The overridden document goes through
 :func:`hoverkit.alloc.vehicle_file.parse_vehicle`, so every check of a vehicle file applies to
 every design and its errors name the key.
 """
