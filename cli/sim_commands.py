@@ -322,16 +322,16 @@ def _static_line(result: SimulationResult) -> str:
         const = ", ".join(f"rotor {k} held at {fmt(v, 3)} N" for k, v in h.constant_set.items())
         return (
             f"static hover predicted ({label}): hoverable, d* tilted "
-            f"{fmt(s.get('tilt_deg'), 3)} deg, margin {fmt(s.get('bound_margin_n'), 3)} N"
+            f"{fmt(s.get('tilt_deg'), 3)} deg, bound margin {fmt(s.get('bound_margin_n'), 3)} N"
             + (f", {const}" if const else "")
         )
     widened = s.get("within_thrust_bounds") or {}
     margin = s.get("bound_margin_n")
-    margin_text = f"; margin {fmt(margin, 3)} N" if margin is not None else ""
+    margin_text = f"; bound margin {fmt(margin, 3)} N" if margin is not None else ""
     line = f"static hover predicted ({label}): NOT hoverable ({s.get('reason')}{margin_text})"
     if h.source == "thrust_bounds":
         line += (
-            "; flown on the hover with H widened to the thrust bounds (margin "
+            "; flown on the hover with H widened to the thrust bounds (bound margin "
             f"{fmt(widened.get('bound_margin_n'), 3)} N: some rotor sits on a bound)"
         )
     elif h.source == "relaxed_hover":
