@@ -1021,6 +1021,21 @@ def _clarabel_settings(tolerance: float, max_iterations: int | None, presolve: b
     return settings
 
 
+def dense_to_csc(matrix, sparse):
+    """``scipy.sparse.csc_matrix(matrix)`` for a dense 2-D array, built from its nonzeros in
+    column order directly (the same entries, order and sorted indices; scipy's generic path
+    through COO costs about half of a small conic solve's set-up)."""
+    m = np.asarray(matrix, dtype=float)
+    if m.ndim != 2:
+        return sparse.csc_matrix(m)
+    columns = m.T
+    nonzero = columns != 0
+    _, rows = np.nonzero(nonzero)
+    indptr = np.zeros(m.shape[1] + 1, dtype=np.int64)
+    np.cumsum(nonzero.sum(axis=1), out=indptr[1:])
+    return sparse.csc_matrix((columns[nonzero], rows, indptr), shape=m.shape)
+
+
 def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool = True):
     import clarabel
     from scipy import sparse
@@ -1031,11 +1046,11 @@ def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool =
         "soc": clarabel.SecondOrderConeT,
     }
     n = len(c.q)
-    P = sparse.csc_matrix((n, n)) if c.P is None else sparse.csc_matrix(np.triu(c.P))
+    P = np.zeros((n, n)) if c.P is None else np.triu(c.P)
     return clarabel.DefaultSolver(
-        P,
+        dense_to_csc(P, sparse),
         np.asarray(c.q, dtype=float),
-        sparse.csc_matrix(c.A),
+        dense_to_csc(c.A, sparse),
         np.asarray(c.b, dtype=float),
         [make[kind](k) for kind, k in c.cones if k],
         _clarabel_settings(tolerance, max_iterations, presolve),
