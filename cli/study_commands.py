@@ -350,7 +350,7 @@ def run_compare(args: argparse.Namespace) -> int:
 def _case_header(result: ComparisonResult) -> list[str]:
     header = ["failed"]
     for label in result.labels:
-        header += [f"{label} verdict", "margin N", "authority N m", "authority %"]
+        header += [f"{label} verdict", "bound margin N", "authority N m", "authority %"]
     return header
 
 
@@ -566,7 +566,9 @@ def _parse_at(items: list[str]) -> dict[str, float]:
 def _write_map(args: argparse.Namespace, folder: str, out: str, option: str = "--out"):
     """Draw the map of the sweep in ``folder`` into ``out`` (``option`` names it in errors);
     returns the designs drawn."""
-    from hoverkit.study.sweep_plot import color_column, draw_sweep_map, slice_rows
+    from hoverkit.figures.canvas import figure_bytes
+    from hoverkit.figures.sweep_map import draw_sweep_map
+    from hoverkit.study.sweep_view import color_column, slice_rows
 
     frame, manifest = read_results(folder)
     keys = [k for k in manifest["columns"] if k not in COLUMNS and k != "design"]
@@ -586,11 +588,7 @@ def _write_map(args: argparse.Namespace, folder: str, out: str, option: str = "-
     title = f"{Path(manifest['spec']['base']).stem}: robustness over {x}, {y}"
     if at:
         title += "\n" + ", ".join(f"{k} = {v:g}" for k, v in at.items())
-    plt, fig = draw_sweep_map(shown, x=x, y=y, color=color, base_point=point, title=title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=plot_format(out), bbox_inches="tight", dpi=120)
-    plt.close(fig)
-    write_atomically(
-        out, buf.getvalue(), "--out" if out == getattr(args, "out", None) else "--plot"
-    )
+    fig = draw_sweep_map(shown, x=x, y=y, color=color, base_point=point, title=title)
+    option = "--out" if out == getattr(args, "out", None) else "--plot"
+    write_atomically(out, figure_bytes(fig, plot_format(out)), option)
     return shown

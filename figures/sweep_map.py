@@ -1,4 +1,5 @@
-"""The design-space map of a sweep: verdict regions over two axes, contours of a quantity.
+"""The design-space map of a sweep (``hoverkit sweep --plot``, ``hoverkit plot-sweep``):
+verdict regions over two axes, contours of a quantity.
 
 Each design is a cell (a full grid) or a dot (samples) coloured by its robustness class
 (Michieletto et al. Def. 5: fully robust, partially robust, fully vulnerable; grey when
@@ -10,11 +11,10 @@ shows what a designer decides on: which designs survive a failure, and with how 
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from matplotlib.figure import Figure
 
-from hoverkit.alloc.errors import OptionError
+from .canvas import new_figure
 
 #: colour of each robustness class (and of a design without a class)
 CLASS_COLOURS = {
@@ -24,33 +24,6 @@ CLASS_COLOURS = {
     "undetermined": "#9e9e9e",
     None: "#ffffff",
 }
-#: short names accepted for ``--color``
-COLOR_ALIASES = {
-    "worst_authority": "worst_moment_authority_nm",
-    "worst_authority_pct": "worst_moment_authority_pct",
-    "worst_margin": "worst_bound_margin_n",
-    "odl": "odl_n",
-}
-
-
-def color_column(name: str, columns: list[str]) -> str:
-    """The column ``--color`` names (an alias of :data:`COLOR_ALIASES` or a column name)."""
-    column = COLOR_ALIASES.get(name, name)
-    if column not in columns:
-        numeric = ", ".join([*COLOR_ALIASES, *columns])
-        raise OptionError(f"--color {name!r} is not a column of the sweep; give one of {numeric}")
-    return column
-
-
-def slice_rows(frame, x: str, y: str, at: dict[str, Any]):
-    """The designs with every other axis at ``at``'s value (the nearest stored value)."""
-    for key, value in at.items():
-        if key in (x, y):
-            continue
-        values = np.unique(frame[key].to_numpy())
-        nearest = values[np.argmin(np.abs(values - value))] if len(values) else value
-        frame = frame[frame[key] == nearest]
-    return frame
 
 
 def draw_sweep_map(
@@ -61,15 +34,14 @@ def draw_sweep_map(
     color: str,
     base_point: tuple[float | None, float | None] = (None, None),
     title: str = "",
-):
-    """A matplotlib figure of the map (see the module docstring) of ``frame``'s designs."""
-    import matplotlib
+) -> Figure:
+    """The map (see the module docstring) of ``frame``'s designs (a pandas table of the sweep's
+    rows: the two axis columns, ``robustness`` and ``color``)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Rectangle
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Patch
-
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig = new_figure(7.5, 5.5, dpi=120)
+    ax = fig.subplots()
     xs, ys = frame[x].to_numpy(float), frame[y].to_numpy(float)
     classes = [c if c in CLASS_COLOURS else None for c in frame["robustness"].tolist()]
     colours = [CLASS_COLOURS[c] for c in classes]
@@ -78,7 +50,7 @@ def draw_sweep_map(
         dx, dy = np.diff(ux).min(), np.diff(uy).min()
         for xi, yi, c in zip(xs, ys, colours, strict=True):
             ax.add_patch(
-                plt.Rectangle(
+                Rectangle(
                     (xi - dx / 2, yi - dy / 2), dx, dy, facecolor=c, edgecolor="white", lw=0.5
                 )
             )
@@ -102,16 +74,14 @@ def draw_sweep_map(
         for c in ("fully robust", "partially robust", "fully vulnerable", "undetermined")
     ]
     handles.append(
-        plt.Line2D([], [], color="black", label=f"contours: {color}"),
+        Line2D([], [], color="black", label=f"contours: {color}"),
     )
     if bx is not None and by is not None:
         handles.append(
-            plt.Line2D(
-                [], [], marker="*", ms=12, color="#1e88e5", mec="black", ls="none", label="base"
-            )
+            Line2D([], [], marker="*", ms=12, color="#1e88e5", mec="black", ls="none", label="base")
         )
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8)
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title(title or f"robustness over {x} and {y}")
-    return plt, fig
+    return fig

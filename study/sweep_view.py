@@ -1,0 +1,38 @@
+"""What a design-space map shows of a sweep's table: the column ``--color`` names and the
+designs on the slice through the other axes (the map itself: :mod:`hoverkit.figures.sweep_map`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hoverkit.alloc.errors import OptionError
+
+#: short names accepted for ``--color``
+COLOR_ALIASES = {
+    "worst_authority": "worst_moment_authority_nm",
+    "worst_authority_pct": "worst_moment_authority_pct",
+    "worst_margin": "worst_bound_margin_n",
+    "odl": "odl_n",
+}
+
+
+def color_column(name: str, columns: list[str]) -> str:
+    """The column ``--color`` names (an alias of :data:`COLOR_ALIASES` or a column name)."""
+    column = COLOR_ALIASES.get(name, name)
+    if column not in columns:
+        numeric = ", ".join([*COLOR_ALIASES, *columns])
+        raise OptionError(f"--color {name!r} is not a column of the sweep; give one of {numeric}")
+    return column
+
+
+def slice_rows(frame, x: str, y: str, at: dict[str, Any]):
+    """The designs with every other axis at ``at``'s value (the nearest stored value)."""
+    for key, value in at.items():
+        if key in (x, y):
+            continue
+        values = np.unique(frame[key].to_numpy())
+        nearest = values[np.argmin(np.abs(values - value))] if len(values) else value
+        frame = frame[frame[key] == nearest]
+    return frame
