@@ -22,6 +22,7 @@ import numpy as np
 from hoverkit.alloc.c_export import CExport, export_c
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.vehicle import Rotor, Vehicle, tilted_axis
+from hoverkit.alloc.wrench_sets import noisy_wrenches
 
 #: The flags the generated code must compile cleanly with.
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
@@ -167,26 +168,13 @@ def ring_vehicle(n: int = 16, tilt: float = 0.35) -> Vehicle:
 def saturating_wrenches(
     allocator: CAllocator, vehicle: Vehicle, count: int, seed: int, target: float
 ) -> tuple[np.ndarray, float, float]:
-    """``(wrenches (count x 6), scale, saturated fraction)``: hover ``(0, 0, m g, 0, 0, 0)``
-    plus Gaussian noise of ``scale`` times the wrench spread of unit thrust noise per axis,
-    ``sqrt(diag(A A^T))``; ``scale`` is bisected until the share of wrenches whose optimum
-    (from ``allocator``, intact) has a rotor at a bound is nearest ``target``."""
-    rng = np.random.default_rng(seed)
-    z = rng.standard_normal((count, 6))
-    A = np.asarray(vehicle.wrench_matrix)
-    spread = np.sqrt(np.sum(A * A, axis=1))
-    center = np.array([0.0, 0.0, vehicle.weight, 0.0, 0.0, 0.0])
+    """:func:`hoverkit.alloc.wrench_sets.noisy_wrenches` around hover, the share of
+    saturating optima from the C ``allocator`` (intact)."""
     lower, upper = np.asarray(vehicle.lower), np.asarray(vehicle.upper)
     allocator.set_failed(0)
 
-    def fraction(scale: float) -> float:
-        u = allocator.run(center + scale * spread * z)[0]
+    def share(wrenches: np.ndarray) -> float:
+        u = allocator.run(wrenches)[0]
         return float(np.mean(np.any((u <= lower) | (u >= upper), axis=1)))
 
-    lo, hi = 0.0, 1.0
-    while fraction(hi) < target and hi < 1e3:
-        lo, hi = hi, 2 * hi
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if fraction(mid) < target else (lo, mid)
-    return center + hi * spread * z, hi, fraction(hi)
+    return noisy_wrenches(share, vehicle, count, seed, target)

@@ -43,6 +43,7 @@ from hoverkit.alloc.tolerances import (
     SOLVED_RTOL,
     WLS_REGULARIZATION,
 )
+from hoverkit.alloc.wrench_sets import noisy_wrenches
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP
 
@@ -114,36 +115,19 @@ def hover_center(vehicle) -> np.ndarray:
 
 
 def wrench_set(allocator, vehicle, count: int, seed: int, target: float):
-    """``(wrenches (count x 6), scale, saturated fraction)``: hover plus scaled Gaussian noise.
+    """``(wrenches (count x 6), scale, saturated fraction)``: the check's hover
+    (:func:`hover_center`) plus scaled Gaussian noise
+    (:func:`hoverkit.alloc.wrench_sets.noisy_wrenches`), the share of saturating optima
+    from the Python ``allocator``."""
 
-    The noise per axis is the wrench spread of unit thrust noise, ``sqrt(diag(A A^T))``; its
-    scale is bisected until the share of saturating wrenches (some rotor at a bound in the exact
-    optimum, from ``allocator``) is nearest ``target``.
-    """
-    rng = np.random.default_rng(seed)
-    z = rng.standard_normal((count, 6))
-    A = vehicle.wrench_matrix
-    spread = np.sqrt(np.sum(A * A, axis=1))
-    center = hover_center(vehicle)
-
-    def fraction(scale: float) -> float:
+    def share(wrenches: np.ndarray) -> float:
         hits = 0
-        for row in z:
-            allocator.allocate(np.ascontiguousarray(center + scale * spread * row))
+        for row in wrenches:
+            allocator.allocate(np.ascontiguousarray(row))
             hits += bool(allocator.saturated)
-        return hits / count
+        return hits / len(wrenches)
 
-    lo, hi = 0.0, 1.0
-    while fraction(hi) < target and hi < 1e3:
-        lo, hi = hi, 2 * hi
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        if fraction(mid) < target:
-            lo = mid
-        else:
-            hi = mid
-    scale = hi
-    return center + scale * spread * z, scale, fraction(scale)
+    return noisy_wrenches(share, vehicle, count, seed, target, center=hover_center(vehicle))
 
 
 def reference(vehicle, wrenches: np.ndarray, eps: float):
