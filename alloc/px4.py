@@ -569,10 +569,12 @@ def read_px4_file(path: str | Path, *, mass: float | None, inertia=None) -> Vehi
 def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
     """The vehicle as PX4 ``CA_*`` parameters (inverse of :func:`vehicle_from_px4`).
 
-    Raises :class:`VehicleFileError` for what PX4 cannot express: a lower thrust bound other
-    than 0 (or ``-CT`` when reversible) and tiltable units -- except those of a vehicle imported
-    as CA_AIRFRAME 8 (multirotor with tilt), whose servos are written back
-    (:func:`~hoverkit.alloc.px4_extras.tilt_servo_params`).
+    A one-way rotor's thrust floor above 0 (the hummingbird's 0.2 N) has no PX4 parameter: PX4
+    takes ``[0, CT]``, and the floor travels in the ``hoverkit-rotor`` comment that import reads
+    back (:mod:`~hoverkit.alloc.px4_extras`).  Raises :class:`VehicleFileError` for what neither
+    can express: a reversible rotor's lower bound other than ``-CT``, and tiltable units -- except
+    those of a vehicle imported as CA_AIRFRAME 8 (multirotor with tilt), whose servos are written
+    back (:func:`~hoverkit.alloc.px4_extras.tilt_servo_params`).
     """
     params: dict[str, float] = {"CA_ROTOR_COUNT": vehicle.n}
     rev = 0
@@ -580,7 +582,7 @@ def px4_parameters(vehicle: Vehicle) -> dict[str, float]:
     for n, rotor in enumerate(vehicle.rotors):
         lo, hi = rotor.thrust
         expected = -hi if rotor.reversible else 0.0
-        if lo != expected:
+        if lo != expected and (rotor.reversible or not 0.0 <= lo < hi):
             raise VehicleFileError(
                 f"thrust bounds {list(rotor.thrust)} N cannot be written to PX4, which assumes "
                 f"[{expected}, CT]; set the lower bound to {expected}",

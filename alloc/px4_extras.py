@@ -1,7 +1,8 @@
 """What a PX4 export carries beyond PX4's own parameters, and how import reads it back.
 
 PX4 has no parameter for a vehicle's mass, inertia, gravity, body drag or description, nor for
-a rotor's id, spin (when ``KM`` is 0), hover bounds, ``k_f``, rotor inertia or thrust rate.
+a rotor's id, spin (when ``KM`` is 0), thrust floor above 0 N, hover bounds, ``k_f``, rotor
+inertia or thrust rate.
 :func:`export_header` writes them as ``# hoverkit-vehicle: {json}`` and ``# hoverkit-rotor:
 {json}`` comment lines (ASCII JSON: no name or text can add a line), which
 :func:`read_hoverkit_comments` and :func:`with_saved_rotors` read back.  Beside them:
@@ -55,15 +56,17 @@ def read_hoverkit_comments(text: str, source: str = "<px4>") -> dict:
 
 
 def with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> list[Rotor]:
-    """The rotors with what an export's ``hoverkit-rotor`` comments carried (id, spin, hover
-    bounds, k_f, rotor inertia, thrust rate), when they describe these rotors: a comment whose
-    thrust bound is not the rotor's CT (the parameters were edited) is ignored with a warning."""
+    """The rotors with what an export's ``hoverkit-rotor`` comments carried (id, spin, a one-way
+    rotor's thrust floor, hover bounds, k_f, rotor inertia, thrust rate), when they describe these
+    rotors: a comment whose upper thrust bound is not the rotor's CT, or whose floor lies below
+    PX4's lower bound (the parameters were edited), is ignored with a warning."""
     if not saved:
         return rotors
     out = []
     for n, rotor in enumerate(rotors):
         data = saved.get(n)
-        if data is None or list(data.get("thrust", [])) != list(rotor.thrust):
+        thrust = list(data.get("thrust", [])) if data is not None else []
+        if data is None or not _describes(thrust, rotor):
             out.append(rotor)
             if data is not None:
                 warnings.append(
@@ -72,6 +75,7 @@ def with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> 
                 )
             continue
         changes = {k: data[k] for k in ("id", "k_f", "rotor_inertia", "thrust_rate") if k in data}
+        changes["thrust"] = tuple(thrust)
         if "hover" in data:
             changes["hover"] = tuple(data["hover"])
         if data.get("spin") in (1, -1):
@@ -85,6 +89,16 @@ def with_saved_rotors(rotors: list[Rotor], saved: dict, warnings: list[str]) -> 
                 field=f"CA_ROTOR{n}",
             ) from None
     return out
+
+
+def _describes(thrust: list, rotor: Rotor) -> bool:
+    """Whether a comment's thrust bounds ``[lo, hi]`` [N] describe PX4's ``rotor``: the same CT,
+    and the same lower bound or, for a one-way rotor, a floor within ``[0, CT)``."""
+    if len(thrust) != 2 or thrust[1] != rotor.thrust[1]:
+        return False
+    if thrust[0] == rotor.thrust[0]:
+        return True
+    return not rotor.reversible and 0.0 <= thrust[0] < thrust[1]
 
 
 def px4_airframe_of(vehicle: Vehicle) -> int:

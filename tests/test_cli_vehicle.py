@@ -203,7 +203,6 @@ def test_bad_vehicle_arguments(cli, args, match):
 @pytest.mark.parametrize(
     ("vehicle", "out_name", "match"),
     [
-        ("hummingbird", "v.px4", "set the lower bound to 0.0"),
         ("radial-tilt-trirotor", "v.px4", "tiltable units"),
         ("bad", "v.px4", "not finite"),
         ("quadrotor-x", "missing/v.px4", "cannot write"),
@@ -225,8 +224,8 @@ def test_export_leaves_no_file_on_error(cli, write_file, tmp_path, vehicle, out_
 def test_failed_export_keeps_an_existing_file(cli, tmp_path):
     target = tmp_path / "v.px4"
     target.write_text("old\n")
-    code, out, err = cli("export", "hummingbird", "--px4", "--out", target)
-    assert_bad_input(code, out, err, "export", "lower bound")
+    code, out, err = cli("export", "dual-tilt-trirotor", "--px4", "--out", target)
+    assert_bad_input(code, out, err, "export", "tiltable units")
     assert target.read_text() == "old\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v.px4"]
 

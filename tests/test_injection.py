@@ -55,6 +55,7 @@ EXPRESSIBLE = [  # bundled vehicles PX4 can describe
     "beta-hexarotor",
     "octorotor-x",
     "omnicopter",
+    "hummingbird",  # its 0.2 N thrust floor travels in the hoverkit-rotor comments
 ]
 UNICODE_NAME = "quadrotör-ÿ Ωμέγα 四旋翼 ‍"  # letters of several scripts, a joiner
 

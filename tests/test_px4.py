@@ -41,6 +41,7 @@ EXPRESSIBLE = [  # bundled vehicles PX4 can describe: U = [0, CT] or [-CT, CT], 
     "beta-hexarotor",
     "octorotor-x",
     "omnicopter",
+    "hummingbird",  # its 0.2 N thrust floor travels in the hoverkit-rotor comments
 ]
 
 
@@ -126,7 +127,9 @@ def test_round_trip_toml_px4_vehicle(name):
     np.testing.assert_allclose(back.force_matrix, original.force_matrix, rtol=0, atol=1e-15)
     np.testing.assert_allclose(back.moment_matrix, original.moment_matrix, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(back.upper, original.upper)
-    np.testing.assert_array_equal(back.lower, original.lower)
+    # the parameters alone say [0, CT] for a one-way rotor (a floor is in the comments)
+    floorless = [r.thrust[0] if r.reversible else 0.0 for r in original.rotors]
+    np.testing.assert_array_equal(back.lower, floorless)
     assert [r.reversible for r in back.rotors] == [r.reversible for r in original.rotors]
     assert [r.spin for r in back.rotors] == [r.spin for r in original.rotors]
     assert [r.drag_to_thrust for r in back.rotors] == [r.drag_to_thrust for r in original.rotors]
@@ -159,7 +162,6 @@ def test_export_lists_ids_of_a_failed_vehicle():
 @pytest.mark.parametrize(
     ("name", "field", "match"),
     [
-        ("hummingbird", r"rotor 1\.thrust", r"PX4.*assumes \[0\.0, CT\]; set the lower bound to 0"),
         ("radial-tilt-trirotor", r"rotor 1\.tilt_axes", "tiltable units"),
         ("dual-tilt-trirotor", r"rotor 1\.tilt_axes", "tiltable units"),
     ],
@@ -375,10 +377,10 @@ def test_every_bundled_vehicle_round_trips_through_px4(cli, tmp_path, name, file
 
 
 def test_vehicles_px4_cannot_hold_are_refused():
-    """Hover bounds below 0 N other than -CT (hummingbird's 0.2 N floor) and tiltable units have
-    no PX4 parameter: export refuses them rather than writing a different vehicle."""
+    """Tiltable units with two servo axes (or outside CA_AIRFRAME 8) have no PX4 parameter:
+    export refuses them rather than writing a different vehicle."""
     for name in sorted(set(bundled_vehicles()) - set(EXPRESSIBLE)):
-        with pytest.raises(VehicleFileError, match="lower bound|tiltable units"):
+        with pytest.raises(VehicleFileError, match="tiltable units"):
             format_px4_airframe(load_vehicle(name))
 
 
