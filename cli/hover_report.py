@@ -132,7 +132,7 @@ def authority_lines(a: ControlAuthority) -> list[str]:
         n = a.limiting_direction
         lines.append(
             f"    (least along the moment direction [{n[0]:+.3f}, {n[1]:+.3f}, {n[2]:+.3f}]; "
-            "per axis and sign:)"
+            "the moment about each axis alone, the other two at zero:)"
         )
     pct = a.axis_pct or {}
     rows = [

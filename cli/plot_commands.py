@@ -759,7 +759,9 @@ def _draw_ball_and_axes(ax, case: MomentSetPicture, weakest: dict, extent: float
             weak = name == weakest["name"]
             ax.plot(*np.array([[0, 0, 0], tip]).T, color="black", lw=0.8, alpha=0.6)
             ax.scatter(*tip, color="tab:red" if weak else "black", s=70 if weak else 14, zorder=12)
-    ax.scatter([], [], color="black", s=14, label="moment available about each body axis")
+    ax.scatter(
+        [], [], color="black", s=14, label="moment about each body axis alone (the others at zero)"
+    )
     weak_label = f"weakest axis: {weakest['name']} {fmt(weakest['moment_nm'], 3)} N m"
     ax.scatter([], [], color="tab:red", s=70, label=weak_label)
     ax.scatter(0, 0, 0, color="black", marker="+", s=60)

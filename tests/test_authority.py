@@ -40,6 +40,20 @@ def lp_support(v, d, held, c, *, zero_moment=False):
     return float(-res.fun)
 
 
+def lp_pure_axis(v, d, held, e):
+    """``max t`` with ``F2 u = t e``, ``d . F1 u = m g`` (the moment about ``e`` alone, the other
+    two axes at zero), the held rotors fixed: scipy's HiGHS on ``(u, t)``, ``t >= 0``."""
+    F1, F2 = v.force_matrix, v.moment_matrix
+    n = v.n
+    A_eq = np.vstack([np.hstack([F2, -e[:, None]]), np.r_[d @ F1, 0.0]])
+    b_eq = np.r_[np.zeros(3), v.weight]
+    res = linprog(
+        np.r_[np.zeros(n), -1.0], A_eq=A_eq, b_eq=b_eq, bounds=[*_bounds(v, held), (0, None)]
+    )
+    assert res.status in (0, 2)
+    return float(-res.fun) if res.status == 0 else 0.0
+
+
 def witness_authority(name, failed=(), intact=None):
     v = load_vehicle(name).without(failed)
     s = static_hover(v)
@@ -50,16 +64,19 @@ def witness_authority(name, failed=(), intact=None):
 @pytest.mark.parametrize(
     ("name", "failed"), [("tilted-hexarotor", (3,)), ("octorotor-x", (2,)), ("quadrotor-x", ())]
 )
-def test_supports_and_headroom_match_the_lp(name, failed):
+def test_pure_axis_moments_and_headroom_match_the_lp(name, failed):
+    """Per axis and sign: the moment about that axis alone (the other two at zero), not the
+    support (which lets them take what they must and is larger, e.g. 3.46 against 0.052 N m of
+    roll on the tilted hexarotor with rotor 3 failed)."""
     v, s, a = witness_authority(name, failed)
     d = np.asarray(s.hover_direction)
     assert a.status == "ok" and a.constant_set == s.constant_set
     for k, axis in enumerate(("roll", "pitch", "yaw")):
         e = np.eye(3)[k]
-        assert a.axis_nm[f"{axis}+"] == pytest.approx(lp_support(v, d, s.constant_set, e), abs=1e-7)
-        assert a.axis_nm[f"{axis}-"] == pytest.approx(
-            lp_support(v, d, s.constant_set, -e), abs=1e-7
-        )
+        for sign, direction in (("+", e), ("-", -e)):
+            pure = lp_pure_axis(v, d, s.constant_set, direction)
+            assert a.axis_nm[f"{axis}{sign}"] == pytest.approx(pure, abs=1e-7)
+            assert pure <= lp_support(v, d, s.constant_set, direction) + 1e-9
     most = lp_support(v, d, s.constant_set, 1.0, zero_moment=True)
     least = -lp_support(v, d, s.constant_set, -1.0, zero_moment=True)
     assert a.thrust_above_n == pytest.approx(most - v.weight, abs=1e-7)

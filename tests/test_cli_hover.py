@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 
 import pytest
 
@@ -400,7 +401,8 @@ def test_check_reports_the_authority_per_axis(cli):
     out = cli("check", "tilted-hexarotor", "--failed", "3")[1]
     assert "bound margin 5.105 N" in out
     assert "moment authority (in every direction) 0.03554 N m = 0.747 % of the intact" in out
-    assert "MARGINAL" in out and "roll+  roll-  pitch+  pitch-  yaw+  yaw-" in out
+    assert "MARGINAL" in out and re.search(r"roll\+\s+roll-\s+pitch\+\s+pitch-\s+yaw\+\s+yaw-", out)
+    assert "the moment about each axis alone" in out
     assert "thrust headroom at zero moment: 21.32 N above the weight 19.62 N" in out
     d = json.loads(cli("check", "tilted-hexarotor", "--failed", "3", "--json")[1])
     a = d["control_authority"]

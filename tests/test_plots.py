@@ -213,8 +213,8 @@ def test_moment_set_is_the_control_authority_set_at_the_static_hover():
     assert math.isclose(radius, a.moment_authority_nm, rel_tol=1e-9)
     for k, e in enumerate(np.eye(3)):
         name = ("roll", "pitch", "yaw")[k]
-        assert math.isclose(poly.support(e), a.axis_nm[f"{name}+"], rel_tol=1e-9)
-        assert math.isclose(poly.support(-e), a.axis_nm[f"{name}-"], rel_tol=1e-9)
+        assert math.isclose(poly.ray_extent(e), a.axis_nm[f"{name}+"], rel_tol=1e-9)
+        assert math.isclose(poly.ray_extent(-e), a.axis_nm[f"{name}-"], rel_tol=1e-9)
     # the acceptance: at most 1 % of the intact vehicle's authority after a failure
     assert a.moment_authority_pct < 1.0
     assert math.isclose(

@@ -11,10 +11,13 @@ sideways force is left free, the attitude loop absorbs it) is its convex inner v
 set a hover controller actually has.  Holding the whole force vector instead would leave a
 five-rotor vehicle a flat moment set.  The moment margin is the radius of
 the largest origin-centred ball in ``M(d)`` [N m] (Property 1: static hover needs ``0`` interior);
-per body axis the authority is the support ``h_M(+e_k)``, ``h_M(-e_k)``, and an axis whose smaller
-value is 0 is flagged.  For fixed rotors ``M(d)`` is a polytope enumerated exactly
+per body axis and sign the authority is the pure moment about that axis alone, the other two
+held at zero: ``max {t >= 0 : t (+-e_k) in M(d)}`` (not the support ``h_M(+-e_k)``, which lets the
+other two axes take whatever they must: a five-rotor hexarotor reaches 3.46 N m of roll that way
+but only 0.052 N m of pure roll), and an axis whose smaller value is 0 is flagged.  For fixed
+rotors ``M(d)`` is a polytope enumerated exactly
 (:func:`~.force_sets.zero_moment.projected_polytope`); for tiltable units the margin is
-bounded from its support SOCPs.
+bounded from its support SOCPs and each axis's reach is two SOCPs along that axis.
 
 The hover direction is the caller's (the static-hover module passes its max-margin hover input
 ``u`` or its direction); without one, :func:`default_hover_direction` is used.
@@ -237,7 +240,8 @@ def moment_margin(
 
 def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray):
     """``M(d) = {F2 u : d . F1 u = m g, lower <= u <= upper}`` of fixed rotors, exactly:
-    ``(polytope, inscribed radius [N m], limiting unit normal or None, {axis: (h(-e), h(+e))})``,
+    ``(polytope, inscribed radius [N m], limiting unit normal or None, {axis: (reach along -e,
+    reach along +e)})`` (:meth:`~hoverkit.feasibility.force_sets.polytope.Polytope.ray_extent`),
     or ``None`` when the set is empty."""
     poly, _ = projected_polytope(
         veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([veh.weight]), lower, upper
@@ -246,7 +250,8 @@ def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.
         return None
     radius, j = inscribed_radius(poly)
     axis = {
-        name: (poly.support(-e), poly.support(e)) for name, e in zip(AXES, np.eye(3), strict=True)
+        name: (poly.ray_extent(-e), poly.ray_extent(e))
+        for name, e in zip(AXES, np.eye(3), strict=True)
     }
     limiting = None if j is None else poly.normals[j].copy()
     return poly, radius, limiting, axis
@@ -268,6 +273,31 @@ def _no_hover_margin(d: np.ndarray, weight: float, *, exact: bool) -> MomentMarg
     )
 
 
+def _tiltable_axis_reach(alloc, d: np.ndarray, weight: float, e: np.ndarray, tol: float):
+    """``(reach along -e, reach along +e)`` [N m] of the tiltable units' moment set at hover:
+    the segment ``{t : t e in M(d)}`` from two SOCPs (``max``/``min e . A'_m x`` with the other
+    two moment axes and ``d . A'_f x = m g`` held), its ends beyond 0 (0 when it misses 0)."""
+    from hoverkit.feasibility.tiltable.force_set import SupportOracle
+
+    across = null_space(e[None, :])  # the two moment axes held at zero
+    E = np.vstack([across.T @ alloc.moment_rows, (d @ alloc.force_rows)[None, :]])
+    G = np.zeros((3, alloc.m))
+    G[0] = e @ alloc.moment_rows
+    line = SupportOracle(alloc, G, E, np.array([0.0, 0.0, weight]))
+    if not line.feasible:
+        return 0.0, 0.0
+    try:
+        top = line(np.array([1.0, 0.0, 0.0]))[0]
+        bottom = -line(np.array([-1.0, 0.0, 0.0]))[0]
+    except SolverError:
+        if line.feasible:
+            raise
+        return 0.0, 0.0  # the line along e misses the set
+    if bottom > tol or top < -tol:
+        return 0.0, 0.0
+    return max(-bottom, 0.0), max(top, 0.0)
+
+
 def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> MomentMargin:
     from hoverkit.feasibility.tiltable.force_set import SupportOracle
 
@@ -276,13 +306,15 @@ def _tiltable_margin(veh: Vehicle, d: np.ndarray, weight: float, tol: float) -> 
         alloc, alloc.moment_rows, (d @ alloc.force_rows)[None, :], np.array([weight])
     )
     try:
-        axis = {
-            name: (oracle(-e)[0], oracle(e)[0]) for name, e in zip(AXES, np.eye(3), strict=True)
-        }
+        oracle(np.array([1.0, 0.0, 0.0]))  # raises for an empty set
     except SolverError:
         if oracle.feasible:
             raise
         return _no_hover_margin(d, weight, exact=alloc.exact)
+    axis = {
+        name: _tiltable_axis_reach(alloc, d, weight, e, tol)
+        for name, e in zip(AXES, np.eye(3), strict=True)
+    }
     arm = max(float(np.linalg.norm(u.moment_arm, 2)) for u in alloc.units)
     radius_bound = arm * sum(max(abs(u.thrust[0]), abs(u.thrust[1])) for u in alloc.units)
     bound = radius_from_support(
@@ -339,8 +371,9 @@ class ControlAuthority(Result):
         Radius of the largest origin-centred ball in ``M`` [N m] (the moment margin at this
         hover): the moment available in every direction at once.
     axis_nm : dict
-        ``{"roll+": h_M(+e_x), "roll-": h_M(-e_x), ..., "yaw-": h_M(-e_z)}`` [N m]: the largest
-        moment about each body axis in each sign (negative: that sign is not reachable).
+        ``{"roll+": ..., "roll-": ..., "yaw-": ...}`` [N m]: the largest pure moment about each
+        body axis in each sign, the other two held at zero, ``max {t >= 0 : t (+-e_k) in M}``
+        (0: that sign is not reachable on its own).
     limiting_direction : (3,) array or None
         The moment direction that limits the radius (unit).
     thrust_above_n, thrust_below_n : float or None

@@ -51,6 +51,25 @@ class Polytope(Result):
             else -math.inf
         )
 
+    def ray_extent(self, e: np.ndarray) -> float:
+        """``max {t >= 0 : [0, t] e in the polytope}`` for a unit direction ``e``: how far the
+        set reaches along ``e`` alone (0 when the origin is outside).  From the facets,
+        ``min_j o_j / (n_j . e)`` over the facets facing ``e``; a polytope of dimension < 3 by
+        the LP over its vertices (``max t : sum_i l_i v_i = t e, sum l = 1, l >= 0``)."""
+        e = np.asarray(e, dtype=float)
+        if len(self.vertices) == 0:
+            return 0.0
+        scale = max(1.0, float(np.abs(self.vertices).max()))
+        if self.dimension == 3:
+            if float(self.offsets.min()) < -HULL_FACET_RTOL * scale:
+                return 0.0
+            facing = self.normals @ e
+            ahead = facing > ROUND_OFF_RTOL
+            if not ahead.any():
+                return math.inf
+            return float(np.min(np.maximum(self.offsets[ahead], 0.0) / facing[ahead]))
+        return _ray_extent_lp(self.vertices, e, scale)
+
     def contains(self, y: np.ndarray, tol: float = SOLVED_RTOL) -> bool:
         """Whether ``y`` is in the polytope (dimension 3 only; tolerance in the set's units)."""
         if self.dimension < 3:
@@ -89,6 +108,28 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
     return Polytope(
         vertices=verts, normals=normals, offsets=offsets, facet_vertices=facets, dimension=3
     )
+
+
+def _ray_extent_lp(vertices: np.ndarray, e: np.ndarray, scale: float) -> float:
+    """:meth:`Polytope.ray_extent` of a flat point set: ``max t`` with ``t e`` a convex
+    combination of ``vertices`` (0 when the line along ``e`` misses the set)."""
+    from hoverkit.alloc.qp_backends import LPProblem, solve_lp
+
+    p = len(vertices)
+    E = np.vstack([np.hstack([vertices.T, -e[:, None]]), np.r_[np.ones(p), 0.0]])
+    lp = LPProblem(
+        c=np.r_[np.zeros(p), -1.0],
+        lower=np.zeros(p + 1),
+        upper=np.r_[np.ones(p), scale * math.sqrt(3.0)],
+        E=E,
+        e=np.r_[np.zeros(3), 1.0],
+    )
+    sol = solve_lp(lp)
+    if sol.status == "infeasible":
+        return 0.0
+    if not sol.optimal:
+        raise sol.error("the reach of a flat set along an axis (LP)")
+    return max(0.0, float(sol.x[p]))
 
 
 def _without_facets(vertices: np.ndarray, dimension: int) -> Polytope:
