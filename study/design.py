@@ -117,6 +117,27 @@ def set_key(document: dict[str, Any], key: str, value: Any) -> None:
         node = items[index]
 
 
+def check_axis_keys(base: dict[str, Any], keys: tuple[str, ...], source: str, spec: str) -> None:
+    """Refuse (:class:`OptionError`, naming the spec file) an axis key the vehicle file does not
+    have: the base with that key set to its own value, or to 1.0, read as a vehicle file, must
+    not say "unknown key" there.  A key that is known but whose swept values a design cannot
+    take is not refused here: that design is an ``invalid_input`` row."""
+    for key in keys:
+        document = copy.deepcopy(base)
+        current = get_key(base, key)
+        try:
+            set_key(document, key, current if isinstance(current, int | float) else 1.0)
+        except OptionError as exc:
+            raise OptionError(f"{spec}: axis {key!r}: {exc}") from None
+        try:
+            parse_vehicle(document, source)
+        except VehicleFileError as exc:
+            if "unknown key" in exc.reason:
+                raise OptionError(
+                    f"{spec}: axis {key!r} is not a key of the vehicle file {source}: {exc.reason}"
+                ) from None
+
+
 def design_document(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
     """A copy of ``base`` with every ``key: value`` of ``overrides`` set (in their order)."""
     document = copy.deepcopy(base)

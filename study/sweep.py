@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 from hoverkit.alloc.results import Result
 
-from .design import base_document
+from .design import base_document, check_axis_keys
 from .engines import SweepJob, batch_size, batches, check_engine, run_batches, time_one
 from .row import COLUMNS
 from .spec import SweepSpec, spec_hash
@@ -120,6 +120,8 @@ def run_sweep(
         ``progress(done, total)`` as designs finish (``done`` counts stored ones too).
     """
     check_engine(engine, workers, scheduler)
+    job = sweep_job(spec)
+    check_axis_keys(job.base, spec.keys, job.source, spec.source)  # before anything is written
     started = time.perf_counter()
     designs = spec.designs()
     digest = spec_hash(spec)
@@ -128,7 +130,6 @@ def run_sweep(
     done = store.done()
     todo = [(k, d) for k, d in enumerate(designs) if k not in done]
     collector = _Collector(store, len(designs), len(designs) - len(todo), chunk_seconds, progress)
-    job = sweep_job(spec)
     per_design = size = None
     tasks: list = []
     try:

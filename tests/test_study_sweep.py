@@ -116,6 +116,15 @@ def test_a_key_that_is_not_a_vehicle_file_key_is_refused():
         parse_spec({"base": "tilted-hexarotor", "axes": {"ring..alpha": [1.0]}})
 
 
+def test_a_misspelled_axis_is_bad_input_before_anything_is_written(tmp_path, cli):
+    spec = _spec(tmp_path, ISSUE_SPEC.replace('"ring.alpha"', '"ring.alpah"'))
+    code, out, err = cli("sweep", spec, "--out", tmp_path / "o", "--quiet")
+    assert code == 2 and out == ""
+    assert "axis 'ring.alpah' is not a key of the vehicle file" in err and "'alpha'" in err
+    assert str(spec) in err or spec.name in err
+    assert not (tmp_path / "o").exists()
+
+
 # --- designs through the vehicle-file reader ------------------------------------------------
 def test_keys_reach_the_vehicle_through_the_file_reader():
     base, path = base_document("tilted-hexarotor")
