@@ -261,10 +261,18 @@ def _infeasible_evidence(r: StaticHoverResult, vehicle) -> list[str]:
     return lines
 
 
+def _thrust_to_weight(r: StaticHoverResult) -> str:
+    """The largest zero-moment thrust with every rotor (constant ones too) within ``H`` over
+    ``m g``; a dash and why when no such input exists."""
+    if r.thrust_to_weight is None:
+        return "- (no zero-moment input has every rotor within H)"
+    return fmt(r.thrust_to_weight, 3)
+
+
 def _witness_lines(r: StaticHoverResult, vehicle) -> list[str]:
     """Thrust-to-weight and ranks, the witness check and the rotor table of the witness."""
     lines = [
-        f"  thrust-to-weight (every rotor within H): {fmt(r.thrust_to_weight, 3)}; "
+        f"  thrust-to-weight (every rotor within H): {_thrust_to_weight(r)}; "
         f"ranks: moment {r.moment_rank}, wrench {r.wrench_rank}"
     ]
     if r.nominal_tilt:

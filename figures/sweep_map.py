@@ -54,16 +54,22 @@ def draw_sweep_map(
                     (xi - dx / 2, yi - dy / 2), dx, dy, facecolor=c, edgecolor="white", lw=0.5
                 )
             )
-        ax.set_xlim(ux[0] - dx / 2, ux[-1] + dx / 2)
-        ax.set_ylim(uy[0] - dy / 2, uy[-1] + dy / 2)
+        # the evaluated range only (a cell reaches half a step past the outer designs: a 0/35
+        # grid would otherwise seem to cover -17.5..52.5), a small pad for the edge markers
+        pad_x, pad_y = 0.03 * (ux[-1] - ux[0]), 0.03 * (uy[-1] - uy[0])
+        ax.set_xlim(ux[0] - pad_x, ux[-1] + pad_x)
+        ax.set_ylim(uy[0] - pad_y, uy[-1] + pad_y)
+        ax.scatter(xs, ys, c="black", s=6, zorder=3)  # where the designs are
     else:
         ax.scatter(xs, ys, c=colours, s=36, edgecolors="black", linewidths=0.3)
     values = frame[color].to_numpy(float)
     known = np.isfinite(values)
+    contoured = False
     if known.sum() >= 3 and len(np.unique(xs[known])) > 1 and len(np.unique(ys[known])) > 1:
         try:
             lines = ax.tricontour(xs[known], ys[known], values[known], levels=6, colors="black")
             ax.clabel(lines, fontsize=8, fmt="%.3g")
+            contoured = bool(lines.allsegs and any(len(s) for s in lines.allsegs))
         except (ValueError, RuntimeError):  # collinear points: no triangulation, no contours
             pass
     bx, by = base_point
@@ -73,9 +79,12 @@ def draw_sweep_map(
         Patch(facecolor=CLASS_COLOURS[c], edgecolor="black", label=c)
         for c in ("fully robust", "partially robust", "fully vulnerable", "undetermined")
     ]
-    handles.append(
-        Line2D([], [], color="black", label=f"contours: {color}"),
-    )
+    if contoured:
+        handles.append(Line2D([], [], color="black", label=f"contours: {color}"))
+    else:
+        handles.append(
+            Line2D([], [], ls="none", label=f"{color}: too few designs with a value to contour")
+        )
     if bx is not None and by is not None:
         handles.append(
             Line2D([], [], marker="*", ms=12, color="#1e88e5", mec="black", ls="none", label="base")

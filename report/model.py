@@ -226,9 +226,9 @@ def verdict_sentence(report: DesignReport) -> str:
             tied = tied_cases(a, worst)
             also = ""
             if tied and len(worst.failed) == 1:
-                also = f" (rotors {', '.join(failed_label(c) for c in tied)} as low)"
+                also = f" (tied with rotors {', '.join(failed_label(c) for c in tied)})"
             elif tied:
-                also = f" (failure sets {'; '.join(failed_label(c) for c in tied)} as low)"
+                also = f" (tied with failure sets {'; '.join(failed_label(c) for c in tied)})"
             parts.append(
                 f"worst case {label}{also}: {authority_clause(worst, a.marginal_below_pct)}"
             )

@@ -58,7 +58,7 @@ def test_the_tilted_hexarotor_tolerates_one_failure_and_is_flagged_marginal(tilt
     assert 0 < pct < a.marginal_below_pct
     v = tilted.verdict
     assert v.startswith("tilted-hexarotor tolerates any single rotor failure")
-    assert f"worst case rotor {worst.failed[0]} (rotors 2, 3, 4, 5, 6 as low): " in v
+    assert f"worst case rotor {worst.failed[0]} (tied with rotors 2, 3, 4, 5, 6): " in v
     assert f": {percent_text(pct)} % of intact" in v
     assert f"weakest axis {worst.authority.weakest_axis}" in v
     assert "marginal (below 10 %)" in v
