@@ -9,6 +9,8 @@ import io
 import math
 from pathlib import Path
 
+import numpy as np
+
 from hoverkit.alloc.errors import OptionError, RotorIdError
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.sim.closed_loop_audit import (
@@ -360,6 +362,27 @@ def _phase_line(result: SimulationResult) -> str:
     return "phases: I from 0 s" + ("; " + "; ".join(parts) if parts else "")
 
 
+def _spinning_lines(result: SimulationResult) -> list[str]:
+    """For a spinning hover: the body rate and the rotor thrusts flown over the last quarter of
+    the run (means) beside the relaxed hover's ``|omega_bar|`` and ``f_bar`` (Mueller &
+    D'Andrea Sec. 5), so that a reader sees the hover reached, not only the position."""
+    hover = result.hover
+    s = result.series
+    if getattr(hover, "source", "") != "relaxed_hover" or s.thrust is None or len(s.t) < 4:
+        return []
+    tail = s.t >= s.t[0] + 0.75 * (s.t[-1] - s.t[0])
+    rate = float(np.mean(np.linalg.norm(s.rate[tail], axis=1)))
+    flown = dict(zip(s.ids, np.mean(s.thrust[tail], axis=0), strict=True))
+    thrusts = ", ".join(
+        f"{rid}: {fmt(float(flown[rid]), 3)} ({fmt(f, 3)}) N" for rid, f in hover.u.items()
+    )
+    return [
+        "",
+        f"spinning hover over the last quarter (relaxed hover in parentheses): |omega| "
+        f"{fmt(rate, 4)} ({fmt(hover.rotation_rate_rad_s, 4)}) rad/s; thrusts {thrusts}",
+    ]
+
+
 def report(result: SimulationResult) -> str:
     """The readable report of one run."""
     fails = ", ".join(
@@ -391,6 +414,7 @@ def report(result: SimulationResult) -> str:
         ("mapper demand beyond bounds (clipped)", result.max_command_excess_n, "N"),
     ]
     lines.append(table(["quantity", "value", "unit"], rows))
+    lines += _spinning_lines(result)
     sat = {k: v for k, v in result.saturated_time_s.items() if v > 0}
     if sat:
         lines.append("")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -129,3 +130,14 @@ def test_unwritable_plot_is_bad_input(cli, tmp_path):
 def test_parse_failures_reads_several():
     assert parse_failures(["3@5", "6@8.5"]) == [(3, 5.0), (6, 8.5)]
     assert parse_failures([]) == []
+
+
+def test_a_spinning_hover_report_shows_the_hover_reached(cli):
+    code, out, err = cli("simulate", "hummingbird", "--failed", "4@2", "--duration", "12")
+    assert code == 0, err
+    (line,) = [s for s in out.splitlines() if s.startswith("spinning hover over the last")]
+    flown, relaxed = (
+        float(x) for x in re.search(r"\|omega\| ([\d.]+) \(([\d.]+)\)", line).groups()
+    )
+    assert flown == pytest.approx(relaxed, rel=0.03) and relaxed == pytest.approx(19.86, abs=0.01)
+    assert re.search(r"2: 0\.9\d* \(0\.94\) N", line)
