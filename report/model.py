@@ -406,15 +406,16 @@ def reproduce_commands(
     if simulated is not None:
         report += " --simulate"
     lines = [
-        report + " --out report.html --pdf report.pdf",
+        report + " --out report.html",
         f"hoverkit audit {name}{extra} --max-failures {max_failures}{pct} --json",
     ]
     if featured:
         lines.append(f"hoverkit check {name}{extra} --failed {failed_label(featured)}{pct}")
     if simulated is not None:
         lines.append(
-            f"hoverkit simulate {name}{extra} --fail {failed_label(simulated.failed)}@"
-            f"{SIMULATED_FAILURE_AT_S:g} --duration {SIMULATED_DURATION_S:g} --plot recovery.svg"
+            f"hoverkit simulate {name}{extra} --failed "
+            + ",".join(f"{rid}@{SIMULATED_FAILURE_AT_S:g}" for rid in simulated.failed)
+            + f" --duration {SIMULATED_DURATION_S:g} --plot recovery.svg"
         )
     lines.append(f"hoverkit plot {name}{extra} --kind layout --out layout.svg")
     return tuple(lines)
