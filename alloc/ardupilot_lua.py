@@ -76,7 +76,11 @@ def format_ardupilot_lua(vehicle: Vehicle, *, six_dof: bool | None = None) -> st
         f"-- {name}: motor matrix written by hoverkit for ArduPilot scripting",
         f"-- set FRAME_CLASS {frame_class} and SCR_ENABLE 1, put this file in APM/scripts",
         "-- factors: roll, pitch, yaw = body (FRD) moment at full thrust, each axis scaled to a",
-        "-- largest magnitude of 0.5; forces per full thrust of the strongest rotor",
+        "-- largest magnitude of 0.5",
+        "-- throttle, forward, right = force per full thrust of the strongest rotor"
+        if frame_class == SIX_DOF_CLASS
+        else "-- throttle = the axis's vertical share (set_throttle_factor where it is not 1);\n"
+        "-- the lateral forces of tilted rotors are not commanded by this matrix",
     ]
     for k, rotor in enumerate(vehicle.rotors):
         roll, pitch, yaw = (_num(f[a][k]) for a in ("roll", "pitch", "yaw"))
