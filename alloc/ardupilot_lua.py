@@ -79,7 +79,7 @@ def format_ardupilot_lua(vehicle: Vehicle, *, six_dof: bool | None = None) -> st
         "-- largest magnitude of 0.5",
         "-- throttle, forward, right = force per full thrust of the strongest rotor"
         if frame_class == SIX_DOF_CLASS
-        else "-- throttle = the axis's vertical share (set_throttle_factor where it is not 1);\n"
+        else "-- throttle = the rotor axis's vertical share (set_throttle_factor where not 1);\n"
         "-- the lateral forces of tilted rotors are not commanded by this matrix",
     ]
     for k, rotor in enumerate(vehicle.rotors):
