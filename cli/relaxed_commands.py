@@ -214,11 +214,19 @@ def _needed(result: RelaxedHoverResult) -> list[str]:
         (i, free.speeds_rad_s[i], free.thrust_n[i], needed[i], _bounds_cell(result, i))
         for i in result.ids
     ]
-    headers = ["id", "speed rad/s", "thrust N", "least-excess N", f"bounds {_bounds_unit(result)}"]
+    headers = [
+        "id",
+        "speed rad/s",
+        "thrust N",
+        "closest thrust N",
+        f"bounds {_bounds_unit(result)}",
+    ]
     return [
         f"\nwithout bounds it would hover at {fmt(free.power_w)} W, spinning at "
         f"{fmt(free.rotation_rate_rad_s)} rad/s; thrust that would be needed:\n",
         table(headers, rows),
+        "  (speed and thrust: that least-power hover; closest thrust: the hover whose largest "
+        "step outside the bounds is the least found, another solution of the same equations)",
     ]
 
 
