@@ -398,6 +398,13 @@ def report(result: SimulationResult) -> str:
         "",
     ]
     y = result.yaw
+    spinning = getattr(result.hover, "source", "") == "relaxed_hover"
+    yaw_rows = [
+        ("yaw error: max after failure", y["max_abs_after_failure"], "deg"),
+        ("yaw error: rms after settling (III on)", y["rms_after_settle"], "deg"),
+        ("yaw error: final", y["final"], "deg"),
+        ("yaw drift over the last quarter", y["drift_deg_per_s"], "deg/s"),
+    ]
     rows = [
         ("final position error", result.final_position_error_m, "m"),
         ("max position error", result.max_position_error_m, "m"),
@@ -405,12 +412,9 @@ def report(result: SimulationResult) -> str:
         ("max tilt of body z", result.max_tilt_deg, "deg"),
         ("final attitude error", result.final_attitude_error_deg, "deg"),
         ("max attitude error after failure", result.max_attitude_error_deg, "deg"),
-        ("yaw error: max after failure", y["max_abs_after_failure"], "deg"),
-        ("yaw error: rms after settling (III on)", y["rms_after_settle"], "deg"),
-        ("yaw error: final", y["final"], "deg"),
-        ("yaw drift over the last quarter", y["drift_deg_per_s"], "deg/s"),
+        *([] if spinning else yaw_rows),  # a spinning hover has no yaw to hold (its JSON keeps it)
         ("time with a rotor on a bound (from detection)", result.saturated_fraction, "fraction"),
-        ("commands within bounds", result.commands_within_bounds, ""),
+        ("commands sent within the thrust bounds", result.commands_within_bounds, ""),
         ("mapper demand beyond bounds (clipped)", result.max_command_excess_n, "N"),
     ]
     lines.append(table(["quantity", "value", "unit"], rows))
