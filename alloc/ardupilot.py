@@ -30,7 +30,7 @@ import numpy as np
 
 from .ardupilot_frames import FRAME_CLASSES, FRAME_TYPES, MotorDef, frame_table
 from .errors import VehicleFileError
-from .px4 import point_mass_inertia
+from .px4 import point_mass_inertia, qgc_row, store_number
 from .vehicle import Rotor, Vehicle, check_limits, out_of_range
 from .vehicle_file import escaped_text, unsafe_text
 
@@ -80,9 +80,9 @@ def read_ardupilot_parameters(text: str, source: str = "<ardupilot>") -> dict[st
         line = raw.split("#", 1)[0].rstrip()
         if not line.strip():
             continue
-        cols = line.split("\t")
-        if len(cols) >= 4:
-            name, value = cols[2].strip(), cols[3].strip()
+        pair = qgc_row(line)
+        if pair is not None:
+            name, value = pair
         else:
             match = _LINE.match(line)
             if not match:
@@ -96,13 +96,7 @@ def read_ardupilot_parameters(text: str, source: str = "<ardupilot>") -> dict[st
                     )
                 continue
             name, value = match.groups()
-        try:
-            params[name] = float(value)
-        except ValueError:
-            if name.startswith("FRAME_"):
-                raise VehicleFileError(
-                    f"line {lineno}: value {value!r} is not a number", source=source, field=name
-                ) from None
+        store_number(params, name, value, lineno=lineno, source=source, checked="FRAME_")
     return params
 
 

@@ -134,23 +134,33 @@ def read_px4_parameters(
                 source=source,
                 field=empty.group(1),
             )
-        if match:
-            name, value = match.groups()
-        elif "\t" in line:
-            cols = line.split("\t")
-            if len(cols) < 4:
-                continue
-            name, value = cols[2].strip(), cols[3].strip()
-        else:
-            continue
-        try:
-            params[name] = float(value)
-        except ValueError:
-            if name.startswith("CA_"):
-                raise VehicleFileError(
-                    f"line {lineno}: value {value!r} is not a number", source=source, field=name
-                ) from None
+        pair = match.groups() if match else qgc_row(line)
+        if pair is not None:
+            store_number(params, *pair, lineno=lineno, source=source, checked="CA_")
     return params
+
+
+def qgc_row(line: str) -> tuple[str, str] | None:
+    """``(name, value)`` of a QGroundControl parameter row (tab-separated: vehicle id,
+    component id, name, value, type), ``None`` for any other line."""
+    cols = line.split("\t")
+    if len(cols) < 4:
+        return None
+    return cols[2].strip(), cols[3].strip()
+
+
+def store_number(
+    params: dict[str, float], name: str, value: str, *, lineno: int, source: str, checked: str
+) -> None:
+    """``params[name] = float(value)``; a value that is not a number is refused for a name that
+    starts with ``checked`` (the parameters the reader uses) and skipped for any other."""
+    try:
+        params[name] = float(value)
+    except ValueError:
+        if name.startswith(checked):
+            raise VehicleFileError(
+                f"line {lineno}: value {value!r} is not a number", source=source, field=name
+            ) from None
 
 
 def _included(target: str, lineno: int, source: str, folder: Path | None, depth: int) -> dict:

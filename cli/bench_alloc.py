@@ -64,6 +64,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_VEHICLE,
         help=f"a fixed-rotor vehicle (default {DEFAULT_VEHICLE})",
     )
+    add_wrench_set_arguments(parser)
+    parser.add_argument(
+        "--peers",
+        default=",".join(PEERS),
+        help=f"comma-separated peers to run (default all: {','.join(PEERS)})",
+    )
+    parser.add_argument(
+        "--slow-count",
+        type=int,
+        default=None,
+        metavar="N",
+        help="time the set-up-per-call peers (quadprog, qpsolvers) on the first "
+        "N wrenches only (default: all)",
+    )
+    parser.add_argument("--json", action="store_true", help=JSON_HELP)
+
+
+def add_wrench_set_arguments(parser: argparse.ArgumentParser) -> None:
+    """The cases and the wrench set of an allocator benchmark (``bench alloc``, ``bench
+    alloc-c``): ``--failed``, ``--count``, ``--seed``, ``--saturation``."""
     parser.add_argument(
         "--failed",
         metavar="IDS",
@@ -81,22 +101,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=0.3,
         metavar="F",
-        help="fraction of wrenches that should saturate a rotor, 0..1 (default 0.3)",
+        help="fraction of wrenches whose optimum has a rotor at a bound, 0..1 (default 0.3)",
     )
-    parser.add_argument(
-        "--peers",
-        default=",".join(PEERS),
-        help=f"comma-separated peers to run (default all: {','.join(PEERS)})",
-    )
-    parser.add_argument(
-        "--slow-count",
-        type=int,
-        default=None,
-        metavar="N",
-        help="time the set-up-per-call peers (quadprog, qpsolvers) on the first "
-        "N wrenches only (default: all)",
-    )
-    parser.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
 # --- the wrench set -----------------------------------------------------------------------------

@@ -43,6 +43,7 @@ from hoverkit.alloc.tolerances import SOLVED_RTOL, WLS_REGULARIZATION
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP
 
+from .bench_alloc import add_wrench_set_arguments
 from .options import parse_ids
 from .render import print_json, table
 
@@ -188,12 +189,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="time an N-rotor ring of alternately tilted rotors (3..32) instead of VEHICLE, "
         "for the online strategy beyond the bundled vehicles (default: off)",
     )
-    parser.add_argument(
-        "--failed",
-        metavar="IDS",
-        default="3",
-        help="rotors lost in the second case (default 3; '' for intact only)",
-    )
+    add_wrench_set_arguments(parser)
     parser.add_argument(
         "--daqp",
         metavar="DIR",
@@ -211,19 +207,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--float32",
         action="store_true",
         help="time the float build of hk_allocate (default: double)",
-    )
-    parser.add_argument(
-        "--count", type=int, default=2000, metavar="N", help="wrenches per case (default 2000)"
-    )
-    parser.add_argument(
-        "--seed", type=int, default=1, metavar="N", help="random seed of the wrenches (default 1)"
-    )
-    parser.add_argument(
-        "--saturation",
-        type=float,
-        default=0.3,
-        metavar="F",
-        help="fraction of wrenches whose optimum has a rotor at a bound, 0..1 (default 0.3)",
     )
     parser.add_argument(
         "--keep",

@@ -23,12 +23,20 @@ from hoverkit.feasibility.audit import (
     failed_label,
     intact_authority,
 )
-from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT, SIGNED_AXES
+from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
 from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
 from .hover_report import authority_summary, case_extras, check_report, is_one_value
-from .options import add_vehicle_arguments, examples, hover_terms, note, vehicle_from_args
+from .options import (
+    add_marginal_below,
+    add_vehicle_arguments,
+    examples,
+    hover_terms,
+    marginal_below,
+    note,
+    vehicle_from_args,
+)
 from .progress import PLAIN_EVERY_S, Progress
 from .render import fmt, markdown_table, print_json, table
 from .sim_commands import (
@@ -82,7 +90,7 @@ def _register_check(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="do not look for a relaxed (spinning) hover when static hover fails",
     )
-    _add_marginal_below(p)
+    add_marginal_below(p)
     p.set_defaults(run=run_check)
 
 
@@ -163,7 +171,7 @@ def _register_audit(sub: argparse._SubParsersAction) -> None:
         help="skip the ODL, hover class, moment margin and LHI of each case (faster)",
     )
     add_closed_loop_arguments(p)
-    _add_marginal_below(p)
+    add_marginal_below(p)
     p.add_argument(
         "--quiet",
         action="store_true",
@@ -171,28 +179,6 @@ def _register_audit(sub: argparse._SubParsersAction) -> None:
         f"{PLAIN_EVERY_S:g} s with the count, elapsed time, rate and ETA)",
     )
     p.set_defaults(run=run_audit)
-
-
-def _add_marginal_below(p: argparse.ArgumentParser) -> None:
-    """``--marginal-below PCT`` (check and audit)."""
-    p.add_argument(
-        "--marginal-below",
-        type=float,
-        metavar="PCT",
-        default=DEFAULT_MARGINAL_BELOW_PCT,
-        help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
-        f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
-    )
-
-
-def marginal_below(args: argparse.Namespace) -> float:
-    """``--marginal-below``, checked: a percentage 0..100 (one-line usage error otherwise)."""
-    pct = args.marginal_below
-    if not (0 <= pct <= 100):  # NaN too
-        raise OptionError(
-            f"--marginal-below {pct:g} must be a percentage within 0..100, e.g. --marginal-below 10"
-        )
-    return pct
 
 
 def run_check(args: argparse.Namespace) -> int:

@@ -19,6 +19,7 @@ from hoverkit.alloc.tolerances import TRIANGLE_RTOL
 from hoverkit.alloc.vehicle import LIMITS, Vehicle
 from hoverkit.feasibility.audit import ROBUSTNESS, VERDICTS
 from hoverkit.feasibility.authority.classes import CLASSES
+from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
 
 from . import exit_codes
 from .provenance import note_input
@@ -407,3 +408,25 @@ def parse_inertia(text: str) -> list[float]:
                 "rigid body has; give principal moments with each <= the sum of the others"
             )
     return values
+
+
+def add_marginal_below(p: argparse.ArgumentParser) -> None:
+    """``--marginal-below PCT`` (check, audit, report; read with :func:`marginal_below`)."""
+    p.add_argument(
+        "--marginal-below",
+        type=float,
+        metavar="PCT",
+        default=DEFAULT_MARGINAL_BELOW_PCT,
+        help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
+        f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
+    )
+
+
+def marginal_below(args: argparse.Namespace) -> float:
+    """``--marginal-below``, checked: a percentage 0..100 (one-line usage error otherwise)."""
+    pct = args.marginal_below
+    if not (0 <= pct <= 100):  # NaN too
+        raise OptionError(
+            f"--marginal-below {pct:g} must be a percentage within 0..100, e.g. --marginal-below 10"
+        )
+    return pct

@@ -19,7 +19,6 @@ Kinds:
 from __future__ import annotations
 
 import argparse
-import io
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
@@ -136,27 +135,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _figure(width: float, height: float):
-    import matplotlib
+    """A new figure (:func:`hoverkit.figures.canvas.new_figure`) of ``width`` x ``height`` in."""
+    from hoverkit.figures.canvas import new_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, plt.figure(figsize=(width, height), dpi=110)
-
-
-def _save(plt, fig, path: str) -> None:
-    """Write the figure to ``path`` whole, as PNG, SVG or PDF by its extension (see
-    :func:`.render.plot_format` and :func:`.render.write_atomically`)."""
-    check_plot_path(path, "--out")
-    buf = io.BytesIO()
-    fig.savefig(buf, format=plot_format(path), bbox_inches="tight")
-    plt.close(fig)
-    write_atomically(path, buf.getvalue(), "--out")
+    return new_figure(width, height)
 
 
 def _write_figure(fig, path: str) -> None:
-    """Write a :mod:`hoverkit.figures` figure to ``path`` whole, as PNG, SVG or PDF by its
-    extension."""
+    """Write a figure to ``path`` whole, as PNG, SVG or PDF by its extension (see
+    :func:`.render.plot_format` and :func:`.render.write_atomically`)."""
     from hoverkit.figures.canvas import figure_bytes
 
     check_plot_path(path, "--out")
@@ -186,7 +173,7 @@ def force_set_figure(v: Vehicle, path: str, summary) -> dict:
         from hoverkit.feasibility.force_sets.zero_moment import force_set
 
         pts = force_set(v).polytope.vertices
-    plt, fig = _figure(8.0, 7.2)
+    fig = _figure(8.0, 7.2)
     ax = fig.add_subplot(111, projection="3d")
     ax.computed_zorder = False  # draw in call order: the weight on top of the sets
     mg = v.weight
@@ -203,7 +190,7 @@ def force_set_figure(v: Vehicle, path: str, summary) -> dict:
     cls = s.hover_class.hover_class
     ax.set_title(_force_set_title(v, s.odl_n, s.odl_over_weight, mg, cls), fontsize=10)
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    _save(plt, fig, path)
+    _write_figure(fig, path)
     return {
         "kind": "force-set",
         "out": path,
@@ -360,7 +347,7 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float, thrust_rate: float | None
         )
     grid = np.radians(np.arange(-180.0, 180.0 + GRID_END_TOL, step_deg))
     m = lhi_map(v, roll=grid, pitch=grid, thrust_rate=thrust_rate)
-    plt, fig = _figure(8.0, 6.4)
+    fig = _figure(8.0, 6.4)
     ax = fig.add_subplot(111)
     roll, pitch = np.degrees(m.roll), np.degrees(m.pitch)
     values = np.ma.masked_invalid(m.values)
@@ -383,7 +370,7 @@ def lhi_figure(v: Vehicle, path: str, step_deg: float, thrust_rate: float | None
         "higher = reacts faster to a moment demand (servo and thrust rate limits)",
         fontsize=10,
     )
-    _save(plt, fig, path)
+    _write_figure(fig, path)
     return {
         "kind": "lhi",
         "out": path,
@@ -465,7 +452,7 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
     cond = moment_condition_sweep(v, failed_id, np.radians(alphas_deg), betas)
     off = opposite_rotor(v, failed_id)
     design = design_point(v, failed_id, off)
-    plt, fig = _figure(8.0, 5.6)
+    fig = _figure(8.0, 5.6)
     ax = fig.add_subplot(111)
     for a, row in zip(alphas_deg, cond, strict=True):
         ax.semilogy(
@@ -481,7 +468,7 @@ def tilt_sweep_figure(v: Vehicle, failed_id: int, alphas_deg: list[float], path:
     )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(title="radial tilt (alternating sign)", fontsize=8)
-    _save(plt, fig, path)
+    _write_figure(fig, path)
     finite = np.isfinite(cond)
     return {
         "kind": "tilt-sweep",
@@ -677,7 +664,7 @@ def moments_figure(v: Vehicle, intact: Vehicle, path: str) -> dict:
     base = moment_set_picture(intact) if v.failed else None
     case = moment_set_picture(v, base)
     weakest = weakest_axis(case.authority)
-    plt, fig = _figure(8.6, 7.6)
+    fig = _figure(8.6, 7.6)
     ax = fig.add_subplot(111, projection="3d")
     ax.computed_zorder = False
     if base is not None:
@@ -697,7 +684,7 @@ def moments_figure(v: Vehicle, intact: Vehicle, path: str) -> dict:
     ax.set_zlabel("yaw moment (about body z) [N m]")
     ax.set_title(_moments_title(v, case, weakest), fontsize=9.5)
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    _save(plt, fig, path)
+    _write_figure(fig, path)
     return {
         "kind": "moments",
         "out": path,

@@ -12,14 +12,20 @@ import sys
 from pathlib import Path
 
 from hoverkit.alloc.errors import OptionError
-from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
 from hoverkit.report.browser import CHROMIUM_NAMES, BrowserError, find_chromium, render
 from hoverkit.report.html import render_html
 from hoverkit.report.model import build_report
 
 from .exit_codes import EXIT_OK, EXIT_UNANSWERED
-from .hover_commands import available_cores, marginal_below
-from .options import add_vehicle_arguments, examples, parse_ids, vehicle_from_args
+from .hover_commands import available_cores
+from .options import (
+    add_marginal_below,
+    add_vehicle_arguments,
+    examples,
+    marginal_below,
+    parse_ids,
+    vehicle_from_args,
+)
 from .render import check_output_path, print_json, printable, report_written, write_atomically
 
 
@@ -104,14 +110,7 @@ def _add_report_options(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="worker processes of the audit, >= 1 (default: all cores)",
     )
-    p.add_argument(
-        "--marginal-below",
-        type=float,
-        metavar="PCT",
-        default=DEFAULT_MARGINAL_BELOW_PCT,
-        help="flag a hover as marginal when its moment authority is below PCT %% of the intact "
-        f"vehicle's, 0..100 (default {DEFAULT_MARGINAL_BELOW_PCT:g})",
-    )
+    add_marginal_below(p)
 
 
 def _check_folder(path: str, option: str) -> None:

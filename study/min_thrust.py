@@ -152,17 +152,23 @@ def min_thrust(
         "scan_step": float(grid[1] - grid[0]),
         "base_thrust_to_weight": check.base_tw,
     }
+
+    def without_answer(status: str, reason: str) -> MinThrustResult:
+        return MinThrustResult(
+            **common,
+            status=status,
+            thrust_to_weight=None,
+            max_thrust_n=None,
+            bracket=None,
+            evaluations=check.evaluations,
+            reason=reason,
+        )
+
     try:
         k = _first_pass(check, grid)
         if k is None:
-            return MinThrustResult(
-                **common,
-                status="infeasible",
-                thrust_to_weight=None,
-                max_thrust_n=None,
-                bracket=None,
-                evaluations=check.evaluations,
-                reason=f"no thrust-to-weight in {lo:g}..{hi:g} passes; widen the scan",
+            return without_answer(
+                "infeasible", f"no thrust-to-weight in {lo:g}..{hi:g} passes; widen the scan"
             )
         if k == 0:  # the scan's low end passes already: the answer is at most lo
             bracket = (float(grid[0]), float(grid[0]))
@@ -170,15 +176,7 @@ def min_thrust(
             bracket = _bisect(check, float(grid[k - 1]), float(grid[k]), tolerance)
         above = tuple(float(t) for t in grid[k + 1 :] if not check(float(t)))
     except _Undetermined as exc:
-        return MinThrustResult(
-            **common,
-            status="undetermined",
-            thrust_to_weight=None,
-            max_thrust_n=None,
-            bracket=None,
-            evaluations=check.evaluations,
-            reason=str(exc),
-        )
+        return without_answer("undetermined", str(exc))
     return MinThrustResult(
         **common,
         status="feasible",

@@ -41,27 +41,13 @@ beta = 10.0
 spin = "alternate"
 """
 
-#: The tilted hexarotor (fixed rotors) with thrust rate limits, for its LHI map.
-FIXED_HEXAROTOR_WITH_RATES = """
-name = "tilted-hexarotor-rates"
-description = "the tilted hexarotor with thrust rate limits"
-mass = 2.0
-inertia = [0.03, 0.03, 0.05]
-
-[rotor_defaults]
-thrust = [0.0, 12.0]
-hover_margin = 0.05
-drag_to_thrust = 0.016
-thrust_rate = 200.0
-
-[ring]
-count = 6
-radius = 0.4
-alpha = 35.0
-alpha_alternates = true
-beta = 10.0
-spin = "alternate"
-"""
+#: The tilted hexarotor (fixed rotors) with thrust rate limits, for its LHI map: the same file
+#: without the servos.
+FIXED_HEXAROTOR_WITH_RATES = (
+    TILTABLE_HEXAROTOR.replace('name = "tiltable-hexarotor"', 'name = "tilted-hexarotor-rates"')
+    .replace("with a radial servo per unit and rate limits", "with thrust rate limits")
+    .replace('tilt_axes = ["radial"]\ntilt_rate = 200.0\n', "")
+)
 
 
 @pytest.fixture
