@@ -375,6 +375,33 @@ def polytope_vertex_candidates(
         rows = count
 
 
+def hover_exists(problem: HoverProblem, bases: tuple | None = None) -> tuple[bool, bool]:
+    """Whether ``P(t_min)`` holds a hover (some ``u`` with ``|F1 u| = W``), and whether the walk
+    was complete: the question :func:`max_margin_hover` answers on the way to its margin, when
+    only the answer is wanted (e.g. a hover with every rotor anywhere in ``U``).
+
+    Exact by the same two sides (module docstring): ``max |F1 u|`` over ``P(t_min)`` is at least
+    ``W`` iff the walk finds some ``t >= t_min`` with a vertex at ``|F1 u| >= W`` (the sets are
+    nested); ``min |F1 u| <= W`` holds when a walked vertex of ``P(t_min)`` already has it, and
+    is otherwise the low-thrust SOCP's feasibility (it asks ``t >= t_min``).  The SOCP, the one
+    costly step, is so needed only when every vertex of ``P(t_min)`` has too much thrust.
+
+    Raises
+    ------
+    SolverError
+        The low-thrust SOCP was needed and did not solve.
+    """
+    bases = bases if bases is not None else compiled_bases(problem)
+    out, _ = _walk(problem, bases, problem.t_min)
+    complete = out[5] == 0
+    if not np.isfinite(out[0]):
+        return False, complete
+    if out[3] <= problem.weight:
+        return True, complete
+    _, u_low = largest_margin_with_low_thrust(problem)
+    return u_low is not None, complete
+
+
 def max_margin_hover(
     problem: HoverProblem, bases: tuple | None = None, *, stop_below: float = -np.inf
 ) -> MarginSolution:

@@ -44,6 +44,7 @@ from hoverkit.feasibility.static.hover_polytope import (
     MarginSolution,
     build_hover_problem,
     compiled_bases,
+    hover_exists,
     max_margin_hover,
     min_force_at,
     walk_estimate,
@@ -356,16 +357,16 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     incomplete = not empty.complete
     attempts = [_attempt((), "thrust_bounds", empty.margin)]
     tried = {0: 1}
-    in_u = max_margin_hover(build_hover_problem(vehicle, bounds="thrust"), bases)
-    incomplete |= not in_u.complete
+    in_u, in_u_complete = hover_exists(build_hover_problem(vehicle, bounds="thrust"), bases)
+    incomplete |= not in_u_complete
     search = _ConstantSetSearch(vehicle, bases, attempts)
     best, not_tried = None, []
-    if in_u.u is not None:  # some hover with every rotor in U: holding rotors may help
+    if in_u:  # some hover with every rotor in U: holding rotors may help
         best, not_tried = search.run(limit)
     tried.update(search.tried)
     incomplete |= search.incomplete
     stopped_at = not_tried[0] if search.budget_hit else None
-    if not not_tried and in_u.u is not None and limit < n - 4:
+    if not not_tried and in_u and limit < n - 4:
         not_tried = list(range(limit + 1, n - 3))
     if best is not None:
         return _feasible_result(vehicle, best, base, attempts, tried)
@@ -391,7 +392,7 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
         )
     evidence = _bounds_evidence(vehicle, empty_problem, empty, solver, eps)
     evidence.update(searched)
-    if in_u.u is None:
+    if not in_u:
         evidence["note"] = "no hover even with every rotor anywhere within its thrust bounds U"
     margin = empty.margin if np.isfinite(empty.margin) else None
     if margin is not None and abs(margin) <= eps:
