@@ -148,6 +148,17 @@ def fibonacci_sphere(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
+def first_of_each_row(keys: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of the first occurrence of each distinct row of the integer array
+    ``keys`` (p, c): ``np.unique(keys, axis=0, return_index=True)[1]``, sorted, about five
+    times faster on the few hundred rows of a hull (rows compared as raw bytes)."""
+    k = np.ascontiguousarray(keys, dtype=np.int64)
+    if k.ndim != 2 or len(k) == 0:
+        return np.arange(len(k))
+    rows = k.view(np.dtype((np.void, k.dtype.itemsize * k.shape[1]))).ravel()
+    return np.sort(np.unique(rows, return_index=True)[1])
+
+
 def row_reduce(E: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """Full-row-rank ``(E', b')`` with the solutions of ``E u = b``; None when inconsistent.
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
-from hoverkit.alloc.numerics import numeric_rank, row_reduce
+from hoverkit.alloc.numerics import first_of_each_row, numeric_rank, row_reduce
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import HULL_DEDUPE_RTOL, HULL_FACET_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 
@@ -82,32 +82,45 @@ def polytope_from_points(points: np.ndarray, *, scale: float | None = None) -> P
 
     A point set of affine dimension < 3 gives a polytope without facets.
     """
+    return _hull(points, scale)[0]
+
+
+def _hull(points: np.ndarray, scale: float | None) -> tuple[Polytope, np.ndarray]:
+    """:func:`polytope_from_points` and the row of ``points`` behind each of its vertices."""
     from scipy.spatial import ConvexHull, QhullError
 
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(pts) == 0:
-        return _without_facets(pts, -1)
+        return _without_facets(pts, -1), np.zeros(0, dtype=np.intp)
     scale = scale or max(1.0, float(np.abs(pts).max()))
-    pts = _dedupe(pts, HULL_DEDUPE_RTOL * scale)
+    kept = _dedupe(pts, HULL_DEDUPE_RTOL * scale)
+    pts = pts[kept]
     dim = _affine_dimension(pts)
     if dim < 3:
-        return _without_facets(_flat_hull(pts, dim), dim)
+        extreme = _flat_hull(pts, dim)
+        return _without_facets(pts[extreme], dim), kept[extreme]
     try:
         hull = ConvexHull(pts)
     except QhullError:  # numerically flat after all
-        return _without_facets(pts, 2)
+        return _without_facets(pts, 2), kept
     verts = pts[hull.vertices]
     eq = hull.equations
     normals, offsets = eq[:, :3], -eq[:, 3]
-    key = np.round(np.column_stack([normals, offsets / scale]), 7)
-    _, first = np.unique(key, axis=0, return_index=True)
-    normals, offsets = normals[np.sort(first)], offsets[np.sort(first)]
+    # coplanar triangles: one facet per distinct (normal, offset / scale) to 1e-7
+    first = first_of_each_row(np.round(np.column_stack([normals, offsets / scale]) * 1e7))
+    normals, offsets = normals[first], offsets[first]
     tol = HULL_FACET_RTOL * scale
     on = np.abs(verts @ normals.T - offsets) <= tol
-    facets = tuple(tuple(int(i) for i in np.flatnonzero(on[:, j])) for j in range(len(offsets)))
-    return Polytope(
-        vertices=verts, normals=normals, offsets=offsets, facet_vertices=facets, dimension=3
+    facet, vertex = np.nonzero(on.T)
+    split = np.split(vertex, np.cumsum(np.bincount(facet, minlength=len(offsets)))[:-1])
+    poly = Polytope(
+        vertices=verts,
+        normals=normals,
+        offsets=offsets,
+        facet_vertices=tuple(map(tuple, (part.tolist() for part in split))),
+        dimension=3,
     )
+    return poly, kept[hull.vertices]
 
 
 def _ray_extent_lp(vertices: np.ndarray, e: np.ndarray, scale: float) -> float:
@@ -144,28 +157,29 @@ def _without_facets(vertices: np.ndarray, dimension: int) -> Polytope:
 
 
 def _flat_hull(pts: np.ndarray, dim: int) -> np.ndarray:
-    """The extreme points of a point set of affine dimension 1 or 2 (segment ends, polygon)."""
+    """The rows of the extreme points of a point set of affine dimension 0, 1 or 2 (a point,
+    segment ends, a polygon)."""
     if dim <= 0:
-        return pts[:1]
+        return np.arange(min(len(pts), 1))
     centre = pts.mean(axis=0)
     _, _, Vt = np.linalg.svd(pts - centre)
     coords = (pts - centre) @ Vt[:dim].T
     if dim == 1:
-        return pts[[int(np.argmin(coords[:, 0])), int(np.argmax(coords[:, 0]))]]
+        return np.array([int(np.argmin(coords[:, 0])), int(np.argmax(coords[:, 0]))])
     from scipy.spatial import ConvexHull, QhullError
 
     try:
-        return pts[ConvexHull(coords).vertices]
+        return np.asarray(ConvexHull(coords).vertices)
     except QhullError:
-        return pts
+        return np.arange(len(pts))
 
 
 def _dedupe(pts: np.ndarray, tol: float) -> np.ndarray:
-    if len(pts) <= 1:
-        return pts
-    key = np.round(pts / tol).astype(np.int64) if tol > 0 else pts
-    _, idx = np.unique(key, axis=0, return_index=True)
-    return pts[np.sort(idx)]
+    """The rows of ``pts`` that stay when points within ``tol`` (a grid of that step) are
+    merged: the first of each."""
+    if len(pts) <= 1 or tol <= 0:
+        return np.arange(len(pts))
+    return first_of_each_row(np.round(pts / tol))
 
 
 def _affine_dimension(pts: np.ndarray) -> int:
@@ -200,8 +214,6 @@ def projected_polytope(
     the candidates: estimated above its budget, or a basis with more than
     :data:`~.static.vertex_kernel.MAX_FREE` inputs without gain.
     """
-    from scipy.spatial import cKDTree
-
     from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
     G = np.asarray(G, dtype=float)
@@ -223,10 +235,8 @@ def projected_polytope(
     scale = max(1.0, float(np.abs(upper).max() + np.abs(lower).max())) * max(
         1.0, float(np.abs(G).max())
     )
-    _, first = np.unique(np.round(Y / (ROUND_OFF_RTOL * scale)), axis=0, return_index=True)
-    first = np.sort(first)  # one input per distinct image, in enumeration order
+    # one input per distinct image, in enumeration order
+    first = first_of_each_row(np.round(Y / (ROUND_OFF_RTOL * scale)))
     U, Y = U[first], Y[first]
-    poly = polytope_from_points(Y, scale=scale)
-    # the input behind each vertex: the first enumerated input mapping onto it
-    _, nearest = cKDTree(Y).query(poly.vertices)
-    return poly, U[np.atleast_1d(nearest)]
+    poly, rows = _hull(Y, scale)
+    return poly, U[rows]  # the input behind each vertex: the first enumerated one

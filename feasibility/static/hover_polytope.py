@@ -143,20 +143,39 @@ def _combinations(n: int, r: int) -> tuple[np.ndarray, np.ndarray]:
 
 def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The bases of ``P(t)``: ``(M, B, N)`` with ``u_B = -M u_N`` for every ``r``-subset ``B``
-    (``r = rank F2``) whose reduced moment block is invertible, ``N`` the other rotors."""
-    n = problem.n
-    reduced = row_space(problem.moment)
+    (``r = rank F2``) whose reduced moment block is invertible, ``N`` the other rotors.
+
+    They depend on ``F2`` alone, so they are kept for the last :data:`BASES_KEPT` distinct
+    matrices (read-only arrays): the constant sets of one vehicle, its thrust range and the
+    designs of a sweep that change only the rotors' thrusts share them."""
+    moment = np.ascontiguousarray(problem.moment, dtype=float)
+    return _bases_of(moment.shape, moment.tobytes())
+
+
+#: distinct moment matrices whose bases :func:`vertex_bases` keeps
+BASES_KEPT = 256
+
+
+@lru_cache(maxsize=BASES_KEPT)
+def _bases_of(shape: tuple[int, int], data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    moment = np.frombuffer(data, dtype=float).reshape(shape)
+    n = shape[1]
+    reduced = row_space(moment)
     r = len(reduced)
     if r == 0:  # no moment constraint: the box vertices
-        return np.zeros((1, 0, n)), np.zeros((1, 0), dtype=np.intp), np.arange(n)[None, :]
-    basic, rest = _combinations(n, r)
-    sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
-    # a basis: the block is nonsingular by the one rank rule, against the scale 1 of the
-    # orthonormal rows (docs/design.md §5)
-    keep = np.linalg.svd(sub, compute_uv=False)[:, -1] > RANK_RTOL
-    basic, rest, sub = basic[keep], rest[keep], sub[keep]
-    rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
-    return np.linalg.solve(sub, rhs), basic, rest
+        found = np.zeros((1, 0, n)), np.zeros((1, 0), dtype=np.intp), np.arange(n)[None, :]
+    else:
+        basic, rest = _combinations(n, r)
+        sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
+        # a basis: the block is nonsingular by the one rank rule, against the scale 1 of the
+        # orthonormal rows (docs/design.md §5)
+        keep = np.linalg.svd(sub, compute_uv=False)[:, -1] > RANK_RTOL
+        basic, rest, sub = basic[keep], rest[keep], sub[keep]
+        rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
+        found = np.linalg.solve(sub, rhs), basic, rest
+    for array in found:
+        array.setflags(write=False)
+    return found
 
 
 def point_on_segment_with_norm(
