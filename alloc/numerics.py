@@ -77,6 +77,18 @@ def _rank_of(s: np.ndarray, reference: float | None = None) -> int:
     return int(np.sum(s > RANK_RTOL * top))
 
 
+def ranks_of_singular_values(
+    singular_values: np.ndarray, reference: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`rank_of_singular_values` of each row of ``singular_values`` (stacked SVDs,
+    largest first per row), with ``reference`` one value per row (or None): the same rule."""
+    s = np.atleast_2d(np.asarray(singular_values, dtype=float))
+    if not s.shape[1]:
+        return np.zeros(len(s), dtype=np.int64)
+    top = s[:, 0] if reference is None else np.asarray(reference, dtype=float)
+    return np.where(top > 0, np.sum(s > RANK_RTOL * top[:, None], axis=1), 0)
+
+
 def rank_of_singular_values(singular_values: np.ndarray, reference: float | None = None) -> int:
     """The rank the rule gives to these singular values (largest first), e.g. from an SVD
     already computed; ``reference`` as in :func:`numeric_rank`."""

@@ -79,7 +79,7 @@ import threading
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -1036,6 +1036,15 @@ def dense_to_csc(matrix, sparse):
     return sparse.csc_matrix((columns[nonzero], rows, indptr), shape=m.shape)
 
 
+@lru_cache(maxsize=64)
+def _no_quadratic_cost(n: int):
+    """The empty ``n x n`` CSC matrix: ``P`` of a linear cost (Clarabel copies its inputs, so
+    one object serves every solve)."""
+    from scipy import sparse
+
+    return sparse.csc_matrix((n, n))
+
+
 def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool = True):
     import clarabel
     from scipy import sparse
@@ -1046,9 +1055,9 @@ def _clarabel_instance(c: Canonical, tolerance, max_iterations, presolve: bool =
         "soc": clarabel.SecondOrderConeT,
     }
     n = len(c.q)
-    P = np.zeros((n, n)) if c.P is None else np.triu(c.P)
+    linear = c.P is None or not np.any(c.P)
     return clarabel.DefaultSolver(
-        dense_to_csc(P, sparse),
+        _no_quadratic_cost(n) if linear else dense_to_csc(np.triu(c.P), sparse),
         np.asarray(c.q, dtype=float),
         dense_to_csc(c.A, sparse),
         np.asarray(c.b, dtype=float),

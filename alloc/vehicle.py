@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -526,7 +526,11 @@ class Vehicle:
                 f"failing rotors {sorted(ids)} leaves {self.name} with no rotor; fail fewer rotors"
             )
         rotors = tuple(r for r in self.rotors if r.id not in ids)
-        smaller = replace(self, rotors=rotors, failed=self.failed | ids)
+        # a subset of checked rotors of a checked vehicle: the fields copied, not checked again
+        smaller = object.__new__(Vehicle)
+        for item in fields(Vehicle):
+            smaller.__dict__[item.name] = self.__dict__[item.name]
+        smaller.__dict__.update(rotors=rotors, failed=self.failed | ids)
         keep = np.array([r.id not in ids for r in self.rotors])
         for name in _COLUMN_CACHES:  # the same numbers, sliced: no recomputation per failure
             if name in self.__dict__:

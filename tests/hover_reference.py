@@ -25,7 +25,7 @@ from hoverkit.feasibility.static.hover_polytope import (
     largest_margin_with_low_thrust,
     vertex_bases,
 )
-from hoverkit.feasibility.static.verdict import _controlled_conditions, strict_margin
+from hoverkit.feasibility.static.verdict import ranks, strict_margin
 
 #: Basic solutions :func:`slice_vertices` enumerates at most (it raises beyond).
 MAX_CANDIDATES = 2_000_000
@@ -222,7 +222,7 @@ def reference_static_hover(vehicle: Vehicle) -> tuple[tuple[int, ...], float] | 
     for size in range(0, vehicle.n - 3):
         found = []
         for constant in itertools.combinations(vehicle.ids, size):
-            if _controlled_conditions(vehicle, constant):
+            if _rank_conditions_fail(vehicle, constant):
                 continue
             m = reference_margin(vehicle, constant)
             if m > strict_margin(vehicle, constant):
@@ -271,3 +271,13 @@ def pinned_rotor_vehicle(rng, index: int) -> Vehicle:
     return Vehicle(
         name=f"pinned-{index}", mass=mass, inertia=np.diag([0.02, 0.02, 0.04]), rotors=tuple(rotors)
     )
+
+
+def _rank_conditions_fail(vehicle, constant) -> bool:
+    """Michieletto et al. Prop. 1's rank conditions for the controlled rotors, one set at a
+    time through :func:`ranks` (the search computes them stacked)."""
+    mask = np.array([i not in constant for i in vehicle.ids])
+    if mask.sum() < 4:
+        return True
+    r2, rw = ranks(vehicle.force_matrix[:, mask], vehicle.moment_matrix[:, mask])
+    return r2 < 3 or rw < 4

@@ -129,3 +129,34 @@ def test_tiltable_force_span_rank_uses_the_rule():
     assert rank == 3
     scaled = replace(alloc, matrix=np.vstack([alloc.force_rows, 1e-4 * alloc.moment_rows]))
     assert force_span_rank(scaled) == rank
+
+
+@pytest.mark.parametrize(
+    "vehicle",
+    [
+        pytest.param(load_vehicle("tilted-hexarotor"), id="tilted-hexarotor"),
+        pytest.param(load_vehicle("collinear-hexarotor"), id="collinear-hexarotor"),
+        pytest.param(load_vehicle("collinear-hexarotor").without([1]), id="collinear-without-1"),
+        pytest.param(load_vehicle("octorotor-x"), id="octorotor-x"),
+        pytest.param(line_hexarotor(), id="line-hexarotor"),
+        pytest.param(line_hexarotor(1e-3), id="line-hexarotor-offset"),
+    ],
+)
+@pytest.mark.parametrize("size", [1, 2, 3])
+def test_stacked_set_ranks_equal_one_by_one(vehicle, size):
+    """The constant-set search computes the rank conditions of many subsets in one stacked
+    SVD; they must be those of :func:`ranks` one subset at a time (rank-deficient ones too)."""
+    import itertools
+
+    from hoverkit.feasibility.static.verdict import ranks, set_ranks
+
+    F1, F2 = vehicle.force_matrix, vehicle.moment_matrix
+    columns = np.array(
+        [
+            [k for k in range(vehicle.n) if k not in c]
+            for c in itertools.combinations(range(vehicle.n), size)
+        ]
+    )
+    stacked = set_ranks(F1, F2, columns)
+    single = [ranks(F1[:, cols], F2[:, cols]) for cols in columns]
+    assert stacked == single

@@ -111,13 +111,14 @@ def _hull(points: np.ndarray, scale: float | None) -> tuple[Polytope, np.ndarray
     normals, offsets = normals[first], offsets[first]
     tol = HULL_FACET_RTOL * scale
     on = np.abs(verts @ normals.T - offsets) <= tol
-    facet, vertex = np.nonzero(on.T)
-    split = np.split(vertex, np.cumsum(np.bincount(facet, minlength=len(offsets)))[:-1])
+    _, vertex = np.nonzero(on.T)  # facet by facet, vertices ascending
+    ends = np.cumsum(np.count_nonzero(on, axis=0)).tolist()
+    flat = vertex.tolist()
     poly = Polytope(
         vertices=verts,
         normals=normals,
         offsets=offsets,
-        facet_vertices=tuple(map(tuple, (part.tolist() for part in split))),
+        facet_vertices=tuple(tuple(flat[a:b]) for a, b in zip([0, *ends[:-1]], ends, strict=True)),
         dimension=3,
     )
     return poly, kept[hull.vertices]

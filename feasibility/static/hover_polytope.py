@@ -199,23 +199,17 @@ def low_thrust_socp(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, list
     n = problem.n
     q = np.zeros(n + 1)
     q[-1] = -1.0
-    eq = np.hstack([problem.moment, np.zeros((3, 1))])
-    eye = np.eye(n)
-    upper = np.hstack([eye, problem.slope[:, None]])  # u + s t <= upper
-    lower = np.hstack([-eye, problem.slope[:, None]])  # -u + s t <= -lower
-    t_row = np.zeros((2, n + 1))
-    t_row[0, -1], t_row[1, -1] = 1.0, -1.0
-    soc = np.vstack([np.zeros((1, n + 1)), -np.hstack([problem.force, np.zeros((3, 1))])])
-    A = np.vstack([eq, upper, lower, t_row, soc])
-    b = np.concatenate(
-        [
-            np.zeros(3),
-            problem.upper,
-            -problem.lower,
-            [problem.t_max, -problem.t_min],
-            [problem.weight, 0, 0, 0],
-        ]
-    )
+    A = np.zeros((2 * n + 9, n + 1))  # rows: F2 u = 0 | upper | lower | t range | cone
+    b = np.zeros(2 * n + 9)
+    A[:3, :n] = problem.moment
+    eye = np.arange(n)
+    A[3 + eye, eye] = 1.0  # u + s t <= upper
+    A[3 + n + eye, eye] = -1.0  # -u + s t <= -lower
+    A[3 : 3 + 2 * n, n] = np.tile(problem.slope, 2)
+    A[3 + 2 * n, n], A[4 + 2 * n, n] = 1.0, -1.0
+    A[6 + 2 * n :, :n] = -problem.force  # (W, F1 u) in the cone: |F1 u| <= W
+    b[3 : 3 + n], b[3 + n : 3 + 2 * n] = problem.upper, -problem.lower
+    b[3 + 2 * n], b[4 + 2 * n], b[5 + 2 * n] = problem.t_max, -problem.t_min, problem.weight
     cones = (("zero", 3), ("nonneg", 2 * n + 2), ("soc", 4))
     return q, A, cones, b
 
@@ -233,8 +227,7 @@ def largest_margin_with_low_thrust(problem: HoverProblem) -> tuple[float, np.nda
     from hoverkit.alloc.qp_backends import ConicProblem, solve_conic
 
     q, A, cones, b = low_thrust_socp(problem)
-    n1 = len(q)
-    problem_data = ConicProblem(P=np.zeros((n1, n1)), q=q, A=A, b=b, cones=cones)
+    problem_data = ConicProblem(q=q, A=A, b=b, cones=cones)
     sol = solve_conic(problem_data, tolerance=STATIC_SOCP_TOLERANCE)
     if sol.status == "infeasible":
         return -np.inf, None
@@ -325,7 +318,7 @@ def min_force_at(problem: HoverProblem, t: float) -> float | None:
     b = np.concatenate([np.zeros(3), hi, -lo, np.zeros(4)])
     cones = (("zero", 3), ("nonneg", 2 * n), ("soc", 4))
     sol = solve_conic(
-        ConicProblem(P=np.zeros((n + 1, n + 1)), q=q, A=A, b=b, cones=cones),
+        ConicProblem(q=q, A=A, b=b, cones=cones),
         tolerance=STATIC_SOCP_TOLERANCE,
     )
     if sol.status == "infeasible":
@@ -377,13 +370,15 @@ def polytope_vertex_candidates(
     )
     from hoverkit.feasibility.static.vertex_kernel import GRAY_MAX, walk
 
-    if walk_estimate(m, numeric_rank(E)) > WALK_BUDGET:
-        return None  # too large to answer exactly
+    ranks_possible = range(min(len(E), m) + 1)
+    if max(walk_estimate(m, r) for r in ranks_possible) > WALK_BUDGET:  # then the rank decides
+        if walk_estimate(m, numeric_rank(E)) > WALK_BUDGET:
+            return None  # too large to answer exactly
     bases = compiled_bases(problem)
-    rows = 4096
+    rows = 256  # grown to the count when the walk emits more
     while True:
         out = np.empty(7)
-        lines = np.zeros((3 + rows, 2, m))
+        lines = np.empty((3 + rows, 2, m))  # the walk writes every row it reports
         gray = GRAY_MAX if gray_max is None else int(gray_max)
         walk(*bases, lo, hi, problem.slope, 0.0, 0.0, 0.0, 0.0, out, lines, gray)
         if out[5]:

@@ -28,6 +28,7 @@ from hoverkit.alloc.numerics import (
     numeric_rank,
     rank_decision,
     rank_of_singular_values,
+    ranks_of_singular_values,
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 from hoverkit.alloc.results import Result
@@ -83,6 +84,25 @@ def ranks(force: np.ndarray, moment: np.ndarray) -> tuple[int, int]:
         return r2, r2
     scale = float(np.linalg.norm(force))  # Frobenius: within sqrt(3) of s_max(F1)
     return r2, r2 + numeric_rank(force @ kernel, reference=scale)
+
+
+def set_ranks(force: np.ndarray, moment: np.ndarray, columns: np.ndarray) -> list[tuple[int, int]]:
+    """:func:`ranks` of the column subsets ``columns`` (sets x k indices) of ``force`` and
+    ``moment``: the same rule on the same matrices, every subset in one stacked SVD per step
+    instead of a Python round per set (the constant-set search asks it of a level at once)."""
+    sub_f, sub_m = force[:, columns].transpose(1, 0, 2), moment[:, columns].transpose(1, 0, 2)
+    k = columns.shape[1] if columns.ndim == 2 else 0
+    if not k or not len(columns):
+        return [ranks(f, m) for f, m in zip(sub_f, sub_m, strict=True)]
+    _, sv, vt = np.linalg.svd(sub_m)
+    r2 = ranks_of_singular_values(sv)
+    rw = r2.copy()
+    for rank in set(r2.tolist()) - {k}:
+        pick = np.flatnonzero(r2 == rank)
+        image = sub_f[pick] @ vt[pick, rank:].transpose(0, 2, 1)  # F1 ker F2, per set
+        scale = [float(np.linalg.norm(sub_f[i])) for i in pick]  # as ranks() measures it
+        rw[pick] = rank + ranks_of_singular_values(np.linalg.svd(image, compute_uv=False), scale)
+    return list(zip(r2.tolist(), rw.tolist(), strict=True))
 
 
 def strict_margin(vehicle: Vehicle, constant: tuple[int, ...] = ()) -> float:
@@ -179,19 +199,21 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _controlled_conditions(vehicle: Vehicle, constant: tuple[int, ...]) -> str | None:
-    """The rank conditions of the SHCs for the controlled rotors; the failing reason or None.
+def _controlled_conditions(vehicle: Vehicle, sets: list[tuple[int, ...]]) -> list[str | None]:
+    """The rank conditions of the SHCs for the controlled rotors of each constant set of one
+    size; per set the failing reason or None.
 
     They are monotone: a superset of a failing constant set fails too (fewer columns)."""
-    mask = np.array([i not in constant for i in vehicle.ids])
-    if mask.sum() < 4:
-        return "too_few_rotors"
-    r2, rw = ranks(vehicle.force_matrix[:, mask], vehicle.moment_matrix[:, mask])
-    if r2 < 3:
-        return "moment_rank"
-    if rw < 4:
-        return "no_zero_moment_thrust"
-    return None
+    if not sets:
+        return []
+    ids = vehicle.ids
+    if vehicle.n - len(sets[0]) < 4:
+        return ["too_few_rotors"] * len(sets)
+    columns = np.array([[k for k, i in enumerate(ids) if i not in c] for c in sets], dtype=np.intp)
+    out: list[str | None] = []
+    for r2, rw in set_ranks(vehicle.force_matrix, vehicle.moment_matrix, columns):
+        out.append("moment_rank" if r2 < 3 else "no_zero_moment_thrust" if rw < 4 else None)
+    return out
 
 
 def static_hover(
@@ -431,6 +453,14 @@ class _ConstantSetSearch:
         self.walked = 0
         self.incomplete = False
         self.budget_hit = False
+        self.conditions: dict[tuple[int, ...], str | None] = {}
+
+    def prepare(self, sets: list[tuple[int, ...]]) -> list[tuple[int, ...]]:
+        """Compute the rank conditions of the next few sets (of one size) to be evaluated in
+        one stacked call (:func:`_controlled_conditions`); ``sets`` is returned."""
+        fresh = [c for c in sets if not any(f <= frozenset(c) for f in self.rank_failing)]
+        self.conditions = dict(zip(fresh, _controlled_conditions(self.vehicle, fresh), strict=True))
+        return sets
 
     def _count(self, size: int) -> None:
         self.tried[size] = self.tried.get(size, 0) + 1
@@ -445,7 +475,10 @@ class _ConstantSetSearch:
         if self.evaluated >= SET_BUDGET or self.walked >= WALK_BUDGET:
             raise _Budget
         self.evaluated += 1
-        failing = _controlled_conditions(self.vehicle, constant)
+        if constant in self.conditions:
+            failing = self.conditions[constant]
+        else:
+            failing = _controlled_conditions(self.vehicle, [constant])[0]
         if failing:
             self.rank_failing.append(members)
             if len(self.attempts) < ATTEMPTS_LISTED:
@@ -481,19 +514,24 @@ class _ConstantSetSearch:
             for size in range(limit, self.BOTTOM_UP, -1):
                 failing: set[frozenset[int]] = set()
                 hovers = []
-                for constant in itertools.combinations(ids, size):
-                    members = frozenset(constant)
-                    if failing_above is not None and any(
-                        members | {j} in failing_above for j in ids if j not in members
-                    ):
-                        self._count(size)
-                        failing.add(members)  # below a set without a strict hover
-                        continue
-                    kind, margin, sol = self.evaluate(constant)
-                    if kind == "hover":
-                        hovers.append((margin, constant, sol))
-                    elif kind == "bounds":
-                        failing.add(members)
+                for chunk in _chunks(itertools.combinations(ids, size)):
+                    below = [  # below a set without a strict hover: none of them hovers
+                        failing_above is not None
+                        and any(frozenset(c) | {j} in failing_above for j in ids if j not in c)
+                        for c in chunk
+                    ]
+                    self.prepare([c for c, b in zip(chunk, below, strict=True) if not b])
+                    for constant, is_below in zip(chunk, below, strict=True):
+                        members = frozenset(constant)
+                        if is_below:
+                            self._count(size)
+                            failing.add(members)
+                            continue
+                        kind, margin, sol = self.evaluate(constant)
+                        if kind == "hover":
+                            hovers.append((margin, constant, sol))
+                        elif kind == "bounds":
+                            failing.add(members)
                 if hovers:
                     found[size] = _best_of(hovers)
                 done_down_to = size
@@ -507,11 +545,24 @@ class _ConstantSetSearch:
 
     def _level(self, sets, size: int) -> tuple | None:
         hovers = []
-        for constant in sets:
-            kind, margin, sol = self.evaluate(constant)
-            if kind == "hover":
-                hovers.append((margin, constant, sol))
+        for chunk in _chunks(sets):
+            for constant in self.prepare(chunk):
+                kind, margin, sol = self.evaluate(constant)
+                if kind == "hover":
+                    hovers.append((margin, constant, sol))
         return _best_of(hovers) if hovers else None
+
+
+#: constant sets whose rank conditions are computed in one stacked call
+CHUNK = 64
+
+
+def _chunks(sets) -> Any:
+    """``sets`` (an iterator) in lists of at most :data:`CHUNK`, lazily: a level of millions of
+    sets is never listed (the search budget stops it first)."""
+    iterator = iter(sets)
+    while chunk := list(itertools.islice(iterator, CHUNK)):
+        yield chunk
 
 
 class _Budget(Exception):
