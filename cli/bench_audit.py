@@ -35,7 +35,7 @@ from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.cli.options import JSON_HELP
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
-from hoverkit.feasibility.static.hover_polytope import build_hover_problem
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
 from hoverkit.feasibility.static.verdict import strict_margin
 
 from .render import print_json, table
@@ -215,15 +215,19 @@ def _check_options(args: argparse.Namespace) -> None:
         raise OptionError(f"--jobs {args.jobs}: give a positive number of processes")
 
 
-def _empty_margin(case) -> float:
-    """hoverkit's margin [N] of one case with every rotor controlled (C empty)."""
+def _empty_margin(vehicle, case) -> float:
+    """hoverkit's exact margin [N] of one case with every rotor controlled (C empty): the
+    audit's when it reports it, else solved here (a hover with C not empty leaves C empty's
+    margin at "at most the strict margin"; the comparison needs the number)."""
     s = case.static
     if s.constant_set == {} and s.bound_margin_n is not None:
         return s.bound_margin_n
     for attempt in s.attempts:
-        if attempt["constant_set"] == []:
+        if attempt["constant_set"] == [] and "bound_margin_at_most_n" not in attempt:
             return -math.inf if attempt["bound_margin_n"] is None else attempt["bound_margin_n"]
-    return -math.inf if s.bound_margin_n is None else s.bound_margin_n
+    if s.bound_margin_n is not None and s.constant_set == {}:
+        return s.bound_margin_n
+    return max_margin_hover(build_hover_problem(vehicle.without(case.failed))).margin
 
 
 def _hoverkit_record(vehicle, sets, args: argparse.Namespace) -> tuple[dict, object]:
@@ -267,7 +271,7 @@ def _baseline_record(vehicle, sets, ours, samples: int) -> dict:
     t0 = time.perf_counter()
     runs = [baseline_margin(vehicle.without(f), samples) for f in sets]
     t_base = time.perf_counter() - t0
-    mine = np.array([_empty_margin(c) for c in ours.cases])
+    mine = np.array([_empty_margin(vehicle, c) for c in ours.cases])
     base = np.array([m for m, _ in runs])
     eps = np.array([strict_margin(vehicle.without(f)) for f in sets])
     both = np.isfinite(mine) & np.isfinite(base)

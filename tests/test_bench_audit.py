@@ -10,6 +10,7 @@ import pytest
 
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.cli.bench_audit import BENCH_VEHICLE, baseline_margin
+from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
 from hoverkit.feasibility.static.verdict import static_hover
 
 
@@ -17,7 +18,9 @@ from hoverkit.feasibility.static.verdict import static_hover
 def test_baseline_matches_the_exact_margin(failed):
     v = parse_vehicle(BENCH_VEHICLE).without(failed)
     s = static_hover(v)
-    exact = s.bound_margin_n if s.constant_set == {} else s.attempts[0]["bound_margin_n"]
+    exact = max_margin_hover(build_hover_problem(v)).margin  # C empty, solved to the end
+    if s.constant_set == {}:
+        assert s.bound_margin_n == exact
     base, lps = baseline_margin(v, 64)
     assert lps > 10
     assert base <= exact + 1e-6 and base == pytest.approx(exact, abs=1e-4)

@@ -299,3 +299,37 @@ def test_bad_options(options, match):
 def test_unknown_keyword_is_an_error():
     with pytest.raises(TypeError):
         static_hover(load_vehicle("quadrotor-x"), solvr="highs")
+
+
+@pytest.mark.parametrize(("name", "failed"), [("tilted-hexarotor", (3,)), ("beta-hexarotor", (2,))])
+def test_attempts_label_an_unsolved_margin_as_an_upper_bound(name, failed):
+    """A hover with C not empty needs of C empty only that its margin is at most the strict
+    margin: the attempt then gives that upper bound as ``bound_margin_at_most_n`` (never as
+    ``bound_margin_n``), and it is one: at least the margin solved to the end."""
+    v = load_vehicle(name).without(failed)
+    s = static_hover(v)
+    assert s.feasible and s.constant_set
+    first = s.attempts[0]
+    assert first["constant_set"] == [] and first["bound_margin_n"] is None
+    exact = max_margin_hover(build_hover_problem(v)).margin
+    assert first["bound_margin_at_most_n"] >= exact - 1e-12
+    assert exact < first["bound_margin_at_most_n"] - 1e-3  # here the bound is not the margin
+    for attempt in s.attempts:
+        constant = tuple(attempt["constant_set"])
+        solved = max_margin_hover(build_hover_problem(v, constant)).margin
+        if attempt["bound_margin_n"] is not None:
+            assert attempt["bound_margin_n"] == pytest.approx(solved, abs=1e-9)
+        elif "bound_margin_at_most_n" in attempt:
+            assert attempt["bound_margin_at_most_n"] >= solved - 1e-12
+
+
+def test_an_infeasible_verdict_reports_c_empty_margin_solved_to_the_end():
+    v = load_vehicle("collinear-hexarotor").without([1])
+    s = static_hover(v)
+    exact = max_margin_hover(build_hover_problem(v)).margin
+    assert s.status == "infeasible" and s.bound_margin_n == pytest.approx(exact, abs=1e-12)
+    assert s.attempts[0] == {
+        "constant_set": [],
+        "reason": "thrust_bounds",
+        "bound_margin_n": pytest.approx(exact, abs=1e-12),
+    }

@@ -259,7 +259,9 @@ class MarginSolution(Result):
     that margin (``None`` when there is none); ``max_force_at_zero`` [N] is ``max |F1 u|`` over
     ``P(0)`` (exact; ``-inf`` when ``P(0)`` is empty); ``vertices`` the vertices the walk scored;
     ``complete`` is ``False`` when the walk could not try every candidate (see
-    :data:`.vertex_kernel.MAX_FREE`): the margin is then only a lower bound.
+    :data:`.vertex_kernel.MAX_FREE`): the margin is then only a lower bound.  ``exact`` is
+    ``False`` when ``stop_below`` cut the question short: ``margin`` is then the high-thrust
+    side's ``t_high``, an upper bound of the margin (the low side was not solved).
     """
 
     margin: float
@@ -267,6 +269,7 @@ class MarginSolution(Result):
     max_force_at_zero: float
     vertices: int = 0
     complete: bool = True
+    exact: bool = True
 
 
 def _walk(
@@ -441,7 +444,7 @@ def max_margin_hover(
     if not np.isfinite(t_high):
         return MarginSolution(margin=-np.inf, u=None, **common)
     if t_high <= stop_below:
-        return MarginSolution(margin=t_high, u=None, **common)
+        return MarginSolution(margin=t_high, u=None, exact=False, **common)
     u_high = lines[0, 0] + t_high * lines[0, 1]
     if out[1]:  # that vertex has |F1 u| = W there: it is the witness
         lo, hi = problem.bounds_at(t_high)

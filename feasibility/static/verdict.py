@@ -142,6 +142,12 @@ class StaticHoverResult(Result):
         ``rotors_at_bound`` when the best hover only touches ``H``).  For ``undetermined``:
         ``search_limit``, ``too_large`` or ``vertex_walk_incomplete``; for ``solver_error``:
         ``solver_failed`` or ``witness_check_failed``.
+    attempts : tuple of dict
+        The constant sets tried without a strict hover (C empty first, at most
+        :data:`ATTEMPTS_LISTED`): ``constant_set``, ``reason`` and ``bound_margin_n`` [N] when
+        the margin was solved to the end; when the search only had to learn that it is at most
+        the strict margin, ``bound_margin_n`` is ``None`` and ``bound_margin_at_most_n`` the
+        upper bound it found.  An infeasible verdict always has C empty's exact margin.
     """
 
     vehicle: str
@@ -369,15 +375,17 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     n = vehicle.n
     empty_problem = build_hover_problem(vehicle)
     bases = compiled_bases(empty_problem)  # F2 is the same for every constant set
-    empty = max_margin_hover(empty_problem, bases)
+    eps = strict_margin(vehicle)
+    # a margin at most eps is all the search needs of C empty; the infeasible verdict below
+    # solves it exactly
+    empty = max_margin_hover(empty_problem, bases, stop_below=eps)
     weight = vehicle.weight
     if np.isfinite(empty.max_force_at_zero) and weight > 0:
         base["thrust_to_weight"] = empty.max_force_at_zero / weight
-    eps = strict_margin(vehicle)
     if empty.margin > eps:
         return _feasible_result(vehicle, (empty.margin, (), empty), base, [])
     incomplete = not empty.complete
-    attempts = [_attempt((), "thrust_bounds", empty.margin)]
+    attempts = [_attempt((), "thrust_bounds", empty.margin, exact=empty.exact)]
     tried = {0: 1}
     in_u, in_u_complete = hover_exists(build_hover_problem(vehicle, bounds="thrust"), bases)
     incomplete |= not in_u_complete
@@ -412,6 +420,9 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
             evidence,
             attempts=tuple(attempts),
         )
+    if not empty.exact:  # the verdict reports C empty's margin: solve it to the end
+        empty = max_margin_hover(empty_problem, bases)
+        attempts[0] = _attempt((), "thrust_bounds", empty.margin)
     evidence = _bounds_evidence(vehicle, empty_problem, empty, solver, eps)
     evidence.update(searched)
     if not in_u:
@@ -493,7 +504,7 @@ class _ConstantSetSearch:
         if sol.margin > eps:
             return "hover", sol.margin, sol
         if len(self.attempts) < ATTEMPTS_LISTED:
-            self.attempts.append(_attempt(constant, "thrust_bounds", sol.margin))
+            self.attempts.append(_attempt(constant, "thrust_bounds", sol.margin, exact=sol.exact))
         return "bounds", sol.margin, None
 
     def run(self, limit: int) -> tuple[tuple | None, list[int]]:
@@ -576,13 +587,21 @@ def _best_of(hovers: list) -> tuple:
     return min(close, key=lambda h: h[1])
 
 
-def _attempt(constant: tuple[int, ...], reason: str, margin: float | None) -> dict[str, Any]:
+def _attempt(
+    constant: tuple[int, ...], reason: str, margin: float | None, *, exact: bool = True
+) -> dict[str, Any]:
+    """One failed constant set of ``attempts``: its ``bound_margin_n`` [N] when solved to the
+    end; when the search only needed to know that the margin is at most the strict margin, the
+    upper bound it found as ``bound_margin_at_most_n`` (and ``bound_margin_n`` empty)."""
     finite = margin is not None and np.isfinite(margin)
-    return {
+    entry = {
         "constant_set": list(constant),
         "reason": reason,
-        "bound_margin_n": float(margin) if finite else None,
+        "bound_margin_n": float(margin) if finite and exact else None,
     }
+    if finite and not exact:
+        entry["bound_margin_at_most_n"] = float(margin)
+    return entry
 
 
 def _bounds_evidence(
