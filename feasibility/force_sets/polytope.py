@@ -219,7 +219,8 @@ def projected_polytope(
 
     G = np.asarray(G, dtype=float)
     n = len(np.asarray(lower))
-    if row_reduce(E, b) is None:  # E u = b has no solution: the empty set
+    one_row = np.ndim(E) == 2 and len(E) == 1 and np.any(E)  # rank 1: always solvable
+    if not one_row and row_reduce(E, b) is None:  # E u = b has no solution: the empty set
         U = np.zeros((0, n))
     else:
         # the walk's candidates, whose images include every vertex of the projection (far

@@ -168,11 +168,13 @@ def _bases_of(shape: tuple[int, int], data: bytes) -> tuple[np.ndarray, np.ndarr
         basic, rest = _combinations(n, r)
         sub = np.transpose(reduced[:, basic], (1, 0, 2))  # (nb, r, r)
         # a basis: the block is nonsingular by the one rank rule, against the scale 1 of the
-        # orthonormal rows (docs/design.md §5)
-        keep = np.linalg.svd(sub, compute_uv=False)[:, -1] > RANK_RTOL
+        # orthonormal rows (docs/design.md §5); a 1 x 1 block's singular value is its size,
+        # its solve a division
+        sizes = np.abs(sub[:, 0]) if r == 1 else np.linalg.svd(sub, compute_uv=False)
+        keep = sizes[:, -1] > RANK_RTOL
         basic, rest, sub = basic[keep], rest[keep], sub[keep]
         rhs = np.transpose(reduced[:, rest], (1, 0, 2))  # (nb, r, k)
-        found = np.linalg.solve(sub, rhs), basic, rest
+        found = (rhs / sub if r == 1 else np.linalg.solve(sub, rhs)), basic, rest
     for array in found:
         array.setflags(write=False)
     return found
