@@ -23,6 +23,7 @@ scheduler keeps ``W`` workers busy).
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import tempfile
 import time
@@ -136,15 +137,36 @@ def dask_overhead(tasks: int, workers: int) -> dict[str, float]:
     return {"overhead_tasks": tasks, "overhead_per_task_ms": 1e3 * wall / tasks}
 
 
+def grid_sides(designs: int) -> tuple[int, int, int]:
+    """Three axis lengths whose product is ``designs`` when it has such a factorisation near
+    its cube root (10 000 = 25 x 20 x 20), else the cube of its rounded cube root."""
+    root = max(2, round(designs ** (1 / 3)))
+    best = None
+    for a in range(2, 2 * root + 1):  # a longer side is refused below anyway
+        if designs % a:
+            continue
+        rest = designs // a
+        for b in range(2, int(math.isqrt(rest)) + 1):
+            if rest % b == 0:
+                sides = tuple(sorted((a, b, rest // b), reverse=True))
+                if best is None or max(sides) - min(sides) < max(best) - min(best):
+                    best = sides
+    if best is None or max(best) > 2 * root:
+        return root, root, root
+    return best
+
+
 def scaling_run(designs: int, workers: int) -> dict[str, float]:
-    """An alpha x beta x thrust sweep of about ``designs`` designs on 1 and ``workers`` Dask
-    workers: wall times [s] and the speedup."""
-    side = max(2, round(designs ** (1 / 3)))
+    """An alpha x beta x thrust grid of ``designs`` designs (:func:`grid_sides`) on 1 and
+    ``workers`` Dask workers: wall times [s], the speedup and the cost per design on one
+    worker [ms] (designs that differ only in thrust share their geometry's bases)."""
+    sides = grid_sides(designs)
     spec = parse_spec(
         {
             "base": "tilted-hexarotor",
             "axes": {
-                key: {"start": lo, "stop": hi, "num": side} for key, (lo, hi) in RANGES.items()
+                key: {"start": lo, "stop": hi, "num": side}
+                for side, (key, (lo, hi)) in zip(sides, RANGES.items(), strict=True)
             },
         }
     )
@@ -156,6 +178,7 @@ def scaling_run(designs: int, workers: int) -> dict[str, float]:
             out[f"sweep_{count}_workers_s"] = time.perf_counter() - start
             out["sweep_batch"] = result.batch_size
     out["speedup"] = out["sweep_1_workers_s"] / out[f"sweep_{workers}_workers_s"]
+    out["sweep_ms_per_design_1_worker"] = 1e3 * out["sweep_1_workers_s"] / spec.size
     return out
 
 

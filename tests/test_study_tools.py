@@ -208,3 +208,15 @@ def test_bench_sweep_times_designs_and_projects_the_speedup(cli):
     assert p["speedup_256"] == pytest.approx(256 / 1.002)
     assert projection(0.1, 0.002)["speedup_256"] == pytest.approx(0.102 / 0.002)  # saturated
     assert p["min_task_s_16"] == pytest.approx(0.038) and p["min_task_s_256"] == 0.512
+
+
+@pytest.mark.parametrize(
+    ("designs", "sides"),
+    [(10_000, (25, 20, 20)), (1000, (10, 10, 10)), (100, (5, 5, 4)), (9973, (22, 22, 22))],
+)
+def test_bench_sweep_grid_has_the_asked_number_of_designs(designs, sides):
+    """The scaling run sweeps exactly the designs asked for when the number factors near its
+    cube root (a prime falls back to the nearest cube)."""
+    from hoverkit.cli.bench_sweep import grid_sides
+
+    assert grid_sides(designs) == sides
