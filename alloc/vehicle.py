@@ -305,8 +305,9 @@ class Rotor:
     @property
     def moment_column(self) -> np.ndarray:
         """Column of F2: ``p_i x z_i + s_i c_i z_i`` [m]."""
-        z = np.array(self.axis)
-        return np.cross(np.array(self.position), z) + self.spin * self.drag_to_thrust * z
+        (px, py, pz), (zx, zy, zz) = self.position, self.axis
+        cross = np.array([py * zz - pz * zy, pz * zx - px * zz, px * zy - py * zx])  # p x z
+        return cross + self.spin * self.drag_to_thrust * np.array(self.axis)
 
     @property
     def speed_bounds(self) -> tuple[float, float] | None:
