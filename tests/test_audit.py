@@ -75,7 +75,12 @@ def test_summary_worst_case_and_counts():
     assert counts["none"] == 12 and not worst.hovers  # no hover ranks below every hover
     least = result.least_authority_case
     authorities = [c.moment_authority_nm for c in result.cases if c.failed and c.hovers]
-    assert least.hovers and least.moment_authority_nm == min(authorities)
+    # the six single failures are symmetric: equal authorities up to rounding, a tie (to
+    # 1e-9 N m) that goes to the first case in audit order
+    assert least.hovers and least.moment_authority_nm == pytest.approx(min(authorities), abs=1e-9)
+    tied = [c for c in result.cases if c.failed and c.hovers]
+    tied = [c for c in tied if c.moment_authority_nm <= min(authorities) + 1e-9]
+    assert least.failed == tied[0].failed == (1,)
     assert result.tolerates_failures == 1
 
 

@@ -592,7 +592,8 @@ def _attempt(
 ) -> dict[str, Any]:
     """One failed constant set of ``attempts``: its ``bound_margin_n`` [N] when solved to the
     end; when the search only needed to know that the margin is at most the strict margin, the
-    upper bound it found as ``bound_margin_at_most_n`` (and ``bound_margin_n`` empty)."""
+    upper bound it found as ``bound_margin_at_most_n`` (and ``bound_margin_n`` empty;
+    docs/design.md §4, step 7)."""
     finite = margin is not None and np.isfinite(margin)
     entry = {
         "constant_set": list(constant),
