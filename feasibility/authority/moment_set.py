@@ -249,10 +249,8 @@ def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.
     if poly.dimension < 0:
         return None
     radius, j = inscribed_radius(poly)
-    axis = {
-        name: (poly.ray_extent(-e), poly.ray_extent(e))
-        for name, e in zip(AXES, np.eye(3), strict=True)
-    }
+    reach = poly.ray_extents(np.vstack([-np.eye(3), np.eye(3)]))  # -x, -y, -z, +x, +y, +z
+    axis = {name: (float(reach[k]), float(reach[k + 3])) for k, name in enumerate(AXES)}
     limiting = None if j is None else poly.normals[j].copy()
     return poly, radius, limiting, axis
 

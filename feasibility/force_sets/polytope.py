@@ -56,19 +56,23 @@ class Polytope(Result):
         set reaches along ``e`` alone (0 when the origin is outside).  From the facets,
         ``min_j o_j / (n_j . e)`` over the facets facing ``e``; a polytope of dimension < 3 by
         the LP over its vertices (``max t : sum_i l_i v_i = t e, sum l = 1, l >= 0``)."""
-        e = np.asarray(e, dtype=float)
+        return float(self.ray_extents(np.asarray(e, dtype=float)[None, :])[0])
+
+    def ray_extents(self, directions: np.ndarray) -> np.ndarray:
+        """:meth:`ray_extent` of each row of ``directions`` (k, 3), the facets read once."""
+        directions = np.atleast_2d(np.asarray(directions, dtype=float))
         if len(self.vertices) == 0:
-            return 0.0
+            return np.zeros(len(directions))
         scale = max(1.0, float(np.abs(self.vertices).max()))
-        if self.dimension == 3:
-            if float(self.offsets.min()) < -HULL_FACET_RTOL * scale:
-                return 0.0
-            facing = self.normals @ e
-            ahead = facing > ROUND_OFF_RTOL
-            if not ahead.any():
-                return math.inf
-            return float(np.min(np.maximum(self.offsets[ahead], 0.0) / facing[ahead]))
-        return _ray_extent_lp(self.vertices, e, scale)
+        if self.dimension < 3:
+            return np.array([_ray_extent_lp(self.vertices, e, scale) for e in directions])
+        if float(self.offsets.min()) < -HULL_FACET_RTOL * scale:
+            return np.zeros(len(directions))
+        facing = self.normals @ directions.T  # (facets, k)
+        ahead = facing > ROUND_OFF_RTOL
+        with np.errstate(divide="ignore", invalid="ignore"):
+            steps = np.where(ahead, np.maximum(self.offsets, 0.0)[:, None] / facing, math.inf)
+        return steps.min(axis=0)
 
     def contains(self, y: np.ndarray, tol: float = SOLVED_RTOL) -> bool:
         """Whether ``y`` is in the polytope (dimension 3 only; tolerance in the set's units)."""

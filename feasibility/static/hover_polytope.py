@@ -97,7 +97,9 @@ def build_hover_problem(
     optimum choose ``u_j*`` in ``U_j`` (Michieletto et al. Fig. 3).
     """
     ids = vehicle.ids
-    is_constant = np.array([i in constant for i in ids])
+    is_constant = np.zeros(len(ids), dtype=bool)
+    for rotor_id in constant:
+        is_constant[vehicle.index(rotor_id)] = True
     if bounds == "hover":
         lower = np.where(is_constant, vehicle.lower, vehicle.hover_lower)
         upper = np.where(is_constant, vehicle.upper, vehicle.hover_upper)
@@ -108,15 +110,16 @@ def build_hover_problem(
         if not is_constant[k]:
             raise ValueError(f"rotor {rotor_id} is pinned but not in the constant set")
         lower[k] = upper[k] = value
-    slope = np.where(is_constant, 0.0, 1.0)
     ctrl = ~is_constant
+    slope = ctrl.astype(float)
+    if ctrl.any():
+        t_max = float((upper - lower)[ctrl].min()) / 2
+    else:
+        t_max = 0.0
+    t_min = 0.0
     if bounds == "hover" and ctrl.any():
         room = np.minimum(vehicle.hover_lower - vehicle.lower, vehicle.upper - vehicle.hover_upper)
-        t_min = -float(np.min(room[ctrl]))
-        t_max = float(np.min((upper - lower)[ctrl])) / 2
-    else:
-        t_min = 0.0
-        t_max = float(np.min((upper - lower)[ctrl])) / 2 if ctrl.any() else 0.0
+        t_min = -float(room[ctrl].min())
     return HoverProblem(
         ids=ids,
         constant=tuple(sorted(constant)),
