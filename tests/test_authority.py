@@ -186,5 +186,7 @@ def test_the_intact_vehicles_weakest_axis_has_the_least_moment():
     authority = case.authority
     assert all(abs(p - 100.0) < 1e-9 for p in authority.axis_pct.values())
     least = min(authority.axis_nm.values())
-    assert authority.axis_nm[authority.weakest_axis] == least
-    assert authority.weakest_axis.startswith("yaw")
+    assert authority.axis_nm[authority.weakest_axis] == pytest.approx(least, rel=1e-12)
+    # yaw+ and yaw- are equal up to round-off on this symmetric vehicle: the tie goes to the
+    # first in the fixed order, whichever round-off makes smaller
+    assert authority.weakest_axis == "yaw+"

@@ -228,3 +228,19 @@ def test_the_force_set_vertices_equal_the_brute_force_ones():
         for y in fs.polytope.vertices:
             assert np.min(np.linalg.norm(ref - y, axis=1)) <= 1e-9 * max(1.0, np.abs(ref).max())
         assert all(fs.polytope.contains(y, tol=1e-7) for y in ref)
+
+
+def test_inscribed_radius_breaks_a_tie_by_the_facet_not_by_qhull_order():
+    """A symmetric set has several facets at the least offset: the limiting one is chosen by
+    its normal, so reordering the points (which reorders Qhull's facets) keeps it."""
+    from hoverkit.feasibility.force_sets.polytope import inscribed_radius, polytope_from_points
+
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-2, 2) for z in (-1, 1)], float)
+    picks = set()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        poly = polytope_from_points(cube[rng.permutation(len(cube))])
+        r, j = inscribed_radius(poly)
+        assert r == pytest.approx(1.0)
+        picks.add(tuple(np.round(poly.normals[j], 9)))
+    assert picks == {(1.0, 0.0, 0.0)}  # x = +1 and z = +-1 tie at 1; the largest normal

@@ -445,11 +445,10 @@ class ControlAuthority(Result):
         if not self.axis_nm:
             return None
         pct = self.axis_pct
+        axes = list(SIGNED_AXES)
         if pct is not None and all(v is not None for v in pct.values()):
-            least = min(pct.values())
-            tied = [k for k in SIGNED_AXES if pct[k] - least <= SOLVED_RTOL * max(1.0, abs(least))]
-            return min(tied, key=lambda k: self.axis_nm[k])
-        return min(SIGNED_AXES, key=lambda k: self.axis_nm[k])
+            axes = _least(axes, pct)
+        return _least(axes, self.axis_nm)[0]  # still tied (a symmetric set): the first axis
 
     @property
     def marginal(self) -> bool:
@@ -476,6 +475,12 @@ def _percent(value: float, reference: float | None) -> float | None:
     if reference is None or reference <= MOMENT_AUTHORITY_ATOL:
         return None
     return 100.0 * value / reference
+
+
+def _least(keys: list[str], values: dict[str, float]) -> list[str]:
+    """The ``keys`` (in their order) whose value equals the least to round-off."""
+    least = min(values[k] for k in keys)
+    return [k for k in keys if values[k] - least <= SOLVED_RTOL * max(1.0, abs(least))]
 
 
 def _signed(axis: dict[str, tuple[float, float]]) -> dict[str, float]:

@@ -198,12 +198,17 @@ def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
     """``(r, j)``: radius of the largest origin-centred ball in ``poly`` and its limiting facet.
 
     ``r = max(0, min_j offsets[j])``; ``(0, None)`` when the polytope has no facets (dimension
-    < 3 or empty).
+    < 3 or empty).  Facets at the least offset to round-off (a symmetric set has several) are
+    one tie, decided by their normals (the lexicographically largest, rounded to 1e-9), not by
+    the order Qhull happens to list them in: the same set gives the same facet.
     """
     if poly.dimension < 3 or len(poly.offsets) == 0:
         return 0.0, None
-    j = int(np.argmin(poly.offsets))
-    return max(0.0, float(poly.offsets[j])), j
+    least = float(poly.offsets.min())
+    tied = np.flatnonzero(poly.offsets <= least + SOLVED_RTOL * max(1.0, abs(least)))
+    key = np.round(poly.normals[tied], 9)
+    j = int(tied[np.lexsort(key.T[::-1])[-1]])  # the largest normal, x first
+    return max(0.0, least), j
 
 
 # --- the image {G u : E u = b, lo <= u <= hi} --------------------------------------------------
