@@ -10,6 +10,7 @@ from hover_reference import enumerate_vertices, largest_margin_with_thrust, norm
 
 from hoverkit.alloc import load_vehicle
 from hoverkit.feasibility.static.hover_polytope import (
+    HoverProblem,
     build_hover_problem,
     largest_margin_with_low_thrust,
     low_thrust_socp,
@@ -121,3 +122,52 @@ def test_no_hover_within_thrust_bounds_gives_minus_infinity():
     sol = max_margin_hover(p)
     assert sol.margin == -np.inf and sol.u is None
     assert sol.max_force_at_zero == pytest.approx(4 * 7.6)
+
+
+def _edge_near_the_origin(weight: float) -> HoverProblem:
+    """Five inputs whose zero-moment slice is a polygon in a plane through the origin of force
+    space (a 2-D kernel of F2): its vertices all carry at least 2.5 N, but an edge passes within
+    0.25 N of the origin, so ``min |F1 u|`` is not at a vertex."""
+    from hoverkit.alloc.numerics import null_space
+
+    k1, k2 = np.array([1.0, 1.0, 0.2, 0.2, 0.2]), np.array([0.2, 0.2, 1.0, 1.0, 0.2])
+    kernel = np.column_stack([k1, k2])
+    across = null_space(kernel.T)
+    force = np.column_stack([[10.0, 0.0, 0.0], [-10.0, 1.0, 0.0]]) @ np.linalg.pinv(kernel)
+    force = force + 0.1 * np.outer([0.0, 0.0, 1.0], np.ones(5)) @ (across @ across.T)
+    return HoverProblem(
+        ids=(1, 2, 3, 4, 5),
+        constant=(),
+        force=force,
+        moment=across.T,
+        lower=np.full(5, 0.1),
+        upper=np.full(5, 3.0),
+        slope=np.zeros(5),
+        weight=weight,
+        t_min=0.0,
+        t_max=0.0,
+    )
+
+
+@pytest.mark.parametrize("weight", [0.1, 0.2, 0.3, 1.0, 2.4, 2.6, 10.0, 36.0, 37.0])
+def test_hover_exists_answers_as_the_margin_does(weight):
+    """The yes/no question of a hover in ``P(t_min)`` agrees with the max-margin solution,
+    where the low side needs the SOCP (every vertex above the weight, the minimum on an edge:
+    weights 0.3 to 2.4 N) and where a vertex or the walk alone decides."""
+    from hoverkit.feasibility.static.hover_polytope import (
+        _walk,
+        compiled_bases,
+        hover_exists,
+        min_force_at,
+    )
+
+    problem = _edge_near_the_origin(weight)
+    bases = compiled_bases(problem)
+    out, _ = _walk(problem, bases, 0.0)
+    assert out[3] == pytest.approx(2.5) and min_force_at(problem, 0.0) == pytest.approx(
+        0.25, abs=1e-3
+    )
+    exists, complete = hover_exists(problem, bases)
+    assert complete is True
+    assert exists == (max_margin_hover(problem, bases).u is not None)
+    assert exists == (0.2497 <= weight <= out[2])

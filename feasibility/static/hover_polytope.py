@@ -415,7 +415,7 @@ def hover_exists(problem: HoverProblem, bases: tuple | None = None) -> tuple[boo
     """
     bases = bases if bases is not None else compiled_bases(problem)
     out, _ = _walk(problem, bases, problem.t_min)
-    complete = out[5] == 0
+    complete = bool(out[5] == 0)
     if not np.isfinite(out[0]):
         return False, complete
     if out[3] <= problem.weight:
