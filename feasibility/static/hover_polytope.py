@@ -149,14 +149,19 @@ def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndar
     (``r = rank F2``) whose reduced moment block is invertible, ``N`` the other rotors.
 
     They depend on ``F2`` alone, so they are kept for the last :data:`BASES_KEPT` distinct
-    matrices (read-only arrays): the constant sets of one vehicle, its thrust range and the
-    designs of a sweep that change only the rotors' thrusts share them."""
+    matrices (read-only arrays) of up to :data:`BASES_KEPT_ROTORS` inputs: the constant sets of
+    one vehicle, its thrust range and the designs of a sweep that change only the rotors'
+    thrusts share them (a larger vehicle's bases take megabytes, and its walk dwarfs them)."""
     moment = np.ascontiguousarray(problem.moment, dtype=float)
+    if moment.shape[1] > BASES_KEPT_ROTORS:
+        return _bases_of.__wrapped__(moment.shape, moment.tobytes())
     return _bases_of(moment.shape, moment.tobytes())
 
 
 #: distinct moment matrices whose bases :func:`vertex_bases` keeps
 BASES_KEPT = 256
+#: inputs of the largest moment matrix whose bases are kept (13: 286 bases of 30 numbers)
+BASES_KEPT_ROTORS = 13
 
 
 @lru_cache(maxsize=BASES_KEPT)
