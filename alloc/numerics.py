@@ -160,6 +160,15 @@ def fibonacci_sphere(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
+def equal_to_round_off(a, b):
+    """Whether solved quantities agree to their round-off: ``|a - b| <= SOLVED_RTOL x max(1,
+    |a|, |b|)`` (elementwise for arrays).  The one test of a tie (the best of several margins,
+    the least of several reaches or facet offsets) and of "one value" (a range whose ends
+    agree)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.abs(a - b) <= SOLVED_RTOL * np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
+
+
 def first_of_each_row(keys: np.ndarray) -> np.ndarray:
     """Indices (ascending) of the first occurrence of each distinct row of the integer array
     ``keys`` (p, c): ``np.unique(keys, axis=0, return_index=True)[1]``, sorted, about five

@@ -57,14 +57,7 @@ PEERS = ("hoverkit", "daqp", "quadprog", "osqp", "qpsolvers", "pinv")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``hoverkit bench alloc``."""
-    parser.add_argument(
-        "vehicle",
-        metavar="VEHICLE",
-        nargs="?",
-        default=DEFAULT_VEHICLE,
-        help=f"a fixed-rotor vehicle (default {DEFAULT_VEHICLE})",
-    )
-    add_wrench_set_arguments(parser)
+    add_case_arguments(parser)
     parser.add_argument(
         "--peers",
         default=",".join(PEERS),
@@ -81,9 +74,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
-def add_wrench_set_arguments(parser: argparse.ArgumentParser) -> None:
-    """The cases and the wrench set of an allocator benchmark (``bench alloc``, ``bench
-    alloc-c``): ``--failed``, ``--count``, ``--seed``, ``--saturation``."""
+def add_case_arguments(parser: argparse.ArgumentParser) -> None:
+    """The vehicle, the cases and the wrench set of an allocator benchmark (``bench alloc``,
+    ``bench alloc-c``): ``VEHICLE``, ``--failed``, ``--count``, ``--seed``, ``--saturation``."""
+    parser.add_argument(
+        "vehicle",
+        metavar="VEHICLE",
+        nargs="?",
+        default=DEFAULT_VEHICLE,
+        help=f"a fixed-rotor vehicle (default {DEFAULT_VEHICLE})",
+    )
     parser.add_argument(
         "--failed",
         metavar="IDS",

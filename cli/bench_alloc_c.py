@@ -43,11 +43,10 @@ from hoverkit.alloc.tolerances import SOLVED_RTOL, WLS_REGULARIZATION
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP
 
-from .bench_alloc import add_wrench_set_arguments
+from .bench_alloc import add_case_arguments
 from .options import parse_ids
 from .render import print_json, table
 
-DEFAULT_VEHICLE = "tilted-hexarotor"
 WARM_UP = 1  # untimed passes over the wrenches before the timed one
 
 _HARNESS = r"""
@@ -175,13 +174,7 @@ int main(int argc, char **argv)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``hoverkit bench alloc-c``."""
-    parser.add_argument(
-        "vehicle",
-        metavar="VEHICLE",
-        nargs="?",
-        default=DEFAULT_VEHICLE,
-        help=f"a fixed-rotor vehicle (default {DEFAULT_VEHICLE})",
-    )
+    add_case_arguments(parser)
     parser.add_argument(
         "--ring",
         type=int,
@@ -189,7 +182,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="time an N-rotor ring of alternately tilted rotors (3..32) instead of VEHICLE, "
         "for the online strategy beyond the bundled vehicles (default: off)",
     )
-    add_wrench_set_arguments(parser)
     parser.add_argument(
         "--daqp",
         metavar="DIR",

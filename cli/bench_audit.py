@@ -225,8 +225,8 @@ def _empty_margin(vehicle, case) -> float:
     for attempt in s.attempts:
         if attempt["constant_set"] == [] and "bound_margin_at_most_n" not in attempt:
             return -math.inf if attempt["bound_margin_n"] is None else attempt["bound_margin_n"]
-    if s.bound_margin_n is not None and s.constant_set == {}:
-        return s.bound_margin_n
+    if not s.attempts:  # a rank verdict: no margin at all
+        return -math.inf
     return max_margin_hover(build_hover_problem(vehicle.without(case.failed))).margin
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from hoverkit.alloc.errors import OptionError
+from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.qp_backends import LP_SOLVERS
 from hoverkit.feasibility.audit import (
     AuditCase,
@@ -27,7 +28,7 @@ from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
 from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
 
 from .exit_codes import EXIT_OK, EXIT_REQUIREMENT, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
-from .hover_report import authority_summary, case_extras, check_report, is_one_value
+from .hover_report import authority_summary, case_extras, check_report
 from .options import (
     add_marginal_below,
     add_vehicle_arguments,
@@ -397,7 +398,7 @@ def _reason_cell(s: StaticHoverResult) -> str:
             + ": "
             + ", ".join(
                 f"rotor {i} forced to {fmt(v[0])}"
-                + ("" if is_one_value(v[0], v[1]) else f"..{fmt(v[1])}")
+                + ("" if equal_to_round_off(v[0], v[1]) else f"..{fmt(v[1])}")
                 + " N"
                 for i, v in forced.items()
             )

@@ -5,18 +5,12 @@ from __future__ import annotations
 
 import math
 
-from hoverkit.alloc.tolerances import SOLVED_RTOL
+from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.feasibility.audit import AuditCase, failed_label
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES, ControlAuthority
 from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
 
 from .render import fmt, table
-
-
-def is_one_value(lo: float, hi: float) -> bool:
-    """Whether a thrust range ``[lo, hi]`` [N] is printed as one value: its ends agree within
-    the round-off of a solved quantity (``SOLVED_RTOL``, relative to ``max(1 N, |lo|, |hi|)``)."""
-    return abs(hi - lo) < SOLVED_RTOL * max(1.0, abs(lo), abs(hi))
 
 
 def case_extras(case: AuditCase) -> str:
@@ -218,7 +212,7 @@ def _infeasible_evidence(r: StaticHoverResult, vehicle) -> list[str]:
             f"(Farkas certificate y = {[round(x, 4) for x in ev['farkas_certificate']['y']]})"
         )
     for rid, (lo, hi) in ev.get("forced_rotors", {}).items():
-        span = f"{fmt(lo)} N" if is_one_value(lo, hi) else f"{fmt(lo)}..{fmt(hi)} N"
+        span = f"{fmt(lo)} N" if equal_to_round_off(lo, hi) else f"{fmt(lo)}..{fmt(hi)} N"
         lines.append(
             f"  rotor {rid} is forced to {span} by zero moment, outside its hover "
             f"bounds {fmt(vehicle.rotor(rid).hover[0])}..{fmt(vehicle.rotor(rid).hover[1])} N"

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from hoverkit.alloc.errors import HoverkitError, RotorIdError
+from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.provenance import provenance
 from hoverkit.alloc.results import Result, jsonable
 from hoverkit.alloc.tolerances import SOLVED_RTOL
@@ -193,7 +194,7 @@ def forced_rotor_clause(case: AuditCase, vehicle: Vehicle) -> str:
     forced = case.static.evidence.get("forced_rotors") or {}
     parts = []
     for rid, (lo, hi) in forced.items():
-        span = _newtons(lo) if _one_value(lo, hi) else f"{_newtons(lo)}..{_newtons(hi)}"
+        span = _newtons(lo) if equal_to_round_off(lo, hi) else f"{_newtons(lo)}..{_newtons(hi)}"
         hover = vehicle.rotor(int(rid)).hover
         off = "off (to 0 N" if span == "0" else f"to {span} N ("
         parts.append(
@@ -271,7 +272,7 @@ def tied_cases(a: AuditResult, worst: AuditCase) -> list[tuple[int, ...]]:
         and c.failed != worst.failed
         and len(c.failed) == len(worst.failed)
         and c.moment_authority_nm is not None
-        and abs(c.moment_authority_nm - ref) <= SOLVED_RTOL * max(1.0, abs(ref))
+        and equal_to_round_off(c.moment_authority_nm, ref)
     ]
 
 
@@ -288,11 +289,6 @@ def case_outcome(report: DesignReport, case: AuditCase) -> str:
 
 
 # --- a case's evidence, in words ----------------------------------------------------------------
-
-
-def _one_value(lo: float, hi: float) -> bool:
-    """Whether a thrust range [N] is one value: its ends agree within ``SOLVED_RTOL``."""
-    return abs(hi - lo) < SOLVED_RTOL * max(1.0, abs(lo), abs(hi))
 
 
 def _newtons(x: float, digits: int = 3) -> str:

@@ -32,7 +32,7 @@ from typing import ClassVar
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, SolverError
-from hoverkit.alloc.numerics import null_space, numeric_rank, rank_decision
+from hoverkit.alloc.numerics import equal_to_round_off, null_space, numeric_rank, rank_decision
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tilting import vector_allocation
 from hoverkit.alloc.tolerances import (
@@ -480,7 +480,7 @@ def _percent(value: float, reference: float | None) -> float | None:
 def _least(keys: list[str], values: dict[str, float]) -> list[str]:
     """The ``keys`` (in their order) whose value equals the least to round-off."""
     least = min(values[k] for k in keys)
-    return [k for k in keys if values[k] - least <= SOLVED_RTOL * max(1.0, abs(least))]
+    return [k for k in keys if equal_to_round_off(values[k], least)]
 
 
 def _signed(axis: dict[str, tuple[float, float]]) -> dict[str, float]:

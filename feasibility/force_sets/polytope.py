@@ -22,7 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.alloc.errors import SolverError
-from hoverkit.alloc.numerics import first_of_each_row, numeric_rank, row_reduce
+from hoverkit.alloc.numerics import (
+    equal_to_round_off,
+    first_of_each_row,
+    numeric_rank,
+    row_reduce,
+)
 from hoverkit.alloc.results import Result
 from hoverkit.alloc.tolerances import HULL_DEDUPE_RTOL, HULL_FACET_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
 
@@ -205,7 +210,7 @@ def inscribed_radius(poly: Polytope) -> tuple[float, int | None]:
     if poly.dimension < 3 or len(poly.offsets) == 0:
         return 0.0, None
     least = float(poly.offsets.min())
-    tied = np.flatnonzero(poly.offsets <= least + SOLVED_RTOL * max(1.0, abs(least)))
+    tied = np.flatnonzero(equal_to_round_off(poly.offsets, least))
     key = np.round(poly.normals[tied], 9)
     j = int(tied[np.lexsort(key.T[::-1])[-1]])  # the largest normal, x first
     return max(0.0, least), j
@@ -228,8 +233,7 @@ def projected_polytope(
 
     G = np.asarray(G, dtype=float)
     n = len(np.asarray(lower))
-    one_row = np.ndim(E) == 2 and len(E) == 1 and np.any(E)  # rank 1: always solvable
-    if not one_row and row_reduce(E, b) is None:  # E u = b has no solution: the empty set
+    if row_reduce(E, b) is None:  # E u = b has no solution: the empty set
         U = np.zeros((0, n))
     else:
         # the walk's candidates, whose images include every vertex of the projection (far

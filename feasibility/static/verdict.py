@@ -24,6 +24,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import OptionError, SolverError
 from hoverkit.alloc.numerics import (
+    equal_to_round_off,
     null_space,
     numeric_rank,
     rank_decision,
@@ -466,12 +467,12 @@ class _ConstantSetSearch:
         self.budget_hit = False
         self.conditions: dict[tuple[int, ...], str | None] = {}
 
-    def prepare(self, sets: list[tuple[int, ...]]) -> list[tuple[int, ...]]:
-        """Compute the rank conditions of the next few sets (of one size) to be evaluated in
-        one stacked call (:func:`_controlled_conditions`); ``sets`` is returned."""
+    def prepare(self, sets: list[tuple[int, ...]]) -> None:
+        """The rank conditions of the next few sets (of one size) :meth:`evaluate` is given, in
+        one stacked call (:func:`_controlled_conditions`); a superset of a rank-failing set
+        needs none."""
         fresh = [c for c in sets if not any(f <= frozenset(c) for f in self.rank_failing)]
         self.conditions = dict(zip(fresh, _controlled_conditions(self.vehicle, fresh), strict=True))
-        return sets
 
     def _count(self, size: int) -> None:
         self.tried[size] = self.tried.get(size, 0) + 1
@@ -486,10 +487,7 @@ class _ConstantSetSearch:
         if self.evaluated >= SET_BUDGET or self.walked >= WALK_BUDGET:
             raise _Budget
         self.evaluated += 1
-        if constant in self.conditions:
-            failing = self.conditions[constant]
-        else:
-            failing = _controlled_conditions(self.vehicle, [constant])[0]
+        failing = self.conditions[constant]  # prepared with its chunk
         if failing:
             self.rank_failing.append(members)
             if len(self.attempts) < ATTEMPTS_LISTED:
@@ -557,7 +555,8 @@ class _ConstantSetSearch:
     def _level(self, sets, size: int) -> tuple | None:
         hovers = []
         for chunk in _chunks(sets):
-            for constant in self.prepare(chunk):
+            self.prepare(chunk)
+            for constant in chunk:
                 kind, margin, sol = self.evaluate(constant)
                 if kind == "hover":
                     hovers.append((margin, constant, sol))
@@ -583,7 +582,7 @@ class _Budget(Exception):
 def _best_of(hovers: list) -> tuple:
     """The largest margin; ties (to 1e-9 relative) to the lowest ids."""
     top = max(m for m, _, _ in hovers)
-    close = [h for h in hovers if h[0] >= top - SOLVED_RTOL * max(1.0, abs(top))]
+    close = [h for h in hovers if equal_to_round_off(h[0], top)]
     return min(close, key=lambda h: h[1])
 
 
