@@ -165,6 +165,8 @@ def equal_to_round_off(a, b):
     |a|, |b|)`` (elementwise for arrays).  The one test of a tie (the best of several margins,
     the least of several reaches or facet offsets) and of "one value" (a range whose ends
     agree)."""
+    if isinstance(a, int | float) and isinstance(b, int | float):  # the common scalar case
+        return abs(a - b) <= SOLVED_RTOL * max(1.0, abs(a), abs(b))
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return np.abs(a - b) <= SOLVED_RTOL * np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
 
