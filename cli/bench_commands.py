@@ -38,7 +38,8 @@ DESCRIPTIONS = {
     "directions with cvxpy, and how far off is the sampling? Median and p99 wall times per "
     "bundled vehicle and the ratio peer / hoverkit.",
     "sweep": "How much does one design of a sweep cost, and how does a sweep scale? Seeded "
-    "hexarotor designs built and audited in this process (median, p90; ms), the Dask "
+    "hexarotor designs built and audited in this process (median, p90; ms), one failure set "
+    "per symmetry orbit as a sweep does and, in the same run, every set on its own; the Dask "
     "scheduler's overhead per task (ms), optionally a sweep on 1 and 2 workers, and the "
     "projected speedup at 16, 64 and 256 workers.",
     "sim": "Is the closed loop fast enough? The wall time of a 20 s simulation of the "

@@ -6,7 +6,10 @@ Three measurements, each in this run:
    hexarotor (alpha 20..40 deg, beta 5..15 deg, max thrust 10..14 N), each built through the
    vehicle-file reader and audited (every set of <= 1 failed rotor, static hover and control
    authority, no force sets, no relaxed hover), after one warm-up design: median and p90 wall
-   time of the whole design, of its vehicle build and of its audit [ms].
+   time of the whole design as a sweep computes it (the build and the row, one failure set per
+   orbit of the rotor symmetries), of its vehicle build and of its audit [ms]; and, in the same
+   run, the same row with every failure set analysed on its own (``every_set_*``).  The two
+   audits of a design alternate which goes first, each from no kept vertex bases.
 2. *Scheduler overhead per task* on a Dask ``LocalCluster`` (``--dask-workers``): the wall time
    of ``--overhead-tasks`` empty tasks over their number [ms].
 3. *Scaling*, with ``--sweep-designs N > 0``: an N-design alpha x beta x thrust sweep on a
@@ -29,6 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from hoverkit.feasibility.static.hover_polytope import forget_vertex_bases
 from hoverkit.study.design import base_document, build_design
 from hoverkit.study.engines import TASK_TARGET_S, batch_size
 from hoverkit.study.row import design_row
@@ -87,8 +91,19 @@ def _ms(values: list[float], q: float) -> float:
     return 1e3 * ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
+def _row_time(vehicle, by_symmetry: bool) -> float:
+    """Wall time [s] of one design's row, from no kept vertex bases."""
+    forget_vertex_bases()
+    start = time.perf_counter()
+    design_row(
+        lambda: vehicle, max_failures=1, force_sets=False, relaxed=False, by_symmetry=by_symmetry
+    )
+    return time.perf_counter() - start
+
+
 def per_design_times(count: int) -> dict[str, float]:
-    """Median and p90 [ms] of a whole design, its vehicle build and its audit."""
+    """Median and p90 [ms] of a whole design, its vehicle build and its audit, by symmetry and
+    with every failure set, and the ratio of the two audits' medians."""
     spec = parse_spec(
         {
             "base": "tilted-hexarotor",
@@ -96,23 +111,29 @@ def per_design_times(count: int) -> dict[str, float]:
         }
     )
     base, path = base_document("tilted-hexarotor")
-    whole, build, audit = [], [], []
+    build, audit, every = [], [], []
     for k, overrides in enumerate(spec.designs()):
-        t0 = time.perf_counter()
+        start = time.perf_counter()
         vehicle = build_design(base, overrides, str(path))
-        t1 = time.perf_counter()
-        design_row(lambda v=vehicle: v, max_failures=1, force_sets=False, relaxed=False)
-        t2 = time.perf_counter()
+        built = time.perf_counter() - start
+        first = k % 2 == 0  # which audit goes first alternates
+        times = {s: _row_time(vehicle, s) for s in (first, not first)}
         if k:  # the first design loads the compiled kernels
-            whole.append(t2 - t0)
-            build.append(t1 - t0)
-            audit.append(t2 - t1)
+            build.append(built)
+            audit.append(times[True])
+            every.append(times[False])
+    whole = [b + a for b, a in zip(build, audit, strict=True)]
+    every_whole = [b + a for b, a in zip(build, every, strict=True)]
     return {
         "designs": count,
         "design_median_ms": 1e3 * statistics.median(whole),
         "design_p90_ms": _ms(whole, 0.9),
         "build_median_ms": 1e3 * statistics.median(build),
         "audit_median_ms": 1e3 * statistics.median(audit),
+        "every_set_design_median_ms": 1e3 * statistics.median(every_whole),
+        "every_set_design_p90_ms": _ms(every_whole, 0.9),
+        "every_set_audit_median_ms": 1e3 * statistics.median(every),
+        "symmetry_speedup": statistics.median(every) / statistics.median(audit),
     }
 
 

@@ -34,6 +34,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
 from hoverkit.alloc.results import UNANSWERED, Result, jsonable
+from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.authority.moment_set import (
     DEFAULT_MARGINAL_BELOW_PCT,
@@ -78,6 +79,9 @@ class AuditCase(Result):
     and direction; ``None`` for a case that does not hover), relative to the intact vehicle's.
     ``errors`` lists ``(step, message)`` for every analysis that raised (its result is then
     missing); ``through_tilt`` says that the verdict is the hover through A'.
+    ``symmetric_images`` lists the other failure sets this case answers for in an audit
+    ``by_symmetry``: the images of ``failed`` under the vehicle's rotor symmetries, whose verdict,
+    bound margin and moment authority are this case's (:mod:`hoverkit.alloc.symmetry`).
 
     ``to_dict()`` is the JSON object of ``hoverkit check`` (one per case in ``hoverkit audit``,
     docs/design.md §8): the keys of :attr:`_dict_fields`, then those of the force-set summary.
@@ -108,6 +112,12 @@ class AuditCase(Result):
     errors: tuple[tuple[str, str], ...] = ()
     through_tilt: bool = False
     authority: ControlAuthority | None = None
+    symmetric_images: tuple[tuple[int, ...], ...] = ()
+
+    @property
+    def answers_for(self) -> tuple[tuple[int, ...], ...]:
+        """The failure sets this case answers: its own, then its symmetric images."""
+        return (self.failed, *self.symmetric_images)
 
     @property
     def hover_status(self) -> str:
@@ -265,6 +275,8 @@ class AuditCase(Result):
         """The base's object (``message`` ``null`` when empty), then the force-set keys."""
         record = super().to_dict()
         record["message"] = record["message"] or None
+        if self.symmetric_images:
+            record["symmetric_images"] = [list(f) for f in self.symmetric_images]
         if self.force_sets is not None:
             record |= jsonable(self.force_sets.to_dict())
         return record
@@ -436,6 +448,10 @@ class AuditResult(Result):
       intact vehicle's authority;
     - ``counts()`` counts the unanswered cases apart.
 
+    An audit ``by_symmetry`` holds one case per orbit of failure sets: each case counts for
+    every set in :attr:`AuditCase.answers_for` (in the class, the counts, the marginal and the
+    unanswered sets), and ``worst_case`` is the first set of its orbit.
+
     An interrupted audit (:class:`AuditInterrupted`) keeps the cases it finished in ``cases``
     and lists the failure sets it did not run in ``not_run``; ``complete`` is false and every
     summary above counts a set not run as an unanswered case.
@@ -495,11 +511,12 @@ class AuditResult(Result):
         """Michieletto's class over single failures (``None`` if they were not audited;
         ``"undetermined"`` if unanswered single failures could change it)."""
         singles = [c for c in self.cases if len(c.failed) == 1]
-        total = len(singles) + self._not_run_of_size(1)
+        total = sum(len(c.answers_for) for c in singles) + self._not_run_of_size(1)
         if not total:
             return None
-        hover = sum(c.hovers for c in singles)
-        unknown = sum(not c.answered for c in singles) + self._not_run_of_size(1)
+        hover = sum(len(c.answers_for) for c in singles if c.hovers)
+        unknown = sum(len(c.answers_for) for c in singles if not c.answered)
+        unknown += self._not_run_of_size(1)
 
         def cls(k: int) -> str:
             if k == total:
@@ -570,7 +587,7 @@ class AuditResult(Result):
     @property
     def marginal_cases(self) -> tuple[AuditCase, ...]:
         """The hovering cases whose moment authority is below ``marginal_below_pct`` % of the
-        intact vehicle's."""
+        intact vehicle's (by symmetry, each stands for its :attr:`AuditCase.answers_for`)."""
         return tuple(c for c in self.cases if c.marginal)
 
     @property
@@ -588,7 +605,7 @@ class AuditResult(Result):
         (``solver_error``, ``undetermined``)."""
         out = dict.fromkeys(VERDICTS, 0)
         for case in self.cases:
-            out[case.verdict] += 1
+            out[case.verdict] += len(case.answers_for)
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -601,11 +618,12 @@ class AuditResult(Result):
             "worst_case_exact": self.worst_case_exact,
             "least_authority_case": _case_summary(self.least_authority_case),
             "marginal_below_pct": self.marginal_below_pct,
-            "marginal_cases": [c.failed for c in self.marginal_cases],
+            "marginal_cases": [f for c in self.marginal_cases for f in c.answers_for],
             "counts": self.counts(),
             "unanswered_cases": [
-                {"failed": c.failed, "status": c.status, "message": c.message}
+                {"failed": f, "status": c.status, "message": c.message}
                 for c in self.unanswered
+                for f in c.answers_for
             ],
         }
         record |= jsonable(summary)
@@ -756,6 +774,7 @@ def audit(
     start_method: str | None = None,
     marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT,
     authority: bool = True,
+    by_symmetry: bool = False,
 ) -> AuditResult:
     """Static hover for every failure set of size ``<= max_failures``.
 
@@ -786,11 +805,20 @@ def audit(
         vehicle's is marginal (:attr:`AuditCase.marginal`).
     authority : bool
         Compute each hovering case's control authority (see :func:`check_case`).
+    by_symmetry : bool
+        Analyse one failure set per orbit of the vehicle's rotor symmetries
+        (:func:`~hoverkit.alloc.symmetry.rotor_symmetries`) and let it answer for the others
+        (:attr:`AuditCase.symmetric_images`): the same verdicts, bound margins and moment
+        authorities, by construction; the per-axis authority and the witness of an image are
+        not computed.  Only without ``relaxed`` and ``force_sets`` (a spinning hover and the
+        force-set summary read more than the allocation matrices and bounds); with either,
+        every set is analysed.
 
     Returns
     -------
     AuditResult
-        One case per failure set, in :func:`failure_sets` order; a case whose analysis raised
+        One case per failure set (per orbit ``by_symmetry``), in :func:`failure_sets` order;
+        a case whose analysis raised
         is a ``solver_error`` row with its message, never an exception (bad options still
         raise :class:`~hoverkit.alloc.OptionError`).
     """
@@ -798,6 +826,11 @@ def audit(
     marginal_below_pct = check_marginal_below(marginal_below_pct)
     context = worker_context(start_method)  # a bad start method raises before any work
     sets = list(failure_sets(vehicle, max_failures))
+    order = {f: k for k, f in enumerate(sets)}  # the failure_sets order
+    images: dict[tuple[int, ...], tuple[tuple[int, ...], ...]] = {}
+    if by_symmetry and not relaxed and not force_sets:
+        images = dict(failure_orbits(sets, rotor_symmetries(vehicle)))
+        sets = list(images)
     options: dict[str, Any] = {
         "solver": solver,
         "relaxed": relaxed,
@@ -813,13 +846,21 @@ def audit(
     finished: dict[int, AuditCase] = {}  # index in ``sets`` -> its case, as they finish
 
     def result() -> AuditResult:
+        not_run = [f for k, f in enumerate(sets) if k not in finished]
+        if images:  # a set not run leaves its images not run
+            not_run = sorted((g for f in not_run for g in (f, *images[f])), key=order.get)
         return AuditResult(
             vehicle=vehicle.name,
             max_failures=max_failures,
-            cases=tuple(finished[k] for k in sorted(finished)),
+            cases=tuple(
+                replace(finished[k], symmetric_images=images[sets[k]])
+                if images.get(sets[k])
+                else finished[k]
+                for k in sorted(finished)
+            ),
             rotors=vehicle.n,
             marginal_below_pct=marginal_below_pct,
-            not_run=tuple(f for k, f in enumerate(sets) if k not in finished),
+            not_run=tuple(not_run),
         )
 
     try:

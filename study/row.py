@@ -64,7 +64,9 @@ def audit_row(result: AuditResult, vehicle: Vehicle) -> dict[str, Any]:
     counts = result.counts()
     return {
         "status": result.status,
-        "error": "; ".join(f"{_ids(c.failed)}: {c.message}" for c in result.unanswered),
+        "error": "; ".join(
+            f"{_ids(f)}: {c.message}" for c in result.unanswered for f in c.answers_for
+        ),
         "robustness": result.robustness,
         "tolerates_failures": result.tolerates_failures,
         "tolerates_failures_exact": result.tolerates_failures_exact,
@@ -78,7 +80,7 @@ def audit_row(result: AuditResult, vehicle: Vehicle) -> dict[str, Any]:
         "thrust_to_weight": None if intact is None else _finite(intact.thrust_to_weight),
         "rated_thrust_to_weight": rated_thrust_to_weight(vehicle),
         **{f"cases_{v}": counts[v] for v in VERDICTS},
-        "marginal_cases": len(result.marginal_cases),
+        "marginal_cases": sum(len(c.answers_for) for c in result.marginal_cases),
     }
 
 
@@ -90,11 +92,20 @@ def empty_row(status: str, error: str) -> dict[str, Any]:
 
 
 def design_row(
-    build: Any, *, max_failures: int, force_sets: bool, relaxed: bool, authority: bool = True
+    build: Any,
+    *,
+    max_failures: int,
+    force_sets: bool,
+    relaxed: bool,
+    authority: bool = True,
+    by_symmetry: bool = True,
 ) -> dict[str, Any]:
     """The summary columns of one design: ``build()`` makes its vehicle (a
     :class:`VehicleFileError` there makes the row ``invalid_input``), then the audit in this
-    process (``jobs=1``; without ``authority`` the authority columns stay empty)."""
+    process (``jobs=1``; without ``authority`` the authority columns stay empty), one failure
+    set per orbit of the design's rotor symmetries unless ``by_symmetry`` is false: every
+    column is a count, a class or a least value over the failure sets, which the symmetric
+    images share (docs/design.md §10)."""
     try:
         vehicle = build()
     except VehicleFileError as exc:
@@ -107,6 +118,7 @@ def design_row(
             relaxed=relaxed,
             force_sets=force_sets,
             authority=authority,
+            by_symmetry=by_symmetry,
         )
         return audit_row(result, vehicle)
     except Exception as exc:  # noqa: BLE001 - one design's failure is its row, not the sweep's

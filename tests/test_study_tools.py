@@ -203,6 +203,10 @@ def test_bench_sweep_times_designs_and_projects_the_speedup(cli):
     data = json.loads(out)
     assert data["designs"] == 3 and 0 < data["build_median_ms"] < data["design_median_ms"]
     assert data["task_s"] == pytest.approx(data["task_designs"] * data["design_median_ms"] / 1e3)
+    assert data["every_set_audit_median_ms"] > 0
+    assert data["symmetry_speedup"] == pytest.approx(
+        data["every_set_audit_median_ms"] / data["audit_median_ms"]
+    )
     p = projection(1.0, 0.002)
     assert p["speedup_16"] == pytest.approx(16 / 1.002)
     assert p["speedup_256"] == pytest.approx(256 / 1.002)

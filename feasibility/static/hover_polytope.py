@@ -158,6 +158,12 @@ def vertex_bases(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, np.ndar
     return _bases_of(moment.shape, moment.tobytes())
 
 
+def forget_vertex_bases() -> None:
+    """Drop the bases :func:`vertex_bases` keeps (a benchmark that times one vehicle twice
+    starts each time from none, as a new design does)."""
+    _bases_of.cache_clear()
+
+
 #: distinct moment matrices whose bases :func:`vertex_bases` keeps
 BASES_KEPT = 256
 #: inputs of the largest moment matrix whose bases are kept (13: 286 bases of 30 numbers)

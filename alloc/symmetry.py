@@ -1,0 +1,141 @@
+"""Rotor symmetries: relabellings of a vehicle's rotors that a change of body axes undoes.
+
+A permutation ``pi`` of the rotors is a *symmetry* of a fixed-rotor vehicle when one orthogonal
+``Q`` (a rotation, or a reflection: ``det Q = -1``) carries every rotor onto its image:
+
+    F1[:, pi(i)] = Q F1[:, i],    F2[:, pi(i)] = det(Q) Q F2[:, i],
+    U_pi(i) = U_i,                 H_pi(i) = H_i
+
+(a moment is a pseudo-vector: a reflection reverses it as well; Michieletto et al. eq. 3-4 give
+the columns).  Then ``u -> P u`` (``u'_pi(i) = u_i``) maps the inputs of the vehicle without the
+rotors ``C`` one to one onto those of the vehicle without ``pi(C)``, with ``F2 u' = det(Q) Q F2
+u`` and ``|F1 u'| = |F1 u|``.  So the two failure sets have the same static-hover verdict, the
+same bound margins and thrust-to-weight, and moment sets that ``det(Q) Q`` maps onto each other:
+the same inscribed radius (the moment authority) and thrust headroom.  Per-axis quantities
+(``axis_nm``, the weakest axis) do not carry over: ``Q`` mixes the body axes.  An audit uses
+this to analyse one failure set per orbit (docs/design.md §4, "Failure sets by symmetry").
+
+The tilted hexarotor of Michieletto et al. (alternating tilt and spin) has six symmetries: the
+rotations by 120 and 240 deg about body z and three mirror planes between neighbouring arms; its
+six single failures form one orbit, its fifteen double failures four.
+
+The test is the round-off one (:data:`~hoverkit.alloc.tolerances.ROUND_OFF_RTOL` of the largest
+entry of ``[F1; F2]`` and of the bounds), so a symmetry holds to about 1e4 ulps: a vehicle whose
+rotors differ by more is not symmetric and every failure set is analysed on its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoverkit.alloc.numerics import numeric_rank
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL
+from hoverkit.alloc.vehicle import Vehicle
+
+
+@dataclass(frozen=True, kw_only=True)
+class RotorSymmetry:
+    """One symmetry: ``image[id]`` is the rotor that rotor ``id`` is carried onto, ``axes`` the
+    orthogonal ``Q`` (3 x 3, body frame) that carries it."""
+
+    image: dict[int, int]
+    axes: np.ndarray
+
+    @property
+    def proper(self) -> bool:
+        """Whether ``Q`` is a rotation (``det Q = +1``) rather than a reflection."""
+        return bool(np.linalg.det(self.axes) > 0)
+
+    def of(self, ids: Iterable[int]) -> tuple[int, ...]:
+        """The image of a set of rotor ids, sorted."""
+        return tuple(sorted(self.image[i] for i in ids))
+
+
+def _anchor(force: np.ndarray, moment: np.ndarray) -> int | None:
+    """A column ``k`` such that rotor 0's and rotor ``k``'s columns span the body frame
+    (``rank [F1_0, F1_k, F2_0, F2_k] = 3``): then ``Q`` is fixed by where the two go."""
+    for k in range(1, force.shape[1]):
+        pair = np.column_stack([force[:, 0], force[:, k], moment[:, 0], moment[:, k]])
+        if numeric_rank(pair) == 3:
+            return k
+    return None
+
+
+def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
+    """Every symmetry of ``vehicle`` (the identity first).
+
+    Each symmetry maps rotor 0 and an anchor rotor ``k`` (whose columns with rotor 0's span
+    the body frame) to some pair ``(j0, j1)``; for each pair and each sign ``s = det Q`` the
+    orthogonal Procrustes fit of ``Q [F1_0, F1_k, s F2_0, s F2_k] = [F1_j0, F1_j1, F2_j0,
+    F2_j1]`` is the only candidate, kept when it fits, maps every column onto a column (a
+    permutation) and keeps every rotor's ``U`` and ``H``.  A vehicle with tiltable units (whose
+    analyses read more than these columns) or whose columns span less than the body frame gets
+    the identity only.
+    """
+    ids = vehicle.ids
+    identity = RotorSymmetry(image={i: i for i in ids}, axes=np.eye(3))
+    n = vehicle.n
+    if vehicle.tiltable or n < 2:
+        return (identity,)
+    force, moment = np.asarray(vehicle.force_matrix), np.asarray(vehicle.moment_matrix)
+    anchor = _anchor(force, moment)
+    if anchor is None:
+        return (identity,)
+    wrench = np.vstack([force, moment])
+    tol = ROUND_OFF_RTOL * max(1.0, float(np.max(np.abs(wrench))))
+    bounds = np.vstack([vehicle.lower, vehicle.upper, vehicle.hover_lower, vehicle.hover_upper])
+    bounds_tol = ROUND_OFF_RTOL * max(1.0, float(np.max(np.abs(bounds))))
+    same_bounds = np.all(np.abs(bounds[:, :, None] - bounds[:, None, :]) <= bounds_tol, axis=0)
+    j0, j1 = np.nonzero(same_bounds[0][:, None] & same_bounds[anchor][None, :])
+    keep = j0 != j1
+    j0, j1 = j0[keep], j1[keep]
+    # targets, (pairs, 3, 4): [F1_j0, F1_j1, F2_j0, F2_j1]
+    target = np.stack([force[:, j0], force[:, j1], moment[:, j0], moment[:, j1]], axis=-1)
+    target = np.moveaxis(target, 0, 1)
+    found: dict[tuple[int, ...], RotorSymmetry] = {tuple(range(n)): identity}
+    for sign in (1.0, -1.0):
+        source = np.column_stack(
+            [force[:, 0], force[:, anchor], sign * moment[:, 0], sign * moment[:, anchor]]
+        )
+        u, _, vt = np.linalg.svd(target @ source.T)
+        q = u @ vt  # the orthogonal Q nearest to mapping source onto target
+        fits = np.max(np.abs(q @ source - target), axis=(1, 2)) <= tol
+        fits &= np.sign(np.linalg.det(q)) == sign
+        for axes in q[fits]:
+            mapped = np.vstack([axes @ force, sign * (axes @ moment)])
+            distance = np.max(np.abs(mapped[:, :, None] - wrench[:, None, :]), axis=0)
+            perm = np.argmin(distance, axis=1)
+            if (
+                np.all(distance[np.arange(n), perm] <= tol)
+                and len(set(perm.tolist())) == n
+                and np.all(same_bounds[np.arange(n), perm])
+            ):
+                key = tuple(perm.tolist())
+                found.setdefault(
+                    key,
+                    RotorSymmetry(image={ids[a]: ids[b] for a, b in enumerate(key)}, axes=axes),
+                )
+    return tuple(found.values())
+
+
+def failure_orbits(
+    sets: Sequence[tuple[int, ...]], symmetries: Sequence[RotorSymmetry]
+) -> list[tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]]:
+    """The orbits of the failure ``sets`` (sorted id tuples, closed under the symmetries) in
+    ``sets`` order: each orbit's first set and the other sets of its orbit, in ``sets`` order."""
+    order = {s: k for k, s in enumerate(sets)}
+    placed: set[tuple[int, ...]] = set()
+    out = []
+    for first in sets:
+        if first in placed:
+            continue
+        others = {sym.of(first) for sym in symmetries} - {first}
+        missing = others - order.keys()
+        if missing:  # not closed: the caller's sets are not every set of their sizes
+            raise ValueError(f"failure sets {sorted(missing)} are images of {first} not listed")
+        placed |= others | {first}
+        out.append((first, tuple(sorted(others, key=order.__getitem__))))
+    return out

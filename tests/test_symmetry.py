@@ -1,0 +1,246 @@
+"""Rotor symmetries (``alloc/symmetry.py``) and the audit that analyses one failure set per orbit.
+
+References: a brute force over every permutation of the rotors (each with its least-squares
+orthogonal map, both signs of its determinant), the full audit (every failure set analysed on
+its own), and the orbits of the tilted hexarotor's failure sets worked out by hand.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
+from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
+from hoverkit.alloc.vehicle import Rotor, Vehicle
+from hoverkit.feasibility.audit import AuditInterrupted, audit, failure_sets
+from hoverkit.study.design import base_document, build_design
+from hoverkit.study.row import design_row
+from hoverkit.study.spec import parse_spec
+
+FIXED = [n for n in bundled_vehicles() if not load_vehicle(n).tiltable]
+
+
+def _brute_force(vehicle: Vehicle) -> set[tuple[int, ...]]:
+    """Every permutation ``pi`` with an orthogonal ``Q``: ``F1 P = Q F1``, ``F2 P = det Q Q F2``
+    and the same bounds, by trying all ``n!``."""
+    f, m = np.asarray(vehicle.force_matrix), np.asarray(vehicle.moment_matrix)
+    bounds = np.vstack([vehicle.lower, vehicle.upper, vehicle.hover_lower, vehicle.hover_upper])
+    found = set()
+    for perm in itertools.permutations(range(vehicle.n)):
+        p = list(perm)
+        if not np.allclose(bounds[:, p], bounds, rtol=0, atol=1e-12):
+            continue
+        for sign in (1.0, -1.0):
+            x, y = np.hstack([f, sign * m]), np.hstack([f[:, p], m[:, p]])
+            u, _, vt = np.linalg.svd(y @ x.T)
+            q = u @ vt
+            if np.linalg.det(q) * sign > 0 and np.max(np.abs(q @ x - y)) < 1e-10:
+                found.add(perm)
+    return found
+
+
+def _as_positions(vehicle: Vehicle, symmetries) -> set[tuple[int, ...]]:
+    ids = vehicle.ids
+    return {tuple(ids.index(s.image[i]) for i in ids) for s in symmetries}
+
+
+def _rotated(vehicle: Vehicle, q: np.ndarray) -> Vehicle:
+    """The same vehicle in other body axes (positions and thrust axes through ``q``)."""
+    rotors = tuple(
+        Rotor(
+            id=r.id,
+            position=tuple(q @ np.array(r.position)),
+            axis=tuple(q @ np.array(r.axis)),
+            spin=r.spin,
+            drag_to_thrust=r.drag_to_thrust,
+            thrust=r.thrust,
+            hover=r.hover,
+        )
+        for r in vehicle.rotors
+    )
+    return Vehicle(name="rotated", mass=vehicle.mass, inertia=vehicle.inertia, rotors=rotors)
+
+
+def _moved(vehicle: Vehicle, rotor_id: int, **change) -> Vehicle:
+    rotors = tuple(
+        Rotor(**{**r.__dict__, **change}) if r.id == rotor_id else r for r in vehicle.rotors
+    )
+    return Vehicle(name="moved", mass=vehicle.mass, inertia=vehicle.inertia, rotors=rotors)
+
+
+# --- the symmetries ----------------------------------------------------------------------------
+def test_the_tilted_hexarotor_has_the_six_symmetries_of_its_pattern():
+    v = load_vehicle("tilted-hexarotor")
+    symmetries = rotor_symmetries(v)
+    assert symmetries[0].image == {i: i for i in v.ids}
+    assert sorted(s.proper for s in symmetries) == [False] * 3 + [True] * 3
+    # the rotations by 120 and 240 deg, the three mirrors between neighbouring arms
+    assert {tuple(s.image[i] for i in v.ids) for s in symmetries} == {
+        (1, 2, 3, 4, 5, 6),
+        (3, 4, 5, 6, 1, 2),
+        (5, 6, 1, 2, 3, 4),
+        (2, 1, 6, 5, 4, 3),
+        (4, 3, 2, 1, 6, 5),
+        (6, 5, 4, 3, 2, 1),
+    }
+    for s in symmetries:  # Q is orthogonal and carries every column onto its image's
+        q, p = s.axes, [v.index(s.image[i]) for i in v.ids]
+        sign = np.linalg.det(q)
+        np.testing.assert_allclose(q.T @ q, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(q @ v.force_matrix, v.force_matrix[:, p], atol=1e-12)
+        np.testing.assert_allclose(sign * q @ v.moment_matrix, v.moment_matrix[:, p], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", [n for n in FIXED if load_vehicle(n).n <= 6])
+def test_the_symmetries_are_those_of_a_brute_force(name):
+    v = load_vehicle(name)
+    assert _as_positions(v, rotor_symmetries(v)) == _brute_force(v)
+
+
+def test_other_body_axes_keep_the_symmetries_and_a_moved_rotor_breaks_them():
+    v = load_vehicle("tilted-hexarotor")
+    c, s = math.cos(0.7), math.sin(0.7)
+    q = np.array([[1, 0, 0], [0, c, -s], [0, s, c]]) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    assert _as_positions(_rotated(v, q), rotor_symmetries(_rotated(v, q))) == _brute_force(v)
+    r3 = v.rotor(3)
+    nudged = _moved(v, 3, position=(r3.position[0] + 1e-9, *r3.position[1:]))
+    assert len(rotor_symmetries(nudged)) == 1  # no symmetry fixes rotor 3: the identity alone
+    stronger = _moved(v, 3, thrust=(0.0, r3.thrust[1] + 1e-6), hover=r3.hover)
+    assert len(rotor_symmetries(stronger)) == 1
+    flipped = _moved(v, 3, spin=-r3.spin)
+    assert _as_positions(flipped, rotor_symmetries(flipped)) == _brute_force(flipped)
+
+
+@pytest.mark.parametrize(
+    ("name", "count"),
+    [("quadrotor-x", 4), ("octorotor-x", 8), ("tilted-hexarotor", 6), ("radial-tilt-trirotor", 1)],
+)
+def test_symmetry_counts_of_bundled_vehicles(name, count):
+    assert len(rotor_symmetries(load_vehicle(name))) == count
+
+
+def test_the_hexarotor_failure_sets_fall_into_the_orbits_worked_out_by_hand():
+    v = load_vehicle("tilted-hexarotor")
+    orbits = failure_orbits(list(failure_sets(v, 2)), rotor_symmetries(v))
+    assert orbits == [
+        ((), ()),
+        ((1,), ((2,), (3,), (4,), (5,), (6,))),
+        ((1, 2), ((3, 4), (5, 6))),  # neighbours tilted (+, -) counter-clockwise
+        ((1, 3), ((1, 5), (2, 4), (2, 6), (3, 5), (4, 6))),  # two apart
+        ((1, 4), ((2, 5), (3, 6))),  # opposite
+        ((1, 6), ((2, 3), (4, 5))),  # neighbours tilted (-, +)
+    ]
+
+
+def test_orbits_need_every_image_listed():
+    v = load_vehicle("tilted-hexarotor")
+    with pytest.raises(ValueError, match=r"images of \(1,\) not listed"):
+        failure_orbits([(), (1,), (2,)], rotor_symmetries(v))
+
+
+# --- the audit by symmetry ----------------------------------------------------------------------
+def _same(a, b) -> bool:
+    if a is None or b is None:
+        return a is b
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+
+
+@pytest.mark.parametrize("name", FIXED)
+def test_an_audit_by_symmetry_answers_every_set_as_the_full_audit(name):
+    v = load_vehicle(name)
+    full = audit(v, max_failures=2, jobs=1, relaxed=False, force_sets=False)
+    short = audit(v, max_failures=2, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)
+    answer = {f: c for c in short.cases for f in c.answers_for}
+    assert sorted(answer) == sorted(c.failed for c in full.cases)  # every set, once
+    assert len(short.cases) == len(failure_orbits(list(answer), rotor_symmetries(v)))
+    for case in full.cases:
+        other = answer[case.failed]
+        assert (other.status, other.verdict) == (case.status, case.verdict), case.failed
+        assert _same(other.static.bound_margin_n, case.static.bound_margin_n), case.failed
+        assert _same(other.moment_authority_nm, case.moment_authority_nm), case.failed
+        if case.authority is not None:
+            assert _same(other.authority.moment_authority_pct, case.authority.moment_authority_pct)
+            assert other.marginal == case.marginal
+    for summary in ("robustness", "tolerates_failures", "tolerates_failures_exact", "status"):
+        assert getattr(short, summary) == getattr(full, summary), summary
+    assert short.counts() == full.counts()
+    assert short.worst_case.failed == full.worst_case.failed
+    assert sorted(f for c in short.marginal_cases for f in c.answers_for) == sorted(
+        c.failed for c in full.marginal_cases
+    )
+    record = short.to_dict()
+    assert record["counts"] == full.to_dict()["counts"]
+    assert sorted(map(tuple, record["marginal_cases"])) == sorted(
+        map(tuple, full.to_dict()["marginal_cases"])
+    )
+
+
+def test_the_json_of_a_case_by_symmetry_lists_its_images():
+    v = load_vehicle("tilted-hexarotor")
+    result = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)
+    assert [c.failed for c in result.cases] == [(), (1,)]
+    single = result.to_dict()["cases"][1]
+    assert single["failed"] == [1] and single["symmetric_images"] == [[2], [3], [4], [5], [6]]
+    assert "symmetric_images" not in result.to_dict()["cases"][0]
+    assert result.robustness == "fully robust" and result.counts()["static"] == 7
+
+
+def test_with_relaxed_hover_or_force_sets_every_set_is_analysed():
+    v = load_vehicle("tilted-hexarotor")
+    for options in ({"relaxed": True, "force_sets": False}, {"relaxed": False, "force_sets": True}):
+        result = audit(v, max_failures=1, jobs=1, by_symmetry=True, **options)
+        assert len(result.cases) == 7 and not any(c.symmetric_images for c in result.cases)
+
+
+def test_a_sweep_row_by_symmetry_is_the_row_of_the_full_audit():
+    ranges = {
+        "ring.alpha": [-10.0, 45.0],
+        "ring.beta": [-5.0, 20.0],
+        "rotor_defaults.thrust[1]": [6.0, 14.0],
+        "mass": [1.5, 3.5],
+    }
+    sample = {"method": "lhs", "n": 12, "seed": 3, "ranges": ranges}
+    spec = parse_spec({"base": "tilted-hexarotor", "sample": sample})
+    base, path = base_document("tilted-hexarotor")
+    designs = [*spec.designs(), {"ring.alpha": 30.0, "rotor.3.beta": 0.0}]  # the last: no symmetry
+    for overrides in designs:
+        vehicle = build_design(base, overrides, str(path))
+        rows = [
+            design_row(
+                lambda v=vehicle: v, max_failures=2, force_sets=False, relaxed=False, by_symmetry=s
+            )
+            for s in (True, False)
+        ]
+        for key, value in rows[1].items():
+            if isinstance(value, float):
+                assert _same(rows[0][key], value), (overrides, key)
+            else:
+                assert rows[0][key] == value, (overrides, key)
+
+
+def test_an_interrupted_audit_by_symmetry_leaves_the_images_of_a_set_not_run_not_run():
+    v = load_vehicle("tilted-hexarotor")
+
+    def stop_after_intact(done: int, total: int) -> None:
+        assert total == 6  # the orbits of the sets of <= 2 failed rotors
+        if done == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(AuditInterrupted) as stopped:
+        audit(
+            v,
+            max_failures=2,
+            jobs=1,
+            relaxed=False,
+            force_sets=False,
+            by_symmetry=True,
+            progress=stop_after_intact,
+        )
+    partial = stopped.value.partial
+    assert [c.failed for c in partial.cases] == [()]
+    assert list(partial.not_run) == list(failure_sets(v, 2))[1:]  # every other set, in order
+    assert partial.robustness == "undetermined" and partial.status == "not_answered"
