@@ -13,7 +13,7 @@ u`` and ``|F1 u'| = |F1 u|``.  So the two failure sets have the same static-hove
 same bound margins and thrust-to-weight, and moment sets that ``det(Q) Q`` maps onto each other:
 the same inscribed radius (the moment authority) and thrust headroom.  Per-axis quantities
 (``axis_nm``, the weakest axis) do not carry over: ``Q`` mixes the body axes.  An audit uses
-this to analyse one failure set per orbit (docs/design.md §4, "Failure sets by symmetry").
+this to analyse one failure set per orbit (docs/design.md §4 step 8).
 
 The tilted hexarotor of Michieletto et al. (alternating tilt and spin) has six symmetries: the
 rotations by 120 and 240 deg about body z and three mirror planes between neighbouring arms; its
@@ -69,9 +69,10 @@ def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
 
     Each symmetry maps rotor 0 and an anchor rotor ``k`` (whose columns with rotor 0's span
     the body frame) to some pair ``(j0, j1)``; for each pair and each sign ``s = det Q`` the
-    orthogonal Procrustes fit of ``Q [F1_0, F1_k, s F2_0, s F2_k] = [F1_j0, F1_j1, F2_j0,
-    F2_j1]`` is the only candidate, kept when it fits, maps every column onto a column (a
-    permutation) and keeps every rotor's ``U`` and ``H``.  A vehicle with tiltable units (whose
+    least-squares solution of ``Q [F1_0, F1_k, s F2_0, s F2_k] = [F1_j0, F1_j1, F2_j0, F2_j1]``
+    (the only one: the left block has rank 3) is the only candidate, kept when it solves it, is
+    orthogonal with ``det Q = s``, maps every column onto a column (a permutation) and keeps
+    every rotor's ``U`` and ``H``.  A vehicle with tiltable units (whose
     analyses read more than these columns) or whose columns span less than the body frame gets
     the identity only.
     """
@@ -100,20 +101,19 @@ def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
         source = np.column_stack(
             [force[:, 0], force[:, anchor], sign * moment[:, 0], sign * moment[:, anchor]]
         )
-        u, _, vt = np.linalg.svd(target @ source.T)
-        q = u @ vt  # the orthogonal Q nearest to mapping source onto target
+        # source has rank 3: Q source = target has at most one solution, the least-squares one
+        q = target @ np.linalg.solve(source @ source.T, source).T  # target source^+
         fits = np.max(np.abs(q @ source - target), axis=(1, 2)) <= tol
-        fits &= np.sign(np.linalg.det(q)) == sign
-        for axes in q[fits]:
-            mapped = np.vstack([axes @ force, sign * (axes @ moment)])
-            distance = np.max(np.abs(mapped[:, :, None] - wrench[:, None, :]), axis=0)
-            perm = np.argmin(distance, axis=1)
-            if (
-                np.all(distance[np.arange(n), perm] <= tol)
-                and len(set(perm.tolist())) == n
-                and np.all(same_bounds[np.arange(n), perm])
-            ):
-                key = tuple(perm.tolist())
+        fits &= np.max(np.abs(np.transpose(q, (0, 2, 1)) @ q - np.eye(3)), axis=(1, 2)) <= tol
+        q = q[fits & (np.sign(np.linalg.det(q)) == sign)]
+        # every column of every candidate against every column: (candidates, n, n)
+        mapped = np.concatenate([q @ force, sign * (q @ moment)], axis=1)
+        distance = np.max(np.abs(mapped[:, :, :, None] - wrench[None, :, None, :]), axis=1)
+        perms = np.argmin(distance, axis=2)
+        close = np.take_along_axis(distance, perms[:, :, None], axis=2)[:, :, 0] <= tol
+        for axes, perm, ok in zip(q, perms, close, strict=True):
+            key = tuple(perm.tolist())
+            if ok.all() and len(set(key)) == n and same_bounds[np.arange(n), perm].all():
                 found.setdefault(
                     key,
                     RotorSymmetry(image={ids[a]: ids[b] for a, b in enumerate(key)}, axes=axes),

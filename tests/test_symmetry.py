@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hoverkit.alloc.errors import VehicleFileError
 from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Rotor, Vehicle
@@ -244,3 +246,34 @@ def test_an_interrupted_audit_by_symmetry_leaves_the_images_of_a_set_not_run_not
     assert [c.failed for c in partial.cases] == [()]
     assert list(partial.not_run) == list(failure_sets(v, 2))[1:]  # every other set, in order
     assert partial.robustness == "undetermined" and partial.status == "not_answered"
+
+
+# --- every PX4 airframe -------------------------------------------------------------------------
+PX4 = Path(__file__).parent / "data" / "px4_airframes"
+
+
+def _px4_fixed_rotor_airframes():
+    for path in sorted(PX4.glob("*/*.params")):
+        try:
+            vehicle = load_vehicle(path, mass=1.0)
+        except VehicleFileError:
+            continue  # the airframes PX4 itself cannot read (tests/test_px4_airframes.py)
+        if not vehicle.tiltable and vehicle.n <= 8:
+            yield pytest.param(path, id=path.name[: -len(".params")])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", list(_px4_fixed_rotor_airframes()))
+def test_px4_airframes_symmetries_are_the_brute_force_ones_and_the_audits_agree(path):
+    v = load_vehicle(path, mass=1.0)
+    v = load_vehicle(path, mass=sum(r.thrust[1] for r in v.rotors) / (2.5 * v.gravity))
+    assert _as_positions(v, rotor_symmetries(v)) == _brute_force(v)
+    full = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False)
+    short = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)
+    answer = {f: c for c in short.cases for f in c.answers_for}
+    for case in full.cases:
+        other = answer[case.failed]
+        assert other.verdict == case.verdict, case.failed
+        assert _same(other.static.bound_margin_n, case.static.bound_margin_n), case.failed
+        assert _same(other.moment_authority_nm, case.moment_authority_nm), case.failed
+    assert (short.robustness, short.counts()) == (full.robustness, full.counts())
