@@ -6,7 +6,8 @@ bounds, and everything the rest of the project asks of it goes through ``A = [F1
 (Michieletto et al. eq. 3-4).  This is the bottom layer: it imports nothing else of hoverkit
 (``docs/design.md`` §1).
 
-* model: :mod:`.vehicle`, :mod:`.tilting` (tiltable units), :mod:`.errors`;
+* model: :mod:`.vehicle`, :mod:`.tilting` (tiltable units), :mod:`.symmetry` (rotor
+  symmetries), :mod:`.errors`;
 * files: :mod:`.vehicle_file` (TOML), :mod:`.px4` (PX4 airframes), :mod:`.loading`;
 * numerics: :mod:`.numerics` (the one rank rule), :mod:`.tolerances` (every named tolerance);
 * solver layer: :mod:`.qp_backends` (every LP, QP and conic solve, with residual checks),
@@ -21,6 +22,7 @@ from .errors import HoverkitError, OptionError, RotorIdError, SolverError, Vehic
 from .loading import bundled_vehicles, load_vehicle
 from .px4 import format_px4_airframe, px4_parameters, vehicle_from_px4
 from .realtime import RealtimeAllocator
+from .symmetry import RotorSymmetry, rotor_symmetries
 from .vehicle import Rotor, Vehicle, tilted_axis
 
 __all__ = [
@@ -30,6 +32,7 @@ __all__ = [
     "RealtimeAllocator",
     "Rotor",
     "RotorIdError",
+    "RotorSymmetry",
     "SolverError",
     "Vehicle",
     "VehicleFileError",
@@ -38,6 +41,7 @@ __all__ = [
     "format_px4_airframe",
     "load_vehicle",
     "px4_parameters",
+    "rotor_symmetries",
     "tilted_axis",
     "vehicle_from_px4",
 ]

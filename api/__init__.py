@@ -9,6 +9,7 @@ stays cheap)::
     v = hk.load_vehicle("tilted-hexarotor")
     hk.static_hover(v.without({3}))          # verdict, witness, margin, evidence
     hk.audit(v, max_failures=2)              # every failure set; robustness class
+    hk.rotor_symmetries(v)                   # relabellings of the rotors that leave v as it is
     hk.force_set(v)                          # zero-moment force set and ODL
     hk.allocate(v, [0, 0, 25, 0, 0, 0.5])    # saturated wrench allocation
     hk.RealtimeAllocator(v)                  # the compiled real-time allocator
@@ -38,6 +39,8 @@ _API = {
     "bundled_vehicles": "hoverkit.alloc.loading",
     "Vehicle": "hoverkit.alloc.vehicle",
     "Rotor": "hoverkit.alloc.vehicle",
+    "rotor_symmetries": "hoverkit.alloc.symmetry",
+    "RotorSymmetry": "hoverkit.alloc.symmetry",
     "HoverkitError": "hoverkit.alloc.errors",
     "VehicleFileError": "hoverkit.alloc.errors",
     "OptionError": "hoverkit.alloc.errors",

@@ -818,9 +818,8 @@ def audit(
     -------
     AuditResult
         One case per failure set (per orbit ``by_symmetry``), in :func:`failure_sets` order;
-        a case whose analysis raised
-        is a ``solver_error`` row with its message, never an exception (bad options still
-        raise :class:`~hoverkit.alloc.OptionError`).
+        a case whose analysis raised is a ``solver_error`` row with its message, never an
+        exception (bad options still raise :class:`~hoverkit.alloc.OptionError`).
     """
     _check_counts(max_failures, jobs)
     marginal_below_pct = check_marginal_below(marginal_below_pct)
