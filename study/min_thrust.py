@@ -15,7 +15,10 @@ the hover of a light vehicle.  So the search scans ``T/W`` on a grid, takes the 
 is the least passing ``T/W`` of that bracket to within ``tolerance``.  An interval that passes
 narrower than the grid step below the first passing grid point can be missed; the result names
 the step, and lists grid points above the answer that fail (``failing_above``), so a
-non-monotone case is seen.
+non-monotone case is seen.  Each check analyses one failure set per orbit of the vehicle's
+rotor symmetries (docs/design.md §4 step 8): passing asks only whether each set hovers and
+with what share of the authority, which the sets of an orbit share, and scaling every upper
+bound by one factor keeps the symmetries.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 
 from hoverkit.alloc.errors import OptionError
 from hoverkit.alloc.results import Result
+from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import check_case, failure_sets, intact_authority
@@ -74,13 +78,21 @@ class _Undetermined(Exception):
 
 
 class ThrustCheck:
-    """``check(t)``: whether the vehicle at rated thrust-to-weight ``t`` passes."""
+    """``check(t)``: whether the vehicle at rated thrust-to-weight ``t`` passes (one failure
+    set per symmetry orbit, or every set without ``by_symmetry``)."""
 
     def __init__(
-        self, base: dict[str, Any], source: str, tolerate: int, authority_pct: float | None
+        self,
+        base: dict[str, Any],
+        source: str,
+        tolerate: int,
+        authority_pct: float | None,
+        *,
+        by_symmetry: bool = True,
     ):
         self.base, self.source = base, source
         self.tolerate, self.authority_pct = tolerate, authority_pct
+        self.by_symmetry = by_symmetry
         self.base_tw = rated_thrust_to_weight(parse_vehicle(base, source))
         self.evaluations = 0
 
@@ -94,9 +106,16 @@ class ThrustCheck:
         intact = None
         if self.authority_pct is not None:
             intact = intact_authority(vehicle)
-        for failed in failure_sets(vehicle, self.tolerate):
+        sets = list(failure_sets(vehicle, self.tolerate))
+        if self.by_symmetry:
+            sets = [first for first, _ in failure_orbits(sets, rotor_symmetries(vehicle))]
+        for failed in sets:
             case = check_case(
-                vehicle.without(failed), relaxed=False, force_sets=False, intact=intact
+                vehicle.without(failed),
+                relaxed=False,
+                force_sets=False,
+                intact=intact,
+                authority=self.authority_pct is not None,
             )
             if not case.answered:
                 raise _Undetermined(f"failure set {failed}: {case.message}")

@@ -90,7 +90,7 @@ def test_min_thrust_agrees_with_a_brute_force_scan_near_the_answer():
     lo, hi = result.bracket
     assert hi - lo <= result.tolerance and hi == result.thrust_to_weight
     base, path = base_document("tilted-hexarotor")
-    check = ThrustCheck(base, str(path), 1, None)
+    check = ThrustCheck(base, str(path), 1, None, by_symmetry=False)  # every failure set
     assert check(hi) and not check(lo)
     start = round(result.thrust_to_weight, 3) - 0.02
     first = _brute_force(check, start, start + 0.04, 1e-3)
@@ -102,9 +102,24 @@ def test_min_thrust_agrees_with_a_brute_force_scan_of_the_whole_range():
     """Every thrust-to-weight from 1 up at 1e-3: the first that passes is the answer."""
     result = min_thrust("tilted-hexarotor", tolerate=1)
     base, path = base_document("tilted-hexarotor")
-    check = ThrustCheck(base, str(path), 1, None)
+    check = ThrustCheck(base, str(path), 1, None, by_symmetry=False)  # every failure set
     first = _brute_force(check, 1.0, result.thrust_to_weight + 0.01, 1e-3)
     assert abs(first - result.thrust_to_weight) <= 1e-3
+
+
+@pytest.mark.parametrize(("tolerate", "authority_pct"), [(1, None), (1, 0.5), (2, None)])
+def test_a_check_by_symmetry_passes_where_the_check_of_every_set_does(tolerate, authority_pct):
+    base, path = base_document("tilted-hexarotor")
+    checks = [
+        ThrustCheck(base, str(path), tolerate, authority_pct, by_symmetry=s) for s in (True, False)
+    ]
+    answer = min_thrust("tilted-hexarotor", tolerate=tolerate, authority_pct=authority_pct)
+    points = [1.2, 2.0, 3.0, 5.0, *(answer.bracket or ())]
+    assert [checks[0](t) for t in points] == [checks[1](t) for t in points]
+    if answer.bracket is None:  # two failed rotors: no thrust makes every pair hover
+        assert answer.status == "infeasible" and not any(map(checks[1], points))
+    else:
+        assert checks[1](answer.bracket[1]) and not checks[1](answer.bracket[0])
 
 
 @pytest.mark.slow
