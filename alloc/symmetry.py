@@ -26,7 +26,7 @@ rotors differ by more is not symmetric and every failure set is analysed on its 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,10 +48,6 @@ class RotorSymmetry:
     def proper(self) -> bool:
         """Whether ``Q`` is a rotation (``det Q = +1``) rather than a reflection."""
         return bool(np.linalg.det(self.axes) > 0)
-
-    def of(self, ids: Iterable[int]) -> tuple[int, ...]:
-        """The image of a set of rotor ids, sorted."""
-        return tuple(sorted(self.image[i] for i in ids))
 
 
 def _anchor(force: np.ndarray, moment: np.ndarray) -> int | None:
@@ -105,15 +101,18 @@ def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
         q = target @ np.linalg.solve(source @ source.T, source).T  # target source^+
         fits = np.max(np.abs(q @ source - target), axis=(1, 2)) <= tol
         fits &= np.max(np.abs(np.transpose(q, (0, 2, 1)) @ q - np.eye(3)), axis=(1, 2)) <= tol
-        q = q[fits & (np.sign(np.linalg.det(q)) == sign)]
-        # every column of every candidate against every column: (candidates, n, n)
-        mapped = np.concatenate([q @ force, sign * (q @ moment)], axis=1)
-        distance = np.max(np.abs(mapped[:, :, :, None] - wrench[None, :, None, :]), axis=1)
-        perms = np.argmin(distance, axis=2)
-        close = np.take_along_axis(distance, perms[:, :, None], axis=2)[:, :, 0] <= tol
-        for axes, perm, ok in zip(q, perms, close, strict=True):
+        for axes in q[fits & (np.sign(np.linalg.det(q)) == sign)]:
+            mapped = np.vstack([axes @ force, sign * (axes @ moment)])
+            # every mapped column against every column (n x n; one candidate at a time, so
+            # that a ring of hundreds of rotors stays within megabytes)
+            distance = np.max(np.abs(mapped[:, :, None] - wrench[:, None, :]), axis=0)
+            perm = np.argmin(distance, axis=1)
             key = tuple(perm.tolist())
-            if ok.all() and len(set(key)) == n and same_bounds[np.arange(n), perm].all():
+            if (
+                np.all(distance[np.arange(n), perm] <= tol)
+                and len(set(key)) == n
+                and same_bounds[np.arange(n), perm].all()
+            ):
                 found.setdefault(
                     key,
                     RotorSymmetry(image={ids[a]: ids[b] for a, b in enumerate(key)}, axes=axes),
@@ -124,18 +123,21 @@ def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
 def failure_orbits(
     sets: Sequence[tuple[int, ...]], symmetries: Sequence[RotorSymmetry]
 ) -> list[tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]]:
-    """The orbits of the failure ``sets`` (sorted id tuples, closed under the symmetries) in
-    ``sets`` order: each orbit's first set and the other sets of its orbit, in ``sets`` order."""
+    """The orbits of the failure ``sets`` (id tuples, closed under the symmetries) in ``sets``
+    order: each orbit's first set and the other sets of its orbit, each as ``sets`` lists it,
+    in ``sets`` order."""
     order = {s: k for k, s in enumerate(sets)}
+    listed = {frozenset(s): s for s in sets}
     placed: set[tuple[int, ...]] = set()
     out = []
     for first in sets:
         if first in placed:
             continue
-        others = {sym.of(first) for sym in symmetries} - {first}
-        missing = others - order.keys()
+        images = {frozenset(sym.image[i] for i in first) for sym in symmetries}
+        missing = [sorted(f) for f in images if f not in listed]
         if missing:  # not closed: the caller's sets are not every set of their sizes
             raise ValueError(f"failure sets {sorted(missing)} are images of {first} not listed")
+        others = {listed[f] for f in images} - {first}
         placed |= others | {first}
         out.append((first, tuple(sorted(others, key=order.__getitem__))))
     return out

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
+from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.results import UNANSWERED, Result, jsonable
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Vehicle
@@ -482,6 +483,13 @@ class AuditResult(Result):
     rotors: int = 0
     marginal_below_pct: float = DEFAULT_MARGINAL_BELOW_PCT
     not_run: tuple[tuple[int, ...], ...] = ()
+    rotor_ids: tuple[int, ...] = ()
+
+    def in_audit_order(self, sets) -> list[tuple[int, ...]]:
+        """Failure ``sets`` in :func:`failure_sets` order (by size, then by the rotors' column
+        positions, ``rotor_ids``): the order of the lists of a by-symmetry audit's sets."""
+        position = {rid: k for k, rid in enumerate(self.rotor_ids)}
+        return sorted(sets, key=lambda f: (len(f), sorted(position.get(i, i) for i in f)))
 
     @property
     def complete(self) -> bool:
@@ -505,6 +513,11 @@ class AuditResult(Result):
     def unanswered(self) -> tuple[AuditCase, ...]:
         """The cases whose row is not a complete answer (status not feasible/infeasible)."""
         return tuple(c for c in self.cases if not c.complete)
+
+    def unanswered_sets(self) -> list[tuple[tuple[int, ...], AuditCase]]:
+        """``(failure set, its case)`` of every set whose case is unanswered, in audit order."""
+        of = {f: c for c in self.unanswered for f in c.answers_for}
+        return [(f, of[f]) for f in self.in_audit_order(of)]
 
     @property
     def robustness(self) -> str | None:
@@ -562,9 +575,30 @@ class AuditResult(Result):
         return (
             case.hovers,
             case.verdict == "relaxed",
-            -math.inf if a is None else round(a, 9),
-            -math.inf if m is None else round(m, 9),
+            -math.inf if a is None else a,
+            -math.inf if m is None else m,
         )
+
+    @classmethod
+    def _worst_of(cls, cases: list[AuditCase]) -> AuditCase | None:
+        """The first of ``cases`` (audit order) that no later one is worse than by
+        :meth:`_worst_key`, the numbers compared to round-off (``equal_to_round_off``): a
+        tie keeps the earlier case, so the sets of a symmetry orbit give its first."""
+
+        def worse(a: tuple, b: tuple) -> bool:
+            for x, y in zip(a, b, strict=True):
+                if isinstance(x, bool) or math.isinf(x) or math.isinf(y):
+                    if x != y:
+                        return x < y
+                elif not equal_to_round_off(x, y):
+                    return x < y
+            return False
+
+        worst = None
+        for case in cases:
+            if worst is None or worse(cls._worst_key(case), cls._worst_key(worst)):
+                worst = case
+        return worst
 
     def _failure_cases(self) -> list[AuditCase]:
         """The cases with a failed rotor (the healthy vehicle when no failure was audited)."""
@@ -575,14 +609,12 @@ class AuditResult(Result):
         """The worst answered failure case (see the class docstring: no hover before any hover,
         then the least moment authority); the healthy vehicle only when no failure was audited;
         ``None`` when no case was answered."""
-        answered = [c for c in self._failure_cases() if c.answered]
-        return min(answered, key=self._worst_key) if answered else None
+        return self._worst_of([c for c in self._failure_cases() if c.answered])
 
     @property
     def least_authority_case(self) -> AuditCase | None:
         """The hovering failure case with the least moment authority (``None``: none hovers)."""
-        hovering = [c for c in self._failure_cases() if c.hovers]
-        return min(hovering, key=self._worst_key) if hovering else None
+        return self._worst_of([c for c in self._failure_cases() if c.hovers])
 
     @property
     def marginal_cases(self) -> tuple[AuditCase, ...]:
@@ -618,12 +650,13 @@ class AuditResult(Result):
             "worst_case_exact": self.worst_case_exact,
             "least_authority_case": _case_summary(self.least_authority_case),
             "marginal_below_pct": self.marginal_below_pct,
-            "marginal_cases": [f for c in self.marginal_cases for f in c.answers_for],
+            "marginal_cases": self.in_audit_order(
+                f for c in self.marginal_cases for f in c.answers_for
+            ),
             "counts": self.counts(),
             "unanswered_cases": [
                 {"failed": f, "status": c.status, "message": c.message}
-                for c in self.unanswered
-                for f in c.answers_for
+                for f, c in self.unanswered_sets()
             ],
         }
         record |= jsonable(summary)
@@ -848,18 +881,21 @@ def audit(
         not_run = [f for k, f in enumerate(sets) if k not in finished]
         if images:  # a set not run leaves its images not run
             not_run = sorted((g for f in not_run for g in (f, *images[f])), key=order.get)
+
+        def case(k: int) -> AuditCase:
+            shared = images.get(sets[k])
+            if not shared:
+                return finished[k]
+            return replace(finished[k], symmetric_images=tuple(tuple(sorted(f)) for f in shared))
+
         return AuditResult(
             vehicle=vehicle.name,
             max_failures=max_failures,
-            cases=tuple(
-                replace(finished[k], symmetric_images=images[sets[k]])
-                if images.get(sets[k])
-                else finished[k]
-                for k in sorted(finished)
-            ),
+            cases=tuple(case(k) for k in sorted(finished, key=lambda k: order[sets[k]])),
             rotors=vehicle.n,
             marginal_below_pct=marginal_below_pct,
             not_run=tuple(not_run),
+            rotor_ids=vehicle.ids,
         )
 
     try:
@@ -868,6 +904,13 @@ def audit(
         if progress:
             progress(1, total)
         _other_cases(vehicle, options, sets, finished, context, jobs, progress)
+        if images:  # the orbits whose first set cannot answer for them: every set on its own
+            for k in sorted(finished):
+                if images[sets[k]] and not _answers_its_orbit(finished[k], authority):
+                    sets.extend(images[sets[k]])
+                    images[sets[k]] = ()
+            images.update((f, ()) for f in sets if f not in images)
+            _other_cases(vehicle, options, sets, finished, context, jobs, progress)
     except KeyboardInterrupt:
         raise AuditInterrupted(result()) from None
     return result()
@@ -884,17 +927,31 @@ class AuditInterrupted(KeyboardInterrupt):
 
 
 def _other_cases(vehicle, options, sets, finished, context, jobs, progress) -> None:
-    """The cases after the intact one (``sets[1:]``) into ``finished``: in this process when
-    one job is asked for or too few cases are left to pay a pool's start-up
-    (:data:`POOL_MIN_CASES`), else in a pool."""
-    rest = len(sets) - 1
-    if jobs == 1 or rest < POOL_MIN_CASES[context.get_start_method()][not options["relaxed"]]:
-        for k in range(1, len(sets)):
+    """The cases of the ``sets`` not yet in ``finished`` into it: in this process when one job
+    is asked for or too few cases are left to pay a pool's start-up (:data:`POOL_MIN_CASES`),
+    else in a pool."""
+    todo = [k for k in range(len(sets)) if k not in finished]
+    if jobs == 1 or len(todo) < POOL_MIN_CASES[context.get_start_method()][not options["relaxed"]]:
+        for k in todo:
             finished[k] = check_case(vehicle.without(sets[k]), **options)
             if progress:
                 progress(len(finished), len(sets))
         return
     _audit_in_pool(vehicle, options, sets, finished, context=context, jobs=jobs, progress=progress)
+
+
+def _answers_its_orbit(case: AuditCase, authority: bool) -> bool:
+    """Whether ``case`` answers for the other sets of its orbit (docs/design.md §4 step 8):
+    when it is complete and does not hover (its verdict and margins are optimal values, every
+    image's), or hovers and either no control authority is asked for or no other constant set
+    ties its margin (the authority is at the witness, and each image's own search then picks
+    the image of this one's constant set).  An unanswered case, or a hover whose witness is one
+    of several (``tied_constant_sets``), leaves every set of its orbit to its own analysis."""
+    if not case.complete:
+        return False
+    if not case.hovers or not authority:
+        return True
+    return "tied_constant_sets" not in case.static.evidence
 
 
 def _check_counts(max_failures: int, jobs: int | None) -> None:

@@ -64,9 +64,7 @@ def audit_row(result: AuditResult, vehicle: Vehicle) -> dict[str, Any]:
     counts = result.counts()
     return {
         "status": result.status,
-        "error": "; ".join(
-            f"{_ids(f)}: {c.message}" for c in result.unanswered for f in c.answers_for
-        ),
+        "error": "; ".join(f"{_ids(f)}: {c.message}" for f, c in result.unanswered_sets()),
         "robustness": result.robustness,
         "tolerates_failures": result.tolerates_failures,
         "tolerates_failures_exact": result.tolerates_failures_exact,

@@ -181,6 +181,85 @@ def test_an_audit_by_symmetry_answers_every_set_as_the_full_audit(name):
     )
 
 
+@pytest.mark.parametrize(
+    ("overrides", "max_failures"),
+    [
+        ({"rotor_defaults.hover_margin": 0.2, "mass": 4.2}, 1),
+        ({"rotor_defaults.hover_margin": 0.2, "mass": 1.8}, 2),
+        ({"rotor_defaults.hover_margin": 0.1, "mass": 2.88}, 3),
+        ({}, 3),
+    ],
+)
+def test_a_hover_whose_constant_set_ties_leaves_its_orbit_to_each_set(overrides, max_failures):
+    """Octorotors whose best hover can hold one of several constant sets: the authority is at
+    the witness the search picks (the lowest ids), which is no image of another set's, so such
+    an orbit is analysed set by set and the rows agree."""
+    base, path = base_document("octorotor-x")
+    v = build_design(base, overrides, str(path))
+    rows = [
+        design_row(
+            lambda: v, max_failures=max_failures, force_sets=False, relaxed=False, by_symmetry=s
+        )
+        for s in (True, False)
+    ]
+    assert rows[0] == pytest.approx(rows[1], rel=1e-9, abs=1e-12)
+    short = audit(
+        v, max_failures=max_failures, jobs=1, relaxed=False, force_sets=False, by_symmetry=True
+    )
+    for case in short.cases:
+        if case.symmetric_images and case.hovers:
+            assert "tied_constant_sets" not in case.static.evidence
+    tied = [c for c in short.cases if "tied_constant_sets" in c.static.evidence]
+    assert tied and all(not c.symmetric_images for c in tied)
+
+
+def test_rotor_ids_out_of_column_order_give_the_orbits_and_the_audit(write_file):
+    path = write_file(
+        """name = "unsorted-quad"
+mass = 1.0
+inertia = [0.01, 0.01, 0.02]
+[rotor_defaults]
+thrust = [0.0, 8.0]
+drag_to_thrust = 0.015
+"""
+        + "".join(
+            f"[[rotor]]\nid = {i}\nposition = [{x}, {y}, 0.0]\nspin = {s}\n"
+            for i, x, y, s in [
+                (2, -0.2, 0.2, -1),
+                (1, 0.2, 0.2, 1),
+                (3, -0.2, -0.2, 1),
+                (4, 0.2, -0.2, -1),
+            ]
+        )
+    )
+    v = load_vehicle(path)
+    sets = list(failure_sets(v, 2))
+    orbits = failure_orbits(sets, rotor_symmetries(v))
+    assert sorted(f for first, others in orbits for f in (first, *others)) == sorted(sets)
+    full = audit(v, max_failures=2, jobs=1, relaxed=False, force_sets=False)
+    short = audit(v, max_failures=2, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)
+    assert short.status == full.status == "answered"
+    assert (short.robustness, short.counts()) == (full.robustness, full.counts())
+    order = [c.failed for c in full.cases]  # the cases by symmetry come in audit order
+    assert [c.failed for c in short.cases] == sorted(
+        (c.failed for c in short.cases), key=order.index
+    )
+    full_json, short_json = full.to_dict(), short.to_dict()
+    assert short_json["marginal_cases"] == full_json["marginal_cases"]
+
+
+def test_the_worst_case_of_symmetric_sets_is_the_first_of_its_orbit():
+    """Sets of one orbit whose values differ by round-off tie: the worst case is the first of
+    them in audit order, by symmetry and in the full audit alike."""
+    from dataclasses import replace
+
+    v = replace(load_vehicle("tilted-hexarotor"), mass=2.0000000000988134)
+    full = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False)
+    short = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)
+    assert full.worst_case.failed == short.worst_case.failed == (1,)
+    assert full.least_authority_case.failed == (1,)
+
+
 def test_the_json_of_a_case_by_symmetry_lists_its_images():
     v = load_vehicle("tilted-hexarotor")
     result = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False, by_symmetry=True)

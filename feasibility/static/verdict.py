@@ -142,7 +142,10 @@ class StaticHoverResult(Result):
         For an infeasible verdict: one of :data:`REASONS`; ``evidence`` says why (with
         ``rotors_at_bound`` when the best hover only touches ``H``).  For ``undetermined``:
         ``search_limit``, ``too_large`` or ``vertex_walk_incomplete``; for ``solver_error``:
-        ``solver_failed`` or ``witness_check_failed``.
+        ``solver_failed`` or ``witness_check_failed``.  A hover lists under
+        ``evidence["tied_constant_sets"]`` the other constant sets of its size with the same
+        margin (to round-off): as good a hover, so the witness (and the control authority at
+        it) is one choice of several, the lowest ids.
     attempts : tuple of dict
         The constant sets tried without a strict hover (C empty first, at most
         :data:`ATTEMPTS_LISTED`): ``constant_set``, ``reason`` and ``bound_margin_n`` [N] when
@@ -384,7 +387,7 @@ def _search(vehicle: Vehicle, base: dict, solver: str, limit: int) -> StaticHove
     if np.isfinite(empty.max_force_at_zero) and weight > 0:
         base["thrust_to_weight"] = empty.max_force_at_zero / weight
     if empty.margin > eps:
-        return _feasible_result(vehicle, (empty.margin, (), empty), base, [])
+        return _feasible_result(vehicle, (empty.margin, (), empty, ()), base, [])
     incomplete = not empty.complete
     attempts = [_attempt((), "thrust_bounds", empty.margin, exact=empty.exact)]
     tried = {0: 1}
@@ -506,7 +509,8 @@ class _ConstantSetSearch:
         return "bounds", sol.margin, None
 
     def run(self, limit: int) -> tuple[tuple | None, list[int]]:
-        """``(best, sizes not searched)``; ``best = (margin, C, solution)`` or ``None``."""
+        """``(best, sizes not searched)``; ``best = (margin, C, solution, tied)`` (see
+        :func:`_best_of`) or ``None``."""
         ids = self.vehicle.ids
         try:
             for size in range(1, min(limit, self.BOTTOM_UP) + 1):
@@ -580,10 +584,11 @@ class _Budget(Exception):
 
 
 def _best_of(hovers: list) -> tuple:
-    """The largest margin; ties (to 1e-9 relative) to the lowest ids."""
+    """``(margin, C, solution, tied)``: the largest margin, ties (to 1e-9 relative) to the
+    lowest ids; ``tied`` the other constant sets of that margin."""
     top = max(m for m, _, _ in hovers)
-    close = [h for h in hovers if equal_to_round_off(h[0], top)]
-    return min(close, key=lambda h: h[1])
+    close = sorted((h for h in hovers if equal_to_round_off(h[0], top)), key=lambda h: h[1])
+    return (*close[0], tuple(h[1] for h in close[1:]))
 
 
 def _attempt(
@@ -703,7 +708,7 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
 
 
 def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -> StaticHoverResult:
-    margin, constant, sol = best
+    margin, constant, sol, tied = best
     problem = build_hover_problem(vehicle, constant)
     u = _snap_to_bounds(sol.u, np.array(vehicle.lower), np.array(vehicle.upper))
     check = check_witness(
@@ -716,6 +721,8 @@ def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -
     evidence = {}
     if tried:
         evidence["constant_sets_tried"] = {str(k): v for k, v in sorted(tried.items())}
+    if tied:  # as good a hover, with other rotors held: the witness is one choice of several
+        evidence["tied_constant_sets"] = [list(c) for c in tied]
     if not sol.complete:  # the hover is real (checked), its margin only a lower bound
         evidence["margin_is_lower_bound"] = True
         evidence["note"] = "the vertex walk could not try every candidate: the margin may be larger"
