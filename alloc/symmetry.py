@@ -10,10 +10,11 @@ A permutation ``pi`` of the rotors is a *symmetry* of a fixed-rotor vehicle when
 the columns).  Then ``u -> P u`` (``u'_pi(i) = u_i``) maps the inputs of the vehicle without the
 rotors ``C`` one to one onto those of the vehicle without ``pi(C)``, with ``F2 u' = det(Q) Q F2
 u`` and ``|F1 u'| = |F1 u|``.  So the two failure sets have the same static-hover verdict, the
-same bound margins and thrust-to-weight, and moment sets that ``det(Q) Q`` maps onto each other:
-the same inscribed radius (the moment authority) and thrust headroom.  Per-axis quantities
-(``axis_nm``, the weakest axis) do not carry over: ``Q`` mixes the body axes.  An audit uses
-this to analyse one failure set per orbit (docs/design.md §4 step 8).
+same bound margins and thrust-to-weight, and, at witnesses that are each other's images, moment
+sets that ``det(Q) Q`` maps onto each other: the same inscribed radius (the moment authority)
+and thrust headroom.  Per-axis quantities (``axis_nm``, the weakest axis) do not carry over:
+``Q`` mixes the body axes.  An audit uses this to analyse one failure set per orbit where the
+witnesses are certainly images (docs/design.md §4 step 8).
 
 The tilted hexarotor of Michieletto et al. (alternating tilt and spin) has six symmetries: the
 rotations by 120 and 240 deg about body z and three mirror planes between neighbouring arms; its

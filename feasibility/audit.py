@@ -841,11 +841,13 @@ def audit(
     by_symmetry : bool
         Analyse one failure set per orbit of the vehicle's rotor symmetries
         (:func:`~hoverkit.alloc.symmetry.rotor_symmetries`) and let it answer for the others
-        (:attr:`AuditCase.symmetric_images`): the same verdicts, bound margins and moment
-        authorities, by construction; the per-axis authority and the witness of an image are
-        not computed.  Only without ``relaxed`` and ``force_sets`` (a spinning hover and the
-        force-set summary read more than the allocation matrices and bounds); with either,
-        every set is analysed.
+        (:attr:`AuditCase.symmetric_images`) where its answers are certainly theirs (see
+        :func:`answers_its_orbit`; the other orbits are analysed set by set): the same
+        verdicts, bound margins and moment authorities; the per-axis authority and the witness
+        of an image are not computed.  Only without ``relaxed`` and ``force_sets`` (a spinning
+        hover and the force-set summary read more than the allocation matrices and bounds);
+        with either, every set is analysed.  For summaries (a sweep row, min-thrust): a per-case
+        report or comparison wants every set.
 
     Returns
     -------
@@ -906,7 +908,7 @@ def audit(
         _other_cases(vehicle, options, sets, finished, context, jobs, progress)
         if images:  # the orbits whose first set cannot answer for them: every set on its own
             for k in sorted(finished):
-                if images[sets[k]] and not _answers_its_orbit(finished[k], authority):
+                if images[sets[k]] and not answers_its_orbit(finished[k], authority):
                     sets.extend(images[sets[k]])
                     images[sets[k]] = ()
             images.update((f, ()) for f in sets if f not in images)
@@ -940,7 +942,7 @@ def _other_cases(vehicle, options, sets, finished, context, jobs, progress) -> N
     _audit_in_pool(vehicle, options, sets, finished, context=context, jobs=jobs, progress=progress)
 
 
-def _answers_its_orbit(case: AuditCase, authority: bool) -> bool:
+def answers_its_orbit(case: AuditCase, authority: bool) -> bool:
     """Whether ``case`` answers for the other sets of its orbit (docs/design.md §4 step 8):
     when it is complete and does not hover (its verdict and margins are optimal values, every
     image's), or hovers and either no control authority is asked for or no other constant set

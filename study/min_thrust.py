@@ -16,9 +16,9 @@ is the least passing ``T/W`` of that bracket to within ``tolerance``.  An interv
 narrower than the grid step below the first passing grid point can be missed; the result names
 the step, and lists grid points above the answer that fail (``failing_above``), so a
 non-monotone case is seen.  Each check analyses one failure set per orbit of the vehicle's
-rotor symmetries (docs/design.md §4 step 8): passing asks only whether each set hovers and
-with what share of the authority, which the sets of an orbit share, and scaling every upper
-bound by one factor keeps the symmetries.
+rotor symmetries where that set answers for its orbit (docs/design.md §4 step 8; scaling every
+upper bound by one factor keeps the symmetries): passing asks only whether each set hovers and
+with what share of the authority.
 """
 
 from __future__ import annotations
@@ -34,7 +34,12 @@ from hoverkit.alloc.results import Result
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.alloc.vehicle_file import parse_vehicle
-from hoverkit.feasibility.audit import check_case, failure_sets, intact_authority
+from hoverkit.feasibility.audit import (
+    answers_its_orbit,
+    check_case,
+    failure_sets,
+    intact_authority,
+)
 
 from .design import base_document, scaled_thrust_document
 from .row import rated_thrust_to_weight
@@ -107,24 +112,29 @@ class ThrustCheck:
         if self.authority_pct is not None:
             intact = intact_authority(vehicle)
         sets = list(failure_sets(vehicle, self.tolerate))
+        orbits = [(f, ()) for f in sets]
         if self.by_symmetry:
-            sets = [first for first, _ in failure_orbits(sets, rotor_symmetries(vehicle))]
-        for failed in sets:
-            case = check_case(
-                vehicle.without(failed),
-                relaxed=False,
-                force_sets=False,
-                intact=intact,
-                authority=self.authority_pct is not None,
-            )
-            if not case.answered:
-                raise _Undetermined(f"failure set {failed}: {case.message}")
-            if not case.hovers:
-                return False
-            if self.authority_pct is not None and failed:
-                pct = case.authority.moment_authority_pct if case.authority else None
-                if pct is None or pct < self.authority_pct:
+            orbits = failure_orbits(sets, rotor_symmetries(vehicle))
+        asked = self.authority_pct is not None
+        for first, images in orbits:
+            for failed in (first, *images):
+                case = check_case(
+                    vehicle.without(failed),
+                    relaxed=False,
+                    force_sets=False,
+                    intact=intact,
+                    authority=asked,
+                )
+                if not case.answered:
+                    raise _Undetermined(f"failure set {failed}: {case.message}")
+                if not case.hovers:
                     return False
+                if asked and failed:
+                    pct = case.authority.moment_authority_pct if case.authority else None
+                    if pct is None or pct < self.authority_pct:
+                        return False
+                if answers_its_orbit(case, asked):
+                    break  # the other sets of the orbit pass as this one does
         return True
 
 

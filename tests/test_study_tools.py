@@ -13,7 +13,7 @@ from hoverkit.alloc.loading import load_vehicle
 from hoverkit.alloc.vehicle_file import parse_vehicle
 from hoverkit.feasibility.audit import audit
 from hoverkit.study.compare import compare_designs
-from hoverkit.study.design import base_document, scaled_thrust_document
+from hoverkit.study.design import base_document, scaled_thrust_document, set_key
 from hoverkit.study.min_thrust import ThrustCheck, min_thrust
 from hoverkit.study.row import rated_thrust_to_weight
 
@@ -120,6 +120,22 @@ def test_a_check_by_symmetry_passes_where_the_check_of_every_set_does(tolerate, 
         assert answer.status == "infeasible" and not any(map(checks[1], points))
     else:
         assert checks[1](answer.bracket[1]) and not checks[1](answer.bracket[0])
+
+
+def test_a_check_by_symmetry_with_tied_constant_sets_checks_each_set():
+    """An octorotor whose single failures hover with tied constant sets: their authorities
+    differ within the orbit (28.9 % and 29.8 % of the intact), so a threshold between them
+    fails the check by symmetry as it fails the check of every set."""
+    import copy
+
+    base, path = base_document("octorotor-x")
+    base = copy.deepcopy(base)
+    set_key(base, "rotor_defaults.hover_margin", 0.2)
+    set_key(base, "mass", 4.2)
+    checks = [ThrustCheck(base, str(path), 1, 29.3, by_symmetry=s) for s in (True, False)]
+    own = checks[1].base_tw  # the design's own rated thrust-to-weight
+    assert checks[0](own) is checks[1](own) is False
+    assert checks[0](own * 1.5) == checks[1](own * 1.5)
 
 
 @pytest.mark.slow
