@@ -151,6 +151,16 @@ def _same(a, b) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
 
 
+def _same_row(a: dict, b: dict) -> None:
+    """Two sweep rows agree: floats to 1e-9, everything else exactly."""
+    assert a.keys() == b.keys()
+    for key, value in b.items():
+        if isinstance(value, float):
+            assert _same(a[key], value), key
+        else:
+            assert a[key] == value, key
+
+
 @pytest.mark.parametrize("name", FIXED)
 def test_an_audit_by_symmetry_answers_every_set_as_the_full_audit(name):
     v = load_vehicle(name)
@@ -202,7 +212,7 @@ def test_a_hover_whose_constant_set_ties_leaves_its_orbit_to_each_set(overrides,
         )
         for s in (True, False)
     ]
-    assert rows[0] == pytest.approx(rows[1], rel=1e-9, abs=1e-12)
+    _same_row(rows[0], rows[1])
     short = audit(
         v, max_failures=max_failures, jobs=1, relaxed=False, force_sets=False, by_symmetry=True
     )
@@ -296,11 +306,7 @@ def test_a_sweep_row_by_symmetry_is_the_row_of_the_full_audit():
             )
             for s in (True, False)
         ]
-        for key, value in rows[1].items():
-            if isinstance(value, float):
-                assert _same(rows[0][key], value), (overrides, key)
-            else:
-                assert rows[0][key] == value, (overrides, key)
+        _same_row(rows[0], rows[1])
 
 
 def test_an_interrupted_audit_by_symmetry_leaves_the_images_of_a_set_not_run_not_run():
