@@ -167,6 +167,17 @@ DISPLAY_ZERO_ATOL = 5e-7
 #: Looser round-off guard for quantities that went through a factorisation or a solver
 #: (relative): e.g. "a rotor at its bound", "a point on a facet".
 SOLVED_RTOL = 1e-9
+
+#: Two failure cases whose moment authorities (or bound margins) agree this closely, relative
+#: to ``max(1, |x|)``, tie for the audit's worst case (the earlier one is kept): a witness from
+#: the low-thrust SOCP is accurate to about the conic tolerance, 3e-8, so the sets of one
+#: symmetry orbit can differ by that much.
+WORST_TIE_RTOL = 1e-7
+
+#: A rotor held constant at a hover witness is *pinned* when the thrusts it can take, at the
+#: witness's margin and force, span at most this [N]; a wider span means the witness (and the
+#: control authority at it) is one choice of several.
+HELD_PIN_ATOL = 1e-6
 #: The wrench mapper's bound scaling [N]: a rotor whose share of a moment direction's step
 #: is below this does not limit the step (round-off: 1e-16 of a 10 N thrust bound).
 MAPPER_STEP_ATOL = 1e-15
@@ -314,6 +325,8 @@ def _table() -> dict[str, Tolerance]:
         ("TILT_WITNESS_RTOL", "relative to max(1, m g)", "acceptance"),
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
         ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
+        ("WORST_TIE_RTOL", "relative to max(1, |x|)", "acceptance"),
+        ("HELD_PIN_ATOL", "N", "definition"),
         ("MAPPER_STEP_ATOL", "N", "round-off"),
         ("GAIN_ZERO_RTOL", "relative to the largest gain of the basis", "round-off"),
         ("PLANE_TOL", "unit vectors", "round-off"),

@@ -33,16 +33,21 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
-from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.results import UNANSWERED, Result, jsonable
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
+from hoverkit.alloc.tolerances import WORST_TIE_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.authority.moment_set import (
     DEFAULT_MARGINAL_BELOW_PCT,
     ControlAuthority,
     control_authority,
 )
-from hoverkit.feasibility.static.verdict import StaticHoverResult, analysis_error, static_hover
+from hoverkit.feasibility.static.verdict import (
+    StaticHoverResult,
+    analysis_error,
+    held_rotors_pinned,
+    static_hover,
+)
 
 if TYPE_CHECKING:
     from hoverkit.feasibility.authority.classes import ForceSetSummary
@@ -582,15 +587,16 @@ class AuditResult(Result):
     @classmethod
     def _worst_of(cls, cases: list[AuditCase]) -> AuditCase | None:
         """The first of ``cases`` (audit order) that no later one is worse than by
-        :meth:`_worst_key`, the numbers compared to round-off (``equal_to_round_off``): a
-        tie keeps the earlier case, so the sets of a symmetry orbit give its first."""
+        :meth:`_worst_key`, the numbers compared to the solvers' accuracy
+        (:data:`~hoverkit.alloc.tolerances.WORST_TIE_RTOL` of ``max(1, |x|)``): a tie keeps the
+        earlier case, so the sets of a symmetry orbit give its first."""
 
         def worse(a: tuple, b: tuple) -> bool:
             for x, y in zip(a, b, strict=True):
                 if isinstance(x, bool) or math.isinf(x) or math.isinf(y):
                     if x != y:
                         return x < y
-                elif not equal_to_round_off(x, y):
+                elif abs(x - y) > WORST_TIE_RTOL * max(1.0, abs(x), abs(y)):
                     return x < y
             return False
 
@@ -908,7 +914,8 @@ def audit(
         _other_cases(vehicle, options, sets, finished, context, jobs, progress)
         if images:  # the orbits whose first set cannot answer for them: every set on its own
             for k in sorted(finished):
-                if images[sets[k]] and not answers_its_orbit(finished[k], authority):
+                own = vehicle.without(sets[k])
+                if images[sets[k]] and not answers_its_orbit(own, finished[k], authority):
                     sets.extend(images[sets[k]])
                     images[sets[k]] = ()
             images.update((f, ()) for f in sets if f not in images)
@@ -942,18 +949,23 @@ def _other_cases(vehicle, options, sets, finished, context, jobs, progress) -> N
     _audit_in_pool(vehicle, options, sets, finished, context=context, jobs=jobs, progress=progress)
 
 
-def answers_its_orbit(case: AuditCase, authority: bool) -> bool:
-    """Whether ``case`` answers for the other sets of its orbit (docs/design.md §4 step 8):
-    when it is complete and does not hover (its verdict and margins are optimal values, every
-    image's), or hovers and either no control authority is asked for or no other constant set
-    ties its margin (the authority is at the witness, and each image's own search then picks
-    the image of this one's constant set).  An unanswered case, or a hover whose witness is one
-    of several (``tied_constant_sets``), leaves every set of its orbit to its own analysis."""
+def answers_its_orbit(vehicle: Vehicle, case: AuditCase, authority: bool) -> bool:
+    """Whether ``case`` (of ``vehicle``, already without its failed rotors) answers for the
+    other sets of its orbit (docs/design.md §4 step 8): when it is complete and does not hover
+    (its verdict and margins are optimal values, every image's), or hovers and either no
+    control authority is asked for or its witness is the only one of its kind -- no other
+    constant set ties its margin, and every rotor it holds is pinned at that margin and force
+    (:func:`~hoverkit.feasibility.static.verdict.held_rotors_pinned`).  The authority is taken
+    at the witness, so a witness that is one choice of several (the lowest ids, the first
+    vertex the walk reaches) would carry its choice to sets whose own analysis makes another.
+    An unanswered case, or such a hover, leaves every set of its orbit to its own analysis."""
     if not case.complete:
         return False
     if not case.hovers or not authority:
         return True
-    return "tied_constant_sets" not in case.static.evidence
+    if "tied_constant_sets" in case.static.evidence:
+        return False
+    return held_rotors_pinned(vehicle, case.static)
 
 
 def _check_counts(max_failures: int, jobs: int | None) -> None:

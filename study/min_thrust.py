@@ -112,29 +112,27 @@ class ThrustCheck:
         if self.authority_pct is not None:
             intact = intact_authority(vehicle)
         sets = list(failure_sets(vehicle, self.tolerate))
-        orbits = [(f, ()) for f in sets]
+        first_of = {}  # an image -> the first set of its orbit
         if self.by_symmetry:
             orbits = failure_orbits(sets, rotor_symmetries(vehicle))
+            first_of = {g: first for first, images in orbits for g in images}
         asked = self.authority_pct is not None
-        for first, images in orbits:
-            for failed in (first, *images):
-                case = check_case(
-                    vehicle.without(failed),
-                    relaxed=False,
-                    force_sets=False,
-                    intact=intact,
-                    authority=asked,
-                )
-                if not case.answered:
-                    raise _Undetermined(f"failure set {failed}: {case.message}")
-                if not case.hovers:
+        answering: set[tuple[int, ...]] = set()  # first sets that answer for their orbits
+        for failed in sets:  # in failure_sets order, as the check of every set goes
+            if first_of.get(failed) in answering:
+                continue  # it passes as the first set of its orbit did
+            own = vehicle.without(failed)
+            case = check_case(own, relaxed=False, force_sets=False, intact=intact, authority=asked)
+            if not case.answered:
+                raise _Undetermined(f"failure set {failed}: {case.message}")
+            if not case.hovers:
+                return False
+            if asked and failed:
+                pct = case.authority.moment_authority_pct if case.authority else None
+                if pct is None or pct < self.authority_pct:
                     return False
-                if asked and failed:
-                    pct = case.authority.moment_authority_pct if case.authority else None
-                    if pct is None or pct < self.authority_pct:
-                        return False
-                if answers_its_orbit(case, asked):
-                    break  # the other sets of the orbit pass as this one does
+            if first_of and failed not in first_of and answers_its_orbit(own, case, asked):
+                answering.add(failed)
         return True
 
 

@@ -19,7 +19,9 @@ from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Rotor, Vehicle
 from hoverkit.feasibility.audit import AuditInterrupted, audit, failure_sets
-from hoverkit.study.design import base_document, build_design
+from hoverkit.feasibility.static.verdict import held_rotors_pinned
+from hoverkit.study.design import base_document, build_design, design_document
+from hoverkit.study.min_thrust import ThrustCheck
 from hoverkit.study.row import design_row
 from hoverkit.study.spec import parse_spec
 
@@ -362,3 +364,48 @@ def test_px4_airframes_symmetries_are_the_brute_force_ones_and_the_audits_agree(
         assert _same(other.static.bound_margin_n, case.static.bound_margin_n), case.failed
         assert _same(other.moment_authority_nm, case.moment_authority_nm), case.failed
     assert (short.robustness, short.counts()) == (full.robustness, full.counts())
+
+
+# --- witnesses that are one choice of several -----------------------------------------------------
+SLIDING = {  # eight rotors on a ring: each single failure holds one rotor that can slide
+    "ring.count": 8,
+    "ring.spin": "alternate",
+    "rotor_defaults.hover_margin": 0.22039398047282532,
+    "ring.beta": -9.02532743281731,
+    "mass": 3.7659688657139343,
+}
+
+
+def test_a_held_rotor_that_can_slide_is_not_pinned_and_leaves_its_orbit_to_each_set():
+    base, path = base_document("quadrotor-x")
+    v = build_design(base, SLIDING, str(path))
+    one = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False)
+    by_set = {c.failed: c for c in one.cases}
+    # the same direction and margin, the held rotor at 7.52 N in one set and 7.69 N in another
+    held = {f: next(iter(by_set[f].static.constant_set.values())) for f in [(1,), (3,)]}
+    assert abs(held[(1,)] - held[(3,)]) > 0.1
+    assert by_set[(1,)].moment_authority_nm != pytest.approx(by_set[(3,)].moment_authority_nm)
+    assert not held_rotors_pinned(v.without((1,)), by_set[(1,)].static)
+    hexa = load_vehicle("tilted-hexarotor").without((1,))
+    assert held_rotors_pinned(hexa, audit(hexa, max_failures=0, jobs=1).cases[0].static)
+    rows = [
+        design_row(lambda: v, max_failures=1, force_sets=False, relaxed=False, by_symmetry=s)
+        for s in (True, False)
+    ]
+    _same_row(rows[0], rows[1])
+    doc = design_document(base, SLIDING)
+    checks = [ThrustCheck(doc, str(path), 1, 35.0, by_symmetry=s) for s in (True, False)]
+    assert checks[0](checks[0].base_tw) is checks[1](checks[1].base_tw) is False
+
+
+def test_the_worst_case_ties_to_the_solvers_accuracy():
+    """Witnesses from the low-thrust SOCP agree to about 1e-9 across an orbit: a tie."""
+    base, path = base_document("octorotor-x")
+    overrides = {"ring.alpha": 26.717035697679975, "ring.beta": 14.470862241161775}
+    v = build_design(base, {**overrides, "mass": 1.1088406308493433}, str(path))
+    rows = [
+        design_row(lambda: v, max_failures=1, force_sets=False, relaxed=False, by_symmetry=s)
+        for s in (True, False)
+    ]
+    assert rows[0]["worst_case"] == rows[1]["worst_case"] == "1"
+    _same_row(rows[0], rows[1])

@@ -33,7 +33,7 @@ from hoverkit.alloc.numerics import (
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL
+from hoverkit.alloc.tolerances import HELD_PIN_ATOL, ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.certificates import (
     WitnessCheck,
@@ -705,6 +705,40 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
         ):
             out[rotor.id] = span
     return out
+
+
+def held_rotors_pinned(
+    vehicle: Vehicle, result: StaticHoverResult, *, solver: str = "highs"
+) -> bool:
+    """Whether the rotors ``result`` holds constant can take only their witness thrusts at its
+    margin and force: for each held rotor ``j``, ``max u_j - min u_j <= HELD_PIN_ATOL`` over
+    ``{u : F2 u = 0, F1 u = F1 u*, lo(t*) <= u <= hi(t*)}`` (two LPs per held rotor).  When one
+    can slide, the witness -- and the control authority at it, which holds ``j`` where the
+    witness has it -- is one choice of several.  ``False`` too when an LP is not solved (no
+    claim without an answer); ``True`` for a hover that holds no rotor."""
+    if not result.feasible:
+        return False
+    if not result.constant_set:
+        return True
+    problem = build_hover_problem(vehicle, tuple(result.constant_set))
+    lower, upper = problem.bounds_at(result.bound_margin_n)
+    u = np.array([result.u[i] for i in vehicle.ids])
+    equal = np.vstack([vehicle.moment_matrix, vehicle.force_matrix])
+    target = np.concatenate([np.zeros(3), vehicle.force_matrix @ u])
+    for rotor_id in result.constant_set:
+        k = vehicle.index(rotor_id)
+        ends = []
+        for sense in (1.0, -1.0):
+            c = np.zeros(vehicle.n)
+            c[k] = sense
+            lp = LPProblem(c=c, lower=lower, upper=upper, E=equal, e=target)
+            sol = solve_lp(lp, solver=solver)
+            if not sol.optimal:
+                return False
+            ends.append(sol.x[k])
+        if abs(ends[1] - ends[0]) > HELD_PIN_ATOL:
+            return False
+    return True
 
 
 def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -> StaticHoverResult:
