@@ -86,8 +86,9 @@ class AuditCase(Result):
     ``errors`` lists ``(step, message)`` for every analysis that raised (its result is then
     missing); ``through_tilt`` says that the verdict is the hover through A'.
     ``symmetric_images`` lists the other failure sets this case answers for in an audit
-    ``by_symmetry``: the images of ``failed`` under the vehicle's rotor symmetries, whose verdict,
-    bound margin and moment authority are this case's (:mod:`hoverkit.alloc.symmetry`).
+    ``by_symmetry``: images of ``failed`` under the vehicle's rotor symmetries whose verdict,
+    bound margin and moment authority are this case's (:mod:`hoverkit.alloc.symmetry`,
+    :func:`answers_its_orbit`).
 
     ``to_dict()`` is the JSON object of ``hoverkit check`` (one per case in ``hoverkit audit``,
     docs/design.md §8): the keys of :attr:`_dict_fields`, then those of the force-set summary.

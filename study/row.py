@@ -101,9 +101,9 @@ def design_row(
     """The summary columns of one design: ``build()`` makes its vehicle (a
     :class:`VehicleFileError` there makes the row ``invalid_input``), then the audit in this
     process (``jobs=1``; without ``authority`` the authority columns stay empty), one failure
-    set per orbit of the design's rotor symmetries unless ``by_symmetry`` is false: every
-    column is a count, a class or a least value over the failure sets, which the symmetric
-    images share (docs/design.md §10)."""
+    set per orbit of the design's rotor symmetries where that set answers for its orbit,
+    unless ``by_symmetry`` is false: every column is a count, a class or a least value over the
+    failure sets (docs/design.md §4 step 8, §10)."""
     try:
         vehicle = build()
     except VehicleFileError as exc:
