@@ -174,10 +174,11 @@ SOLVED_RTOL = 1e-9
 #: symmetry orbit can differ by that much.
 WORST_TIE_RTOL = 1e-7
 
-#: A rotor held constant at a hover witness is *pinned* when the thrusts it can take, at the
-#: witness's margin and force, span at most this [N]; a wider span means the witness (and the
-#: control authority at it) is one choice of several.
-HELD_PIN_ATOL = 1e-6
+#: A hover witness is *pinned* when its margin is below the largest margin of any zero-moment
+#: input by more than this [N], and every rotor it holds constant spans at most this [N] at the
+#: witness's margin and force; else the witness (and the control authority at it) is one
+#: choice of several.
+WITNESS_PIN_ATOL = 1e-6
 #: The wrench mapper's bound scaling [N]: a rotor whose share of a moment direction's step
 #: is below this does not limit the step (round-off: 1e-16 of a 10 N thrust bound).
 MAPPER_STEP_ATOL = 1e-15
@@ -326,7 +327,7 @@ def _table() -> dict[str, Tolerance]:
         ("ROUND_OFF_RTOL", "relative to the numbers compared", "round-off"),
         ("SOLVED_RTOL", "relative to the numbers compared", "round-off"),
         ("WORST_TIE_RTOL", "relative to max(1, |x|)", "acceptance"),
-        ("HELD_PIN_ATOL", "N", "definition"),
+        ("WITNESS_PIN_ATOL", "N", "definition"),
         ("MAPPER_STEP_ATOL", "N", "round-off"),
         ("GAIN_ZERO_RTOL", "relative to the largest gain of the basis", "round-off"),
         ("PLANE_TOL", "unit vectors", "round-off"),

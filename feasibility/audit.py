@@ -45,8 +45,8 @@ from hoverkit.feasibility.authority.moment_set import (
 from hoverkit.feasibility.static.verdict import (
     StaticHoverResult,
     analysis_error,
-    held_rotors_pinned,
     static_hover,
+    witness_is_pinned,
 )
 
 if TYPE_CHECKING:
@@ -955,18 +955,20 @@ def answers_its_orbit(vehicle: Vehicle, case: AuditCase, authority: bool) -> boo
     other sets of its orbit (docs/design.md §4 step 8): when it is complete and does not hover
     (its verdict and margins are optimal values, every image's), or hovers and either no
     control authority is asked for or its witness is the only one of its kind -- no other
-    constant set ties its margin, and every rotor it holds is pinned at that margin and force
-    (:func:`~hoverkit.feasibility.static.verdict.held_rotors_pinned`).  The authority is taken
-    at the witness, so a witness that is one choice of several (the lowest ids, the first
-    vertex the walk reaches) would carry its choice to sets whose own analysis makes another.
-    An unanswered case, or such a hover, leaves every set of its orbit to its own analysis."""
+    constant set ties its margin, and the witness is pinned
+    (:func:`~hoverkit.feasibility.static.verdict.witness_is_pinned`: its margin below the
+    box's last one, its held rotors unable to slide).  The authority is taken at the witness,
+    so a witness that is one choice of several (the lowest ids, the first vertex the walk
+    reaches, a point of a segment) would carry its choice to sets whose own analysis makes
+    another.  An unanswered case, or such a hover, leaves every set of its orbit to its own
+    analysis."""
     if not case.complete:
         return False
     if not case.hovers or not authority:
         return True
     if "tied_constant_sets" in case.static.evidence:
         return False
-    return held_rotors_pinned(vehicle, case.static)
+    return witness_is_pinned(vehicle, case.static)
 
 
 def _check_counts(max_failures: int, jobs: int | None) -> None:

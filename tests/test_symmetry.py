@@ -19,7 +19,7 @@ from hoverkit.alloc.loading import bundled_vehicles, load_vehicle
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.vehicle import Rotor, Vehicle
 from hoverkit.feasibility.audit import AuditInterrupted, audit, failure_sets
-from hoverkit.feasibility.static.verdict import held_rotors_pinned
+from hoverkit.feasibility.static.verdict import witness_is_pinned
 from hoverkit.study.design import base_document, build_design, design_document
 from hoverkit.study.min_thrust import ThrustCheck
 from hoverkit.study.row import design_row
@@ -385,9 +385,9 @@ def test_a_held_rotor_that_can_slide_is_not_pinned_and_leaves_its_orbit_to_each_
     held = {f: next(iter(by_set[f].static.constant_set.values())) for f in [(1,), (3,)]}
     assert abs(held[(1,)] - held[(3,)]) > 0.1
     assert by_set[(1,)].moment_authority_nm != pytest.approx(by_set[(3,)].moment_authority_nm)
-    assert not held_rotors_pinned(v.without((1,)), by_set[(1,)].static)
+    assert not witness_is_pinned(v.without((1,)), by_set[(1,)].static)
     hexa = load_vehicle("tilted-hexarotor").without((1,))
-    assert held_rotors_pinned(hexa, audit(hexa, max_failures=0, jobs=1).cases[0].static)
+    assert witness_is_pinned(hexa, audit(hexa, max_failures=0, jobs=1).cases[0].static)
     rows = [
         design_row(lambda: v, max_failures=1, force_sets=False, relaxed=False, by_symmetry=s)
         for s in (True, False)
@@ -408,4 +408,29 @@ def test_the_worst_case_ties_to_the_solvers_accuracy():
         for s in (True, False)
     ]
     assert rows[0]["worst_case"] == rows[1]["worst_case"] == "1"
+    _same_row(rows[0], rows[1])
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"rotor.1.thrust": [-3.0, 1.0], "rotor.4.thrust": [-3.0, 1.0], "mass": 0.5},
+        {"rotor.5.thrust": [2.0, 4.0], "rotor.8.thrust": [2.0, 4.0], "mass": 0.8},
+    ],
+)
+def test_a_hover_at_the_last_margin_of_the_box_leaves_its_orbit_to_each_set(overrides):
+    """The omnicopter with two narrow rotors: a hover whose margin is the largest any
+    zero-moment input has (the last face of the shrinking box) can point in many directions,
+    so its witness is one of them and the authority at it differs within the orbit."""
+    base, path = base_document("omnicopter")
+    v = build_design(base, overrides, str(path))
+    full = audit(v, max_failures=1, jobs=1, relaxed=False, force_sets=False)
+    at_last = [
+        c for c in full.cases if c.hovers and not witness_is_pinned(v.without(c.failed), c.static)
+    ]
+    assert at_last and all(not c.static.constant_set for c in at_last)  # no rotor held
+    rows = [
+        design_row(lambda: v, max_failures=1, force_sets=False, relaxed=False, by_symmetry=s)
+        for s in (True, False)
+    ]
     _same_row(rows[0], rows[1])

@@ -33,7 +33,7 @@ from hoverkit.alloc.numerics import (
 )
 from hoverkit.alloc.qp_backends import LP_SOLVERS, LPProblem, solve_lp
 from hoverkit.alloc.results import Result
-from hoverkit.alloc.tolerances import HELD_PIN_ATOL, ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL
+from hoverkit.alloc.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL, WITNESS_PIN_ATOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.static.certificates import (
     WitnessCheck,
@@ -707,21 +707,47 @@ def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[
     return out
 
 
-def held_rotors_pinned(
+def witness_is_pinned(
     vehicle: Vehicle, result: StaticHoverResult, *, solver: str = "highs"
 ) -> bool:
-    """Whether the rotors ``result`` holds constant can take only their witness thrusts at its
-    margin and force: for each held rotor ``j``, ``max u_j - min u_j <= HELD_PIN_ATOL`` over
-    ``{u : F2 u = 0, F1 u = F1 u*, lo(t*) <= u <= hi(t*)}`` (two LPs per held rotor).  When one
-    can slide, the witness -- and the control authority at it, which holds ``j`` where the
-    witness has it -- is one choice of several.  ``False`` too when an LP is not solved (no
-    claim without an answer); ``True`` for a hover that holds no rotor."""
+    """Whether ``result``'s witness is the only hover of its kind at its margin ``t*``: the
+    control authority at it (its direction and held thrusts) is then no choice.
+
+    Two conditions, by LPs through the solver layer:
+
+    - ``t*`` is below the largest margin any zero-moment input has (``max t`` over ``F2 u = 0``,
+      ``lo + s t <= u <= hi - s t``) by more than :data:`WITNESS_PIN_ATOL`: at that largest
+      margin ``P(t*)`` is the last face of the shrinking box and its hovers can point in many
+      directions, the witness one point of a segment;
+    - every rotor held constant spans at most :data:`WITNESS_PIN_ATOL` over ``{u : F2 u = 0,
+      F1 u = F1 u*, lo(t*) <= u <= hi(t*)}`` (two LPs per held rotor): else it can slide.
+
+    Below that largest margin the hovers at ``t*`` have the force of most (or least) norm, one
+    point of the force polytope short of ties.  ``False`` too when an LP is not solved (no
+    claim without an answer)."""
     if not result.feasible:
         return False
-    if not result.constant_set:
-        return True
     problem = build_hover_problem(vehicle, tuple(result.constant_set))
-    lower, upper = problem.bounds_at(result.bound_margin_n)
+    margin = result.bound_margin_n
+    n = vehicle.n
+    c = np.zeros(n + 1)
+    c[-1] = -1.0  # max t
+    box = np.hstack([np.vstack([np.eye(n), -np.eye(n)]), np.tile(problem.slope, 2)[:, None]])
+    last = solve_lp(
+        LPProblem(
+            c=c,
+            lower=np.full(n + 1, -np.inf),
+            upper=np.concatenate([np.full(n, np.inf), [margin + 1.0]]),
+            E=np.hstack([vehicle.moment_matrix, np.zeros((3, 1))]),
+            e=np.zeros(3),
+            A_ub=box,
+            b_ub=np.concatenate([problem.upper, -problem.lower]),
+        ),
+        solver=solver,
+    )
+    if not last.optimal or last.x[-1] <= margin + WITNESS_PIN_ATOL:
+        return False
+    lower, upper = problem.bounds_at(margin)
     u = np.array([result.u[i] for i in vehicle.ids])
     equal = np.vstack([vehicle.moment_matrix, vehicle.force_matrix])
     target = np.concatenate([np.zeros(3), vehicle.force_matrix @ u])
@@ -729,14 +755,15 @@ def held_rotors_pinned(
         k = vehicle.index(rotor_id)
         ends = []
         for sense in (1.0, -1.0):
-            c = np.zeros(vehicle.n)
+            c = np.zeros(n)
             c[k] = sense
-            lp = LPProblem(c=c, lower=lower, upper=upper, E=equal, e=target)
-            sol = solve_lp(lp, solver=solver)
+            sol = solve_lp(
+                LPProblem(c=c, lower=lower, upper=upper, E=equal, e=target), solver=solver
+            )
             if not sol.optimal:
                 return False
             ends.append(sol.x[k])
-        if abs(ends[1] - ends[0]) > HELD_PIN_ATOL:
+        if abs(ends[1] - ends[0]) > WITNESS_PIN_ATOL:
             return False
     return True
 
