@@ -160,15 +160,16 @@ def fibonacci_sphere(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def equal_to_round_off(a, b):
-    """Whether solved quantities agree to their round-off: ``|a - b| <= SOLVED_RTOL x max(1,
-    |a|, |b|)`` (elementwise for arrays).  The one test of a tie (the best of several margins,
-    the least of several reaches or facet offsets) and of "one value" (a range whose ends
-    agree)."""
+def equal_to_round_off(a, b, rtol: float = SOLVED_RTOL):
+    """Whether solved quantities agree to their round-off: ``|a - b| <= rtol x max(1, |a|,
+    |b|)`` (elementwise for arrays), ``rtol`` by default ``SOLVED_RTOL`` (a factorisation's or
+    an LP's) and ``WORST_TIE_RTOL`` for quantities behind a conic solve.  The one test of a tie
+    (the best of several margins, the least of several reaches or facet offsets, the worst of
+    several failure cases) and of "one value" (a range whose ends agree)."""
     if isinstance(a, int | float) and isinstance(b, int | float):  # the common scalar case
-        return abs(a - b) <= SOLVED_RTOL * max(1.0, abs(a), abs(b))
+        return abs(a - b) <= rtol * max(1.0, abs(a), abs(b))
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.abs(a - b) <= SOLVED_RTOL * np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
+    return np.abs(a - b) <= rtol * np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
 
 
 def first_of_each_row(keys: np.ndarray) -> np.ndarray:

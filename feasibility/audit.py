@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from hoverkit.alloc.errors import OptionError, RotorIdError, VehicleFileError
+from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.results import UNANSWERED, Result, jsonable
 from hoverkit.alloc.symmetry import failure_orbits, rotor_symmetries
 from hoverkit.alloc.tolerances import WORST_TIE_RTOL
@@ -589,15 +590,15 @@ class AuditResult(Result):
     def _worst_of(cls, cases: list[AuditCase]) -> AuditCase | None:
         """The first of ``cases`` (audit order) that no later one is worse than by
         :meth:`_worst_key`, the numbers compared to the solvers' accuracy
-        (:data:`~hoverkit.alloc.tolerances.WORST_TIE_RTOL` of ``max(1, |x|)``): a tie keeps the
-        earlier case, so the sets of a symmetry orbit give its first."""
+        (``equal_to_round_off`` at :data:`~hoverkit.alloc.tolerances.WORST_TIE_RTOL`): a tie
+        keeps the earlier case, so the sets of a symmetry orbit give its first."""
 
         def worse(a: tuple, b: tuple) -> bool:
             for x, y in zip(a, b, strict=True):
                 if isinstance(x, bool) or math.isinf(x) or math.isinf(y):
                     if x != y:
                         return x < y
-                elif abs(x - y) > WORST_TIE_RTOL * max(1.0, abs(x), abs(y)):
+                elif not equal_to_round_off(x, y, WORST_TIE_RTOL):
                     return x < y
             return False
 
@@ -915,10 +916,12 @@ def audit(
         _other_cases(vehicle, options, sets, finished, context, jobs, progress)
         if images:  # the orbits whose first set cannot answer for them: every set on its own
             for k in sorted(finished):
-                own = vehicle.without(sets[k])
-                if images[sets[k]] and not answers_its_orbit(own, finished[k], authority):
-                    sets.extend(images[sets[k]])
-                    images[sets[k]] = ()
+                first = sets[k]
+                if images[first] and not answers_its_orbit(
+                    vehicle.without(first), finished[k], authority
+                ):
+                    sets.extend(images[first])
+                    images[first] = ()
             images.update((f, ()) for f in sets if f not in images)
             _other_cases(vehicle, options, sets, finished, context, jobs, progress)
     except KeyboardInterrupt:

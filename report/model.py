@@ -20,7 +20,7 @@ from hoverkit.alloc.errors import HoverkitError, RotorIdError
 from hoverkit.alloc.numerics import equal_to_round_off
 from hoverkit.alloc.provenance import provenance
 from hoverkit.alloc.results import Result, jsonable
-from hoverkit.alloc.tolerances import SOLVED_RTOL
+from hoverkit.alloc.tolerances import SOLVED_RTOL, WORST_TIE_RTOL
 from hoverkit.alloc.vehicle import Vehicle
 from hoverkit.feasibility.audit import AuditCase, AuditResult, audit, failed_label
 from hoverkit.feasibility.authority.moment_set import DEFAULT_MARGINAL_BELOW_PCT
@@ -259,9 +259,10 @@ def verdict_sentence(report: DesignReport) -> str:
 
 
 def tied_cases(a: AuditResult, worst: AuditCase) -> list[tuple[int, ...]]:
-    """The other hovering failure sets of ``worst``'s size whose moment authority equals the
-    worst's within round-off (``SOLVED_RTOL`` relative): a symmetric vehicle's worst case is
-    one of several, and the sentence says so rather than single one rotor out."""
+    """The other hovering failure sets of ``worst``'s size whose moment authority ties the
+    worst's by the audit's own tie (``WORST_TIE_RTOL``, :meth:`AuditResult.worst_case`): a
+    symmetric vehicle's worst case is one of several, and the sentence says so rather than
+    single one rotor out."""
     ref = worst.moment_authority_nm
     if ref is None:
         return []
@@ -272,7 +273,7 @@ def tied_cases(a: AuditResult, worst: AuditCase) -> list[tuple[int, ...]]:
         and c.failed != worst.failed
         and len(c.failed) == len(worst.failed)
         and c.moment_authority_nm is not None
-        and equal_to_round_off(c.moment_authority_nm, ref)
+        and equal_to_round_off(c.moment_authority_nm, ref, WORST_TIE_RTOL)
     ]
 
 

@@ -64,14 +64,8 @@ class DirectionalMarginLP:
                 np.hstack([problem.force, np.zeros((3, 1)), slack]),
             ]
         )
-        slope = np.asarray(problem.slope, dtype=float).reshape(n, 1)
-        A_ub = np.vstack(  # u_i + s_i t <= hi_i,  -u_i + s_i t <= -lo_i
-            [
-                np.hstack([np.eye(n), slope, np.zeros((n, 6))]),
-                np.hstack([-np.eye(n), slope, np.zeros((n, 6))]),
-            ]
-        )
-        b_ub = np.concatenate([problem.upper, -np.asarray(problem.lower, dtype=float)])
+        box, b_ub = problem.box_rows()  # u_i + s_i t <= hi_i,  -u_i + s_i t <= -lo_i
+        A_ub = np.hstack([box, np.zeros((2 * n, 6))])
         lp = LPProblem(c=cost, lower=lower, upper=upper, E=E, e=np.zeros(6), A_ub=A_ub, b_ub=b_ub)
         self._solver = LPSolver(lp)
         self._rhs = np.zeros(6)

@@ -81,6 +81,16 @@ class HoverProblem:
         """Input bounds [N] at margin ``t``."""
         return self.lower + self.slope * t, self.upper - self.slope * t
 
+    def box_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` with ``A x <= b`` the box at margin ``t`` over ``x = (u, t)``:
+        ``u + s t <= upper``, then ``-u + s t <= -lower`` (2n x (n + 1))."""
+        n = self.n
+        A = np.zeros((2 * n, n + 1))
+        eye = np.arange(n)
+        A[eye, eye], A[n + eye, eye] = 1.0, -1.0
+        A[:, n] = np.tile(self.slope, 2)
+        return A, np.concatenate([self.upper, -np.asarray(self.lower, dtype=float)])
+
 
 def build_hover_problem(
     vehicle: Vehicle,
@@ -218,13 +228,9 @@ def low_thrust_socp(problem: HoverProblem) -> tuple[np.ndarray, np.ndarray, list
     A = np.zeros((2 * n + 9, n + 1))  # rows: F2 u = 0 | upper | lower | t range | cone
     b = np.zeros(2 * n + 9)
     A[:3, :n] = problem.moment
-    eye = np.arange(n)
-    A[3 + eye, eye] = 1.0  # u + s t <= upper
-    A[3 + n + eye, eye] = -1.0  # -u + s t <= -lower
-    A[3 : 3 + 2 * n, n] = np.tile(problem.slope, 2)
+    A[3 : 3 + 2 * n], b[3 : 3 + 2 * n] = problem.box_rows()
     A[3 + 2 * n, n], A[4 + 2 * n, n] = 1.0, -1.0
     A[6 + 2 * n :, :n] = -problem.force  # (W, F1 u) in the cone: |F1 u| <= W
-    b[3 : 3 + n], b[3 + n : 3 + 2 * n] = problem.upper, -problem.lower
     b[3 + 2 * n], b[4 + 2 * n], b[5 + 2 * n] = problem.t_max, -problem.t_min, problem.weight
     cones = (("zero", 3), ("nonneg", 2 * n + 2), ("soc", 4))
     return q, A, cones, b

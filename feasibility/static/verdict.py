@@ -729,19 +729,21 @@ def witness_is_pinned(
         return False
     problem = build_hover_problem(vehicle, tuple(result.constant_set))
     margin = result.bound_margin_n
+    if problem.t_max <= margin + WITNESS_PIN_ATOL:  # the box itself ends at the margin
+        return False
     n = vehicle.n
     c = np.zeros(n + 1)
     c[-1] = -1.0  # max t
-    box = np.hstack([np.vstack([np.eye(n), -np.eye(n)]), np.tile(problem.slope, 2)[:, None]])
+    box, room = problem.box_rows()
     last = solve_lp(
         LPProblem(
             c=c,
             lower=np.full(n + 1, -np.inf),
-            upper=np.concatenate([np.full(n, np.inf), [margin + 1.0]]),
+            upper=np.concatenate([np.full(n, np.inf), [problem.t_max]]),
             E=np.hstack([vehicle.moment_matrix, np.zeros((3, 1))]),
             e=np.zeros(3),
             A_ub=box,
-            b_ub=np.concatenate([problem.upper, -problem.lower]),
+            b_ub=room,
         ),
         solver=solver,
     )
