@@ -12,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from hoverkit import errors
+from hoverkit import errors, static_hover
 from hoverkit.alloc import SolverError, allocate, load_vehicle
 from hoverkit.alloc.allocation_data import wrench_reachable
 from hoverkit.alloc.tilt_allocation import reachable
@@ -250,11 +250,28 @@ def test_tilt_reachable_raises_instead_of_unreachable(fault):
 @pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("solver", LP_SOLVERS)
 def test_farkas_certificate_raises_instead_of_no_certificate(fault, solver):
+    """The certificate is the emptiness LP's checked infeasibility certificate: a capped LP,
+    a status that is not the backend's "infeasible", or a moved certificate (``perturb``: it no
+    longer checks) is a SolverError, never "no certificate"."""
     moment = np.array([[1.0, -1.0], [0.0, 0.0], [0.0, 0.0]])
     lo, hi = np.array([2.0, 0.0]), np.array([3.0, 1.0])
     assert farkas_certificate(moment, lo, hi, solver=solver) is not None
     with inject_fault(**fault), pytest.raises(SolverError, match="Farkas"):
         farkas_certificate(moment, lo, hi, solver=solver)
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+@pytest.mark.parametrize("solver", LP_SOLVERS)
+def test_static_verdict_without_its_certificate_is_a_solver_error(fault, solver):
+    """The collinear hexarotor without rotor 2 has no zero-moment input within H; when its
+    emptiness LP is not answered the verdict is ``solver_error``, never "infeasible" without
+    the certificate it owes."""
+    v = load_vehicle("collinear-hexarotor").without({2})
+    assert "farkas_certificate" in static_hover(v, solver=solver).evidence
+    with inject_fault(**fault):
+        s = static_hover(v, solver=solver)
+    assert s.status == "solver_error" and s.reason == "solver_failed"
+    assert "Farkas" in s.evidence["message"] and "farkas_certificate" not in s.evidence
 
 
 @pytest.mark.parametrize("fault", FAULTS)

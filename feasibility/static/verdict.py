@@ -28,6 +28,7 @@ from hoverkit.feasibility.static.certificates import (
     WitnessCheck,
     check_witness,
     farkas_certificate,
+    farkas_scale,
     farkas_value,
 )
 from hoverkit.feasibility.static.hover_polytope import (
@@ -616,7 +617,12 @@ def _bounds_evidence(
 ) -> dict[str, Any]:
     """Why no hover fits the bounds: the rotors a hover would put at a bound when the best one
     only touches ``H``; a checked Farkas certificate when no zero-moment input lies within
-    ``H``; else the exact largest and smallest zero-moment forces against ``m g``."""
+    ``H``; else the exact largest and smallest zero-moment forces against ``m g``.
+
+    The vertex walk behind ``empty`` already says whether ``P(0) = {F2 u = 0, u in H}`` is
+    empty (``max_force_at_zero`` is ``-inf`` exactly then); only then is the emptiness LP of
+    :func:`.certificates.farkas_certificate` solved, for its certificate, and that certificate
+    spares :func:`forced_rotors` the LPs of every rotor it already rules out."""
     evidence: dict[str, Any] = {"weight_n": vehicle.weight}
     if np.isfinite(empty.margin):
         evidence["outside_hover_bounds_n"] = max(-empty.margin, 0.0)
@@ -631,24 +637,17 @@ def _bounds_evidence(
             vehicle.ids[i]: float(lo[i] if empty.u[i] - lo[i] <= hi[i] - empty.u[i] else hi[i])
             for i in (pinned or at)
         }
-    y = farkas_certificate(
-        vehicle.moment_matrix,
-        np.array(vehicle.hover_lower),
-        np.array(vehicle.hover_upper),
-        solver=solver,
-    )
+    lo, hi = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
+    y = None
+    if not np.isfinite(empty.max_force_at_zero):  # the walk found P(0) = {F2 u = 0, u in H} empty
+        y = farkas_certificate(vehicle.moment_matrix, lo, hi, solver=solver)
     if y is not None:
         evidence["farkas_certificate"] = {
             "y": y.tolist(),
-            "value": farkas_value(
-                y,
-                vehicle.moment_matrix,
-                np.array(vehicle.hover_lower),
-                np.array(vehicle.hover_upper),
-            ),
+            "value": farkas_value(y, vehicle.moment_matrix, lo, hi),
             "meaning": "y^T F2 u > 0 for every u within H: no zero-moment input lies within H",
         }
-        forced = forced_rotors(vehicle, solver=solver)
+        forced = forced_rotors(vehicle, solver=solver, certificate=y)
         if forced:
             evidence["forced_rotors"] = forced
     else:
@@ -687,14 +686,29 @@ def build_rotor_range_lp(vehicle: Vehicle, rotor_id: int, sense: float) -> LPPro
     return LPProblem(c=c, lower=lb, upper=ub, E=np.array(vehicle.moment_matrix), e=np.zeros(3))
 
 
-def forced_rotors(vehicle: Vehicle, *, solver: str = "highs") -> dict[int, list[float]]:
+def forced_rotors(
+    vehicle: Vehicle, *, solver: str = "highs", certificate: np.ndarray | None = None
+) -> dict[int, list[float]]:
     """Rotors that zero moment forces outside their hover bounds while every other rotor stays
     within its own: ``{id: [min, max]}`` [N] of what that rotor can then take (Michieletto et
-    al. Prop. 2: the collinear hexarotor's rotor opposite the failed one is forced to 0)."""
+    al. Prop. 2: the collinear hexarotor's rotor opposite the failed one is forced to 0).
+
+    Two LPs per rotor (:func:`build_rotor_range_lp`), except for a rotor that ``certificate``
+    (a Farkas ``y`` for ``{F2 u = 0, u in H}``) still proves infeasible with that rotor
+    anywhere in ``U``: ``farkas_value`` over its box with ``U_k`` in place of ``H_k`` above
+    the round-off guard.  Its LPs would be infeasible, and a rotor without a range is not
+    listed either way."""
     out = {}
     scale = max(1.0, float(np.max(np.abs(vehicle.upper))))
+    lo_h, hi_h = np.array(vehicle.hover_lower), np.array(vehicle.hover_upper)
     for rotor in vehicle.rotors:
         k = vehicle.index(rotor.id)
+        if certificate is not None:
+            lo_k, hi_k = lo_h.copy(), hi_h.copy()
+            lo_k[k], hi_k[k] = vehicle.lower[k], vehicle.upper[k]
+            proof = farkas_value(certificate, vehicle.moment_matrix, lo_k, hi_k)
+            if proof > farkas_scale(lo_k, hi_k):
+                continue  # no zero-moment input even with this rotor anywhere in U
         lo = solve_lp(build_rotor_range_lp(vehicle, rotor.id, 1.0), solver=solver)
         hi = solve_lp(build_rotor_range_lp(vehicle, rotor.id, -1.0), solver=solver)
         if lo.status != "optimal" or hi.status != "optimal":

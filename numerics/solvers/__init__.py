@@ -62,8 +62,9 @@ Iterations
 Fault injection (tests only)
     ``with inject_fault(max_iterations=1):`` / ``inject_fault(status="AlmostSolved")`` /
     ``inject_fault(perturb=1e-3)`` makes every solve inside the block hit an iteration cap,
-    report that backend status, or have its ``x`` moved before the residual check
-    (:func:`inject_fault`).  It lives in a context variable: one lookup per solve when unused.
+    report that backend status, or have its ``x`` (and its infeasibility certificates) moved
+    before the residual check (:func:`inject_fault`).  It lives in a context variable: one
+    lookup per solve when unused.
 
 Modules
     :mod:`.problems` (the problem types, checked at construction), :mod:`.answers` (the

@@ -348,6 +348,8 @@ def classify(  # noqa: PLR0913
             raw.status = fault.status
         if fault.perturb is not None and raw.x is not None:
             raw.x = np.asarray(raw.x, dtype=float) + fault.perturb
+        if fault.perturb is not None:  # an infeasible answer's point is its certificate
+            raw.certificates = tuple(np.asarray(z, float) + fault.perturb for z in raw.certificates)
     accept = accept_tolerance(tolerance)
     x = None if raw.x is None else np.asarray(raw.x, dtype=float)
     finite = x is not None and x.shape == (len(c.q),) and bool(np.isfinite(x).all())

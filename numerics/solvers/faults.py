@@ -1,5 +1,6 @@
 """Fault injection, for tests: :func:`inject_fault` makes every solve of the layer inside a
-``with`` block hit an iteration cap, report a given backend status or have its point moved."""
+``with`` block hit an iteration cap, report a given backend status or have its point (or its
+infeasibility certificate) moved."""
 
 from __future__ import annotations
 
@@ -40,7 +41,8 @@ def inject_fault(
         ``"AlmostSolved"``, ``"MaxIterations"``, ``"solved inaccurate"``; a backend's own
         solved string, e.g. ``"Solved"``, lets the residual check alone decide).
     perturb : float, optional
-        Add this to every entry of the backend's ``x`` before the residual check.
+        Add this to every entry of the backend's ``x`` before the residual check, and to every
+        entry of its infeasibility certificates before theirs (an infeasible answer's point).
 
     Yields the :class:`Fault`, whose ``solves`` counts the solves it reached.  The fault is a
     context variable: it follows the current thread (and asyncio task), not worker processes.
