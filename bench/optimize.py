@@ -24,7 +24,8 @@ from pathlib import Path
 
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.cli.options import JSON_HELP, check_range, require_extra
-from hoverkit.cli.render import fmt, print_json, table
+from hoverkit.cli.render import print_json, table
+from hoverkit.number_format import fmt
 
 RING_SPEC = {
     "base": "tilted-hexarotor",

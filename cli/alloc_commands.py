@@ -17,6 +17,7 @@ from hoverkit.feasibility.static.verdict import static_hover
 from hoverkit.formats.px4_settings import PINV_METHOD, allocation_method
 from hoverkit.model.requirements import FlightRequirements
 from hoverkit.model.vehicle import Vehicle
+from hoverkit.number_format import fmt
 from hoverkit.numerics.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
 
 from .alloc_parser import CRITERION, STATUS_TEXT
@@ -25,7 +26,7 @@ from .options import (
     parse_floats,
     vehicle_from_args,
 )
-from .render import fmt, print_json, table
+from .render import print_json, table
 from .requirement_options import given_requirements
 
 #: ``--wrench`` components: |value| <= this [N, N m]; ``--weights``: each in (0, MAX_WEIGHT];

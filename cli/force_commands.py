@@ -10,10 +10,11 @@ import numpy as np
 from hoverkit.cli.exit_codes import EXIT_OK, exit_code_for
 from hoverkit.feasibility.audit import AuditCase, check_case, failed_label, intact_authority
 from hoverkit.feasibility.authority.classes import force_set_summary
+from hoverkit.number_format import fmt
 
 from .hover_report import authority_lines
 from .options import vehicle_from_args
-from .render import fmt, print_json
+from .render import print_json
 
 #: What the ``odl`` report's hover is, by its JSON ``hover_source``.
 HOVER_SOURCES = {

@@ -24,6 +24,7 @@ from hoverkit.feasibility.audit import (
 )
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES
 from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
+from hoverkit.number_format import fmt
 from hoverkit.numerics.linalg import equal_to_round_off
 from hoverkit.numerics.tolerances import WORST_TIE_RTOL
 
@@ -40,7 +41,7 @@ from .options import (
     vehicle_from_args,
 )
 from .progress import Progress
-from .render import fmt, markdown_table, print_json, table, write_whole
+from .render import markdown_table, print_json, table, write_whole
 from .requirement_options import requirements_from_args
 from .sim_parser import closed_loop_option_given
 

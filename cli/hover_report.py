@@ -10,9 +10,10 @@ from hoverkit.feasibility.authority.best_hover import BestHover, gap_scale
 from hoverkit.feasibility.authority.grading import RequirementGrade
 from hoverkit.feasibility.authority.moment_set import SIGNED_AXES, ControlAuthority
 from hoverkit.feasibility.static.verdict import REASON_TEXT, StaticHoverResult
+from hoverkit.number_format import fmt
 from hoverkit.numerics.linalg import equal_to_round_off
 
-from .render import fmt, table
+from .render import table
 
 
 def case_extras(case: AuditCase) -> str:

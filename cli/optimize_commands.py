@@ -154,9 +154,10 @@ def _front_2d(rows, feasible, x, y) -> list[dict]:
 
 def optimize_report(spec, result, written: list[str]) -> str:
     """The answer as text: what was asked, the answer, what binds, the sensitivities."""
+    from hoverkit.number_format import fmt
     from hoverkit.study.optimize_spec import OBJECTIVES
 
-    from .render import fmt, table
+    from .render import table
 
     goal = "; ".join(
         f"{'maximise' if OBJECTIVES[o].maximize else 'minimise'} {o} [{OBJECTIVES[o].unit}]"

@@ -15,11 +15,12 @@ from hoverkit.feasibility.relaxed.results import (
     RelaxedHoverResult,
     RelaxedSolution,
 )
+from hoverkit.number_format import fmt
 from hoverkit.numerics.tolerances import SOLVED_RTOL
 
 from .options import check_range, vehicle_from_args
 from .relaxed_parser import MAX_SEED, MAX_STARTS
-from .render import fmt, print_json, table
+from .render import print_json, table
 
 
 def _complex_pairs(values) -> list[list[float]] | None:

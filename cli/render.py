@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
-import math
 import os
 import signal
 import stat
@@ -17,10 +16,9 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hoverkit.errors import OptionError
 from hoverkit.formats.vehicle_file import escaped_text
+from hoverkit.number_format import fmt
 from hoverkit.results import jsonable
 
 from .provenance import run_header
@@ -162,21 +160,6 @@ def write_whole(text: str) -> None:
         )
         while data:
             data = data[os.write(fd, data) :]
-
-
-def fmt(value: Any, digits: int = 4) -> str:
-    """A number for a report: ``None``/NaN as ``-``, floats with ``digits`` significant digits."""
-    if value is None:
-        return "-"
-    if isinstance(value, bool | np.bool_):
-        return "yes" if value else "no"
-    if isinstance(value, float | np.floating):
-        if not math.isfinite(value):
-            return "-"
-        if value == 0:
-            return "0"
-        return f"{value:.{digits}g}" if abs(value) < 1e5 else f"{value:.3e}"
-    return str(value)
 
 
 def table(header: Sequence[str], rows: Iterable[Sequence[Any]], *, digits: int = 4) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.feasibility.audit import failed_label
+from hoverkit.number_format import fmt
 from hoverkit.sim.closed_loop_audit import (
     STATIC_NOT_RECOVERED,
     ClosedLoopAudit,
@@ -41,7 +42,6 @@ from .options import check_range, jobs_from_args, vehicle_from_args
 from .render import (
     check_output_path,
     check_plot_path,
-    fmt,
     markdown_table,
     plot_format,
     print_json,

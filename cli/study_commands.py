@@ -15,6 +15,7 @@ from hoverkit.errors import OptionError
 from hoverkit.feasibility.assumption_effects import assumption_lines
 from hoverkit.feasibility.audit import failed_label
 from hoverkit.feasibility.vocabulary import ROBUSTNESS
+from hoverkit.number_format import fmt
 from hoverkit.study.compare import CASE_FIELDS, SUMMARY_FIELDS, ComparisonResult, compare_designs
 from hoverkit.study.design import base_document, get_key
 from hoverkit.study.min_thrust import min_thrust
@@ -37,7 +38,6 @@ from .progress import Progress
 from .render import (
     check_output_folder,
     check_plot_path,
-    fmt,
     markdown_table,
     plot_format,
     print_json,

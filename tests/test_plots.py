@@ -182,9 +182,9 @@ def test_layout_of_an_upright_vehicle_draws_no_tilt_arrows(cli, tmp_path):
 def test_moment_set_is_the_control_authority_set_at_the_static_hover():
     """The drawn polytope's inscribed radius and axis supports are the numbers of
     control_authority at the static hover witness (its constant set held)."""
-    from hoverkit.cli.plot_commands import moment_set_picture
     from hoverkit.feasibility.force_sets.polytope import inscribed_radius, polytope_from_points
     from hoverkit.feasibility.static.verdict import static_hover
+    from hoverkit.figures.moments import moment_set_picture
 
     intact = load_vehicle("tilted-hexarotor")
     v = intact.without({3})
@@ -250,8 +250,8 @@ def test_moments_of_a_case_without_a_hover_is_bad_input(cli, tmp_path):
 def test_tiltable_moment_set_is_an_inner_hull_within_the_certified_radius(cli, tmp_path):
     """A tiltable vehicle's set is drawn from support points: its hull lies inside the set, so
     its inscribed radius is at most the certified one (plus its gap)."""
-    from hoverkit.cli.plot_commands import moment_set_picture
     from hoverkit.feasibility.force_sets.polytope import inscribed_radius, polytope_from_points
+    from hoverkit.figures.moments import moment_set_picture
 
     v = load_vehicle("dual-tilt-trirotor").without({3})
     pic = moment_set_picture(v)
