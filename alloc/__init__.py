@@ -11,7 +11,7 @@ The vehicle model is :mod:`hoverkit.model`, its files :mod:`hoverkit.formats`, t
 the names a caller of the allocator needs with it (the vehicle, its loader, the errors).
 """
 
-from importlib import import_module
+from hoverkit.lazy_exports import lazy_exports
 
 #: public name -> the submodule that defines it, imported on first use (importing one
 #: submodule does not import the others)
@@ -58,13 +58,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        value = getattr(import_module(_HOME[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_exports(globals(), _HOME)

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from importlib import import_module
 
+from hoverkit.lazy_exports import lazy_exports
+
 #: public name -> the module that defines it
 _API = {
     "load_vehicle": "hoverkit.formats.loading",
@@ -113,23 +115,13 @@ def _installed_version() -> str:
         return "0+unknown"
 
 
-def __getattr__(name: str):
-    if name == "__version__":  # read from the installed metadata on first use (a ~20 ms scan)
-        globals()[name] = value = _installed_version()
-        return value
-    if name in _API:
-        value = getattr(import_module(_API[name]), name)
-        if name in _CHECKED:
-            value = _checked(name, value)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'hoverkit' has no attribute {name!r}")
-
-
 def _checked(name: str, function):
-    """``function`` with its first argument checked by the one rule of the public API: an
-    ``OptionError`` naming the function, the argument, the value's type and the fix (the
-    module's own function is ``__wrapped__``)."""
+    """``function`` with its first argument checked by the one rule of the public API (when
+    ``name`` is one of ``_CHECKED``, else ``function`` itself): an ``OptionError`` naming the
+    function, the argument, the value's type and the fix (the module's own function is
+    ``__wrapped__``)."""
+    if name not in _CHECKED:
+        return function
     from functools import wraps
 
     from hoverkit.alloc.arguments import require_instance, vehicle_fix
@@ -154,5 +146,7 @@ def _checked(name: str, function):
     return checked
 
 
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API) | {"__version__"})
+#: ``__version__`` is read from the installed metadata on first use (a ~20 ms scan)
+__getattr__, __dir__ = lazy_exports(
+    globals(), _API, computed={"__version__": _installed_version}, adapt=_checked
+)

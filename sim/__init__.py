@@ -25,7 +25,7 @@ hover after a failure and the allocators (``hoverkit.alloc``) for the rotor comm
 * :mod:`.closed_loop_audit` — every single failure flown, the critical detection delay.
 """
 
-from importlib import import_module
+from hoverkit.lazy_exports import lazy_exports
 
 #: public name -> the submodule that defines it, imported on first use (importing one
 #: submodule does not import the others)
@@ -62,13 +62,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        value = getattr(import_module(_HOME[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_exports(globals(), _HOME)

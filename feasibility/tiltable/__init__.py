@@ -6,7 +6,7 @@ discs, so hover and force-set questions are second-order-cone programs.
 * :mod:`.hover` — :func:`tiltable_static_hover`: the certified static-hover verdict.
 """
 
-from importlib import import_module
+from hoverkit.lazy_exports import lazy_exports
 
 #: public name -> the submodule that defines it, imported on first use (importing one
 #: submodule does not import the others)
@@ -27,13 +27,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        value = getattr(import_module(_HOME[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_exports(globals(), _HOME)
