@@ -14,7 +14,7 @@ Three measurements, each in this run:
    run, the row by static hover alone (``requirements = false``: one failure set per orbit of
    the rotor symmetries, ``static_*``) and that row with every failure set analysed on its own
    (``every_set_*``).  The audits of a design rotate which goes first, each from no kept
-   vertex bases.
+   vertex bases or moment sets and with a vehicle built for it.
 2. *Scheduler overhead per task* on a Dask ``LocalCluster`` (``--dask-workers``): the wall time
    of ``--overhead-tasks`` empty tasks over their number [ms].
 3. *Scaling*, with ``--sweep-designs N > 0``: an N-design alpha x beta x thrust sweep on a
@@ -40,6 +40,7 @@ from pathlib import Path
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import check_range, require_extra
 from hoverkit.cli.render import print_json, table
+from hoverkit.feasibility.authority.moment_set import forget_moment_sets
 from hoverkit.feasibility.static.hover_polytope import forget_vertex_bases
 from hoverkit.model.requirements import DEFAULT_REQUIREMENTS
 from hoverkit.study.design import base_document, build_design
@@ -101,10 +102,14 @@ def _ms(values: list[float], q: float) -> float:
 ROWS = {"graded": (True, True), "static": (True, False), "every_set": (False, False)}
 
 
-def _row_time(vehicle, by_symmetry: bool, graded: bool) -> float:
-    """Wall time [s] of one design's row, from no kept vertex bases."""
+def _row_time(build, by_symmetry: bool, graded: bool) -> tuple[float, float]:
+    """Wall times [s] of one design's vehicle build (``build()``) and of its row, from no kept
+    vertex bases or moment sets and a vehicle of its own (nothing carried from another row)."""
     forget_vertex_bases()
+    forget_moment_sets()
     start = time.perf_counter()
+    vehicle = build()
+    built = time.perf_counter()
     design_row(
         lambda: vehicle,
         max_failures=1,
@@ -113,7 +118,7 @@ def _row_time(vehicle, by_symmetry: bool, graded: bool) -> float:
         by_symmetry=by_symmetry,
         requirements=DEFAULT_REQUIREMENTS if graded else None,
     )
-    return time.perf_counter() - start
+    return built - start, time.perf_counter() - built
 
 
 def per_design_times(count: int) -> dict[str, float]:
@@ -126,25 +131,25 @@ def per_design_times(count: int) -> dict[str, float]:
         }
     )
     base, path = base_document("tilted-hexarotor")
-    build: list[float] = []
+    builds: dict[str, list[float]] = {name: [] for name in ROWS}
     times: dict[str, list[float]] = {name: [] for name in ROWS}
     names = list(ROWS)
     for k, overrides in enumerate(spec.designs()):
-        start = time.perf_counter()
-        vehicle = build_design(base, overrides, str(path))
-        built = time.perf_counter() - start
         order = names[k % len(names) :] + names[: k % len(names)]  # which goes first rotates
-        taken = {name: _row_time(vehicle, *ROWS[name]) for name in order}
+        taken = {
+            name: _row_time(lambda o=overrides: build_design(base, o, str(path)), *ROWS[name])
+            for name in order
+        }
         if k:  # the first design loads the compiled kernels
-            build.append(built)
             for name in names:
-                times[name].append(taken[name])
-    whole = {n: [b + a for b, a in zip(build, times[n], strict=True)] for n in names}
+                builds[name].append(taken[name][0])
+                times[name].append(taken[name][1])
+    whole = {n: [b + a for b, a in zip(builds[n], times[n], strict=True)] for n in names}
     return {
         "designs": count,
         "design_median_ms": 1e3 * statistics.median(whole["graded"]),
         "design_p90_ms": _ms(whole["graded"], 0.9),
-        "build_median_ms": 1e3 * statistics.median(build),
+        "build_median_ms": 1e3 * statistics.median(builds["graded"]),
         "audit_median_ms": 1e3 * statistics.median(times["graded"]),
         "static_design_median_ms": 1e3 * statistics.median(whole["static"]),
         "static_design_p90_ms": _ms(whole["static"], 0.9),

@@ -61,8 +61,15 @@ def _anchor(force: np.ndarray, moment: np.ndarray) -> int | None:
     return None
 
 
+#: the last vehicle :func:`rotor_symmetries` was asked about, and its answer: an audit and the
+#: grading of its orbits' images ask about one vehicle in turn (a vehicle is immutable, as the
+#: cached matrices of :class:`~hoverkit.model.vehicle.Vehicle` already take it to be)
+_LAST: tuple[Vehicle | None, tuple] = (None, ())
+
+
 def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
-    """Every symmetry of ``vehicle`` (the identity first).
+    """Every symmetry of ``vehicle`` (the identity first); asked again about the same vehicle
+    object, the same answer without a second search.
 
     Each symmetry maps rotor 0 and an anchor rotor ``k`` (whose columns with rotor 0's span
     the body frame) to some pair ``(j0, j1)``; for each pair and each sign ``s = det Q`` the
@@ -73,6 +80,16 @@ def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
     analyses read more than these columns) or whose columns span less than the body frame gets
     the identity only.
     """
+    global _LAST
+    last, found = _LAST
+    if last is vehicle:
+        return found
+    found = _symmetries(vehicle)
+    _LAST = (vehicle, found)
+    return found
+
+
+def _symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
     ids = vehicle.ids
     identity = RotorSymmetry(image={i: i for i in ids}, axes=np.eye(3))
     n = vehicle.n

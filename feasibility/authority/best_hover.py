@@ -249,19 +249,22 @@ def candidate_count(n: int, m: int) -> int:
 
 class BasicSolutions:
     """Every basic solution of ``{x : A_r x = 0, lower <= x <= upper}`` for several ``A_r`` of
-    one shape at once, batched over bounds.
+    one shape at once, batched over bounds, and what the caller reads of each: ``Y_r x``.
 
-    ``A`` is (R, m, n).  For each basis (``m`` columns whose singular values stay above
-    ``RANK_RTOL`` of the largest: a degenerate basis's vertices have other bases) and each
-    bound pattern of the other inputs, the basic inputs solve ``A_r x = 0``: with ``x0`` the
-    pattern's bounds (zero at the basis), ``x = x0 W`` for the basis's
-    ``W = I - A_r^T A_B^-T E_B`` (``E_B`` puts the basic values in place), precomputed once.
-    The vertices of each slice are among the solutions within their bounds.
+    ``A`` is (R, m, n), ``Y`` (R, q, n).  For each basis (``m`` columns whose singular values
+    stay above ``RANK_RTOL`` of the largest: a degenerate basis's vertices have other bases)
+    and each bound pattern of the other inputs, the basic inputs solve ``A_r x = 0``: with
+    ``x0`` the pattern's bounds (zero at the basis), ``x = x0 W`` for the basis's
+    ``W = I - A_r^T A_B^-T E_B`` (``E_B`` puts the basic values in place).  The vertices of
+    each slice are among the solutions within their bounds.  ``x`` is linear in
+    ``(lower, upper)``, and so is ``Y_r x``: both are one matrix product per batch, with the
+    maps precomputed once (``x`` itself only for the bounds check, input by input).
     """
 
-    def __init__(self, A: np.ndarray) -> None:
+    def __init__(self, A: np.ndarray, Y: np.ndarray) -> None:
         A = np.asarray(A, dtype=float).reshape(-1, *np.shape(A)[-2:])
         R, m, n = A.shape
+        Y = np.broadcast_to(np.asarray(Y, dtype=float), (R, np.shape(Y)[-2], n))
         basic, rest, bits = _patterns(n, m)
         nb = len(basic)
         AB = A[:, :, basic].transpose(0, 2, 1, 3)  # (R, nb, m, m)
@@ -271,34 +274,45 @@ class BasicSolutions:
         E = np.zeros((nb, m, n))
         E[np.arange(nb)[:, None], np.arange(m)[None, :], basic] = 1.0
         inv_t = np.linalg.inv(AB).transpose(0, 1, 3, 2)
-        self.W = np.eye(n) - np.einsum("rji,rkjl,kln->rkin", A, inv_t, E)  # (R, nb, n, n)
+        W = np.eye(n) - np.einsum("rji,rkjl,kln->rkin", A, inv_t, E)  # (R, nb, n, n)
         upper_at = np.zeros((nb, len(bits), n), dtype=bool)
         for k in range(nb):
             upper_at[k][:, rest[k]] = bits
         free = np.ones((nb, n), dtype=bool)
         free[np.arange(nb)[:, None], basic] = False
         # x = x0 W with x0 the pattern's bounds at the free inputs: linear in (lower, upper),
-        # x = lower A_lo + upper A_hi with A_lo, A_hi (n, R K n): one matrix product per batch
+        # x = lower X_lo + upper X_hi, each input j of every solution a block of columns
         at_hi = (upper_at & free[:, None, :]).astype(float)  # (nb, P, n)
         at_lo = (~upper_at & free[:, None, :]).astype(float)
         P = len(bits)
-        self.A_lo = np.einsum("ipk,rikj->kripj", at_lo, self.W).reshape(n, R * nb * P * n)
-        self.A_hi = np.einsum("ipk,rikj->kripj", at_hi, self.W).reshape(n, R * nb * P * n)
-        self.shape = (R, nb * P, n)
-        self.keep = np.repeat(keep, P, axis=1)  # (R, nb * P)
+        K = nb * P
+        x_lo = np.einsum("ipk,rikj->kjrip", at_lo, W)  # (n inputs, n components, R, nb, P)
+        x_hi = np.einsum("ipk,rikj->kjrip", at_hi, W)
+        self.X_lo, self.X_hi = x_lo.reshape(n, n * R * K), x_hi.reshape(n, n * R * K)
+        q = Y.shape[1]
+        self.Y_lo = np.einsum("kjrip,rqj->kripq", x_lo, Y).reshape(n, R * K * q)
+        self.Y_hi = np.einsum("kjrip,rqj->kripq", x_hi, Y).reshape(n, R * K * q)
+        self.shape = (R, K)
+        self.q = q
+        self.keep = np.repeat(keep, P, axis=1)  # (R, K)
 
     def __call__(self, lower: np.ndarray, upper: np.ndarray):
-        """``(X, valid)`` for bounds (B, n): (B, R, K, n) solutions and (B, R, K) whether each
-        lies within its bounds to ``WALK_FEASIBILITY_RTOL`` of the largest (and has a basis)."""
+        """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions and
+        (B, R, K) whether each lies within its bounds to ``WALK_FEASIBILITY_RTOL`` of the
+        largest (and has a basis)."""
         B, n = lower.shape
-        X = (lower @ self.A_lo + upper @ self.A_hi).reshape(B, *self.shape)
+        R, K = self.shape
+        X = (lower @ self.X_lo + upper @ self.X_hi).reshape(B, n, R * K)
         scale = max(
             float(np.abs(lower).max(initial=0.0)), float(np.abs(upper).max(initial=0.0)), 1.0
         )
         tol = WALK_FEASIBILITY_RTOL * scale
-        lo, hi = lower[:, None, None, :] - tol, upper[:, None, None, :] + tol
-        valid = np.all((X >= lo) & (X <= hi), axis=3) & self.keep[None]
-        return X, valid
+        lo, hi = lower - tol, upper + tol
+        valid = np.broadcast_to(self.keep.reshape(1, R * K), (B, R * K)).copy()
+        for j in range(n):  # input by input: a reduction over a short last axis is slow
+            valid &= (X[:, j] >= lo[:, j, None]) & (X[:, j] <= hi[:, j, None])
+        out = (lower @ self.Y_lo + upper @ self.Y_hi).reshape(B, R, K, self.q)
+        return out, valid.reshape(B, R, K)
 
 
 # --- the problem of one case ---------------------------------------------------------------------
@@ -340,12 +354,15 @@ class _Problem:
                 ray = self._ray(e)
                 self.radius_rays += [(ray, 1.0), (ray, -1.0)]
         self.slices = None
-        if self.rays:
+        if self.rays:  # read along each ray: the force F1 x and the moment w . F2 x
+            gain = np.array([self.F2.T @ w for w in self.rays])  # (R, n)
             self.slices = BasicSolutions(
-                np.array([null_space(w[None, :]).T @ self.F2 for w in self.rays])
+                np.array([null_space(w[None, :]).T @ self.F2 for w in self.rays]),
+                np.concatenate(
+                    [np.broadcast_to(self.F1, (len(gain), 3, self.n)), gain[:, None]], axis=1
+                ),
             )
-            self.ray_gain = np.array([self.F2.T @ w for w in self.rays])  # (R, n)
-        self.zero_moment = BasicSolutions(self.F2[None])
+        self.zero_moment = BasicSolutions(self.F2[None], self.F1[None])
 
     def _ray(self, w: np.ndarray) -> int:
         for k, v in enumerate(self.rays):
@@ -360,10 +377,10 @@ class _Problem:
         ``t = w_r . F2 u``, and the zero-moment forces ``(g, valid)`` (B, K, 3), (B, K)."""
         rays = None
         if self.rays:
-            X, ok = self.slices(lower, upper)
-            rays = (X @ self.F1.T, np.einsum("brkn,rn->brk", X, self.ray_gain), ok)
-        X, ok = self.zero_moment(lower, upper)
-        return rays, (X[:, 0] @ self.F1.T, ok[:, 0])
+            Y, ok = self.slices(lower, upper)
+            rays = (Y[..., :3], Y[..., 3], ok)
+        Y, ok = self.zero_moment(lower, upper)
+        return rays, (Y[:, 0], ok[:, 0])
 
     def values(self, sets, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """``φ`` at directions ``c`` (B, 3) (``delta`` 0), or its upper bound over the cells of

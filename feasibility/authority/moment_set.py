@@ -26,6 +26,7 @@ The hover direction is the caller's (the static-hover module passes its max-marg
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import ClassVar
@@ -40,6 +41,7 @@ from hoverkit.feasibility.vocabulary import DEFAULT_MARGINAL_BELOW_PCT
 from hoverkit.model.tilting import vector_allocation
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.linalg import equal_to_round_off, null_space, numeric_rank, rank_decision
+from hoverkit.numerics.solvers.faults import active_fault
 from hoverkit.numerics.tolerances import (
     MOMENT_AUTHORITY_ATOL,
     MOMENT_RADIUS_RTOL,
@@ -243,13 +245,47 @@ def moment_margin(
     )
 
 
+#: the last few moment sets taken, by their exact data (:func:`_fixed_moment_set`)
+_RECENT_SETS: OrderedDict[tuple, tuple] = OrderedDict()
+_RECENT_KEPT = 4
+
+
 def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray):
     """``M(d) = {F2 u : d . F1 u = m g, lower <= u <= upper}`` of fixed rotors, exactly:
     ``(polytope, inscribed radius [N m], limiting unit normal or None, {axis: (reach along -e,
     reach along +e)})`` (:meth:`~hoverkit.feasibility.force_sets.polytope.Polytope.ray_extent`),
-    or ``None`` when the set is empty."""
+    or ``None`` when the set is empty.
+
+    The last few answers are kept by their exact data (``F2``, ``d . F1``, ``m g`` and the
+    bounds, bit for bit): an audit's witness and the grading of its orbit's images
+    (:func:`held_moment_set`) ask for the same set in turn, and get the same polytope.  Under
+    an injected solver fault nothing is kept or reused."""
+    row = d @ veh.force_matrix
+    if active_fault() is not None:
+        return _moment_set_of(veh, row, lower, upper)
+    key = tuple(
+        np.ascontiguousarray(a, dtype=float).tobytes()
+        for a in (veh.moment_matrix, row, veh.weight, lower, upper)
+    )
+    if key in _RECENT_SETS:
+        _RECENT_SETS.move_to_end(key)
+        return _RECENT_SETS[key]
+    found = _moment_set_of(veh, row, lower, upper)
+    _RECENT_SETS[key] = found
+    if len(_RECENT_SETS) > _RECENT_KEPT:
+        _RECENT_SETS.popitem(last=False)
+    return found
+
+
+def forget_moment_sets() -> None:
+    """Drop the moment sets :func:`_fixed_moment_set` keeps (a benchmark that times one vehicle
+    twice starts each time from none, as a new design does)."""
+    _RECENT_SETS.clear()
+
+
+def _moment_set_of(veh: Vehicle, row: np.ndarray, lower: np.ndarray, upper: np.ndarray):
     poly, _ = projected_polytope(
-        veh.moment_matrix, (d @ veh.force_matrix)[None, :], np.array([veh.weight]), lower, upper
+        veh.moment_matrix, row[None, :], np.array([veh.weight]), lower, upper
     )
     if poly.dimension < 0:
         return None

@@ -34,8 +34,8 @@ def inject_fault(
     Parameters
     ----------
     max_iterations : int, optional
-        Cap every backend at this many iterations (HiGHS then runs without presolve, which
-        could otherwise answer without a simplex iteration).
+        Cap every backend at this many iterations (HiGHS runs without presolve, so the cap
+        reaches its simplex).
     status : str, optional
         Replace the backend's status string by this one after the solve (e.g.
         ``"AlmostSolved"``, ``"MaxIterations"``, ``"solved inaccurate"``; a backend's own
