@@ -110,7 +110,9 @@ def test_sigterm_to_the_parent_ends_the_workers():
     code, out, err = assert_group_ends(proc)
     assert code == 143
     assert out == ""  # no partial result: SIGTERM ends the job; only Ctrl-C keeps its cases
-    assert err == "hoverkit audit: terminated (SIGTERM)\n"
+    *progress, last = err.splitlines()  # progress lines are due when a case takes long
+    assert all(line.startswith("hoverkit audit: ") and "elapsed" in line for line in progress)
+    assert last == "hoverkit audit: terminated (SIGTERM)" and err.endswith("\n")
 
 
 @pytest.mark.slow

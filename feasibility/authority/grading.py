@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any, ClassVar
 
 from hoverkit.model.requirements import FlightRequirements
@@ -159,10 +160,11 @@ class RequirementGrade(Result):
         """Whether the case hovers and meets every requirement."""
         return self.status == "ok" and all(c.met for c in self.checks)
 
-    @property
+    @cached_property
     def binding_check(self) -> RequirementCheck | None:
         """The check with the least relative margin (the first of those equal to it to the
-        solvers' accuracy, ``WORST_TIE_RTOL``: the two signs of a symmetric axis)."""
+        solvers' accuracy, ``WORST_TIE_RTOL``: the two signs of a symmetric axis); taken once
+        (a grade is immutable)."""
         return least_margin(self.checks)
 
     @property
@@ -235,28 +237,34 @@ def grade(
         if accel is None:  # no inertia: the acceleration is unknown
             return RequirementGrade(status="undetermined", requirements=requirements)
         value = accel.get(axis, 0.0) if authority.status == "ok" else 0.0
-        checks.append(_check(f"{axis}_accel", value, need))
+        checks.append(_check(f"{axis}_accel", value, need, hover))
     weight = authority.weight_n
     if requirements.thrust_headroom is not None:
         above = authority.thrust_above_n if authority.status == "ok" else None
         value = 0.0 if above is None else above / weight
-        checks.append(_check("thrust_headroom", value, requirements.thrust_headroom))
+        checks.append(_check("thrust_headroom", value, requirements.thrust_headroom, hover))
     if requirements.max_tilt_deg is not None:
         dz = max(-1.0, min(1.0, float(authority.direction[2])))
         tilt = math.degrees(math.acos(dz))
-        checks.append(_check("hover_tilt", tilt, requirements.max_tilt_deg, at_most=True))
+        checks.append(_check("hover_tilt", tilt, requirements.max_tilt_deg, hover, at_most=True))
     if requirements.disturbance_moment_nm is not None:
         value = authority.moment_authority_nm if authority.status == "ok" else 0.0
-        checks.append(_check("disturbance_moment", value, requirements.disturbance_moment_nm))
-    checks = [replace(c, hover=hover) for c in checks]
+        checks.append(
+            _check("disturbance_moment", value, requirements.disturbance_moment_nm, hover)
+        )
     return RequirementGrade(
         status="ok", requirements=requirements, checks=tuple(checks), hover=hover
     )
 
 
-def _check(name: str, value: float, required: float, *, at_most: bool = False):
+def _check(name: str, value: float, required: float, hover: str, *, at_most: bool = False):
     return RequirementCheck(
-        name=name, value=float(value), required=required, at_most=at_most, unit=CHECK_UNITS[name]
+        name=name,
+        value=float(value),
+        required=required,
+        at_most=at_most,
+        unit=CHECK_UNITS[name],
+        hover=hover,
     )
 
 
