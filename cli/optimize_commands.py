@@ -23,8 +23,6 @@ def run_optimize_command(args: argparse.Namespace) -> int:
     require_extra("optimize", "pymoo")  # before anything is read or written
     require_extra("optimize", "pyarrow", why="the results store")
     engine, workers = engine_options(args)
-    if engine == "dask":
-        require_extra("cluster", "distributed", why="the Dask engine")
     from hoverkit.study.optimize import optimize_job, run_optimize
     from hoverkit.study.optimize_spec import read_optimize_spec
 

@@ -219,6 +219,26 @@ def _kind_of(mode: int) -> str:
     return "not a regular file"
 
 
+def _no_link(path: Path, option: str | None, fix: str) -> os.stat_result | None:
+    """What is at ``path`` (``lstat``; ``None``: nothing yet), refused when it is a symbolic
+    link (the message names its target) or cannot be looked at (``fix`` says what to give)."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise OptionError(
+            f"{_where(path, option)}: cannot write there ({exc.strerror or exc}); {fix}"
+        ) from None
+    if stat.S_ISLNK(st.st_mode):
+        raise OptionError(
+            f"{_where(path, option)}: cannot write there: it is a symbolic link (to "
+            f"{printable(os.path.realpath(path))}) and links are not written through; give the "
+            "target's path, or remove the link"
+        )
+    return st
+
+
 def check_output_path(path: str | Path, option: str | None = None) -> Path:
     """Refuse an output path that exists and is not a regular file; return it as a Path.
 
@@ -232,22 +252,9 @@ def check_output_path(path: str | Path, option: str | None = None) -> Path:
     to give instead.
     """
     path = Path(path)
-    try:
-        st = os.lstat(path)
-    except FileNotFoundError:
+    st = _no_link(path, option, "give the path of a file in an existing, writable folder")
+    if st is None:
         return path
-    except OSError as exc:
-        raise OptionError(
-            f"{_where(path, option)}: cannot write there ({exc.strerror or exc}); give the path "
-            "of a file in an existing, writable folder"
-        ) from None
-    if stat.S_ISLNK(st.st_mode):
-        target = os.path.realpath(path)
-        raise OptionError(
-            f"{_where(path, option)}: cannot write there: it is a symbolic link (to "
-            f"{printable(target)}) and links are not written through; give the target's path, "
-            "or remove the link"
-        )
     if not stat.S_ISREG(st.st_mode):
         raise OptionError(
             f"{_where(path, option)}: cannot write there: it is {_kind_of(st.st_mode)}, not a "
@@ -357,21 +364,10 @@ def check_output_folder(
     if not str(folder).strip():
         raise OptionError(f"{option or 'the folder'} is empty; give a folder (created if missing)")
     folder = Path(folder)
-    try:
-        st = os.lstat(folder)
-    except FileNotFoundError:
+    fix = "give a folder (created if missing) in an existing, writable folder"
+    st = _no_link(folder, option, fix)
+    if st is None:
         return folder
-    except OSError as exc:
-        raise OptionError(
-            f"{_where(folder, option)}: cannot write there ({exc.strerror or exc}); give a "
-            "folder (created if missing) in an existing, writable folder"
-        ) from None
-    if stat.S_ISLNK(st.st_mode):
-        raise OptionError(
-            f"{_where(folder, option)}: cannot write there: it is a symbolic link (to "
-            f"{printable(os.path.realpath(folder))}) and links are not written through; give "
-            "the target's path, or remove the link"
-        )
     if not stat.S_ISDIR(st.st_mode):
         kind = "a file" if stat.S_ISREG(st.st_mode) else _kind_of(st.st_mode)
         raise OptionError(

@@ -51,7 +51,8 @@ from .requirement_options import requirements_from_args
 
 def engine_options(args: argparse.Namespace) -> tuple[str, int | None]:
     """The engine and worker count of ``sweep``'s and ``design optimize``'s options (one-line
-    errors for conflicts; ``--batch`` is the sweep's alone)."""
+    errors for conflicts; ``--batch`` is the sweep's alone); the Dask engine needs the
+    ``cluster`` extra (one line naming it, exit 2, when it is missing)."""
     engine = args.engine
     if args.dask_local is not None and args.scheduler is not None:
         raise OptionError("--dask-local starts a cluster, --scheduler uses one; give one of them")
@@ -69,6 +70,8 @@ def engine_options(args: argparse.Namespace) -> tuple[str, int | None]:
         check_range("--batch", args.batch, 1, 10**6, hint="e.g. --batch 50")
     check_range("--chunk-seconds", args.chunk_seconds, 0, 3600, unit="s", hint="e.g. 2")
     engine = engine or "pool"
+    if engine == "dask":
+        require_extra("cluster", "distributed", why="the Dask engine")
     return engine, args.dask_local if engine == "dask" else jobs
 
 
@@ -77,8 +80,6 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     Ctrl-C (every finished design stored: run the command again to resume)."""
     require_extra("cluster", "pyarrow")  # the store, before anything is read or written
     engine, workers = engine_options(args)
-    if engine == "dask":
-        require_extra("cluster", "distributed", why="the Dask engine")
     check_output_folder(args.out, option="--out")  # a real folder or none: no link followed
     spec = read_spec(args.spec)
     if args.plot:

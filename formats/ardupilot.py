@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import re
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -39,14 +38,10 @@ from hoverkit.formats.ardupilot_tri import (
     yaw_servo_angle,
 )
 from hoverkit.formats.px4 import point_mass_inertia, qgc_row, store_number
+from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.formats.vehicle_file import escaped_text, unsafe_text
 from hoverkit.model.assumptions import Assumption
 from hoverkit.model.vehicle import Rotor, Vehicle, check_limits, out_of_range
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: the values ArduPilot does not store, as ``load_vehicle`` keywords and side-file keys
 SIDE_KEYS = (
@@ -130,8 +125,8 @@ def read_side_file(path: Path) -> dict[str, Any]:
     if not side.is_file():
         return {}
     try:
-        data = tomllib.loads(side.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = parse_toml(side.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, TOMLDecodeError) as exc:
         raise VehicleFileError(f"cannot read the side file ({exc})", source=str(side)) from None
     except RecursionError:  # tomllib recurses once per level of nesting
         raise VehicleFileError(

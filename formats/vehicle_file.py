@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import re
-import sys
 import unicodedata
 from dataclasses import replace
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from hoverkit.errors import VehicleFileError
+from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.model.coaxial import (
     COAXIAL_KEYS,
     DEFAULT_LOWER_THRUST_FACTOR,
@@ -37,11 +37,6 @@ from hoverkit.model.vehicle import (
     tilted_axis,
 )
 from hoverkit.numerics.tolerances import ON_AXIS_ATOL, ZERO_LENGTH_ATOL
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 TOP_KEYS = {
     "name",
@@ -694,14 +689,14 @@ def read_toml(path: str | Path) -> dict[str, Any]:
             f"cannot read the file ({exc.__class__.__name__}: {exc})", source=str(path)
         ) from None
     try:
-        data = tomllib.loads(text)
+        data = parse_toml(text)
     except RecursionError:
         raise VehicleFileError(
             "the TOML nests arrays or tables too deeply to read; no vehicle key needs more "
             "than two levels (a 3x3 inertia)",
             source=str(path),
         ) from None
-    except tomllib.TOMLDecodeError as exc:
+    except TOMLDecodeError as exc:
         at = re.search(r"at line (\d+)", str(exc))
         raise VehicleFileError(
             f"TOML syntax error: {exc}; fix the file's syntax",

@@ -54,6 +54,7 @@ from .critical_delay import critical_delay_steps, unrecoverable_m
 from .detector import DetectorOptions
 from .disturbance import Disturbances, ModelMismatch
 from .plant import NonIdealities
+from .result import SimulationResult
 from .scenario import RecoveryOptions, checked_settings, simulate
 from .vocabulary import CLOSED_LOOP_MAX_DELAY_S, DEFAULT_ALTITUDE_M, TURBULENCE_W20_M_S
 
@@ -326,19 +327,15 @@ def fly_run(vehicle: Vehicle, failures, options: MonteCarloOptions, index: int) 
     rate = nonideal.feedback_rate_hz
     sample_period = 1.0 / (options.rate_hz if rate is None else rate)
     seed, drawn, azimuth, air = draw_run(vehicle, failures, options, index, sample_period)
-    result = simulate(
+    result = _fly_drawn(
         vehicle,
-        list(drawn),
-        duration=options.duration_s,
-        controller=options.controller,
-        nonideal=nonideal,
-        rate_hz=options.rate_hz,
-        seed=seed,
+        drawn,
+        options,
+        seed,
+        air,
+        nonideal,
         recovery=RecoveryOptions(detection_delay_s=options.detection_delay_s),
-        disturbances=air,
         detector=DetectorOptions() if options.detector else None,
-        requirements=options.requirements,
-        recovery_hover=options.recovery_hover,
     )
     delay = None
     false_alarms = 0
@@ -372,6 +369,36 @@ def fly_run(vehicle: Vehicle, failures, options: MonteCarloOptions, index: int) 
     )
 
 
+def _fly_drawn(
+    vehicle: Vehicle,
+    drawn,
+    options: MonteCarloOptions,
+    seed: int,
+    air,
+    nonideal,
+    *,
+    recovery: RecoveryOptions,
+    detector: DetectorOptions | None,
+) -> SimulationResult:
+    """One flight of a drawn run (its failures ``drawn``, ``seed``, air and non-idealities) with
+    the Monte Carlo's duration, controller, rate, requirements and recovery hover; the
+    recovery (detection delay, divergence) and the detector are the caller's."""
+    return simulate(
+        vehicle,
+        list(drawn),
+        duration=options.duration_s,
+        controller=options.controller,
+        nonideal=nonideal,
+        rate_hz=options.rate_hz,
+        seed=seed,
+        recovery=recovery,
+        disturbances=air,
+        detector=detector,
+        requirements=options.requirements,
+        recovery_hover=options.recovery_hover,
+    )
+
+
 def run_critical_delay(
     vehicle: Vehicle, drawn, options: MonteCarloOptions, seed: int, air, nonideal
 ) -> tuple[float | None, float | None]:
@@ -384,19 +411,9 @@ def run_critical_delay(
     far = unrecoverable_m(options.duration_s - drawn[0][1])
 
     def recovers(k: int) -> bool:
-        return simulate(
-            vehicle,
-            list(drawn),
-            duration=options.duration_s,
-            controller=options.controller,
-            nonideal=nonideal,
-            rate_hz=options.rate_hz,
-            seed=seed,
-            recovery=RecoveryOptions(detection_delay_s=k * dt, divergence_m=far),
-            disturbances=air,
-            detector=None,
-            requirements=options.requirements,
-            recovery_hover=options.recovery_hover,
+        recovery = RecoveryOptions(detection_delay_s=k * dt, divergence_m=far)
+        return _fly_drawn(
+            vehicle, drawn, options, seed, air, nonideal, recovery=recovery, detector=None
         ).recovered
 
     last, first, _ = critical_delay_steps(recovers, stated, most)

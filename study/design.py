@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import copy
 import re
-import sys
 from pathlib import Path
 from typing import Any
 
 from hoverkit.errors import OptionError, VehicleFileError
 from hoverkit.formats.loading import input_format, vehicle_path
+from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.formats.vehicle_file import parse_vehicle
 from hoverkit.model.requirements import (
     DEFAULT_REQUIREMENTS,
@@ -27,11 +27,6 @@ from hoverkit.model.requirements import (
     requirements_from_mapping,
 )
 from hoverkit.model.vehicle import Vehicle
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: one step of a key: a name, optionally followed by a list index (``thrust[1]``)
 _STEP = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?:\[(?P<index>\d+)\])?$")
@@ -52,8 +47,8 @@ def base_document(path_or_name: str | Path) -> tuple[dict[str, Any], Path]:
         )
     try:
         text = path.read_text(encoding="utf-8-sig")
-        return tomllib.loads(text), path
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        return parse_toml(text), path
+    except (OSError, UnicodeDecodeError, TOMLDecodeError) as exc:
         raise VehicleFileError(f"cannot read the file ({exc})", source=str(path)) from None
 
 

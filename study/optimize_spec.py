@@ -35,12 +35,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from hoverkit.errors import VehicleFileError
+from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.model.requirements import (
     DEFAULT_REQUIREMENTS,
     FlightRequirements,
@@ -48,11 +48,6 @@ from hoverkit.model.requirements import (
 )
 
 from .design import parse_key
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -382,10 +377,10 @@ def read_optimize_spec(path: str | Path) -> OptimizeSpec:
 
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        data = parse_toml(path.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise VehicleFileError("no such spec file; check the path", source=str(path)) from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, TOMLDecodeError) as exc:
         raise VehicleFileError(f"cannot read the spec ({exc})", source=str(path)) from None
     base = data.get("base")
     if isinstance(base, str) and not Path(base).is_absolute() and (path.parent / base).is_file():

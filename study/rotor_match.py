@@ -143,15 +143,8 @@ def match_rotors(reference: Vehicle, other: Vehicle) -> RotorMatch:
 
     base = {"reference": reference.name, "other": other.name}
     if reference.n != other.n:
-        return RotorMatch(
-            **base,
-            status="unmatched",
-            rotors={},
-            transform=None,
-            transform_name="",
-            axes_match=False,
-            largest_axis_angle_deg=None,
-            reason=f"{reference.name} has {reference.n} rotors, {other.name} {other.n}",
+        return _unmatched(
+            base, f"{reference.name} has {reference.n} rotors, {other.name} {other.n}"
         )
     p = np.array([r.position for r in reference.rotors], dtype=float)
     z = np.array([r.axis for r in reference.rotors], dtype=float)
@@ -200,6 +193,16 @@ def match_rotors(reference: Vehicle, other: Vehicle) -> RotorMatch:
             axes_match=tier < 2,
             largest_axis_angle_deg=max(angles),
         )
+    return _unmatched(
+        base,
+        f"no rotation or mirror of the body axes tried puts {other.name}'s rotor positions "
+        f"on {reference.name}'s (closest: a rotor {100 * closest:.3g} % of the largest "
+        f"rotor distance away, more than {100 * tol:g} %)",
+    )
+
+
+def _unmatched(base: dict[str, str], reason: str) -> RotorMatch:
+    """The match of two vehicles whose rotors do not match, and why (``base``: their names)."""
     return RotorMatch(
         **base,
         status="unmatched",
@@ -208,9 +211,5 @@ def match_rotors(reference: Vehicle, other: Vehicle) -> RotorMatch:
         transform_name="",
         axes_match=False,
         largest_axis_angle_deg=None,
-        reason=(
-            f"no rotation or mirror of the body axes tried puts {other.name}'s rotor positions "
-            f"on {reference.name}'s (closest: a rotor {100 * closest:.3g} % of the largest "
-            f"rotor distance away, more than {100 * tol:g} %)"
-        ),
+        reason=reason,
     )

@@ -38,7 +38,6 @@ import json
 import math
 import os
 import stat
-import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -47,16 +46,12 @@ import numpy as np
 
 from hoverkit.alloc.arguments import count
 from hoverkit.errors import OptionError, VehicleFileError
+from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.formats.vehicle_file import escaped_text
 from hoverkit.model.requirements import FlightRequirements, requirements_from_mapping
 from hoverkit.numerics.tolerances import ROUND_OFF_RTOL
 
 from .design import parse_key
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 SPEC_KEYS = {
     "base",
@@ -387,10 +382,10 @@ def read_spec(path: str | Path) -> SweepSpec:
             source=str(path),
         )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        data = parse_toml(path.read_text(encoding="utf-8-sig"))
     except FileNotFoundError:
         raise VehicleFileError("no such spec file; check the path", source=str(path)) from None
-    except (OSError, ValueError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, ValueError, UnicodeDecodeError, TOMLDecodeError) as exc:
         raise VehicleFileError(f"cannot read the spec ({exc})", source=str(path)) from None
     base = data.get("base")
     if isinstance(base, str) and not Path(base).is_absolute() and (path.parent / base).is_file():

@@ -12,13 +12,9 @@ from __future__ import annotations
 
 import math
 import re
-import sys
 from typing import Any
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from hoverkit.formats.toml_parsing import parse_toml
 
 _BARE = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -88,6 +84,6 @@ def document_toml(document: dict[str, Any], header: str = "") -> str:
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     _table(lines, [], document)
     text = "\n".join(lines).strip("\n") + "\n"
-    if tomllib.loads(text) != document:
+    if parse_toml(text) != document:
         raise ValueError("the document does not read back the same as TOML")
     return text
