@@ -17,6 +17,7 @@ from hoverkit.model.requirements import (
     DEFAULT_REQUIREMENTS,
     REQUIREMENT_KEYS,
     FlightRequirements,
+    layered_requirements,
     requirement_problem,
 )
 
@@ -128,12 +129,7 @@ def requirements_from_args(
     if given:
         options = [o for o, v in requirement_option_names(args)]
         layers.append(FlightRequirements(**given, source=", ".join(options)))
-    if not layers:
-        return DEFAULT_REQUIREMENTS
-    out = FlightRequirements(source="")
-    for layer in layers:
-        out = out.merged(layer)
-    return out
+    return layered_requirements(layers)
 
 
 def given_requirements(args: argparse.Namespace) -> FlightRequirements | None:

@@ -205,6 +205,16 @@ def run_export_lua(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _write_export(target, files: dict[str, str | bytes], summary, option: str):
+    """Write an export's ``files`` into the folder ``target`` (all checked again, then all or
+    nothing), name each on stderr and return ``summary`` with its ``directory``."""
+    write_files_atomically(target, files, option)
+    summary = dataclasses.replace(summary, directory=str(target))
+    for name in summary.files:
+        print(f"wrote {printable(str(target / name))}", file=sys.stderr)
+    return summary
+
+
 def run_export_c(args: argparse.Namespace) -> int:
     """``export --c DIR``: the C allocator (export/c_export.py); the files named on stderr."""
     if getattr(args, "px4", False) or getattr(args, "ardupilot_lua", False):
@@ -217,10 +227,7 @@ def run_export_c(args: argparse.Namespace) -> int:
     files, summary = generate_c(
         v, float32=args.float32, tables=args.tables or "auto", prefix=prefix
     )
-    write_files_atomically(target, files, "--c")  # all checked again, then all or nothing
-    summary = dataclasses.replace(summary, directory=str(target))
-    for name in summary.files:
-        print(f"wrote {printable(str(target / name))}", file=sys.stderr)
+    summary = _write_export(target, files, summary, "--c")
     if args.json:
         print_json(summary.to_dict())
         return EXIT_OK
@@ -252,10 +259,7 @@ def run_export_px4_allocator(args: argparse.Namespace) -> int:
     target = check_output_folder(args.px4_allocator, px4_file_names(prefix), "--px4-allocator")
     v = vehicle_from_args(args, apply_failed=False)
     files, summary = generate_px4_allocator(v, tables=args.tables or "auto", prefix=prefix)
-    write_files_atomically(target, files, "--px4-allocator")
-    summary = dataclasses.replace(summary, directory=str(target))
-    for name in summary.files:
-        print(f"wrote {printable(str(target / name))}", file=sys.stderr)
+    summary = _write_export(target, files, summary, "--px4-allocator")
     if args.json:
         print_json(summary.to_dict())
         return EXIT_OK

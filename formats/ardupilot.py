@@ -39,9 +39,9 @@ from hoverkit.formats.ardupilot_tri import (
 )
 from hoverkit.formats.px4 import point_mass_inertia, qgc_row, store_number
 from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
-from hoverkit.formats.vehicle_file import escaped_text, unsafe_text
+from hoverkit.formats.vehicle_file import checked_vehicle, escaped_text, unsafe_text
 from hoverkit.model.assumptions import Assumption
-from hoverkit.model.vehicle import Rotor, Vehicle, check_limits, out_of_range
+from hoverkit.model.vehicle import Rotor, Vehicle, out_of_range
 
 #: the values ArduPilot does not store, as ``load_vehicle`` keywords and side-file keys
 SIDE_KEYS = (
@@ -326,21 +326,16 @@ def vehicle_from_ardupilot(
                 f"[{diag}] kg m^2",
             ),
         )
-    try:
-        vehicle = Vehicle(
-            name=name,
-            mass=mass,
-            inertia=inertia,
-            rotors=tuple(rotors),
-            description=description,
-            source=source,
-            load_warnings=tuple(warnings),
-            assumptions=tuple(assumptions),
-        )
-        check_limits(vehicle)
-    except VehicleFileError as exc:
-        raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
-    return vehicle
+    return checked_vehicle(
+        name=name,
+        mass=mass,
+        inertia=inertia,
+        rotors=tuple(rotors),
+        description=description,
+        source=source,
+        load_warnings=tuple(warnings),
+        assumptions=tuple(assumptions),
+    )
 
 
 #: ArduPlane's QuadPlane parameters and the copter ones they stand for (ArduPlane's

@@ -57,10 +57,10 @@ from hoverkit.formats.px4_extras import (
 from hoverkit.formats.px4_settings import allocation_method, stack_assumptions, with_slew_rates
 from hoverkit.formats.stack_numbering import px4_ordered
 from hoverkit.formats.text_escaping import px4_comment
-from hoverkit.formats.vehicle_file import escaped_text, unsafe_text
+from hoverkit.formats.vehicle_file import checked_vehicle, escaped_text, unsafe_text
 from hoverkit.model.assumptions import Assumption
 from hoverkit.model.coaxial import stacked_assumption, stacked_pairs
-from hoverkit.model.vehicle import MAX_ROTORS, Rotor, Vehicle, check_limits, out_of_range
+from hoverkit.model.vehicle import MAX_ROTORS, Rotor, Vehicle, out_of_range
 from hoverkit.numerics.tolerances import (
     POINT_MASS_INERTIA_FLOOR,
     PX4_HINGE_ATOL,
@@ -330,7 +330,7 @@ def vehicle_from_px4(
         )
     fields = {k: saved[k] for k in ("gravity", "body_drag") if saved.get(k) is not None}
     try:
-        vehicle = Vehicle(
+        vehicle = checked_vehicle(
             name=name,
             mass=mass,
             inertia=inertia,
@@ -341,7 +341,6 @@ def vehicle_from_px4(
             assumptions=tuple(assumptions),
             **fields,
         )
-        check_limits(vehicle)
     except VehicleFileError as exc:
         field = exc.field or ""
         rotor = re.match(r"rotor (\d+)\.(\w+)$", field)

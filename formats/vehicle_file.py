@@ -620,21 +620,28 @@ def parse_vehicle(
         description = f"{description}; {note}" if description else note
         said = coaxial_assumption(pairs)
         assumptions = [said] if said else []
+    return checked_vehicle(
+        name=name,
+        mass=mass,
+        inertia=inertia,
+        rotors=tuple(rotors),
+        gravity=gravity,
+        body_drag=body_drag,
+        description=description,
+        source=source,
+        assumptions=tuple(assumptions),
+    )
+
+
+def checked_vehicle(**fields: Any) -> Vehicle:
+    """The :class:`~hoverkit.model.vehicle.Vehicle` of ``fields`` as a file reader builds it,
+    checked against what the keys do not bound alone (``check_limits``: speed * k_f, inertia);
+    a :class:`VehicleFileError` names the file (``fields["source"]``) and the field."""
     try:
-        vehicle = Vehicle(
-            name=name,
-            mass=mass,
-            inertia=inertia,
-            rotors=tuple(rotors),
-            gravity=gravity,
-            body_drag=body_drag,
-            description=description,
-            source=source,
-            assumptions=tuple(assumptions),
-        )
-        check_limits(vehicle)  # what the keys above do not bound alone (speed * k_f, inertia)
+        vehicle = Vehicle(**fields)
+        check_limits(vehicle)
     except VehicleFileError as exc:
-        raise VehicleFileError(exc.reason, source=source, field=exc.field) from None
+        raise VehicleFileError(exc.reason, source=fields["source"], field=exc.field) from None
     return vehicle
 
 

@@ -222,3 +222,15 @@ DEFAULT_REQUIREMENTS = FlightRequirements(
     thrust_headroom=0.2,
     source="defaults",
 )
+
+
+def layered_requirements(layers: list[FlightRequirements]) -> FlightRequirements:
+    """The requirements of ``layers``, each later one's values over the earlier ones'
+    (:meth:`FlightRequirements.merged`; the sources said in order);
+    :data:`DEFAULT_REQUIREMENTS` when there are no layers."""
+    if not layers:
+        return DEFAULT_REQUIREMENTS
+    out = FlightRequirements(source="")
+    for layer in layers:
+        out = out.merged(layer)
+    return out

@@ -22,8 +22,8 @@ from hoverkit.formats.loading import input_format, vehicle_path
 from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.formats.vehicle_file import parse_vehicle
 from hoverkit.model.requirements import (
-    DEFAULT_REQUIREMENTS,
     FlightRequirements,
+    layered_requirements,
     requirements_from_mapping,
 )
 from hoverkit.model.vehicle import Vehicle
@@ -249,12 +249,7 @@ def design_requirements(
         )
     if isinstance(spec, FlightRequirements) and not spec.empty:
         layers.append(spec)
-    if not layers:
-        return DEFAULT_REQUIREMENTS
-    out = FlightRequirements(source="")
-    for layer in layers:
-        out = out.merged(layer)
-    return out
+    return layered_requirements(layers)
 
 
 def scaled_thrust_document(base: dict[str, Any], scale: float) -> dict[str, Any]:

@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import Any
 
 from hoverkit.errors import VehicleFileError
-from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.model.requirements import (
     DEFAULT_REQUIREMENTS,
     FlightRequirements,
@@ -48,6 +47,7 @@ from hoverkit.model.requirements import (
 )
 
 from .design import parse_key
+from .spec import read_spec_document, spec_base
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -329,12 +329,7 @@ def parse_optimize_spec(
 ) -> OptimizeSpec:
     """An :class:`OptimizeSpec` from a parsed TOML document; :class:`VehicleFileError` names
     the spec file and the key for anything malformed."""
-    for key in data:
-        if key not in SPEC_KEYS:
-            raise _error(source, key, f"unknown key; allowed: {', '.join(sorted(SPEC_KEYS))}")
-    base = data.get("base")
-    if not isinstance(base, str) or not base:
-        raise _error(source, "base", "give base = a vehicle file or a bundled vehicle name")
+    base = spec_base(data, source, SPEC_KEYS)
     variables = _variables(source, data.get("variables"))
     d = len(variables)
     fields: dict[str, Any] = {
@@ -376,15 +371,7 @@ def read_optimize_spec(path: str | Path) -> OptimizeSpec:
     from .design import base_document
 
     path = Path(path)
-    try:
-        data = parse_toml(path.read_text(encoding="utf-8-sig"))
-    except FileNotFoundError:
-        raise VehicleFileError("no such spec file; check the path", source=str(path)) from None
-    except (OSError, UnicodeDecodeError, TOMLDecodeError) as exc:
-        raise VehicleFileError(f"cannot read the spec ({exc})", source=str(path)) from None
-    base = data.get("base")
-    if isinstance(base, str) and not Path(base).is_absolute() and (path.parent / base).is_file():
-        data = {**data, "base": str((path.parent / base).resolve())}
+    data = read_spec_document(path)
     if not isinstance(data.get("base"), str) or not data.get("base"):
         raise _error(str(path), "base", "give base = a vehicle file or a bundled vehicle name")
     try:

@@ -315,12 +315,7 @@ def _sample(source: str, table: Any) -> dict[str, Any]:
 def parse_spec(data: dict[str, Any], source: str = "<spec>", base_sha256: str = "") -> SweepSpec:
     """A :class:`SweepSpec` from a parsed TOML document; :class:`VehicleFileError` names the
     spec file and the key for anything malformed."""
-    for key in data:
-        if key not in SPEC_KEYS:
-            raise _error(source, key, f"unknown key; allowed: {', '.join(sorted(SPEC_KEYS))}")
-    base = data.get("base")
-    if not isinstance(base, str) or not base:
-        raise _error(source, "base", "give base = a vehicle file or a bundled vehicle name")
+    base = spec_base(data, source, SPEC_KEYS)
     fields: dict[str, Any] = {"base": base, "source": source, "base_sha256": base_sha256}
     depth = data.get("max_failures", 1)
     if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
@@ -366,17 +361,16 @@ def parse_spec(data: dict[str, Any], source: str = "<spec>", base_sha256: str = 
     return spec
 
 
-def read_spec(path: str | Path) -> SweepSpec:
-    """Read a spec file; a relative ``base`` path is relative to the spec's folder.  The base
-    file's SHA-256 goes into the spec (and so into its hash)."""
-    from hoverkit.formats.loading import describe_input
-
-    path = Path(path)
+def read_spec_document(path: Path) -> dict[str, Any]:
+    """The TOML document of a spec file (a sweep's or an optimisation's), a relative ``base``
+    path made relative to the spec's folder; :class:`VehicleFileError` naming the file for one
+    that is missing, not a regular file (a FIFO would block and ``/dev/zero`` never ends:
+    never opened) or not TOML."""
     try:
         regular = stat.S_ISREG(os.stat(path).st_mode)
     except (OSError, ValueError):
         regular = True  # opening it says what is wrong
-    if not regular:  # a FIFO would block and /dev/zero never ends: never opened
+    if not regular:
         raise VehicleFileError(
             f"{'a folder' if path.is_dir() else 'not a regular file'}; give a spec file (TOML)",
             source=str(path),
@@ -390,7 +384,28 @@ def read_spec(path: str | Path) -> SweepSpec:
     base = data.get("base")
     if isinstance(base, str) and not Path(base).is_absolute() and (path.parent / base).is_file():
         data = {**data, "base": str((path.parent / base).resolve())}
-    spec = parse_spec(data, str(path))
+    return data
+
+
+def spec_base(data: dict[str, Any], source: str, allowed: set[str]) -> str:
+    """A spec document's ``base`` (a vehicle file or a bundled vehicle name), after refusing any
+    key not in ``allowed``; :class:`VehicleFileError` naming the spec file and the key."""
+    for key in data:
+        if key not in allowed:
+            raise _error(source, key, f"unknown key; allowed: {', '.join(sorted(allowed))}")
+    base = data.get("base")
+    if not isinstance(base, str) or not base:
+        raise _error(source, "base", "give base = a vehicle file or a bundled vehicle name")
+    return base
+
+
+def read_spec(path: str | Path) -> SweepSpec:
+    """Read a spec file; a relative ``base`` path is relative to the spec's folder.  The base
+    file's SHA-256 goes into the spec (and so into its hash)."""
+    from hoverkit.formats.loading import describe_input
+
+    path = Path(path)
+    spec = parse_spec(read_spec_document(path), str(path))
     try:
         digest = describe_input(spec.base)["sha256"]
     except VehicleFileError as exc:

@@ -472,3 +472,22 @@ def test_design_optimize_help_imports_neither_numpy_nor_the_handler():
     assert not [
         m for m in modules if m.startswith("hoverkit.study.") and m != "hoverkit.study.vocabulary"
     ]
+
+
+@pytest.mark.parametrize("spec_file", ["folder", "fifo"])
+def test_a_spec_that_is_no_regular_file_is_refused_unread(tmp_path, spec_file):
+    """A sweep's and an optimisation's spec are read by one reader: a folder or a FIFO (which
+    would block the read) is refused naming the path, for both."""
+    from hoverkit.errors import VehicleFileError
+    from hoverkit.study.spec import read_spec
+
+    path = tmp_path / "spec.toml"
+    if spec_file == "folder":
+        path.mkdir()
+    else:
+        os.mkfifo(path)
+    want = "a folder" if spec_file == "folder" else "not a regular file"
+    for read in (read_spec, read_optimize_spec):
+        with pytest.raises(VehicleFileError, match=f"{want}; give a spec file") as err:
+            read(path)
+        assert err.value.source == str(path)
