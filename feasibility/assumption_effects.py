@@ -26,7 +26,7 @@ from typing import Any
 from hoverkit.feasibility.audit import failed_label
 from hoverkit.feasibility.static.verdict import static_hover
 from hoverkit.model.coaxial import CITED_LOSS_RANGE
-from hoverkit.model.degraded import floor_problem, thrust_scaled
+from hoverkit.model.degraded import rotors_scaled
 from hoverkit.model.vehicle import Vehicle
 
 #: the alternative hover bounds of the ``hover_bounds`` effect: this fraction of the thrust range
@@ -78,14 +78,8 @@ def with_lower_factor(vehicle: Vehicle, ids, assumed: float, factor: float) -> V
     """``vehicle`` with the rotors ``ids`` (at ``assumed`` of their stated thrust) at
     ``factor`` of it instead, or ``None`` when a floor forbids it."""
     ratio = factor / assumed
-    rotors = []
-    for r in vehicle.rotors:
-        if r.id in ids:
-            if floor_problem(r, ratio):
-                return None
-            r = thrust_scaled(r, ratio)
-        rotors.append(r)
-    return replace(vehicle, rotors=tuple(rotors))
+    rotors, refused = rotors_scaled(vehicle.rotors, dict.fromkeys(ids, ratio))
+    return None if refused is not None else replace(vehicle, rotors=tuple(rotors))
 
 
 def coaxial_effect(

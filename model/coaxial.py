@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoverkit.model.assumptions import Assumption
-from hoverkit.model.degraded import floor_problem, thrust_scaled
+from hoverkit.model.degraded import rotors_scaled
 from hoverkit.model.vehicle import Rotor
 from hoverkit.numerics.tolerances import COAXIAL_ATOL
 
@@ -119,17 +119,9 @@ def with_lower_thrust(rotors: list[Rotor], pairs: list[CoaxialPair]) -> tuple[li
     """``(rotors, "")``: the rotors with each pair's lower rotor at its factor
     (:func:`~hoverkit.model.degraded.thrust_scaled`); ``([], why)`` when a factor would put a
     one-way lower rotor's far end below its thrust floor."""
-    factor = {p.lower: p.factor for p in pairs}
-    out = []
-    for r in rotors:
-        f = factor.get(r.id)
-        if f is None or f == 1.0:
-            out.append(r)
-            continue
-        problem = floor_problem(r, f)
-        if problem:
-            return [], f"lower rotor {r.id} {problem}"
-        out.append(thrust_scaled(r, f))
+    out, refused = rotors_scaled(rotors, {p.lower: p.factor for p in pairs})
+    if refused is not None:
+        return [], f"lower rotor {refused[0]} {refused[1]}"
     return out, ""
 
 

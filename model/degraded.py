@@ -45,6 +45,24 @@ def thrust_scaled(r: Rotor, f: float) -> Rotor:
     return replace(r, **changes)
 
 
+def rotors_scaled(rotors, factors: dict[int, float]) -> tuple[list[Rotor], tuple[int, str] | None]:
+    """``(rotors, None)``: each rotor ``id`` of ``factors`` giving ``factors[id]`` of its thrust
+    (:func:`thrust_scaled`), the others (and those at 1) as they are; ``([], (id, why))`` for
+    the first one-way rotor a factor would put below its thrust floor (:func:`floor_problem`).
+    A degraded rotor and a coaxial pair's lower rotor are scaled by it."""
+    out = []
+    for r in rotors:
+        f = factors.get(r.id)
+        if f is None or f == 1.0:
+            out.append(r)
+            continue
+        problem = floor_problem(r, f)
+        if problem:
+            return [], (r.id, problem)
+        out.append(thrust_scaled(r, f))
+    return out, None
+
+
 def degraded(vehicle: Vehicle, factors: dict[int, float]) -> Vehicle:
     """``vehicle`` with rotor ``id`` at ``factors[id]`` of its thrust (module docstring).
 
@@ -66,16 +84,10 @@ def degraded(vehicle: Vehicle, factors: dict[int, float]) -> Vehicle:
     factors = {i: f for i, f in factors.items() if f != 1.0}  # 1: the rotor as it is
     if not factors:
         return vehicle
-    rotors = []
-    for r in vehicle.rotors:
-        f = factors.get(r.id)
-        if f is None or f == 1.0:
-            rotors.append(r)
-            continue
-        problem = floor_problem(r, f)
-        if problem:
-            raise OptionError(f"rotor {r.id}: {problem}; give a larger fraction")
-        rotors.append(thrust_scaled(r, f))
+    rotors, refused = rotors_scaled(vehicle.rotors, factors)
+    if refused is not None:
+        rid, problem = refused
+        raise OptionError(f"rotor {rid}: {problem}; give a larger fraction")
     listed = ", ".join(f"rotor {i} at {100 * f:g} %" for i, f in sorted(factors.items()))
     note = f"degraded: {listed}"
     description = f"{vehicle.description}; {note}" if vehicle.description else note
