@@ -60,17 +60,9 @@ def plot_force_set(v: Vehicle, path: str, summary) -> dict:
     :class:`~hoverkit.feasibility.authority.classes.ForceSetSummary` at the case's hover, as
     ``odl`` computes it) (:func:`hoverkit.figures.force_set.force_set_figure`); return the
     numbers."""
-    from hoverkit.figures.force_set import force_set_figure
+    from hoverkit.figures.force_set import force_set_figure, force_set_points
 
-    if v.tiltable:
-        from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
-
-        pts = tiltable_force_set(v).points
-    else:
-        from hoverkit.feasibility.force_sets.zero_moment import force_set
-
-        pts = force_set(v).polytope.vertices
-    fig, drawn = force_set_figure(v, pts, summary)
+    fig, drawn = force_set_figure(v, force_set_points(v), summary)
     _write_figure(fig, path)
     return {
         "kind": "force-set",

@@ -25,13 +25,26 @@ CLASS_VERDICTS = {
 }
 
 
+def force_set_points(v: Vehicle) -> np.ndarray:
+    """The points [N] a force set figure draws the hull of: the zero-moment polytope's vertices
+    (fixed rotors, :func:`~hoverkit.feasibility.force_sets.zero_moment.force_set`) or the
+    support points of a tiltable vehicle's set
+    (:func:`~hoverkit.feasibility.tiltable.force_set.tiltable_force_set`)."""
+    if v.tiltable:
+        from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
+
+        return tiltable_force_set(v).points
+    from hoverkit.feasibility.force_sets.zero_moment import force_set
+
+    return force_set(v).polytope.vertices
+
+
 def force_set_figure(
     v: Vehicle, points: np.ndarray, summary: ForceSetSummary
 ) -> tuple[Figure, str]:
-    """The force set of ``v`` (``points`` [N]: the polytope's vertices for fixed rotors, the
-    support points of a tiltable vehicle's set), its ODL sphere and the hover force of
-    ``summary`` (at the case's hover, as ``odl`` computes it).  Returns the figure and what
-    was drawn of the set (``solid``, ``flat``, ``point``, ``empty``)."""
+    """The force set of ``v`` (``points`` [N], :func:`force_set_points`), its ODL sphere and
+    the hover force of ``summary`` (at the case's hover, as ``odl`` computes it).  Returns the
+    figure and what was drawn of the set (``solid``, ``flat``, ``point``, ``empty``)."""
     s = summary
     fig = new_figure(8.0, 7.2)
     ax = fig.add_subplot(111, projection="3d")

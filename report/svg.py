@@ -3,28 +3,27 @@ found in the page): the rotor layout, the zero-moment force set, the attainable 
 hover and the closed-loop recovery.
 
 Every figure is returned as an ``<svg>`` element (no XML prologue) whose ids carry a prefix of
-their own, so that many figures live in one page without two elements sharing an id.  Sets in
-three dimensions are drawn as their three projections on the body planes: the projection of a
-convex set is the convex hull of its projected points, and a ball projects to a disc of the
-same radius (so the ODL sphere and the inscribed moment ball show at their true size).
+their own, so that many figures live in one page without two elements sharing an id.  The
+matplotlib figures are drawn in :mod:`hoverkit.figures` (sets in three dimensions as their
+three projections on the body planes, :mod:`hoverkit.figures.projections`; the recovery's
+caption read off its figure, :mod:`hoverkit.figures.captions`); the slices of the moment set
+are written here by hand, as the interactive view reads them (classes and data attributes).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hoverkit.feasibility.audit import AuditCase
-from hoverkit.figures.canvas import new_figure, svg_element
+from hoverkit.figures.canvas import svg_element
+from hoverkit.figures.captions import figure_caption
+from hoverkit.figures.force_set import force_set_points
 from hoverkit.figures.layout import layout_figure
+from hoverkit.figures.projections import projections_figure
 from hoverkit.figures.recovery import recovery_figure
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.tolerances import SOLVED_RTOL
 from hoverkit.sim.result import SimulationResult
-
-#: The body planes of the three projections: (horizontal axis, vertical axis) indices.
-PLANES = ((0, 1), (0, 2), (1, 2))
 
 
 def layout_svg(vehicle: Vehicle, failed: frozenset[int] = frozenset(), prefix: str = "layout"):
@@ -32,20 +31,6 @@ def layout_svg(vehicle: Vehicle, failed: frozenset[int] = frozenset(), prefix: s
     ``hoverkit plot --kind layout``) as an inline SVG element."""
     fig, _ = layout_figure(vehicle, failed)
     return svg_element(fig, prefix)
-
-
-def _hull_outline(points: np.ndarray) -> np.ndarray | None:
-    """The closed outline of the convex hull of 2-D ``points`` (``None``: fewer than 2 distinct
-    points); a segment for collinear points."""
-    from hoverkit.numerics.hull import hull
-
-    pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
-    outline = hull(pts)
-    if outline.dimension < 1:
-        return None
-    # a segment from its lexicographically first end (the rows are sorted)
-    ring = pts[np.sort(outline.vertices) if outline.dimension == 1 else outline.vertices]
-    return np.vstack([ring, ring[:1]])
 
 
 def projections_svg(
@@ -60,55 +45,18 @@ def projections_svg(
     title: str,
     prefix: str,
 ) -> str:
-    """A 3-D convex set (the hull of ``points``) as its three projections on the body planes,
-    with the disc of ``radius`` (a ball's projection) and ``marker`` (a point, e.g. the hover
-    force) in each; ``names`` label the axes, ``unit`` their unit."""
-    fig = new_figure(9.6, 3.5, dpi=96)
-    axes = fig.subplots(1, 3)
-    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.15, top=0.88, wspace=0.32)
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    extent = max(
-        [float(np.abs(pts).max()) if len(pts) else 0.0, radius or 0.0]
-        + ([float(np.abs(marker).max())] if marker is not None else [])
+    """:func:`hoverkit.figures.projections.projections_figure` of these arguments as an inline
+    SVG element whose ids carry ``prefix``."""
+    fig = projections_figure(
+        points,
+        names=names,
+        unit=unit,
+        radius=radius,
+        radius_label=radius_label,
+        marker=marker,
+        marker_label=marker_label,
+        title=title,
     )
-    extent = 1.15 * extent if extent > 0 else 1.0
-    # a disc under 2 % of the plot's half-width is a dot at this scale: its label says so
-    if radius and radius < 0.02 * extent:
-        radius_label += " (too small to see at this scale)"
-    for ax, (i, j) in zip(axes, PLANES, strict=True):
-        ring = _hull_outline(pts[:, [i, j]]) if len(pts) else None
-        if ring is not None:
-            ax.fill(ring[:, 0], ring[:, 1], color="tab:blue", alpha=0.18)
-            ax.plot(ring[:, 0], ring[:, 1], color="tab:blue", lw=1.2, label="the set")
-        elif len(pts):
-            ax.plot(pts[:1, i], pts[:1, j], "o", color="tab:blue", label="the set (a point)")
-        if radius:
-            theta = np.linspace(0, 2 * math.pi, 121)
-            ax.plot(
-                radius * np.cos(theta),
-                radius * np.sin(theta),
-                color="tab:green",
-                lw=1.4,
-                label=radius_label,
-            )
-        if marker is not None:
-            ax.annotate(
-                "",
-                xy=(marker[i], marker[j]),
-                xytext=(0, 0),
-                arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 1.5},
-            )
-            ax.plot([], [], color="tab:red", label=marker_label)
-        ax.plot(0, 0, "+", color="black")
-        ax.set_xlim(-extent, extent)
-        ax.set_ylim(-extent, extent)
-        ax.set_aspect("equal")
-        ax.grid(True, lw=0.4, alpha=0.5)
-        ax.set_xlabel(f"{names[i]} [{unit}]", fontsize=8)
-        ax.set_ylabel(f"{names[j]} [{unit}]", fontsize=8)
-        ax.tick_params(labelsize=7)
-    axes[0].legend(loc="upper left", fontsize=7, framealpha=0.85)
-    fig.suptitle(title, fontsize=9.5)
     return svg_element(fig, prefix)
 
 
@@ -119,14 +67,7 @@ def force_set_svg(vehicle: Vehicle, case: AuditCase, prefix: str) -> str | None:
     fs = case.force_sets
     if fs is None:
         return None
-    if vehicle.tiltable:
-        from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
-
-        pts = tiltable_force_set(vehicle).points
-    else:
-        from hoverkit.feasibility.force_sets.zero_moment import force_set
-
-        pts = force_set(vehicle).polytope.vertices
+    pts = force_set_points(vehicle)
     d = np.asarray(fs.hover_direction, dtype=float)
     return projections_svg(
         pts,
@@ -184,82 +125,6 @@ def simulation_figure(result: SimulationResult, prefix: str = "simulation") -> t
     fig, _ = recovery_figure(result)
     caption = figure_caption(fig)
     return svg_element(fig, prefix), caption
-
-
-#: Colour names of the captions (matplotlib's tab colours, black, grey).
-COLOUR_NAMES = {
-    "#000000": "black",
-    "#1f77b4": "blue",
-    "#ff7f0e": "orange",
-    "#2ca02c": "green",
-    "#d62728": "red",
-    "#9467bd": "purple",
-    "#8c564b": "brown",
-    "#e377c2": "pink",
-    "#7f7f7f": "grey",
-    "#808080": "grey",
-    "#bcbd22": "olive",
-    "#17becf": "cyan",
-    "#fde0dd": "pale red",
-    "#fff7bc": "pale yellow",
-    "#e5f5e0": "pale green",
-}
-#: Line styles in words (matplotlib's names, as ``Line2D.get_linestyle`` gives them).
-STYLE_NAMES = {"-": "solid", "--": "dashed", ":": "dotted", "-.": "dash-dotted"}
-
-
-def colour_name(colour) -> str:
-    """``"black"``, ``"green"`` ... for a matplotlib colour (its hex code when unnamed)."""
-    from matplotlib.colors import to_hex
-
-    code = to_hex(colour)
-    return COLOUR_NAMES.get(code, code)
-
-
-def vertical_lines(fig) -> list[tuple[str, str, float]]:
-    """Every vertical line drawn across a panel of ``fig`` (an ``axvline``: two points at one
-    x spanning the panel) as ``(style, colour, x)``, each once."""
-    out: list[tuple[str, str, float]] = []
-    for ax in fig.axes:
-        for line in ax.get_lines():
-            x = np.asarray(line.get_xdata(), dtype=float)
-            y = np.asarray(line.get_ydata(), dtype=float)
-            if len(x) == 2 and x[0] == x[1] and tuple(y) == (0.0, 1.0):
-                style = STYLE_NAMES.get(line.get_linestyle(), "broken")
-                item = (style, colour_name(line.get_color()), float(x[0]))
-                if item not in out:
-                    out.append(item)
-    return out
-
-
-def figure_caption(fig) -> str:
-    """A caption read off a matplotlib figure: its panels top to bottom (their y labels and
-    legend titles), then what the figure's own legend says each vertical line and shading is,
-    each named by how it is drawn (``the solid black line: rotor 1 fails, 2 s``)."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    panels = []
-    for ax in sorted(fig.axes, key=lambda a: -a.get_position().y1):
-        label = ax.get_ylabel()
-        if not label:
-            continue
-        legend = ax.get_legend()
-        title = legend.get_title().get_text() if legend is not None else ""
-        panels.append(f"{label} ({title})" if title else label)
-    text = "Panels, top to bottom: " + "; ".join(panels) + "."
-    keys = []
-    for legend in fig.legends:
-        for handle, label in zip(legend.legend_handles, legend.get_texts(), strict=False):
-            words = label.get_text()
-            if isinstance(handle, Patch):
-                keys.append(f"shaded {colour_name(handle.get_facecolor())}: {words}")
-            elif isinstance(handle, Line2D):
-                style = STYLE_NAMES.get(handle.get_linestyle(), "broken")
-                keys.append(f"the {style} {colour_name(handle.get_color())} line: {words}")
-    if keys:
-        text += " Across every panel, " + "; ".join(keys) + "."
-    return text
 
 
 # --- slices of the moment set, drawn by hand (presentation attributes, no style) ------------------

@@ -188,13 +188,14 @@ def test_the_slice_caption_says_what_the_figure_draws(graded):
 
 
 def test_the_recovery_caption_names_each_line_as_it_is_drawn():
+    from hoverkit.figures.captions import figure_caption, vertical_lines
     from hoverkit.figures.recovery import recovery_figure
     from hoverkit.sim.scenario import simulate
 
     run = simulate(load_vehicle("tilted-hexarotor"), {1: 1.0}, duration=3.0)
     fig, _ = recovery_figure(run)
-    caption = svg.figure_caption(fig)
-    lines = svg.vertical_lines(fig)
+    caption = figure_caption(fig)
+    lines = vertical_lines(fig)
     assert ("solid", "black", 1.0) in lines  # the failure as drawn ...
     assert "the solid black line: rotor 1 fails, 1 s" in caption  # ... and as captioned
     for style, colour, _ in lines:
