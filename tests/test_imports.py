@@ -219,3 +219,23 @@ def test_no_package_exports_a_name_of_its_own_submodule():
                     if f"{name}.{a.asname or a.name}" in modules()
                 ]
     assert clashes == []
+
+
+def test_only_figures_draw():
+    """Every drawing is in ``figures/`` (docs/design.md §1): no other module imports matplotlib
+    (function-level imports included); the command line and the report take their figures
+    from there."""
+    drawing = []
+    for name, path in modules().items():
+        if name.startswith("hoverkit.figures."):
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                found = [node.module or ""]
+            elif isinstance(node, ast.Import):
+                found = [a.name for a in node.names]
+            else:
+                continue
+            if any(m.split(".")[0] in ("matplotlib", "mpl_toolkits") for m in found):
+                drawing.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert drawing == []
