@@ -202,3 +202,58 @@ def test_an_optional_backend_that_is_not_installed_is_a_usage_error(monkeypatch)
     )
     with pytest.raises(OptionError, match=r"needs cvxpy .*hoverkit\[bench\]"):
         solve_conic(problem, solver="cvxpy")
+
+
+def _random_lps(count: int, seed: int) -> list[LPProblem]:
+    """Small LPs like the static verdict's: box bounds, equality rows, some inequality rows;
+    every fourth one infeasible (its equality asks for more than the box gives)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        n = int(rng.integers(3, 9))
+        E = rng.normal(size=(int(rng.integers(1, 4)), n))
+        inside = rng.uniform(0.0, 10.0, size=n)
+        e = E @ inside if k % 4 else E @ inside + 1e3 * np.sign(E[:, 0])
+        A_ub = rng.normal(size=(int(rng.integers(0, 5)), n))
+        out.append(
+            LPProblem(
+                c=rng.normal(size=n),
+                lower=np.zeros(n),
+                upper=np.full(n, 10.0),
+                E=E,
+                e=e,
+                A_ub=A_ub if len(A_ub) else None,
+                b_ub=A_ub @ inside + 1.0 if len(A_ub) else None,
+            )
+        )
+    return out
+
+
+def test_the_reused_highs_instance_answers_as_a_fresh_one():
+    """HiGHS solves reuse one instance per thread: whatever was solved before (in any order,
+    with an iteration cap or not), each answer (status, point, duals, certificates) is bit for
+    bit a fresh instance's."""
+    from hoverkit.numerics.solvers.highs import highs_answer, highs_model
+
+    lps = _random_lps(40, seed=3)
+
+    def fresh(p):
+        h, R = highs_model(p, 1e-9, None)
+        h.run()
+        return highs_answer(h, p.canonical, R)
+
+    expected = [fresh(p) for p in lps]
+    assert {a.status for a in expected} == {"Optimal", "Infeasible"}
+    for order in (range(len(lps)), np.random.default_rng(5).permutation(len(lps))):
+        for j, k in enumerate(order):
+            if j % 3 == 0:  # a capped solve first: its cap must not stay
+                capped = solve.LP_BACKENDS["highs"](lps[(k + 1) % len(lps)], 1e-6, 1)
+                assert capped.status in ("Iteration limit reached", "Optimal", "Infeasible")
+            got = solve.LP_BACKENDS["highs"](lps[k], 1e-9, None)
+            want = expected[k]
+            assert got.status == want.status
+            for a, b in ((got.x, want.x), (got.z, want.z)):
+                assert (a is None and b is None) or np.array_equal(a, b)
+            assert len(got.certificates) == len(want.certificates)
+            for a, b in zip(got.certificates, want.certificates, strict=True):
+                assert np.array_equal(a, b)
