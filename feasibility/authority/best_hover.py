@@ -290,16 +290,17 @@ class BasicSolutions:
         x_hi = np.einsum("ipk,rikj->kjrip", at_hi, W)
         self.X_lo, self.X_hi = x_lo.reshape(n, n * R * K), x_hi.reshape(n, n * R * K)
         q = Y.shape[1]
-        self.Y_lo = np.einsum("kjrip,rqj->kripq", x_lo, Y).reshape(n, R * K * q)
-        self.Y_hi = np.einsum("kjrip,rqj->kripq", x_hi, Y).reshape(n, R * K * q)
+        # the readings component-major (each component's (R, K) plane contiguous)
+        self.Y_lo = np.einsum("kjrip,rqj->kqrip", x_lo, Y).reshape(n, q * R * K)
+        self.Y_hi = np.einsum("kjrip,rqj->kqrip", x_hi, Y).reshape(n, q * R * K)
         self.shape = (R, K)
         self.q = q
-        self.keep = np.repeat(keep, P, axis=1)  # (R, K)
+        self.keep_flat = np.repeat(keep, P, axis=1).reshape(R * K)  # (R K,): has a basis
 
     def __call__(self, lower: np.ndarray, upper: np.ndarray):
-        """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions and
-        (B, R, K) whether each lies within its bounds to ``WALK_FEASIBILITY_RTOL`` of the
-        largest (and has a basis)."""
+        """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions (a view
+        whose components ``[..., j]`` are contiguous planes) and (B, R, K) whether each lies
+        within its bounds to ``WALK_FEASIBILITY_RTOL`` of the largest (and has a basis)."""
         B, n = lower.shape
         R, K = self.shape
         X = (lower @ self.X_lo + upper @ self.X_hi).reshape(B, n, R * K)
@@ -308,11 +309,10 @@ class BasicSolutions:
         )
         tol = WALK_FEASIBILITY_RTOL * scale
         lo, hi = lower - tol, upper + tol
-        valid = np.broadcast_to(self.keep.reshape(1, R * K), (B, R * K)).copy()
-        for j in range(n):  # input by input: a reduction over a short last axis is slow
-            valid &= (X[:, j] >= lo[:, j, None]) & (X[:, j] <= hi[:, j, None])
-        out = (lower @ self.Y_lo + upper @ self.Y_hi).reshape(B, R, K, self.q)
-        return out, valid.reshape(B, R, K)
+        # over the inputs, a middle axis: a reduction over a short last axis is slow
+        valid = np.all((X >= lo[:, :, None]) & (X <= hi[:, :, None]), axis=1) & self.keep_flat
+        out = (lower @ self.Y_lo + upper @ self.Y_hi).reshape(B, self.q, R, K)
+        return np.moveaxis(out, 1, -1), valid.reshape(B, R, K)
 
 
 # --- the problem of one case ---------------------------------------------------------------------
@@ -392,8 +392,8 @@ class _Problem:
         if rays is not None:  # every ray and sign in one batch
             f, t, ok = rays
             _, R, K, _ = f.shape
-            a = np.einsum("brkj,bj->brk", f, c)
-            side = np.sqrt(np.maximum(np.einsum("brkj,brkj->brk", f, f) - a * a, 0.0))
+            a = _dot(f, c[:, None, None, :])
+            side = np.sqrt(np.maximum(_dot(f, f) - a * a, 0.0))
             side = np.where(ok, side, 0.0).max(axis=2, initial=0.0)  # (B, R)
             target, half = _band(self.mg, delta[:, None], side)
             a2 = a.reshape(-1, K)
@@ -458,12 +458,23 @@ def _band(mg: float, delta: np.ndarray, side: np.ndarray):
 def _cap_support(g: np.ndarray, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """``max d . g`` over the unit ``d`` within chord ``delta`` of ``c`` (the cap of angular
     radius ``ρ = 2 asin(δ / 2)``): ``|g| cos(max(ψ - ρ, 0))`` with ``ψ`` the angle of ``g``
-    from ``c``; ``g`` (B, K, 3), ``c`` (B, 3), ``delta`` (B,) -> (B, K)."""
-    norm = np.linalg.norm(g, axis=2)
-    along = np.einsum("bkj,bj->bk", g, c)
-    psi = np.arctan2(np.sqrt(np.maximum(norm * norm - along * along, 0.0)), along)
-    rho = 2.0 * np.arcsin(np.minimum(0.5 * delta, 1.0))[:, None]
-    return np.where(rho > 0, norm * np.cos(np.maximum(psi - rho, 0.0)), along)
+    from ``c``; ``g`` (B, K, 3), ``c`` (B, 3), ``delta`` (B,) -> (B, K).  Without angles:
+    ``|g| cos(ψ - ρ) = a cos ρ + p sin ρ`` with ``a = c . g`` and ``p = |g - a c|``, where
+    ``ψ > ρ``, i.e. ``a < |g| cos ρ``; ``|g|`` elsewhere (``a`` itself when ``δ = 0``)."""
+    norm = np.sqrt(_dot(g, g))
+    along = _dot(g, c[:, None, :])
+    across = np.sqrt(np.maximum(norm * norm - along * along, 0.0))
+    half = np.minimum(0.5 * delta, 1.0)[:, None]  # sin(ρ / 2)
+    cos_rho = 1.0 - 2.0 * half * half
+    sin_rho = 2.0 * half * np.sqrt(1.0 - half * half)
+    tipped = np.where(along < norm * cos_rho, along * cos_rho + across * sin_rho, norm)
+    return np.where(delta[:, None] > 0, tipped, along)
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``x . y`` over the last axis (3 components; broadcast), component by component: the
+    readings of :class:`BasicSolutions` hold each component as a contiguous plane."""
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
 
 
 def _octahedron_radius(ends: np.ndarray) -> np.ndarray:
@@ -564,7 +575,7 @@ class _Search:
 
     def __init__(self, problem: _Problem, witness: dict) -> None:
         self.p = problem
-        self._ranks: dict[tuple[int, ...], bool] = {}
+        self._ranks: dict[int, bool] = {}  # by held set, as a bit mask
         p = problem
         rank = numeric_rank(p.F2)
         self.ok = rank == 3 and p.n >= 4
@@ -613,12 +624,13 @@ class _Search:
             rays = tuple(wide(x) for x in rays)
         return rays, (wide(g), wide(gok))
 
-    def _ranks_ok(self, held: tuple[int, ...]) -> bool:
-        """The rank conditions of the controlled columns (§3), per held set."""
+    def _ranks_ok(self, held: int) -> bool:
+        """The rank conditions of the controlled columns (§3), per held set (a bit mask:
+        bit ``k`` for column ``k``)."""
         if held not in self._ranks:
             from hoverkit.feasibility.static.verdict import ranks
 
-            ctrl = [k for k in range(self.p.n) if k not in held]
+            ctrl = [k for k in range(self.p.n) if not held >> k & 1]
             r2, rw = ranks(self.p.F1[:, ctrl], self.p.F2[:, ctrl])
             self._ranks[held] = r2 == 3 and rw >= 4
         return self._ranks[held]
@@ -642,9 +654,7 @@ class _Search:
         if len(point):  # the rank conditions once per distinct held set
             codes = held[point] @ (1 << np.arange(p.n, dtype=np.int64))  # each held set a bit mask
             patterns, which = np.unique(codes, return_inverse=True)
-            ok = np.array(
-                [self._ranks_ok(tuple(k for k in range(p.n) if code >> k & 1)) for code in patterns]
-            )
+            ok = np.array([self._ranks_ok(int(code)) for code in patterns])
             possible[point] &= ok[which]
         lower = np.where(held, np.clip(low, p.lo, p.hi), p.lo)
         upper = np.where(held, np.clip(high, p.lo, p.hi), p.hi)
