@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from functools import cache
+from typing import TYPE_CHECKING, TextIO
 
-from tqdm import tqdm
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 #: Seconds a job runs before its bar appears on a terminal (a quick job draws nothing).
 BAR_DELAY_S = 1.0
@@ -37,21 +39,33 @@ PLAIN_FORMAT = (
 BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{eta}, {rate_fmt}{postfix}]"
 
 
-class _Bar(tqdm):
+@cache
+def _tqdm():
+    """tqdm, imported when a line or bar is first due (a quick job never loads it)."""
+    from tqdm import tqdm
+
+    return tqdm
+
+
+@cache
+def _bar_class():
     """A tqdm bar whose rate and ETA are those of its :class:`Progress`."""
 
-    def __init__(self, progress: Progress, **options) -> None:
-        self.progress = progress  # before tqdm draws its first frame
-        super().__init__(**options)
+    class _Bar(_tqdm()):
+        def __init__(self, progress: Progress, **options) -> None:
+            self.progress = progress  # before tqdm draws its first frame
+            super().__init__(**options)
 
-    @property
-    def format_dict(self):
-        values = super().format_dict
-        rate, eta = self.progress.estimate(self.n, self.total)
-        values["eta"] = eta
-        if rate is not None:
-            values["rate"] = rate
-        return values
+        @property
+        def format_dict(self):
+            values = super().format_dict
+            rate, eta = self.progress.estimate(self.n, self.total)
+            values["eta"] = eta
+            if rate is not None:
+                values["rate"] = rate
+            return values
+
+    return _Bar
 
 
 class Progress:
@@ -105,7 +119,7 @@ class Progress:
         if self.bar is None:
             if now - self.start < BAR_DELAY_S:
                 return
-            self.bar = _Bar(
+            self.bar = _bar_class()(
                 self,
                 total=total,
                 desc=self.label,
@@ -124,7 +138,7 @@ class Progress:
         (``MM:SS``), or ``(None, "?")`` while fewer than :data:`ETA_MIN_ITEMS` of them, or less
         than :data:`ETA_MIN_S` of them, are in; ``00:00`` once every item is done."""
         if total and done >= total:
-            return None, tqdm.format_interval(0)
+            return None, _tqdm().format_interval(0)
         if self.first is None or not total:
             return None, "?"
         since, count = self.first
@@ -132,11 +146,11 @@ class Progress:
         if done - count < ETA_MIN_ITEMS or span < ETA_MIN_S:
             return None, "?"
         rate = (done - count) / span
-        return rate, tqdm.format_interval((total - done) / rate)
+        return rate, _tqdm().format_interval((total - done) / rate)
 
     def _line(self, done: int, total: int, elapsed: float) -> None:
         rate, eta = self.estimate(done, total, now=self.start + elapsed)
-        meter = tqdm.format_meter(
+        meter = _tqdm().format_meter(
             done,
             total,
             elapsed,
