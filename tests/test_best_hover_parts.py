@@ -1,5 +1,6 @@
-"""The best-hover search's parts against brute force: the basic solutions of a slice and the
-support of a cap of directions (feasibility/authority/best_hover.py)."""
+"""The best-hover search's parts against brute force: the basic solutions of a slice, the
+support of a cap of directions (feasibility/authority/best_hover.py) and the compiled pass over
+cells against the row-by-row envelope (feasibility/authority/band_kernel.py)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ import itertools
 import numpy as np
 import pytest
 
+from hoverkit.feasibility.authority.band_kernel import band_max, cell_reaches
 from hoverkit.feasibility.authority.best_hover import BasicSolutions, _cap_support
+from hoverkit.numerics.linalg import null_space
 
 
 def _naive_basic_solutions(A, lower, upper):
@@ -66,3 +69,61 @@ def test_cap_support_is_the_most_any_direction_of_the_cap_reaches(seed):
         reached = (d @ g[b].T).max(axis=0)
         assert np.all(bound[b] >= reached - 1e-12)  # an upper bound over the cap
         np.testing.assert_allclose(bound[b], reached, rtol=0.0, atol=0.05 * np.abs(g[b]).max())
+
+
+def _reaches_by_rows(slices, lower, upper, c, delta, mg):
+    """The reference of cell_reaches: the readings of the slices' basic solutions, the band
+    of c . f over each cell, and band_max row by row."""
+    readings, ok = slices(lower, upper)
+    B, R, K, _ = readings.shape
+    pos, neg = np.full((B, R), -np.inf), np.full((B, R), -np.inf)
+    for b in range(B):
+        for r in range(R):
+            f, t = readings[b, r, ok[b, r], :3], readings[b, r, ok[b, r], 3]
+            a = f @ c[b]
+            side = np.sqrt(np.maximum(np.sum(f * f, axis=1) - a * a, 0.0)).max(initial=0.0)
+            d = delta[b]
+            den = 1.0 - 0.5 * d * d
+            if den > 0:
+                lo = min(mg - d * side, (mg - d * side) / den)
+                hi = max(mg + d * side, (mg + d * side) / den)
+                target, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            else:
+                target, half = mg, np.inf
+            for sign, out in ((1.0, pos), (-1.0, neg)):
+                out[b, r] = band_max(
+                    a[None], sign * t[None], np.ones((1, len(a)), bool), [target], [half]
+                )[0]
+    return pos, neg
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cell_reaches_is_the_row_by_row_envelope(seed):
+    """The compiled pass over cells gives, bit for bit in the finite entries and exactly in
+    the empty ones, what the readings and band_max give row by row."""
+    rng = np.random.default_rng(seed)
+    n, R, B = int(rng.integers(4, 7)), 3, 24
+    F1 = rng.normal(size=(3, n)) + np.array([[0.0], [0.0], [1.0]])
+    F2 = rng.normal(size=(3, n)) * 0.2
+    rays = [w / np.linalg.norm(w) for w in rng.normal(size=(R, 3))]
+    slices = BasicSolutions(
+        np.array([null_space(w[None, :]).T @ F2 for w in rays]),
+        np.concatenate(
+            [np.broadcast_to(F1, (R, 3, n)), np.array([F2.T @ w for w in rays])[:, None]], axis=1
+        ),
+    )
+    lower = np.zeros((B, n)) + rng.uniform(0.0, 0.5, size=(B, n)) * (rng.uniform(size=(B, n)) < 0.3)
+    upper = np.full((B, n), 4.0) - rng.uniform(0.0, 1.0, size=(B, n)) * (
+        rng.uniform(size=(B, n)) < 0.3
+    )
+    c = rng.normal(size=(B, 3)) + np.array([0.0, 0.0, 2.0])
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    delta = np.where(rng.uniform(size=B) < 0.3, 0.0, rng.uniform(0.0, 1.6, size=B))
+    mg = 0.5 * float(np.linalg.norm(F1 @ np.full(n, 4.0)))
+    x, readings = slices.flat(lower, upper)
+    got = cell_reaches(lower, upper, x, readings, slices.keep_flat, R, c, delta, mg)
+    want = _reaches_by_rows(slices, lower, upper, c, delta, mg)
+    for g, w in zip(got, want, strict=True):
+        assert np.array_equal(np.isfinite(g), np.isfinite(w))
+        assert np.isfinite(w).any()
+        np.testing.assert_allclose(g[np.isfinite(w)], w[np.isfinite(w)], rtol=1e-12, atol=1e-12)

@@ -27,8 +27,103 @@ from hoverkit.numerics.tolerances import WALK_FEASIBILITY_RTOL
 _IN2 = types.Array(float64, 2, "C", readonly=True)
 _IN1 = types.Array(float64, 1, "C", readonly=True)
 _OK2 = types.Array(boolean, 2, "C", readonly=True)
-#: The kernel's one signature: ``(a, t, valid, target, half, out)``.
+_OK1 = types.Array(boolean, 1, "C", readonly=True)
+#: The row kernel's one signature: ``(a, t, valid, target, half, out)``.
 BAND_SIGNATURE = types.void(_IN2, _IN2, _OK2, _IN1, _IN1, float64[::1])
+#: The cell kernel's one signature: ``(lower, upper, x, y, keep, rays, c, delta, mg, pos,
+#: neg)``.
+CELLS_SIGNATURE = types.void(
+    _IN2,
+    _IN2,
+    _IN2,
+    _IN2,
+    _OK1,
+    types.int64,
+    _IN2,
+    _IN1,
+    float64,
+    float64[:, ::1],
+    float64[:, ::1],
+)
+
+
+@njit(cache=True)
+def _envelope_max(xs, ys, m, target, half, order_key, hx, hy):  # pragma: no cover - compiled
+    """``max {t : (a, t) ∈ conv{(xs_i, ys_i) : i < m}, |a - target| <= half}`` (``-inf``
+    when the hull misses the band); ``order_key``, ``hx``, ``hy`` scratch of length >= m."""
+    if m == 0:
+        return -np.inf
+    scale = 1.0
+    for i in range(m):
+        if abs(xs[i]) > scale:
+            scale = abs(xs[i])
+    eps = WALK_FEASIBILITY_RTOL * scale
+    lo = target - half
+    hi = target + half
+    # sort by a, then t descending: the first of equal a carries the most t
+    for i in range(m):
+        order_key[i] = xs[i]
+    order = np.argsort(order_key[:m], kind="mergesort")
+    amin = xs[order[0]]
+    amax = xs[order[m - 1]]
+    if amax < lo - eps or amin > hi + eps:
+        return -np.inf
+    x_lo = max(lo, amin)
+    x_hi = min(hi, amax)
+    if x_lo > x_hi:  # missed by round-off only: the nearest end
+        if amin > hi:
+            x_lo = amin
+            x_hi = amin
+        else:
+            x_lo = amax
+            x_hi = amax
+    # upper hull (monotone chain); equal a: keep the largest t
+    h = 0
+    i = 0
+    while i < m:
+        px = xs[order[i]]
+        py = ys[order[i]]
+        j = i + 1
+        while j < m and xs[order[j]] == px:
+            if ys[order[j]] > py:
+                py = ys[order[j]]
+            j += 1
+        i = j
+        while h >= 2:
+            cross = (hx[h - 1] - hx[h - 2]) * (py - hy[h - 2]) - (hy[h - 1] - hy[h - 2]) * (
+                px - hx[h - 2]
+            )
+            if cross >= 0.0:
+                h -= 1
+            else:
+                break
+        hx[h] = px
+        hy[h] = py
+        h += 1
+    best = -np.inf
+    for q in range(h):
+        if x_lo <= hx[q] <= x_hi and hy[q] > best:
+            best = hy[q]
+    for e in range(2):
+        x = x_lo if e == 0 else x_hi
+        if x <= hx[0]:
+            value = hy[0]
+        elif x >= hx[h - 1]:
+            value = hy[h - 1]
+        else:
+            value = -np.inf
+            for q in range(h - 1):
+                if hx[q] <= x <= hx[q + 1]:
+                    width = hx[q + 1] - hx[q]
+                    if width <= 0.0:
+                        value = max(hy[q], hy[q + 1])
+                    else:
+                        lam = (x - hx[q]) / width
+                        value = hy[q] + lam * (hy[q + 1] - hy[q])
+                    break
+        if value > best:
+            best = value
+    return best
 
 
 @njit(cache=True)
@@ -36,89 +131,80 @@ def _band_max_kernel(a, t, valid, target, half, out):  # pragma: no cover - comp
     rows, k = a.shape
     xs = np.empty(k)
     ys = np.empty(k)
+    key = np.empty(k)
     hx = np.empty(k)
     hy = np.empty(k)
     for r in range(rows):
         m = 0
-        scale = 1.0
         for i in range(k):
             if valid[r, i]:
                 xs[m] = a[r, i]
                 ys[m] = t[r, i]
                 m += 1
-                if abs(a[r, i]) > scale:
-                    scale = abs(a[r, i])
-        out[r] = -np.inf
-        if m == 0:
-            continue
-        eps = WALK_FEASIBILITY_RTOL * scale
-        lo = target[r] - half[r]
-        hi = target[r] + half[r]
-        # sort by a, then t descending: the first of equal a carries the most t
-        key = np.empty(m)
-        for i in range(m):
-            key[i] = xs[i]
-        order = np.argsort(key, kind="mergesort")
-        amin = xs[order[0]]
-        amax = xs[order[m - 1]]
-        if amax < lo - eps or amin > hi + eps:
-            continue
-        x_lo = max(lo, amin)
-        x_hi = min(hi, amax)
-        if x_lo > x_hi:  # missed by round-off only: the nearest end
-            if amin > hi:
-                x_lo = amin
-                x_hi = amin
-            else:
-                x_lo = amax
-                x_hi = amax
-        # upper hull (monotone chain); equal a: keep the largest t
-        h = 0
-        i = 0
-        while i < m:
-            px = xs[order[i]]
-            py = ys[order[i]]
-            j = i + 1
-            while j < m and xs[order[j]] == px:
-                if ys[order[j]] > py:
-                    py = ys[order[j]]
-                j += 1
-            i = j
-            while h >= 2:
-                cross = (hx[h - 1] - hx[h - 2]) * (py - hy[h - 2]) - (hy[h - 1] - hy[h - 2]) * (
-                    px - hx[h - 2]
-                )
-                if cross >= 0.0:
-                    h -= 1
-                else:
-                    break
-            hx[h] = px
-            hy[h] = py
-            h += 1
-        best = -np.inf
-        for q in range(h):
-            if x_lo <= hx[q] <= x_hi and hy[q] > best:
-                best = hy[q]
-        for e in range(2):
-            x = x_lo if e == 0 else x_hi
-            if x <= hx[0]:
-                value = hy[0]
-            elif x >= hx[h - 1]:
-                value = hy[h - 1]
-            else:
-                value = -np.inf
-                for q in range(h - 1):
-                    if hx[q] <= x <= hx[q + 1]:
-                        width = hx[q + 1] - hx[q]
-                        if width <= 0.0:
-                            value = max(hy[q], hy[q + 1])
-                        else:
-                            lam = (x - hx[q]) / width
-                            value = hy[q] + lam * (hy[q + 1] - hy[q])
+        out[r] = _envelope_max(xs, ys, m, target[r], half[r], key, hx, hy)
+
+
+@njit(cache=True)
+def _cells_kernel(
+    lower, upper, xs_all, ys_all, keep, rays, c, delta, mg, pos, neg
+):  # pragma: no cover
+    b_count, n = lower.shape
+    width = keep.shape[0]  # R K
+    k_count = width // rays
+    xs = np.empty(k_count)
+    ts = np.empty(k_count)
+    ns = np.empty(k_count)
+    key = np.empty(k_count)
+    hx = np.empty(k_count)
+    hy = np.empty(k_count)
+    for b in range(b_count):
+        scale = 1.0
+        for i in range(n):
+            scale = max(scale, abs(lower[b, i]), abs(upper[b, i]))
+        tol = WALK_FEASIBILITY_RTOL * scale
+        for r in range(rays):
+            m = 0
+            side = 0.0
+            for k in range(k_count):
+                col = r * k_count + k
+                if not keep[col]:
+                    continue
+                inside = True
+                for j in range(n):  # the solution, input by input, within its bounds
+                    x = xs_all[b, j * width + col]
+                    if x < lower[b, j] - tol or x > upper[b, j] + tol:
+                        inside = False
                         break
-            if value > best:
-                best = value
-        out[r] = best
+                if not inside:
+                    continue
+                f0 = ys_all[b, col]  # its readings: F1 u (3) and w . F2 u
+                f1 = ys_all[b, width + col]
+                f2 = ys_all[b, 2 * width + col]
+                a = f0 * c[b, 0] + f1 * c[b, 1] + f2 * c[b, 2]
+                across = f0 * f0 + f1 * f1 + f2 * f2 - a * a
+                side = max(side, np.sqrt(max(across, 0.0)))
+                xs[m] = a
+                ts[m] = ys_all[b, 3 * width + col]
+                ns[m] = -ts[m]
+                m += 1
+            # the values c . f can take when d . f = m g for a unit d within chord delta of c,
+            # f with |f - (c . f) c| <= side: with e = d - c, c . e = -|e|^2 / 2 and
+            # c . f = (m g - e . f_perp) / (1 - |e|^2 / 2), between the extremes of
+            # (m g +- delta side) / (1 - delta^2 / 2 .. 1); unbounded when delta >= sqrt 2
+            d = delta[b]
+            lo_num = mg - d * side
+            hi_num = mg + d * side
+            den = 1.0 - 0.5 * d * d
+            if den > 0.0:
+                lo_b = min(lo_num, lo_num / den)
+                hi_b = max(hi_num, hi_num / den)
+                target = 0.5 * (lo_b + hi_b)
+                half = 0.5 * (hi_b - lo_b)
+            else:
+                target = mg
+                half = np.inf
+            pos[b, r] = _envelope_max(xs, ts, m, target, half, key, hx, hy)
+            neg[b, r] = _envelope_max(xs, ns, m, target, half, key, hx, hy)
 
 
 def compiled_band():
@@ -129,6 +215,56 @@ def compiled_band():
         _band_max_kernel.compile(BAND_SIGNATURE)
         _band_max_kernel.disable_compile()  # a writable array converts to the read-only signature
     return _band_max_kernel
+
+
+def compiled_cells():
+    """The cell kernel, compiled (or loaded from numba's cache) on first use for
+    :data:`CELLS_SIGNATURE` alone."""
+    if not _cells_kernel.signatures:
+        _cells_kernel.compile(CELLS_SIGNATURE)
+        _cells_kernel.disable_compile()
+    return _cells_kernel
+
+
+def cell_reaches(
+    lower: np.ndarray,
+    upper: np.ndarray,
+    solutions: np.ndarray,
+    readings: np.ndarray,
+    keep: np.ndarray,
+    rays: int,
+    c: np.ndarray,
+    delta: np.ndarray,
+    mg: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The reaches of every ray's moment set over cells, in one compiled pass: ``(pos, neg)``
+    (B, R), the largest ``+t`` and ``-t`` over ``conv Q_r`` within the band of ``c . f``.
+
+    For each cell ``b`` (centre ``c_b``, chord ``delta_b``; bounds ``lower_b``, ``upper_b``)
+    and ray ``r``: the basic solutions of the ray's slice (``solutions`` (B, n R K), component
+    ``j`` of solution ``k`` at ``j R K + r K + k``; ``keep`` (R K) whether each has a basis)
+    within the bounds to ``WALK_FEASIBILITY_RTOL`` of the largest, read as ``f = F1 x`` and
+    ``t = w_r . F2 x`` (``readings`` (B, 4 R K), the same layout); ``S`` the largest ``|f -
+    (c . f) c|``; the band ``(m g ± δ S) / (1 - δ² / 2 .. 1)`` (unbounded for ``δ >= √2``);
+    then :func:`band_max` of ``(c . f, ±t)`` over it
+    (:class:`~hoverkit.feasibility.authority.best_hover.BasicSolutions` gives both arrays)."""
+    b_count = len(lower)
+    pos = np.empty((b_count, rays))
+    neg = np.empty((b_count, rays))
+    compiled_cells()(
+        np.ascontiguousarray(lower, dtype=float),
+        np.ascontiguousarray(upper, dtype=float),
+        np.ascontiguousarray(solutions, dtype=float),
+        np.ascontiguousarray(readings, dtype=float),
+        np.ascontiguousarray(keep, dtype=bool),
+        int(rays),
+        np.ascontiguousarray(c, dtype=float),
+        np.ascontiguousarray(delta, dtype=float),
+        float(mg),
+        pos,
+        neg,
+    )
+    return pos, neg
 
 
 def band_max(

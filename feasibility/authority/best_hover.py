@@ -102,7 +102,7 @@ from hoverkit.numerics.tolerances import (
 )
 from hoverkit.results import Result
 
-from .band_kernel import band_max
+from .band_kernel import cell_reaches
 from .grading import RequirementGrade
 
 #: Above this many basic solutions per vertex set the search is not run (the witness stands).
@@ -297,6 +297,13 @@ class BasicSolutions:
         self.q = q
         self.keep_flat = np.repeat(keep, P, axis=1).reshape(R * K)  # (R K,): has a basis
 
+    def flat(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The solutions ``x`` (B, n R K) and their readings ``Y x`` (B, q R K) for bounds
+        (B, n), component-major (component ``j`` of solution ``k`` of slice ``r`` at
+        ``j R K + r K + k``): two matrix products each."""
+        x = lower @ self.X_lo + upper @ self.X_hi
+        return x, lower @ self.Y_lo + upper @ self.Y_hi
+
     def __call__(self, lower: np.ndarray, upper: np.ndarray):
         """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions (a view
         whose components ``[..., j]`` are contiguous planes) and (B, R, K) whether each lies
@@ -371,42 +378,21 @@ class _Problem:
         self.rays.append(w)
         return len(self.rays) - 1
 
-    def sets(self, lower: np.ndarray, upper: np.ndarray):
-        """The vertex candidates of every set at these bounds (B, n): along the rays
-        ``(f, t, valid)`` (B, R, K, 3), (B, R, K), (B, R, K) with ``f = F1 u`` and
-        ``t = w_r . F2 u``, and the zero-moment forces ``(g, valid)`` (B, K, 3), (B, K)."""
-        rays = None
-        if self.rays:
-            Y, ok = self.slices(lower, upper)
-            rays = (Y[..., :3], Y[..., 3], ok)
-        Y, ok = self.zero_moment(lower, upper)
-        return rays, (Y[:, 0], ok[:, 0])
-
-    def values(self, sets, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    def values(
+        self, lower: np.ndarray, upper: np.ndarray, c: np.ndarray, delta: np.ndarray
+    ) -> np.ndarray:
         """``φ`` at directions ``c`` (B, 3) (``delta`` 0), or its upper bound over the cells of
-        chord ``delta`` around them; ``-inf`` where no hover can be."""
-        rays, (g, gok) = sets
+        chord ``delta`` around them, the inputs within ``lower``, ``upper`` (B, n); ``-inf``
+        where no hover can be.  The rays' reaches in one compiled pass
+        (:func:`~.band_kernel.cell_reaches`), the zero-moment forces as basic solutions."""
         margins = []
         reach = []
-        B = len(c)
-        if rays is not None:  # every ray and sign in one batch
-            f, t, ok = rays
-            _, R, K, _ = f.shape
-            a = _dot(f, c[:, None, None, :])
-            side = np.sqrt(np.maximum(_dot(f, f) - a * a, 0.0))
-            side = np.where(ok, side, 0.0).max(axis=2, initial=0.0)  # (B, R)
-            target, half = _band(self.mg, delta[:, None], side)
-            a2 = a.reshape(-1, K)
-            ok2 = ok.reshape(-1, K)
-            target, half = target.reshape(-1), half.reshape(-1)
-            both = band_max(
-                np.concatenate([a2, a2]),
-                np.concatenate([t.reshape(-1, K), -t.reshape(-1, K)]),
-                np.concatenate([ok2, ok2]),
-                np.concatenate([target, target]),
-                np.concatenate([half, half]),
-            ).reshape(2, B, R)
-            reach = [{1.0: both[0, :, k], -1.0: both[1, :, k]} for k in range(R)]
+        if self.rays:
+            x, readings = self.slices.flat(lower, upper)
+            pos, neg = cell_reaches(
+                lower, upper, x, readings, self.slices.keep_flat, len(self.rays), c, delta, self.mg
+            )
+            reach = [{1.0: pos[:, k], -1.0: neg[:, k]} for k in range(len(self.rays))]
         empty = np.zeros(len(c), dtype=bool)
         for r in reach:
             empty |= ~np.isfinite(r[1.0])
@@ -415,6 +401,8 @@ class _Problem:
             value = np.maximum(reach[ray][sign], 0.0) / scale
             margins.append((value - need) / need)
         if self.req.thrust_headroom is not None:
+            readings, gok = self.zero_moment(lower, upper)
+            g, gok = readings[:, 0], gok[:, 0]
             along = _cap_support(g, c, delta)
             most = np.where(gok, along, -np.inf).max(axis=1, initial=-np.inf)
             empty |= ~np.isfinite(most)
@@ -433,26 +421,6 @@ class _Problem:
             margins.append((radius - need) / need)
         phi = np.min(np.array(margins), axis=0) if margins else np.full(len(c), np.inf)
         return np.where(empty, -np.inf, phi)
-
-
-def _band(mg: float, delta: np.ndarray, side: np.ndarray):
-    """``(target, half)``: the values ``c . f`` can take when ``d . f = m g`` for some unit
-    ``d`` within chord ``delta`` of ``c``, ``f`` with a part ``|f - (c . f) c| <= side``
-    across ``c``.  With ``e = d - c``, ``c . e = -|e|² / 2`` and
-    ``c . f = (m g - e . f_⊥) / (1 - |e|² / 2)``; so it lies between the extremes of
-    ``(m g ± δ side) / (1 - δ² / 2 .. 1)`` (second order along ``c``, first order across it).
-    A cell too large for that (``δ >= √2``) gets an unbounded band."""
-    lo_num, hi_num = mg - delta * side, mg + delta * side
-    den = 1.0 - 0.5 * delta * delta
-    ok = den > 0
-    den = np.where(ok, den, 1.0)
-    lo = np.minimum(lo_num, lo_num / den)
-    hi = np.maximum(hi_num, hi_num / den)
-    lo = np.where(ok, lo, -np.inf)
-    hi = np.where(ok, hi, np.inf)
-    target = np.where(ok, 0.5 * (lo + hi), mg)
-    half = np.where(ok, 0.5 * (hi - lo), np.inf)
-    return target, half
 
 
 def _cap_support(g: np.ndarray, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
@@ -595,10 +563,10 @@ class _Search:
             self._prepare_fixed()
         self.witness = witness
 
-    # C empty when a direction has many hover inputs: the sets at U, and the strict-H forces
+    # C empty when a direction has many hover inputs: the sets at U (the bounds of every
+    # cell), and the strict-H forces
     def _prepare_fixed(self) -> None:
         p = self.p
-        self.fixed_sets = p.sets(p.lo[None], p.hi[None])
         from hoverkit.feasibility.static.hover_polytope import polytope_vertex_candidates
 
         lo, hi = p.hlo + p.strict, p.hhi - p.strict
@@ -610,19 +578,6 @@ class _Search:
             return
         y = (cand @ p.F1.T) @ self.basis  # in the domain's coordinates
         self.facets = _facets(y)
-
-    def _sets_for(self, lower, upper):
-        if self.injective:
-            return self.p.sets(lower, upper)
-        rays, (g, gok) = self.fixed_sets
-        B = len(lower)
-
-        def wide(x):
-            return np.broadcast_to(x, (B, *x.shape[1:]))
-
-        if rays is not None:
-            rays = tuple(wide(x) for x in rays)
-        return rays, (wide(g), wide(gok))
 
     def _ranks_ok(self, held: int) -> bool:
         """The rank conditions of the controlled columns (§3), per held set (a bit mask:
@@ -666,7 +621,7 @@ class _Search:
         c = np.concatenate([centres, cells_c])
         delta = np.concatenate([np.zeros(len(centres)), cells_delta])
         lower, upper, possible = self._rows(c, delta)
-        phi = self.p.values(self._sets_for(lower, upper), c, delta)
+        phi = self.p.values(lower, upper, c, delta)
         phi = np.where(possible, phi, -np.inf)
         return phi[: len(centres)], phi[len(centres) :]
 
