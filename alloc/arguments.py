@@ -11,7 +11,9 @@ And one rule per kind of scalar, each returning the checked value or raising
 :class:`~hoverkit.errors.OptionError` with one message naming the argument, the value and the
 fix: :func:`count` (an integer in ``[low, high]``), :func:`positive_finite` (a real number,
 finite and ``> 0``; :func:`non_negative_finite`: ``>= 0``), :func:`fraction` (a real number in
-``[0, 1]``, or ``(0, 1)``) and :func:`choice` (one of a fixed set of words).  A string or a
+``[0, 1]``, or ``(0, 1)``), :func:`in_range` (a real number in ``[low, high]`` or ``(low,
+high]``, with its unit: the command line's numeric options) and :func:`choice` (one of a fixed
+set of words).  A string or a
 boolean is never a number here: ``allocate(v, w, tolerance="x")`` is refused as not a number,
 not converted.
 """
@@ -136,13 +138,14 @@ def _number(name: str, value: object, need: str, fix: str) -> float:
     return float(value)
 
 
-def count(name: str, value: object, *, low: int = 1, high: int | None = None) -> int:
-    """``value`` as an ``int`` in ``[low, high]`` (``high=None``: no upper end).
+def count(name: str, value: object, *, low: int = 1, high: int | None = None, fix: str = "") -> int:
+    """``value`` as an ``int`` in ``[low, high]`` (``high=None``: no upper end); ``fix`` (default
+    "give a whole number ...") ends the message.
 
     A float, even ``2.0``, a boolean or a string is refused: a count is an integer.
     """
     span = f">= {low}" if high is None else f">= {low} and <= {high}"
-    fix = f"give a whole number {span}"
+    fix = fix or f"give a whole number {span}"
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
         raise OptionError(f"{name} {_short.repr(value)} must be an integer {span}; {fix}")
     n = int(value)
@@ -185,6 +188,45 @@ def fraction(name: str, value: object, *, open_ends: bool = False) -> float:
     if not inside:  # NaN compares False, so it lands here too
         raise OptionError(f"{name} {value!r} must be {span}; {fix}")
     return x
+
+
+def _number_text(value: float | int) -> str:
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _bound_text(bound: float | int) -> str:
+    return f"{bound:g}" if isinstance(bound, float) else str(bound)
+
+
+def in_range(
+    name: str,
+    value: object,
+    low: float | int,
+    high: float | int | None,
+    *,
+    unit: str = "",
+    low_open: bool = False,
+    hint: str = "",
+) -> float | int:
+    """``value`` if a real number, finite and within ``[low, high]`` (``(low, high]`` with
+    ``low_open``; ``high=None``: no upper end), else :class:`OptionError`: ``"--seed -3 must be
+    >= 0 and <= 4294967295; e.g. --seed 1"`` (the name, the value, the range in ``unit`` and
+    ``hint``, the fix).  An integer stays an integer (a command-line count); a string or a
+    boolean is not a number."""
+    units = f" {unit}" if unit else ""
+    fix = f"; {hint}" if hint else ""
+    top = "" if high is None else f" and <= {_bound_text(high)}"
+    span = f"{'>' if low_open else '>='} {_bound_text(low)}{top}{units}"
+    if not _is_real(value):
+        raise OptionError(
+            f"{name} {_short.repr(value)} is not a number: it must be a finite number {span}{fix}"
+        )
+    finite = math.isfinite(value)
+    above = value > low if low_open else value >= low
+    if finite and above and (high is None or value <= high):
+        return value
+    what = "" if finite else "a finite number "
+    raise OptionError(f"{name} {_number_text(value)} must be {what}{span}{fix}")
 
 
 def choice(name: str, value: object, options: Iterable[str]) -> str:

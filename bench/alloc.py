@@ -31,6 +31,7 @@ import warnings
 import numpy as np
 
 from hoverkit.alloc.allocation_data import preferred_input, wls_problem
+from hoverkit.alloc.arguments import count, fraction
 from hoverkit.alloc.wrench_sets import noisy_wrenches
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP, parse_ids
@@ -103,6 +104,15 @@ def add_case_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="F",
         help="fraction of wrenches whose optimum has a rotor at a bound, 0..1 (default 0.3)",
     )
+
+
+def check_case_arguments(args: argparse.Namespace) -> None:
+    """The one check of the numbers of :func:`add_case_arguments` (``bench alloc``,
+    ``alloc-c`` and ``alloc-arm``): at least 10 wrenches, a saturated share strictly between 0
+    and 1, a seed >= 0."""
+    count("--count", args.count, low=10, fix="give at least 10 wrenches, e.g. --count 2000")
+    fraction("--saturation", args.saturation, open_ends=True)
+    count("--seed", args.seed, low=0, fix="give a seed >= 0, e.g. --seed 1")
 
 
 # --- the wrench set -----------------------------------------------------------------------------
@@ -375,14 +385,9 @@ def run_case(full, failed, names, count, seed, target, slow_count, eps):
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print the table (or JSON)."""
-    if args.count < 10:
-        raise OptionError(f"--count {args.count} is too small; give at least 10 wrenches")
-    if not 0 < args.saturation < 1:
-        raise OptionError(f"--saturation {args.saturation} must be between 0 and 1")
-    if args.slow_count is not None and args.slow_count < 1:
-        raise OptionError(f"--slow-count {args.slow_count}: give a positive number of calls")
-    if args.seed < 0:
-        raise OptionError(f"--seed {args.seed}: give a seed >= 0")
+    check_case_arguments(args)
+    if args.slow_count is not None:
+        count("--slow-count", args.slow_count, low=1, fix="give a positive number of calls")
     names = {s.strip() for s in args.peers.split(",") if s.strip()}
     unknown = sorted(names - set(PEERS))
     if unknown:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from hoverkit.alloc.realtime import RealtimeAllocator
+from hoverkit.bench.alloc import check_case_arguments
 from hoverkit.bench.work_folder import work_folder
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP, parse_ids
@@ -293,11 +294,10 @@ def _stats(calls: np.ndarray) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Build, run in QEMU and print the table (or JSON)."""
+    check_case_arguments(args)
     reason = arm_driver.missing_tools()
     if reason:
         raise OptionError(f"bench alloc-arm: {reason}")
-    if args.count < 10:
-        raise OptionError(f"--count {args.count} is too small; give at least 10 wrenches")
     if args.daqp is not None and not (Path(args.daqp) / "include" / "api.h").is_file():
         raise OptionError(f"--daqp {args.daqp}: no DAQP C sources there (want include/api.h)")
     vehicle = load_vehicle(args.vehicle)

@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from hoverkit.alloc.allocation import allocate
-from hoverkit.bench.alloc import add_case_arguments
+from hoverkit.alloc.arguments import count
+from hoverkit.bench.alloc import add_case_arguments, check_case_arguments
 from hoverkit.bench.work_folder import work_folder
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP, parse_ids
@@ -211,19 +212,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def bench_vehicle(args: argparse.Namespace):
     """``--ring N`` as :func:`ring_vehicle`, else ``VEHICLE`` through ``load_vehicle``."""
     if args.ring is not None:
-        if not 3 <= args.ring <= 32:
-            raise OptionError(f"--ring {args.ring}: a ring has 3 to 32 rotors, e.g. --ring 16")
-        return ring_vehicle(args.ring)
+        return ring_vehicle(count("--ring", args.ring, low=3, high=32, fix="e.g. --ring 16"))
     return load_vehicle(args.vehicle)
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.count < 10:
-        raise OptionError(f"--count {args.count} is too small; give at least 10 wrenches")
-    if not 0 < args.saturation < 1:
-        raise OptionError(f"--saturation {args.saturation} must be between 0 and 1")
-    if args.seed < 0:
-        raise OptionError(f"--seed {args.seed}: give a seed >= 0")
+    check_case_arguments(args)
     if args.daqp is not None:
         root = Path(args.daqp)
         if not (root / "include" / "api.h").is_file() or not list(root.glob("src/*.c")):

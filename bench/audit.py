@@ -27,10 +27,10 @@ import warnings
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.cli.options import JSON_HELP, add_jobs_argument, jobs_from_args
 from hoverkit.cli.render import print_json, table
-from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import audit, failure_sets
 from hoverkit.feasibility.static.direction_search import force_subspace, hover_direction_seeds
 from hoverkit.feasibility.static.hover_polytope import build_hover_problem, max_margin_hover
@@ -198,12 +198,8 @@ def peer_available(module: str, peer: str) -> bool:
 
 
 def _check_options(args: argparse.Namespace) -> None:
-    if args.max_failures < 0 or args.max_failures > 11:
-        raise OptionError(
-            f"--max-failures {args.max_failures}: give 0..11 (the bench vehicle has 12 rotors)"
-        )
-    if args.samples < 1:
-        raise OptionError(f"--samples {args.samples}: give a positive number, e.g. --samples 64")
+    in_range("--max-failures", args.max_failures, 0, 11, hint="the bench vehicle has 12 rotors")
+    in_range("--samples", args.samples, 1, None, hint="e.g. --samples 64")
     args.jobs = jobs_from_args(args, "bench audit")  # checked and capped at the cores
 
 

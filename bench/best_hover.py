@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP
 from hoverkit.cli.render import print_json, table
@@ -63,10 +64,8 @@ def _failed(text: str) -> tuple[int, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
-    for name in ("repeat", "warmup"):
-        value = getattr(args, name)
-        if not 0 <= value <= 100_000 or (name == "repeat" and value == 0):
-            raise OptionError(f"--{name} {value}: give a count from 1 to 100000")
+    in_range("--repeat", args.repeat, 1, 100_000, hint="e.g. --repeat 100")
+    in_range("--warmup", args.warmup, 0, 100_000, hint="e.g. --warmup 10")
     failed = _failed(args.failed)
     healthy = load_vehicle(args.vehicle)
     vehicle = healthy.without(failed) if failed else healthy

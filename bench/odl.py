@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.bench.audit import peer_available
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.render import print_json, table
@@ -100,8 +101,8 @@ def _time(fn, repeat: int) -> tuple[float, list[int]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.repeat < 1 or args.directions < 4:
-        raise OptionError("--repeat must be >= 1 and --directions >= 4")
+    in_range("--repeat", args.repeat, 1, None, hint="e.g. --repeat 3")
+    in_range("--directions", args.directions, 4, None, hint="e.g. --directions 64")
     rows, records = [], []
     dirs = fibonacci_sphere(args.directions)
     with_peer = peer_available("cvxpy", "the cvxpy sampling peer")

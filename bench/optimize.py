@@ -22,8 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
-from hoverkit.cli.options import JSON_HELP, check_range, require_extra
+from hoverkit.cli.options import JSON_HELP, require_extra
 from hoverkit.cli.render import print_json, table
 from hoverkit.number_format import fmt
 
@@ -79,9 +80,9 @@ def _run(spec, workers: int) -> dict:
 def run(args: argparse.Namespace) -> int:
     require_extra("optimize", "pymoo")
     require_extra("optimize", "pyarrow", why="the results store")
-    check_range("--budget", args.budget, 8, 100_000, hint="e.g. 160")
-    check_range("--seed", args.seed, 0, 2**32 - 1, hint="e.g. 4")
-    check_range("--workers", args.workers, 1, 1024, hint="e.g. 2")
+    in_range("--budget", args.budget, 8, 100_000, hint="e.g. 160")
+    in_range("--seed", args.seed, 0, 2**32 - 1, hint="e.g. 4")
+    in_range("--workers", args.workers, 1, 1024, hint="e.g. 2")
     from hoverkit.study.optimize_spec import default_population, parse_optimize_spec
 
     data = {**RING_SPEC, "seed": args.seed, "budget": args.budget, "population": 16}

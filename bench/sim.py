@@ -25,10 +25,10 @@ import resource
 import statistics
 import time
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import add_jobs_argument, available_cores, jobs_from_args
 from hoverkit.cli.render import print_json, table
-from hoverkit.errors import OptionError
 from hoverkit.formats.loading import load_vehicle
 from hoverkit.sim.closed_loop_audit import closed_loop_audit
 from hoverkit.sim.scenario import simulate
@@ -186,11 +186,9 @@ def time_monte_carlo(runs: int, jobs: int) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """``hoverkit bench sim``."""
-    if args.repeat < 1:
-        raise OptionError(f"--repeat {args.repeat} must be >= 1; e.g. --repeat 3")
+    in_range("--repeat", args.repeat, 1, None, hint="e.g. --repeat 3")
     jobs = jobs_from_args(args, "bench sim") or available_cores()
-    if args.mc_runs < 1:
-        raise OptionError(f"--mc-runs {args.mc_runs} must be >= 1; e.g. --mc-runs 100")
+    in_range("--mc-runs", args.mc_runs, 1, None, hint="e.g. --mc-runs 100")
     figures = [time_simulation(args.repeat), time_disturbed(args.repeat)]
     if not args.no_audit:
         figures.append(time_audit(jobs))

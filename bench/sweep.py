@@ -37,8 +37,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
-from hoverkit.cli.options import check_range, require_extra
+from hoverkit.cli.options import require_extra
 from hoverkit.cli.render import print_json, table
 from hoverkit.feasibility.authority.moment_set import forget_moment_sets
 from hoverkit.feasibility.static.hover_polytope import forget_vertex_bases
@@ -243,10 +244,10 @@ def projection(task_s: float, overhead_s: float) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     """``hoverkit bench sweep``: always exit 0 (a benchmark answers with figures)."""
-    check_range("--designs", args.designs, 2, 100_000, hint="e.g. --designs 100")
-    check_range("--overhead-tasks", args.overhead_tasks, 0, 10**6, hint="e.g. 500")
-    check_range("--dask-workers", args.dask_workers, 1, 256, hint="e.g. 2")
-    check_range("--sweep-designs", args.sweep_designs, 0, 10**7, hint="e.g. 10000")
+    in_range("--designs", args.designs, 2, 100_000, hint="e.g. --designs 100")
+    in_range("--overhead-tasks", args.overhead_tasks, 0, 10**6, hint="e.g. 500")
+    in_range("--dask-workers", args.dask_workers, 1, 256, hint="e.g. 2")
+    in_range("--sweep-designs", args.sweep_designs, 0, 10**7, hint="e.g. 10000")
     if args.overhead_tasks or args.sweep_designs:  # before the per-design timing
         why = "its Dask runs (--overhead-tasks 0 --sweep-designs 0 leave them out)"
         require_extra("cluster", "distributed", why=why)

@@ -10,6 +10,7 @@ import numpy as np
 from hoverkit.alloc.allocation import allocate
 from hoverkit.alloc.allocation_data import AXES
 from hoverkit.alloc.allocation_result import AllocationResult
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import exit_code_for
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import check_case, failed_label
@@ -22,7 +23,6 @@ from hoverkit.numerics.tolerances import DISPLAY_ZERO_ATOL, SOLVED_RTOL
 
 from .alloc_parser import CRITERION, STATUS_TEXT
 from .options import (
-    check_range,
     parse_floats,
     vehicle_from_args,
 )
@@ -132,12 +132,12 @@ def run_allocate(args: argparse.Namespace) -> int:
     if args.weights:
         options["weights"] = parse_weights(args.weights)
     if args.regularization is not None:
-        options["regularization"] = check_range(
+        options["regularization"] = in_range(
             "--regularization",
             args.regularization,
             0.0,
             MAX_REGULARIZATION,
-            lo_open=True,
+            low_open=True,
             hint="e.g. --regularization 1e-6",
         )
     groups = parse_groups(args.groups)

@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import math
 
+from hoverkit.alloc.arguments import in_range, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.sim.disturbance import Disturbances, Gust, ModelMismatch
 from hoverkit.sim.plant import NonIdealities
@@ -80,8 +81,8 @@ def parse_mismatch(text: str) -> ModelMismatch:
 
 def disturbances_from_args(args: argparse.Namespace) -> Disturbances:
     """The :class:`Disturbances` of the options (checked; each bad one a one-line error)."""
-    if args.drag_area is not None and not 0 <= args.drag_area <= 10:
-        raise OptionError(f"--drag-area {args.drag_area!r} must be in [0, 10] m^2, e.g. 0.03")
+    if args.drag_area is not None:
+        in_range("--drag-area", args.drag_area, 0.0, 10.0, unit="m^2", hint="e.g. 0.03")
     return Disturbances(
         wind_m_s=parse_wind(args.wind),
         turbulence=args.turbulence,
@@ -96,15 +97,12 @@ def nonideal_from_args(args: argparse.Namespace) -> NonIdealities:
     base = NonIdealities.ideal() if args.ideal else NonIdealities()
     changes = {}
     if args.motor_tau is not None:
-        if not 0 <= args.motor_tau <= 1:
-            raise OptionError(f"--motor-tau {args.motor_tau!r} must be in [0, 1] s, e.g. 0.02")
+        in_range("--motor-tau", args.motor_tau, 0.0, 1.0, unit="s", hint="e.g. 0.02")
         changes["motor_time_constant_s"] = args.motor_tau or None
     if args.motor_rate_limit is not None:
-        if not (math.isfinite(args.motor_rate_limit) and args.motor_rate_limit > 0):
-            raise OptionError(
-                f"--motor-rate-limit {args.motor_rate_limit!r} must be a number of rad/s^2 > 0, "
-                "e.g. 20000"
-            )
+        positive_finite(
+            "--motor-rate-limit", args.motor_rate_limit, unit="rad/s^2", fix="e.g. 20000"
+        )
         changes["motor_rate_limit_rad_s2"] = args.motor_rate_limit
     return dataclasses.replace(base, **changes) if changes else base
 

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.assumption_effects import assumption_effects, assumption_lines
 from hoverkit.feasibility.audit import (
@@ -360,8 +361,7 @@ def audit_sizes(args: argparse.Namespace, name: str, rotors: int) -> int:
     k = args.max_failures if args.max_failures is not None else min(1, rotors - 1)
     required = args.require_tolerance
     if required is not None:
-        if required < 0:
-            raise OptionError(f"--require-tolerance {required} must be >= 0")
+        in_range("--require-tolerance", required, 0, None, hint="e.g. --require-tolerance 1")
         if required >= rotors:
             raise OptionError(
                 f"--require-tolerance {required}: {name} has only {rotors} rotors and cannot"
@@ -374,8 +374,8 @@ def audit_sizes(args: argparse.Namespace, name: str, rotors: int) -> int:
 def run_audit(args: argparse.Namespace) -> int:
     """``hoverkit audit``: exit 0 when answered, 1 when ``--require-tolerance`` fails, 3 when
     some case could not be answered (the table or JSON is printed whole all the same)."""
-    if args.max_failures is not None and args.max_failures < 0:
-        raise OptionError(f"--max-failures {args.max_failures} must be >= 0")
+    if args.max_failures is not None:
+        in_range("--max-failures", args.max_failures, 0, None, hint="e.g. --max-failures 1")
     jobs = jobs_from_args(args, "audit")
     pct = marginal_below(args)
     requirements = requirements_from_args(args)

@@ -253,39 +253,6 @@ def one_line(text: object) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in flat)
 
 
-def _number_text(value: float | int) -> str:
-    return repr(value) if isinstance(value, float) else str(value)
-
-
-def _bound_text(bound: float | int) -> str:
-    return f"{bound:g}" if isinstance(bound, float) else str(bound)
-
-
-def check_range(
-    option: str,
-    value: float | int,
-    lo: float | int,
-    hi: float | int,
-    *,
-    unit: str = "",
-    lo_open: bool = False,
-    hint: str = "",
-) -> float | int:
-    """``value`` of ``option`` if finite and within ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``),
-    else :class:`OptionError`: ``"--seed -3 must be >= 0 and <= 4294967295; ..."`` (the option,
-    the value, the range in ``unit`` and ``hint``, the fix)."""
-    finite = not isinstance(value, float) or math.isfinite(value)
-    if finite and (value > lo if lo_open else value >= lo) and value <= hi:
-        return value
-    units = f" {unit}" if unit else ""
-    what = "" if finite else "a finite number "
-    fix = f"; {hint}" if hint else ""
-    raise OptionError(
-        f"{option} {_number_text(value)} must be {what}{'>' if lo_open else '>='} "
-        f"{_bound_text(lo)} and <= {_bound_text(hi)}{units}{fix}"
-    )
-
-
 def note(command: str, text: str) -> None:
     """One informational line for stderr (``hoverkit COMMAND: note: ...``), printed when the
     command has run (:data:`DEFERRED_WARNINGS`): a run refused as bad input prints its one
@@ -350,10 +317,12 @@ def jobs_from_args(args: argparse.Namespace, command: str) -> int | None:
     """``--jobs``, the one rule: an integer ``1..JOBS_MAX`` (else the one-line usage error),
     capped at :func:`available_cores` with a note on stderr (``hoverkit COMMAND: note: --jobs
     N capped at the C available cores``); ``None`` when not given (every available core)."""
+    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+
     jobs = getattr(args, "jobs", None)
     if jobs is None:
         return None
-    check_range("--jobs", jobs, 1, JOBS_MAX, hint="e.g. --jobs 2 (1: no worker processes)")
+    in_range("--jobs", jobs, 1, JOBS_MAX, hint="e.g. --jobs 2 (1: no worker processes)")
     cores = available_cores()
     if jobs > cores:
         note(command, f"--jobs {jobs} capped at the {cores} available cores")
@@ -468,12 +437,14 @@ def add_ardupilot_arguments(parser: argparse.ArgumentParser) -> None:
 def ardupilot_overrides(args: argparse.Namespace) -> dict[str, float]:
     """The ``load_vehicle`` keywords of the ArduPilot options given, range-checked (arm length
     and thrust > 0, the drag ratio >= 0)."""
+    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+
     overrides = {}
     for option, (key, lo, hi, unit, hint) in vehicle_ranges()["ARDUPILOT_OPTIONS"].items():
         value = getattr(args, key, None)
         if value is not None:
-            overrides[key] = check_range(
-                option, value, lo, hi, unit=unit, lo_open=key != "drag_to_thrust", hint=hint
+            overrides[key] = in_range(
+                option, value, lo, hi, unit=unit, low_open=key != "drag_to_thrust", hint=hint
             )
     return overrides
 
@@ -512,6 +483,7 @@ def parse_floats(text: str, count: int, option: str) -> list[float]:
 
 def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) -> Vehicle:
     """Load the vehicle named on the command line, with overrides and failures applied."""
+    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
     from hoverkit.formats.loading import load_vehicle
 
     from .provenance import note_input
@@ -519,8 +491,8 @@ def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) ->
     overrides = {}
     if args.mass is not None:
         lo, hi = vehicle_ranges()["MASS_RANGE_KG"]
-        check_range("--mass", args.mass, 0.0, hi, unit="kg", lo_open=True, hint="e.g. --mass 1.5")
-        overrides["mass"] = check_range("--mass", args.mass, lo, hi, unit="kg", hint="e.g. 1.5")
+        in_range("--mass", args.mass, 0.0, hi, unit="kg", low_open=True, hint="e.g. --mass 1.5")
+        overrides["mass"] = in_range("--mass", args.mass, lo, hi, unit="kg", hint="e.g. 1.5")
     if args.inertia is not None:
         overrides["inertia"] = parse_inertia(args.inertia)
     overrides.update(ardupilot_overrides(args))
@@ -593,12 +565,16 @@ def add_marginal_below(p: argparse.ArgumentParser) -> None:
 
 def marginal_below(args: argparse.Namespace) -> float:
     """``--marginal-below``, checked: a percentage 0..100 (one-line usage error otherwise)."""
-    pct = args.marginal_below
-    if not (0 <= pct <= 100):  # NaN too
-        raise OptionError(
-            f"--marginal-below {pct:g} must be a percentage within 0..100, e.g. --marginal-below 10"
-        )
-    return pct
+    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+
+    return in_range(
+        "--marginal-below",
+        args.marginal_below,
+        0.0,
+        100.0,
+        unit="%",
+        hint="e.g. --marginal-below 10",
+    )
 
 
 class MissingExtra(OptionError):

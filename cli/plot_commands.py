@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range, positive_finite
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.force_commands import case_hover, summary_at_hover
 from hoverkit.errors import OptionError
@@ -83,10 +84,9 @@ def plot_lhi(v: Vehicle, path: str, step_deg: float, thrust_rate: float | None =
     from hoverkit.figures.labels import case_title
     from hoverkit.figures.lhi import lhi_figure
 
-    if not (0.5 <= step_deg <= 90):
-        raise OptionError(f"--step {step_deg} deg must be between 0.5 and 90")
-    if thrust_rate is not None and not (math.isfinite(thrust_rate) and thrust_rate > 0):
-        raise OptionError(f"--thrust-rate {thrust_rate:g} N/s must be > 0, e.g. --thrust-rate 200")
+    in_range("--step", step_deg, 0.5, 90.0, unit="deg", hint="e.g. --step 5")
+    if thrust_rate is not None:
+        positive_finite("--thrust-rate", thrust_rate, unit="N/s", fix="e.g. --thrust-rate 200")
     missing = [r.id for r in v.rotors if r.thrust_rate is None]
     if thrust_rate is None and missing:
         raise OptionError(

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.feasibility.audit import failed_label
 from hoverkit.feasibility.relaxed.attitude import STATE_NAMES, AttitudeAnalysis
@@ -18,7 +19,7 @@ from hoverkit.feasibility.relaxed.results import (
 from hoverkit.number_format import fmt
 from hoverkit.numerics.tolerances import SOLVED_RTOL
 
-from .options import check_range, vehicle_from_args
+from .options import vehicle_from_args
 from .relaxed_parser import MAX_SEED, MAX_STARTS
 from .render import print_json, table
 
@@ -227,8 +228,8 @@ def _minima_lines(minima: tuple[RelaxedSolution, ...]) -> list[str]:
 
 
 def run_relaxed(args: argparse.Namespace) -> int:
-    check_range("--starts", args.starts, 1, MAX_STARTS, hint="e.g. --starts 8")
-    check_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
+    in_range("--starts", args.starts, 1, MAX_STARTS, hint="e.g. --starts 8")
+    in_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
     vehicle = vehicle_from_args(args)
     result = relaxed_hover(
         vehicle,

@@ -12,6 +12,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.report.browser import CHROMIUM_NAMES, BrowserError, find_chromium, render
 from hoverkit.report.html import render_html
@@ -120,8 +121,8 @@ def run_report(args: argparse.Namespace) -> int:
     require_extra("report", "jinja2")  # the page's template, before any work
     _check_paths(args)
     jobs = jobs_from_args(args, "report")
-    if args.max_failures is not None and args.max_failures < 0:
-        raise OptionError(f"--max-failures {args.max_failures} must be >= 0, e.g. 1")
+    if args.max_failures is not None:
+        in_range("--max-failures", args.max_failures, 0, None, hint="e.g. 1")
     pct = marginal_below(args)
     requirements = requirements_from_args(args)
     vehicle = vehicle_from_args(args, apply_failed=False)

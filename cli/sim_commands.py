@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.feasibility.audit import failed_label
@@ -38,7 +39,7 @@ from .disturbance_options import (
     parse_mismatch,
     split_partial,
 )
-from .options import check_range, jobs_from_args, vehicle_from_args
+from .options import jobs_from_args, vehicle_from_args
 from .render import (
     check_output_path,
     check_plot_path,
@@ -101,18 +102,24 @@ def check_run_options(args: argparse.Namespace) -> list[tuple[int, float]]:
         ("--stuck", item.strip()) for item in getattr(args, "stuck", "").split(",") if item.strip()
     ]
     failures = [(option, *parse_failures([item], option)[0]) for option, item in given + stuck]
-    check_range(
-        "--duration", args.duration, 0.0, MAX_DURATION_S, unit="s", lo_open=True, hint="e.g. 20"
+    in_range(
+        "--duration", args.duration, 0.0, MAX_DURATION_S, unit="s", low_open=True, hint="e.g. 20"
     )
     try:
         check_rate(args.rate)
     except OptionError as exc:
         raise OptionError(f"--rate: {exc}") from None
     check_steps(args.duration, args.rate, names=("--duration", "--rate"))
-    check_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
+    in_range("--seed", args.seed, 0, MAX_SEED, hint="e.g. --seed 0")
     if hasattr(args, "altitude"):
-        check_range(
-            "--altitude", args.altitude, 0.0, MAX_ALTITUDE_M, unit="m", lo_open=True, hint="e.g. 10"
+        in_range(
+            "--altitude",
+            args.altitude,
+            0.0,
+            MAX_ALTITUDE_M,
+            unit="m",
+            low_open=True,
+            hint="e.g. 10",
         )
     for option, rid, t in failures:
         if t >= args.duration:
@@ -150,7 +157,7 @@ def detection_from_args(args: argparse.Namespace, vehicle) -> tuple[RecoveryOpti
         recovery = RecoveryOptions(detection_delay_s=delay)
     except OptionError as exc:
         raise OptionError(f"--detection-delay: {exc}") from None
-    check_range("--detection-delay", delay, 0.0, MAX_DETECTION_DELAY_S, unit="s", hint="e.g. 0.01")
+    in_range("--detection-delay", delay, 0.0, MAX_DETECTION_DELAY_S, unit="s", hint="e.g. 0.01")
     return recovery, (DetectorOptions() if kind == "residual" else None)
 
 
@@ -230,7 +237,7 @@ def run_monte_carlo(args: argparse.Namespace, vehicle, failures) -> int:
     """``simulate --runs N``: the Monte Carlo of :mod:`hoverkit.sim.monte_carlo`."""
     from hoverkit.sim.monte_carlo import MAX_RUNS, MonteCarloOptions, monte_carlo
 
-    check_range("--runs", args.runs, 1, MAX_RUNS, hint="e.g. --runs 50")
+    in_range("--runs", args.runs, 1, MAX_RUNS, hint="e.g. --runs 50")
     for option, given in (
         ("--series", args.series),
         ("--gust", args.gust),
@@ -571,8 +578,8 @@ def closed_loop_for(args: argparse.Namespace, vehicle, jobs: int | None) -> Clos
             raise OptionError(f"{option} applies with --closed-loop; add --closed-loop")
         return None
     runs = 1 if args.runs is None else args.runs
-    check_range("--runs", runs, 1, 100_000, hint="e.g. --runs 50")
-    check_range("--wind", args.wind, 0.0, 50.0, unit="m/s", hint="e.g. --wind 5")
+    in_range("--runs", runs, 1, 100_000, hint="e.g. --runs 50")
+    in_range("--wind", args.wind, 0.0, 50.0, unit="m/s", hint="e.g. --wind 5")
     if runs == 1 and (args.wind or args.turbulence != "none" or args.mismatch):
         raise OptionError("--wind, --turbulence and --mismatch apply with --runs N; add --runs 50")
     if runs == 1 and args.critical_delay:

@@ -11,6 +11,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+from hoverkit.alloc.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.assumption_effects import assumption_lines
 from hoverkit.feasibility.audit import failed_label
@@ -28,7 +29,6 @@ from hoverkit.study.vocabulary import ROW_STATUSES
 from .exit_codes import EXIT_OK, EXIT_SIGINT, EXIT_UNANSWERED, exit_code_for
 from .hover_commands import audit_assumptions
 from .options import (
-    check_range,
     jobs_from_args,
     parse_floats,
     require_extra,
@@ -62,13 +62,13 @@ def engine_options(args: argparse.Namespace) -> tuple[str, int | None]:
             raise OptionError(f"{flag} runs on Dask; drop --engine {engine} or use --engine dask")
         engine = "dask"
     if args.dask_local is not None:
-        check_range("--dask-local", args.dask_local, 1, 1024, hint="e.g. --dask-local 2")
+        in_range("--dask-local", args.dask_local, 1, 1024, hint="e.g. --dask-local 2")
     jobs = jobs_from_args(args, getattr(args, "command", None) or "sweep")
     if jobs is not None and engine not in (None, "pool"):
         raise OptionError(f"--jobs sizes the process pool; with --engine {engine} drop it")
     if getattr(args, "batch", None) is not None:
-        check_range("--batch", args.batch, 1, 10**6, hint="e.g. --batch 50")
-    check_range("--chunk-seconds", args.chunk_seconds, 0, 3600, unit="s", hint="e.g. 2")
+        in_range("--batch", args.batch, 1, 10**6, hint="e.g. --batch 50")
+    in_range("--chunk-seconds", args.chunk_seconds, 0, 3600, unit="s", hint="e.g. 2")
     engine = engine or "pool"
     if engine == "dask":
         require_extra("cluster", "distributed", why="the Dask engine")
@@ -190,7 +190,7 @@ def _sweep_verdict(frame, spec: dict) -> str:
 
 def run_compare(args: argparse.Namespace) -> int:
     """``hoverkit compare``: exit 0 when every audit is answered, else 3."""
-    check_range("--max-failures", args.max_failures, 0, 16, hint="e.g. --max-failures 1")
+    in_range("--max-failures", args.max_failures, 0, 16, hint="e.g. --max-failures 1")
     designs, requirements = [], []
     for name in args.vehicles:
         one = argparse.Namespace(**{**vars(args), "vehicle": name})
@@ -366,12 +366,12 @@ def _cell(value) -> str:
 def run_min_thrust(args: argparse.Namespace) -> int:
     """``hoverkit design min-thrust``: exit 0 when answered (found or none in the scan), 3 when
     a case could not be answered."""
-    check_range("--tolerate", args.tolerate, 0, 16, hint="e.g. --tolerate 1")
+    in_range("--tolerate", args.tolerate, 0, 16, hint="e.g. --tolerate 1")
     if args.authority is not None:
-        check_range("--authority", args.authority, 0, 100, unit="%", hint="e.g. 5")
-    check_range("--scan-points", args.scan_points, 2, 10_000, hint="e.g. 48")
-    check_range("--tolerance", args.tolerance, 0, 1, lo_open=True, hint="e.g. 1e-4")
-    check_range("--max-evaluations", args.max_evaluations, 1, 100_000, hint="e.g. 400")
+        in_range("--authority", args.authority, 0, 100, unit="%", hint="e.g. 5")
+    in_range("--scan-points", args.scan_points, 2, 10_000, hint="e.g. 48")
+    in_range("--tolerance", args.tolerance, 0, 1, low_open=True, hint="e.g. 1e-4")
+    in_range("--max-evaluations", args.max_evaluations, 1, 100_000, hint="e.g. 400")
     scan = tuple(parse_floats(args.scan, 2, "--scan")) if args.scan else None
     requirements = requirements_from_args(args)
     bar = Progress("hoverkit design min-thrust", unit="check", quiet=args.quiet)

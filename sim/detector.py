@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.errors import OptionError
+from hoverkit.alloc.arguments import count, in_range
 from hoverkit.feasibility.relaxed.model import body_drag_matrix, rotor_drag_moments
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.tolerances import ISOLATION_TIE_RTOL
@@ -78,13 +78,11 @@ class DetectorOptions(Result):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        f = self.threshold_fraction
-        if isinstance(f, bool) or not isinstance(f, int | float) or not 0 < f <= 1:
-            raise OptionError(f"threshold_fraction {f!r} must be a number in (0, 1], e.g. 0.5")
+        f = in_range(
+            "threshold_fraction", self.threshold_fraction, 0, 1, low_open=True, hint="e.g. 0.5"
+        )
         object.__setattr__(self, "threshold_fraction", float(f))
-        c = self.confirm_samples
-        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10:
-            raise OptionError(f"confirm_samples {c!r} must be a whole number in 1..10, e.g. 2")
+        count("confirm_samples", self.confirm_samples, low=1, high=10, fix="e.g. 2")
 
 
 class ResidualDetector:

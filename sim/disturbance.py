@@ -45,7 +45,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import non_negative_finite, positive_finite
+from hoverkit.alloc.arguments import in_range, non_negative_finite, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.results import Result
@@ -332,9 +332,7 @@ class Disturbances(Result):
                 f"turbulence {self.turbulence!r} is unknown; one of {', '.join(TURBULENCE_W20_M_S)}"
             )
         if self.drag_area_m2 is not None:
-            a = self.drag_area_m2
-            if isinstance(a, bool) or not isinstance(a, int | float) or not 0 <= a <= 10:
-                raise OptionError(f"drag_area_m2 {a!r} must be in [0, 10] m^2 (or None)")
+            a = in_range("drag_area_m2", self.drag_area_m2, 0.0, 10.0, unit="m^2", hint="or None")
             object.__setattr__(self, "drag_area_m2", float(a))
         gusts = tuple(self.gusts)
         if not all(isinstance(g, Gust) for g in gusts):

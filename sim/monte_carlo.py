@@ -45,6 +45,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from hoverkit.alloc.arguments import count, in_range
 from hoverkit.errors import OptionError
 from hoverkit.model.requirements import FlightRequirements
 from hoverkit.model.vehicle import Vehicle
@@ -139,12 +140,8 @@ class MonteCarloOptions(Result):
         super().__post_init__()
         if self.requirements is not None and not isinstance(self.requirements, FlightRequirements):
             raise OptionError(f"requirements {self.requirements!r} is not a FlightRequirements")
-        r = self.runs
-        if isinstance(r, bool) or not isinstance(r, int) or not 1 <= r <= MAX_RUNS:
-            raise OptionError(f"runs {r!r} must be a whole number in 1..{MAX_RUNS}, e.g. 50")
-        w = self.wind_m_s
-        if isinstance(w, bool) or not isinstance(w, int | float) or not 0 <= w <= 50:
-            raise OptionError(f"wind_m_s {w!r} must be a speed in [0, 50] m/s, e.g. 5")
+        count("runs", self.runs, low=1, high=MAX_RUNS, fix="e.g. 50")
+        w = in_range("wind_m_s", self.wind_m_s, 0.0, 50.0, unit="m/s", hint="a speed, e.g. 5")
         object.__setattr__(self, "wind_m_s", float(w))
         if self.turbulence not in TURBULENCE_W20_M_S:
             raise OptionError(

@@ -32,7 +32,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count
+from hoverkit.alloc.arguments import count, in_range
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.model.requirements import FlightRequirements
 from hoverkit.model.vehicle import Vehicle
@@ -69,14 +69,9 @@ MINIMUM_JERK_PEAK_RATIO = 1.875
 def check_rate(rate_hz: float) -> float:
     """``rate_hz`` [Hz] if a finite number in :data:`RATE_RANGE_HZ`, else :class:`OptionError`."""
     lo, hi = RATE_RANGE_HZ
-    if not (
-        isinstance(rate_hz, int | float)
-        and not isinstance(rate_hz, bool)
-        and math.isfinite(rate_hz)
-        and lo <= rate_hz <= hi
-    ):
-        raise OptionError(f"rate_hz {rate_hz!r} must be in [20, 1e5] Hz (default 500)")
-    return float(rate_hz)
+    return float(
+        in_range("rate_hz", rate_hz, lo, hi, unit="Hz", hint="give one in [20, 1e5] (default 500)")
+    )
 
 
 def check_steps(duration: float, rate_hz: float, *, names=("duration", "rate_hz")) -> int:
@@ -748,13 +743,7 @@ def checked_settings(
             f"{vehicle.name} already has failed rotors {sorted(vehicle.failed)}; give the healthy "
             "vehicle and schedule the failures"
         )
-    if not (
-        isinstance(duration, int | float)
-        and not isinstance(duration, bool)
-        and math.isfinite(duration)
-        and 0 < duration <= MAX_DURATION_S
-    ):
-        raise OptionError(f"duration {duration!r} s must be a finite number > 0 and <= 600 s")
+    in_range("duration", duration, 0.0, MAX_DURATION_S, unit="s", low_open=True, hint="e.g. 20")
     rate_hz = check_rate(rate_hz)
     check_steps(float(duration), rate_hz)
     count("seed", seed, low=0, high=MAX_SEED)

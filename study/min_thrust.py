@@ -62,7 +62,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hoverkit.alloc.allocation_result import at_bound
-from hoverkit.alloc.arguments import count
+from hoverkit.alloc.arguments import count, in_range, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import (
     AuditCase,
@@ -778,10 +778,10 @@ def _answer_case(vehicle: Vehicle, case: AuditCase) -> AnswerCase:
 def _check_options(tolerate, authority_pct, scan_points, tolerance, max_evaluations) -> None:
     """:class:`OptionError` for a bad ``K``, authority share, grid, tolerance or budget."""
     count("--tolerate", tolerate, low=0)
-    if authority_pct is not None and not 0 <= authority_pct <= 100:
-        raise OptionError(f"--authority {authority_pct!r} must be a percentage within 0..100")
-    if scan_points < 2 or not tolerance > 0:
-        raise OptionError("scan_points must be >= 2 and tolerance > 0")
+    if authority_pct is not None:
+        in_range("--authority", authority_pct, 0.0, 100.0, unit="%", hint="e.g. --authority 20")
+    count("scan_points", scan_points, low=2)
+    positive_finite("tolerance", tolerance)
     count("--max-evaluations", max_evaluations, low=1)
 
 

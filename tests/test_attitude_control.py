@@ -250,9 +250,9 @@ def test_state_names_are_the_paper_order():
     [
         (lambda v: build_attitude_model(v, (0, 0, 1), {1: 1.0}), r"no value for rotor ids \[3\]"),
         (lambda v: build_attitude_model(v, (0, 0, 1), [1.0, 2.0, 3.0]), "has 3 values"),
-        (lambda v: lqr_weights(1, q_normal=-1.0), "q_normal=-1.0"),
-        (lambda v: lqr_weights(1, q_rate=float("nan")), "q_rate=nan"),
-        (lambda v: lqr_weights(1, r_input=0.0), "r_input=0.0"),
+        (lambda v: lqr_weights(1, q_normal=-1.0), r"q_normal -1\.0 must be finite and >= 0"),
+        (lambda v: lqr_weights(1, q_rate=float("nan")), "q_rate nan must be finite and >= 0"),
+        (lambda v: lqr_weights(1, r_input=0.0), r"r_input 0\.0 must be finite and > 0"),
         (
             lambda v: build_attitude_model(
                 replace(v, rotors=tuple(replace(r, k_f=None) for r in v.rotors)),

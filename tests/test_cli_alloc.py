@@ -171,8 +171,8 @@ def test_bench_alloc_table(cli):
     ("args", "message"),
     [
         (["--peers", "gurobi"], "unknown peer(s) ['gurobi']"),
-        (["--count", "3"], "--count 3 is too small"),
-        (["--saturation", "1.5"], "--saturation 1.5 must be between 0 and 1"),
+        (["--count", "3"], "--count 3 must be an integer >= 10; give at least 10 wrenches"),
+        (["--saturation", "1.5"], "--saturation 1.5 must be in (0, 1); give a fraction"),
         (["dual-tilt-trirotor"], "tiltable units"),
         (["--failed", "9"], "rotor id 9 is not a rotor"),
     ],

@@ -13,7 +13,8 @@ import math
 import pytest
 
 from hoverkit.alloc import OptionError, load_vehicle
-from hoverkit.cli.options import INERTIA_RANGE_KG_M2, check_range, one_line
+from hoverkit.alloc.arguments import in_range
+from hoverkit.cli.options import INERTIA_RANGE_KG_M2, one_line
 from hoverkit.sim import simulate
 from hoverkit.sim.scenario import MAX_STEPS
 
@@ -169,12 +170,16 @@ def test_jobs_above_the_cores_are_capped_with_a_note(cli):
     assert err.count("\n") == 1
 
 
-def test_check_range_wording():
-    assert check_range("--x", 3, 1, 5) == 3
+def test_in_range_wording():
+    assert in_range("--x", 3, 1, 5) == 3 and isinstance(in_range("--x", 3, 1, 5), int)
     with pytest.raises(OptionError, match=r"--x 0.5 must be > 0.5 and <= 2 s; e.g. 1"):
-        check_range("--x", 0.5, 0.5, 2.0, unit="s", lo_open=True, hint="e.g. 1")
+        in_range("--x", 0.5, 0.5, 2.0, unit="s", low_open=True, hint="e.g. 1")
     with pytest.raises(OptionError, match="--x nan must be a finite number >= 0"):
-        check_range("--x", math.nan, 0.0, 1.0)
+        in_range("--x", math.nan, 0.0, 1.0)
+    with pytest.raises(OptionError, match="--x '2' is not a number: it must be a finite number"):
+        in_range("--x", "2", 0.0, 5.0)
+    with pytest.raises(OptionError, match="--x True is not a number"):
+        in_range("--x", True, 0, 5)
 
 
 def test_simulate_api_limits():

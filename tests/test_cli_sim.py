@@ -108,7 +108,7 @@ def test_collinear_failure_is_reported_honestly(cli):
         (["--fail", "3@1", "--duration", "nan"], "--duration nan must be a finite number"),
         (["--fail", "3@1", "--detection-delay", "-1"], "--detection-delay: detection_delay_s"),
         (["--fail", "3@1", "--seed", "-3"], "--seed -3 must be >= 0"),
-        (["--fail", "3@1", "--rate", "5"], r"rate_hz 5.0 must be in \[20, 1e5\]"),
+        (["--fail", "3@1", "--rate", "5"], r"rate_hz 5.0 must be >= 20 and <= 100000 Hz"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(cli, argv, match):

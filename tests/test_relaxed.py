@@ -411,16 +411,21 @@ def test_reversible_rotor_may_push_down():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"starts": 0}, "starts=0"),
-        ({"starts": 2.5}, "starts=2.5"),
-        ({"seed": "a"}, "seed='a'"),
+        ({"starts": 0}, "starts 0 must be an integer >= 1"),
+        ({"starts": 2.5}, r"starts 2\.5 must be an integer >= 1"),
+        ({"starts": True}, "starts True must be an integer"),
+        ({"seed": "a"}, "seed 'a' must be an integer >= 0"),
+        ({"seed": -1}, "seed -1 must be an integer >= 0"),
         ({"bounds_on": "power"}, "bounds_on='power'"),
         ({"thrust_bounds": (3.0, 1.0)}, r"lower <= upper"),
         ({"thrust_bounds": (-1.0, 1.0)}, r"lower >= 0 for a uni-directional"),
         ({"thrust_bounds": "big"}, r"not \(lower, upper\)"),
         ({"thrust_bounds": {9: (0.0, 1.0)}}, r"rotor ids \[9\]"),
-        ({"q_rate": -1.0}, "q_rate=-1.0"),
-        ({"r_input": 0.0}, "r_input=0.0"),
+        ({"q_rate": -1.0}, r"q_rate -1\.0 must be finite and >= 0"),
+        ({"q_normal": "big"}, "q_normal 'big' is not a number"),
+        ({"q_normal": np.nan}, "q_normal nan must be finite"),
+        ({"r_input": 0.0}, r"r_input 0\.0 must be finite and > 0 \(N\^-2\)"),
+        ({"r_input": np.inf}, "r_input inf must be finite"),
     ],
 )
 def test_option_errors(hummingbird, kwargs, match):

@@ -136,7 +136,7 @@ def test_the_motor_rate_limit_and_a_partial_loss():
         (["--mismatch", "weight=0.1"], "--mismatch 'weight=0.1' is not KEY=X"),
         (["--mismatch", "mass=2"], "--mismatch: mismatch mass 2.0 must be in [0, 0.9]"),
         (["--failed", "3@1:1.5"], "the thrust left must be a fraction in [0, 1)"),
-        (["--motor-tau", "-1"], "--motor-tau -1.0 must be in [0, 1] s"),
+        (["--motor-tau", "-1"], "--motor-tau -1.0 must be >= 0 and <= 1 s"),
     ],
 )
 def test_bad_disturbance_options_are_one_line(argv, message, capsys):

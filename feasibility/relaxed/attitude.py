@@ -43,6 +43,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from hoverkit.alloc.arguments import non_negative_finite, positive_finite
 from hoverkit.errors import OptionError, SolverError
 from hoverkit.feasibility.relaxed.model import (
     body_drag_matrix,
@@ -403,11 +404,9 @@ def lqr_weights(
     r_input: float = DEFAULT_R_INPUT,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``Q = diag(q_normal, q_normal, q_rate, q_rate, q_rate)``, ``R = r_input I`` (Sec. 5.3)."""
-    for name, value, low in (("q_normal", q_normal, 0.0), ("q_rate", q_rate, 0.0)):
-        if not math.isfinite(value) or value < low:
-            raise OptionError(f"{name}={value!r} must be a finite weight >= 0")
-    if not math.isfinite(r_input) or r_input <= 0:
-        raise OptionError(f"r_input={r_input!r} must be a finite weight > 0 [N^-2]")
+    q_normal = non_negative_finite("q_normal", q_normal, fix="give a finite weight >= 0")
+    q_rate = non_negative_finite("q_rate", q_rate, fix="give a finite weight >= 0")
+    r_input = positive_finite("r_input", r_input, unit="N^-2", fix="give a finite weight > 0")
     q = np.diag([q_normal, q_normal, q_rate, q_rate, q_rate])
     return q, r_input * np.eye(inputs)
 

@@ -54,12 +54,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from hoverkit.errors import OptionError
+from hoverkit.alloc.arguments import count
 from hoverkit.feasibility.relaxed.attitude import (
     DEFAULT_Q_NORMAL,
     DEFAULT_Q_RATE,
     DEFAULT_R_INPUT,
     analyze_attitude,
+    lqr_weights,
 )
 from hoverkit.feasibility.relaxed.model import RelaxedProblem, build_relaxed_problem
 from hoverkit.feasibility.relaxed.results import RelaxedHoverResult, RelaxedSolution
@@ -112,6 +113,7 @@ def relaxed_hover(
         be needed; ``not_applicable`` ones say why.
     """
     _check_multistart(starts, seed)
+    lqr_weights(1, q_normal=q_normal, q_rate=q_rate, r_input=r_input)  # refused before a solve
     pb = build_relaxed_problem(vehicle, thrust_bounds=thrust_bounds, bounds_on=bounds_on)
     common = {
         "vehicle": vehicle.name,
@@ -153,10 +155,8 @@ def relaxed_hover(
 
 
 def _check_multistart(starts: int, seed: int) -> None:
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise OptionError(f"starts={starts!r} must be an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise OptionError(f"seed={seed!r} must be an integer")
+    count("starts", starts, low=1, fix="give a whole number of starts >= 1, e.g. starts=20")
+    count("seed", seed, low=0, fix="give a seed >= 0 for numpy.random.default_rng")
 
 
 def _within_bounds(

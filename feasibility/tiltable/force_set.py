@@ -26,7 +26,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.errors import OptionError, SolverError
+from hoverkit.alloc.arguments import positive_finite
+from hoverkit.errors import SolverError
 from hoverkit.feasibility.force_sets.support import (
     RadiusBound,
     radius_from_support,
@@ -294,9 +295,7 @@ def tiltable_force_set(
     """
     veh = bounded_vehicle(vehicle, bounds)
     u_max = max(max(abs(r.thrust[0]), abs(r.thrust[1])) for r in veh.rotors)
-    tol = 1e-4 * u_max if tol is None else float(tol)
-    if tol <= 0:
-        raise OptionError(f"tol {tol!r} N must be > 0")
+    tol = 1e-4 * u_max if tol is None else positive_finite("tol", tol, unit="N")
     oracle = force_oracle(vehicle, bounds=bounds, solver=solver)
     exact = oracle.alloc.exact
     if not oracle.feasible:
