@@ -166,8 +166,10 @@ def test_jobs_above_the_cores_are_capped_with_a_note(cli):
     code, out, err = cli("audit", "quadrotor-x", "--jobs", "1000", "--no-force-sets", "--json")
     assert code == 0
     json.loads(out)
-    assert "hoverkit audit: note: --jobs 1000 capped at the" in err
-    assert err.count("\n") == 1
+    lines = [line for line in err.splitlines() if "elapsed" not in line]  # progress, when due
+    assert len(lines) == 1 and lines[0].startswith(
+        "hoverkit audit: note: --jobs 1000 capped at the"
+    )
 
 
 def test_in_range_wording():
