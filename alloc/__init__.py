@@ -2,9 +2,9 @@
 
 * :mod:`.allocation_data` (the problem: matrix, bounds, weights), :mod:`.allocation` (the
   saturated QP and its methods), :mod:`.allocation_result`, :mod:`.tilt_allocation` (tiltable
-  units), :mod:`.realtime` (the compiled real-time allocator, with :mod:`._rt_kernel`),
-  :mod:`.arguments` (the public API's argument checks) and :mod:`.wrench_sets` (the benchmarks'
-  wrench sets).
+  units), :mod:`.realtime` (the compiled real-time allocator, with :mod:`._rt_kernel`) and
+  :mod:`.wrench_sets` (the benchmarks' wrench sets).  The public API's argument checks are
+  :mod:`hoverkit.arguments`, beside the errors they raise.
 
 The vehicle model is :mod:`hoverkit.model`, its files :mod:`hoverkit.formats`, the solver layer
 :mod:`hoverkit.numerics` (``docs/design.md`` §1).  This package's face re-exports, for users,

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoverkit.arguments import choice, fraction, positive_finite
 from hoverkit.errors import OptionError, SolverError
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.qp_exact import kkt_residual, polish
@@ -84,7 +85,6 @@ from .allocation_result import (
     make_result,
     unanswered_result,
 )
-from .arguments import choice, fraction, positive_finite
 from .tilt_allocation import allocate_tiltable
 
 __all__ = [

@@ -11,14 +11,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from hoverkit.arguments import positive_finite, real_vector
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.linalg import RankDecision, rank_decision, row_space
 from hoverkit.numerics.solvers.problems import LPProblem, QPProblem
 from hoverkit.numerics.solvers.solve import solve_lp
 from hoverkit.numerics.tolerances import RANK_RTOL, ROUND_OFF_RTOL, SOLVED_RTOL
-
-from .arguments import positive_finite, real_vector
 
 AXES = ("fx", "fy", "fz", "mx", "my", "mz")
 DEFAULT_GROUPS = (("moment",), ("hover",), ("lateral",))
@@ -44,7 +43,7 @@ def tolerance_at_scale(tolerance: float, unit: float, n: int, round_off: float) 
 # --- options ------------------------------------------------------------------------------------
 def wrench_vector(wrench: Sequence[float] | np.ndarray, name: str = "wrench") -> np.ndarray:
     """``(fx, fy, fz, mx, my, mz)`` [N, N m] as a float array; OptionError unless 6 finite real
-    numbers (:func:`hoverkit.alloc.arguments.real_vector`: no strings, booleans or flattening)."""
+    numbers (:func:`hoverkit.arguments.real_vector`: no strings, booleans or flattening)."""
     return real_vector(wrench, name=name)
 
 

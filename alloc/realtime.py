@@ -66,6 +66,7 @@ from hoverkit.alloc.allocation_data import (
     wrench_vector,
     wrench_weights,
 )
+from hoverkit.arguments import count, positive_finite, real_vector, require_instance, vehicle_fix
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.linalg import RankDecision
@@ -77,8 +78,6 @@ from hoverkit.numerics.tolerances import (
     WLS_REGULARIZATION,
     WRENCH_TOLERANCE,
 )
-
-from .arguments import count, positive_finite, real_vector, require_instance, vehicle_fix
 
 MAX_ROTORS = 12
 OK, SATURATED, ITERATION_LIMIT, INVALID_INPUT, UNREACHABLE = 0, 1, 2, 3, 4

@@ -75,7 +75,7 @@ _API = {
 __all__ = ["__version__", *sorted(_API)]
 
 #: public function -> its first argument, the module and name of the type it must be, the fix;
-#: checked once here, at the public boundary, by ``alloc.arguments.require_instance``
+#: checked once here, at the public boundary, by ``hoverkit.arguments.require_instance``
 _VEHICLE = ("vehicle", "hoverkit.model.vehicle", "Vehicle", None)
 _CHECKED = {
     **dict.fromkeys(
@@ -124,7 +124,7 @@ def _checked(name: str, function):
         return function
     from functools import wraps
 
-    from hoverkit.alloc.arguments import require_instance, vehicle_fix
+    from hoverkit.arguments import require_instance, vehicle_fix
 
     argument, module, type_name, fix = _CHECKED[name]
     expected = getattr(import_module(module), type_name)

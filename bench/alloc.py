@@ -31,8 +31,8 @@ import warnings
 import numpy as np
 
 from hoverkit.alloc.allocation_data import preferred_input, wls_problem
-from hoverkit.alloc.arguments import count, fraction
 from hoverkit.alloc.wrench_sets import noisy_wrenches
+from hoverkit.arguments import count, fraction
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP, parse_ids
 from hoverkit.cli.render import print_json, table

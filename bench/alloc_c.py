@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from hoverkit.alloc.allocation import allocate
-from hoverkit.alloc.arguments import count
+from hoverkit.arguments import count
 from hoverkit.bench.alloc import add_case_arguments, check_case_arguments
 from hoverkit.bench.work_folder import work_folder
 from hoverkit.cli.exit_codes import EXIT_OK

@@ -27,7 +27,7 @@ import warnings
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.cli.options import JSON_HELP, add_jobs_argument, jobs_from_args
 from hoverkit.cli.render import print_json, table

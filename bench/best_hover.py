@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import JSON_HELP
 from hoverkit.cli.render import print_json, table

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.bench.audit import peer_available
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.render import print_json, table

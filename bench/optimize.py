@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK, EXIT_REQUIREMENT
 from hoverkit.cli.options import JSON_HELP, require_extra
 from hoverkit.cli.render import print_json, table

@@ -25,7 +25,7 @@ import resource
 import statistics
 import time
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import add_jobs_argument, available_cores, jobs_from_args
 from hoverkit.cli.render import print_json, table

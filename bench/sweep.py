@@ -37,7 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.options import require_extra
 from hoverkit.cli.render import print_json, table

@@ -10,7 +10,7 @@ import numpy as np
 from hoverkit.alloc.allocation import allocate
 from hoverkit.alloc.allocation_data import AXES
 from hoverkit.alloc.allocation_result import AllocationResult
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import exit_code_for
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import check_case, failed_label

@@ -10,7 +10,7 @@ import argparse
 import dataclasses
 import math
 
-from hoverkit.alloc.arguments import in_range, positive_finite
+from hoverkit.arguments import in_range, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.sim.disturbance import Disturbances, Gust, ModelMismatch
 from hoverkit.sim.plant import NonIdealities

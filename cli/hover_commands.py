@@ -11,7 +11,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.assumption_effects import assumption_effects, assumption_lines
 from hoverkit.feasibility.audit import (

@@ -317,7 +317,7 @@ def jobs_from_args(args: argparse.Namespace, command: str) -> int | None:
     """``--jobs``, the one rule: an integer ``1..JOBS_MAX`` (else the one-line usage error),
     capped at :func:`available_cores` with a note on stderr (``hoverkit COMMAND: note: --jobs
     N capped at the C available cores``); ``None`` when not given (every available core)."""
-    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+    from hoverkit.arguments import in_range  # numpy: not on --help's path
 
     jobs = getattr(args, "jobs", None)
     if jobs is None:
@@ -437,7 +437,7 @@ def add_ardupilot_arguments(parser: argparse.ArgumentParser) -> None:
 def ardupilot_overrides(args: argparse.Namespace) -> dict[str, float]:
     """The ``load_vehicle`` keywords of the ArduPilot options given, range-checked (arm length
     and thrust > 0, the drag ratio >= 0)."""
-    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+    from hoverkit.arguments import in_range  # numpy: not on --help's path
 
     overrides = {}
     for option, (key, lo, hi, unit, hint) in vehicle_ranges()["ARDUPILOT_OPTIONS"].items():
@@ -483,7 +483,7 @@ def parse_floats(text: str, count: int, option: str) -> list[float]:
 
 def vehicle_from_args(args: argparse.Namespace, *, apply_failed: bool = True) -> Vehicle:
     """Load the vehicle named on the command line, with overrides and failures applied."""
-    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+    from hoverkit.arguments import in_range  # numpy: not on --help's path
     from hoverkit.formats.loading import load_vehicle
 
     from .provenance import note_input
@@ -565,7 +565,7 @@ def add_marginal_below(p: argparse.ArgumentParser) -> None:
 
 def marginal_below(args: argparse.Namespace) -> float:
     """``--marginal-below``, checked: a percentage 0..100 (one-line usage error otherwise)."""
-    from hoverkit.alloc.arguments import in_range  # numpy: not on --help's path
+    from hoverkit.arguments import in_range  # numpy: not on --help's path
 
     return in_range(
         "--marginal-below",

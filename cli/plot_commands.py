@@ -24,7 +24,7 @@ import argparse
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range, positive_finite
+from hoverkit.arguments import in_range, positive_finite
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.cli.force_commands import case_hover, summary_at_hover
 from hoverkit.errors import OptionError

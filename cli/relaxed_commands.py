@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.feasibility.audit import failed_label
 from hoverkit.feasibility.relaxed.attitude import STATE_NAMES, AttitudeAnalysis

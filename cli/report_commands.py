@@ -12,7 +12,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.report.browser import CHROMIUM_NAMES, BrowserError, find_chromium, render
 from hoverkit.report.html import render_html

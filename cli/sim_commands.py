@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.feasibility.audit import failed_label

@@ -11,7 +11,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.assumption_effects import assumption_lines
 from hoverkit.feasibility.audit import failed_label

@@ -70,8 +70,8 @@ from hoverkit.alloc.allocation_data import (
     wrench_vector,
     wrench_weights,
 )
-from hoverkit.alloc.arguments import count, positive_finite
 from hoverkit.alloc.realtime import MAX_ROTORS, free_set_inverses, free_set_ranges
+from hoverkit.arguments import count, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.formats.text_escaping import c_comment, c_identifier_prefix, plain_line
 from hoverkit.model.vehicle import Vehicle

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count
+from hoverkit.arguments import count
 from hoverkit.errors import OptionError, RotorIdError, VehicleFileError
 from hoverkit.feasibility.authority.best_hover import BestHover, best_hover
 from hoverkit.feasibility.authority.grading import (

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count, in_range
+from hoverkit.arguments import count, in_range
 from hoverkit.feasibility.relaxed.model import body_drag_matrix, rotor_drag_moments
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.numerics.tolerances import ISOLATION_TIE_RTOL

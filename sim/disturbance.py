@@ -45,7 +45,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import in_range, non_negative_finite, positive_finite
+from hoverkit.arguments import in_range, non_negative_finite, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.model.vehicle import Vehicle
 from hoverkit.results import Result

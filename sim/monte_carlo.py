@@ -45,7 +45,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count, in_range
+from hoverkit.arguments import count, in_range
 from hoverkit.errors import OptionError
 from hoverkit.model.requirements import FlightRequirements
 from hoverkit.model.vehicle import Vehicle

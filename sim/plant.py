@@ -39,7 +39,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from hoverkit.alloc.arguments import non_negative_finite, positive_finite
+from hoverkit.arguments import non_negative_finite, positive_finite
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.feasibility.relaxed.model import body_drag_matrix
 from hoverkit.model.vehicle import Vehicle

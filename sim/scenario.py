@@ -32,7 +32,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count, in_range
+from hoverkit.arguments import count, in_range
 from hoverkit.errors import OptionError, RotorIdError
 from hoverkit.model.requirements import FlightRequirements
 from hoverkit.model.vehicle import Vehicle

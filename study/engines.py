@@ -33,7 +33,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
-from hoverkit.alloc.arguments import count
+from hoverkit.arguments import count
 from hoverkit.errors import OptionError, VehicleFileError
 from hoverkit.formats.vehicle_file import parse_vehicle
 from hoverkit.model.requirements import FlightRequirements

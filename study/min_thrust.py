@@ -62,7 +62,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hoverkit.alloc.allocation_result import at_bound
-from hoverkit.alloc.arguments import count, in_range, positive_finite
+from hoverkit.arguments import count, in_range, positive_finite
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import (
     AuditCase,

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from hoverkit.alloc.arguments import count
+from hoverkit.arguments import count
 from hoverkit.errors import OptionError, VehicleFileError
 from hoverkit.formats.toml_parsing import TOMLDecodeError, parse_toml
 from hoverkit.formats.vehicle_file import escaped_text

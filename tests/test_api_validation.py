@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import hoverkit as hk
-from hoverkit.alloc.arguments import (
+from hoverkit.arguments import (
     choice,
     count,
     fraction,
@@ -168,7 +168,7 @@ def test_numbers_of_any_real_kind_are_a_wrench(quad, wrench):
     assert r.status_name == "ok"
 
 
-# --- the scalar rules of alloc/arguments.py: count, positive_finite, fraction, choice ----------
+# --- the scalar rules of api/arguments.py: count, positive_finite, fraction, choice ----------
 NAN = float("nan")
 
 

@@ -13,7 +13,7 @@ import math
 import pytest
 
 from hoverkit.alloc import OptionError, load_vehicle
-from hoverkit.alloc.arguments import in_range
+from hoverkit.arguments import in_range
 from hoverkit.cli.options import INERTIA_RANGE_KG_M2, one_line
 from hoverkit.sim import simulate
 from hoverkit.sim.scenario import MAX_STEPS

@@ -1,5 +1,5 @@
 """Every numeric option and argument is checked by the one validation module
-(``alloc/arguments.py``): a value outside its range exits 2 with one stderr line naming the
+(``api/arguments.py``): a value outside its range exits 2 with one stderr line naming the
 option, the value and the range (docs/design.md §7, §8), or, in the API, raises an
 ``OptionError`` saying the same -- never a builtin ``ValueError`` or a traceback."""
 
@@ -10,7 +10,7 @@ import math
 import pytest
 
 from hoverkit import OptionError, load_vehicle
-from hoverkit.alloc.arguments import count, fraction, in_range
+from hoverkit.arguments import count, fraction, in_range
 from hoverkit.feasibility.relaxed.attitude import lqr_weights
 from hoverkit.feasibility.tiltable.force_set import tiltable_force_set
 from hoverkit.sim import simulate

@@ -43,7 +43,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import non_negative_finite, positive_finite
+from hoverkit.arguments import non_negative_finite, positive_finite
 from hoverkit.errors import OptionError, SolverError
 from hoverkit.feasibility.relaxed.model import (
     body_drag_matrix,

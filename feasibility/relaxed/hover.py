@@ -54,7 +54,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from hoverkit.alloc.arguments import count
+from hoverkit.arguments import count
 from hoverkit.feasibility.relaxed.attitude import (
     DEFAULT_Q_NORMAL,
     DEFAULT_Q_RATE,

@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import choice, count
+from hoverkit.arguments import choice, count
 from hoverkit.errors import SolverError
 from hoverkit.feasibility.static.certificates import (
     WitnessCheck,

@@ -26,7 +26,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from hoverkit.alloc.arguments import positive_finite
+from hoverkit.arguments import positive_finite
 from hoverkit.errors import SolverError
 from hoverkit.feasibility.force_sets.support import (
     RadiusBound,
