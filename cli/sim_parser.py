@@ -271,19 +271,23 @@ def add_closed_loop_arguments(p: argparse.ArgumentParser) -> None:
         default="none",
         help="with --runs: Dryden turbulence of MIL-F-8785C at 10 m (default none)",
     )
-    g.add_argument(
-        "--mismatch",
-        nargs="?",
-        const="typical",
-        default="",
-        metavar="KEY=X,...",
-        help="with --runs: model errors drawn per run within half-widths, as for simulate "
+    add_mismatch_argument(
+        g,
+        "with --runs: model errors drawn per run within half-widths, as for simulate "
         "(without a value the typical set; default none)",
     )
     g.add_argument(
         "--critical-delay",
         action="store_true",
         help=CRITICAL_DELAY_HELP,
+    )
+
+
+def add_mismatch_argument(group, help_text: str) -> None:
+    """``--mismatch [KEY=X,...]`` (``simulate`` and ``audit --closed-loop``, each with its own
+    help): without a value the typical set, by default none."""
+    group.add_argument(
+        "--mismatch", nargs="?", const="typical", default="", metavar="KEY=X,...", help=help_text
     )
 
 
@@ -332,13 +336,9 @@ def add_disturbance_arguments(p: argparse.ArgumentParser) -> None:
         help="C_D A of the body drag -1/2 rho C_D A |v_a| v_a in m^2, 0..10 (default: 0.2 r^2 "
         "with r the largest rotor distance when the air moves, none in still air)",
     )
-    g.add_argument(
-        "--mismatch",
-        nargs="?",
-        const="typical",
-        default="",
-        metavar="KEY=X,...",
-        help="the plant differs from the controller's model by errors drawn uniformly "
+    add_mismatch_argument(
+        g,
+        "the plant differs from the controller's model by errors drawn uniformly "
         "(from --seed) within half-widths: mass, inertia (fractions), com (centre-of-mass "
         "offset, m), thrust and drag (per-rotor coefficient fractions), e.g. mass=0.1,com=0.02; "
         "without a value: "
