@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -53,6 +53,7 @@ from hoverkit.numerics.linalg import (
 )
 from hoverkit.numerics.solvers.problems import LPProblem
 from hoverkit.numerics.solvers.solve import solve_lp
+from hoverkit.numerics.solvers.warm import LPSolver
 from hoverkit.numerics.tolerances import ROUND_OFF_RTOL, SOLVED_RTOL, STRICT_RTOL, WITNESS_PIN_ATOL
 from hoverkit.results import Result
 from hoverkit.vocabulary import LP_SOLVERS
@@ -769,15 +770,19 @@ def witness_is_pinned(
     u = np.array([result.u[i] for i in vehicle.ids])
     equal = np.vstack([vehicle.moment_matrix, vehicle.force_matrix])
     target = np.concatenate([np.zeros(3), vehicle.force_matrix @ u])
+    held = LPProblem(c=np.zeros(n), lower=lower, upper=upper, E=equal, e=target)
+    # HiGHS: one instance for every held rotor's two ends (only the cost changes)
+    warm = LPSolver(held) if solver == "highs" else None
     for rotor_id in result.constant_set:
         k = vehicle.index(rotor_id)
         ends = []
         for sense in (1.0, -1.0):
             c = np.zeros(n)
             c[k] = sense
-            sol = solve_lp(
-                LPProblem(c=c, lower=lower, upper=upper, E=equal, e=target), solver=solver
-            )
+            if warm is not None:
+                sol = warm.solve(c=c)
+            else:
+                sol = solve_lp(replace(held, c=c), solver=solver)
             if not sol.optimal:
                 return False
             ends.append(sol.x[k])
