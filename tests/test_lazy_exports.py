@@ -7,6 +7,7 @@ the others), each name is its home module's object, and an unknown name is an
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import json
 import subprocess
 import sys
@@ -63,7 +64,7 @@ def test_each_name_is_its_home_modules_object(package):
 
 
 PROBE = """
-import importlib, json, sys
+import importlib, importlib.util, json, sys
 faces = json.loads(sys.argv[1])
 for package in faces:
     importlib.import_module(package)
