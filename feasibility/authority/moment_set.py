@@ -26,6 +26,7 @@ The hover direction is the caller's (the static-hover module passes its max-marg
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -245,9 +246,16 @@ def moment_margin(
     )
 
 
-#: the last few moment sets taken, by their exact data (:func:`_fixed_moment_set`)
-_RECENT_SETS: OrderedDict[tuple, tuple] = OrderedDict()
+#: the last few moment sets taken in each thread, by their exact data (:func:`_fixed_moment_set`)
+_RECENT = threading.local()  # .sets: OrderedDict, one per thread (no state shared across them)
 _RECENT_KEPT = 4
+
+
+def _recent_sets() -> OrderedDict[tuple, tuple]:
+    sets = getattr(_RECENT, "sets", None)
+    if sets is None:
+        sets = _RECENT.sets = OrderedDict()
+    return sets
 
 
 def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.ndarray):
@@ -256,10 +264,10 @@ def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.
     reach along +e)})`` (:meth:`~hoverkit.feasibility.force_sets.polytope.Polytope.ray_extent`),
     or ``None`` when the set is empty.
 
-    The last few answers are kept by their exact data (``F2``, ``d . F1``, ``m g`` and the
-    bounds, bit for bit): an audit's witness and the grading of its orbit's images
-    (:func:`held_moment_set`) ask for the same set in turn, and get the same polytope.  Under
-    an injected solver fault nothing is kept or reused."""
+    The last few answers are kept, per thread, by their exact data (``F2``, ``d . F1``,
+    ``m g`` and the bounds, bit for bit): an audit's witness and the grading of its orbit's
+    images (:func:`held_moment_set`) ask for the same set in turn, and get the same polytope.
+    Under an injected solver fault nothing is kept or reused."""
     row = d @ veh.force_matrix
     if active_fault() is not None:
         return _moment_set_of(veh, row, lower, upper)
@@ -267,20 +275,21 @@ def _fixed_moment_set(veh: Vehicle, d: np.ndarray, lower: np.ndarray, upper: np.
         np.ascontiguousarray(a, dtype=float).tobytes()
         for a in (veh.moment_matrix, row, veh.weight, lower, upper)
     )
-    if key in _RECENT_SETS:
-        _RECENT_SETS.move_to_end(key)
-        return _RECENT_SETS[key]
+    kept = _recent_sets()
+    if key in kept:
+        kept.move_to_end(key)
+        return kept[key]
     found = _moment_set_of(veh, row, lower, upper)
-    _RECENT_SETS[key] = found
-    if len(_RECENT_SETS) > _RECENT_KEPT:
-        _RECENT_SETS.popitem(last=False)
+    kept[key] = found
+    if len(kept) > _RECENT_KEPT:
+        kept.popitem(last=False)
     return found
 
 
 def forget_moment_sets() -> None:
     """Drop the moment sets :func:`_fixed_moment_set` keeps (a benchmark that times one vehicle
-    twice starts each time from none, as a new design does)."""
-    _RECENT_SETS.clear()
+    twice starts each time from none, as a new design does); this thread's."""
+    _recent_sets().clear()
 
 
 def _moment_set_of(veh: Vehicle, row: np.ndarray, lower: np.ndarray, upper: np.ndarray):
