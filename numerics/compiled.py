@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import threading
 from pathlib import Path
 
 import numba
@@ -64,3 +65,20 @@ if _folder:
     numba.config.CACHE_DIR = _folder
 elif _folder == "":
     _disable_caching()
+
+
+_COMPILING = threading.Lock()
+
+
+def compiled_once(kernel, signature):
+    """``kernel`` (a numba dispatcher) compiled, or loaded from the cache, for ``signature``
+    alone, its compilation then disabled (so a writable array converts to the read-only
+    signature instead of compiling another); done once, under a lock, so that threads asking
+    at once all get the one compiled kernel (numba refuses ``compile`` once disabled)."""
+    if kernel.signatures:
+        return kernel
+    with _COMPILING:
+        if not kernel.signatures:
+            kernel.compile(signature)
+            kernel.disable_compile()
+    return kernel

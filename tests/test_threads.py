@@ -1,10 +1,15 @@
 """What a process keeps between analyses (the HiGHS instance, the last vehicle's rotor
-symmetries, the last moment sets) is kept per thread or replaced whole: analyses run in threads
-at once answer exactly as one after another."""
+symmetries, the last moment sets, the compiled kernels) is kept per thread, replaced whole or
+made once under a lock: analyses run in threads at once answer exactly as one after another,
+also when they are the process's first (each kernel then compiled or loaded by one thread)."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 from hoverkit.model.requirements import DEFAULT_REQUIREMENTS
 from hoverkit.study.design import base_document, build_design
@@ -38,9 +43,7 @@ def _row(vehicle):
     )
 
 
-def test_graded_rows_in_threads_are_the_rows_in_sequence():
-    vehicles = _designs(6)
-    in_sequence = [_row(v) for v in vehicles]
+def _rows_at_once(vehicles) -> list:
     at_once: list = [None] * len(vehicles)
     start = threading.Barrier(len(vehicles))
 
@@ -53,5 +56,37 @@ def test_graded_rows_in_threads_are_the_rows_in_sequence():
         t.start()
     for t in threads:
         t.join()
-    assert at_once == in_sequence
+    return at_once
+
+
+def test_graded_rows_in_threads_are_the_rows_in_sequence():
+    vehicles = _designs(6)
+    in_sequence = [_row(v) for v in vehicles]
+    assert _rows_at_once(vehicles) == in_sequence
     assert all(r["status"] == "answered" for r in in_sequence)
+
+
+COLD = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import test_threads as t
+vehicles = t._designs(4)
+at_once = t._rows_at_once(vehicles)  # the process's first analyses: no kernel compiled yet
+in_sequence = [t._row(v) for v in vehicles]
+print(json.dumps({"same": at_once == in_sequence, "status": [r["status"] for r in at_once]}))
+"""
+
+
+def test_the_first_analyses_of_a_process_in_threads_are_the_rows_in_sequence():
+    """Four threads start a fresh process's first graded rows at once: every kernel is made
+    by one of them and the rows are those computed one after another."""
+    out = subprocess.run(
+        [sys.executable, "-c", COLD, str(Path(__file__).parent)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
+    record = json.loads(out.stdout)
+    assert record["status"] == ["answered"] * 4
+    assert record["same"]

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import boolean, float64, njit, types
 
-from hoverkit.numerics import compiled  # noqa: F401  (numba cache folder, before the decorators)
+from hoverkit.numerics.compiled import compiled_once  # also sets numba's cache folder: first
 from hoverkit.numerics.tolerances import WALK_FEASIBILITY_RTOL
 
 _IN2 = types.Array(float64, 2, "C", readonly=True)
@@ -172,7 +172,7 @@ def _cells_kernel(
                 inside = True
                 for j in range(n):  # the solution, input by input, within its bounds
                     x = xs_all[b, j * width + col]
-                    if x < lower[b, j] - tol or x > upper[b, j] + tol:
+                    if not (lower[b, j] - tol <= x <= upper[b, j] + tol):  # NaN: outside
                         inside = False
                         break
                 if not inside:
@@ -211,19 +211,13 @@ def compiled_band():
     """The band kernel, compiled (or loaded from numba's cache) on first use for
     :data:`BAND_SIGNATURE` alone: importing this module compiles nothing, so an audit graded
     without requirements, a static-only sweep or min-thrust never pays for it."""
-    if not _band_max_kernel.signatures:
-        _band_max_kernel.compile(BAND_SIGNATURE)
-        _band_max_kernel.disable_compile()  # a writable array converts to the read-only signature
-    return _band_max_kernel
+    return compiled_once(_band_max_kernel, BAND_SIGNATURE)
 
 
 def compiled_cells():
     """The cell kernel, compiled (or loaded from numba's cache) on first use for
     :data:`CELLS_SIGNATURE` alone."""
-    if not _cells_kernel.signatures:
-        _cells_kernel.compile(CELLS_SIGNATURE)
-        _cells_kernel.disable_compile()
-    return _cells_kernel
+    return compiled_once(_cells_kernel, CELLS_SIGNATURE)
 
 
 def cell_reaches(

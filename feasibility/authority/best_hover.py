@@ -311,10 +311,10 @@ class BasicSolutions:
         B, n = lower.shape
         R, K = self.shape
         X = (lower @ self.X_lo + upper @ self.X_hi).reshape(B, n, R * K)
-        scale = max(
-            float(np.abs(lower).max(initial=0.0)), float(np.abs(upper).max(initial=0.0)), 1.0
-        )
-        tol = WALK_FEASIBILITY_RTOL * scale
+        # each cell's own scale (its largest bound), as the compiled pass takes it: a cell's
+        # answer never depends on the others of its batch
+        scale = np.maximum(np.maximum(np.abs(lower).max(axis=1), np.abs(upper).max(axis=1)), 1.0)
+        tol = WALK_FEASIBILITY_RTOL * scale[:, None]
         lo, hi = lower - tol, upper + tol
         # over the inputs, a middle axis: a reduction over a short last axis is slow
         valid = np.all((X >= lo[:, :, None]) & (X <= hi[:, :, None]), axis=1) & self.keep_flat

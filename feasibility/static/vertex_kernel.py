@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import float64, int64, njit, types
 
-from hoverkit.numerics import compiled  # noqa: F401  (numba cache folder, before the decorators)
+from hoverkit.numerics.compiled import compiled_once  # also sets numba's cache folder: first
 from hoverkit.numerics.tolerances import (
     DIRECTION_TIE_ATOL,
     FORCE_RTOL,
@@ -881,11 +881,7 @@ def _walk_cells(
 def compiled_walk(cells: bool):
     """The compiled walk over the cells (``cells``) or over every bound pattern, compiled (or
     loaded from the cache) on first use for :data:`WALK_SIGNATURE` alone."""
-    kernel = _walk_cells if cells else _walk_patterns
-    if not kernel.signatures:
-        kernel.compile(WALK_SIGNATURE)
-        kernel.disable_compile()  # a writable array converts to the read-only signature
-    return kernel
+    return compiled_once(_walk_cells if cells else _walk_patterns, WALK_SIGNATURE)
 
 
 def walk(

@@ -26,6 +26,7 @@ SOLVED = ("Optimal",)
 INFEASIBLE = ("Infeasible",)
 
 _BANNER_SHOWN = False
+_BANNER_LOCK = threading.Lock()
 
 #: the reused instance of each thread (:func:`solve_lp_highs`)
 _REUSED = threading.local()
@@ -41,16 +42,20 @@ def quiet_highs():
     if _BANNER_SHOWN:
         h = highspy.Highs()
     else:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        try:
-            with open(os.devnull, "w") as null:
-                os.dup2(null.fileno(), 1)
+        with _BANNER_LOCK:  # one thread redirects, the others wait: stdout is restored once
+            if _BANNER_SHOWN:
                 h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-        _BANNER_SHOWN = True
+            else:
+                sys.stdout.flush()
+                saved = os.dup(1)
+                try:
+                    with open(os.devnull, "w") as null:
+                        os.dup2(null.fileno(), 1)
+                        h = highspy.Highs()
+                finally:
+                    os.dup2(saved, 1)
+                    os.close(saved)
+                _BANNER_SHOWN = True
     h.setOptionValue("output_flag", False)
     return h
 
