@@ -15,7 +15,7 @@ from test_direction_search import random_vehicle
 
 from hoverkit.alloc import Vehicle, load_vehicle
 from hoverkit.feasibility.audit import check_case
-from hoverkit.feasibility.authority.band_kernel import band_max
+from hoverkit.feasibility.authority.band_kernel import envelope_max
 from hoverkit.feasibility.authority.best_hover import (
     _central_hover_input,
     best_hover,
@@ -71,6 +71,17 @@ def brute_band_max(a, t, target, half):
     if inside.any():
         best = max(best, t[inside].max())
     return best
+
+
+def band_max(a, t, valid, target, half):
+    """:func:`envelope_max` row by row, over each row's valid points."""
+    out = np.empty(len(a))
+    for r in range(len(a)):
+        xs = np.ascontiguousarray(a[r, valid[r]], dtype=float)
+        ys = np.ascontiguousarray(t[r, valid[r]], dtype=float)
+        scratch = [np.empty(max(len(xs), 1)) for _ in range(3)]
+        out[r] = envelope_max(xs, ys, len(xs), float(target[r]), float(half[r]), *scratch)
+    return out
 
 
 def test_band_max_matches_brute_force():

@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 
-from hoverkit.feasibility.authority.band_kernel import band_max, cell_reaches
+from hoverkit.feasibility.authority.band_kernel import cell_reaches, envelope_max
 from hoverkit.feasibility.authority.best_hover import BasicSolutions, _cap_support
 from hoverkit.numerics.linalg import null_space
 
@@ -73,7 +73,7 @@ def test_cap_support_is_the_most_any_direction_of_the_cap_reaches(seed):
 
 def _reaches_by_rows(slices, lower, upper, c, delta, mg):
     """The reference of cell_reaches: the readings of the slices' basic solutions, the band
-    of c . f over each cell, and band_max row by row."""
+    of c . f over each cell, and envelope_max row by row."""
     readings, ok = slices(lower, upper)
     B, R, K, _ = readings.shape
     pos, neg = np.full((B, R), -np.inf), np.full((B, R), -np.inf)
@@ -90,17 +90,19 @@ def _reaches_by_rows(slices, lower, upper, c, delta, mg):
                 target, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
             else:
                 target, half = mg, np.inf
+            scratch = [np.empty(max(len(a), 1)) for _ in range(3)]
             for sign, out in ((1.0, pos), (-1.0, neg)):
-                out[b, r] = band_max(
-                    a[None], sign * t[None], np.ones((1, len(a)), bool), [target], [half]
-                )[0]
+                ys = np.ascontiguousarray(sign * t)
+                out[b, r] = envelope_max(
+                    np.ascontiguousarray(a), ys, len(a), target, half, *scratch
+                )
     return pos, neg
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_cell_reaches_is_the_row_by_row_envelope(seed):
     """The compiled pass over cells gives, bit for bit in the finite entries and exactly in
-    the empty ones, what the readings and band_max give row by row."""
+    the empty ones, what the readings and envelope_max give row by row."""
     rng = np.random.default_rng(seed)
     n, R, B = int(rng.integers(4, 7)), 3, 24
     F1 = rng.normal(size=(3, n)) + np.array([[0.0], [0.0], [1.0]])

@@ -1,19 +1,19 @@
 """Compiled upper envelope of planar point sets over a band: the best hover's inner loop.
 
-For each row of points ``(a_i, t_i)`` (the valid ones), :func:`band_max` gives
+For points ``(a_i, t_i)``, :func:`envelope_max` gives
 
     max {t : (a, t) ∈ conv{(a_i, t_i)}, |a - target| <= half}
 
 (``-inf`` when the hull does not meet the band).  The hull's upper boundary is a concave
 piecewise-linear function of ``a`` (Andrew's monotone chain over the points sorted by ``a``,
 ``O(K log K)``), so its largest value over an interval is at an end of the interval or at a hull
-vertex inside it.  A hull that misses the band by at most ``WALK_FEASIBILITY_RTOL`` of the row's
-largest ``|a|`` is read at its nearest end (round-off of the vertex solutions).
+vertex inside it.  A hull that misses the band by at most ``WALK_FEASIBILITY_RTOL`` of the
+points' largest ``|a|`` is read at its nearest end (round-off of the vertex solutions).
 
 Used by :mod:`hoverkit.feasibility.authority.best_hover` (docs/design.md §3, "the best hover"):
-``a = c . F1 u`` and ``t`` the moment along a ray over the vertices of a slice of ``U``.  One
-signature (:data:`BAND_SIGNATURE`), compiled on first use and cached
-(:mod:`hoverkit.numerics.compiled`).
+``a = c . F1 u`` and ``t`` the moment along a ray over the vertices of a slice of ``U``, each
+cell and ray of a batch in one pass (:func:`cell_reaches`).  One signature
+(:data:`CELLS_SIGNATURE`), compiled on first use and cached (:mod:`hoverkit.numerics.compiled`).
 """
 
 from __future__ import annotations
@@ -26,10 +26,7 @@ from hoverkit.numerics.tolerances import WALK_FEASIBILITY_RTOL
 
 _IN2 = types.Array(float64, 2, "C", readonly=True)
 _IN1 = types.Array(float64, 1, "C", readonly=True)
-_OK2 = types.Array(boolean, 2, "C", readonly=True)
 _OK1 = types.Array(boolean, 1, "C", readonly=True)
-#: The row kernel's one signature: ``(a, t, valid, target, half, out)``.
-BAND_SIGNATURE = types.void(_IN2, _IN2, _OK2, _IN1, _IN1, float64[::1])
 #: The cell kernel's one signature: ``(lower, upper, x, y, keep, rays, c, delta, mg, pos,
 #: neg)``.
 CELLS_SIGNATURE = types.void(
@@ -48,9 +45,11 @@ CELLS_SIGNATURE = types.void(
 
 
 @njit(cache=True)
-def _envelope_max(xs, ys, m, target, half, order_key, hx, hy):  # pragma: no cover - compiled
+def envelope_max(xs, ys, m, target, half, order_key, hx, hy):  # pragma: no cover - compiled
     """``max {t : (a, t) ∈ conv{(xs_i, ys_i) : i < m}, |a - target| <= half}`` (``-inf``
-    when the hull misses the band); ``order_key``, ``hx``, ``hy`` scratch of length >= m."""
+    when the hull misses the band); ``order_key``, ``hx``, ``hy`` scratch of length >= m.
+    Compiled into :func:`cell_reaches`; called from Python (a test) it compiles for the
+    arguments given."""
     if m == 0:
         return -np.inf
     scale = 1.0
@@ -127,24 +126,6 @@ def _envelope_max(xs, ys, m, target, half, order_key, hx, hy):  # pragma: no cov
 
 
 @njit(cache=True)
-def _band_max_kernel(a, t, valid, target, half, out):  # pragma: no cover - compiled
-    rows, k = a.shape
-    xs = np.empty(k)
-    ys = np.empty(k)
-    key = np.empty(k)
-    hx = np.empty(k)
-    hy = np.empty(k)
-    for r in range(rows):
-        m = 0
-        for i in range(k):
-            if valid[r, i]:
-                xs[m] = a[r, i]
-                ys[m] = t[r, i]
-                m += 1
-        out[r] = _envelope_max(xs, ys, m, target[r], half[r], key, hx, hy)
-
-
-@njit(cache=True)
 def _cells_kernel(
     lower, upper, xs_all, ys_all, keep, rays, c, delta, mg, pos, neg
 ):  # pragma: no cover
@@ -203,15 +184,8 @@ def _cells_kernel(
             else:
                 target = mg
                 half = np.inf
-            pos[b, r] = _envelope_max(xs, ts, m, target, half, key, hx, hy)
-            neg[b, r] = _envelope_max(xs, ns, m, target, half, key, hx, hy)
-
-
-def compiled_band():
-    """The band kernel, compiled (or loaded from numba's cache) on first use for
-    :data:`BAND_SIGNATURE` alone: importing this module compiles nothing, so an audit graded
-    without requirements, a static-only sweep or min-thrust never pays for it."""
-    return compiled_once(_band_max_kernel, BAND_SIGNATURE)
+            pos[b, r] = envelope_max(xs, ts, m, target, half, key, hx, hy)
+            neg[b, r] = envelope_max(xs, ns, m, target, half, key, hx, hy)
 
 
 def compiled_cells():
@@ -240,7 +214,7 @@ def cell_reaches(
     within the bounds to ``WALK_FEASIBILITY_RTOL`` of the largest, read as ``f = F1 x`` and
     ``t = w_r . F2 x`` (``readings`` (B, 4 R K), the same layout); ``S`` the largest ``|f -
     (c . f) c|``; the band ``(m g ± δ S) / (1 - δ² / 2 .. 1)`` (unbounded for ``δ >= √2``);
-    then :func:`band_max` of ``(c . f, ±t)`` over it
+    then :func:`envelope_max` of ``(c . f, ±t)`` over it
     (:class:`~hoverkit.feasibility.authority.best_hover.BasicSolutions` gives both arrays)."""
     b_count = len(lower)
     pos = np.empty((b_count, rays))
@@ -259,25 +233,3 @@ def cell_reaches(
         neg,
     )
     return pos, neg
-
-
-def band_max(
-    a: np.ndarray, t: np.ndarray, valid: np.ndarray, target: np.ndarray, half: np.ndarray
-) -> np.ndarray:
-    """``max {t : (a, t) ∈ conv{(a_i, t_i) : valid_i}, |a - target| <= half}`` per row
-    (``-inf``: the hull misses the band).  ``a``, ``t``, ``valid`` (R, K); ``target``,
-    ``half`` (R,)."""
-    rows = a.shape[0]
-    out = np.empty(rows)
-    if rows == 0 or a.shape[1] == 0:
-        out[:] = -np.inf
-        return out
-    compiled_band()(
-        np.ascontiguousarray(a, dtype=float),
-        np.ascontiguousarray(t, dtype=float),
-        np.ascontiguousarray(valid, dtype=bool),
-        np.ascontiguousarray(target, dtype=float),
-        np.ascontiguousarray(half, dtype=float),
-        out,
-    )
-    return out

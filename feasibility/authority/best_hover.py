@@ -258,7 +258,7 @@ class BasicSolutions:
     ``W = I - A_r^T A_B^-T E_B`` (``E_B`` puts the basic values in place).  The vertices of
     each slice are among the solutions within their bounds.  ``x`` is linear in
     ``(lower, upper)``, and so is ``Y_r x``: both are one matrix product per batch, with the
-    maps precomputed once (``x`` itself only for the bounds check, input by input).
+    maps precomputed once (``x`` itself only for the bounds check).
     """
 
     def __init__(self, A: np.ndarray, Y: np.ndarray) -> None:
@@ -307,10 +307,12 @@ class BasicSolutions:
     def __call__(self, lower: np.ndarray, upper: np.ndarray):
         """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions (a view
         whose components ``[..., j]`` are contiguous planes) and (B, R, K) whether each lies
-        within its bounds to ``WALK_FEASIBILITY_RTOL`` of the largest (and has a basis)."""
+        within its bounds to ``WALK_FEASIBILITY_RTOL`` of its cell's largest bound (and has a
+        basis)."""
         B, n = lower.shape
         R, K = self.shape
-        X = (lower @ self.X_lo + upper @ self.X_hi).reshape(B, n, R * K)
+        x, readings = self.flat(lower, upper)
+        X = x.reshape(B, n, R * K)
         # each cell's own scale (its largest bound), as the compiled pass takes it: a cell's
         # answer never depends on the others of its batch
         scale = np.maximum(np.maximum(np.abs(lower).max(axis=1), np.abs(upper).max(axis=1)), 1.0)
@@ -318,7 +320,7 @@ class BasicSolutions:
         lo, hi = lower - tol, upper + tol
         # over the inputs, a middle axis: a reduction over a short last axis is slow
         valid = np.all((X >= lo[:, :, None]) & (X <= hi[:, :, None]), axis=1) & self.keep_flat
-        out = (lower @ self.Y_lo + upper @ self.Y_hi).reshape(B, self.q, R, K)
+        out = readings.reshape(B, self.q, R, K)
         return np.moveaxis(out, 1, -1), valid.reshape(B, R, K)
 
 
