@@ -89,7 +89,7 @@ def add_case_arguments(parser: argparse.ArgumentParser) -> None:
         "--failed",
         metavar="IDS",
         default="3",
-        help="rotors lost in the second case (default 3; '' for intact only)",
+        help="rotors lost in the second case (default 3; '' or none for intact only)",
     )
     parser.add_argument(
         "--count", type=int, default=2000, metavar="N", help="wrenches per case (default 2000)"

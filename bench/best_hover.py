@@ -19,7 +19,7 @@ import numpy as np
 
 from hoverkit.arguments import in_range
 from hoverkit.cli.exit_codes import EXIT_OK
-from hoverkit.cli.options import JSON_HELP
+from hoverkit.cli.options import JSON_HELP, parse_ids
 from hoverkit.cli.render import print_json, table
 from hoverkit.errors import OptionError
 from hoverkit.feasibility.audit import case_best_hover, check_case
@@ -52,21 +52,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
-def _failed(text: str) -> tuple[int, ...]:
-    if text.strip().lower() == "none":
-        return ()
-    try:
-        return tuple(int(t) for t in text.split(",") if t.strip())
-    except ValueError:
-        raise OptionError(
-            f"--failed {text!r}: give rotor ids separated by commas, e.g. --failed 3, or none"
-        ) from None
-
-
 def run(args: argparse.Namespace) -> int:
     in_range("--repeat", args.repeat, 1, 100_000, hint="e.g. --repeat 100")
     in_range("--warmup", args.warmup, 0, 100_000, hint="e.g. --warmup 10")
-    failed = _failed(args.failed)
+    failed = tuple(parse_ids(args.failed))
     healthy = load_vehicle(args.vehicle)
     vehicle = healthy.without(failed) if failed else healthy
     requirements = DEFAULT_REQUIREMENTS

@@ -454,7 +454,11 @@ JSON_HELP = "print one JSON object on stdout instead of the text report"
 
 
 def parse_ids(text: str, option: str = "--failed") -> list[int]:
-    """``"3,6"`` -> ``[3, 6]``; a bad item raises :class:`RotorIdError` naming the option."""
+    """``"3,6"`` -> ``[3, 6]``; ``""`` or ``"none"`` (the empty set as the reports label it,
+    :func:`~hoverkit.feasibility.audit.failed_label`) -> ``[]``; a bad item raises
+    :class:`RotorIdError` naming the option."""
+    if text.strip().lower() == "none":
+        return []
     ids = []
     for item in filter(None, (s.strip() for s in text.split(","))):
         try:

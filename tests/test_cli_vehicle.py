@@ -17,6 +17,8 @@ from test_px4 import EXPRESSIBLE
 from test_vehicle_file import BAD_FILE_IDS, BAD_FILES
 
 from hoverkit.alloc import load_vehicle
+from hoverkit.cli.options import parse_ids
+from hoverkit.errors import RotorIdError
 
 
 def hoverkit_script() -> str:
@@ -162,6 +164,15 @@ def test_bad_vehicle_file(cli, write_file, case, text, field, match):
     path = write_file(text, f"{case}.toml")
     code, out, err = cli("matrix", path, "--json")
     assert_bad_input(code, out, err, "matrix", str(path))
+
+
+def test_failed_none_is_the_intact_vehicle():
+    """``--failed none`` names the empty set as every report labels it; every command and
+    benchmark reads it through the one parser."""
+    assert parse_ids("none") == parse_ids("None") == parse_ids("") == []
+    assert parse_ids("3, 6") == [3, 6]
+    with pytest.raises(RotorIdError, match="'none' is not a rotor id"):
+        parse_ids("3,none")
 
 
 @pytest.mark.parametrize(
