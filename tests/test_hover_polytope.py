@@ -13,6 +13,7 @@ from hoverkit.feasibility.static.hover_polytope import (
     HoverProblem,
     build_hover_problem,
     largest_margin_with_low_thrust,
+    last_margin,
     low_thrust_socp,
     max_margin_hover,
     point_on_segment_with_norm,
@@ -174,3 +175,57 @@ def test_hover_exists_answers_as_the_margin_does(weight):
     assert complete is True
     assert exists == (max_margin_hover(problem, bases).u is not None)
     assert exists == (0.2497 <= weight <= out[2])
+
+
+def _linprog_last_margin(p: HoverProblem) -> float:
+    """scipy's ``linprog``: ``max t`` over ``F2 u = 0``, ``lo + s t <= u <= hi - s t``, ``t <=
+    t_max`` (``-inf`` when infeasible), the reference of :func:`last_margin`."""
+    from scipy.optimize import linprog
+
+    n = p.n
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    eye = np.eye(n)
+    A_ub = np.block([[eye, p.slope[:, None]], [-eye, p.slope[:, None]]])
+    b_ub = np.concatenate([p.upper, -p.lower])
+    A_eq = np.hstack([p.moment, np.zeros((3, 1))])
+    res = linprog(
+        c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=np.zeros(3),
+        bounds=[(None, None)] * n + [(None, p.t_max)], method="highs",
+    )  # fmt: skip
+    if res.status == 2:
+        return -np.inf
+    assert res.status == 0, res.message
+    return float(res.x[-1])
+
+
+def _last_margin_cases():
+    from hoverkit.formats.loading import bundled_vehicles
+
+    for name in bundled_vehicles():
+        vehicle = load_vehicle(name)
+        if vehicle.tiltable:
+            continue
+        for failed in [(), *((i,) for i in vehicle.ids)]:
+            v = vehicle.without(failed)
+            for constant in [(), *((i,) for i in v.ids), tuple(v.ids[:2])]:
+                yield name, failed, constant, build_hover_problem(v, constant)
+
+
+def test_last_margin_by_the_walk_is_the_lp_optimum():
+    """The largest margin with ``P(t)`` not empty, by the walk with no weight, against scipy's
+    LP on every bundled fixed-rotor vehicle, intact and with each rotor failed, for no held
+    rotor, each single held rotor and a pair (the witness-pinning test reads it)."""
+    checked = below = 0
+    for name, failed, constant, p in _last_margin_cases():
+        t, complete = last_margin(p)
+        assert complete, (name, failed, constant)
+        ref = _linprog_last_margin(p)
+        scale = max(1.0, float(np.abs(p.upper).max()))
+        if ref < p.t_min - 1e-7 * scale:  # empty on [t_min, t_max]: the walk says so
+            assert t == -np.inf, (name, failed, constant, t, ref)
+            below += 1
+        else:
+            assert t == pytest.approx(ref, abs=1e-7 * scale), (name, failed, constant)
+        checked += 1
+    assert checked > 300

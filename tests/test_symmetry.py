@@ -439,3 +439,36 @@ def test_a_hover_at_the_last_margin_of_the_box_leaves_its_orbit_to_each_set(over
         for s in (True, False)
     ]
     _same_row(rows[0], rows[1])
+
+
+def test_pinning_by_walk_and_rank_answers_as_the_lps_do(monkeypatch):
+    """``witness_is_pinned`` reads the last margin off the vertex walk and skips the held
+    rotors' LPs where ``[F2; F1]`` is one-to-one; with both forced back to LPs (the walk
+    reported incomplete, every rank taken as deficient) it answers the same, on every bundled
+    fixed-rotor vehicle intact and with each rotor failed, on the sliding ring and on the
+    omnicopter whose hover sits at the box's last margin."""
+    import hoverkit.feasibility.static.verdict as verdict
+    from hoverkit.feasibility.static.verdict import static_hover
+
+    base, path = base_document("omnicopter")
+    vehicles = [load_vehicle(n) for n in FIXED]
+    qbase, qpath = base_document("quadrotor-x")
+    vehicles.append(build_design(qbase, SLIDING, str(qpath)))
+    vehicles.append(
+        build_design(base, {"rotor.1.thrust": [-3.0, 1.0], "rotor.4.thrust": [-3.0, 1.0],
+                            "mass": 0.5}, str(path))
+    )  # fmt: skip
+    cases = []
+    for v in vehicles:
+        for failed in [(), *((i,) for i in v.ids)]:
+            w = v.without(failed)
+            s = static_hover(w)
+            if s.feasible:
+                cases.append((w, s))
+    fast = [witness_is_pinned(w, s) for w, s in cases]
+    monkeypatch.setattr(verdict, "last_margin", lambda p: (-np.inf, False))
+    monkeypatch.setattr(verdict, "numeric_rank", lambda m, **k: 0)
+    slow = [witness_is_pinned(w, s) for w, s in cases]
+    assert fast == slow
+    assert len(cases) > 50 and any(fast) and not all(fast)
+    assert any(s.constant_set for _, s in cases)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -458,6 +458,21 @@ def hover_exists(problem: HoverProblem, bases: tuple | None = None) -> tuple[boo
         return True, complete
     _, u_low = largest_margin_with_low_thrust(problem)
     return u_low is not None, complete
+
+
+def last_margin(problem: HoverProblem, bases: tuple | None = None) -> tuple[float, bool]:
+    """``(max t with P(t) not empty, complete)``: the largest margin any zero-moment input
+    has (``-inf`` when ``P(t)`` is empty on all of ``[t_min, t_max]``), and whether the walk
+    was complete (else that ``t`` is only a lower bound).
+
+    The walk of :func:`max_margin_hover` with no weight to carry (``W = 0``): every vertex
+    then counts over the whole interval of ``t`` where it is valid, and for each ``t`` with
+    ``P(t)`` not empty the maximiser of a generic ``d . F1 u`` over ``P(t)`` is a vertex of one
+    of the bound patterns the walk visits (:mod:`.vertex_kernel`), so the largest ``t`` it
+    reaches is the last one."""
+    bases = bases if bases is not None else compiled_bases(problem)
+    out, _ = _walk(replace(problem, weight=0.0), bases, problem.t_min)
+    return float(out[0]), bool(out[5] == 0)
 
 
 def max_margin_hover(

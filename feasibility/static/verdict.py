@@ -38,6 +38,7 @@ from hoverkit.feasibility.static.hover_polytope import (
     central_witness,
     compiled_bases,
     hover_exists,
+    last_margin,
     max_margin_hover,
     min_force_at,
     walk_estimate,
@@ -730,14 +731,18 @@ def witness_is_pinned(
     """Whether ``result``'s witness is the only hover of its kind at its margin ``t*``: the
     control authority at it (its direction and held thrusts) is then no choice.
 
-    Two conditions, by LPs through the solver layer:
+    Two conditions:
 
     - ``t*`` is below the largest margin any zero-moment input has (``max t`` over ``F2 u = 0``,
-      ``lo + s t <= u <= hi - s t``) by more than :data:`WITNESS_PIN_ATOL`: at that largest
+      ``lo + s t <= u <= hi - s t``: :func:`_last_margin`, by the vertex walk) by more than
+      :data:`WITNESS_PIN_ATOL`: at that largest
       margin ``P(t*)`` is the last face of the shrinking box and its hovers can point in many
       directions, the witness one point of a segment;
     - every rotor held constant spans at most :data:`WITNESS_PIN_ATOL` over ``{u : F2 u = 0,
-      F1 u = F1 u*, lo(t*) <= u <= hi(t*)}`` (two LPs per held rotor): else it can slide.
+      F1 u = F1 u*, lo(t*) <= u <= hi(t*)}`` (two LPs per held rotor, through the solver
+      layer): else it can slide.
+      Where ``[F2; F1]`` has full column rank (:func:`~hoverkit.numerics.linalg.numeric_rank`)
+      that set is the one point ``u*`` and no LP is needed.
 
     Below that largest margin the hovers at ``t*`` have the force of most (or least) norm, one
     point of the force polytope short of ties.  ``False`` too when an LP is not solved (no
@@ -749,26 +754,13 @@ def witness_is_pinned(
     if problem.t_max <= margin + WITNESS_PIN_ATOL:  # the box itself ends at the margin
         return False
     n = vehicle.n
-    c = np.zeros(n + 1)
-    c[-1] = -1.0  # max t
-    box, room = problem.box_rows()
-    last = solve_lp(
-        LPProblem(
-            c=c,
-            lower=np.full(n + 1, -np.inf),
-            upper=np.concatenate([np.full(n, np.inf), [problem.t_max]]),
-            E=np.hstack([vehicle.moment_matrix, np.zeros((3, 1))]),
-            e=np.zeros(3),
-            A_ub=box,
-            b_ub=room,
-        ),
-        solver=solver,
-    )
-    if not last.optimal or last.x[-1] <= margin + WITNESS_PIN_ATOL:
+    if _last_margin(problem, solver) <= margin + WITNESS_PIN_ATOL:
         return False
+    equal = np.vstack([vehicle.moment_matrix, vehicle.force_matrix])
+    if not result.constant_set or numeric_rank(equal) == n:
+        return True  # no rotor held, or [F2; F1] one-to-one: the witness's force fixes u
     lower, upper = problem.bounds_at(margin)
     u = np.array([result.u[i] for i in vehicle.ids])
-    equal = np.vstack([vehicle.moment_matrix, vehicle.force_matrix])
     target = np.concatenate([np.zeros(3), vehicle.force_matrix @ u])
     held = LPProblem(c=np.zeros(n), lower=lower, upper=upper, E=equal, e=target)
     # HiGHS: one instance for every held rotor's two ends (only the cost changes)
@@ -789,6 +781,35 @@ def witness_is_pinned(
         if abs(ends[1] - ends[0]) > WITNESS_PIN_ATOL:
             return False
     return True
+
+
+def _last_margin(problem, solver: str) -> float:
+    """The largest margin any zero-moment input of ``problem`` (a
+    :class:`~.hover_polytope.HoverProblem`) has: ``max t`` with ``P(t)`` not empty (``-inf``:
+    empty on ``[t_min, t_max]``), by the vertex walk (:func:`~.hover_polytope.last_margin`);
+    when the walk cannot be complete, by the LP ``max t`` over ``F2 u = 0``, ``lo + s t <= u
+    <= hi - s t``, ``t <= t_max`` (``-inf`` when it is not solved: no claim without an
+    answer)."""
+    t_last, complete = last_margin(problem)
+    if complete:
+        return t_last
+    n = problem.n
+    c = np.zeros(n + 1)
+    c[-1] = -1.0  # max t
+    box, room = problem.box_rows()
+    last = solve_lp(
+        LPProblem(
+            c=c,
+            lower=np.full(n + 1, -np.inf),
+            upper=np.concatenate([np.full(n, np.inf), [problem.t_max]]),
+            E=np.hstack([problem.moment, np.zeros((3, 1))]),
+            e=np.zeros(3),
+            A_ub=box,
+            b_ub=room,
+        ),
+        solver=solver,
+    )
+    return float(last.x[-1]) if last.optimal else -np.inf
 
 
 def _feasible_result(vehicle: Vehicle, best, base: dict, attempts, tried=None) -> StaticHoverResult:
