@@ -66,6 +66,9 @@ def _anchor(force: np.ndarray, moment: np.ndarray) -> int | None:
 #: cached matrices of :class:`~hoverkit.model.vehicle.Vehicle` already take it to be)
 _LAST: tuple[Vehicle | None, tuple] = (None, ())
 
+#: entries of the candidates' distance arrays compared at once (:func:`_symmetries`)
+_PAIRWISE_BUDGET = 1 << 20
+
 
 def rotor_symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
     """Every symmetry of ``vehicle`` (the identity first); asked again about the same vehicle
@@ -119,22 +122,24 @@ def _symmetries(vehicle: Vehicle) -> tuple[RotorSymmetry, ...]:
         q = target @ np.linalg.solve(source @ source.T, source).T  # target source^+
         fits = np.max(np.abs(q @ source - target), axis=(1, 2)) <= tol
         fits &= np.max(np.abs(np.transpose(q, (0, 2, 1)) @ q - np.eye(3)), axis=(1, 2)) <= tol
-        for axes in q[fits & (np.sign(np.linalg.det(q)) == sign)]:
-            mapped = np.vstack([axes @ force, sign * (axes @ moment)])
-            # every mapped column against every column (n x n; one candidate at a time, so
-            # that a ring of hundreds of rotors stays within megabytes)
-            distance = np.max(np.abs(mapped[:, :, None] - wrench[:, None, :]), axis=0)
-            perm = np.argmin(distance, axis=1)
-            key = tuple(perm.tolist())
-            if (
-                np.all(distance[np.arange(n), perm] <= tol)
-                and len(set(key)) == n
-                and same_bounds[np.arange(n), perm].all()
-            ):
-                found.setdefault(
-                    key,
-                    RotorSymmetry(image={ids[a]: ids[b] for a, b in enumerate(key)}, axes=axes),
-                )
+        chosen = q[fits & (np.sign(np.linalg.det(q)) == sign)]
+        # every mapped column against every column, a batch of candidates at a time (c x n x
+        # n: a ring of hundreds of rotors stays within megabytes)
+        batch = max(1, _PAIRWISE_BUDGET // (6 * n * n))
+        for start in range(0, len(chosen), batch):
+            axes_batch = chosen[start : start + batch]
+            mapped = np.concatenate([axes_batch @ force, sign * (axes_batch @ moment)], axis=1)
+            distance = np.max(np.abs(mapped[:, :, :, None] - wrench[None, :, None, :]), axis=1)
+            perms = np.argmin(distance, axis=2)  # (c, n)
+            close = np.take_along_axis(distance, perms[:, :, None], axis=2)[:, :, 0] <= tol
+            kept = close.all(axis=1) & same_bounds[np.arange(n)[None, :], perms].all(axis=1)
+            for axes, perm in zip(axes_batch[kept], perms[kept], strict=True):
+                key = tuple(perm.tolist())
+                if len(set(key)) == n:
+                    found.setdefault(
+                        key,
+                        RotorSymmetry(image={ids[a]: ids[b] for a, b in enumerate(key)}, axes=axes),
+                    )
     return tuple(found.values())
 
 
