@@ -473,10 +473,15 @@ class Vehicle:
         object.__setattr__(self, "failed", frozenset(int(i) for i in self.failed))
 
     # --- ids and failures -------------------------------------------------------------------
-    @property
+    @cached_property
     def ids(self) -> tuple[int, ...]:
         """Rotor ids in column order."""
         return tuple(r.id for r in self.rotors)
+
+    @cached_property
+    def _columns(self) -> dict[int, int]:
+        """``{rotor id: column index}``."""
+        return {r.id: k for k, r in enumerate(self.rotors)}
 
     @property
     def n(self) -> int:
@@ -489,9 +494,10 @@ class Vehicle:
 
     def index(self, rotor_id: int) -> int:
         """Column index of rotor ``rotor_id``; raises :class:`RotorIdError` for an unknown id."""
-        for k, r in enumerate(self.rotors):
-            if r.id == rotor_id:
-                return k
+        try:
+            return self._columns[rotor_id]
+        except (KeyError, TypeError):  # TypeError: an unhashable id
+            pass
         known = ",".join(str(i) for i in self.ids)
         raise RotorIdError(f"rotor id {rotor_id!r} is not a rotor of {self.name} (ids: {known})")
 
@@ -523,8 +529,8 @@ class Vehicle:
         rotors = tuple(r for r in self.rotors if r.id not in ids)
         # a subset of checked rotors of a checked vehicle: the fields copied, not checked again
         smaller = object.__new__(Vehicle)
-        for item in fields(Vehicle):
-            smaller.__dict__[item.name] = self.__dict__[item.name]
+        for name in _FIELD_NAMES:
+            smaller.__dict__[name] = self.__dict__[name]
         smaller.__dict__.update(rotors=rotors, failed=self.failed | ids)
         keep = np.array([r.id not in ids for r in self.rotors])
         for name in _COLUMN_CACHES:  # the same numbers, sliced: no recomputation per failure
@@ -588,6 +594,9 @@ class Vehicle:
         """Map column-ordered ``values`` to ``{id: value}``."""
         return {rid: float(v) for rid, v in zip(self.ids, values, strict=True)}
 
+
+#: the fields of :class:`Vehicle`, in order
+_FIELD_NAMES = tuple(item.name for item in fields(Vehicle))
 
 _COLUMN_CACHES = (
     "force_matrix",
