@@ -68,17 +68,21 @@ elif _folder == "":
 
 
 _COMPILING = threading.Lock()
+#: ``id()`` of the dispatchers :func:`compiled_once` has made (they live as long as their modules)
+_READY: set[int] = set()
 
 
 def compiled_once(kernel, signature):
     """``kernel`` (a numba dispatcher) compiled, or loaded from the cache, for ``signature``
     alone, its compilation then disabled (so a writable array converts to the read-only
     signature instead of compiling another); done once, under a lock, so that threads asking
-    at once all get the one compiled kernel (numba refuses ``compile`` once disabled)."""
-    if kernel.signatures:
+    at once all get the one compiled kernel (numba refuses ``compile`` once disabled).  A kernel
+    made once is recognised by identity (numba's ``signatures`` costs 20 µs a call)."""
+    if id(kernel) in _READY:
         return kernel
     with _COMPILING:
         if not kernel.signatures:
             kernel.compile(signature)
             kernel.disable_compile()
+        _READY.add(id(kernel))
     return kernel
