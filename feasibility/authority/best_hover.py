@@ -271,10 +271,10 @@ class BasicSolutions:
         s = np.linalg.svd(AB, compute_uv=False)
         keep = s[..., -1] > RANK_RTOL * np.maximum(s[..., 0], np.finfo(float).tiny)  # (R, nb)
         AB = np.where(keep[..., None, None], AB, np.eye(m))
-        E = np.zeros((nb, m, n))
-        E[np.arange(nb)[:, None], np.arange(m)[None, :], basic] = 1.0
-        inv_t = np.linalg.inv(AB).transpose(0, 1, 3, 2)
-        W = np.eye(n) - np.einsum("rji,rkjl,kln->rkin", A, inv_t, E)  # (R, nb, n, n)
+        # A_B^-T E_B: the columns of A_B^-T put at the basis's inputs, (R, nb, m, n)
+        placed = np.zeros((R, nb, m, n))
+        placed[:, np.arange(nb)[:, None], :, basic] = np.linalg.inv(AB).transpose(1, 2, 0, 3)
+        W = np.eye(n) - A.transpose(0, 2, 1)[:, None] @ placed  # (R, nb, n, n)
         upper_at = np.zeros((nb, len(bits), n), dtype=bool)
         for k in range(nb):
             upper_at[k][:, rest[k]] = bits
@@ -286,13 +286,19 @@ class BasicSolutions:
         at_lo = (~upper_at & free[:, None, :]).astype(float)
         P = len(bits)
         K = nb * P
-        x_lo = np.einsum("ipk,rikj->kjrip", at_lo, W)  # (n inputs, n components, R, nb, P)
-        x_hi = np.einsum("ipk,rikj->kjrip", at_hi, W)
+        rows = W.transpose(2, 3, 0, 1)[..., None]  # (n inputs k, n components j, R, nb, 1)
+        x_lo = at_lo.transpose(2, 0, 1)[:, None, None] * rows  # (n, n, R, nb, P)
+        x_hi = at_hi.transpose(2, 0, 1)[:, None, None] * rows
         self.X_lo, self.X_hi = x_lo.reshape(n, n * R * K), x_hi.reshape(n, n * R * K)
         q = Y.shape[1]
-        # the readings component-major (each component's (R, K) plane contiguous)
-        self.Y_lo = np.einsum("kjrip,rqj->kqrip", x_lo, Y).reshape(n, q * R * K)
-        self.Y_hi = np.einsum("kjrip,rqj->kqrip", x_hi, Y).reshape(n, q * R * K)
+
+        # the readings component-major (each component's (R, K) plane contiguous): per slice
+        # r, Y_r (q, n) times the components (n, K) of each input's block
+        def read(x):
+            blocks = x.reshape(n, n, R, K).transpose(0, 2, 1, 3)  # (k, R, j, K)
+            return (Y[None] @ blocks).transpose(0, 2, 1, 3).reshape(n, q * R * K)
+
+        self.Y_lo, self.Y_hi = read(x_lo), read(x_hi)
         self.shape = (R, K)
         self.q = q
         self.keep_flat = np.repeat(keep, P, axis=1).reshape(R * K)  # (R K,): has a basis
@@ -375,7 +381,7 @@ class _Problem:
 
     def _ray(self, w: np.ndarray) -> int:
         for k, v in enumerate(self.rays):
-            if np.allclose(v, w, rtol=0.0, atol=DIRECTION_TIE_ATOL):
+            if np.max(np.abs(v - w)) <= DIRECTION_TIE_ATOL:  # np.allclose(rtol=0), cheaper
                 return k
         self.rays.append(w)
         return len(self.rays) - 1
