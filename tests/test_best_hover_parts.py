@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hoverkit.feasibility.authority.band_kernel import cell_reaches, envelope_max
-from hoverkit.feasibility.authority.best_hover import BasicSolutions, _cap_support
+from hoverkit.feasibility.authority.best_hover import BasicSolutions
 from hoverkit.numerics.linalg import null_space
 
 
@@ -51,6 +51,33 @@ def test_basic_solutions_read_what_brute_force_finds(seed):
             np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
 
 
+def _cap_support(g, c, delta):
+    """The reference of the compiled cap support, in numpy: ``max d . g`` over the unit ``d``
+    within chord ``delta`` of ``c``, ``g`` (B, K, 3), ``c`` (B, 3), ``delta`` (B,) -> (B, K);
+    ``a cos ρ + p sin ρ`` where ``a < |g| cos ρ``, ``|g|`` elsewhere, ``a`` at a point."""
+    dot = lambda x, y: x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]  # noqa: E731
+    norm = np.sqrt(dot(g, g))
+    along = dot(g, c[:, None, :])
+    across = np.sqrt(np.maximum(norm * norm - along * along, 0.0))
+    half = np.minimum(0.5 * delta, 1.0)[:, None]
+    cos_rho = 1.0 - 2.0 * half * half
+    sin_rho = 2.0 * half * np.sqrt(1.0 - half * half)
+    tipped = np.where(along < norm * cos_rho, along * cos_rho + across * sin_rho, norm)
+    return np.where(delta[:, None] > 0, tipped, along)
+
+
+def _compiled_cap(g, c, delta):
+    """The compiled pass's cap support of each force ``g[b, k]`` alone (one solution per call,
+    inside its bounds)."""
+    B, K, _ = g.shape
+    out = np.empty((B, K))
+    bounds = np.zeros((B, 1)), np.ones((B, 1))
+    for k in range(K):
+        zero = (np.full((B, 1), 0.5), np.ascontiguousarray(g[:, k, :]), np.ones(1, dtype=bool))
+        out[:, k] = cell_reaches(*bounds, None, None, None, 0, c, delta, 1.0, zero)[2]
+    return out
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_cap_support_is_the_most_any_direction_of_the_cap_reaches(seed):
     rng = np.random.default_rng(seed)
@@ -59,7 +86,8 @@ def test_cap_support_is_the_most_any_direction_of_the_cap_reaches(seed):
     c = rng.normal(size=(B, 3))
     c /= np.linalg.norm(c, axis=1, keepdims=True)
     delta = np.array([0.0, 0.05, 0.4, 1.2, 1.9])  # chords: a point, small to near-opposite caps
-    bound = _cap_support(g, c, delta)
+    bound = _compiled_cap(g, c, delta)
+    assert np.array_equal(bound, _cap_support(g, c, delta))  # the same operations
     np.testing.assert_allclose(bound[0], g[0] @ c[0], rtol=1e-14, atol=1e-14)  # a point: c . g
     for b in range(1, B):
         # unit directions of the cap: |d - c| <= delta, sampled densely, and its rim
@@ -69,6 +97,36 @@ def test_cap_support_is_the_most_any_direction_of_the_cap_reaches(seed):
         reached = (d @ g[b].T).max(axis=0)
         assert np.all(bound[b] >= reached - 1e-12)  # an upper bound over the cap
         np.testing.assert_allclose(bound[b], reached, rtol=0.0, atol=0.05 * np.abs(g[b]).max())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_headroom_is_the_cap_support_of_the_solutions_within_bounds(seed):
+    """The pass's ``most``: the largest cap support over the zero-moment basic solutions that
+    lie within each cell's bounds, bit for bit as the numpy readings give it (``-inf`` where
+    none does)."""
+    rng = np.random.default_rng(seed)
+    n, B = int(rng.integers(4, 7)), 24
+    F1 = rng.normal(size=(3, n)) + np.array([[0.0], [0.0], [1.0]])
+    F2 = rng.normal(size=(3, n)) * 0.2
+    F2 -= F2.mean(axis=1, keepdims=True)  # equal thrusts give no moment: P is not empty
+    zero = BasicSolutions(F2[None], F1[None])
+    lower = rng.uniform(0.0, 0.8, size=(B, n)) * (rng.uniform(size=(B, n)) < 0.5)
+    upper = np.full((B, n), 4.0) - rng.uniform(0.0, 3.0, size=(B, n)) * (
+        rng.uniform(size=(B, n)) < 0.5
+    )
+    upper[0] = lower[0] + 1e-3  # a cell with hardly any room: no solution within it
+    c = rng.normal(size=(B, 3)) + np.array([0.0, 0.0, 2.0])
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    delta = np.where(rng.uniform(size=B) < 0.3, 0.0, rng.uniform(0.0, 1.6, size=B))
+    x, readings = zero.flat(lower, upper)
+    got = cell_reaches(
+        lower, upper, None, None, None, 0, c, delta, 1.0, (x, readings, zero.keep_flat)
+    )
+    g, ok = zero(lower, upper)
+    want = np.where(ok[:, 0], _cap_support(g[:, 0], c, delta), -np.inf).max(axis=1)
+    assert got[0].shape == got[1].shape == (B, 0)
+    assert np.array_equal(got[2], want)
+    assert np.isinf(want).any() and np.isfinite(want).any()
 
 
 def _reaches_by_rows(slices, lower, upper, c, delta, mg):
@@ -124,6 +182,8 @@ def test_cell_reaches_is_the_row_by_row_envelope(seed):
     mg = 0.5 * float(np.linalg.norm(F1 @ np.full(n, 4.0)))
     x, readings = slices.flat(lower, upper)
     got = cell_reaches(lower, upper, x, readings, slices.keep_flat, R, c, delta, mg)
+    assert got[2] is None  # no zero-moment solutions asked for
+    got = got[:2]
     want = _reaches_by_rows(slices, lower, upper, c, delta, mg)
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(np.isfinite(g), np.isfinite(w))

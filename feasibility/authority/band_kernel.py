@@ -1,4 +1,5 @@
-"""Compiled upper envelope of planar point sets over a band: the best hover's inner loop.
+"""Compiled upper envelope of planar point sets over a band, and the cap support of the
+zero-moment forces: the best hover's inner loop.
 
 For points ``(a_i, t_i)``, :func:`envelope_max` gives
 
@@ -28,7 +29,7 @@ _IN2 = types.Array(float64, 2, "C", readonly=True)
 _IN1 = types.Array(float64, 1, "C", readonly=True)
 _OK1 = types.Array(boolean, 1, "C", readonly=True)
 #: The cell kernel's one signature: ``(lower, upper, x, y, keep, rays, c, delta, mg, pos,
-#: neg)``.
+#: neg, zero_x, zero_y, zero_keep, most)``.
 CELLS_SIGNATURE = types.void(
     _IN2,
     _IN2,
@@ -41,6 +42,10 @@ CELLS_SIGNATURE = types.void(
     float64,
     float64[:, ::1],
     float64[:, ::1],
+    _IN2,
+    _IN2,
+    _OK1,
+    float64[::1],
 )
 
 
@@ -126,12 +131,55 @@ def envelope_max(xs, ys, m, target, half, order_key, hx, hy):  # pragma: no cove
 
 
 @njit(cache=True)
+def _inside(solutions, b, col, width, lower, upper, tol):  # pragma: no cover - compiled
+    """Whether basic solution ``col`` of cell ``b`` lies within the cell's bounds to ``tol``,
+    input by input (component ``j`` at ``j * width + col``; NaN: outside)."""
+    for j in range(lower.shape[1]):
+        x = solutions[b, j * width + col]
+        if not (lower[b, j] - tol <= x <= upper[b, j] + tol):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _cap_most(zero_x, zero_y, zero_keep, b, lower, upper, tol, c, d):  # pragma: no cover
+    """The most ``d' . g`` over the zero-moment forces ``g`` of cell ``b``'s basic solutions
+    within its bounds and the unit ``d'`` within chord ``d`` of ``c_b`` (``-inf`` when no
+    solution is within the bounds).  Per ``g``, the support of the cap of angular radius
+    ``ρ = 2 asin(d / 2)``: ``|g| cos(max(ψ - ρ, 0))`` with ``ψ`` the angle of ``g`` from ``c``,
+    without angles ``a cos ρ + p sin ρ`` (``a = c . g``, ``p = |g - a c|``) where ``ψ > ρ``,
+    i.e. ``a < |g| cos ρ``, and ``|g|`` elsewhere; ``a`` itself when ``d = 0``."""
+    width = zero_keep.shape[0]
+    half = min(0.5 * d, 1.0)  # sin(rho / 2)
+    cos_rho = 1.0 - 2.0 * half * half
+    sin_rho = 2.0 * half * np.sqrt(1.0 - half * half)
+    most = -np.inf
+    for col in range(width):
+        if not zero_keep[col] or not _inside(zero_x, b, col, width, lower, upper, tol):
+            continue
+        g0 = zero_y[b, col]
+        g1 = zero_y[b, width + col]
+        g2 = zero_y[b, 2 * width + col]
+        along = g0 * c[b, 0] + g1 * c[b, 1] + g2 * c[b, 2]
+        if d > 0.0:
+            norm = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+            across = np.sqrt(max(norm * norm - along * along, 0.0))
+            value = along * cos_rho + across * sin_rho if along < norm * cos_rho else norm
+        else:
+            value = along
+        if value > most:
+            most = value
+    return most
+
+
+@njit(cache=True)
 def _cells_kernel(
-    lower, upper, xs_all, ys_all, keep, rays, c, delta, mg, pos, neg
-):  # pragma: no cover
+    lower, upper, xs_all, ys_all, keep, rays, c, delta, mg, pos, neg,
+    zero_x, zero_y, zero_keep, most,
+):  # pragma: no cover  # fmt: skip
     b_count, n = lower.shape
     width = keep.shape[0]  # R K
-    k_count = width // rays
+    k_count = width // rays if rays > 0 else 0
     xs = np.empty(k_count)
     ts = np.empty(k_count)
     ns = np.empty(k_count)
@@ -143,20 +191,14 @@ def _cells_kernel(
         for i in range(n):
             scale = max(scale, abs(lower[b, i]), abs(upper[b, i]))
         tol = WALK_FEASIBILITY_RTOL * scale
+        if most.shape[0]:
+            most[b] = _cap_most(zero_x, zero_y, zero_keep, b, lower, upper, tol, c, delta[b])
         for r in range(rays):
             m = 0
             side = 0.0
             for k in range(k_count):
                 col = r * k_count + k
-                if not keep[col]:
-                    continue
-                inside = True
-                for j in range(n):  # the solution, input by input, within its bounds
-                    x = xs_all[b, j * width + col]
-                    if not (lower[b, j] - tol <= x <= upper[b, j] + tol):  # NaN: outside
-                        inside = False
-                        break
-                if not inside:
+                if not keep[col] or not _inside(xs_all, b, col, width, lower, upper, tol):
                     continue
                 f0 = ys_all[b, col]  # its readings: F1 u (3) and w . F2 u
                 f1 = ys_all[b, width + col]
@@ -197,16 +239,19 @@ def compiled_cells():
 def cell_reaches(
     lower: np.ndarray,
     upper: np.ndarray,
-    solutions: np.ndarray,
-    readings: np.ndarray,
-    keep: np.ndarray,
+    solutions: np.ndarray | None,
+    readings: np.ndarray | None,
+    keep: np.ndarray | None,
     rays: int,
     c: np.ndarray,
     delta: np.ndarray,
     mg: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """The reaches of every ray's moment set over cells, in one compiled pass: ``(pos, neg)``
-    (B, R), the largest ``+t`` and ``-t`` over ``conv Q_r`` within the band of ``c . f``.
+    zero: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The reaches of every ray's moment set over cells, and the most force along the cells'
+    directions, in one compiled pass: ``(pos, neg, most)``; ``pos``, ``neg`` (B, R) the largest
+    ``+t`` and ``-t`` over ``conv Q_r`` within the band of ``c . f``, ``most`` (B,) or ``None``
+    without ``zero``.
 
     For each cell ``b`` (centre ``c_b``, chord ``delta_b``; bounds ``lower_b``, ``upper_b``)
     and ray ``r``: the basic solutions of the ray's slice (``solutions`` (B, n R K), component
@@ -215,8 +260,22 @@ def cell_reaches(
     ``t = w_r . F2 x`` (``readings`` (B, 4 R K), the same layout); ``S`` the largest ``|f -
     (c . f) c|``; the band ``(m g ± δ S) / (1 - δ² / 2 .. 1)`` (unbounded for ``δ >= √2``);
     then :func:`envelope_max` of ``(c . f, ±t)`` over it
-    (:class:`~hoverkit.feasibility.authority.best_hover.BasicSolutions` gives both arrays)."""
+    (:class:`~hoverkit.feasibility.authority.best_hover.BasicSolutions` gives both arrays).
+    ``zero``: the zero-moment solutions ``(x, F1 x, keep)`` in the same layout (one slice);
+    ``most_b`` is the largest cap support ``max d . F1 x`` over those within the bounds and the
+    unit ``d`` within chord ``delta_b`` of ``c_b`` (``-inf``: none within the bounds)."""
     b_count = len(lower)
+    if rays == 0 or solutions is None:
+        rays = 0
+        solutions = readings = np.zeros((b_count, 0))
+        keep = np.zeros(0, dtype=bool)
+    if zero is None:
+        zero_x = zero_y = np.zeros((b_count, 0))
+        zero_keep = np.zeros(0, dtype=bool)
+        most = np.empty(0)
+    else:
+        zero_x, zero_y, zero_keep = zero
+        most = np.empty(b_count)
     pos = np.empty((b_count, rays))
     neg = np.empty((b_count, rays))
     compiled_cells()(
@@ -231,5 +290,9 @@ def cell_reaches(
         float(mg),
         pos,
         neg,
+        np.ascontiguousarray(zero_x, dtype=float),
+        np.ascontiguousarray(zero_y, dtype=float),
+        np.ascontiguousarray(zero_keep, dtype=bool),
+        most,
     )
-    return pos, neg
+    return pos, neg, (most if zero is not None else None)

@@ -391,14 +391,23 @@ class _Problem:
     ) -> np.ndarray:
         """``φ`` at directions ``c`` (B, 3) (``delta`` 0), or its upper bound over the cells of
         chord ``delta`` around them, the inputs within ``lower``, ``upper`` (B, n); ``-inf``
-        where no hover can be.  The rays' reaches in one compiled pass
-        (:func:`~.band_kernel.cell_reaches`), the zero-moment forces as basic solutions."""
+        where no hover can be.  The rays' reaches and the zero-moment forces' cap support in
+        one compiled pass (:func:`~.band_kernel.cell_reaches`)."""
         margins = []
         reach = []
-        if self.rays:
-            x, readings = self.slices.flat(lower, upper)
-            pos, neg = cell_reaches(
-                lower, upper, x, readings, self.slices.keep_flat, len(self.rays), c, delta, self.mg
+        headroom = self.req.thrust_headroom is not None
+        if not self.rays and not headroom:
+            pos = neg = most = None
+        else:
+            x = readings = keep = None
+            if self.rays:
+                x, readings = self.slices.flat(lower, upper)
+                keep = self.slices.keep_flat
+            zero = None
+            if headroom:
+                zero = (*self.zero_moment.flat(lower, upper), self.zero_moment.keep_flat)
+            pos, neg, most = cell_reaches(
+                lower, upper, x, readings, keep, len(self.rays), c, delta, self.mg, zero
             )
             reach = [{1.0: pos[:, k], -1.0: neg[:, k]} for k in range(len(self.rays))]
         empty = np.zeros(len(c), dtype=bool)
@@ -408,11 +417,7 @@ class _Problem:
             need = self.req.accel_rad_s2[name[:-1]]
             value = np.maximum(reach[ray][sign], 0.0) / scale
             margins.append((value - need) / need)
-        if self.req.thrust_headroom is not None:
-            readings, gok = self.zero_moment(lower, upper)
-            g, gok = readings[:, 0], gok[:, 0]
-            along = _cap_support(g, c, delta)
-            most = np.where(gok, along, -np.inf).max(axis=1, initial=-np.inf)
+        if headroom:
             empty |= ~np.isfinite(most)
             need = self.req.thrust_headroom
             margins.append(((most - self.mg) / self.mg - need) / need)
@@ -429,28 +434,6 @@ class _Problem:
             margins.append((radius - need) / need)
         phi = np.min(np.array(margins), axis=0) if margins else np.full(len(c), np.inf)
         return np.where(empty, -np.inf, phi)
-
-
-def _cap_support(g: np.ndarray, c: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """``max d . g`` over the unit ``d`` within chord ``delta`` of ``c`` (the cap of angular
-    radius ``ρ = 2 asin(δ / 2)``): ``|g| cos(max(ψ - ρ, 0))`` with ``ψ`` the angle of ``g``
-    from ``c``; ``g`` (B, K, 3), ``c`` (B, 3), ``delta`` (B,) -> (B, K).  Without angles:
-    ``|g| cos(ψ - ρ) = a cos ρ + p sin ρ`` with ``a = c . g`` and ``p = |g - a c|``, where
-    ``ψ > ρ``, i.e. ``a < |g| cos ρ``; ``|g|`` elsewhere (``a`` itself when ``δ = 0``)."""
-    norm = np.sqrt(_dot(g, g))
-    along = _dot(g, c[:, None, :])
-    across = np.sqrt(np.maximum(norm * norm - along * along, 0.0))
-    half = np.minimum(0.5 * delta, 1.0)[:, None]  # sin(ρ / 2)
-    cos_rho = 1.0 - 2.0 * half * half
-    sin_rho = 2.0 * half * np.sqrt(1.0 - half * half)
-    tipped = np.where(along < norm * cos_rho, along * cos_rho + across * sin_rho, norm)
-    return np.where(delta[:, None] > 0, tipped, along)
-
-
-def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``x . y`` over the last axis (3 components; broadcast), component by component: the
-    readings of :class:`BasicSolutions` hold each component as a contiguous plane."""
-    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
 
 
 def _octahedron_radius(ends: np.ndarray) -> np.ndarray:
