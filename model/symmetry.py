@@ -45,6 +45,12 @@ class RotorSymmetry:
     image: dict[int, int]
     axes: np.ndarray
 
+    def __post_init__(self) -> None:
+        # the answers of rotor_symmetries are shared by every caller: Q is read-only
+        axes = np.array(self.axes, dtype=float)
+        axes.setflags(write=False)
+        object.__setattr__(self, "axes", axes)
+
     @property
     def proper(self) -> bool:
         """Whether ``Q`` is a rotation (``det Q = +1``) rather than a reflection."""

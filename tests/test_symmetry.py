@@ -472,3 +472,14 @@ def test_pinning_by_walk_and_rank_answers_as_the_lps_do(monkeypatch):
     assert fast == slow
     assert len(cases) > 50 and any(fast) and not all(fast)
     assert any(s.constant_set for _, s in cases)
+
+
+def test_the_shared_symmetries_cannot_be_changed_by_a_caller():
+    """rotor_symmetries answers every caller about one vehicle with the same objects: their
+    axes are read-only, so no caller can change another's."""
+    v = load_vehicle("tilted-hexarotor")
+    found = rotor_symmetries(v)
+    assert rotor_symmetries(v) is found
+    for sym in found:
+        with pytest.raises(ValueError, match="read-only"):
+            sym.axes[0, 0] = 2.0
