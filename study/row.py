@@ -239,7 +239,7 @@ def graded_by_symmetry(
     intact = next((c.authority for c in result.cases if not c.failed), None)
     cases = []
     for case in result.cases:
-        cases.append(_graded(replace(case, symmetric_images=()), requirements))
+        cases.append(_graded(case, requirements, symmetric_images=()))
         cases.extend(
             graded_images(
                 vehicle,
@@ -274,38 +274,43 @@ def graded_images(
     ``marginal_below_pct`` as for :func:`~hoverkit.feasibility.audit.check_case` (used only
     where the first's moment set is not at hand)."""
     a = case.authority
-    moments = None
+    moments = first = None
     if case.symmetric_images and a is not None and a.status == "ok":
-        moments = held_moment_set(vehicle.without(case.failed), a.direction, a.constant_set)
+        first = vehicle.without(case.failed)
+        moments = held_moment_set(first, a.direction, a.constant_set)
     extra = {} if marginal_below_pct is None else {"marginal_below_pct": marginal_below_pct}
     for image in case.symmetric_images:  # each image a case of its own
-        own = replace(case, failed=image, symmetric_images=())
+        own: dict = {"failed": image, "symmetric_images": ()}
         if a is not None:
             sym = next(
                 s for s in symmetries if tuple(sorted(s.image[i] for i in case.failed)) == image
             )
-            if moments is not None:  # the first's moment set, carried by (pi, Q)
-                found = mapped_authority(a, moments, sym.image, sym.axes, vehicle.without(image))
+            if moments is not None:  # the first's moment set, carried by (pi, Q); the inertia
+                # of the accelerations is every set's of the orbit (a failure leaves it)
+                own["authority"] = mapped_authority(a, moments, sym.image, sym.axes, first)
             else:
-                found = control_authority(
+                own["authority"] = control_authority(
                     vehicle.without(image),
                     sym.axes @ a.direction,
                     constant_set={sym.image[i]: t for i, t in a.constant_set.items()},
                     intact=intact,
                     **extra,
                 )
-            own = replace(own, authority=found)
-        yield _graded(own, requirements)
+        yield _graded(case, requirements, **own)
 
 
-def _graded(case: AuditCase, requirements: FlightRequirements) -> AuditCase:
-    """``case`` graded against ``requirements`` (as :func:`~hoverkit.feasibility.audit
-    .check_case` grades: the required accelerations decide the weakest axis)."""
-    authority = case.authority
+def _graded(case: AuditCase, requirements: FlightRequirements, **changes) -> AuditCase:
+    """``case`` with ``changes`` (fields of :class:`AuditCase`) graded against
+    ``requirements`` (as :func:`~hoverkit.feasibility.audit.check_case` grades: the required
+    accelerations decide the weakest axis)."""
+    authority = changes.pop("authority", case.authority)
     if authority is not None:
         authority = with_required_accelerations(authority, requirements)
     return replace(
-        case, authority=authority, grade=grade(authority, requirements, hovers=case.hovers)
+        case,
+        **changes,
+        authority=authority,
+        grade=grade(authority, requirements, hovers=case.hovers),
     )
 
 

@@ -892,8 +892,9 @@ def mapped_authority(
     vehicle: Vehicle,
 ) -> ControlAuthority:
     """The control authority that a rotor symmetry ``(pi, Q)`` (:mod:`hoverkit.model.symmetry`)
-    carries ``authority`` onto, on ``vehicle`` (the image failure set's; its inertia is the one
-    of the accelerations): the hover direction ``Q d``, the held rotors ``pi(j)`` at the same
+    carries ``authority`` onto, ``vehicle`` a vehicle of the orbit (the first set's or the
+    image's: only its inertia is read, the one of the accelerations, which no failure changes):
+    the hover direction ``Q d``, the held rotors ``pi(j)`` at the same
     thrusts, the moment set ``s Q M`` (``s = det Q``, a moment being a pseudo-vector), so the
     radius and the thrust headroom are ``authority``'s while the per-axis moments and
     accelerations are the reaches of ``M`` along ``s Q^T (±e_k)`` and ``s Q^T (±I e_k)``
