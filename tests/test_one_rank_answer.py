@@ -77,7 +77,7 @@ def test_every_bundled_case_has_one_rank(name, failed):
     assert np.max(np.abs(null @ v.wrench_matrix), initial=0.0) < 1e-9  # never produced
 
 
-@pytest.mark.parametrize(("scale", "d"), itertools.product([1e-3, 1.0, 1e3], [2e-7, 1e-8]))
+@pytest.mark.parametrize(("scale", "d"), list(itertools.product([1e-3, 1.0, 1e3], [2e-7, 1e-8])))
 def test_the_block_rule_is_scale_free(scale, d):
     """Moments in N mm or N km: the same ranks (the plain rule on [F1; F2] was not)."""
     v = weak_yaw_quadrotor(d)
