@@ -783,16 +783,23 @@ def witness_is_pinned(
     return True
 
 
+#: Vertices (:func:`~.hover_polytope.walk_estimate`) up to which :func:`_last_margin` walks
+#: (about 0.3 ms at ~60 ns a vertex: eight rotors walk 1 800); a larger walk costs more than
+#: the LP
+LAST_MARGIN_WALK_MAX = 5000
+
+
 def _last_margin(problem, solver: str) -> float:
     """The largest margin any zero-moment input of ``problem`` (a
     :class:`~.hover_polytope.HoverProblem`) has: ``max t`` with ``P(t)`` not empty (``-inf``:
-    empty on ``[t_min, t_max]``), by the vertex walk (:func:`~.hover_polytope.last_margin`);
-    when the walk cannot be complete, by the LP ``max t`` over ``F2 u = 0``, ``lo + s t <= u
-    <= hi - s t``, ``t <= t_max`` (``-inf`` when it is not solved: no claim without an
-    answer)."""
-    t_last, complete = last_margin(problem)
-    if complete:
-        return t_last
+    empty on ``[t_min, t_max]``), by the vertex walk (:func:`~.hover_polytope.last_margin`)
+    up to :data:`LAST_MARGIN_WALK_MAX` vertices; for more, or when the walk cannot be complete,
+    by the LP ``max t`` over ``F2 u = 0``, ``lo + s t <= u <= hi - s t``, ``t <= t_max``
+    (``-inf`` when it is not solved: no claim without an answer)."""
+    if walk_estimate(problem.n) <= LAST_MARGIN_WALK_MAX:
+        t_last, complete = last_margin(problem)
+        if complete:
+            return t_last
     n = problem.n
     c = np.zeros(n + 1)
     c[-1] = -1.0  # max t
