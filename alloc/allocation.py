@@ -55,7 +55,6 @@ from hoverkit.numerics.tolerances import (
     QP_TOLERANCE,
     RANK_RTOL,
     ROUND_OFF_RTOL,
-    SOLVED_RTOL,
     WLS_REGULARIZATION,
     WRENCH_TOLERANCE,
 )
@@ -433,12 +432,15 @@ def _solve_wls(p: AllocationProblem) -> AllocationSolution:
 
 
 def _wls_reach(p: AllocationProblem, sol: AllocationSolution, r: np.ndarray) -> AllocationSolution:
-    """The status of a wls optimum whose bias is within the tolerance: beyond round-off of the
-    wanted wrench, whether the bounds bind is decided exactly by an LP (is ``w`` in ``A(box)``?);
-    a reachable wrench that the optimum misses by more than the tolerance gets the exact limit."""
+    """The status of a wls optimum whose bias is within the tolerance.  A residual within the
+    tolerance is ``ok`` (the vocabulary's meaning: the wrench is produced within the
+    tolerance), as the real-time allocator and :func:`make_result` decide it, whether or not
+    the bounds keep the last of it out of reach; beyond it an LP decides exactly whether the
+    bounds bind (is ``w`` in ``A(box)``?): ``saturated`` when they do, and a reachable wrench
+    that the optimum misses by more than the tolerance gets the exact limit."""
     outside = float(np.max(np.abs(p.null @ p.wanted), initial=0.0)) if len(p.null) else 0.0
     residual = float(np.max(np.abs(r)))
-    if outside > p.tolerance or residual <= SOLVED_RTOL * (1 + np.abs(p.wanted).max()):
+    if outside > p.tolerance or residual <= p.tolerance:
         return sol
     lo, hi = np.asarray(p.vehicle.lower), np.asarray(p.vehicle.upper)
     try:
@@ -453,9 +455,6 @@ def _wls_reach(p: AllocationProblem, sol: AllocationSolution, r: np.ndarray) -> 
         return sol
     if not reach:
         sol.status = "saturated"
-        return sol
-    if residual <= p.tolerance:
-        sol.status = "ok"
         return sol
     exact = _limit(p)
     exact.iterations += sol.iterations

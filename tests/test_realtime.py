@@ -634,3 +634,22 @@ def test_status_agrees_with_allocate(case):
         ra.allocate(w)
         expected = allocate(healthy, w, weights=weights).status
         assert ra.status_name == expected, (w.tolist(), ra.saturated)
+
+
+@pytest.mark.parametrize("name", ["quadrotor-x", "octorotor-x", "tilted-hexarotor"])
+@pytest.mark.parametrize(("beyond", "status"), [(5e-5, "ok"), (3e-4, "saturated")])
+def test_a_wrench_just_out_of_reach_has_one_status(name, beyond, status):
+    """The collective thrust of every rotor at its upper bound and ``beyond`` N more: out of
+    reach, by less than the tolerance (1e-4) or by more.  ``allocate`` and the real-time
+    allocator give it the one status the vocabulary defines: ``ok`` when the wrench is produced
+    within the tolerance (before, ``allocate``'s reachability LP said ``saturated`` there: a
+    collinear hexarotor without rotor 6 had both at 8.93e-5 N, one ``ok``, one
+    ``saturated``), ``saturated`` beyond it."""
+    v = load_vehicle(name)
+    w = v.wrench_matrix @ np.asarray(v.upper) + np.array([0.0, 0.0, beyond, 0.0, 0.0, 0.0])
+    ref = allocate(v, w)
+    ra = RealtimeAllocator(v)
+    ra.allocate(w)
+    assert ref.status == ra.status_name == status
+    missed = float(np.abs(ref.unallocated).max())
+    assert 0.0 < missed <= beyond * (1 + 1e-6)
