@@ -11,22 +11,13 @@ import json
 import math
 
 import pytest
+from cli_errors import assert_one_line_error
 
 from hoverkit.alloc import OptionError, load_vehicle
 from hoverkit.arguments import in_range
 from hoverkit.cli.options import INERTIA_RANGE_KG_M2, one_line
 from hoverkit.sim import simulate
 from hoverkit.sim.scenario import MAX_STEPS
-
-
-def assert_one_line_error(code: int, out: str, err: str, prefix: str, *needles: str) -> None:
-    assert code == 2, (code, err)
-    assert out == ""
-    assert "Traceback" not in err
-    assert err.count("\n") == 1 and err.endswith("\n"), err
-    assert err.startswith(f"{prefix}: error: "), err
-    for needle in needles:
-        assert needle in err, (needle, err)
 
 
 # --- usage errors: one line -----------------------------------------------------------------------

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from cli_errors import assert_one_line_error
 
 from hoverkit import OptionError, load_vehicle
 from hoverkit.arguments import count, fraction, in_range
@@ -19,16 +20,6 @@ from hoverkit.sim.disturbance import Disturbances
 from hoverkit.sim.monte_carlo import MonteCarloOptions
 from hoverkit.sim.scenario import check_rate
 from hoverkit.study.min_thrust import min_thrust
-
-
-def assert_one_line_error(code: int, out: str, err: str, prefix: str, *needles: str) -> None:
-    assert code == 2, (code, err)
-    assert out == ""
-    assert "Traceback" not in err
-    assert err.count("\n") == 1 and err.endswith("\n"), err
-    assert err.startswith(f"{prefix}: error: "), err
-    for needle in needles:
-        assert needle in err, (needle, err)
 
 
 @pytest.mark.parametrize(
