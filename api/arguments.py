@@ -156,22 +156,22 @@ def count(name: str, value: object, *, low: int = 1, high: int | None = None, fi
 
 def positive_finite(name: str, value: object, *, unit: str = "", fix: str = "") -> float:
     """``value`` as a float, finite and ``> 0``; ``unit`` (e.g. ``"N"``) is said in the message."""
-    units = f" ({unit})" if unit else ""
-    fix = fix or f"give a finite {name} > 0{units}"
-    need = f"must be finite and > 0{units}"
-    x = _number(name, value, need, fix)
-    if not math.isfinite(x) or x <= 0:
-        raise OptionError(f"{name} {value!r} {need}; {fix}")
-    return x
+    return _finite_from_zero(name, value, ">", unit, fix)
 
 
 def non_negative_finite(name: str, value: object, *, unit: str = "", fix: str = "") -> float:
     """``value`` as a float, finite and ``>= 0`` (a delay, a noise level: 0 switches it off)."""
+    return _finite_from_zero(name, value, ">=", unit, fix)
+
+
+def _finite_from_zero(name: str, value: object, above: str, unit: str, fix: str) -> float:
+    """The rule of :func:`positive_finite` (``above`` ``">"``) and :func:`non_negative_finite`
+    (``">="``)."""
     units = f" ({unit})" if unit else ""
-    fix = fix or f"give a finite {name} >= 0{units}"
-    need = f"must be finite and >= 0{units}"
+    fix = fix or f"give a finite {name} {above} 0{units}"
+    need = f"must be finite and {above} 0{units}"
     x = _number(name, value, need, fix)
-    if not math.isfinite(x) or x < 0:
+    if not math.isfinite(x) or x < 0 or (above == ">" and x == 0):
         raise OptionError(f"{name} {value!r} {need}; {fix}")
     return x
 
