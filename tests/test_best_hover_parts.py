@@ -12,6 +12,7 @@ import pytest
 from hoverkit.feasibility.authority.band_kernel import cell_reaches, envelope_max
 from hoverkit.feasibility.authority.best_hover import BasicSolutions
 from hoverkit.numerics.linalg import null_space
+from hoverkit.numerics.tolerances import WALK_FEASIBILITY_RTOL
 
 
 def _naive_basic_solutions(A, lower, upper):
@@ -31,6 +32,23 @@ def _naive_basic_solutions(A, lower, upper):
     return np.array(out)
 
 
+def _readings(solutions: BasicSolutions, lower, upper):
+    """The reference reading of ``solutions`` (numpy, as the compiled pass reads them):
+    ``(Y x, valid)`` for bounds (B, n), (B, R, K, q) readings and (B, R, K) whether each
+    solution lies within its cell's bounds to ``WALK_FEASIBILITY_RTOL`` of the cell's largest
+    bound (and has a basis)."""
+    B, n = lower.shape
+    R, K = solutions.shape
+    x, readings = solutions.flat(lower, upper)
+    X = x.reshape(B, n, R * K)
+    scale = np.maximum(np.maximum(np.abs(lower).max(axis=1), np.abs(upper).max(axis=1)), 1.0)
+    tol = WALK_FEASIBILITY_RTOL * scale[:, None]
+    lo, hi = lower - tol, upper + tol
+    valid = np.all((X >= lo[:, :, None]) & (X <= hi[:, :, None]), axis=1) & solutions.keep_flat
+    out = readings.reshape(B, solutions.q, R, K)
+    return np.moveaxis(out, 1, -1), valid.reshape(B, R, K)
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_basic_solutions_read_what_brute_force_finds(seed):
     rng = np.random.default_rng(seed)
@@ -39,7 +57,7 @@ def test_basic_solutions_read_what_brute_force_finds(seed):
     Y = rng.normal(size=(R, q, n))
     lower = rng.uniform(-1.0, 0.5, size=(4, n))
     upper = lower + rng.uniform(0.5, 2.0, size=(4, n))
-    readings, valid = BasicSolutions(A, Y)(lower, upper)
+    readings, valid = _readings(BasicSolutions(A, Y), lower, upper)
     assert readings.shape[:3] == valid.shape and readings.shape[3] == q
     for b in range(len(lower)):
         for r in range(R):
@@ -122,7 +140,7 @@ def test_compiled_headroom_is_the_cap_support_of_the_solutions_within_bounds(see
     got = cell_reaches(
         lower, upper, None, None, None, 0, c, delta, 1.0, (x, readings, zero.keep_flat)
     )
-    g, ok = zero(lower, upper)
+    g, ok = _readings(zero, lower, upper)
     want = np.where(ok[:, 0], _cap_support(g[:, 0], c, delta), -np.inf).max(axis=1)
     assert got[0].shape == got[1].shape == (B, 0)
     assert np.array_equal(got[2], want)
@@ -132,7 +150,7 @@ def test_compiled_headroom_is_the_cap_support_of_the_solutions_within_bounds(see
 def _reaches_by_rows(slices, lower, upper, c, delta, mg):
     """The reference of cell_reaches: the readings of the slices' basic solutions, the band
     of c . f over each cell, and envelope_max row by row."""
-    readings, ok = slices(lower, upper)
+    readings, ok = _readings(slices, lower, upper)
     B, R, K, _ = readings.shape
     pos, neg = np.full((B, R), -np.inf), np.full((B, R), -np.inf)
     for b in range(B):

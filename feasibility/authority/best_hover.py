@@ -306,28 +306,11 @@ class BasicSolutions:
     def flat(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The solutions ``x`` (B, n R K) and their readings ``Y x`` (B, q R K) for bounds
         (B, n), component-major (component ``j`` of solution ``k`` of slice ``r`` at
-        ``j R K + r K + k``): two matrix products each."""
+        ``j R K + r K + k``): two matrix products each.  The compiled pass
+        (:func:`~.band_kernel.cell_reaches`) reads them, each solution within its cell's
+        bounds to ``WALK_FEASIBILITY_RTOL`` of the cell's largest bound (and with a basis)."""
         x = lower @ self.X_lo + upper @ self.X_hi
         return x, lower @ self.Y_lo + upper @ self.Y_hi
-
-    def __call__(self, lower: np.ndarray, upper: np.ndarray):
-        """``(Y x, valid)`` for bounds (B, n): (B, R, K, q) readings of the solutions (a view
-        whose components ``[..., j]`` are contiguous planes) and (B, R, K) whether each lies
-        within its bounds to ``WALK_FEASIBILITY_RTOL`` of its cell's largest bound (and has a
-        basis)."""
-        B, n = lower.shape
-        R, K = self.shape
-        x, readings = self.flat(lower, upper)
-        X = x.reshape(B, n, R * K)
-        # each cell's own scale (its largest bound), as the compiled pass takes it: a cell's
-        # answer never depends on the others of its batch
-        scale = np.maximum(np.maximum(np.abs(lower).max(axis=1), np.abs(upper).max(axis=1)), 1.0)
-        tol = WALK_FEASIBILITY_RTOL * scale[:, None]
-        lo, hi = lower - tol, upper + tol
-        # over the inputs, a middle axis: a reduction over a short last axis is slow
-        valid = np.all((X >= lo[:, :, None]) & (X <= hi[:, :, None]), axis=1) & self.keep_flat
-        out = readings.reshape(B, self.q, R, K)
-        return np.moveaxis(out, 1, -1), valid.reshape(B, R, K)
 
 
 # --- the problem of one case ---------------------------------------------------------------------
@@ -396,13 +379,9 @@ class _Problem:
         margins = []
         reach = []
         headroom = self.req.thrust_headroom is not None
-        if not self.rays and not headroom:
-            pos = neg = most = None
-        else:
-            x = readings = keep = None
-            if self.rays:
-                x, readings = self.slices.flat(lower, upper)
-                keep = self.slices.keep_flat
+        if self.rays or headroom:
+            x, readings = self.slices.flat(lower, upper) if self.rays else (None, None)
+            keep = self.slices.keep_flat if self.rays else None
             zero = None
             if headroom:
                 zero = (*self.zero_moment.flat(lower, upper), self.zero_moment.keep_flat)
